@@ -1,0 +1,42 @@
+# pmleg: `make generate` writes generated/ from the default geometry; `make test`
+# proves it. Both create the pinned virtual environment .venv when it is missing
+# or older than requirements.lock.
+
+PYTHON3 ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+GEOMETRY ?= geometry/default.toml
+OUT ?= generated
+export PYTHONHASHSEED := 0
+export PYTHONDONTWRITEBYTECODE := 1
+
+.PHONY: all generate test check clean venv
+
+all: generate
+
+$(VENV)/.stamp: requirements.lock
+	@test -x $(PY) || $(PYTHON3) -m venv $(VENV)
+	$(PY) -m pip install --disable-pip-version-check -q -r requirements.lock
+	@touch $@
+
+venv: $(VENV)/.stamp
+
+generate: $(VENV)/.stamp
+	$(PY) -m derive generate --geometry $(GEOMETRY) --out $(OUT)
+	$(PY) -m tests.verify $(OUT)
+
+# Regenerate into a temporary folder and fail with a diff if generated/ is stale.
+check: $(VENV)/.stamp
+	@tmp=$$(mktemp -d) && trap 'rm -rf "$$tmp"' EXIT && \
+	$(PY) -m derive generate --geometry geometry/default.toml --out "$$tmp/generated" --quiet && \
+	if diff -r generated "$$tmp/generated" > "$$tmp/diff"; then \
+	  echo "check: generated/ is up to date"; \
+	else \
+	  echo "check: generated/ is stale; run 'make generate' and commit:"; head -n 60 "$$tmp/diff"; exit 1; \
+	fi
+
+test: $(VENV)/.stamp check
+	$(PY) -m pytest -q -n 2 tests
+
+clean:
+	rm -rf build .pytest_cache

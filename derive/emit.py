@@ -1,0 +1,576 @@
+"""Emission: the one place where derived expressions become files.
+
+* :class:`CPrinter` prints SymPy expressions as C99 for a chosen scalar type
+  (no ``pow(x, 2)``, no integer division, one literal per numeric coefficient);
+  anything it does not know raises instead of printing ``// Not supported``.
+* :func:`c_blocks` runs CSE on each block of a :class:`~derive.program.Program`
+  and returns the C statements with the derivation's names kept.
+* :func:`casadi_function` evaluates the same program steps on CasADi SX symbols.
+* :func:`generate` renders the Jinja2 templates, saves the CasADi functions and
+  writes everything to the output folder atomically.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import sympy as sp
+from jinja2 import Environment, FileSystemLoader, StrictUndefined
+from sympy.printing.c import C99CodePrinter
+
+from . import kinematics as kin
+from .geometry import PARAM_NAMES, UNITS, Geometry
+from .program import Program
+
+ROOT = Path(__file__).resolve().parent.parent
+TEMPLATES = ROOT / "templates"
+MARKER = "manifest.json"          # present in every folder that generate() wrote
+
+
+# --- C printing -----------------------------------------------------------------
+class UnsupportedError(TypeError):
+    pass
+
+
+class CPrinter(C99CodePrinter):
+    """C99 for ``double`` or ``float``; fails loudly on anything unsupported."""
+
+    _functions = {"sin": "sin", "cos": "cos", "atan2": "atan2", "atan": "atan", "sqrt": "sqrt",
+                  "Abs": "fabs", "Max": "fmax"}
+
+    def __init__(self, scalar: str = "double"):
+        super().__init__({"strict": False})
+        if scalar not in ("double", "float"):
+            raise ValueError(scalar)
+        self.scalar = scalar
+        self.suffix = "f" if scalar == "float" else ""
+
+    def literal(self, value) -> str:
+        v = float(value)
+        if not np.isfinite(v):
+            raise UnsupportedError(f"non-finite constant {value}")
+        if self.scalar == "float":
+            text = np.format_float_positional(np.float32(v), unique=True, trim="0") if abs(v) >= 1e-4 or v == 0 \
+                else np.format_float_scientific(np.float32(v), unique=True, trim="0")
+        else:
+            text = repr(v)
+        if not any(ch in text for ch in ".e"):
+            text += ".0"
+        if text.endswith("."):
+            text += "0"
+        return text + self.suffix
+
+    def parenthesize(self, item, level, strict=False):
+        if getattr(item, "is_Number", False) and item >= 0:
+            return self._print(item)          # a literal needs no parentheses
+        return super().parenthesize(item, level, strict)
+
+    def _print_Integer(self, expr):
+        return self.literal(expr)
+
+    _print_Rational = _print_Integer
+    _print_Float = _print_Integer
+
+    def _print_NumberSymbol(self, expr):
+        return self.literal(sp.N(expr, 30))
+
+    def _print_Mul(self, expr, **kw):
+        nums = [a for a in expr.args if a.is_number]
+        if len(nums) > 1 or (nums and not nums[0].is_Rational):
+            coeff = float(sp.N(sp.Mul(*nums), 30))
+            rest = [a for a in expr.args if not a.is_number]
+            return super()._print_Mul(sp.Mul(sp.Float(coeff, 17), *rest, evaluate=False), **kw)
+        return super()._print_Mul(expr, **kw)
+
+    def _print_Pow(self, expr, rational=False):
+        base, e = expr.base, expr.exp
+        if expr.is_number:
+            return self.literal(sp.N(expr, 30))
+        sq = self._functions["sqrt"] + self.suffix
+        b = self.parenthesize(base, sp.printing.precedence.PRECEDENCE["Mul"])
+        if e == sp.Rational(1, 2):
+            return f"{sq}({self._print(base)})"
+        if e == -sp.Rational(1, 2):
+            return f"{self.literal(1)}/{sq}({self._print(base)})"
+        if e.is_Integer and 2 <= abs(int(e)) <= 4:
+            n = abs(int(e))
+            body = "*".join([b] * n) if base.is_Atom else f"pmleg_sq{self.suffix}({self._print(base)})" if n == 2 \
+                else None
+            if body is None:
+                raise UnsupportedError(f"power {e} of a compound base (use CSE): {expr}")
+            return body if e > 0 else f"{self.literal(1)}/({body})"
+        if e == -1:
+            return f"{self.literal(1)}/{b}"
+        raise UnsupportedError(f"unsupported power {expr}")
+
+    def _print_Function(self, expr):
+        name = type(expr).__name__
+        if name not in self._functions:
+            raise UnsupportedError(f"function {name} has no C counterpart here: {expr}")
+        args = ", ".join(self._print(a) for a in expr.args)
+        return f"{self._functions[name]}{self.suffix}({args})"
+
+    def _print_Max(self, expr):
+        if len(expr.args) != 2:
+            raise UnsupportedError(f"Max of {len(expr.args)} arguments: {expr}")
+        return self._print_Function(expr)
+
+    _print_Abs = _print_Function
+    _print_atan2 = _print_Function
+
+    def emptyPrinter(self, expr):
+        raise UnsupportedError(f"cannot print {type(expr).__name__}: {expr}")
+
+    def _print_not_supported(self, expr):
+        raise UnsupportedError(f"not supported in C: {expr}")
+
+    def doprint(self, expr, assign_to=None):
+        text = super().doprint(expr, assign_to)
+        if self._not_supported:
+            raise UnsupportedError(f"not supported in C: {sorted(map(str, self._not_supported))}")
+        return text
+
+
+# --- CSE per block -----------------------------------------------------------------
+@dataclass
+class CBlock:
+    title: str
+    lines: list[str]
+    ops: int
+
+
+@dataclass
+class CKernel:
+    name: str
+    blocks: list[CBlock]
+    steps: list[str] = field(default_factory=list)     # named steps, in order
+
+    @property
+    def ops(self) -> int:
+        return sum(b.ops for b in self.blocks)
+
+    def _index(self, title_prefix: str) -> int:
+        for k, b in enumerate(self.blocks):
+            if b.title.startswith(title_prefix):
+                return k
+        raise KeyError(f"{self.name}: no block starting with {title_prefix!r}")
+
+    def until(self, title_prefix: str) -> list[CBlock]:
+        return self.blocks[: self._index(title_prefix)]
+
+    def since(self, title_prefix: str) -> list[CBlock]:
+        return self.blocks[self._index(title_prefix):]
+
+    def between(self, first: str, stop: str) -> list[CBlock]:
+        return self.blocks[self._index(first): self._index(stop)]
+
+    def ops_of(self, blocks) -> int:
+        return sum(b.ops for b in blocks)
+
+
+def _cse_block(steps, counter):
+    """CSE over one block; returns (ordered assignments, new counter). Purely
+    numeric temporaries are folded back (they are literals), and every
+    temporary is placed just before the first named step that needs it, so
+    steps that use earlier steps of the same block stay in order."""
+    syms = [s for s, _ in steps]
+    temps, reduced = sp.cse([e for _, e in steps], symbols=sp.numbered_symbols("_cse", real=True))
+    numeric = {}
+    kept = []
+    for t, e in temps:
+        e = e.xreplace(numeric)
+        if e.is_number:
+            numeric[t] = e
+        else:
+            kept.append((t, e))
+    reduced = [e.xreplace(numeric) for e in reduced]
+    pending = dict(kept)
+    order: list[tuple[sp.Symbol, sp.Expr, bool]] = []
+    names = {}
+
+    def place(expr):
+        for sym in sorted(expr.free_symbols, key=lambda q: q.name):
+            if sym in pending:
+                value = pending.pop(sym)
+                place(value)
+                names[sym] = sp.Symbol(f"t{counter + len(names)}", real=True)
+                order.append((sym, value, False))
+
+    for sym, expr in zip(syms, reduced):
+        place(expr)
+        order.append((sym, expr, True))
+    renamed = [(names.get(s, s), e.xreplace(names), named) for s, e, named in order]
+    return renamed, counter + len(names)
+
+
+def c_kernel(prog: Program, scalar: str = "double") -> CKernel:
+    """C statements for every block of ``prog``: common subexpressions become
+    ``t<k>`` temporaries, each named step a ``const`` of the same name."""
+    printer = CPrinter(scalar)
+    counter = 0
+    blocks = []
+    names = []
+    for blk in prog.blocks:
+        if not blk.steps:
+            continue
+        assignments, counter = _cse_block(blk.steps, counter)
+        lines, ops = [], 0
+        for sym, expr, named in assignments:
+            lines.append(f"const {scalar} {sym} = {printer.doprint(expr)};")
+            ops += sp.count_ops(expr)
+            if named:
+                names.append(sym.name)
+        blocks.append(CBlock(blk.title, lines, int(ops)))
+    return CKernel(prog.name, blocks, names)
+
+
+# --- CasADi ----------------------------------------------------------------------------
+def _to_sx(expr, env):
+    import casadi as ca
+    if expr.is_Symbol:
+        return env[expr]
+    if expr.is_Number or expr.is_NumberSymbol or (expr.is_number and not expr.free_symbols):
+        return ca.SX(float(sp.N(expr, 30)))
+    args = [_to_sx(a, env) for a in expr.args]
+    if expr.is_Add:
+        out = args[0]
+        for a in args[1:]:
+            out = out + a
+        return out
+    if expr.is_Mul:
+        out = args[0]
+        for a in args[1:]:
+            out = out * a
+        return out
+    if expr.is_Pow:
+        e = expr.exp
+        if e == sp.Rational(1, 2):
+            return ca.sqrt(args[0])
+        if e.is_Integer:
+            n = int(e)
+            out = args[0] if n > 0 else 1 / args[0]
+            base = out
+            for _ in range(abs(n) - 1):
+                out = out * base
+            return out
+        return args[0] ** args[1]
+    table = {"sin": ca.sin, "cos": ca.cos, "atan": ca.atan, "atan2": ca.atan2, "Abs": ca.fabs,
+             "Max": ca.fmax}
+    name = type(expr).__name__
+    if name in table:
+        return table[name](*args)
+    raise UnsupportedError(f"no CasADi counterpart for {name}: {expr}")
+
+
+def casadi_eval(prog: Program, env: dict):
+    """Evaluate every step of ``prog`` on CasADi SX values (env: input symbol -> SX)."""
+    env = dict(env)
+    for blk in prog.blocks:
+        for s, e in blk.steps:
+            env[s] = _to_sx(e, env)
+    return env
+
+
+# --- the generated API ------------------------------------------------------------------
+NEWTON = {"maxit": 40, "tol": "1e-12", "maxstep": "0.1"}
+PARAM_FIELDS = {name: (f"ip[{'xyz'.index(name[-1])}]" if name.startswith("ip_") else name)
+                for name in PARAM_NAMES}
+POSITIVE = {"b", "p", "l1", "l2", "leg"}
+
+
+@dataclass
+class Param:
+    name: str
+    field: str
+    positive: bool
+
+
+@dataclass
+class CFunction:
+    name: str
+    prototype: str
+    doc: list[str]
+    derivation: str
+    ops: int
+    cost: str
+    casadi: str
+
+
+def _params_used(*kernels: CKernel) -> list[Param]:
+    used = set()
+    for k in kernels:
+        for blk in k.blocks:
+            for line in blk.lines:
+                for tok in _tokens(line):
+                    used.add(tok)
+    return [Param(n, PARAM_FIELDS[n], n in POSITIVE) for n in PARAM_NAMES if n in used]
+
+
+def _tokens(line: str):
+    word = ""
+    for ch in line + " ":
+        if ch.isalnum() or ch == "_":
+            word += ch
+        else:
+            if word:
+                yield word
+            word = ""
+
+
+@dataclass
+class Model:
+    """Everything the templates and the CasADi export need, for one geometry."""
+
+    geometry: Geometry
+    programs: dict            # name -> (Program, outputs: dict[str, list])
+    kernels: dict             # name -> CKernel (double)
+    params: dict              # name -> list[Param]
+
+
+def build_model(geometry: Geometry) -> Model:
+    """Derive every program for ``geometry`` (pure: no files)."""
+    k = kin.Kinematics(kin.Layout.of(geometry))
+    kin.check_workspace(geometry, k)
+    programs = {}
+    prog, out = k.platform_program()
+    programs["platform"] = (prog, {"pose": out})
+    prog, out = k.ik_program()
+    programs["ik"] = (prog, {"theta": out["theta"], "phi": out["phi"], "Delta": out["Delta"], "R2": out["R2"]})
+    prog, out = k.foot_program()
+    programs["foot"] = (prog, {"foot": out})
+    prog, F, JF = k.foot_jacobian_program()
+    programs["foot_newton"] = (prog, {"foot": F, "J": [e for row in JF for e in row]})
+    _, _, prog, f, JX = k.fk_program()
+    programs["fk_newton"] = (prog, {"f": f, "J": [e for row in JX for e in row]})
+    prog, out = kin.foot_ik_approx_program()
+    programs["foot_ik_approx"] = (prog, {"x": out})
+    prog, out = kin.home_program()
+    programs["home"] = (prog, {"z_home": out})
+    kernels = {}
+    for name, (prog, outs) in programs.items():
+        flat = [o for v in outs.values() for o in v]
+        kernels[name] = c_kernel(prog.pruned(flat))
+    params = {name: _params_used(kern) for name, kern in kernels.items()}
+    params["fk"] = _params_used(kernels["fk_newton"], kernels["home"])
+    params["foot_ik"] = _params_used(kernels["foot_newton"], kernels["foot_ik_approx"], kernels["home"])
+    return Model(geometry, programs, kernels, params)
+
+
+def c_functions(model: Model) -> list[CFunction]:
+    K = model.kernels
+    maxit = NEWTON["maxit"]
+    fk_ops, foot_ops = K["fk_newton"].ops, K["foot_newton"].ops
+    x_doc = "x[3]      task coordinates (z [m], psi_x [rad], psi_y [rad]), |psi| < pi/2"
+    return [
+        CFunction(
+            "pmleg_platform",
+            "int pmleg_platform(const pmleg_geometry *g, const double x[3], double pose[6])",
+            ["Platform pose from the task coordinates (closed form, any layout).", "",
+             x_doc,
+             "pose[6]   out: (O7x, O7y, O7z [m], psi_x, psi_y, psi_z [rad])", "",
+             "O7x, O7y, psi_z are the parasitic motion fixed by the three limb planes.",
+             "PMLEG_E_SINGULAR if the plane constraints degenerate (P_z = Q_z = 0)."],
+            "derive/kinematics.py Kinematics.add_parasitic (platform constraints n_i . S_i = 0)",
+            K["platform"].ops, f"{K['platform'].ops} ops", "platform.casadi"),
+        CFunction(
+            "pmleg_ik",
+            "int pmleg_ik(const pmleg_geometry *g, const double x[3], double theta[3], double phi[3])",
+            ["Inverse kinematics: actuated and passive joint angles, elbow-out branch.", "",
+             x_doc,
+             "theta[3]  out: actuated joint angles [rad]",
+             "phi[3]    out: passive (upper link) angles [rad]; may be NULL", "",
+             "theta_i = atan2(B_i, A_i) + atan2(sqrt(Delta_i), -C_i), finite where C_i = A_i.",
+             "PMLEG_E_UNREACHABLE if any Delta_i < 0 (a limb cannot close);",
+             "PMLEG_E_SINGULAR if the platform constraints degenerate."],
+            "derive/kinematics.py Kinematics.add_limbs, add_angles (loop equations f_i)",
+            K["ik"].ops, f"{K['ik'].ops} ops", "ik.casadi"),
+        CFunction(
+            "pmleg_foot",
+            "int pmleg_foot(const pmleg_geometry *g, const double x[3], double foot[3])",
+            ["Foot centre F = O7 + R (0, 0, -leg) in base coordinates.", "",
+             x_doc,
+             "foot[3]   out: foot centre (x, y, z) [m]"],
+            "derive/kinematics.py Kinematics.foot",
+            K["foot"].ops, f"{K['foot'].ops} ops", "foot.casadi"),
+        CFunction(
+            "pmleg_foot_ik",
+            "int pmleg_foot_ik(const pmleg_geometry *g, const double foot[3], double x[3])",
+            ["Exact inverse of pmleg_foot: the task coordinates that put the foot centre",
+             "at foot[3] [m]. Newton's method with the analytic dF/dx, from the report's",
+             "approximate mapping (pmleg_foot_ik_approx), then from the home pose.", "",
+             "foot[3]   foot centre (x, y, z) [m]",
+             "x[3]      out: task coordinates", "",
+             "PMLEG_E_UNREACHABLE if the foot point maps to a task point where a limb",
+             "cannot close; PMLEG_E_NOCONVERGE if no iteration converges in the domain."],
+            "derive/kinematics.py Kinematics.foot_jacobian_program",
+            foot_ops, f"{foot_ops} ops per Newton iteration, at most {maxit} iterations "
+            f"from each of 2 guesses, plus one pmleg_ik", "foot_ik.casadi"),
+        CFunction(
+            "pmleg_foot_ik_approx",
+            "int pmleg_foot_ik_approx(const pmleg_geometry *g, const double foot[3], double x[3])",
+            ["The report's approximate foot-to-task mapping, in these frames:",
+             "z = F_z + leg, psi_x = atan(F_y / h), psi_y = atan(-F_x / h), h = -(F_z + leg).",
+             "Not exact (see docs/kinematics.md for its error); pmleg_foot_ik uses it as a guess.", "",
+             "PMLEG_E_UNREACHABLE if h <= 0 (platform not below the base)."],
+            "derive/kinematics.py foot_ik_approx_program",
+            K["foot_ik_approx"].ops, f"{K['foot_ik_approx'].ops} ops", "foot_ik_approx.casadi"),
+        CFunction(
+            "pmleg_fk",
+            "int pmleg_fk(const pmleg_geometry *g, const double theta[3], const double x0[3], double x[3])",
+            ["Forward kinematics: task coordinates from the actuated joint angles.",
+             "Newton's method on the loop equations f_i(theta, x) = 0 with the analytic",
+             "Jacobian df/dx, from x0 (typically the previous tick's solution) or, if x0",
+             "is NULL, from the home pose (z_home, 0, 0), z_home = mid-stroke of the",
+             "untilted platform. The forward kinematics has several assembly modes: the",
+             "one returned is the one Newton reaches from the guess.", "",
+             "theta[3]  actuated joint angles [rad]",
+             "x0[3]     initial guess (task coordinates) or NULL",
+             "x[3]      out: task coordinates", "",
+             "PMLEG_E_NOCONVERGE if the iteration fails or leaves |psi| < pi/2."],
+            "derive/kinematics.py Kinematics.fk_program",
+            fk_ops, f"{fk_ops} ops per Newton iteration, at most {maxit} iterations", "fk.casadi"),
+    ]
+
+
+def default_initializer(g: Geometry) -> list[str]:
+    r = repr
+    return [f"{r(g.b)}, {r(g.p)}, {r(g.l1)}, {r(g.l2)}, {r(g.leg)},   /* b, p, l1, l2, leg [m] */",
+            f"{r(g.m1)}, {r(g.m2)}, {r(g.mp)},   /* m1, m2, mp [kg] */",
+            f"{r(g.d1)}, {r(g.d2)}, {r(g.dp)},   /* d1, d2, dp [m] */",
+            f"{r(g.i1)}, {r(g.i2)}, {{{r(g.ip[0])}, {r(g.ip[1])}, {r(g.ip[2])}}},   /* i1, i2, ip [kg m^2] */",
+            f"{r(g.g)}   /* g [m/s^2] */"]
+
+
+def _fmt_angles(a) -> str:
+    return ", ".join(repr(float(v)).removesuffix(".0") if float(v).is_integer() else repr(float(v)) for v in a)
+
+
+def render_c(model: Model) -> dict[str, str]:
+    env = Environment(loader=FileSystemLoader(str(TEMPLATES)), undefined=StrictUndefined,
+                      trim_blocks=True, lstrip_blocks=True, keep_trailing_newline=True)
+    g = model.geometry
+    gctx = {"source": g.source, "sha256": g.sha256, "limb_angles": _fmt_angles(g.limb_angles_deg),
+            "platform_angles": _fmt_angles(g.platform_angles_deg)}
+    JF = [str(s) for s in model.programs["foot_newton"][1]["J"]]
+    JX = [str(s) for s in model.programs["fk_newton"][1]["J"]]
+    ctx = dict(geometry=gctx, K=model.kernels, P=model.params, functions=c_functions(model),
+               params=PARAM_NAMES, newton=NEWTON, default_init=default_initializer(g),
+               JF=JF, JX=JX, S="double", SFX="", Z="0.0")
+    out = {}
+    for name in ("pmleg.h", "pmleg.c"):
+        text = env.get_template(name + ".jinja").render(**ctx)
+        out[f"c/{name}"] = "\n".join(line.rstrip() for line in text.split("\n"))
+    return out
+
+
+# --- CasADi export --------------------------------------------------------------------------
+def casadi_functions(model: Model) -> dict:
+    import casadi as ca
+    geo = ca.SX.sym("geometry", len(kin.PARAMS))
+    penv = {s: geo[k] for k, s in enumerate(kin.PARAMS)}
+
+    def fn(name, prog_name, in_syms, in_names, outs, out_names):
+        prog, _ = model.programs[prog_name]
+        args = [ca.SX.sym(n, len(s)) for n, s in zip(in_names, in_syms)]
+        env = dict(penv)
+        for a, syms in zip(args, in_syms):
+            for k, s in enumerate(syms):
+                env[s] = a[k]
+        env = casadi_eval(prog, env)
+        res = [ca.vertcat(*[env[o] if o in env else _to_sx(o, env) for o in group]) for group in outs]
+        return ca.Function(name, [geo] + args, res, ["geometry"] + list(in_names), list(out_names))
+
+    P = model.programs
+    out = {}
+    out["platform"] = fn("platform", "platform", [kin.X], ["x"], [P["platform"][1]["pose"]], ["pose"])
+    out["ik"] = fn("ik", "ik", [kin.X], ["x"], [P["ik"][1]["theta"], P["ik"][1]["phi"]], ["theta", "phi"])
+    out["foot"] = fn("foot", "foot", [kin.X], ["x"], [P["foot"][1]["foot"]], ["foot"])
+    approx = fn("foot_ik_approx", "foot_ik_approx", [kin.foot_sym], ["foot"], [P["foot_ik_approx"][1]["x"]], ["x"])
+    out["foot_ik_approx"] = approx
+    ct = [sp.Symbol(f"ct_{k}", real=True) for k in (1, 2, 3)]
+    st = [sp.Symbol(f"st_{k}", real=True) for k in (1, 2, 3)]
+    loop = fn("loop_equations", "fk_newton", [kin.X, ct, st], ["x", "cos_theta", "sin_theta"],
+              [P["fk_newton"][1]["f"]], ["f"])
+    out["loop_equations"] = loop
+    opts = {"abstol": 1e-13, "max_iter": NEWTON["maxit"], "error_on_fail": True}
+    xs = ca.SX.sym("x", 3)
+    # fk: solve loop_equations(geometry, x, cos theta, sin theta) = 0 for x.
+    th, x0 = ca.SX.sym("theta", 3), ca.SX.sym("x0", 3)
+    pth = ca.SX.sym("p", len(kin.PARAMS) + 3)
+    resid = ca.Function("fk_residual", [xs, pth], [loop(pth[:len(kin.PARAMS)], xs, ca.cos(pth[len(kin.PARAMS):]),
+                                                         ca.sin(pth[len(kin.PARAMS):]))])
+    solver = ca.rootfinder("fk_newton", "newton", resid, opts)
+    out["fk"] = ca.Function("fk", [geo, th, x0], [solver(x0, ca.vertcat(geo, th))],
+                            ["geometry", "theta", "x0"], ["x"])
+    footf = out["foot"]
+    target = ca.SX.sym("foot", 3)
+    pf = ca.SX.sym("p", len(kin.PARAMS) + 3)
+    fresid = ca.Function("foot_residual", [xs, pf], [footf(pf[:len(kin.PARAMS)], xs) - pf[len(kin.PARAMS):]])
+    fsolver = ca.rootfinder("foot_newton", "newton", fresid, opts)
+    out["foot_ik"] = ca.Function("foot_ik", [geo, target], [fsolver(approx(geo, target), ca.vertcat(geo, target))],
+                                 ["geometry", "foot"], ["x"])
+    return out
+
+
+# --- writing ------------------------------------------------------------------------------------
+def manifest(model: Model) -> str:
+    import casadi
+    g = model.geometry
+    data = {
+        "generator": "pmleg",
+        "geometry": {"source": g.source, "sha256": g.sha256,
+                     "limb_angles_deg": list(g.limb_angles_deg),
+                     "platform_angles_deg": list(g.platform_angles_deg),
+                     "params": dict(zip(PARAM_NAMES, g.params())),
+                     "units": UNITS},
+        "versions": {"sympy": sp.__version__, "casadi": casadi.__version__},
+        "newton": NEWTON,
+        "functions": [{"name": f.name, "ops": f.ops, "per": "iteration" if "iteration" in f.cost else "call",
+                       "cost": f.cost, "derivation": f.derivation,
+                       "c": "c/pmleg.c", "casadi": f"casadi/{f.casadi}"} for f in c_functions(model)],
+    }
+    return json.dumps(data, indent=2, sort_keys=False) + "\n"
+
+
+def generate(geometry: Geometry, out_dir: str | Path) -> dict:
+    """Derive, render and write everything for ``geometry`` into ``out_dir``.
+
+    All files are first written to a fresh folder beside ``out_dir``; only when
+    everything succeeded is it moved into place, so a failed generation leaves
+    ``out_dir`` exactly as it was. An existing ``out_dir`` must be empty or a
+    previous output (it holds manifest.json): nothing else is ever replaced.
+    """
+    out_dir = Path(out_dir)
+    if out_dir.exists() and any(out_dir.iterdir()) and not (out_dir / MARKER).is_file():
+        raise FileExistsError(f"{out_dir} is not empty and holds no {MARKER}: refusing to replace it")
+    model = build_model(geometry)
+    files = render_c(model)
+    files[MARKER] = manifest(model)
+    cas = casadi_functions(model)
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.new-", dir=out_dir.parent))
+    try:
+        for rel, text in files.items():
+            path = tmp / rel
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(text)
+        (tmp / "casadi").mkdir(exist_ok=True)
+        for name, f in sorted(cas.items()):
+            f.save(str(tmp / "casadi" / f"{name}.casadi"))
+        old = None
+        if out_dir.exists():
+            old = out_dir.parent / f".{out_dir.name}.old-{os.getpid()}"
+            out_dir.rename(old)
+        tmp.rename(out_dir)
+        if old is not None:
+            shutil.rmtree(old)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return {"model": model, "functions": c_functions(model)}

@@ -1,0 +1,345 @@
+"""Position kinematics of the 3-RRS leg, derived from the loop-closure vectors.
+
+Pure: a :class:`Layout` (the structural angles, exact) goes in, :class:`Program`
+objects of SymPy expressions come out. Frames and names follow docs/conventions.md.
+
+The derivation, in order:
+
+1. Loop closure of limb i:  r_P + p_i = b_i + r_i + r_j, i.e. the spherical joint
+   S_i reached through the platform, O7 + R p c_i, equals the one reached through
+   the limb, O_0i + l1 (cos theta_i e_i - sin theta_i z) + l2 (cos phi_i e_i - sin phi_i z).
+2. Taking the limb-plane normal component of (1): n_i . (O7 + R p c_i) = 0, three
+   platform constraints. They are linear in (O7x, O7y) and, for R = M Rz(psi_z)
+   with M = Rx(psi_x) Ry(psi_y), linear in (cos psi_z, sin psi_z). Eliminating
+   (O7x, O7y) with the null vector w of the 2x3 matrix [n_1 n_2 n_3] (xy parts)
+   leaves P cos psi_z + Q sin psi_z = 0: psi_z in closed form for any layout;
+   then (O7x, O7y) by the (exact) least-squares solution of the three constraints.
+3. The in-plane components of (1): r_i = l1 cos theta + l2 cos phi,
+   z_i = -l1 sin theta - l2 sin phi; eliminating phi gives the loop equation
+   f_i = A_i cos theta_i + B_i sin theta_i + C_i = 0.
+4. theta_i = atan2(B, A) + atan2(sqrt(Delta), -C), written as one atan2 of
+   (A sqrt(Delta) - B C, -A C - B sqrt(Delta)), finite wherever C = A.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from fractions import Fraction
+
+import numpy as np
+import sympy as sp
+
+from .geometry import Geometry, GeometryError
+from .program import Program
+
+# --- symbols ------------------------------------------------------------------
+b, p, l1, l2, leg = sp.symbols("b p l1 l2 leg", positive=True)
+m1, m2, mp = sp.symbols("m1 m2 mp", positive=True)
+d1, d2, dp = sp.symbols("d1 d2 dp", real=True)
+i1, i2, ip_xx, ip_yy, ip_zz = sp.symbols("i1 i2 ip_xx ip_yy ip_zz", nonnegative=True)
+grav = sp.Symbol("g", nonnegative=True)
+#: The runtime parameters in struct order (matches geometry.PARAM_NAMES).
+PARAMS = (b, p, l1, l2, leg, m1, m2, mp, d1, d2, dp, i1, i2, ip_xx, ip_yy, ip_zz, grav)
+
+z, psi_x, psi_y = sp.symbols("z psi_x psi_y", real=True)
+X = (z, psi_x, psi_y)                                    # task coordinates
+theta = sp.symbols("theta_1:4", real=True)
+foot_sym = sp.symbols("F_x F_y F_z", real=True)          # a foot position
+
+
+def _const(value) -> sp.Expr:
+    """A structural constant, exact where that stays small (cos 120 deg = -1/2,
+    sin 120 deg = sqrt(3)/2), else a 30-digit Float (cos 100 deg): exact forms of
+    arbitrary angles would swamp the expressions without adding accuracy."""
+    y = sp.nsimplify(sp.simplify(value))
+    if y.has(sp.sin, sp.cos, sp.pi) or sp.count_ops(y) > 6:
+        return sp.Float(sp.N(value, 30), 30)
+    return y
+
+
+def _exact_angle(deg: float) -> sp.Expr:
+    """Degrees (as written in the geometry file) to an exact multiple of pi."""
+    return sp.pi * sp.Rational(Fraction(str(deg))) / 180
+
+
+@dataclass(frozen=True)
+class Layout:
+    """The structural part of a geometry: limb angles alpha_i, platform angles beta_i."""
+
+    limb_angles_deg: tuple[float, float, float]
+    platform_angles_deg: tuple[float, float, float]
+
+    @classmethod
+    def of(cls, geometry: Geometry) -> "Layout":
+        return cls(geometry.limb_angles_deg, geometry.platform_angles_deg)
+
+    @property
+    def alpha(self):
+        return [_exact_angle(a) for a in self.limb_angles_deg]
+
+    @property
+    def beta(self):
+        return [_exact_angle(a) for a in self.platform_angles_deg]
+
+
+def rot_x(c, s):
+    return sp.Matrix([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def rot_y(c, s):
+    return sp.Matrix([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+def rot_z(c, s):
+    return sp.Matrix([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+class Kinematics:
+    """Builds the kinematic programs for one structural layout."""
+
+    def __init__(self, layout: Layout):
+        self.layout = layout
+        al, be = layout.alpha, layout.beta
+        ca, sa = [_const(sp.cos(a)) for a in al], [_const(sp.sin(a)) for a in al]
+        cb, sb = [_const(sp.cos(a)) for a in be], [_const(sp.sin(a)) for a in be]
+        self.e = [sp.Matrix([ca[i], sa[i], 0]) for i in range(3)]         # radial unit vectors
+        self.n = [sp.Matrix([-sa[i], ca[i], 0]) for i in range(3)]        # limb-plane normals
+        self.c = [sp.Matrix([cb[i], sb[i], 0]) for i in range(3)]         # platform joint directions
+        self.c_perp = [sp.Matrix([-sb[i], cb[i], 0]) for i in range(3)]
+        # null vector of the 2x3 matrix of plane normals (xy parts): sum_i w_i n_i = 0
+        self.w = [_const(sp.sin(al[(i + 2) % 3] - al[(i + 1) % 3])) for i in range(3)]
+        nmat = sp.Matrix([[self.n[i][0] for i in range(3)], [self.n[i][1] for i in range(3)]])
+        # (O7x, O7y) = -p K h solves the three constraints n_i.O7 = -p h_i (consistent).
+        self.K = ((nmat * nmat.T).inv() * nmat).applyfunc(_const)
+        self.sigma = self._branch_sign()
+
+    def _branch_sign(self) -> int:
+        """Choose between the two roots (psi_z, psi_z + pi) of P cos + Q sin = 0.
+
+        At zero tilt, P0 = sum w_i sin(beta_i - alpha_i), Q0 = sum w_i cos(beta_i - alpha_i).
+        The physical root puts the platform joints on their own limbs' half-planes:
+        sum_i e_i . Rz(psi_z) c_i > 0. sigma = +1 takes (cos, sin) = (Q, -P)/norm.
+        """
+        al, be = self.layout.alpha, self.layout.beta
+        p0 = sum(self.w[i] * sp.sin(be[i] - al[i]) for i in range(3))
+        q0 = sum(self.w[i] * sp.cos(be[i] - al[i]) for i in range(3))
+        p0, q0 = float(sp.N(p0, 30)), float(sp.N(q0, 30))
+        norm = math.hypot(p0, q0)
+        if norm < 1e-9:
+            raise ValueError("layout cannot hold the platform (P = Q = 0 at zero tilt)")
+        for sigma in (1, -1):
+            cz, sz = sigma * q0 / norm, -sigma * p0 / norm
+            radial = sum(math.cos(float(be[i] - al[i])) * cz - math.sin(float(be[i] - al[i])) * sz
+                         for i in range(3))
+            if radial > 1e-12:
+                return sigma
+        return 1 if q0 > 0 else -1
+
+    # --- building blocks ---------------------------------------------------------
+    def add_trig(self, prog: Program):
+        prog.block("task-angle trigonometry")
+        self.cx = prog.define("c_x", sp.cos(psi_x))
+        self.sx = prog.define("s_x", sp.sin(psi_x))
+        self.cy = prog.define("c_y", sp.cos(psi_y))
+        self.sy = prog.define("s_y", sp.sin(psi_y))
+
+    def tilt(self) -> sp.Matrix:
+        """M = Rx(psi_x) Ry(psi_y), in terms of the named sines and cosines."""
+        return rot_x(self.cx, self.sx) * rot_y(self.cy, self.sy)
+
+    def add_parasitic(self, prog: Program, need_psi_z: bool = False):
+        """Platform constraints n_i . S_i = 0 solved for psi_z, O7x, O7y."""
+        M = self.tilt()
+        P = sp.expand(sum(self.w[i] * (self.n[i].T * M * self.c[i])[0] for i in range(3)))
+        Q = sp.expand(sum(self.w[i] * (self.n[i].T * M * self.c_perp[i])[0] for i in range(3)))
+        # P and Q may share a constant factor (3 sqrt(3)/4 for the default layout);
+        # only their ratio matters, so divide it out.
+        syms = (self.cx, self.sx, self.cy, self.sy)
+        k = max((abs(t.as_independent(*syms)[0]) for t in sp.Add.make_args(Q)), key=float)
+        P, Q = sp.expand(P / k), sp.expand(Q / k)
+        prog.block("platform constraints reduced to P_z cos(psi_z) + Q_z sin(psi_z) = 0")
+        Ps = prog.define("P_z", P)
+        Qs = prog.define("Q_z", Q)
+        norm = prog.define("N_z", sp.sqrt(Ps**2 + Qs**2))
+        prog.block("parasitic motion: psi_z, O7x, O7y")
+        self.cz = prog.define("c_z", self.sigma * Qs / norm)
+        self.sz = prog.define("s_z", -self.sigma * Ps / norm)
+        if need_psi_z:
+            prog.define("psi_z", sp.atan2(self.sz, self.cz))
+        u = M * sp.Matrix([self.cz, self.sz, 0])
+        v = M * sp.Matrix([-self.sz, self.cz, 0])
+        self.u = [prog.define(f"u_{a}", sp.expand(u[k])) for k, a in enumerate("xyz")]
+        self.v = [prog.define(f"v_{a}", sp.expand(v[k])) for k, a in enumerate("xyz")]
+        u, v = sp.Matrix(self.u), sp.Matrix(self.v)
+        h = sp.Matrix([(self.n[i].T * (self.c[i][0] * u + self.c[i][1] * v))[0] for i in range(3)])
+        o = -p * self.K * h
+        self.O7x = prog.define("O7x", sp.expand(o[0]))
+        self.O7y = prog.define("O7y", sp.expand(o[1]))
+
+    def platform_joint(self, i: int) -> sp.Matrix:
+        """S_i = O7 + R p c_i with R c_i = cos(beta_i) u + sin(beta_i) v."""
+        O7 = sp.Matrix([self.O7x, self.O7y, z])
+        return O7 + p * (self.c[i][0] * sp.Matrix(self.u) + self.c[i][1] * sp.Matrix(self.v))
+
+    def add_limbs(self, prog: Program):
+        """Per limb: r_i, z_i, A_i, B_i, C_i, Delta_i (loop equation coefficients)."""
+        prog.block("limb terms: loop equation f_i = A_i cos(theta_i) + B_i sin(theta_i) + C_i")
+        self.r, self.zl, self.A, self.B, self.C, self.D = [], [], [], [], [], []
+        for i in range(3):
+            k = i + 1
+            S = self.platform_joint(i)
+            r = prog.define(f"r_{k}", sp.expand((self.e[i].T * S)[0] - b))
+            zi = prog.define(f"z_{k}", sp.expand(S[2]))
+            A = prog.define(f"A_{k}", -2 * l1 * r)
+            B = prog.define(f"B_{k}", 2 * l1 * zi)
+            C = prog.define(f"C_{k}", r**2 + zi**2 + l1**2 - l2**2)
+            D = prog.define(f"Delta_{k}", A**2 + B**2 - C**2)
+            prog.define(f"R2_{k}", A**2 + B**2)
+            for lst, val in zip((self.r, self.zl, self.A, self.B, self.C, self.D), (r, zi, A, B, C, D)):
+                lst.append(val)
+
+    def add_angles(self, prog: Program, branch: int = +1):
+        """theta_i (elbow-out for branch=+1) and the passive angles phi_i."""
+        prog.block("joint angles (elbow-out)" if branch > 0 else "joint angles (elbow-in)")
+        self.theta, self.phi = [], []
+        for i in range(3):
+            k = i + 1
+            A, B, C = self.A[i], self.B[i], self.C[i]
+            sq = prog.define(f"sqrtDelta_{k}", sp.sqrt(self.D[i]))
+            Xc = prog.define(f"Xc_{k}", -A * C - branch * B * sq)       # (A^2+B^2) cos(theta_i)
+            Ys = prog.define(f"Ys_{k}", branch * A * sq - B * C)        # (A^2+B^2) sin(theta_i)
+            self.theta.append(prog.define(f"theta_{k}", sp.atan2(Ys, Xc)))
+            R2 = prog.step(f"R2_{k}")
+            ct = prog.define(f"ct_{k}", Xc / R2)
+            st = prog.define(f"st_{k}", Ys / R2)
+            # l2 cos(phi) = r - l1 cos(theta), l2 sin(phi) = -z - l1 sin(theta)
+            self.phi.append(prog.define(f"phi_{k}", sp.atan2(-self.zl[i] - l1 * st, self.r[i] - l1 * ct)))
+
+    def foot(self) -> sp.Matrix:
+        """F = O7 + R (0, 0, -leg) = O7 - leg w, w = (s_y, -s_x c_y, c_x c_y)."""
+        w = self.tilt() * sp.Matrix([0, 0, 1])
+        return sp.Matrix([self.O7x, self.O7y, z]) - leg * w
+
+    # --- the programs the emitters turn into functions -------------------------
+    def platform_program(self) -> Program:
+        prog = Program("platform", list(X), PARAMS)
+        self.add_trig(prog)
+        self.add_parasitic(prog, need_psi_z=True)
+        outputs = [self.O7x, self.O7y, z, psi_x, psi_y, prog.step("psi_z")]
+        return prog, outputs
+
+    def ik_program(self, branch: int = +1):
+        prog = Program("ik", list(X), PARAMS)
+        self.add_trig(prog)
+        self.add_parasitic(prog)
+        self.add_limbs(prog)
+        self.add_angles(prog, branch)
+        return prog, {"Delta": self.D, "R2": [prog.step(f"R2_{k}") for k in (1, 2, 3)],
+                      "theta": self.theta, "phi": self.phi}
+
+    def foot_program(self):
+        prog = Program("foot", list(X), PARAMS)
+        self.add_trig(prog)
+        self.add_parasitic(prog)
+        prog.block("foot centre F = O7 + R (0, 0, -leg)")
+        F = self.foot()
+        outs = [prog.define(f"F_{a}", F[k]) for k, a in enumerate("xyz")]
+        return prog, outs
+
+    def foot_jacobian_program(self):
+        """F(x) and dF/dx, for the exact foot inverse (Newton)."""
+        prog, F = self.foot_program()
+        prog.name = "foot_newton"
+        J = prog.derivative(F, list(X), "foot Jacobian dF/dx (forward mode)")
+        return prog, F, self._named(prog, J, "JF")
+
+    def fk_program(self):
+        """Loop equations f_i(theta, x) at fixed theta and their Jacobian df/dx."""
+        trig = Program("fk_joint_trig", list(theta), PARAMS)
+        trig.block("joint-angle trigonometry")
+        ct = [trig.define(f"ct_{k}", sp.cos(theta[k - 1])) for k in (1, 2, 3)]
+        st = [trig.define(f"st_{k}", sp.sin(theta[k - 1])) for k in (1, 2, 3)]
+        prog = Program("fk_newton", list(X) + ct + st, PARAMS)
+        self.add_trig(prog)
+        self.add_parasitic(prog)
+        self.add_limbs(prog)
+        prog.block("loop equations f_i")
+        f = [prog.define(f"f_{k}", self.A[k - 1] * ct[k - 1] + self.B[k - 1] * st[k - 1] + self.C[k - 1])
+             for k in (1, 2, 3)]
+        J = prog.derivative(f, list(X), "Jacobian df/dx at fixed theta (forward mode)")
+        return trig, (ct, st), prog, f, self._named(prog, J, "Jx")
+
+    @staticmethod
+    def _named(prog: Program, J: sp.Matrix, name: str):
+        """Entries of a derivative matrix as symbols: existing steps stay as they are."""
+        return [[J[r, c] if (J[r, c].is_Symbol or J[r, c].is_Number)
+                 else prog.define(f"{name}_{r + 1}{c + 1}", J[r, c]) for c in range(J.cols)]
+                for r in range(J.rows)]
+
+
+def foot_ik_approx_program():
+    """The report's foot-to-task mapping, adapted to these frames (an approximation):
+    O7z = F_z + leg; psi_x = atan(F_y / h), psi_y = atan(-F_x / h), h = -(F_z + leg)."""
+    Fx, Fy, Fz = foot_sym
+    prog = Program("foot_ik_approx", list(foot_sym), PARAMS)
+    prog.block("report mapping (approximate)")
+    z0 = prog.define("z0", Fz + leg)
+    h = prog.define("h", -z0)
+    px = prog.define("psi_x0", sp.atan(Fy / h))
+    py = prog.define("psi_y0", sp.atan(-Fx / h))
+    return prog, [z0, px, py]
+
+
+def home_z() -> sp.Expr:
+    """Documented home pose: mid-stroke of the untilted platform, x = (z_home, 0, 0),
+    z_home = -(sqrt((l1+l2)^2 - (b-p)^2) + sqrt(max(0, (l2-l1)^2 - (b-p)^2))) / 2."""
+    outer = sp.sqrt((l1 + l2) ** 2 - (b - p) ** 2)
+    inner = sp.sqrt(sp.Max(0, (l2 - l1) ** 2 - (b - p) ** 2))
+    return -(outer + inner) / 2
+
+
+def home_program():
+    prog = Program("home", [], PARAMS)
+    prog.block("home pose: mid-stroke of the untilted platform")
+    prog.define("z_home", home_z())
+    return prog, [prog.step("z_home")]
+
+
+# --- numeric checks used by the generator before it writes anything ---------------
+def numeric(prog: Program, outputs, params=PARAMS):
+    """A numpy function (params, inputs...) -> outputs evaluating the steps in order."""
+    steps = [(s, sp.lambdify(list(params) + prog.inputs + [t for t, _ in prev], e, "numpy"))
+             for prev, (s, e) in _with_prefix(prog)]
+    outs = [sp.lambdify(list(params) + prog.inputs + [s for s, _ in steps], o, "numpy") for o in outputs]
+
+    def run(param_values, *inputs):
+        vals = list(param_values) + list(inputs)
+        env = []
+        for _, fn in steps:
+            env.append(fn(*vals, *env))
+        return [fn(*vals, *env) for fn in outs]
+    return run
+
+
+def _with_prefix(prog: Program):
+    flat = [(s, e) for blk in prog.blocks for s, e in blk.steps]
+    for k, item in enumerate(flat):
+        yield flat[:k], item
+
+
+def check_workspace(geometry: Geometry, kin: Kinematics | None = None) -> None:
+    """Reject a geometry whose reachable workspace is empty (no task point with
+    z < 0 and |psi| < pi/2 at which all three limbs can close)."""
+    kin = kin or Kinematics(Layout.of(geometry))
+    prog, out = kin.ik_program()
+    run = numeric(prog.pruned(out["Delta"]), out["Delta"])
+    reach = geometry.l1 + geometry.l2 + geometry.p + geometry.b
+    zs = np.linspace(-reach, 0.0, 241)[1:-1]
+    ang = np.linspace(-1.2, 1.2, 25)
+    Z, PX, PY = (a.ravel() for a in np.meshgrid(zs, ang, ang, indexing="ij"))
+    with np.errstate(all="ignore"):
+        D = np.array(run(geometry.params(), Z, PX, PY))
+    if not np.any(np.all(D >= 0.0, axis=0)):
+        raise GeometryError("l1, l2, b, p", "empty workspace: no task point (z < 0, |psi| < 1.2 rad) "
+                            "lets all three limbs close (Delta_i >= 0)", geometry.source)

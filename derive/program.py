@@ -1,0 +1,152 @@
+"""Straight-line symbolic programs: named steps grouped in blocks.
+
+A derivation builds a :class:`Program`: inputs (SymPy symbols) and an ordered list
+of named steps ``name = expr``, where ``expr`` may use the inputs and any earlier
+step. Steps are grouped in titled blocks; an emitter writes a block at a time, so
+the generated code keeps the derivation's names (``A_1``, ``Delta_1``, ``psi_z``)
+and a template can put a guard between two blocks.
+
+:meth:`Program.derivative` differentiates steps in forward mode, step by step,
+adding new named steps ``d<name>_d<var>``: the Jacobians stay expressed in terms of
+the named intermediates instead of being expanded.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import sympy as sp
+
+
+@dataclass
+class Block:
+    title: str
+    steps: list[tuple[sp.Symbol, sp.Expr]] = field(default_factory=list)
+
+
+class Program:
+    def __init__(self, name: str, inputs: list[sp.Symbol], params=()):
+        self.name = name
+        self.inputs = list(inputs)
+        self.params = tuple(params)       # runtime parameters (the geometry struct)
+        self.blocks: list[Block] = []
+        self.values: dict[sp.Symbol, sp.Expr] = {}
+
+    # -- building ---------------------------------------------------------------
+    def block(self, title: str) -> Block:
+        if any(b.title == title for b in self.blocks):
+            raise ValueError(f"{self.name}: duplicate block {title!r}")
+        blk = Block(title)
+        self.blocks.append(blk)
+        return blk
+
+    def define(self, name: str, expr) -> sp.Symbol:
+        """Add step ``name = expr`` to the last block and return its symbol."""
+        if not self.blocks:
+            raise ValueError(f"{self.name}: define() before block()")
+        sym = sp.Symbol(name, real=True)
+        if sym in self.values or sym in self.inputs:
+            raise ValueError(f"{self.name}: {name} defined twice")
+        expr = sp.sympify(expr)
+        unknown = expr.free_symbols - set(self.values) - set(self.inputs) - set(self.params)
+        if unknown:
+            raise ValueError(f"{self.name}: {name} uses undefined {sorted(map(str, unknown))}")
+        self.blocks[-1].steps.append((sym, expr))
+        self.values[sym] = expr
+        return sym
+
+    def step(self, name: str) -> sp.Symbol:
+        sym = sp.Symbol(name, real=True)
+        if sym not in self.values:
+            raise KeyError(f"{self.name}: no step {name}")
+        return sym
+
+    # -- queries ----------------------------------------------------------------
+    def expand(self, expr) -> sp.Expr:
+        """``expr`` with every step substituted: a function of the inputs alone."""
+        expr = sp.sympify(expr)
+        for blk in reversed(self.blocks):
+            for sym, value in reversed(blk.steps):
+                if sym in expr.free_symbols:
+                    expr = expr.xreplace({sym: value})
+        return expr
+
+    def needed(self, outputs) -> set[sp.Symbol]:
+        """The steps that ``outputs`` depend on (transitively)."""
+        need: set[sp.Symbol] = set()
+        todo = set().union(*(sp.sympify(o).free_symbols for o in outputs)) if outputs else set()
+        while todo:
+            sym = todo.pop()
+            if sym in self.values and sym not in need:
+                need.add(sym)
+                todo |= self.values[sym].free_symbols
+        return need
+
+    def pruned(self, outputs) -> "Program":
+        """A copy keeping only the steps that ``outputs`` need (no unused variables)."""
+        keep = self.needed(outputs)
+        out = Program(self.name, self.inputs, self.params)
+        for blk in self.blocks:
+            new = Block(blk.title, [(s, e) for s, e in blk.steps if s in keep])
+            out.blocks.append(new)
+            out.values.update(dict(new.steps))
+        return out
+
+    # -- forward-mode differentiation --------------------------------------------
+    def derivative(self, outputs, wrt: list[sp.Symbol], title: str) -> sp.Matrix:
+        """Jacobian d outputs / d wrt, built as new named steps in block ``title``.
+
+        Each step s = e(inputs, earlier steps) gets ds/dv = de/dv + sum_u de/du du/dv
+        over the earlier steps u it uses. Zero derivatives are dropped and trivial
+        ones (a number or a single symbol) are used inline rather than named.
+        """
+        outputs = [sp.sympify(o) for o in outputs]
+        keep = self.needed(outputs)
+        order = [(s, e) for blk in self.blocks for s, e in blk.steps if s in keep]
+        self.block(title)
+        deriv: dict[tuple[sp.Symbol, sp.Symbol], sp.Expr] = {}
+        reuse = self._reuse_map()
+
+        def d_of(expr, var):
+            total = sp.diff(expr, var) if var in expr.free_symbols else sp.Integer(0)
+            for u in sorted(expr.free_symbols, key=lambda s: s.name):
+                du = deriv.get((u, var), 0)
+                if du != 0:
+                    total += sp.diff(expr, u) * du
+            return reuse(total)
+
+        for sym, expr in order:
+            for var in wrt:
+                d = d_of(expr, var)
+                if d == 0:
+                    continue
+                if d.is_Symbol or d.is_Number:
+                    deriv[(sym, var)] = d
+                else:
+                    deriv[(sym, var)] = self.define(f"d{sym.name}_d{var.name}", d)
+        return sp.Matrix([[d_of(o, v) for v in wrt] for o in outputs])
+
+    def _reuse_map(self):
+        """A function rewriting an expression in terms of existing steps: a step
+        s = f(args) replaces f(args), and a step s = base**e replaces base**(k e)
+        by s**k (so d sqrt(q) = dq / (2 sqrt(q)) reuses the named square root)."""
+        funcs, powers = {}, {}
+        for blk in self.blocks:
+            for sym, expr in blk.steps:
+                if isinstance(expr, sp.Function):
+                    funcs[expr] = sym
+                elif expr.is_Pow and expr.exp.is_Rational and not expr.exp.is_Integer:
+                    powers[expr.base] = (expr.exp, sym)
+
+        def rewrite_pow(e):
+            if e.is_Pow and e.base in powers:
+                base_exp, sym = powers[e.base]
+                k = e.exp / base_exp
+                if k.is_Integer:
+                    return sym ** k
+            return e
+
+        def reuse(expr):
+            expr = expr.xreplace(funcs)
+            return expr.replace(lambda e: e.is_Pow and e.base in powers, rewrite_pow)
+        return reuse

@@ -1,0 +1,110 @@
+"""The numerical checks shared by the test suite and `make generate`'s summary.
+
+Each check compares generated code (C through ctypes, or a CasADi function) with
+the hand-written reference on seeded random task points and returns the largest
+error; the tests assert the bounds in BOUNDS, the summary prints them.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from tests import workspace
+from tests.pmleg_c import OK, PmlegC
+from tests.reference import kinematics as ref
+
+# Acceptance bounds (issue 2): theta [rad], loop closure [m], round trips.
+BOUNDS = {"theta": 1e-12, "phi": 1e-12, "pose": 1e-12, "foot": 1e-12, "residual": 1e-12,
+          "foot_ik": 1e-12, "fk": 1e-10}
+FK_HOME_TILT = 0.5       # fk from the home guess is checked for |psi| <= this [rad]
+
+
+class Checker:
+    def __init__(self, gen_dir, n: int = 10_000, seed: int = 20261213):
+        self.gen_dir = Path(gen_dir)
+        self.c = PmlegC(self.gen_dir)
+        self.g = self.c.default
+        self.G = workspace.reference_geometry(self.gen_dir)
+        self.x = workspace.reachable(self.G, n, seed)
+        self.x_far = workspace.unreachable(self.G, max(n // 10, 100), seed + 1)
+        self.x_fk = workspace.reachable(self.G, n, seed + 2, tilt=FK_HOME_TILT)
+
+    def platform(self):
+        st, (pose,) = self.c.run("pmleg_platform", self.g, [self.x], [6])
+        return st, np.abs(pose - ref.platform(self.G, self.x)).max()
+
+    def ik(self):
+        st, (th, ph) = self.c.run("pmleg_ik", self.g, [self.x], [3, 3])
+        th_r, ph_r, ok = ref.ik(self.G, self.x)
+        return (st, ok, np.abs(th - th_r).max(), np.abs(ph - ph_r).max(),
+                ref.loop_residual(self.G, self.x, th, ph).max())
+
+    def ik_unreachable(self):
+        st, (th, ph) = self.c.run("pmleg_ik", self.g, [self.x_far], [3, 3], fill=7.0)
+        _, _, ok = ref.ik(self.G, self.x_far)
+        return st, ok, bool(np.all(th == 7.0) and np.all(ph == 7.0))
+
+    def foot(self):
+        st, (F,) = self.c.run("pmleg_foot", self.g, [self.x], [3])
+        return st, np.abs(F - ref.foot(self.G, self.x)).max(), F
+
+    def foot_ik(self):
+        F = ref.foot(self.G, self.x)
+        st, (xi,) = self.c.run("pmleg_foot_ik", self.g, [F], [3])
+        return st, np.abs(xi - self.x).max(), np.abs(ref.foot(self.G, xi) - F).max()
+
+    def foot_ik_approx(self):
+        """Foot error [m] of the report's approximate mapping over the workspace."""
+        F = ref.foot(self.G, self.x)
+        st, (xa,) = self.c.run("pmleg_foot_ik_approx", self.g, [F], [3])
+        ok = st == OK
+        err = np.linalg.norm(ref.foot(self.G, xa[ok]) - F[ok], axis=1)
+        return st, err
+
+    def fk_home(self):
+        th, _, _ = ref.ik(self.G, self.x_fk)
+        st, (xf,) = self.c.run("pmleg_fk", self.g, [th, None], [3])
+        return st, np.abs(xf - self.x_fk).max()
+
+
+def summary(gen_dir) -> bool:
+    """Print each generated function, its op count and its verification result."""
+    import json
+    man = json.loads((Path(gen_dir) / "manifest.json").read_text())
+    ops = {f["name"]: f"{f['ops']}" + (" /iteration" if f["per"] == "iteration" else "") for f in man["functions"]}
+    ch = Checker(gen_dir)
+    rows = []
+
+    def row(name, what, err, bound, ok_status=True):
+        good = bool(ok_status and err <= bound)
+        rows.append((name, ops.get(name, ""), what, f"{err:.1e}", f"<= {bound:.0e}", "PASS" if good else "FAIL"))
+        return good
+
+    good = True
+    st, e = ch.platform()
+    good &= row("pmleg_platform", "pose vs reference", e, BOUNDS["pose"], np.all(st == OK))
+    st, ok, et, ep, res = ch.ik()
+    good &= row("pmleg_ik", "theta vs reference", et, BOUNDS["theta"], np.all(st == OK) and np.all(ok))
+    good &= row("", "loop-closure residual [m]", res, BOUNDS["residual"])
+    st, ok, untouched = ch.ik_unreachable()
+    rows.append(("", "", "status on unreachable points", "", "", "PASS" if np.all(st[~ok] == -2) and untouched else "FAIL"))
+    good &= bool(np.all(st[~ok] == -2) and untouched)
+    st, e, _ = ch.foot()
+    good &= row("pmleg_foot", "foot vs reference [m]", e, BOUNDS["foot"], np.all(st == OK))
+    st, ex, ef = ch.foot_ik()
+    good &= row("pmleg_foot_ik", "x from foot(x)", ex, BOUNDS["foot_ik"], np.all(st == OK))
+    st, err = ch.foot_ik_approx()
+    rows.append(("pmleg_foot_ik_approx", ops["pmleg_foot_ik_approx"], "foot error of the report's map",
+                 f"{1e3 * err.max():.1f} mm", "(informative)", "-"))
+    st, e = ch.fk_home()
+    good &= row("pmleg_fk", f"x from ik(x), home guess, |psi|<={FK_HOME_TILT}", e, BOUNDS["fk"], np.all(st == OK))
+    widths = [max(len(str(r[k])) for r in rows + [("function", "ops", "check", "max error", "bound", "result")])
+              for k in range(6)]
+    head = ("function", "ops", "check", "max error", "bound", "result")
+    print(f"verification against tests/reference ({len(ch.x)} reachable task points):")
+    for r in [head] + rows:
+        print("  " + "  ".join(str(v).ljust(w) for v, w in zip(r, widths)).rstrip())
+    print("all checks passed" if good else "SOME CHECKS FAILED")
+    return good

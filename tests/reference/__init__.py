@@ -1,0 +1,1 @@
+"""Hand-written numpy references for pmleg (independent of derive/ and generated/)."""

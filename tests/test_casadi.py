@@ -1,0 +1,78 @@
+"""The CasADi functions (generated/casadi/*.casadi) against the reference."""
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from tests import workspace
+from tests.checks import BOUNDS
+from tests.reference import kinematics as ref
+
+
+@pytest.fixture(scope="module")
+def cas(generated):
+    names = ["platform", "ik", "foot", "foot_ik", "foot_ik_approx", "fk", "loop_equations"]
+    return {n: ca.Function.load(str(generated / "casadi" / f"{n}.casadi")) for n in names}
+
+
+@pytest.fixture(scope="module")
+def params(generated):
+    return np.array(list(workspace.manifest(generated)["geometry"]["params"].values()))
+
+
+def mapped(f, params, *args):
+    n = args[0].shape[0]
+    F = f.map(n)
+    out = F(np.tile(params[:, None], (1, n)), *[a.T for a in args])
+    out = out if isinstance(out, tuple) else (out,)
+    return [np.array(o).T for o in out]
+
+
+def test_names_and_signatures(cas):
+    assert cas["ik"].name_in() == ["geometry", "x"] and cas["ik"].name_out() == ["theta", "phi"]
+    assert cas["fk"].name_in() == ["geometry", "theta", "x0"] and cas["fk"].name_out() == ["x"]
+    assert cas["platform"].size1_in(0) == 17 and cas["platform"].size1_out(0) == 6
+    assert cas["foot_ik"].name_in() == ["geometry", "foot"]
+
+
+def test_platform_ik_foot(cas, params, checker):
+    x = checker.x
+    (pose,) = mapped(cas["platform"], params, x)
+    assert np.abs(pose - ref.platform(checker.G, x)).max() <= BOUNDS["pose"]
+    th, ph = mapped(cas["ik"], params, x)
+    th_r, ph_r, _ = ref.ik(checker.G, x)
+    assert np.abs(th - th_r).max() <= BOUNDS["theta"]
+    assert np.abs(ph - ph_r).max() <= BOUNDS["phi"]
+    assert ref.loop_residual(checker.G, x, th, ph).max() <= BOUNDS["residual"]
+    (F,) = mapped(cas["foot"], params, x)
+    assert np.abs(F - ref.foot(checker.G, x)).max() <= BOUNDS["foot"]
+
+
+def test_unreachable_is_nan(cas, params, checker):
+    th, _ = mapped(cas["ik"], params, checker.x_far[:200])
+    assert np.all(np.any(np.isnan(th), axis=1))
+
+
+def test_loop_equations_vanish(cas, params, checker):
+    x = checker.x[:2000]
+    th, _, _ = ref.ik(checker.G, x)
+    (f,) = mapped(cas["loop_equations"], params, x, np.cos(th), np.sin(th))
+    assert np.abs(f).max() < 1e-15
+
+
+def test_fk_and_foot_ik_round_trips(cas, params, checker):
+    x = checker.x_fk[:300]
+    th, _, _ = ref.ik(checker.G, x)
+    home = np.tile(ref.home(checker.G), (len(x), 1))
+    errs = [np.abs(np.array(cas["fk"](params, th[k], home[k])).ravel() - x[k]).max() for k in range(len(x))]
+    assert max(errs) <= BOUNDS["fk"]
+    F = ref.foot(checker.G, x)
+    errs = [np.abs(np.array(cas["foot_ik"](params, F[k])).ravel() - x[k]).max() for k in range(len(x))]
+    assert max(errs) <= BOUNDS["foot_ik"]
+
+
+def test_casadi_and_c_agree(cas, params, checker):
+    x = checker.x[:3000]
+    th_cas, _ = mapped(cas["ik"], params, x)
+    _, (th_c, _) = checker.c.run("pmleg_ik", checker.g, [x], [3, 3])
+    assert np.abs(th_cas - th_c).max() < 1e-13

@@ -1,0 +1,80 @@
+"""Symbolic checks of the derivation (SymPy, no generated code)."""
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from derive import kinematics as kin
+from derive.kinematics import Kinematics, Layout, psi_x, psi_y, p
+
+DEFAULT = Layout((0.0, 120.0, 240.0), (0.0, 120.0, 240.0))
+
+
+@pytest.fixture(scope="module")
+def platform():
+    k = Kinematics(DEFAULT)
+    prog, out = k.platform_program()
+    return prog, out
+
+
+def expand(prog, name):
+    return prog.expand(prog.step(name))
+
+
+def test_default_layout_reduces_to_report(platform):
+    """For 0/120/240 degrees the general solution is u_y = v_x,
+    O7x = p (u_x - v_y) / 2 and tan psi_z = -s_x s_y / (c_x + c_y)."""
+    prog, out = platform
+    ux, uy, vx, vy = (expand(prog, n) for n in ("u_x", "u_y", "v_x", "v_y"))
+    assert sp.simplify(uy - vx) == 0
+    assert sp.simplify(prog.expand(out[0]) - p * (ux - vy) / 2) == 0
+    assert sp.simplify(prog.expand(out[1]) + p * uy) == 0          # O7y = -p u_y
+    tan = expand(prog, "s_z") / expand(prog, "c_z")
+    assert sp.simplify(tan + sp.sin(psi_x) * sp.sin(psi_y) / (sp.cos(psi_x) + sp.cos(psi_y))) == 0
+
+
+def test_report_ux_equals_uy_is_a_typo(platform):
+    """The report prints u_x = u_y; the derivation says u_y = v_x. A counterexample."""
+    prog, _ = platform
+    vals = {psi_x: 0.3, psi_y: -0.2}
+    ux, uy = (float(expand(prog, n).subs(vals)) for n in ("u_x", "u_y"))
+    assert abs(ux - uy) > 0.5
+
+
+@pytest.mark.parametrize("layout", [DEFAULT, Layout((0.0, 90.0, 180.0), (0.0, 90.0, 180.0)),
+                                    Layout((0.0, 100.0, 230.0), (10.0, 125.0, 250.0))])
+def test_constraints_hold_for_any_layout(layout):
+    """n_i . S_i = 0 at random tilts, for the closed-form parasitic motion."""
+    k = Kinematics(layout)
+    prog, out = k.platform_program()
+    prog_l, _ = k.ik_program()
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        vals = {kin.z: -0.3, psi_x: rng.uniform(-0.6, 0.6), psi_y: rng.uniform(-0.6, 0.6), p: 0.04}
+        for i in range(3):
+            S = k.platform_joint(i)
+            val = (k.n[i].T * S)[0]
+            assert abs(float(prog_l.expand(val).subs(vals))) < 1e-13
+
+
+def test_forward_mode_jacobian_equals_direct_diff():
+    """Program.derivative (step-by-step chain rule) equals sp.diff of the expanded loop equations."""
+    k = Kinematics(DEFAULT)
+    _, (ct, st), prog, f, J = k.fk_program()
+    vals = {kin.z: -0.31, psi_x: 0.21, psi_y: -0.13, kin.b: 0.06, p: 0.04, kin.l1: 0.15, kin.l2: 0.25,
+            ct[0]: 0.8, ct[1]: 0.6, ct[2]: 0.7, st[0]: 0.6, st[1]: 0.8, st[2]: 0.714}
+    for r in range(3):
+        full = prog.expand(f[r])
+        for c, var in enumerate(kin.X):
+            direct = float(sp.diff(full, var).subs(vals))
+            fwd = float(prog.expand(J[r][c]).subs(vals))
+            assert abs(direct - fwd) <= 1e-12 * max(1.0, abs(direct))
+
+
+def test_loop_equation_is_the_limb_closure():
+    """Eliminating phi from r = l1 c(theta) + l2 c(phi), z = -l1 s(theta) - l2 s(phi)
+    gives exactly A cos(theta) + B sin(theta) + C with the contract's A, B, C."""
+    r, zz, th, l1, l2 = sp.symbols("r z theta l1 l2", real=True)
+    lhs = (r - l1 * sp.cos(th)) ** 2 + (-zz - l1 * sp.sin(th)) ** 2 - l2 ** 2   # = l2^2 (c^2 + s^2) - l2^2
+    A, B, C = -2 * l1 * r, 2 * l1 * zz, r ** 2 + zz ** 2 + l1 ** 2 - l2 ** 2
+    assert sp.simplify(sp.expand(lhs) - (A * sp.cos(th) + B * sp.sin(th) + C)) == 0

@@ -1,0 +1,77 @@
+"""Sampling of task points and the reference geometry for a generated folder.
+
+Only the hand-written reference (tests/reference) is used here: which points are
+reachable is decided by it, not by the code under test.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from tests.reference import kinematics as ref
+
+
+def manifest(gen_dir) -> dict:
+    return json.loads((Path(gen_dir) / "manifest.json").read_text())
+
+
+def reference_geometry(gen_dir) -> ref.Geometry:
+    m = manifest(gen_dir)["geometry"]
+    prm = m["params"]
+    return ref.Geometry.from_values(prm["b"], prm["p"], prm["l1"], prm["l2"], prm["leg"],
+                                    m["limb_angles_deg"], m["platform_angles_deg"])
+
+
+def box(G: ref.Geometry, n: int, rng, tilt: float):
+    """Uniform points in z in [-(l1 + l2 + |b - p|), 0), |psi| <= tilt."""
+    depth = G.l1 + G.l2 + abs(G.b - G.p)
+    return np.column_stack([rng.uniform(-depth, 0.0, n), rng.uniform(-tilt, tilt, n),
+                            rng.uniform(-tilt, tilt, n)])
+
+
+def reachable(G: ref.Geometry, n: int, seed: int, tilt: float = 0.9, margin: float = 0.0):
+    """n seeded random task points that the reference IK can reach, with every
+    platform joint below the base (z_i < 0, where elbow-out is the geometric
+    rule). ``margin`` keeps Delta_i / (A_i^2 + B_i^2) above it (distance from the
+    type-1 boundary)."""
+    rng = np.random.default_rng(seed)
+    out = []
+    count = 0
+    while count < n:
+        x = box(G, 4 * n, rng, tilt)
+        A, B, C, D = ref.limb_terms(G, x)
+        S = ref.spherical_joints(G, ref.platform(G, x))
+        keep = np.all(D / (A * A + B * B) > margin, axis=1) & np.all(S[:, :, 2] < 0, axis=1)
+        keep &= np.all(D >= 0, axis=1)
+        out.append(x[keep])
+        count += keep.sum()
+    return np.concatenate(out)[:n]
+
+
+def unreachable(G: ref.Geometry, n: int, seed: int, tilt: float = 0.9, margin: float = 1e-6):
+    """n seeded task points where some Delta_i < 0 (clearly: by a relative margin)."""
+    rng = np.random.default_rng(seed)
+    out, count = [], 0
+    while count < n:
+        x = box(G, 4 * n, rng, tilt)
+        A, B, C, D = ref.limb_terms(G, x)
+        keep = np.any(D / (A * A + B * B) < -margin, axis=1)
+        out.append(x[keep])
+        count += keep.sum()
+    return np.concatenate(out)[:n]
+
+
+def type2_measure(G: ref.Geometry, x, h: float = 1e-6):
+    """|det(df/dx)| / prod_i |row_i| at theta = ik(x), in [0, 1]: 0 at a type-2
+    (forward-kinematic) singularity. Central differences of the reference."""
+    th, _, _ = ref.ik(G, x)
+    J = np.empty((len(x), 3, 3))
+    for k in range(3):
+        d = np.zeros(3)
+        d[k] = h
+        J[:, :, k] = (ref.loop_equations(G, th, x + d) - ref.loop_equations(G, th, x - d)) / (2 * h)
+    J[:, :, 0] *= G.l1 + G.l2          # z in units of the link span, like the tilts
+    return np.abs(np.linalg.det(J)) / np.prod(np.linalg.norm(J, axis=2), axis=1)
