@@ -10,7 +10,7 @@ OUT ?= generated
 export PYTHONHASHSEED := 0
 export PYTHONDONTWRITEBYTECODE := 1
 
-.PHONY: all generate test check clean venv
+.PHONY: all generate test check bench clean venv
 
 all: generate
 
@@ -37,6 +37,10 @@ check: $(VENV)/.stamp
 
 test: $(VENV)/.stamp check
 	$(PY) -m pytest -q -n 2 tests
+
+# Instructions (callgrind) and ns per call against hand-written C and CasADi codegen.
+bench: $(VENV)/.stamp
+	$(PY) -m tests.bench
 
 clean:
 	rm -rf build .pytest_cache

@@ -78,3 +78,20 @@ def test_loop_equation_is_the_limb_closure():
     lhs = (r - l1 * sp.cos(th)) ** 2 + (-zz - l1 * sp.sin(th)) ** 2 - l2 ** 2   # = l2^2 (c^2 + s^2) - l2^2
     A, B, C = -2 * l1 * r, 2 * l1 * zz, r ** 2 + zz ** 2 + l1 ** 2 - l2 ** 2
     assert sp.simplify(sp.expand(lhs) - (A * sp.cos(th) + B * sp.sin(th) + C)) == 0
+
+
+@pytest.mark.parametrize("branch, name", [(+1, "out"), (-1, "in")])
+def test_both_branches_match_the_reference(branch, name):
+    """The derived atan2 form, evaluated numerically, gives the reference's
+    half-angle roots with the geometric branch rule, on both branches."""
+    from tests.reference import kinematics as ref
+    from tests import workspace
+    k = Kinematics(DEFAULT)
+    prog, out = k.ik_program(branch)
+    run = kin.numeric(prog.pruned(out["theta"]), out["theta"])
+    G = ref.Geometry.from_values(0.06, 0.04, 0.15, 0.25, 0.2)
+    x = workspace.reachable(G, 2000, seed=5)
+    params = [0.06, 0.04, 0.15, 0.25, 0.2] + [1.0] * 12
+    th = np.array(run(params, x[:, 0], x[:, 1], x[:, 2])).T
+    th_r, _, _ = ref.ik(G, x, branch=name)
+    assert np.abs(np.angle(np.exp(1j * (th - th_r)))).max() < 1e-12

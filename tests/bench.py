@@ -1,0 +1,136 @@
+"""`make bench`: ns and instructions per call of pmleg_ik and pmleg_fk.
+
+Three implementations of each, built with the same flags and measured in the
+same run: the generated C, the hand-written C (tests/c/hand_kinematics.c) and
+CasADi's own C code generation of the same function (for fk: Newton unrolled
+for a fixed number of iterations, since CasADi cannot generate code for its
+rootfinder). Instructions per call come from callgrind, as the difference between
+two repetition counts so that start-up cancels; they are repeatable. Times are
+best-of-5 and noisy on a shared machine: read the ratios.
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from tests import workspace
+from tests.reference import kinematics as ref
+
+ROOT = Path(__file__).resolve().parent.parent
+FLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Wshadow", "-Wconversion", "-Werror"]
+FK_UNROLL = 4        # CasADi fk: Newton iterations unrolled (warm start: 3-4 suffice)
+
+
+def casadi_sources(gen: Path, work: Path) -> None:
+    """CasADi codegen of ik and of an unrolled-Newton fk, with a small header."""
+    ik = ca.Function.load(str(gen / "casadi" / "ik.casadi"))
+    loop = ca.Function.load(str(gen / "casadi" / "loop_equations.casadi"))
+    geo, x = ca.SX.sym("geometry", 17), ca.SX.sym("x", 3)
+    th, ph = ik(geo, x)
+    cas_ik = ca.Function("cas_ik", [geo, x], [th, ph])
+    theta, x0 = ca.SX.sym("theta", 3), ca.SX.sym("x0", 3)
+    cth, sth = ca.SX.sym("c", 3), ca.SX.sym("s", 3)
+    fx = loop(geo, x, cth, sth)
+    step = ca.Function("step", [geo, x, cth, sth], [ca.solve(ca.jacobian(fx, x), fx)])
+    xk = x0
+    for _ in range(FK_UNROLL):
+        xk = xk - step(geo, xk, ca.cos(theta), ca.sin(theta))
+    cas_fk = ca.Function("cas_fk", [geo, theta, x0], [xk])
+    cg = ca.CodeGenerator("casadi_gen.c", {"with_header": True})
+    cg.add(cas_ik)
+    cg.add(cas_fk)
+    cg.generate(str(work) + "/")
+    sizes = [f.sz_arg() for f in (cas_ik, cas_fk)], [f.sz_res() for f in (cas_ik, cas_fk)], \
+        [f.sz_iw() for f in (cas_ik, cas_fk)], [f.sz_w() for f in (cas_ik, cas_fk)]
+    (work / "casadi_bench.h").write_text(
+        '#include "casadi_gen.h"\n'
+        f"#define CAS_ARG {max(sizes[0])}\n#define CAS_RES {max(sizes[1])}\n"
+        f"#define CAS_IW {max(max(sizes[2]), 1)}\n#define CAS_W {max(sizes[3])}\n")
+
+
+def build(gen: Path, work: Path) -> Path:
+    casadi_sources(gen, work)
+    c = ROOT / "tests" / "c"
+    objs = []
+    for src, flags in [(gen / "c" / "pmleg.c", FLAGS), (c / "hand_kinematics.c", FLAGS),
+                       (work / "casadi_gen.c", ["-std=c99", "-O2"]), (c / "bench.c", ["-std=c99", "-O2"])]:
+        obj = work / (src.stem + ".o")
+        subprocess.run(["gcc", *flags, "-I", str(gen / "c"), "-I", str(c), "-I", str(work), "-c", str(src),
+                        "-o", str(obj)], check=True)
+        objs.append(str(obj))
+    exe = work / "bench"
+    subprocess.run(["gcc", "-o", str(exe), *objs, "-lm"], check=True)
+    return exe
+
+
+def points(gen: Path, path: Path, n: int = 1000) -> None:
+    G = workspace.reference_geometry(gen)
+    x = workspace.reachable(G, n, seed=99, tilt=0.5)
+    th, _, _ = ref.ik(G, x)
+    rng = np.random.default_rng(100)
+    x0 = x + rng.uniform(-1, 1, x.shape) * np.array([1e-3, 5e-3, 5e-3])
+    np.ascontiguousarray(np.hstack([x, th, x0]), dtype=np.float64).tofile(path)
+
+
+def instructions(exe: Path, impl: str, func: str, pts: Path, reps: int) -> int:
+    with tempfile.TemporaryDirectory() as d:
+        out = Path(d) / "cg.out"
+        r = subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", str(exe), impl, func,
+                            str(pts), str(reps)], capture_output=True, text=True)
+        if r.returncode != 0:
+            raise RuntimeError(r.stderr[-2000:])
+        text = out.read_text()
+        m = re.search(r"^summary:\s*(\d+)", text, re.M) or re.search(r"^totals:\s*(\d+)", text, re.M)
+        return int(m.group(1))
+
+
+def main() -> int:
+    if shutil.which("valgrind") is None:
+        print("bench: valgrind is needed for instruction counts (apt-get install valgrind)", file=sys.stderr)
+        return 2
+    gen = ROOT / "generated"
+    n = 1000
+    with tempfile.TemporaryDirectory() as d:
+        work = Path(d)
+        exe = build(gen, work)
+        pts = work / "points.bin"
+        points(gen, pts, n)
+        rows = []
+        for func in ("ik", "fk"):
+            res = {}
+            for impl in ("gen", "hand", "casadi"):
+                i1 = instructions(exe, impl, func, pts, 0)
+                i2 = instructions(exe, impl, func, pts, 1)
+                # reps=1 runs the loop 5 times (best-of-5 timing)
+                ipc = (i2 - i1) / (5 * n)
+                ns = float(subprocess.run([str(exe), impl, func, str(pts), "200" if func == "ik" else "50"],
+                                          capture_output=True, text=True, check=True).stdout)
+                res[impl] = (ipc, ns)
+            rows.append((func, res))
+    print(f"pmleg bench: {n} reachable task points (|psi| <= 0.5), gcc {' '.join(FLAGS[:2])}; "
+          f"fk warm-started one control tick away; CasADi fk = {FK_UNROLL} unrolled Newton steps")
+    print(f"{'function':<10}{'implementation':<16}{'instr/call':>12}{'ns/call':>10}{'instr vs hand':>15}{'ns vs hand':>12}")
+    for func, res in rows:
+        hi, hn = res["hand"]
+        for impl, label in (("gen", "generated"), ("hand", "hand-written"), ("casadi", "casadi codegen")):
+            ipc, ns = res[impl]
+            print(f"pmleg_{func:<4}{label:<16}{ipc:>12.0f}{ns:>10.1f}{ipc / hi:>14.2f}x{ns / hn:>11.2f}x")
+    # goal (issue 2): generated pmleg_ik at or below the hand-written instruction count
+    ratio = rows[0][1]["gen"][0] / rows[0][1]["hand"][0]
+    if ratio > 1.0:
+        print(f"bench: FAIL: generated pmleg_ik uses {ratio:.2f}x the hand-written instructions (goal <= 1.0x)")
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
