@@ -346,7 +346,7 @@ def build_model(geometry: Geometry) -> Model:
     programs["foot"] = (prog, {"foot": out})
     prog, F, JF = k.foot_jacobian_program()
     programs["foot_newton"] = (prog, {"foot": F, "J": [e for row in JF for e in row]})
-    _, _, prog, f, JX = k.fk_program()
+    prog, _, f, JX = k.fk_program()
     programs["fk_newton"] = (prog, {"f": f, "J": [e for row in JX for e in row]})
     prog, out = kin.foot_ik_approx_program()
     programs["foot_ik_approx"] = (prog, {"x": out})
@@ -493,8 +493,8 @@ def casadi_functions(model: Model) -> dict:
     out["foot"] = fn("foot", "foot", [kin.X], ["x"], [P["foot"][1]["foot"]], ["foot"])
     approx = fn("foot_ik_approx", "foot_ik_approx", [kin.foot_sym], ["foot"], [P["foot_ik_approx"][1]["x"]], ["x"])
     out["foot_ik_approx"] = approx
-    ct = [sp.Symbol(f"ct_{k}", real=True) for k in (1, 2, 3)]
-    st = [sp.Symbol(f"st_{k}", real=True) for k in (1, 2, 3)]
+    fk_inputs = model.programs["fk_newton"][0].inputs          # x, cos(theta), sin(theta)
+    ct, st = fk_inputs[3:6], fk_inputs[6:9]
     loop = fn("loop_equations", "fk_newton", [kin.X, ct, st], ["x", "cos_theta", "sin_theta"],
               [P["fk_newton"][1]["f"]], ["f"])
     out["loop_equations"] = loop

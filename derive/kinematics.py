@@ -255,12 +255,11 @@ class Kinematics:
         return prog, F, self._named(prog, J, "JF")
 
     def fk_program(self):
-        """Loop equations f_i(theta, x) at fixed theta and their Jacobian df/dx."""
-        trig = Program("fk_joint_trig", list(theta), PARAMS)
-        trig.block("joint-angle trigonometry")
-        ct = [trig.define(f"ct_{k}", sp.cos(theta[k - 1])) for k in (1, 2, 3)]
-        st = [trig.define(f"st_{k}", sp.sin(theta[k - 1])) for k in (1, 2, 3)]
-        prog = Program("fk_newton", list(X) + ct + st, PARAMS)
+        """Loop equations f_i(theta, x) at fixed theta (ct_i, st_i = cos, sin theta_i
+        are inputs) and their Jacobian df/dx, for Newton's method."""
+        ct = sp.symbols("ct_1:4", real=True)
+        st = sp.symbols("st_1:4", real=True)
+        prog = Program("fk_newton", list(X) + list(ct) + list(st), PARAMS)
         self.add_trig(prog)
         self.add_parasitic(prog)
         self.add_limbs(prog)
@@ -268,7 +267,7 @@ class Kinematics:
         f = [prog.define(f"f_{k}", self.A[k - 1] * ct[k - 1] + self.B[k - 1] * st[k - 1] + self.C[k - 1])
              for k in (1, 2, 3)]
         J = prog.derivative(f, list(X), "Jacobian df/dx at fixed theta (forward mode)")
-        return trig, (ct, st), prog, f, self._named(prog, J, "Jx")
+        return prog, (ct, st), f, self._named(prog, J, "Jx")
 
     @staticmethod
     def _named(prog: Program, J: sp.Matrix, name: str):

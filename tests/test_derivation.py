@@ -60,7 +60,7 @@ def test_constraints_hold_for_any_layout(layout):
 def test_forward_mode_jacobian_equals_direct_diff():
     """Program.derivative (step-by-step chain rule) equals sp.diff of the expanded loop equations."""
     k = Kinematics(DEFAULT)
-    _, (ct, st), prog, f, J = k.fk_program()
+    prog, (ct, st), f, J = k.fk_program()
     vals = {kin.z: -0.31, psi_x: 0.21, psi_y: -0.13, kin.b: 0.06, p: 0.04, kin.l1: 0.15, kin.l2: 0.25,
             ct[0]: 0.8, ct[1]: 0.6, ct[2]: 0.7, st[0]: 0.6, st[1]: 0.8, st[2]: 0.714}
     for r in range(3):
