@@ -25,6 +25,7 @@ from jinja2 import Environment, FileSystemLoader, StrictUndefined
 from sympy.printing.c import C99CodePrinter
 
 from . import kinematics as kin
+from . import velocity as vel
 from .geometry import PARAM_NAMES, UNITS, Geometry
 from .program import Program
 
@@ -50,6 +51,13 @@ class CPrinter(C99CodePrinter):
             raise ValueError(scalar)
         self.scalar = scalar
         self.suffix = "f" if scalar == "float" else ""
+
+    def _print(self, expr, **kwargs):
+        allowed = (sp.Symbol, sp.Number, sp.NumberSymbol, sp.Add, sp.Mul, sp.Pow)
+        if isinstance(expr, sp.Basic) and not isinstance(expr, allowed) and not expr.is_number \
+                and type(expr).__name__ not in self._functions:
+            raise UnsupportedError(f"{type(expr).__name__} has no C counterpart here: {expr}")
+        return super()._print(expr, **kwargs)
 
     def literal(self, value) -> str:
         v = float(value)
@@ -97,16 +105,19 @@ class CPrinter(C99CodePrinter):
         if e == sp.Rational(1, 2):
             return f"{sq}({self._print(base)})"
         if e == -sp.Rational(1, 2):
-            return f"{self.literal(1)}/{sq}({self._print(base)})"
+            return f"({self.literal(1)}/{sq}({self._print(base)}))"
         if e.is_Integer and 2 <= abs(int(e)) <= 4:
             n = abs(int(e))
             body = "*".join([b] * n) if base.is_Atom else f"pmleg_sq{self.suffix}({self._print(base)})" if n == 2 \
                 else None
             if body is None:
                 raise UnsupportedError(f"power {e} of a compound base (use CSE): {expr}")
-            return body if e > 0 else f"{self.literal(1)}/({body})"
+            # parenthesised: a power binds tighter than the * or / around it (a/(x*x))
+            if e > 0:
+                return f"({body})" if "*" in body else body
+            return f"({self.literal(1)}/({body}))"
         if e == -1:
-            return f"{self.literal(1)}/{b}"
+            return f"({self.literal(1)}/{b})"
         raise UnsupportedError(f"unsupported power {expr}")
 
     def _print_Function(self, expr):
@@ -166,6 +177,10 @@ class CKernel:
 
     def since(self, title_prefix: str) -> list[CBlock]:
         return self.blocks[self._index(title_prefix):]
+
+    def uses(self, name: str) -> bool:
+        """Whether any statement of this kernel reads the variable ``name``."""
+        return any(name in _tokens(line.split("=", 1)[1]) for blk in self.blocks for line in blk.lines)
 
     def between(self, first: str, stop: str) -> list[CBlock]:
         return self.blocks[self._index(first): self._index(stop)]
@@ -279,6 +294,9 @@ def casadi_eval(prog: Program, env: dict):
 
 # --- the generated API ------------------------------------------------------------------
 NEWTON = {"maxit": 40, "tol": "1e-12", "maxstep": "0.1"}
+# Type-1 threshold: |E_i| <= TYPE1_TOL sqrt(A_i^2 + B_i^2), i.e. sin(delta_i) <= TYPE1_TOL
+# with delta_i the angle at the actuator between the lower link and the line to S_i.
+TYPE1_TOL = "1e-4"
 PARAM_FIELDS = {name: (f"ip[{'xyz'.index(name[-1])}]" if name.startswith("ip_") else name)
                 for name in PARAM_NAMES}
 POSITIVE = {"b", "p", "l1", "l2", "leg"}
@@ -348,13 +366,20 @@ def build_model(geometry: Geometry) -> Model:
     programs["foot_newton"] = (prog, {"foot": F, "J": [e for row in JF for e in row]})
     prog, _, f, JX = k.fk_program()
     programs["fk_newton"] = (prog, {"f": f, "J": [e for row in JX for e in row]})
+    programs["foot_jacobian"] = (programs["foot_newton"][0], {"J": [e for row in JF for e in row]})
+    prog, out = vel.jacobian_program(k)
+    programs["jacobian"] = (prog, out)
+    prog, out = vel.joint_rates_program(k)
+    programs["joint_rates"] = (prog, out)
     prog, out = kin.foot_ik_approx_program()
     programs["foot_ik_approx"] = (prog, {"x": out})
     prog, out = kin.home_program()
     programs["home"] = (prog, {"z_home": out})
     kernels = {}
+    wanted = {"jacobian": ("E", "R2", "Delta", "J"), "singularity": ("R2", "Delta", "det_Jx")}
+    programs["singularity"] = programs["jacobian"]
     for name, (prog, outs) in programs.items():
-        flat = [o for v in outs.values() for o in v]
+        flat = [o for key, v in outs.items() if key in wanted.get(name, outs) for o in v]
         kernels[name] = c_kernel(prog.pruned(flat))
     params = {name: _params_used(kern) for name, kern in kernels.items()}
     params["fk"] = _params_used(kernels["fk_newton"], kernels["home"])
@@ -435,6 +460,49 @@ def c_functions(model: Model) -> list[CFunction]:
              "PMLEG_E_NOCONVERGE if the iteration fails or leaves |psi| < pi/2."],
             "derive/kinematics.py Kinematics.fk_program",
             fk_ops, f"{fk_ops} ops per Newton iteration, at most {maxit} iterations", "fk.casadi"),
+        CFunction(
+            "pmleg_jacobian",
+            "int pmleg_jacobian(const pmleg_geometry *g, const double x[3], double J[9])",
+            ["Task-to-joint Jacobian J = -J_theta^-1 J_x: thetadot = J xdot.", "",
+             x_doc,
+             "J[9]      out: row-major 3x3, J[3 i + k] = d theta_i / d x_k [rad/m, rad/rad]", "",
+             "J_theta = diag(E_i), E_i = df_i/dtheta_i; J_x = df/dx at fixed theta.",
+             "PMLEG_E_SINGULAR near a type-1 singularity: |E_i| <= PMLEG_TYPE1_TOL sqrt(A_i^2 + B_i^2);",
+             "PMLEG_E_UNREACHABLE where the IK has no solution."],
+            "derive/velocity.py jacobian_program",
+            K["jacobian"].ops, f"{K['jacobian'].ops} ops", "jacobian.casadi"),
+        CFunction(
+            "pmleg_foot_jacobian",
+            "int pmleg_foot_jacobian(const pmleg_geometry *g, const double x[3], double Jf[9])",
+            ["Foot Jacobian: footdot = Jf xdot.", "",
+             x_doc,
+             "Jf[9]     out: row-major 3x3, Jf[3 i + k] = d F_i / d x_k [m/m, m/rad]"],
+            "derive/kinematics.py Kinematics.foot_jacobian_program",
+            K["foot_jacobian"].ops, f"{K['foot_jacobian'].ops} ops", "foot_jacobian.casadi"),
+        CFunction(
+            "pmleg_joint_rates",
+            "int pmleg_joint_rates(const pmleg_geometry *g, const double x[3], const double xd[3],\n"
+            "                      const double xdd[3], double thetad[3], double thetadd[3])",
+            ["Joint velocities and accelerations from task velocities and accelerations:",
+             "thetad = J xd, thetadd = J xdd + Jdot xd.", "",
+             x_doc,
+             "xd[3]     task velocity (m/s, rad/s, rad/s)",
+             "xdd[3]    task acceleration (m/s^2, rad/s^2, rad/s^2)",
+             "thetad[3] out: joint velocities [rad/s]",
+             "thetadd[3] out: joint accelerations [rad/s^2]", "",
+             "Statuses as pmleg_jacobian."],
+            "derive/velocity.py joint_rates_program",
+            K["joint_rates"].ops, f"{K['joint_rates'].ops} ops", "joint_rates.casadi"),
+        CFunction(
+            "pmleg_singularity",
+            "int pmleg_singularity(const pmleg_geometry *g, const double x[3], double s[4])",
+            ["Singularity measures at a reachable task point.", "",
+             x_doc,
+             "s[4]      out: Delta_1, Delta_2, Delta_3 [m^4] (type 1 where 0) and",
+             "          det(df/dx) at fixed theta [m^6/rad^2] (type 2 where 0)", "",
+             "PMLEG_E_UNREACHABLE where the IK has no solution."],
+            "derive/velocity.py jacobian_program",
+            K["singularity"].ops, f"{K['singularity'].ops} ops", "singularity.casadi"),
     ]
 
 
@@ -459,9 +527,10 @@ def render_c(model: Model) -> dict[str, str]:
             "platform_angles": _fmt_angles(g.platform_angles_deg)}
     JF = [str(s) for s in model.programs["foot_newton"][1]["J"]]
     JX = [str(s) for s in model.programs["fk_newton"][1]["J"]]
+    JV = [str(s) for s in model.programs["jacobian"][1]["J"]]
     ctx = dict(geometry=gctx, K=model.kernels, P=model.params, functions=c_functions(model),
-               params=PARAM_NAMES, newton=NEWTON, default_init=default_initializer(g),
-               JF=JF, JX=JX, S="double", SFX="", Z="0.0")
+               params=PARAM_NAMES, newton=NEWTON, type1_tol=TYPE1_TOL, default_init=default_initializer(g),
+               JF=JF, JX=JX, JV=JV, S="double", SFX="", Z="0.0")
     out = {}
     for name in ("pmleg.h", "pmleg.c"):
         text = env.get_template(name + ".jinja").render(**ctx)
@@ -491,6 +560,12 @@ def casadi_functions(model: Model) -> dict:
     out["platform"] = fn("platform", "platform", [kin.X], ["x"], [P["platform"][1]["pose"]], ["pose"])
     out["ik"] = fn("ik", "ik", [kin.X], ["x"], [P["ik"][1]["theta"], P["ik"][1]["phi"]], ["theta", "phi"])
     out["foot"] = fn("foot", "foot", [kin.X], ["x"], [P["foot"][1]["foot"]], ["foot"])
+    out["jacobian"] = fn("jacobian", "jacobian", [kin.X], ["x"], [P["jacobian"][1]["J"]], ["J"])
+    out["foot_jacobian"] = fn("foot_jacobian", "foot_jacobian", [kin.X], ["x"], [P["foot_jacobian"][1]["J"]], ["Jf"])
+    out["singularity"] = fn("singularity", "jacobian", [kin.X], ["x"],
+                            [P["jacobian"][1]["Delta"] + P["jacobian"][1]["det_Jx"]], ["s"])
+    out["joint_rates"] = fn("joint_rates", "joint_rates", [kin.X, vel.XD, vel.XDD], ["x", "xd", "xdd"],
+                            [P["joint_rates"][1]["thetad"], P["joint_rates"][1]["thetadd"]], ["thetad", "thetadd"])
     approx = fn("foot_ik_approx", "foot_ik_approx", [kin.foot_sym], ["foot"], [P["foot_ik_approx"][1]["x"]], ["x"])
     out["foot_ik_approx"] = approx
     fk_inputs = model.programs["fk_newton"][0].inputs          # x, cos(theta), sin(theta)

@@ -93,38 +93,86 @@ class Program:
         return out
 
     # -- forward-mode differentiation --------------------------------------------
-    def derivative(self, outputs, wrt: list[sp.Symbol], title: str) -> sp.Matrix:
+    def derivative(self, outputs, wrt: list[sp.Symbol], title: str, hold=()) -> sp.Matrix:
         """Jacobian d outputs / d wrt, built as new named steps in block ``title``.
 
         Each step s = e(inputs, earlier steps) gets ds/dv = de/dv + sum_u de/du du/dv
         over the earlier steps u it uses. Zero derivatives are dropped and trivial
         ones (a number or a single symbol) are used inline rather than named.
+
+        Steps in ``hold`` are held constant (a partial derivative, e.g. at fixed
+        theta); steps that depend on them get names ending in ``_held``. Steps
+        that do not are shared with later calls, so a second derivative reuses
+        the first.
         """
         outputs = [sp.sympify(o) for o in outputs]
+        hold = set(hold)
         keep = self.needed(outputs)
         order = [(s, e) for blk in self.blocks for s, e in blk.steps if s in keep]
+        held_dep = set(hold)
+        for s, e in order:
+            if e.free_symbols & held_dep:
+                held_dep.add(s)
         self.block(title)
-        deriv: dict[tuple[sp.Symbol, sp.Symbol], sp.Expr] = {}
+        shared = self.__dict__.setdefault("_derivs", {})
+        local: dict[tuple[sp.Symbol, sp.Symbol], sp.Expr] = {}
         reuse = self._reuse_map()
+
+        def lookup(u, var):
+            if u in hold:
+                return 0
+            return (local if u in held_dep else shared).get((u, var), 0)
 
         def d_of(expr, var):
             total = sp.diff(expr, var) if var in expr.free_symbols else sp.Integer(0)
-            for u in sorted(expr.free_symbols, key=lambda s: s.name):
-                du = deriv.get((u, var), 0)
+            for u in sorted(expr.free_symbols, key=lambda q: q.name):
+                du = lookup(u, var)
                 if du != 0:
                     total += sp.diff(expr, u) * du
             return reuse(total)
 
         for sym, expr in order:
+            if sym in hold:
+                continue
+            table = local if sym in held_dep else shared
+            suffix = "_held" if sym in held_dep else ""
             for var in wrt:
+                if (sym, var) in table:
+                    continue
                 d = d_of(expr, var)
                 if d == 0:
-                    continue
-                if d.is_Symbol or d.is_Number:
-                    deriv[(sym, var)] = d
+                    table[(sym, var)] = 0
+                elif d.is_Symbol or d.is_Number:
+                    table[(sym, var)] = d
                 else:
-                    deriv[(sym, var)] = self.define(f"d{sym.name}_d{var.name}", d)
+                    table[(sym, var)] = self.define(f"d{sym.name}_d{var.name}{suffix}", d)
         return sp.Matrix([[d_of(o, v) for v in wrt] for o in outputs])
+
+    def tangent(self, outputs, direction: dict, title: str, suffix: str = "_dot") -> list:
+        """Directional derivative of ``outputs`` along ``direction`` (input symbol ->
+        its rate), in forward mode with one tangent per step: s_dot = sum_v de/dv v_dot
+        + sum_u de/du u_dot. One tangent costs a third of a 3-column Jacobian."""
+        outputs = [sp.sympify(o) for o in outputs]
+        keep = self.needed(outputs)
+        order = [(s, e) for blk in self.blocks for s, e in blk.steps if s in keep]
+        self.block(title)
+        dot: dict[sp.Symbol, sp.Expr] = {}
+        reuse = self._reuse_map()
+
+        def d_of(expr):
+            total = sp.Integer(0)
+            for u in sorted(expr.free_symbols, key=lambda q: q.name):
+                rate = direction.get(u, dot.get(u, 0))
+                if rate != 0:
+                    total += sp.diff(expr, u) * rate
+            return reuse(total)
+
+        for sym, expr in order:
+            d = d_of(expr)
+            if d == 0:
+                continue
+            dot[sym] = d if (d.is_Symbol or d.is_Number) else self.define(f"{sym.name}{suffix}", d)
+        return [d_of(o) for o in outputs]
 
     def _reuse_map(self):
         """A function rewriting an expression in terms of existing steps: a step

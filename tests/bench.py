@@ -45,12 +45,18 @@ def casadi_sources(gen: Path, work: Path) -> None:
     for _ in range(FK_UNROLL):
         xk = xk - step(geo, xk, ca.cos(theta), ca.sin(theta))
     cas_fk = ca.Function("cas_fk", [geo, theta, x0], [xk])
+    jac = ca.Function.load(str(gen / "casadi" / "jacobian.casadi"))
+    rates = ca.Function.load(str(gen / "casadi" / "joint_rates.casadi"))
+    xd, xdd = ca.SX.sym("xd", 3), ca.SX.sym("xdd", 3)
+    cas_jac = ca.Function("cas_jacobian", [geo, x], [jac(geo, x)])
+    cas_rates = ca.Function("cas_joint_rates", [geo, x, xd, xdd], list(rates(geo, x, xd, xdd)))
+    funcs = (cas_ik, cas_fk, cas_jac, cas_rates)
     cg = ca.CodeGenerator("casadi_gen.c", {"with_header": True})
-    cg.add(cas_ik)
-    cg.add(cas_fk)
+    for f in funcs:
+        cg.add(f)
     cg.generate(str(work) + "/")
-    sizes = [f.sz_arg() for f in (cas_ik, cas_fk)], [f.sz_res() for f in (cas_ik, cas_fk)], \
-        [f.sz_iw() for f in (cas_ik, cas_fk)], [f.sz_w() for f in (cas_ik, cas_fk)]
+    sizes = [f.sz_arg() for f in funcs], [f.sz_res() for f in funcs], \
+        [f.sz_iw() for f in funcs], [f.sz_w() for f in funcs]
     (work / "casadi_bench.h").write_text(
         '#include "casadi_gen.h"\n'
         f"#define CAS_ARG {max(sizes[0])}\n#define CAS_RES {max(sizes[1])}\n"
@@ -62,6 +68,7 @@ def build(gen: Path, work: Path) -> Path:
     c = ROOT / "tests" / "c"
     objs = []
     for src, flags in [(gen / "c" / "pmleg.c", FLAGS), (c / "hand_kinematics.c", FLAGS),
+                       (c / "hand_velocity.c", FLAGS),
                        (work / "casadi_gen.c", ["-std=c99", "-O2"]), (c / "bench.c", ["-std=c99", "-O2"])]:
         obj = work / (src.stem + ".o")
         subprocess.run(["gcc", *flags, "-I", str(gen / "c"), "-I", str(c), "-I", str(work), "-c", str(src),
@@ -78,7 +85,9 @@ def points(gen: Path, path: Path, n: int = 1000) -> None:
     th, _, _ = ref.ik(G, x)
     rng = np.random.default_rng(100)
     x0 = x + rng.uniform(-1, 1, x.shape) * np.array([1e-3, 5e-3, 5e-3])
-    np.ascontiguousarray(np.hstack([x, th, x0]), dtype=np.float64).tofile(path)
+    xd = rng.uniform(-1, 1, x.shape) * np.array([0.5, 2.0, 2.0])
+    xdd = rng.uniform(-1, 1, x.shape) * np.array([5.0, 20.0, 20.0])
+    np.ascontiguousarray(np.hstack([x, th, x0, xd, xdd]), dtype=np.float64).tofile(path)
 
 
 def instructions(exe: Path, impl: str, func: str, pts: Path, reps: int) -> int:
@@ -105,31 +114,34 @@ def main() -> int:
         pts = work / "points.bin"
         points(gen, pts, n)
         rows = []
-        for func in ("ik", "fk"):
+        for func in ("ik", "fk", "jacobian", "joint_rates"):
             res = {}
             for impl in ("gen", "hand", "casadi"):
                 i1 = instructions(exe, impl, func, pts, 0)
                 i2 = instructions(exe, impl, func, pts, 1)
                 # reps=1 runs the loop 5 times (best-of-5 timing)
                 ipc = (i2 - i1) / (5 * n)
-                ns = float(subprocess.run([str(exe), impl, func, str(pts), "200" if func == "ik" else "50"],
+                ns = float(subprocess.run([str(exe), impl, func, str(pts), "50" if func == "fk" else "200"],
                                           capture_output=True, text=True, check=True).stdout)
                 res[impl] = (ipc, ns)
             rows.append((func, res))
     print(f"pmleg bench: {n} reachable task points (|psi| <= 0.5), gcc {' '.join(FLAGS[:2])}; "
           f"fk warm-started one control tick away; CasADi fk = {FK_UNROLL} unrolled Newton steps")
-    print(f"{'function':<10}{'implementation':<16}{'instr/call':>12}{'ns/call':>10}{'instr vs hand':>15}{'ns vs hand':>12}")
+    print(f"{'function':<18}{'implementation':<16}{'instr/call':>12}{'ns/call':>10}{'instr vs hand':>15}{'ns vs hand':>12}")
     for func, res in rows:
         hi, hn = res["hand"]
         for impl, label in (("gen", "generated"), ("hand", "hand-written"), ("casadi", "casadi codegen")):
             ipc, ns = res[impl]
-            print(f"pmleg_{func:<4}{label:<16}{ipc:>12.0f}{ns:>10.1f}{ipc / hi:>14.2f}x{ns / hn:>11.2f}x")
-    # goal (issue 2): generated pmleg_ik at or below the hand-written instruction count
-    ratio = rows[0][1]["gen"][0] / rows[0][1]["hand"][0]
-    if ratio > 1.0:
-        print(f"bench: FAIL: generated pmleg_ik uses {ratio:.2f}x the hand-written instructions (goal <= 1.0x)")
-        return 1
-    return 0
+            print(f"pmleg_{func:<12}{label:<16}{ipc:>12.0f}{ns:>10.1f}{ipc / hi:>14.2f}x{ns / hn:>11.2f}x")
+    # goals (issues 2, 3): generated ik, jacobian, joint_rates at or below the hand-written instructions
+    failed = False
+    for func, res in rows:
+        ratio = res["gen"][0] / res["hand"][0]
+        if func != "fk" and ratio > 1.0:
+            print(f"bench: FAIL: generated pmleg_{func} uses {ratio:.2f}x the hand-written instructions "
+                  "(goal <= 1.0x)")
+            failed = True
+    return 1 if failed else 0
 
 
 if __name__ == "__main__":

@@ -76,3 +76,23 @@ def test_casadi_and_c_agree(cas, params, checker):
     th_cas, _ = mapped(cas["ik"], params, x)
     _, (th_c, _) = checker.c.run("pmleg_ik", checker.g, [x], [3, 3])
     assert np.abs(th_cas - th_c).max() < 1e-13
+
+
+def test_velocity_functions_agree_with_c(generated, params, checker):
+    """jacobian, foot_jacobian, singularity, joint_rates: CasADi equals the C
+    (which the finite-difference tests check against the reference)."""
+    load = {n: ca.Function.load(str(generated / "casadi" / f"{n}.casadi"))
+            for n in ("jacobian", "foot_jacobian", "singularity", "joint_rates")}
+    assert load["joint_rates"].name_in() == ["geometry", "x", "xd", "xdd"]
+    assert load["joint_rates"].name_out() == ["thetad", "thetadd"]
+    x = workspace.reachable(checker.G, 3000, seed=41, margin=4e-4)
+    rng = np.random.default_rng(42)
+    xd, xdd = rng.normal(size=x.shape), rng.normal(size=x.shape)
+    for name, ins, width in [("jacobian", [x], [9]), ("foot_jacobian", [x], [9]),
+                             ("singularity", [x], [4]), ("joint_rates", [x, xd, xdd], [3, 3])]:
+        outs_cas = mapped(load[name], params, *ins)
+        st, outs_c = checker.c.run(f"pmleg_{name}", checker.g, ins, width)
+        assert np.all(st == 0)
+        for oc, ok in zip(outs_cas, outs_c):
+            scale = np.maximum(1.0, np.abs(ok).max(axis=1))
+            assert (np.abs(oc - ok).max(axis=1) / scale).max() <= 1e-11, name

@@ -90,7 +90,9 @@ int pmleg_platform(const pmleg_geometry *g, const double x[3], double pose[6])
     {
         const double p = g->p;
 
-        const double z = x[0], psi_x = x[1], psi_y = x[2];
+        const double psi_x = x[1];
+        const double psi_y = x[2];
+
         if (!(pmleg_positive(p)))
             return PMLEG_E_INPUT;
 
@@ -102,13 +104,13 @@ int pmleg_platform(const pmleg_geometry *g, const double x[3], double pose[6])
         /* platform constraints reduced to P_z cos(psi_z) + Q_z sin(psi_z) = 0 (7 ops) */
         const double P_z = s_x*s_y;
         const double Q_z = c_x + c_y;
-        const double N_z = sqrt(P_z*P_z + Q_z*Q_z);
+        const double N_z = sqrt((P_z*P_z) + (Q_z*Q_z));
 
         if (!(N_z > 0.0))
             return PMLEG_E_SINGULAR;
         {
             /* parasitic motion: psi_z, O7x, O7y (23 ops) */
-            const double t0 = 1.0/N_z;
+            const double t0 = (1.0/N_z);
             const double c_z = Q_z*t0;
             const double s_z = -P_z*t0;
             const double psi_z = atan2(s_z, c_z);
@@ -121,7 +123,7 @@ int pmleg_platform(const pmleg_geometry *g, const double x[3], double pose[6])
             const double O7x = t2*u_x - t2*v_y;
             const double O7y = -t2*u_y - t2*v_x;
 
-            const double out[6] = {O7x, O7y, z, psi_x, psi_y, pmleg_wrap(psi_z)};
+            const double out[6] = {O7x, O7y, x[0], x[1], x[2], pmleg_wrap(psi_z)};
             int k;
             for (k = 0; k < 6; ++k)
                 if (!isfinite(out[k]))
@@ -145,7 +147,10 @@ int pmleg_ik(const pmleg_geometry *g, const double x[3], double theta[3], double
         const double l1 = g->l1;
         const double l2 = g->l2;
 
-        const double z = x[0], psi_x = x[1], psi_y = x[2];
+        const double z = x[0];
+        const double psi_x = x[1];
+        const double psi_y = x[2];
+
         if (!(pmleg_positive(b) && pmleg_positive(p) && pmleg_positive(l1) && pmleg_positive(l2)))
             return PMLEG_E_INPUT;
 
@@ -157,13 +162,13 @@ int pmleg_ik(const pmleg_geometry *g, const double x[3], double theta[3], double
         /* platform constraints reduced to P_z cos(psi_z) + Q_z sin(psi_z) = 0 (7 ops) */
         const double P_z = s_x*s_y;
         const double Q_z = c_x + c_y;
-        const double N_z = sqrt(P_z*P_z + Q_z*Q_z);
+        const double N_z = sqrt((P_z*P_z) + (Q_z*Q_z));
 
         if (!(N_z > 0.0))
             return PMLEG_E_SINGULAR;
         {
             /* parasitic motion: psi_z, O7x, O7y (28 ops) */
-            const double t0 = 1.0/N_z;
+            const double t0 = (1.0/N_z);
             const double c_z = Q_z*t0;
             const double s_z = -P_z*t0;
             const double u_x = c_y*c_z;
@@ -187,10 +192,10 @@ int pmleg_ik(const pmleg_geometry *g, const double x[3], double theta[3], double
             const double t8 = 2.0*l1;
             const double A_1 = -r_1*t8;
             const double B_1 = t8*z_1;
-            const double t9 = l1*l1 - l2*l2;
-            const double C_1 = r_1*r_1 + t9 + z_1*z_1;
-            const double t10 = A_1*A_1 + B_1*B_1;
-            const double Delta_1 = -C_1*C_1 + t10;
+            const double t9 = (l1*l1) - (l2*l2);
+            const double C_1 = (r_1*r_1) + t9 + (z_1*z_1);
+            const double t10 = (A_1*A_1) + (B_1*B_1);
+            const double Delta_1 = -(C_1*C_1) + t10;
             const double R2_1 = t10;
             const double t11 = 0.4330127018922193*p;
             const double t12 = -0.8660254037844386*O7y + t11*u_y + t11*v_x;
@@ -201,17 +206,17 @@ int pmleg_ik(const pmleg_geometry *g, const double x[3], double theta[3], double
             const double z_2 = -t14 + t15 + z;
             const double A_2 = -r_2*t8;
             const double B_2 = t8*z_2;
-            const double C_2 = r_2*r_2 + t9 + z_2*z_2;
-            const double t16 = A_2*A_2 + B_2*B_2;
-            const double Delta_2 = -C_2*C_2 + t16;
+            const double C_2 = (r_2*r_2) + t9 + (z_2*z_2);
+            const double t16 = (A_2*A_2) + (B_2*B_2);
+            const double Delta_2 = -(C_2*C_2) + t16;
             const double R2_2 = t16;
             const double r_3 = 0.75*p*v_y + t12 - t13 + t5 + 0.25*t6;
             const double z_3 = -t14 - t15 + z;
             const double A_3 = -r_3*t8;
             const double B_3 = t8*z_3;
-            const double C_3 = r_3*r_3 + t9 + z_3*z_3;
-            const double t17 = A_3*A_3 + B_3*B_3;
-            const double Delta_3 = -C_3*C_3 + t17;
+            const double C_3 = (r_3*r_3) + t9 + (z_3*z_3);
+            const double t17 = (A_3*A_3) + (B_3*B_3);
+            const double Delta_3 = -(C_3*C_3) + t17;
             const double R2_3 = t17;
 
             if (!(Delta_1 >= 0.0 && Delta_2 >= 0.0 && Delta_3 >= 0.0))
@@ -224,7 +229,7 @@ int pmleg_ik(const pmleg_geometry *g, const double x[3], double theta[3], double
                 const double Xc_1 = -A_1*C_1 - B_1*sqrtDelta_1;
                 const double Ys_1 = A_1*sqrtDelta_1 - B_1*C_1;
                 const double theta_1 = atan2(Ys_1, Xc_1);
-                const double t18 = 1.0/R2_1;
+                const double t18 = (1.0/R2_1);
                 const double ct_1 = Xc_1*t18;
                 const double st_1 = Ys_1*t18;
                 const double phi_1 = atan2(-l1*st_1 - z_1, -ct_1*l1 + r_1);
@@ -232,7 +237,7 @@ int pmleg_ik(const pmleg_geometry *g, const double x[3], double theta[3], double
                 const double Xc_2 = -A_2*C_2 - B_2*sqrtDelta_2;
                 const double Ys_2 = A_2*sqrtDelta_2 - B_2*C_2;
                 const double theta_2 = atan2(Ys_2, Xc_2);
-                const double t19 = 1.0/R2_2;
+                const double t19 = (1.0/R2_2);
                 const double ct_2 = Xc_2*t19;
                 const double st_2 = Ys_2*t19;
                 const double phi_2 = atan2(-l1*st_2 - z_2, -ct_2*l1 + r_2);
@@ -240,7 +245,7 @@ int pmleg_ik(const pmleg_geometry *g, const double x[3], double theta[3], double
                 const double Xc_3 = -A_3*C_3 - B_3*sqrtDelta_3;
                 const double Ys_3 = A_3*sqrtDelta_3 - B_3*C_3;
                 const double theta_3 = atan2(Ys_3, Xc_3);
-                const double t20 = 1.0/R2_3;
+                const double t20 = (1.0/R2_3);
                 const double ct_3 = Xc_3*t20;
                 const double st_3 = Ys_3*t20;
                 const double phi_3 = atan2(-l1*st_3 - z_3, -ct_3*l1 + r_3);
@@ -273,7 +278,10 @@ int pmleg_foot(const pmleg_geometry *g, const double x[3], double foot[3])
         const double p = g->p;
         const double leg = g->leg;
 
-        const double z = x[0], psi_x = x[1], psi_y = x[2];
+        const double z = x[0];
+        const double psi_x = x[1];
+        const double psi_y = x[2];
+
         if (!(pmleg_positive(p) && pmleg_positive(leg)))
             return PMLEG_E_INPUT;
 
@@ -285,13 +293,13 @@ int pmleg_foot(const pmleg_geometry *g, const double x[3], double foot[3])
         /* platform constraints reduced to P_z cos(psi_z) + Q_z sin(psi_z) = 0 (7 ops) */
         const double P_z = s_x*s_y;
         const double Q_z = c_x + c_y;
-        const double N_z = sqrt(P_z*P_z + Q_z*Q_z);
+        const double N_z = sqrt((P_z*P_z) + (Q_z*Q_z));
 
         if (!(N_z > 0.0))
             return PMLEG_E_SINGULAR;
         {
             /* parasitic motion: psi_z, O7x, O7y (22 ops) */
-            const double t0 = 1.0/N_z;
+            const double t0 = (1.0/N_z);
             const double c_z = Q_z*t0;
             const double s_z = -P_z*t0;
             const double u_x = c_y*c_z;
@@ -338,7 +346,7 @@ int pmleg_foot_ik_approx(const pmleg_geometry *g, const double foot[3], double x
             /* report mapping (approximate) (8 ops) */
             const double z0 = F_z + leg;
             const double h = -z0;
-            const double t0 = 1.0/h;
+            const double t0 = (1.0/h);
             const double psi_x0 = atan(F_y*t0);
             const double psi_y0 = -atan(F_x*t0);
 
@@ -359,7 +367,10 @@ static int pmleg_foot_newton_step(const pmleg_geometry *g, const double x[3], co
     const double p = g->p;
     const double leg = g->leg;
 
-    const double z = x[0], psi_x = x[1], psi_y = x[2];
+    const double z = x[0];
+    const double psi_x = x[1];
+    const double psi_y = x[2];
+
     /* task-angle trigonometry (4 ops) */
     const double c_x = cos(psi_x);
     const double s_x = sin(psi_x);
@@ -368,13 +379,13 @@ static int pmleg_foot_newton_step(const pmleg_geometry *g, const double x[3], co
     /* platform constraints reduced to P_z cos(psi_z) + Q_z sin(psi_z) = 0 (7 ops) */
     const double P_z = s_x*s_y;
     const double Q_z = c_x + c_y;
-    const double N_z = sqrt(P_z*P_z + Q_z*Q_z);
+    const double N_z = sqrt((P_z*P_z) + (Q_z*Q_z));
 
     if (!(N_z > 0.0))
         return -1;
     {
         /* parasitic motion: psi_z, O7x, O7y (22 ops) */
-        const double t0 = 1.0/N_z;
+        const double t0 = (1.0/N_z);
         const double c_z = Q_z*t0;
         const double s_z = -P_z*t0;
         const double u_x = c_y*c_z;
@@ -397,14 +408,14 @@ static int pmleg_foot_newton_step(const pmleg_geometry *g, const double x[3], co
         const double dP_z_dpsi_x = t4;
         const double t5 = c_y*s_x;
         const double dP_z_dpsi_y = t5;
-        const double t6 = 1.0/N_z;
+        const double t6 = (1.0/N_z);
         const double t7 = dP_z_dpsi_x*t6;
         const double t8 = dc_x_dpsi_x*t6;
         const double dN_z_dpsi_x = P_z*t7 + Q_z*t8;
         const double t9 = dP_z_dpsi_y*t6;
         const double t10 = dc_y_dpsi_y*t6;
         const double dN_z_dpsi_y = P_z*t9 + Q_z*t10;
-        const double t11 = 1.0/(N_z*N_z);
+        const double t11 = (1.0/(N_z*N_z));
         const double t12 = Q_z*t11;
         const double dc_z_dpsi_x = -dN_z_dpsi_x*t12 + t8;
         const double dc_z_dpsi_y = -dN_z_dpsi_y*t12 + t10;
@@ -448,7 +459,10 @@ static int pmleg_fk_newton_step(const pmleg_geometry *g, const double x[3], cons
     const double l1 = g->l1;
     const double l2 = g->l2;
 
-    const double z = x[0], psi_x = x[1], psi_y = x[2];
+    const double z = x[0];
+    const double psi_x = x[1];
+    const double psi_y = x[2];
+
     const double ct_1 = ct[0], ct_2 = ct[1], ct_3 = ct[2];
     const double st_1 = st[0], st_2 = st[1], st_3 = st[2];
     /* task-angle trigonometry (4 ops) */
@@ -459,13 +473,13 @@ static int pmleg_fk_newton_step(const pmleg_geometry *g, const double x[3], cons
     /* platform constraints reduced to P_z cos(psi_z) + Q_z sin(psi_z) = 0 (7 ops) */
     const double P_z = s_x*s_y;
     const double Q_z = c_x + c_y;
-    const double N_z = sqrt(P_z*P_z + Q_z*Q_z);
+    const double N_z = sqrt((P_z*P_z) + (Q_z*Q_z));
 
     if (!(N_z > 0.0))
         return -1;
     {
         /* parasitic motion: psi_z, O7x, O7y (28 ops) */
-        const double t0 = 1.0/N_z;
+        const double t0 = (1.0/N_z);
         const double c_z = Q_z*t0;
         const double s_z = -P_z*t0;
         const double u_x = c_y*c_z;
@@ -489,8 +503,8 @@ static int pmleg_fk_newton_step(const pmleg_geometry *g, const double x[3], cons
         const double t8 = 2.0*l1;
         const double A_1 = -r_1*t8;
         const double B_1 = t8*z_1;
-        const double t9 = l1*l1 - l2*l2;
-        const double C_1 = r_1*r_1 + t9 + z_1*z_1;
+        const double t9 = (l1*l1) - (l2*l2);
+        const double C_1 = (r_1*r_1) + t9 + (z_1*z_1);
         const double t10 = 0.5*O7x;
         const double t11 = 0.4330127018922193*p;
         const double t12 = -0.8660254037844386*O7y + t11*u_y + t11*v_x;
@@ -500,12 +514,12 @@ static int pmleg_fk_newton_step(const pmleg_geometry *g, const double x[3], cons
         const double z_2 = -t13 + t14 + z;
         const double A_2 = -r_2*t8;
         const double B_2 = t8*z_2;
-        const double C_2 = r_2*r_2 + t9 + z_2*z_2;
+        const double C_2 = (r_2*r_2) + t9 + (z_2*z_2);
         const double r_3 = 0.75*p*v_y - t10 + t12 + t5 + 0.25*t6;
         const double z_3 = -t13 - t14 + z;
         const double A_3 = -r_3*t8;
         const double B_3 = t8*z_3;
-        const double C_3 = r_3*r_3 + t9 + z_3*z_3;
+        const double C_3 = (r_3*r_3) + t9 + (z_3*z_3);
         /* loop equations f_i (12 ops) */
         const double f_1 = A_1*ct_1 + B_1*st_1 + C_1;
         const double f_2 = A_2*ct_2 + B_2*st_2 + C_2;
@@ -517,14 +531,14 @@ static int pmleg_fk_newton_step(const pmleg_geometry *g, const double x[3], cons
         const double dP_z_dpsi_x = t15;
         const double t16 = c_y*s_x;
         const double dP_z_dpsi_y = t16;
-        const double t17 = 1.0/N_z;
+        const double t17 = (1.0/N_z);
         const double t18 = dP_z_dpsi_x*t17;
         const double t19 = dc_x_dpsi_x*t17;
         const double dN_z_dpsi_x = P_z*t18 + Q_z*t19;
         const double t20 = dP_z_dpsi_y*t17;
         const double t21 = dc_y_dpsi_y*t17;
         const double dN_z_dpsi_y = P_z*t20 + Q_z*t21;
-        const double t22 = 1.0/(N_z*N_z);
+        const double t22 = (1.0/(N_z*N_z));
         const double t23 = Q_z*t22;
         const double dc_z_dpsi_x = -dN_z_dpsi_x*t23 + t19;
         const double dc_z_dpsi_y = -dN_z_dpsi_y*t23 + t21;
@@ -739,5 +753,1077 @@ int pmleg_fk(const pmleg_geometry *g, const double theta[3], const double x0[3],
     x[0] = xk[0];
     x[1] = pmleg_wrap(xk[1]);
     x[2] = pmleg_wrap(xk[2]);
+    return PMLEG_OK;
+}
+
+/* ---- velocity kinematics -------------------------------------------------------- */
+
+/* Type-1 check shared by pmleg_jacobian and pmleg_joint_rates. */
+static inline int pmleg_type1(double E1, double E2, double E3, double R2_1, double R2_2, double R2_3)
+{
+    return fabs(E1) <= PMLEG_TYPE1_TOL * sqrt(R2_1) || fabs(E2) <= PMLEG_TYPE1_TOL * sqrt(R2_2) ||
+           fabs(E3) <= PMLEG_TYPE1_TOL * sqrt(R2_3);
+}
+
+int pmleg_jacobian(const pmleg_geometry *g, const double x[3], double J[9])
+{
+    if (g == NULL || x == NULL || J == NULL || !pmleg_task_ok(x))
+        return PMLEG_E_INPUT;
+    {
+        const double b = g->b;
+        const double p = g->p;
+        const double l1 = g->l1;
+        const double l2 = g->l2;
+
+        const double z = x[0];
+        const double psi_x = x[1];
+        const double psi_y = x[2];
+
+        if (!(pmleg_positive(b) && pmleg_positive(p) && pmleg_positive(l1) && pmleg_positive(l2)))
+            return PMLEG_E_INPUT;
+
+        /* task-angle trigonometry (4 ops) */
+        const double c_x = cos(psi_x);
+        const double s_x = sin(psi_x);
+        const double c_y = cos(psi_y);
+        const double s_y = sin(psi_y);
+        /* platform constraints reduced to P_z cos(psi_z) + Q_z sin(psi_z) = 0 (7 ops) */
+        const double P_z = s_x*s_y;
+        const double Q_z = c_x + c_y;
+        const double N_z = sqrt((P_z*P_z) + (Q_z*Q_z));
+
+        if (!(N_z > 0.0))
+            return PMLEG_E_SINGULAR;
+        {
+            /* parasitic motion: psi_z, O7x, O7y (28 ops) */
+            const double t0 = (1.0/N_z);
+            const double c_z = Q_z*t0;
+            const double s_z = -P_z*t0;
+            const double u_x = c_y*c_z;
+            const double t1 = c_x*s_z;
+            const double t2 = c_z*s_x;
+            const double u_y = s_y*t2 + t1;
+            const double t3 = c_x*c_z;
+            const double u_z = s_x*s_z - s_y*t3;
+            const double v_x = -c_y*s_z;
+            const double v_y = -s_x*s_y*s_z + t3;
+            const double v_z = s_y*t1 + t2;
+            const double t4 = 0.5*p;
+            const double O7x = t4*u_x - t4*v_y;
+            const double O7y = -t4*u_y - t4*v_x;
+            /* limb terms: loop equation f_i = A_i cos(theta_i) + B_i sin(theta_i) + C_i (86 ops) */
+            const double t5 = -b;
+            const double t6 = p*u_x;
+            const double r_1 = O7x + t5 + t6;
+            const double t7 = p*u_z;
+            const double z_1 = t7 + z;
+            const double t8 = 2.0*l1;
+            const double A_1 = -r_1*t8;
+            const double B_1 = t8*z_1;
+            const double t9 = (l1*l1) - (l2*l2);
+            const double C_1 = (r_1*r_1) + t9 + (z_1*z_1);
+            const double t10 = (A_1*A_1) + (B_1*B_1);
+            const double Delta_1 = -(C_1*C_1) + t10;
+            const double R2_1 = t10;
+            const double t11 = 0.4330127018922193*p;
+            const double t12 = -0.8660254037844386*O7y + t11*u_y + t11*v_x;
+            const double t13 = 0.5*O7x;
+            const double r_2 = -b + 0.25*p*u_x + 0.75*p*v_y - t12 - t13;
+            const double t14 = 0.5*t7;
+            const double t15 = 0.8660254037844386*p*v_z;
+            const double z_2 = -t14 + t15 + z;
+            const double A_2 = -r_2*t8;
+            const double B_2 = t8*z_2;
+            const double C_2 = (r_2*r_2) + t9 + (z_2*z_2);
+            const double t16 = (A_2*A_2) + (B_2*B_2);
+            const double Delta_2 = -(C_2*C_2) + t16;
+            const double R2_2 = t16;
+            const double r_3 = 0.75*p*v_y + t12 - t13 + t5 + 0.25*t6;
+            const double z_3 = -t14 - t15 + z;
+            const double A_3 = -r_3*t8;
+            const double B_3 = t8*z_3;
+            const double C_3 = (r_3*r_3) + t9 + (z_3*z_3);
+            const double t17 = (A_3*A_3) + (B_3*B_3);
+            const double Delta_3 = -(C_3*C_3) + t17;
+            const double R2_3 = t17;
+
+            if (!(Delta_1 >= 0.0 && Delta_2 >= 0.0 && Delta_3 >= 0.0))
+                return PMLEG_E_UNREACHABLE;
+            if (!(R2_1 > 0.0 && R2_2 > 0.0 && R2_3 > 0.0))
+                return PMLEG_E_SINGULAR;
+            {
+                /* joint angles (elbow-out) (36 ops) */
+                const double sqrtDelta_1 = sqrt(Delta_1);
+                const double Xc_1 = -A_1*C_1 - B_1*sqrtDelta_1;
+                const double Ys_1 = A_1*sqrtDelta_1 - B_1*C_1;
+                const double t18 = (1.0/R2_1);
+                const double ct_1 = Xc_1*t18;
+                const double st_1 = Ys_1*t18;
+                const double sqrtDelta_2 = sqrt(Delta_2);
+                const double Xc_2 = -A_2*C_2 - B_2*sqrtDelta_2;
+                const double Ys_2 = A_2*sqrtDelta_2 - B_2*C_2;
+                const double t19 = (1.0/R2_2);
+                const double ct_2 = Xc_2*t19;
+                const double st_2 = Ys_2*t19;
+                const double sqrtDelta_3 = sqrt(Delta_3);
+                const double Xc_3 = -A_3*C_3 - B_3*sqrtDelta_3;
+                const double Ys_3 = A_3*sqrtDelta_3 - B_3*C_3;
+                const double t20 = (1.0/R2_3);
+                const double ct_3 = Xc_3*t20;
+                const double st_3 = Ys_3*t20;
+                /* type-1 terms E_i = df_i/dtheta_i, loop equations at the IK solution (9 ops) */
+                const double E_1 = -A_1*st_1 + B_1*ct_1;
+                const double E_2 = -A_2*st_2 + B_2*ct_2;
+                const double E_3 = -A_3*st_3 + B_3*ct_3;
+                /* J_x = df/dx at fixed theta (forward mode) (246 ops) */
+                const double dc_x_dpsi_x = -s_x;
+                const double dc_y_dpsi_y = -s_y;
+                const double t21 = c_x*s_y;
+                const double dP_z_dpsi_x = t21;
+                const double t22 = c_y*s_x;
+                const double dP_z_dpsi_y = t22;
+                const double t23 = (1.0/N_z);
+                const double t24 = dP_z_dpsi_x*t23;
+                const double t25 = dc_x_dpsi_x*t23;
+                const double dN_z_dpsi_x = P_z*t24 + Q_z*t25;
+                const double t26 = dP_z_dpsi_y*t23;
+                const double t27 = dc_y_dpsi_y*t23;
+                const double dN_z_dpsi_y = P_z*t26 + Q_z*t27;
+                const double t28 = (1.0/(N_z*N_z));
+                const double t29 = Q_z*t28;
+                const double dc_z_dpsi_x = -dN_z_dpsi_x*t29 + t25;
+                const double dc_z_dpsi_y = -dN_z_dpsi_y*t29 + t27;
+                const double ds_z_dpsi_x = P_z*dN_z_dpsi_x*t28 - t24;
+                const double ds_z_dpsi_y = P_z*dN_z_dpsi_y*t28 - t26;
+                const double du_x_dpsi_x = c_y*dc_z_dpsi_x;
+                const double du_x_dpsi_y = c_y*dc_z_dpsi_y + c_z*dc_y_dpsi_y;
+                const double t30 = dc_z_dpsi_x*s_x;
+                const double t31 = dc_x_dpsi_x*s_z;
+                const double du_y_dpsi_x = c_x*ds_z_dpsi_x + c_z*t21 + s_y*t30 + t31;
+                const double t32 = dc_z_dpsi_y*s_x;
+                const double du_y_dpsi_y = c_x*ds_z_dpsi_y + c_z*t22 + s_y*t32;
+                const double t33 = c_z*dc_x_dpsi_x;
+                const double du_z_dpsi_x = c_x*s_z - dc_z_dpsi_x*t21 + ds_z_dpsi_x*s_x - s_y*t33;
+                const double t34 = c_x*c_z;
+                const double du_z_dpsi_y = -c_y*t34 - dc_z_dpsi_y*t21 + ds_z_dpsi_y*s_x;
+                const double dv_x_dpsi_x = -c_y*ds_z_dpsi_x;
+                const double dv_x_dpsi_y = -c_y*ds_z_dpsi_y - dc_y_dpsi_y*s_z;
+                const double dv_y_dpsi_x = c_x*dc_z_dpsi_x - ds_z_dpsi_x*s_x*s_y - s_z*t21 + t33;
+                const double dv_y_dpsi_y = c_x*dc_z_dpsi_y - ds_z_dpsi_y*s_x*s_y - s_z*t22;
+                const double dv_z_dpsi_x = ds_z_dpsi_x*t21 + s_y*t31 + t30 + t34;
+                const double dv_z_dpsi_y = c_x*c_y*s_z + ds_z_dpsi_y*t21 + t32;
+                const double t35 = du_x_dpsi_x*p;
+                const double t36 = 0.5*p;
+                const double dO7x_dpsi_x = -dv_y_dpsi_x*t36 + 0.5*t35;
+                const double t37 = du_x_dpsi_y*p;
+                const double dO7x_dpsi_y = -dv_y_dpsi_y*t36 + 0.5*t37;
+                const double dO7y_dpsi_x = -du_y_dpsi_x*t36 - dv_x_dpsi_x*t36;
+                const double dO7y_dpsi_y = -du_y_dpsi_y*t36 - dv_x_dpsi_y*t36;
+                const double dr_1_dpsi_x = dO7x_dpsi_x + t35;
+                const double dr_1_dpsi_y = dO7x_dpsi_y + t37;
+                const double t38 = du_z_dpsi_x*p;
+                const double dz_1_dpsi_x = t38;
+                const double t39 = du_z_dpsi_y*p;
+                const double dz_1_dpsi_y = t39;
+                const double t40 = 2.0*l1;
+                const double dA_1_dpsi_x = -dr_1_dpsi_x*t40;
+                const double dA_1_dpsi_y = -dr_1_dpsi_y*t40;
+                const double dB_1_dz = t40;
+                const double dB_1_dpsi_x = dz_1_dpsi_x*t40;
+                const double dB_1_dpsi_y = dz_1_dpsi_y*t40;
+                const double t41 = 2.0*z_1;
+                const double dC_1_dz = t41;
+                const double t42 = 2.0*r_1;
+                const double dC_1_dpsi_x = dr_1_dpsi_x*t42 + dz_1_dpsi_x*t41;
+                const double dC_1_dpsi_y = dr_1_dpsi_y*t42 + dz_1_dpsi_y*t41;
+                const double t43 = 0.5*dO7x_dpsi_x;
+                const double t44 = 0.4330127018922193*p;
+                const double t45 = -0.8660254037844386*dO7y_dpsi_x + du_y_dpsi_x*t44 + dv_x_dpsi_x*t44;
+                const double dr_2_dpsi_x = 0.25*du_x_dpsi_x*p + 0.75*dv_y_dpsi_x*p - t43 - t45;
+                const double t46 = 0.5*dO7x_dpsi_y;
+                const double t47 = -0.8660254037844386*dO7y_dpsi_y + du_y_dpsi_y*t44 + dv_x_dpsi_y*t44;
+                const double dr_2_dpsi_y = 0.25*du_x_dpsi_y*p + 0.75*dv_y_dpsi_y*p - t46 - t47;
+                const double t48 = 0.5*t38;
+                const double t49 = 1.7320508075688772*t36;
+                const double t50 = dv_z_dpsi_x*t49;
+                const double dz_2_dpsi_x = -t48 + t50;
+                const double t51 = 0.5*t39;
+                const double t52 = dv_z_dpsi_y*t49;
+                const double dz_2_dpsi_y = -t51 + t52;
+                const double dA_2_dpsi_x = -dr_2_dpsi_x*t40;
+                const double dA_2_dpsi_y = -dr_2_dpsi_y*t40;
+                const double dB_2_dz = t40;
+                const double dB_2_dpsi_x = dz_2_dpsi_x*t40;
+                const double dB_2_dpsi_y = dz_2_dpsi_y*t40;
+                const double t53 = 2.0*z_2;
+                const double dC_2_dz = t53;
+                const double t54 = 2.0*r_2;
+                const double dC_2_dpsi_x = dr_2_dpsi_x*t54 + dz_2_dpsi_x*t53;
+                const double dC_2_dpsi_y = dr_2_dpsi_y*t54 + dz_2_dpsi_y*t53;
+                const double t55 = 0.75*p;
+                const double dr_3_dpsi_x = dv_y_dpsi_x*t55 + 0.25*t35 - t43 + t45;
+                const double dr_3_dpsi_y = dv_y_dpsi_y*t55 + 0.25*t37 - t46 + t47;
+                const double dz_3_dpsi_x = -t48 - t50;
+                const double dz_3_dpsi_y = -t51 - t52;
+                const double dA_3_dpsi_x = -dr_3_dpsi_x*t40;
+                const double dA_3_dpsi_y = -dr_3_dpsi_y*t40;
+                const double dB_3_dz = t40;
+                const double dB_3_dpsi_x = dz_3_dpsi_x*t40;
+                const double dB_3_dpsi_y = dz_3_dpsi_y*t40;
+                const double t56 = 2.0*z_3;
+                const double dC_3_dz = t56;
+                const double t57 = 2.0*r_3;
+                const double dC_3_dpsi_x = dr_3_dpsi_x*t57 + dz_3_dpsi_x*t56;
+                const double dC_3_dpsi_y = dr_3_dpsi_y*t57 + dz_3_dpsi_y*t56;
+                const double df_1_dz_held = dB_1_dz*st_1 + dC_1_dz;
+                const double df_1_dpsi_x_held = ct_1*dA_1_dpsi_x + dB_1_dpsi_x*st_1 + dC_1_dpsi_x;
+                const double df_1_dpsi_y_held = ct_1*dA_1_dpsi_y + dB_1_dpsi_y*st_1 + dC_1_dpsi_y;
+                const double df_2_dz_held = dB_2_dz*st_2 + dC_2_dz;
+                const double df_2_dpsi_x_held = ct_2*dA_2_dpsi_x + dB_2_dpsi_x*st_2 + dC_2_dpsi_x;
+                const double df_2_dpsi_y_held = ct_2*dA_2_dpsi_y + dB_2_dpsi_y*st_2 + dC_2_dpsi_y;
+                const double df_3_dz_held = dB_3_dz*st_3 + dC_3_dz;
+                const double df_3_dpsi_x_held = ct_3*dA_3_dpsi_x + dB_3_dpsi_x*st_3 + dC_3_dpsi_x;
+                const double df_3_dpsi_y_held = ct_3*dA_3_dpsi_y + dB_3_dpsi_y*st_3 + dC_3_dpsi_y;
+
+                if (pmleg_type1(E_1, E_2, E_3, R2_1, R2_2, R2_3))
+                    return PMLEG_E_SINGULAR;
+                {
+                    /* task-to-joint Jacobian J = -J_theta^-1 J_x (21 ops) */
+                    const double t58 = (1.0/E_1);
+                    const double J_11 = -df_1_dz_held*t58;
+                    const double J_12 = -df_1_dpsi_x_held*t58;
+                    const double J_13 = -df_1_dpsi_y_held*t58;
+                    const double t59 = (1.0/E_2);
+                    const double J_21 = -df_2_dz_held*t59;
+                    const double J_22 = -df_2_dpsi_x_held*t59;
+                    const double J_23 = -df_2_dpsi_y_held*t59;
+                    const double t60 = (1.0/E_3);
+                    const double J_31 = -df_3_dz_held*t60;
+                    const double J_32 = -df_3_dpsi_x_held*t60;
+                    const double J_33 = -df_3_dpsi_y_held*t60;
+
+                    const double out[9] = {J_11, J_12, J_13, J_21, J_22, J_23, J_31, J_32, J_33};
+                    int k;
+                    for (k = 0; k < 9; ++k)
+                        if (!isfinite(out[k]))
+                            return PMLEG_E_SINGULAR;
+                    for (k = 0; k < 9; ++k)
+                        J[k] = out[k];
+                }
+            }
+        }
+    }
+    return PMLEG_OK;
+}
+
+int pmleg_joint_rates(const pmleg_geometry *g, const double x[3], const double xd[3],
+                      const double xdd[3], double thetad[3], double thetadd[3])
+{
+    if (g == NULL || x == NULL || xd == NULL || xdd == NULL || thetad == NULL || thetadd == NULL ||
+        !pmleg_task_ok(x) || !pmleg_finite3(xd) || !pmleg_finite3(xdd))
+        return PMLEG_E_INPUT;
+    {
+        const double b = g->b;
+        const double p = g->p;
+        const double l1 = g->l1;
+        const double l2 = g->l2;
+
+        const double z = x[0];
+        const double psi_x = x[1];
+        const double psi_y = x[2];
+
+        const double xd_z = xd[0], xd_psi_x = xd[1], xd_psi_y = xd[2];
+        const double xdd_z = xdd[0], xdd_psi_x = xdd[1], xdd_psi_y = xdd[2];
+        if (!(pmleg_positive(b) && pmleg_positive(p) && pmleg_positive(l1) && pmleg_positive(l2)))
+            return PMLEG_E_INPUT;
+
+        /* task-angle trigonometry (4 ops) */
+        const double c_x = cos(psi_x);
+        const double s_x = sin(psi_x);
+        const double c_y = cos(psi_y);
+        const double s_y = sin(psi_y);
+        /* platform constraints reduced to P_z cos(psi_z) + Q_z sin(psi_z) = 0 (7 ops) */
+        const double P_z = s_x*s_y;
+        const double Q_z = c_x + c_y;
+        const double N_z = sqrt((P_z*P_z) + (Q_z*Q_z));
+
+        if (!(N_z > 0.0))
+            return PMLEG_E_SINGULAR;
+        {
+            /* parasitic motion: psi_z, O7x, O7y (28 ops) */
+            const double t0 = (1.0/N_z);
+            const double c_z = Q_z*t0;
+            const double s_z = -P_z*t0;
+            const double u_x = c_y*c_z;
+            const double t1 = c_x*s_z;
+            const double t2 = c_z*s_x;
+            const double u_y = s_y*t2 + t1;
+            const double t3 = c_x*c_z;
+            const double u_z = s_x*s_z - s_y*t3;
+            const double v_x = -c_y*s_z;
+            const double v_y = -s_x*s_y*s_z + t3;
+            const double v_z = s_y*t1 + t2;
+            const double t4 = 0.5*p;
+            const double O7x = t4*u_x - t4*v_y;
+            const double O7y = -t4*u_y - t4*v_x;
+            /* limb terms: loop equation f_i = A_i cos(theta_i) + B_i sin(theta_i) + C_i (86 ops) */
+            const double t5 = -b;
+            const double t6 = p*u_x;
+            const double r_1 = O7x + t5 + t6;
+            const double t7 = p*u_z;
+            const double z_1 = t7 + z;
+            const double t8 = 2.0*l1;
+            const double A_1 = -r_1*t8;
+            const double B_1 = t8*z_1;
+            const double t9 = (l1*l1) - (l2*l2);
+            const double C_1 = (r_1*r_1) + t9 + (z_1*z_1);
+            const double t10 = (A_1*A_1) + (B_1*B_1);
+            const double Delta_1 = -(C_1*C_1) + t10;
+            const double R2_1 = t10;
+            const double t11 = 0.4330127018922193*p;
+            const double t12 = -0.8660254037844386*O7y + t11*u_y + t11*v_x;
+            const double t13 = 0.5*O7x;
+            const double r_2 = -b + 0.25*p*u_x + 0.75*p*v_y - t12 - t13;
+            const double t14 = 0.5*t7;
+            const double t15 = 0.8660254037844386*p*v_z;
+            const double z_2 = -t14 + t15 + z;
+            const double A_2 = -r_2*t8;
+            const double B_2 = t8*z_2;
+            const double C_2 = (r_2*r_2) + t9 + (z_2*z_2);
+            const double t16 = (A_2*A_2) + (B_2*B_2);
+            const double Delta_2 = -(C_2*C_2) + t16;
+            const double R2_2 = t16;
+            const double r_3 = 0.75*p*v_y + t12 - t13 + t5 + 0.25*t6;
+            const double z_3 = -t14 - t15 + z;
+            const double A_3 = -r_3*t8;
+            const double B_3 = t8*z_3;
+            const double C_3 = (r_3*r_3) + t9 + (z_3*z_3);
+            const double t17 = (A_3*A_3) + (B_3*B_3);
+            const double Delta_3 = -(C_3*C_3) + t17;
+            const double R2_3 = t17;
+
+            if (!(Delta_1 >= 0.0 && Delta_2 >= 0.0 && Delta_3 >= 0.0))
+                return PMLEG_E_UNREACHABLE;
+            if (!(R2_1 > 0.0 && R2_2 > 0.0 && R2_3 > 0.0))
+                return PMLEG_E_SINGULAR;
+            {
+                /* joint angles (elbow-out) (36 ops) */
+                const double sqrtDelta_1 = sqrt(Delta_1);
+                const double Xc_1 = -A_1*C_1 - B_1*sqrtDelta_1;
+                const double Ys_1 = A_1*sqrtDelta_1 - B_1*C_1;
+                const double t18 = (1.0/R2_1);
+                const double ct_1 = Xc_1*t18;
+                const double st_1 = Ys_1*t18;
+                const double sqrtDelta_2 = sqrt(Delta_2);
+                const double Xc_2 = -A_2*C_2 - B_2*sqrtDelta_2;
+                const double Ys_2 = A_2*sqrtDelta_2 - B_2*C_2;
+                const double t19 = (1.0/R2_2);
+                const double ct_2 = Xc_2*t19;
+                const double st_2 = Ys_2*t19;
+                const double sqrtDelta_3 = sqrt(Delta_3);
+                const double Xc_3 = -A_3*C_3 - B_3*sqrtDelta_3;
+                const double Ys_3 = A_3*sqrtDelta_3 - B_3*C_3;
+                const double t20 = (1.0/R2_3);
+                const double ct_3 = Xc_3*t20;
+                const double st_3 = Ys_3*t20;
+                /* type-1 terms E_i = df_i/dtheta_i, loop equations at the IK solution (9 ops) */
+                const double E_1 = -A_1*st_1 + B_1*ct_1;
+                const double E_2 = -A_2*st_2 + B_2*ct_2;
+                const double E_3 = -A_3*st_3 + B_3*ct_3;
+                /* J_x = df/dx at fixed theta (forward mode) (246 ops) */
+                const double dc_x_dpsi_x = -s_x;
+                const double dc_y_dpsi_y = -s_y;
+                const double t21 = c_x*s_y;
+                const double dP_z_dpsi_x = t21;
+                const double t22 = c_y*s_x;
+                const double dP_z_dpsi_y = t22;
+                const double t23 = (1.0/N_z);
+                const double t24 = dP_z_dpsi_x*t23;
+                const double t25 = dc_x_dpsi_x*t23;
+                const double dN_z_dpsi_x = P_z*t24 + Q_z*t25;
+                const double t26 = dP_z_dpsi_y*t23;
+                const double t27 = dc_y_dpsi_y*t23;
+                const double dN_z_dpsi_y = P_z*t26 + Q_z*t27;
+                const double t28 = (1.0/(N_z*N_z));
+                const double t29 = Q_z*t28;
+                const double dc_z_dpsi_x = -dN_z_dpsi_x*t29 + t25;
+                const double dc_z_dpsi_y = -dN_z_dpsi_y*t29 + t27;
+                const double ds_z_dpsi_x = P_z*dN_z_dpsi_x*t28 - t24;
+                const double ds_z_dpsi_y = P_z*dN_z_dpsi_y*t28 - t26;
+                const double du_x_dpsi_x = c_y*dc_z_dpsi_x;
+                const double du_x_dpsi_y = c_y*dc_z_dpsi_y + c_z*dc_y_dpsi_y;
+                const double t30 = dc_z_dpsi_x*s_x;
+                const double t31 = dc_x_dpsi_x*s_z;
+                const double du_y_dpsi_x = c_x*ds_z_dpsi_x + c_z*t21 + s_y*t30 + t31;
+                const double t32 = dc_z_dpsi_y*s_x;
+                const double du_y_dpsi_y = c_x*ds_z_dpsi_y + c_z*t22 + s_y*t32;
+                const double t33 = c_z*dc_x_dpsi_x;
+                const double du_z_dpsi_x = c_x*s_z - dc_z_dpsi_x*t21 + ds_z_dpsi_x*s_x - s_y*t33;
+                const double t34 = c_x*c_z;
+                const double du_z_dpsi_y = -c_y*t34 - dc_z_dpsi_y*t21 + ds_z_dpsi_y*s_x;
+                const double dv_x_dpsi_x = -c_y*ds_z_dpsi_x;
+                const double dv_x_dpsi_y = -c_y*ds_z_dpsi_y - dc_y_dpsi_y*s_z;
+                const double dv_y_dpsi_x = c_x*dc_z_dpsi_x - ds_z_dpsi_x*s_x*s_y - s_z*t21 + t33;
+                const double dv_y_dpsi_y = c_x*dc_z_dpsi_y - ds_z_dpsi_y*s_x*s_y - s_z*t22;
+                const double dv_z_dpsi_x = ds_z_dpsi_x*t21 + s_y*t31 + t30 + t34;
+                const double dv_z_dpsi_y = c_x*c_y*s_z + ds_z_dpsi_y*t21 + t32;
+                const double t35 = du_x_dpsi_x*p;
+                const double t36 = 0.5*p;
+                const double dO7x_dpsi_x = -dv_y_dpsi_x*t36 + 0.5*t35;
+                const double t37 = du_x_dpsi_y*p;
+                const double dO7x_dpsi_y = -dv_y_dpsi_y*t36 + 0.5*t37;
+                const double dO7y_dpsi_x = -du_y_dpsi_x*t36 - dv_x_dpsi_x*t36;
+                const double dO7y_dpsi_y = -du_y_dpsi_y*t36 - dv_x_dpsi_y*t36;
+                const double dr_1_dpsi_x = dO7x_dpsi_x + t35;
+                const double dr_1_dpsi_y = dO7x_dpsi_y + t37;
+                const double t38 = du_z_dpsi_x*p;
+                const double dz_1_dpsi_x = t38;
+                const double t39 = du_z_dpsi_y*p;
+                const double dz_1_dpsi_y = t39;
+                const double t40 = 2.0*l1;
+                const double dA_1_dpsi_x = -dr_1_dpsi_x*t40;
+                const double dA_1_dpsi_y = -dr_1_dpsi_y*t40;
+                const double dB_1_dz = t40;
+                const double dB_1_dpsi_x = dz_1_dpsi_x*t40;
+                const double dB_1_dpsi_y = dz_1_dpsi_y*t40;
+                const double t41 = 2.0*z_1;
+                const double dC_1_dz = t41;
+                const double t42 = 2.0*r_1;
+                const double dC_1_dpsi_x = dr_1_dpsi_x*t42 + dz_1_dpsi_x*t41;
+                const double dC_1_dpsi_y = dr_1_dpsi_y*t42 + dz_1_dpsi_y*t41;
+                const double t43 = 0.5*dO7x_dpsi_x;
+                const double t44 = 0.4330127018922193*p;
+                const double t45 = -0.8660254037844386*dO7y_dpsi_x + du_y_dpsi_x*t44 + dv_x_dpsi_x*t44;
+                const double dr_2_dpsi_x = 0.25*du_x_dpsi_x*p + 0.75*dv_y_dpsi_x*p - t43 - t45;
+                const double t46 = 0.5*dO7x_dpsi_y;
+                const double t47 = -0.8660254037844386*dO7y_dpsi_y + du_y_dpsi_y*t44 + dv_x_dpsi_y*t44;
+                const double dr_2_dpsi_y = 0.25*du_x_dpsi_y*p + 0.75*dv_y_dpsi_y*p - t46 - t47;
+                const double t48 = 0.5*t38;
+                const double t49 = 1.7320508075688772*t36;
+                const double t50 = dv_z_dpsi_x*t49;
+                const double dz_2_dpsi_x = -t48 + t50;
+                const double t51 = 0.5*t39;
+                const double t52 = dv_z_dpsi_y*t49;
+                const double dz_2_dpsi_y = -t51 + t52;
+                const double dA_2_dpsi_x = -dr_2_dpsi_x*t40;
+                const double dA_2_dpsi_y = -dr_2_dpsi_y*t40;
+                const double dB_2_dz = t40;
+                const double dB_2_dpsi_x = dz_2_dpsi_x*t40;
+                const double dB_2_dpsi_y = dz_2_dpsi_y*t40;
+                const double t53 = 2.0*z_2;
+                const double dC_2_dz = t53;
+                const double t54 = 2.0*r_2;
+                const double dC_2_dpsi_x = dr_2_dpsi_x*t54 + dz_2_dpsi_x*t53;
+                const double dC_2_dpsi_y = dr_2_dpsi_y*t54 + dz_2_dpsi_y*t53;
+                const double t55 = 0.75*p;
+                const double dr_3_dpsi_x = dv_y_dpsi_x*t55 + 0.25*t35 - t43 + t45;
+                const double dr_3_dpsi_y = dv_y_dpsi_y*t55 + 0.25*t37 - t46 + t47;
+                const double dz_3_dpsi_x = -t48 - t50;
+                const double dz_3_dpsi_y = -t51 - t52;
+                const double dA_3_dpsi_x = -dr_3_dpsi_x*t40;
+                const double dA_3_dpsi_y = -dr_3_dpsi_y*t40;
+                const double dB_3_dz = t40;
+                const double dB_3_dpsi_x = dz_3_dpsi_x*t40;
+                const double dB_3_dpsi_y = dz_3_dpsi_y*t40;
+                const double t56 = 2.0*z_3;
+                const double dC_3_dz = t56;
+                const double t57 = 2.0*r_3;
+                const double dC_3_dpsi_x = dr_3_dpsi_x*t57 + dz_3_dpsi_x*t56;
+                const double dC_3_dpsi_y = dr_3_dpsi_y*t57 + dz_3_dpsi_y*t56;
+                const double df_1_dz_held = dB_1_dz*st_1 + dC_1_dz;
+                const double df_1_dpsi_x_held = ct_1*dA_1_dpsi_x + dB_1_dpsi_x*st_1 + dC_1_dpsi_x;
+                const double df_1_dpsi_y_held = ct_1*dA_1_dpsi_y + dB_1_dpsi_y*st_1 + dC_1_dpsi_y;
+                const double df_2_dz_held = dB_2_dz*st_2 + dC_2_dz;
+                const double df_2_dpsi_x_held = ct_2*dA_2_dpsi_x + dB_2_dpsi_x*st_2 + dC_2_dpsi_x;
+                const double df_2_dpsi_y_held = ct_2*dA_2_dpsi_y + dB_2_dpsi_y*st_2 + dC_2_dpsi_y;
+                const double df_3_dz_held = dB_3_dz*st_3 + dC_3_dz;
+                const double df_3_dpsi_x_held = ct_3*dA_3_dpsi_x + dB_3_dpsi_x*st_3 + dC_3_dpsi_x;
+                const double df_3_dpsi_y_held = ct_3*dA_3_dpsi_y + dB_3_dpsi_y*st_3 + dC_3_dpsi_y;
+
+                if (pmleg_type1(E_1, E_2, E_3, R2_1, R2_2, R2_3))
+                    return PMLEG_E_SINGULAR;
+                {
+                    /* task-to-joint Jacobian J = -J_theta^-1 J_x (21 ops) */
+                    const double t58 = (1.0/E_1);
+                    const double J_11 = -df_1_dz_held*t58;
+                    const double J_12 = -df_1_dpsi_x_held*t58;
+                    const double J_13 = -df_1_dpsi_y_held*t58;
+                    const double t59 = (1.0/E_2);
+                    const double J_21 = -df_2_dz_held*t59;
+                    const double J_22 = -df_2_dpsi_x_held*t59;
+                    const double J_23 = -df_2_dpsi_y_held*t59;
+                    const double t60 = (1.0/E_3);
+                    const double J_31 = -df_3_dz_held*t60;
+                    const double J_32 = -df_3_dpsi_x_held*t60;
+                    const double J_33 = -df_3_dpsi_y_held*t60;
+                    /* joint velocities thetadot = J xdot (15 ops) */
+                    const double thetad_1 = J_11*xd_z + J_12*xd_psi_x + J_13*xd_psi_y;
+                    const double thetad_2 = J_21*xd_z + J_22*xd_psi_x + J_23*xd_psi_y;
+                    const double thetad_3 = J_31*xd_z + J_32*xd_psi_x + J_33*xd_psi_y;
+                    /* time derivatives along (xdot, xddot) (forward mode) (785 ops) */
+                    const double c_x_dot = -s_x*xd_psi_x;
+                    const double s_x_dot = c_x*xd_psi_x;
+                    const double c_y_dot = -s_y*xd_psi_y;
+                    const double s_y_dot = c_y*xd_psi_y;
+                    const double t61 = s_x*s_y_dot;
+                    const double t62 = s_x_dot*s_y;
+                    const double P_z_dot = t61 + t62;
+                    const double Q_z_dot = c_x_dot + c_y_dot;
+                    const double t63 = (1.0/N_z);
+                    const double t64 = P_z_dot*t63;
+                    const double t65 = Q_z_dot*t63;
+                    const double N_z_dot = P_z*t64 + Q_z*t65;
+                    const double t66 = (1.0/(N_z*N_z));
+                    const double c_z_dot = -N_z_dot*Q_z*t66 + t65;
+                    const double s_z_dot = N_z_dot*P_z*t66 - t64;
+                    const double t67 = c_y*c_z_dot;
+                    const double t68 = c_y_dot*c_z;
+                    const double u_x_dot = t67 + t68;
+                    const double t69 = c_z_dot*s_x;
+                    const double t70 = c_x*s_z_dot;
+                    const double t71 = c_x_dot*s_z;
+                    const double u_y_dot = c_z*t61 + c_z*t62 + s_y*t69 + t70 + t71;
+                    const double t72 = c_x*s_y_dot;
+                    const double t73 = c_x*c_z_dot;
+                    const double t74 = s_y*t73;
+                    const double u_z_dot = -c_x_dot*c_z*s_y - c_z*t72 + s_x*s_z_dot + s_x_dot*s_z - t74;
+                    const double t75 = c_y_dot*s_z;
+                    const double v_x_dot = -c_y*s_z_dot - t75;
+                    const double t76 = s_x*s_z_dot;
+                    const double v_y_dot = c_x*c_z_dot + c_x_dot*c_z - s_y*t76 - s_z*t61 - s_z*t62;
+                    const double t77 = s_y*t70;
+                    const double v_z_dot = c_z*s_x_dot + s_y*t71 + s_z*t72 + t69 + t77;
+                    const double t78 = p*u_x_dot;
+                    const double t79 = 0.5*p;
+                    const double O7x_dot = 0.5*t78 - t79*v_y_dot;
+                    const double O7y_dot = -t79*u_y_dot - t79*v_x_dot;
+                    const double r_1_dot = O7x_dot + t78;
+                    const double t80 = p*u_z_dot;
+                    const double z_1_dot = t80 + xd_z;
+                    const double t81 = 2.0*r_1_dot;
+                    const double A_1_dot = -l1*t81;
+                    const double t82 = 2.0*z_1_dot;
+                    const double B_1_dot = l1*t82;
+                    const double C_1_dot = r_1*t81 + t82*z_1;
+                    const double t83 = 2.0*A_1*A_1_dot + 2.0*B_1*B_1_dot;
+                    const double Delta_1_dot = -2.0*C_1*C_1_dot + t83;
+                    const double R2_1_dot = t83;
+                    const double t84 = 0.5*O7x_dot;
+                    const double t85 = 0.4330127018922193*p;
+                    const double t86 = -0.8660254037844386*O7y_dot + t85*u_y_dot + t85*v_x_dot;
+                    const double r_2_dot = 0.25*p*u_x_dot + 0.75*p*v_y_dot - t84 - t86;
+                    const double t87 = 0.5*t80;
+                    const double t88 = 1.7320508075688772*t79;
+                    const double t89 = t88*v_z_dot;
+                    const double z_2_dot = -t87 + t89 + xd_z;
+                    const double t90 = 2.0*r_2_dot;
+                    const double A_2_dot = -l1*t90;
+                    const double t91 = 2.0*z_2_dot;
+                    const double B_2_dot = l1*t91;
+                    const double C_2_dot = r_2*t90 + t91*z_2;
+                    const double t92 = 2.0*A_2*A_2_dot + 2.0*B_2*B_2_dot;
+                    const double Delta_2_dot = -2.0*C_2*C_2_dot + t92;
+                    const double R2_2_dot = t92;
+                    const double t93 = 0.75*p;
+                    const double r_3_dot = 0.25*t78 - t84 + t86 + t93*v_y_dot;
+                    const double z_3_dot = -t87 - t89 + xd_z;
+                    const double t94 = 2.0*r_3_dot;
+                    const double A_3_dot = -l1*t94;
+                    const double t95 = 2.0*z_3_dot;
+                    const double B_3_dot = l1*t95;
+                    const double C_3_dot = r_3*t94 + t95*z_3;
+                    const double t96 = 2.0*A_3*A_3_dot + 2.0*B_3*B_3_dot;
+                    const double Delta_3_dot = -2.0*C_3*C_3_dot + t96;
+                    const double R2_3_dot = t96;
+                    const double sqrtDelta_1_dot = 0.5*Delta_1_dot/sqrtDelta_1;
+                    const double Xc_1_dot = -A_1*C_1_dot - A_1_dot*C_1 - B_1*sqrtDelta_1_dot - B_1_dot*sqrtDelta_1;
+                    const double Ys_1_dot = A_1*sqrtDelta_1_dot + A_1_dot*sqrtDelta_1 - B_1*C_1_dot - B_1_dot*C_1;
+                    const double t97 = (1.0/R2_1);
+                    const double t98 = R2_1_dot/(R2_1*R2_1);
+                    const double ct_1_dot = -Xc_1*t98 + Xc_1_dot*t97;
+                    const double st_1_dot = -Ys_1*t98 + Ys_1_dot*t97;
+                    const double sqrtDelta_2_dot = 0.5*Delta_2_dot/sqrtDelta_2;
+                    const double Xc_2_dot = -A_2*C_2_dot - A_2_dot*C_2 - B_2*sqrtDelta_2_dot - B_2_dot*sqrtDelta_2;
+                    const double Ys_2_dot = A_2*sqrtDelta_2_dot + A_2_dot*sqrtDelta_2 - B_2*C_2_dot - B_2_dot*C_2;
+                    const double t99 = (1.0/R2_2);
+                    const double t100 = R2_2_dot/(R2_2*R2_2);
+                    const double ct_2_dot = -Xc_2*t100 + Xc_2_dot*t99;
+                    const double st_2_dot = -Ys_2*t100 + Ys_2_dot*t99;
+                    const double sqrtDelta_3_dot = 0.5*Delta_3_dot/sqrtDelta_3;
+                    const double Xc_3_dot = -A_3*C_3_dot - A_3_dot*C_3 - B_3*sqrtDelta_3_dot - B_3_dot*sqrtDelta_3;
+                    const double Ys_3_dot = A_3*sqrtDelta_3_dot + A_3_dot*sqrtDelta_3 - B_3*C_3_dot - B_3_dot*C_3;
+                    const double t101 = (1.0/R2_3);
+                    const double t102 = R2_3_dot/(R2_3*R2_3);
+                    const double ct_3_dot = -Xc_3*t102 + Xc_3_dot*t101;
+                    const double st_3_dot = -Ys_3*t102 + Ys_3_dot*t101;
+                    const double E_1_dot = -A_1*st_1_dot - A_1_dot*st_1 + B_1*ct_1_dot + B_1_dot*ct_1;
+                    const double E_2_dot = -A_2*st_2_dot - A_2_dot*st_2 + B_2*ct_2_dot + B_2_dot*ct_2;
+                    const double E_3_dot = -A_3*st_3_dot - A_3_dot*st_3 + B_3*ct_3_dot + B_3_dot*ct_3;
+                    const double dc_x_dpsi_x_dot = -s_x_dot;
+                    const double dc_y_dpsi_y_dot = -s_y_dot;
+                    const double dP_z_dpsi_x_dot = c_x_dot*s_y + t72;
+                    const double dP_z_dpsi_y_dot = c_y*s_x_dot + c_y_dot*s_x;
+                    const double t103 = dP_z_dpsi_x_dot*t63;
+                    const double t104 = dc_x_dpsi_x_dot*t63;
+                    const double t105 = dP_z_dpsi_x*t66;
+                    const double t106 = dc_x_dpsi_x*t66;
+                    const double dN_z_dpsi_x_dot = N_z_dot*(-P_z*t105 - Q_z*t106) + P_z*t103 + Q_z*t104 + dP_z_dpsi_x*t64 + dc_x_dpsi_x*t65;
+                    const double t107 = dP_z_dpsi_y_dot*t63;
+                    const double t108 = dc_y_dpsi_y_dot*t63;
+                    const double t109 = dP_z_dpsi_y*t66;
+                    const double t110 = dc_y_dpsi_y*t66;
+                    const double dN_z_dpsi_y_dot = N_z_dot*(-P_z*t109 - Q_z*t110) + P_z*t107 + Q_z*t108 + dP_z_dpsi_y*t64 + dc_y_dpsi_y*t65;
+                    const double t111 = Q_z*t66;
+                    const double t112 = Q_z_dot*t66;
+                    const double t113 = (1.0/(N_z*N_z*N_z));
+                    const double dc_z_dpsi_x_dot = N_z_dot*(2.0*Q_z*dN_z_dpsi_x*t113 - t106) - dN_z_dpsi_x*t112 - dN_z_dpsi_x_dot*t111 + t104;
+                    const double dc_z_dpsi_y_dot = N_z_dot*(2.0*Q_z*dN_z_dpsi_y*t113 - t110) - dN_z_dpsi_y*t112 - dN_z_dpsi_y_dot*t111 + t108;
+                    const double t114 = P_z*t66;
+                    const double t115 = P_z_dot*t66;
+                    const double t116 = 2.0*P_z*t113;
+                    const double ds_z_dpsi_x_dot = N_z_dot*(-dN_z_dpsi_x*t116 + t105) + dN_z_dpsi_x*t115 + dN_z_dpsi_x_dot*t114 - t103;
+                    const double ds_z_dpsi_y_dot = N_z_dot*(-dN_z_dpsi_y*t116 + t109) + dN_z_dpsi_y*t115 + dN_z_dpsi_y_dot*t114 - t107;
+                    const double du_x_dpsi_x_dot = c_y*dc_z_dpsi_x_dot + c_y_dot*dc_z_dpsi_x;
+                    const double du_x_dpsi_y_dot = c_y*dc_z_dpsi_y_dot + c_y_dot*dc_z_dpsi_y + c_z*dc_y_dpsi_y_dot + c_z_dot*dc_y_dpsi_y;
+                    const double t117 = c_x*ds_z_dpsi_x_dot;
+                    const double t118 = dc_x_dpsi_x*s_z_dot;
+                    const double t119 = dc_x_dpsi_x_dot*s_z;
+                    const double t120 = dc_z_dpsi_x_dot*s_x;
+                    const double t121 = c_z*s_y;
+                    const double du_y_dpsi_x_dot = c_x_dot*(ds_z_dpsi_x + t121) + dc_z_dpsi_x*t62 + s_y*t120 + s_y_dot*(c_x*c_z + dc_z_dpsi_x*s_x) + t117 + t118 + t119 + t74;
+                    const double t122 = c_x*ds_z_dpsi_y_dot;
+                    const double t123 = dc_z_dpsi_y_dot*s_x;
+                    const double t124 = c_y*c_z + dc_z_dpsi_y*s_y;
+                    const double du_y_dpsi_y_dot = c_x_dot*ds_z_dpsi_y + dc_z_dpsi_y*t61 + s_x*t67 + s_x*t68 + s_x_dot*t124 + s_y*t123 + t122;
+                    const double t125 = ds_z_dpsi_x_dot*s_x;
+                    const double t126 = c_x*dc_z_dpsi_x_dot;
+                    const double t127 = c_z_dot*dc_x_dpsi_x;
+                    const double du_z_dpsi_x_dot = c_x_dot*(-dc_z_dpsi_x*s_y + s_z) - dc_x_dpsi_x_dot*t121 + ds_z_dpsi_x*s_x_dot - s_y*t126 - s_y*t127 + s_y_dot*(-c_x*dc_z_dpsi_x - c_z*dc_x_dpsi_x) + t125 + t70;
+                    const double du_z_dpsi_y_dot = -c_x*dc_z_dpsi_y_dot*s_y - c_x*t67 - c_x*t68 - c_x_dot*t124 - dc_z_dpsi_y*t72 + ds_z_dpsi_y*s_x_dot + ds_z_dpsi_y_dot*s_x;
+                    const double dv_x_dpsi_x_dot = -c_y*ds_z_dpsi_x_dot - c_y_dot*ds_z_dpsi_x;
+                    const double dv_x_dpsi_y_dot = -c_y*ds_z_dpsi_y_dot - c_y_dot*ds_z_dpsi_y - dc_y_dpsi_y*s_z_dot - dc_y_dpsi_y_dot*s_z;
+                    const double dv_y_dpsi_x_dot = c_x_dot*(dc_z_dpsi_x - s_y*s_z) + c_z*dc_x_dpsi_x_dot - ds_z_dpsi_x*t62 - s_y*t125 + s_y_dot*(-c_x*s_z - ds_z_dpsi_x*s_x) + t126 + t127 - t77;
+                    const double t128 = c_y*s_z + ds_z_dpsi_y*s_y;
+                    const double dv_y_dpsi_y_dot = c_x*dc_z_dpsi_y_dot + c_x_dot*dc_z_dpsi_y - c_y*t76 - ds_z_dpsi_y*t61 - ds_z_dpsi_y_dot*s_x*s_y - s_x*t75 - s_x_dot*t128;
+                    const double dv_z_dpsi_x_dot = c_x_dot*(c_z + ds_z_dpsi_x*s_y) + dc_z_dpsi_x*s_x_dot + s_y*t117 + s_y*t118 + s_y*t119 + s_y_dot*(c_x*ds_z_dpsi_x + dc_x_dpsi_x*s_z) + t120 + t73;
+                    const double dv_z_dpsi_y_dot = c_x*t75 + c_x_dot*t128 + c_y*t70 + dc_z_dpsi_y*s_x_dot + ds_z_dpsi_y*t72 + s_y*t122 + t123;
+                    const double t129 = du_x_dpsi_x_dot*p;
+                    const double dO7x_dpsi_x_dot = -dv_y_dpsi_x_dot*t79 + 0.5*t129;
+                    const double t130 = du_x_dpsi_y_dot*p;
+                    const double dO7x_dpsi_y_dot = -dv_y_dpsi_y_dot*t79 + 0.5*t130;
+                    const double dO7y_dpsi_x_dot = -du_y_dpsi_x_dot*t79 - dv_x_dpsi_x_dot*t79;
+                    const double dO7y_dpsi_y_dot = -du_y_dpsi_y_dot*t79 - dv_x_dpsi_y_dot*t79;
+                    const double dr_1_dpsi_x_dot = dO7x_dpsi_x_dot + t129;
+                    const double dr_1_dpsi_y_dot = dO7x_dpsi_y_dot + t130;
+                    const double t131 = du_z_dpsi_x_dot*p;
+                    const double dz_1_dpsi_x_dot = t131;
+                    const double t132 = du_z_dpsi_y_dot*p;
+                    const double dz_1_dpsi_y_dot = t132;
+                    const double t133 = 2.0*l1;
+                    const double dA_1_dpsi_x_dot = -dr_1_dpsi_x_dot*t133;
+                    const double dA_1_dpsi_y_dot = -dr_1_dpsi_y_dot*t133;
+                    const double dB_1_dpsi_x_dot = dz_1_dpsi_x_dot*t133;
+                    const double dB_1_dpsi_y_dot = dz_1_dpsi_y_dot*t133;
+                    const double dC_1_dz_dot = t82;
+                    const double t134 = 2.0*r_1;
+                    const double t135 = 2.0*z_1;
+                    const double dC_1_dpsi_x_dot = dr_1_dpsi_x*t81 + dr_1_dpsi_x_dot*t134 + dz_1_dpsi_x*t82 + dz_1_dpsi_x_dot*t135;
+                    const double dC_1_dpsi_y_dot = dr_1_dpsi_y*t81 + dr_1_dpsi_y_dot*t134 + dz_1_dpsi_y*t82 + dz_1_dpsi_y_dot*t135;
+                    const double t136 = 0.5*dO7x_dpsi_x_dot;
+                    const double t137 = -0.8660254037844386*dO7y_dpsi_x_dot + du_y_dpsi_x_dot*t85 + dv_x_dpsi_x_dot*t85;
+                    const double dr_2_dpsi_x_dot = 0.25*du_x_dpsi_x_dot*p + 0.75*dv_y_dpsi_x_dot*p - t136 - t137;
+                    const double t138 = 0.5*dO7x_dpsi_y_dot;
+                    const double t139 = -0.8660254037844386*dO7y_dpsi_y_dot + du_y_dpsi_y_dot*t85 + dv_x_dpsi_y_dot*t85;
+                    const double dr_2_dpsi_y_dot = 0.25*du_x_dpsi_y_dot*p + 0.75*dv_y_dpsi_y_dot*p - t138 - t139;
+                    const double t140 = 0.5*t131;
+                    const double t141 = dv_z_dpsi_x_dot*t88;
+                    const double dz_2_dpsi_x_dot = -t140 + t141;
+                    const double t142 = 0.5*t132;
+                    const double t143 = dv_z_dpsi_y_dot*t88;
+                    const double dz_2_dpsi_y_dot = -t142 + t143;
+                    const double dA_2_dpsi_x_dot = -dr_2_dpsi_x_dot*t133;
+                    const double dA_2_dpsi_y_dot = -dr_2_dpsi_y_dot*t133;
+                    const double dB_2_dpsi_x_dot = dz_2_dpsi_x_dot*t133;
+                    const double dB_2_dpsi_y_dot = dz_2_dpsi_y_dot*t133;
+                    const double dC_2_dz_dot = t91;
+                    const double t144 = 2.0*r_2;
+                    const double t145 = 2.0*z_2;
+                    const double dC_2_dpsi_x_dot = dr_2_dpsi_x*t90 + dr_2_dpsi_x_dot*t144 + dz_2_dpsi_x*t91 + dz_2_dpsi_x_dot*t145;
+                    const double dC_2_dpsi_y_dot = dr_2_dpsi_y*t90 + dr_2_dpsi_y_dot*t144 + dz_2_dpsi_y*t91 + dz_2_dpsi_y_dot*t145;
+                    const double dr_3_dpsi_x_dot = dv_y_dpsi_x_dot*t93 + 0.25*t129 - t136 + t137;
+                    const double dr_3_dpsi_y_dot = dv_y_dpsi_y_dot*t93 + 0.25*t130 - t138 + t139;
+                    const double dz_3_dpsi_x_dot = -t140 - t141;
+                    const double dz_3_dpsi_y_dot = -t142 - t143;
+                    const double dA_3_dpsi_x_dot = -dr_3_dpsi_x_dot*t133;
+                    const double dA_3_dpsi_y_dot = -dr_3_dpsi_y_dot*t133;
+                    const double dB_3_dpsi_x_dot = dz_3_dpsi_x_dot*t133;
+                    const double dB_3_dpsi_y_dot = dz_3_dpsi_y_dot*t133;
+                    const double dC_3_dz_dot = t95;
+                    const double t146 = 2.0*r_3;
+                    const double t147 = 2.0*z_3;
+                    const double dC_3_dpsi_x_dot = dr_3_dpsi_x*t94 + dr_3_dpsi_x_dot*t146 + dz_3_dpsi_x*t95 + dz_3_dpsi_x_dot*t147;
+                    const double dC_3_dpsi_y_dot = dr_3_dpsi_y*t94 + dr_3_dpsi_y_dot*t146 + dz_3_dpsi_y*t95 + dz_3_dpsi_y_dot*t147;
+                    const double df_1_dz_held_dot = dB_1_dz*st_1_dot + dC_1_dz_dot;
+                    const double df_1_dpsi_x_held_dot = ct_1*dA_1_dpsi_x_dot + ct_1_dot*dA_1_dpsi_x + dB_1_dpsi_x*st_1_dot + dB_1_dpsi_x_dot*st_1 + dC_1_dpsi_x_dot;
+                    const double df_1_dpsi_y_held_dot = ct_1*dA_1_dpsi_y_dot + ct_1_dot*dA_1_dpsi_y + dB_1_dpsi_y*st_1_dot + dB_1_dpsi_y_dot*st_1 + dC_1_dpsi_y_dot;
+                    const double df_2_dz_held_dot = dB_2_dz*st_2_dot + dC_2_dz_dot;
+                    const double df_2_dpsi_x_held_dot = ct_2*dA_2_dpsi_x_dot + ct_2_dot*dA_2_dpsi_x + dB_2_dpsi_x*st_2_dot + dB_2_dpsi_x_dot*st_2 + dC_2_dpsi_x_dot;
+                    const double df_2_dpsi_y_held_dot = ct_2*dA_2_dpsi_y_dot + ct_2_dot*dA_2_dpsi_y + dB_2_dpsi_y*st_2_dot + dB_2_dpsi_y_dot*st_2 + dC_2_dpsi_y_dot;
+                    const double df_3_dz_held_dot = dB_3_dz*st_3_dot + dC_3_dz_dot;
+                    const double df_3_dpsi_x_held_dot = ct_3*dA_3_dpsi_x_dot + ct_3_dot*dA_3_dpsi_x + dB_3_dpsi_x*st_3_dot + dB_3_dpsi_x_dot*st_3 + dC_3_dpsi_x_dot;
+                    const double df_3_dpsi_y_held_dot = ct_3*dA_3_dpsi_y_dot + ct_3_dot*dA_3_dpsi_y + dB_3_dpsi_y*st_3_dot + dB_3_dpsi_y_dot*st_3 + dC_3_dpsi_y_dot;
+                    const double t148 = (1.0/E_1);
+                    const double t149 = (1.0/(E_1*E_1));
+                    const double J_11_dot = E_1_dot*df_1_dz_held*t149 - df_1_dz_held_dot*t148;
+                    const double J_12_dot = E_1_dot*df_1_dpsi_x_held*t149 - df_1_dpsi_x_held_dot*t148;
+                    const double J_13_dot = E_1_dot*df_1_dpsi_y_held*t149 - df_1_dpsi_y_held_dot*t148;
+                    const double t150 = (1.0/E_2);
+                    const double t151 = (1.0/(E_2*E_2));
+                    const double J_21_dot = E_2_dot*df_2_dz_held*t151 - df_2_dz_held_dot*t150;
+                    const double J_22_dot = E_2_dot*df_2_dpsi_x_held*t151 - df_2_dpsi_x_held_dot*t150;
+                    const double J_23_dot = E_2_dot*df_2_dpsi_y_held*t151 - df_2_dpsi_y_held_dot*t150;
+                    const double t152 = (1.0/E_3);
+                    const double t153 = (1.0/(E_3*E_3));
+                    const double J_31_dot = E_3_dot*df_3_dz_held*t153 - df_3_dz_held_dot*t152;
+                    const double J_32_dot = E_3_dot*df_3_dpsi_x_held*t153 - df_3_dpsi_x_held_dot*t152;
+                    const double J_33_dot = E_3_dot*df_3_dpsi_y_held*t153 - df_3_dpsi_y_held_dot*t152;
+                    const double thetad_1_dot = J_11*xdd_z + J_11_dot*xd_z + J_12*xdd_psi_x + J_12_dot*xd_psi_x + J_13*xdd_psi_y + J_13_dot*xd_psi_y;
+                    const double thetad_2_dot = J_21*xdd_z + J_21_dot*xd_z + J_22*xdd_psi_x + J_22_dot*xd_psi_x + J_23*xdd_psi_y + J_23_dot*xd_psi_y;
+                    const double thetad_3_dot = J_31*xdd_z + J_31_dot*xd_z + J_32*xdd_psi_x + J_32_dot*xd_psi_x + J_33*xdd_psi_y + J_33_dot*xd_psi_y;
+                    /* joint accelerations thetaddot = d/dt (J xdot) = J xddot + Jdot xdot (0 ops) */
+                    const double thetadd_1 = thetad_1_dot;
+                    const double thetadd_2 = thetad_2_dot;
+                    const double thetadd_3 = thetad_3_dot;
+
+                    const double v[3] = {thetad_1, thetad_2, thetad_3};
+                    const double a[3] = {thetadd_1, thetadd_2, thetadd_3};
+                    if (!pmleg_finite3(v) || !pmleg_finite3(a))
+                        return PMLEG_E_SINGULAR;
+                    thetad[0] = v[0];
+                    thetad[1] = v[1];
+                    thetad[2] = v[2];
+                    thetadd[0] = a[0];
+                    thetadd[1] = a[1];
+                    thetadd[2] = a[2];
+                }
+            }
+        }
+    }
+    return PMLEG_OK;
+}
+
+int pmleg_foot_jacobian(const pmleg_geometry *g, const double x[3], double Jf[9])
+{
+    if (g == NULL || x == NULL || Jf == NULL || !pmleg_task_ok(x))
+        return PMLEG_E_INPUT;
+    {
+        const double p = g->p;
+        const double leg = g->leg;
+
+        const double psi_x = x[1];
+        const double psi_y = x[2];
+
+        if (!(pmleg_positive(p) && pmleg_positive(leg)))
+            return PMLEG_E_INPUT;
+
+        /* task-angle trigonometry (4 ops) */
+        const double c_x = cos(psi_x);
+        const double s_x = sin(psi_x);
+        const double c_y = cos(psi_y);
+        const double s_y = sin(psi_y);
+        /* platform constraints reduced to P_z cos(psi_z) + Q_z sin(psi_z) = 0 (7 ops) */
+        const double P_z = s_x*s_y;
+        const double Q_z = c_x + c_y;
+        const double N_z = sqrt((P_z*P_z) + (Q_z*Q_z));
+
+        if (!(N_z > 0.0))
+            return PMLEG_E_SINGULAR;
+        {
+            /* parasitic motion: psi_z, O7x, O7y (4 ops) */
+            const double t0 = (1.0/N_z);
+            const double c_z = Q_z*t0;
+            const double s_z = -P_z*t0;
+            /* foot Jacobian dF/dx (forward mode) (89 ops) */
+            const double dc_x_dpsi_x = -s_x;
+            const double dc_y_dpsi_y = -s_y;
+            const double t1 = c_x*s_y;
+            const double dP_z_dpsi_x = t1;
+            const double t2 = c_y*s_x;
+            const double dP_z_dpsi_y = t2;
+            const double t3 = (1.0/N_z);
+            const double t4 = dP_z_dpsi_x*t3;
+            const double t5 = dc_x_dpsi_x*t3;
+            const double dN_z_dpsi_x = P_z*t4 + Q_z*t5;
+            const double t6 = dP_z_dpsi_y*t3;
+            const double t7 = dc_y_dpsi_y*t3;
+            const double dN_z_dpsi_y = P_z*t6 + Q_z*t7;
+            const double t8 = (1.0/(N_z*N_z));
+            const double t9 = Q_z*t8;
+            const double dc_z_dpsi_x = -dN_z_dpsi_x*t9 + t5;
+            const double dc_z_dpsi_y = -dN_z_dpsi_y*t9 + t7;
+            const double ds_z_dpsi_x = P_z*dN_z_dpsi_x*t8 - t4;
+            const double ds_z_dpsi_y = P_z*dN_z_dpsi_y*t8 - t6;
+            const double du_x_dpsi_x = c_y*dc_z_dpsi_x;
+            const double du_x_dpsi_y = c_y*dc_z_dpsi_y + c_z*dc_y_dpsi_y;
+            const double t10 = s_x*s_y;
+            const double du_y_dpsi_x = c_x*ds_z_dpsi_x + c_z*t1 + dc_x_dpsi_x*s_z + dc_z_dpsi_x*t10;
+            const double du_y_dpsi_y = c_x*ds_z_dpsi_y + c_z*t2 + dc_z_dpsi_y*t10;
+            const double dv_x_dpsi_x = -c_y*ds_z_dpsi_x;
+            const double dv_x_dpsi_y = -c_y*ds_z_dpsi_y - dc_y_dpsi_y*s_z;
+            const double dv_y_dpsi_x = c_x*dc_z_dpsi_x + c_z*dc_x_dpsi_x - ds_z_dpsi_x*t10 - s_z*t1;
+            const double dv_y_dpsi_y = c_x*dc_z_dpsi_y - ds_z_dpsi_y*t10 - s_z*t2;
+            const double t11 = 0.5*p;
+            const double dO7x_dpsi_x = du_x_dpsi_x*t11 - dv_y_dpsi_x*t11;
+            const double dO7x_dpsi_y = du_x_dpsi_y*t11 - dv_y_dpsi_y*t11;
+            const double dO7y_dpsi_x = -du_y_dpsi_x*t11 - dv_x_dpsi_x*t11;
+            const double dO7y_dpsi_y = -du_y_dpsi_y*t11 - dv_x_dpsi_y*t11;
+            const double t12 = c_y*leg;
+            const double dF_x_dpsi_y = dO7x_dpsi_y - t12;
+            const double dF_y_dpsi_x = c_x*t12 + dO7y_dpsi_x;
+            const double t13 = dc_y_dpsi_y*leg;
+            const double dF_y_dpsi_y = dO7y_dpsi_y + s_x*t13;
+            const double dF_z_dpsi_x = -dc_x_dpsi_x*t12;
+            const double dF_z_dpsi_y = -c_x*t13;
+
+            const double out[9] = {0, dO7x_dpsi_x, dF_x_dpsi_y, 0, dF_y_dpsi_x, dF_y_dpsi_y, 1, dF_z_dpsi_x, dF_z_dpsi_y};
+            int k;
+            for (k = 0; k < 9; ++k)
+                if (!isfinite(out[k]))
+                    return PMLEG_E_SINGULAR;
+            for (k = 0; k < 9; ++k)
+                Jf[k] = out[k];
+        }
+    }
+    return PMLEG_OK;
+}
+
+int pmleg_singularity(const pmleg_geometry *g, const double x[3], double s[4])
+{
+    if (g == NULL || x == NULL || s == NULL || !pmleg_task_ok(x))
+        return PMLEG_E_INPUT;
+    {
+        const double b = g->b;
+        const double p = g->p;
+        const double l1 = g->l1;
+        const double l2 = g->l2;
+
+        const double z = x[0];
+        const double psi_x = x[1];
+        const double psi_y = x[2];
+
+        if (!(pmleg_positive(b) && pmleg_positive(p) && pmleg_positive(l1) && pmleg_positive(l2)))
+            return PMLEG_E_INPUT;
+
+        /* task-angle trigonometry (4 ops) */
+        const double c_x = cos(psi_x);
+        const double s_x = sin(psi_x);
+        const double c_y = cos(psi_y);
+        const double s_y = sin(psi_y);
+        /* platform constraints reduced to P_z cos(psi_z) + Q_z sin(psi_z) = 0 (7 ops) */
+        const double P_z = s_x*s_y;
+        const double Q_z = c_x + c_y;
+        const double N_z = sqrt((P_z*P_z) + (Q_z*Q_z));
+
+        if (!(N_z > 0.0))
+            return PMLEG_E_SINGULAR;
+        {
+            /* parasitic motion: psi_z, O7x, O7y (28 ops) */
+            const double t0 = (1.0/N_z);
+            const double c_z = Q_z*t0;
+            const double s_z = -P_z*t0;
+            const double u_x = c_y*c_z;
+            const double t1 = c_x*s_z;
+            const double t2 = c_z*s_x;
+            const double u_y = s_y*t2 + t1;
+            const double t3 = c_x*c_z;
+            const double u_z = s_x*s_z - s_y*t3;
+            const double v_x = -c_y*s_z;
+            const double v_y = -s_x*s_y*s_z + t3;
+            const double v_z = s_y*t1 + t2;
+            const double t4 = 0.5*p;
+            const double O7x = t4*u_x - t4*v_y;
+            const double O7y = -t4*u_y - t4*v_x;
+            /* limb terms: loop equation f_i = A_i cos(theta_i) + B_i sin(theta_i) + C_i (86 ops) */
+            const double t5 = -b;
+            const double t6 = p*u_x;
+            const double r_1 = O7x + t5 + t6;
+            const double t7 = p*u_z;
+            const double z_1 = t7 + z;
+            const double t8 = 2.0*l1;
+            const double A_1 = -r_1*t8;
+            const double B_1 = t8*z_1;
+            const double t9 = (l1*l1) - (l2*l2);
+            const double C_1 = (r_1*r_1) + t9 + (z_1*z_1);
+            const double t10 = (A_1*A_1) + (B_1*B_1);
+            const double Delta_1 = -(C_1*C_1) + t10;
+            const double R2_1 = t10;
+            const double t11 = 0.4330127018922193*p;
+            const double t12 = -0.8660254037844386*O7y + t11*u_y + t11*v_x;
+            const double t13 = 0.5*O7x;
+            const double r_2 = -b + 0.25*p*u_x + 0.75*p*v_y - t12 - t13;
+            const double t14 = 0.5*t7;
+            const double t15 = 0.8660254037844386*p*v_z;
+            const double z_2 = -t14 + t15 + z;
+            const double A_2 = -r_2*t8;
+            const double B_2 = t8*z_2;
+            const double C_2 = (r_2*r_2) + t9 + (z_2*z_2);
+            const double t16 = (A_2*A_2) + (B_2*B_2);
+            const double Delta_2 = -(C_2*C_2) + t16;
+            const double R2_2 = t16;
+            const double r_3 = 0.75*p*v_y + t12 - t13 + t5 + 0.25*t6;
+            const double z_3 = -t14 - t15 + z;
+            const double A_3 = -r_3*t8;
+            const double B_3 = t8*z_3;
+            const double C_3 = (r_3*r_3) + t9 + (z_3*z_3);
+            const double t17 = (A_3*A_3) + (B_3*B_3);
+            const double Delta_3 = -(C_3*C_3) + t17;
+            const double R2_3 = t17;
+
+            if (!(Delta_1 >= 0.0 && Delta_2 >= 0.0 && Delta_3 >= 0.0))
+                return PMLEG_E_UNREACHABLE;
+            if (!(R2_1 > 0.0 && R2_2 > 0.0 && R2_3 > 0.0))
+                return PMLEG_E_SINGULAR;
+            {
+                /* joint angles (elbow-out) (36 ops) */
+                const double sqrtDelta_1 = sqrt(Delta_1);
+                const double Xc_1 = -A_1*C_1 - B_1*sqrtDelta_1;
+                const double Ys_1 = A_1*sqrtDelta_1 - B_1*C_1;
+                const double t18 = (1.0/R2_1);
+                const double ct_1 = Xc_1*t18;
+                const double st_1 = Ys_1*t18;
+                const double sqrtDelta_2 = sqrt(Delta_2);
+                const double Xc_2 = -A_2*C_2 - B_2*sqrtDelta_2;
+                const double Ys_2 = A_2*sqrtDelta_2 - B_2*C_2;
+                const double t19 = (1.0/R2_2);
+                const double ct_2 = Xc_2*t19;
+                const double st_2 = Ys_2*t19;
+                const double sqrtDelta_3 = sqrt(Delta_3);
+                const double Xc_3 = -A_3*C_3 - B_3*sqrtDelta_3;
+                const double Ys_3 = A_3*sqrtDelta_3 - B_3*C_3;
+                const double t20 = (1.0/R2_3);
+                const double ct_3 = Xc_3*t20;
+                const double st_3 = Ys_3*t20;
+                /* J_x = df/dx at fixed theta (forward mode) (246 ops) */
+                const double dc_x_dpsi_x = -s_x;
+                const double dc_y_dpsi_y = -s_y;
+                const double t21 = c_x*s_y;
+                const double dP_z_dpsi_x = t21;
+                const double t22 = c_y*s_x;
+                const double dP_z_dpsi_y = t22;
+                const double t23 = (1.0/N_z);
+                const double t24 = dP_z_dpsi_x*t23;
+                const double t25 = dc_x_dpsi_x*t23;
+                const double dN_z_dpsi_x = P_z*t24 + Q_z*t25;
+                const double t26 = dP_z_dpsi_y*t23;
+                const double t27 = dc_y_dpsi_y*t23;
+                const double dN_z_dpsi_y = P_z*t26 + Q_z*t27;
+                const double t28 = (1.0/(N_z*N_z));
+                const double t29 = Q_z*t28;
+                const double dc_z_dpsi_x = -dN_z_dpsi_x*t29 + t25;
+                const double dc_z_dpsi_y = -dN_z_dpsi_y*t29 + t27;
+                const double ds_z_dpsi_x = P_z*dN_z_dpsi_x*t28 - t24;
+                const double ds_z_dpsi_y = P_z*dN_z_dpsi_y*t28 - t26;
+                const double du_x_dpsi_x = c_y*dc_z_dpsi_x;
+                const double du_x_dpsi_y = c_y*dc_z_dpsi_y + c_z*dc_y_dpsi_y;
+                const double t30 = dc_z_dpsi_x*s_x;
+                const double t31 = dc_x_dpsi_x*s_z;
+                const double du_y_dpsi_x = c_x*ds_z_dpsi_x + c_z*t21 + s_y*t30 + t31;
+                const double t32 = dc_z_dpsi_y*s_x;
+                const double du_y_dpsi_y = c_x*ds_z_dpsi_y + c_z*t22 + s_y*t32;
+                const double t33 = c_z*dc_x_dpsi_x;
+                const double du_z_dpsi_x = c_x*s_z - dc_z_dpsi_x*t21 + ds_z_dpsi_x*s_x - s_y*t33;
+                const double t34 = c_x*c_z;
+                const double du_z_dpsi_y = -c_y*t34 - dc_z_dpsi_y*t21 + ds_z_dpsi_y*s_x;
+                const double dv_x_dpsi_x = -c_y*ds_z_dpsi_x;
+                const double dv_x_dpsi_y = -c_y*ds_z_dpsi_y - dc_y_dpsi_y*s_z;
+                const double dv_y_dpsi_x = c_x*dc_z_dpsi_x - ds_z_dpsi_x*s_x*s_y - s_z*t21 + t33;
+                const double dv_y_dpsi_y = c_x*dc_z_dpsi_y - ds_z_dpsi_y*s_x*s_y - s_z*t22;
+                const double dv_z_dpsi_x = ds_z_dpsi_x*t21 + s_y*t31 + t30 + t34;
+                const double dv_z_dpsi_y = c_x*c_y*s_z + ds_z_dpsi_y*t21 + t32;
+                const double t35 = du_x_dpsi_x*p;
+                const double t36 = 0.5*p;
+                const double dO7x_dpsi_x = -dv_y_dpsi_x*t36 + 0.5*t35;
+                const double t37 = du_x_dpsi_y*p;
+                const double dO7x_dpsi_y = -dv_y_dpsi_y*t36 + 0.5*t37;
+                const double dO7y_dpsi_x = -du_y_dpsi_x*t36 - dv_x_dpsi_x*t36;
+                const double dO7y_dpsi_y = -du_y_dpsi_y*t36 - dv_x_dpsi_y*t36;
+                const double dr_1_dpsi_x = dO7x_dpsi_x + t35;
+                const double dr_1_dpsi_y = dO7x_dpsi_y + t37;
+                const double t38 = du_z_dpsi_x*p;
+                const double dz_1_dpsi_x = t38;
+                const double t39 = du_z_dpsi_y*p;
+                const double dz_1_dpsi_y = t39;
+                const double t40 = 2.0*l1;
+                const double dA_1_dpsi_x = -dr_1_dpsi_x*t40;
+                const double dA_1_dpsi_y = -dr_1_dpsi_y*t40;
+                const double dB_1_dz = t40;
+                const double dB_1_dpsi_x = dz_1_dpsi_x*t40;
+                const double dB_1_dpsi_y = dz_1_dpsi_y*t40;
+                const double t41 = 2.0*z_1;
+                const double dC_1_dz = t41;
+                const double t42 = 2.0*r_1;
+                const double dC_1_dpsi_x = dr_1_dpsi_x*t42 + dz_1_dpsi_x*t41;
+                const double dC_1_dpsi_y = dr_1_dpsi_y*t42 + dz_1_dpsi_y*t41;
+                const double t43 = 0.5*dO7x_dpsi_x;
+                const double t44 = 0.4330127018922193*p;
+                const double t45 = -0.8660254037844386*dO7y_dpsi_x + du_y_dpsi_x*t44 + dv_x_dpsi_x*t44;
+                const double dr_2_dpsi_x = 0.25*du_x_dpsi_x*p + 0.75*dv_y_dpsi_x*p - t43 - t45;
+                const double t46 = 0.5*dO7x_dpsi_y;
+                const double t47 = -0.8660254037844386*dO7y_dpsi_y + du_y_dpsi_y*t44 + dv_x_dpsi_y*t44;
+                const double dr_2_dpsi_y = 0.25*du_x_dpsi_y*p + 0.75*dv_y_dpsi_y*p - t46 - t47;
+                const double t48 = 0.5*t38;
+                const double t49 = 1.7320508075688772*t36;
+                const double t50 = dv_z_dpsi_x*t49;
+                const double dz_2_dpsi_x = -t48 + t50;
+                const double t51 = 0.5*t39;
+                const double t52 = dv_z_dpsi_y*t49;
+                const double dz_2_dpsi_y = -t51 + t52;
+                const double dA_2_dpsi_x = -dr_2_dpsi_x*t40;
+                const double dA_2_dpsi_y = -dr_2_dpsi_y*t40;
+                const double dB_2_dz = t40;
+                const double dB_2_dpsi_x = dz_2_dpsi_x*t40;
+                const double dB_2_dpsi_y = dz_2_dpsi_y*t40;
+                const double t53 = 2.0*z_2;
+                const double dC_2_dz = t53;
+                const double t54 = 2.0*r_2;
+                const double dC_2_dpsi_x = dr_2_dpsi_x*t54 + dz_2_dpsi_x*t53;
+                const double dC_2_dpsi_y = dr_2_dpsi_y*t54 + dz_2_dpsi_y*t53;
+                const double t55 = 0.75*p;
+                const double dr_3_dpsi_x = dv_y_dpsi_x*t55 + 0.25*t35 - t43 + t45;
+                const double dr_3_dpsi_y = dv_y_dpsi_y*t55 + 0.25*t37 - t46 + t47;
+                const double dz_3_dpsi_x = -t48 - t50;
+                const double dz_3_dpsi_y = -t51 - t52;
+                const double dA_3_dpsi_x = -dr_3_dpsi_x*t40;
+                const double dA_3_dpsi_y = -dr_3_dpsi_y*t40;
+                const double dB_3_dz = t40;
+                const double dB_3_dpsi_x = dz_3_dpsi_x*t40;
+                const double dB_3_dpsi_y = dz_3_dpsi_y*t40;
+                const double t56 = 2.0*z_3;
+                const double dC_3_dz = t56;
+                const double t57 = 2.0*r_3;
+                const double dC_3_dpsi_x = dr_3_dpsi_x*t57 + dz_3_dpsi_x*t56;
+                const double dC_3_dpsi_y = dr_3_dpsi_y*t57 + dz_3_dpsi_y*t56;
+                const double df_1_dz_held = dB_1_dz*st_1 + dC_1_dz;
+                const double df_1_dpsi_x_held = ct_1*dA_1_dpsi_x + dB_1_dpsi_x*st_1 + dC_1_dpsi_x;
+                const double df_1_dpsi_y_held = ct_1*dA_1_dpsi_y + dB_1_dpsi_y*st_1 + dC_1_dpsi_y;
+                const double df_2_dz_held = dB_2_dz*st_2 + dC_2_dz;
+                const double df_2_dpsi_x_held = ct_2*dA_2_dpsi_x + dB_2_dpsi_x*st_2 + dC_2_dpsi_x;
+                const double df_2_dpsi_y_held = ct_2*dA_2_dpsi_y + dB_2_dpsi_y*st_2 + dC_2_dpsi_y;
+                const double df_3_dz_held = dB_3_dz*st_3 + dC_3_dz;
+                const double df_3_dpsi_x_held = ct_3*dA_3_dpsi_x + dB_3_dpsi_x*st_3 + dC_3_dpsi_x;
+                const double df_3_dpsi_y_held = ct_3*dA_3_dpsi_y + dB_3_dpsi_y*st_3 + dC_3_dpsi_y;
+                /* type-2 measure det(J_x) (17 ops) */
+                const double det_Jx = df_1_dpsi_x_held*df_2_dpsi_y_held*df_3_dz_held - df_1_dpsi_x_held*df_2_dz_held*df_3_dpsi_y_held - df_1_dpsi_y_held*df_2_dpsi_x_held*df_3_dz_held + df_1_dpsi_y_held*df_2_dz_held*df_3_dpsi_x_held + df_1_dz_held*df_2_dpsi_x_held*df_3_dpsi_y_held - df_1_dz_held*df_2_dpsi_y_held*df_3_dpsi_x_held;
+
+                const double out[4] = {Delta_1, Delta_2, Delta_3, det_Jx};
+                int k;
+                for (k = 0; k < 4; ++k)
+                    if (!isfinite(out[k]))
+                        return PMLEG_E_SINGULAR;
+                for (k = 0; k < 4; ++k)
+                    s[k] = out[k];
+            }
+        }
+    }
     return PMLEG_OK;
 }

@@ -50,6 +50,14 @@ extern "C" {
 /* Largest Newton step: this many radians of tilt, or this fraction of l1 + l2 in z. */
 #define PMLEG_NEWTON_MAXSTEP 0.1
 
+/* Type-1 singularity threshold of pmleg_jacobian and pmleg_joint_rates:
+ * PMLEG_E_SINGULAR when |E_i| <= PMLEG_TYPE1_TOL sqrt(A_i^2 + B_i^2) for some limb,
+ * i.e. sin(delta_i) <= PMLEG_TYPE1_TOL where delta_i is the angle at the actuator
+ * between the lower link and the line to the spherical joint (0 when the limb is
+ * stretched or folded). Dimensionless, so it does not depend on the leg's size;
+ * |J| grows like 1 / sin(delta_i). */
+#define PMLEG_TYPE1_TOL 1e-4
+
 typedef struct pmleg_geometry {
     double b, p, l1, l2, leg;     /* base radius, platform radius, lower link, upper link, leg link [m] */
     double m1, m2, mp, d1, d2, dp; /* masses [kg]; COM offsets along lower link, upper link, platform w [m] */
@@ -150,6 +158,64 @@ int pmleg_foot_ik_approx(const pmleg_geometry *g, const double foot[3], double x
  * Cost: 368 ops per Newton iteration, at most 40 iterations.
  */
 int pmleg_fk(const pmleg_geometry *g, const double theta[3], const double x0[3], double x[3]);
+
+/*
+ * Task-to-joint Jacobian J = -J_theta^-1 J_x: thetadot = J xdot.
+ *
+ * x[3]      task coordinates (z [m], psi_x [rad], psi_y [rad]), |psi| < pi/2
+ * J[9]      out: row-major 3x3, J[3 i + k] = d theta_i / d x_k [rad/m, rad/rad]
+ *
+ * J_theta = diag(E_i), E_i = df_i/dtheta_i; J_x = df/dx at fixed theta.
+ * PMLEG_E_SINGULAR near a type-1 singularity: |E_i| <= PMLEG_TYPE1_TOL sqrt(A_i^2 + B_i^2);
+ * PMLEG_E_UNREACHABLE where the IK has no solution.
+ *
+ * Implements: derive/velocity.py jacobian_program
+ * Cost: 437 ops.
+ */
+int pmleg_jacobian(const pmleg_geometry *g, const double x[3], double J[9]);
+
+/*
+ * Foot Jacobian: footdot = Jf xdot.
+ *
+ * x[3]      task coordinates (z [m], psi_x [rad], psi_y [rad]), |psi| < pi/2
+ * Jf[9]     out: row-major 3x3, Jf[3 i + k] = d F_i / d x_k [m/m, m/rad]
+ *
+ * Implements: derive/kinematics.py Kinematics.foot_jacobian_program
+ * Cost: 104 ops.
+ */
+int pmleg_foot_jacobian(const pmleg_geometry *g, const double x[3], double Jf[9]);
+
+/*
+ * Joint velocities and accelerations from task velocities and accelerations:
+ * thetad = J xd, thetadd = J xdd + Jdot xd.
+ *
+ * x[3]      task coordinates (z [m], psi_x [rad], psi_y [rad]), |psi| < pi/2
+ * xd[3]     task velocity (m/s, rad/s, rad/s)
+ * xdd[3]    task acceleration (m/s^2, rad/s^2, rad/s^2)
+ * thetad[3] out: joint velocities [rad/s]
+ * thetadd[3] out: joint accelerations [rad/s^2]
+ *
+ * Statuses as pmleg_jacobian.
+ *
+ * Implements: derive/velocity.py joint_rates_program
+ * Cost: 1237 ops.
+ */
+int pmleg_joint_rates(const pmleg_geometry *g, const double x[3], const double xd[3],
+                      const double xdd[3], double thetad[3], double thetadd[3]);
+
+/*
+ * Singularity measures at a reachable task point.
+ *
+ * x[3]      task coordinates (z [m], psi_x [rad], psi_y [rad]), |psi| < pi/2
+ * s[4]      out: Delta_1, Delta_2, Delta_3 [m^4] (type 1 where 0) and
+ *           det(df/dx) at fixed theta [m^6/rad^2] (type 2 where 0)
+ *
+ * PMLEG_E_UNREACHABLE where the IK has no solution.
+ *
+ * Implements: derive/velocity.py jacobian_program
+ * Cost: 424 ops.
+ */
+int pmleg_singularity(const pmleg_geometry *g, const double x[3], double s[4]);
 
 #ifdef __cplusplus
 }

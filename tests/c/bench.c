@@ -4,10 +4,11 @@
  * Instructions per call are measured from outside with callgrind, as the
  * difference between two repetition counts (start-up cancels).
  *
- *   bench IMPL FUNC POINTS_FILE REPS     IMPL: gen | hand | casadi   FUNC: ik | fk
+ *   bench IMPL FUNC POINTS_FILE REPS
+ *     IMPL: gen | hand | casadi   FUNC: ik | fk | jacobian | joint_rates
  *
- * The points file holds n rows of 9 doubles: x[3], theta[3], x0[3] (x0 = x plus a
- * control tick, the warm-start guess for fk).
+ * The points file holds n rows of 15 doubles: x[3], theta[3], x0[3] (x0 = x plus a
+ * control tick, the warm-start guess for fk), xd[3], xdd[3].
  */
 #define _POSIX_C_SOURCE 199309L
 #include <stdio.h>
@@ -17,14 +18,15 @@
 
 #include "pmleg.h"
 #include "hand_kinematics.h"
+#include "hand_velocity.h"
 #include "casadi_bench.h"
 
 #define MAXN 4096
 
-static double pts[MAXN][9];
+static double pts[MAXN][15];
 static volatile double sink;
 
-typedef int (*runner)(int k, double out[3]);
+typedef int (*runner)(int k, double out[9]);
 static pmleg_geometry G;
 static hand_geometry H;
 
@@ -32,6 +34,10 @@ static int run_gen_ik(int k, double out[3]) { return pmleg_ik(&G, pts[k], out, N
 static int run_gen_fk(int k, double out[3]) { return pmleg_fk(&G, pts[k] + 3, pts[k] + 6, out); }
 static int run_hand_ik(int k, double out[3]) { double phi[3]; return hand_ik(&H, pts[k], out, phi); }
 static int run_hand_fk(int k, double out[3]) { return hand_fk(&H, pts[k] + 3, pts[k] + 6, out); }
+static int run_gen_jac(int k, double out[9]) { return pmleg_jacobian(&G, pts[k], out); }
+static int run_hand_jac(int k, double out[9]) { return hand_jacobian(&H, pts[k], out); }
+static int run_gen_rates(int k, double out[9]) { return pmleg_joint_rates(&G, pts[k], pts[k] + 9, pts[k] + 12, out, out + 3); }
+static int run_hand_rates(int k, double out[9]) { return hand_joint_rates(&H, pts[k], pts[k] + 9, pts[k] + 12, out, out + 3); }
 
 static double cas_w[CAS_W];
 static casadi_int cas_iw[CAS_IW];
@@ -53,6 +59,39 @@ static int run_cas_fk(int k, double out[3])
     return cas_fk(arg, res, cas_iw, cas_w, 0);
 }
 
+static int run_cas_jac(int k, double out[9])
+{
+    const double geo[17] = {G.b, G.p, G.l1, G.l2, G.leg, G.m1, G.m2, G.mp, G.d1, G.d2, G.dp,
+                            G.i1, G.i2, G.ip[0], G.ip[1], G.ip[2], G.g};
+    const double *arg[CAS_ARG] = {geo, pts[k]};
+    double *res[CAS_RES] = {out};
+    return cas_jacobian(arg, res, cas_iw, cas_w, 0);
+}
+static int run_cas_rates(int k, double out[9])
+{
+    const double geo[17] = {G.b, G.p, G.l1, G.l2, G.leg, G.m1, G.m2, G.mp, G.d1, G.d2, G.dp,
+                            G.i1, G.i2, G.ip[0], G.ip[1], G.ip[2], G.g};
+    const double *arg[CAS_ARG] = {geo, pts[k], pts[k] + 9, pts[k] + 12};
+    double *res[CAS_RES] = {out, out + 3};
+    return cas_joint_rates(arg, res, cas_iw, cas_w, 0);
+}
+
+static runner pick(const char *impl, const char *func)
+{
+    static const struct { const char *impl, *func; runner fn; } table[] = {
+        {"gen", "ik", run_gen_ik}, {"hand", "ik", run_hand_ik}, {"casadi", "ik", run_cas_ik},
+        {"gen", "fk", run_gen_fk}, {"hand", "fk", run_hand_fk}, {"casadi", "fk", run_cas_fk},
+        {"gen", "jacobian", run_gen_jac}, {"hand", "jacobian", run_hand_jac}, {"casadi", "jacobian", run_cas_jac},
+        {"gen", "joint_rates", run_gen_rates}, {"hand", "joint_rates", run_hand_rates},
+        {"casadi", "joint_rates", run_cas_rates},
+    };
+    size_t k;
+    for (k = 0; k < sizeof table / sizeof table[0]; ++k)
+        if (!strcmp(table[k].impl, impl) && !strcmp(table[k].func, func))
+            return table[k].fn;
+    return NULL;
+}
+
 static double now(void)
 {
     struct timespec ts;
@@ -70,22 +109,20 @@ int main(int argc, char **argv)
         return 2;
     G = pmleg_default_geometry;
     H.b = G.b; H.p = G.p; H.l1 = G.l1; H.l2 = G.l2; H.leg = G.leg;
-    if (!strcmp(argv[1], "gen")) fn = !strcmp(argv[2], "ik") ? run_gen_ik : run_gen_fk;
-    else if (!strcmp(argv[1], "hand")) fn = !strcmp(argv[2], "ik") ? run_hand_ik : run_hand_fk;
-    else if (!strcmp(argv[1], "casadi")) fn = !strcmp(argv[2], "ik") ? run_cas_ik : run_cas_fk;
+    fn = pick(argv[1], argv[2]);
     if (fn == NULL)
         return 2;
     f = fopen(argv[3], "rb");
     if (f == NULL)
         return 2;
-    n = (int)fread(pts, sizeof(double[9]), MAXN, f);
+    n = (int)fread(pts, sizeof(double[15]), MAXN, f);
     fclose(f);
     reps = atoi(argv[4]);
     for (run = 0; run < (reps > 0 ? 5 : 0); ++run) {
         double t0 = now(), t1;
         for (r = 0; r < reps; ++r)
             for (k = 0; k < n; ++k) {
-                double out[3];
+                double out[9];
                 if (fn(k, out) != 0)
                     return 3;
                 sink = out[0];

@@ -75,9 +75,22 @@ static int hk_finite3(const double v[3])
  * so du/dpsi_z = v and dv/dpsi_z = -u.  With psi_z = atan(N / D),
  * N = -sin psi_x sin psi_y, D = cos psi_x + cos psi_y:
  *   dpsi_z/dpsi_k = (dN/dpsi_k D - N dD/dpsi_k) / (N^2 + D^2).
+ *
+ * If xd != NULL and ddS != NULL, also ddS[i] = d^2/dt^2 S_i(x + xd t) at t = 0,
+ * the second directional derivative of S_i along xd (used by hand_velocity.c
+ * for Jdot).  With w = (xd[1], xd[2]) and ' = d/dt along the line (z enters
+ * S linearly, so only psi_x, psi_y contribute):
+ *   a1'' = (-cy wy^2, -sx sy (wx^2 + wy^2) + 2 cx cy wx wy,
+ *            cx sy (wx^2 + wy^2) + 2 sx cy wx wy),
+ *   a2'' = (0, -cx wx^2, -sx wx^2),
+ *   N''  = sx sy (wx^2 + wy^2) - 2 cx cy wx wy,  D'' = -cx wx^2 - cy wy^2,
+ *   psi_z'' = ((N'' D - N D'') - psi_z' (2 N N' + 2 D D')) / (N^2 + D^2),
+ *   u'' =  cz a1'' + sz a2'' + 2 psi_z' (-sz a1' + cz a2') - psi_z'^2 u + psi_z'' v,
+ *   v'' = -sz a1'' + cz a2'' - 2 psi_z' ( cz a1' + sz a2') - psi_z'^2 v - psi_z'' u,
+ *   O7'' = (p (u_x'' - v_y'') / 2, -p u_y'', 0),  S_i'' = O7'' + p (cos beta_i u'' + sin beta_i v'').
  */
 static void hk_joints(const hand_geometry *g, const double x[3], double S[3][3],
-                      double dS[3][3][3])
+                      double dS[3][3][3], const double xd[3], double ddS[3][3])
 {
     const double sx = sin(x[1]), cx = cos(x[1]);
     const double sy = sin(x[2]), cy = cos(x[2]);
@@ -141,6 +154,155 @@ static void hk_joints(const hand_geometry *g, const double x[3], double S[3][3],
             }
         }
     }
+
+    if (xd != NULL && ddS != NULL) {
+        const double wx = xd[1], wy = xd[2];
+        const double wxx = wx * wx, wyy = wy * wy, wxy = wx * wy;
+        /* First and second directional derivatives of a1, a2, N, D. */
+        const double a1d[3] = {-sy * wy, cx * sy * wx + sx * cy * wy, sx * sy * wx - cx * cy * wy};
+        const double a2d[3] = {0.0, -sx * wx, cx * wx};
+        const double a1dd[3] = {-cy * wyy, -sx * sy * (wxx + wyy) + 2.0 * cx * cy * wxy,
+                                cx * sy * (wxx + wyy) + 2.0 * sx * cy * wxy};
+        const double a2dd[3] = {0.0, -cx * wxx, -sx * wxx};
+        const double Nd = -cx * sy * wx - sx * cy * wy;
+        const double Dd = -sx * wx - sy * wy;
+        const double Ndd = sx * sy * (wxx + wyy) - 2.0 * cx * cy * wxy;
+        const double Ddd = -cx * wxx - cy * wyy;
+        const double den = Nz * Nz + Dz * Dz;
+        const double pzd = (Nd * Dz - Nz * Dd) / den;
+        const double pzdd = ((Ndd * Dz - Nz * Ddd) - pzd * (2.0 * Nz * Nd + 2.0 * Dz * Dd)) / den;
+        double udd[3], vdd[3], o7dd[3];
+
+        for (c = 0; c < 3; ++c) {
+            udd[c] = cz * a1dd[c] + sz * a2dd[c] + 2.0 * pzd * (-sz * a1d[c] + cz * a2d[c]) -
+                     pzd * pzd * u[c] + pzdd * v[c];
+            vdd[c] = -sz * a1dd[c] + cz * a2dd[c] - 2.0 * pzd * (cz * a1d[c] + sz * a2d[c]) -
+                     pzd * pzd * v[c] - pzdd * u[c];
+        }
+        o7dd[0] = 0.5 * g->p * (udd[0] - vdd[1]);
+        o7dd[1] = -g->p * udd[1];
+        o7dd[2] = 0.0;
+        for (i = 0; i < 3; ++i) {
+            for (c = 0; c < 3; ++c) {
+                ddS[i][c] = o7dd[c] + g->p * (HK_CA(i) * udd[c] + HK_SA(i) * vdd[c]);
+            }
+        }
+    }
+}
+
+/*
+ * Elbow-out angles of one limb from its plane coordinates (r_i, z_i):
+ * th = theta_i and, if ph != NULL, *ph = phi_i.  HAND_E_UNREACHABLE if
+ * Delta_i < 0 or a result is not finite (outputs then unspecified).
+ */
+static int hk_ik_limb(const hand_geometry *g, double r, double zi, double *th, double *ph)
+{
+    const double A = -2.0 * g->l1 * r;
+    const double B = 2.0 * g->l1 * zi;
+    const double C = r * r + zi * zi + g->l1 * g->l1 - g->l2 * g->l2;
+    const double Delta = A * A + B * B - C * C;
+    double sq, den1, den2, t;
+
+    if (!(Delta >= 0.0)) {
+        return HAND_E_UNREACHABLE;
+    }
+    sq = sqrt(Delta);
+
+    /* Elbow-out root of (C - A) t^2 + 2 B t + (C + A) = 0, in whichever
+     * of its two equivalent forms has the larger denominator. */
+    den1 = C - A;
+    den2 = -B + sq;
+    if (fabs(den1) >= fabs(den2)) {
+        t = (-B - sq) / den1;
+    } else {
+        t = (C + A) / den2;
+    }
+    *th = hk_wrap(2.0 * atan(t));
+    if (!isfinite(*th)) {
+        return HAND_E_UNREACHABLE;
+    }
+    if (ph != NULL) {
+        *ph = hk_wrap(atan2((-zi - g->l1 * sin(*th)) / g->l2,
+                            (r - g->l1 * cos(*th)) / g->l2));
+        if (!isfinite(*ph)) {
+            return HAND_E_UNREACHABLE;
+        }
+    }
+    return HAND_OK;
+}
+
+/*
+ * Limb plane coordinates at x: L->r[i], L->z[i], their gradients
+ * L->dr[i][k], L->dz[i][k] and, if xd != NULL, their second directional
+ * derivatives L->ddr[i], L->ddz[i] along xd (else 0).
+ */
+static void hk_coords(const hand_geometry *g, const double x[3], const double xd[3],
+                      hand_limbs *L)
+{
+    double S[3][3];
+    double dS[3][3][3];
+    double ddS[3][3];
+    int i, k;
+
+    hk_joints(g, x, S, dS, xd, ddS);
+
+    for (i = 0; i < 3; ++i) {
+        L->r[i] = HK_CA(i) * S[i][0] + HK_SA(i) * S[i][1] - g->b;
+        L->z[i] = S[i][2];
+        for (k = 0; k < 3; ++k) {
+            L->dr[i][k] = HK_CA(i) * dS[i][k][0] + HK_SA(i) * dS[i][k][1];
+            L->dz[i][k] = dS[i][k][2];
+        }
+        if (xd != NULL) {
+            L->ddr[i] = HK_CA(i) * ddS[i][0] + HK_SA(i) * ddS[i][1];
+            L->ddz[i] = ddS[i][2];
+        } else {
+            L->ddr[i] = 0.0;
+            L->ddz[i] = 0.0;
+        }
+    }
+}
+
+/*
+ * df_i/dr_i, df_i/dz_i and the Jacobian fx[i][k] = df_i/dx_k at fixed theta
+ * (L->ct, L->st), by the chain rule
+ *   df_i/dx_k = df_i/dr_i dr_i/dx_k + df_i/dz_i dz_i/dx_k,
+ *   df_i/dr_i = -2 l1 cos theta_i + 2 r_i,  df_i/dz_i = 2 l1 sin theta_i + 2 z_i.
+ */
+static void hk_fx(const hand_geometry *g, hand_limbs *L)
+{
+    int i, k;
+
+    for (i = 0; i < 3; ++i) {
+        L->fr[i] = -2.0 * g->l1 * L->ct[i] + 2.0 * L->r[i];
+        L->fz[i] = 2.0 * g->l1 * L->st[i] + 2.0 * L->z[i];
+        for (k = 0; k < 3; ++k) {
+            L->fx[i][k] = L->fr[i] * L->dr[i][k] + L->fz[i] * L->dz[i][k];
+        }
+    }
+}
+
+int hand_limbs_eval(const hand_geometry *g, const double x[3], const double xd[3],
+                    hand_limbs *L)
+{
+    int i;
+
+    if (!hk_geometry_ok(g) || x == NULL || L == NULL || !hk_finite3(x) ||
+        (xd != NULL && !hk_finite3(xd))) {
+        return HAND_E_INPUT;
+    }
+
+    hk_coords(g, x, xd, L);
+    for (i = 0; i < 3; ++i) {
+        const int st = hk_ik_limb(g, L->r[i], L->z[i], &L->theta[i], NULL);
+        if (st != HAND_OK) {
+            return st;
+        }
+        L->ct[i] = cos(L->theta[i]);
+        L->st[i] = sin(L->theta[i]);
+    }
+    hk_fx(g, L);
+    return HAND_OK;
 }
 
 int hand_ik(const hand_geometry *g, const double x[3], double theta[3], double phi[3])
@@ -153,36 +315,13 @@ int hand_ik(const hand_geometry *g, const double x[3], double theta[3], double p
         return HAND_E_INPUT;
     }
 
-    hk_joints(g, x, S, NULL);
+    hk_joints(g, x, S, NULL, NULL, NULL);
 
     for (i = 0; i < 3; ++i) {
         const double r = HK_CA(i) * S[i][0] + HK_SA(i) * S[i][1] - g->b;
-        const double zi = S[i][2];
-        const double A = -2.0 * g->l1 * r;
-        const double B = 2.0 * g->l1 * zi;
-        const double C = r * r + zi * zi + g->l1 * g->l1 - g->l2 * g->l2;
-        const double Delta = A * A + B * B - C * C;
-        double sq, den1, den2, t;
-
-        if (!(Delta >= 0.0)) {
-            return HAND_E_UNREACHABLE;
-        }
-        sq = sqrt(Delta);
-
-        /* Elbow-out root of (C - A) t^2 + 2 B t + (C + A) = 0, in whichever
-         * of its two equivalent forms has the larger denominator. */
-        den1 = C - A;
-        den2 = -B + sq;
-        if (fabs(den1) >= fabs(den2)) {
-            t = (-B - sq) / den1;
-        } else {
-            t = (C + A) / den2;
-        }
-        th[i] = hk_wrap(2.0 * atan(t));
-        ph[i] = hk_wrap(atan2((-zi - g->l1 * sin(th[i])) / g->l2,
-                              (r - g->l1 * cos(th[i])) / g->l2));
-        if (!isfinite(th[i]) || !isfinite(ph[i])) {
-            return HAND_E_UNREACHABLE;
+        const int st = hk_ik_limb(g, r, S[i][2], &th[i], &ph[i]);
+        if (st != HAND_OK) {
+            return st;
         }
     }
 
@@ -196,33 +335,32 @@ int hand_ik(const hand_geometry *g, const double x[3], double theta[3], double p
 }
 
 /*
- * Loop equations f_i and Jacobian J[i][k] = df_i/dx_k at fixed theta, by the
- * chain rule  df_i/dx_k = df_i/dr_i e_i . dS_i/dx_k + df_i/dz_i dS_i,z/dx_k
- * with  df_i/dr_i = -2 l1 cos theta_i + 2 r_i,
- *       df_i/dz_i =  2 l1 sin theta_i + 2 z_i.
+ * Loop equations f_i and Jacobian J[i][k] = df_i/dx_k at fixed theta
+ * (chain rule in hk_fx; shared with hand_velocity.c via hand_limbs_eval).
  */
 static void hk_loop(const hand_geometry *g, const double ct[3], const double st[3],
                     const double x[3], double f[3], double J[3][3])
 {
-    double S[3][3];
-    double dS[3][3][3];
+    hand_limbs L;
     int i, k;
 
-    hk_joints(g, x, S, dS);
+    hk_coords(g, x, NULL, &L);
+    for (i = 0; i < 3; ++i) {
+        L.ct[i] = ct[i];
+        L.st[i] = st[i];
+    }
+    hk_fx(g, &L);
 
     for (i = 0; i < 3; ++i) {
-        const double r = HK_CA(i) * S[i][0] + HK_SA(i) * S[i][1] - g->b;
-        const double zi = S[i][2];
+        const double r = L.r[i];
+        const double zi = L.z[i];
         const double A = -2.0 * g->l1 * r;
         const double B = 2.0 * g->l1 * zi;
         const double C = r * r + zi * zi + g->l1 * g->l1 - g->l2 * g->l2;
-        const double df_dr = -2.0 * g->l1 * ct[i] + 2.0 * r;
-        const double df_dz = 2.0 * g->l1 * st[i] + 2.0 * zi;
 
         f[i] = A * ct[i] + B * st[i] + C;
         for (k = 0; k < 3; ++k) {
-            const double dr = HK_CA(i) * dS[i][k][0] + HK_SA(i) * dS[i][k][1];
-            J[i][k] = df_dr * dr + df_dz * dS[i][k][2];
+            J[i][k] = L.fx[i][k];
         }
     }
 }

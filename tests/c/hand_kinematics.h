@@ -47,6 +47,30 @@ int hand_ik(const hand_geometry *g, const double x[3], double theta[3], double p
  */
 int hand_fk(const hand_geometry *g, const double theta[3], const double x0[3], double x[3]);
 
+/*
+ * Internal, shared with hand_velocity.c (not a benchmark entry point).
+ * Per limb i at task point x: elbow-out theta_i (as hand_ik) and its cos/sin,
+ * plane coordinates r_i, z_i, gradients dr_i/dx_k, dz_i/dx_k, second
+ * directional derivatives d^2 r_i/dt^2, d^2 z_i/dt^2 along x(t) = x + xd t
+ * (0 if xd == NULL), df_i/dr_i, df_i/dz_i and fx[i][k] = df_i/dx_k at fixed
+ * theta (the Jacobian hand_fk uses).
+ */
+typedef struct {
+    double theta[3], ct[3], st[3];
+    double r[3], z[3];
+    double dr[3][3], dz[3][3];
+    double ddr[3], ddz[3];
+    double fr[3], fz[3];
+    double fx[3][3];
+} hand_limbs;
+
+/*
+ * Fills *L.  Returns HAND_OK, HAND_E_INPUT (NULL g/x/L or non-finite x, xd),
+ * HAND_E_UNREACHABLE (some Delta_i < 0).  *L is unspecified on error.
+ */
+int hand_limbs_eval(const hand_geometry *g, const double x[3], const double xd[3],
+                    hand_limbs *L);
+
 #ifdef __cplusplus
 }
 #endif

@@ -86,7 +86,8 @@ class Geometry:
 
 def _rows(a):
     """(3,) or (N, 3) -> float (N, 3)."""
-    a = np.asarray(a, dtype=float)
+    a = np.asarray(a)
+    a = a.astype(np.result_type(a, np.float64))     # float64, or longdouble if given
     if a.ndim == 1:
         a = a[None, :]
     if a.ndim != 2 or a.shape[1] != 3:
@@ -114,9 +115,8 @@ def _null_vector(g):
 def rotation(psi_x, psi_y, psi_z):
     """R = Rx(psi_x) Ry(psi_y) Rz(psi_z), shape (N, 3, 3)."""
     psi_x, psi_y, psi_z = np.broadcast_arrays(
-        np.atleast_1d(np.asarray(psi_x, dtype=float)),
-        np.atleast_1d(np.asarray(psi_y, dtype=float)),
-        np.atleast_1d(np.asarray(psi_z, dtype=float)))
+        *(np.atleast_1d(np.asarray(a)).astype(np.result_type(np.asarray(a), np.float64))
+          for a in (psi_x, psi_y, psi_z)))
     n = psi_x.shape[0]
     one, zero = np.ones(n), np.zeros(n)
 
@@ -167,12 +167,13 @@ def platform(g, x):
     rhs = -np.einsum("ia,nia->ni", g.n, Rc)                 # (N, 3)
     M = g.n[:, :2]                                          # (3, 2): rows n_i (x, y)
     # Normal equations; M^T M is constant (2x2) for the layout.
-    o_xy = np.linalg.solve(M.T @ M, M.T @ rhs.T).T          # (N, 2)
+    o_xy = (np.linalg.inv(M.T @ M) @ (M.T @ rhs.T)).T        # (N, 2); matmul keeps longdouble
     return np.stack([o_xy[:, 0], o_xy[:, 1], z, psi_x, psi_y, psi_z], axis=1)
 
 
 def _pose_parts(pose):
-    pose = np.asarray(pose, dtype=float)
+    pose = np.asarray(pose)
+    pose = pose.astype(np.result_type(pose, np.float64))
     if pose.ndim == 1:
         pose = pose[None, :]
     O7 = pose[:, 0:3]

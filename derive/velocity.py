@@ -1,0 +1,66 @@
+"""Velocity and acceleration kinematics, rederived from the loop equations.
+
+Pure: programs of SymPy expressions out. Differentiating f_i(theta_i, x) = 0 in
+time gives  E_i thetadot_i + (df_i/dx) xdot = 0  with
+
+    E_i = df_i/dtheta_i = -A_i sin(theta_i) + B_i cos(theta_i)   (J_theta = diag(E))
+    J_x = df/dx at fixed theta                                    (3 x 3)
+    J   = -J_theta^-1 J_x,     thetadot = J xdot.
+
+At the IK solution E_i^2 = A_i^2 + B_i^2 - C_i^2 = Delta_i: J_theta is singular
+exactly on the type-1 boundary. Accelerations: thetaddot = J xddot + Jdot xdot,
+derived symbolically as the time derivative of thetadot = J(x) xdot along
+(xdot, xddot): one forward-mode tangent through every step.
+"""
+
+from __future__ import annotations
+
+import sympy as sp
+
+from .kinematics import PARAMS, X, Kinematics
+from .program import Program
+
+XD = sp.symbols("xd_z xd_psi_x xd_psi_y", real=True)       # task velocity
+XDD = sp.symbols("xdd_z xdd_psi_x xdd_psi_y", real=True)   # task acceleration
+
+
+def _jacobian_steps(kin: Kinematics, prog: Program):
+    """IK, then E_i, J_x (theta held) and J = -diag(E)^-1 J_x as named steps."""
+    kin.add_trig(prog)
+    kin.add_parasitic(prog)
+    kin.add_limbs(prog)
+    kin.add_angles(prog)
+    ct = [prog.step(f"ct_{k}") for k in (1, 2, 3)]
+    st = [prog.step(f"st_{k}") for k in (1, 2, 3)]
+    prog.block("type-1 terms E_i = df_i/dtheta_i, loop equations at the IK solution")
+    E = [prog.define(f"E_{k}", -kin.A[k - 1] * st[k - 1] + kin.B[k - 1] * ct[k - 1]) for k in (1, 2, 3)]
+    f = [prog.define(f"f_{k}", kin.A[k - 1] * ct[k - 1] + kin.B[k - 1] * st[k - 1] + kin.C[k - 1])
+         for k in (1, 2, 3)]
+    Jx = prog.derivative(f, list(X), "J_x = df/dx at fixed theta (forward mode)", hold=ct + st)
+    Jx = Kinematics._named(prog, Jx, "Jx")
+    prog.block("task-to-joint Jacobian J = -J_theta^-1 J_x")
+    J = [[prog.define(f"J_{r + 1}{c + 1}", -Jx[r][c] / E[r]) for c in range(3)] for r in range(3)]
+    return E, Jx, J
+
+
+def jacobian_program(kin: Kinematics):
+    prog = Program("jacobian", list(X), PARAMS)
+    E, Jx, J = _jacobian_steps(kin, prog)
+    prog.block("type-2 measure det(J_x)")
+    det = prog.define("det_Jx", sp.Matrix(Jx).det(method="berkowitz"))
+    return prog, {"E": E, "R2": [prog.step(f"R2_{k}") for k in (1, 2, 3)], "Delta": kin.D,
+                  "J": [e for row in J for e in row], "Jx": [e for row in Jx for e in row], "det_Jx": [det]}
+
+
+def joint_rates_program(kin: Kinematics):
+    """thetadot = J xdot, thetaddot = J xddot + Jdot xdot."""
+    prog = Program("joint_rates", list(X) + list(XD) + list(XDD), PARAMS)
+    E, _, J = _jacobian_steps(kin, prog)
+    prog.block("joint velocities thetadot = J xdot")
+    thd = [prog.define(f"thetad_{r + 1}", sum(J[r][c] * XD[c] for c in range(3))) for r in range(3)]
+    rates = dict(zip(X, XD)) | dict(zip(XD, XDD))
+    acc = prog.tangent(thd, rates, "time derivatives along (xdot, xddot) (forward mode)")
+    prog.block("joint accelerations thetaddot = d/dt (J xdot) = J xddot + Jdot xdot")
+    thdd = [prog.define(f"thetadd_{r + 1}", acc[r]) for r in range(3)]
+    return prog, {"E": E, "R2": [prog.step(f"R2_{k}") for k in (1, 2, 3)], "Delta": kin.D,
+                  "thetad": thd, "thetadd": thdd}

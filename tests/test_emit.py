@@ -1,0 +1,68 @@
+"""The C printer and per-block CSE: printed statements compute what the
+derivation says (evaluated line by line in Python), and unsupported input fails."""
+
+import math
+
+import pytest
+import sympy as sp
+
+from derive import emit, geometry
+from derive import kinematics as kin
+from derive.emit import CPrinter, UnsupportedError
+
+a, b, c = sp.symbols("a b c", positive=True)
+FUNCS = dict(sqrt=math.sqrt, atan2=math.atan2, cos=math.cos, sin=math.sin, fabs=abs, fmax=max, atan=math.atan,
+             pmleg_sq=lambda v: v * v)
+
+
+def c_eval(text, env):
+    return eval(text, dict(FUNCS), dict(env))
+
+
+@pytest.mark.parametrize("expr", [
+    a / b**2, a / (b**2 * c), a * b**-2 * c, a / sp.sqrt(b), (a + b)**2 / c, c / (a + b)**2, a**3 / b**4,
+    -a / (2 * b), sp.Rational(1, 3) * a, sp.sqrt(3) * a / 2, a**-1, 1 / (a * b), a - b / c**2,
+    sp.atan2(a, -b), sp.Max(a, b), sp.Abs(a - b) / b**2,
+])
+def test_printed_c_evaluates_to_the_expression(expr):
+    env = {"a": 0.7, "b": 1.3, "c": 2.1}
+    text = CPrinter().doprint(expr)
+    assert "pow(" not in text
+    assert c_eval(text, env) == pytest.approx(float(expr.subs({a: 0.7, b: 1.3, c: 2.1})), rel=1e-15)
+
+
+def test_no_integer_division_and_literals_are_doubles():
+    text = CPrinter().doprint(sp.Rational(1, 2) * a + 3)
+    assert "1/2" not in text and "0.5" in text and "3.0" in text
+    assert CPrinter("float").doprint(sp.Rational(1, 3) * a).startswith("0.33333334f")
+
+
+@pytest.mark.parametrize("expr", [sp.exp(a), sp.gamma(a), a**sp.Rational(1, 3), sp.Piecewise((a, a > 1), (b, True))])
+def test_unsupported_fails_loudly(expr):
+    with pytest.raises(UnsupportedError):
+        CPrinter().doprint(expr)
+
+
+def test_every_kernel_line_by_line():
+    """Each emitted statement of every C kernel, evaluated in order, reproduces
+    the derivation's value of every named step at a sample point."""
+    g = geometry.load(emit.ROOT / "geometry" / "default.toml")
+    model = emit.build_model(g)
+    env0 = {str(s): v for s, v in zip(kin.PARAMS, g.params())}
+    sample = {"z": -0.3, "psi_x": 0.2, "psi_y": -0.1, "xd_z": 0.1, "xd_psi_x": 0.3, "xd_psi_y": -0.2,
+              "xdd_z": 1.0, "xdd_psi_x": 2.0, "xdd_psi_y": 0.5, "F_x": 0.02, "F_y": -0.03, "F_z": -0.5,
+              "ct_1": 0.8, "ct_2": 0.6, "ct_3": 0.7, "st_1": 0.6, "st_2": 0.8, "st_3": 0.71}
+    for name, (prog, outs) in model.programs.items():
+        env = dict(env0, **{str(s): sample[str(s)] for s in prog.inputs})
+        expected = dict(env)
+        for blk in prog.blocks:
+            for sym, expr in blk.steps:
+                free = {str(q): expected[str(q)] for q in expr.free_symbols}
+                expected[str(sym)] = float(sp.lambdify(list(map(sp.Symbol, free)), expr, "math")(*free.values()))
+        got = dict(env)
+        for blk in model.kernels[name].blocks:
+            for line in blk.lines:
+                lhs, rhs = line.split(" ", 2)[2].rstrip(";").split(" = ", 1)
+                got[lhs] = c_eval(rhs, got)
+                if lhs in expected:
+                    assert got[lhs] == pytest.approx(expected[lhs], rel=1e-11, abs=1e-14), (name, line)
