@@ -23,6 +23,8 @@ def main(argv=None) -> int:
     gen.add_argument("--geometry", required=True, help="geometry file (TOML)")
     gen.add_argument("--out", required=True, help="output folder (replaced atomically)")
     gen.add_argument("--quiet", action="store_true")
+    gen.add_argument("--no-figures", action="store_true",
+                     help="skip generated/figures (workspace and singularity maps, figures of merit)")
     args = parser.parse_args(argv)
 
     from .emit import generate
@@ -31,7 +33,7 @@ def main(argv=None) -> int:
     start = time.perf_counter()
     try:
         geometry = load(args.geometry)
-        result = generate(geometry, args.out)
+        result = generate(geometry, args.out, figures=not args.no_figures)
     except GeometryError as exc:
         print(f"error: {exc}", file=sys.stderr)
         print("nothing was written", file=sys.stderr)
@@ -43,6 +45,18 @@ def main(argv=None) -> int:
         print(f"generated {args.out} from {geometry.source} in {time.perf_counter() - start:.1f} s")
         for f in result["functions"]:
             print(f"  {f.name:<22} {f.cost}")
+        m = result["merit"]
+        if m:
+            t3 = m["type3_search"]
+            print("figures of merit (figures/summary.json):")
+            print(f"  vertical stroke            {1e3 * m['vertical_stroke_m']:.1f} mm (untilted, between type-1 singularities)")
+            print(f"  foot workspace volume      {1e3 * m['foot_workspace_volume_m3']:.1f} litres (|psi| <= 1 rad)")
+            print(f"  usable tilt at mid-stroke  {m['max_tilt_at_mid_stroke_rad']['all_directions']:.3f} rad in every "
+                  f"direction, {m['max_tilt_at_mid_stroke_rad']['best_direction']:.3f} rad at best")
+            print(f"  min 1/cond(J), working box {m['working_box']['min_inverse_condition_of_J']:.4f}")
+            for k, v in t3.items():
+                print(f"  type-3 search, |psi|<={k.split('_')[3]}  min type-2 measure on the type-1 surface "
+                      f"{v['min_type2_on_type1']:.2e}")
     return 0
 
 

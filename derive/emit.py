@@ -613,7 +613,7 @@ def manifest(model: Model) -> str:
     return json.dumps(data, indent=2, sort_keys=False) + "\n"
 
 
-def generate(geometry: Geometry, out_dir: str | Path) -> dict:
+def generate(geometry: Geometry, out_dir: str | Path, figures: bool = True) -> dict:
     """Derive, render and write everything for ``geometry`` into ``out_dir``.
 
     All files are first written to a fresh folder beside ``out_dir``; only when
@@ -628,6 +628,11 @@ def generate(geometry: Geometry, out_dir: str | Path) -> dict:
     files = render_c(model)
     files[MARKER] = manifest(model)
     cas = casadi_functions(model)
+    merit = None
+    if figures:
+        from . import analysis
+        merit = analysis.summary(model)
+        files["figures/summary.json"] = json.dumps(merit, indent=2) + "\n"
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.new-", dir=out_dir.parent))
     try:
@@ -638,6 +643,9 @@ def generate(geometry: Geometry, out_dir: str | Path) -> dict:
         (tmp / "casadi").mkdir(exist_ok=True)
         for name, f in sorted(cas.items()):
             f.save(str(tmp / "casadi" / f"{name}.casadi"))
+        if figures:
+            from . import plots
+            plots.write_all(model, tmp / "figures")
         old = None
         if out_dir.exists():
             old = out_dir.parent / f".{out_dir.name}.old-{os.getpid()}"
@@ -648,4 +656,4 @@ def generate(geometry: Geometry, out_dir: str | Path) -> dict:
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    return {"model": model, "functions": c_functions(model)}
+    return {"model": model, "functions": c_functions(model), "merit": merit}

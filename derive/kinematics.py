@@ -307,24 +307,29 @@ def home_program():
 
 # --- numeric checks used by the generator before it writes anything ---------------
 def numeric(prog: Program, outputs, params=PARAMS):
-    """A numpy function (params, inputs...) -> outputs evaluating the steps in order."""
-    steps = [(s, sp.lambdify(list(params) + prog.inputs + [t for t, _ in prev], e, "numpy"))
-             for prev, (s, e) in _with_prefix(prog)]
-    outs = [sp.lambdify(list(params) + prog.inputs + [s for s, _ in steps], o, "numpy") for o in outputs]
+    """A numpy function (params, *inputs) -> list of outputs, evaluating the
+    program's steps in order (one generated Python function, vectorised)."""
+    from sympy.printing.numpy import NumPyPrinter
+    printer = NumPyPrinter({"fully_qualified_modules": False, "inline": True, "allow_unknown_functions": False})
+    names = [str(s) for s in list(params) + prog.inputs]
+    lines = [f"def _f({', '.join(names)}):"]
+    for blk in prog.blocks:
+        for sym, expr in blk.steps:
+            lines.append(f"    {sym} = {printer.doprint(expr)}")
+    lines.append(f"    return [{', '.join(printer.doprint(sp.sympify(o)) for o in outputs)}]")
+    import functools
+    env = {"numpy": np, "reduce": functools.reduce,
+           **{n: getattr(np, n) for n in ("sin", "cos", "sqrt", "arctan2", "arctan", "fmax", "amax", "maximum", "abs")}}
+    exec("\n".join(lines), env)              # noqa: S102 (our own generated source)
+    fn = env["_f"]
 
     def run(param_values, *inputs):
-        vals = list(param_values) + list(inputs)
-        env = []
-        for _, fn in steps:
-            env.append(fn(*vals, *env))
-        return [fn(*vals, *env) for fn in outs]
+        outs = fn(*param_values, *inputs)
+        if not inputs:
+            return outs
+        shape = np.broadcast(*inputs).shape           # constant outputs broadcast too
+        return [np.broadcast_to(np.asarray(o, dtype=float), shape) for o in outs]
     return run
-
-
-def _with_prefix(prog: Program):
-    flat = [(s, e) for blk in prog.blocks for s, e in blk.steps]
-    for k, item in enumerate(flat):
-        yield flat[:k], item
 
 
 def check_workspace(geometry: Geometry, kin: Kinematics | None = None) -> None:

@@ -17,8 +17,26 @@ from tests.reference import kinematics as ref
 
 # Acceptance bounds (issue 2): theta [rad], loop closure [m], round trips.
 BOUNDS = {"theta": 1e-12, "phi": 1e-12, "pose": 1e-12, "foot": 1e-12, "residual": 1e-12,
-          "foot_ik": 1e-12, "fk": 1e-10}
+          "foot_ik": 1e-12, "fk": 1e-10, "jacobian": 1e-7}
 FK_HOME_TILT = 0.5       # fk from the home guess is checked for |psi| <= this [rad]
+
+
+def fd_jacobian(fun, x, h=1e-6):
+    """Central differences of fun: (N, 3) -> (N, m), with one Richardson step
+    (error ~h^4); returns (N, m, 3)."""
+    def central(step):
+        cols = []
+        for k in range(3):
+            d = np.zeros(3)
+            d[k] = step
+            cols.append((fun(x + d) - fun(x - d)) / (2 * step))
+        return np.stack(cols, axis=2)
+    return (4 * central(h / 2) - central(h)) / 3
+
+
+def rel_err(a, b):
+    """Largest entry error over the largest entry, per point."""
+    return np.abs(a - b).reshape(len(a), -1).max(axis=1) / np.abs(b).reshape(len(b), -1).max(axis=1)
 
 
 class Checker:
@@ -63,6 +81,16 @@ class Checker:
         err = np.linalg.norm(ref.foot(self.G, xa[ok]) - F[ok], axis=1)
         return st, err
 
+    def jacobians(self):
+        """pmleg_jacobian and pmleg_foot_jacobian against finite differences of the
+        reference (points with sin(delta_i) > 0.02), relative errors."""
+        x = workspace.reachable(self.G, len(self.x), seed=31, margin=4e-4)
+        st, (J,) = self.c.run("pmleg_jacobian", self.g, [x], [9])
+        e = rel_err(J.reshape(-1, 3, 3), fd_jacobian(lambda v: ref.ik(self.G, v)[0], x))
+        st2, (Jf,) = self.c.run("pmleg_foot_jacobian", self.g, [x], [9])
+        ef = rel_err(Jf.reshape(-1, 3, 3), fd_jacobian(lambda v: ref.foot(self.G, v), x))
+        return st, e.max(), st2, ef.max()
+
     def fk_home(self):
         th, _, _ = ref.ik(self.G, self.x_fk)
         st, (xf,) = self.c.run("pmleg_fk", self.g, [th, None], [3])
@@ -100,6 +128,11 @@ def summary(gen_dir) -> bool:
                  f"{1e3 * err.max():.1f} mm", "(informative)", "-"))
     st, e = ch.fk_home()
     good &= row("pmleg_fk", f"x from ik(x), home guess, |psi|<={FK_HOME_TILT}", e, BOUNDS["fk"], np.all(st == OK))
+    st, e, st2, ef = ch.jacobians()
+    good &= row("pmleg_jacobian", "J vs finite differences (rel.)", e, BOUNDS["jacobian"], np.all(st == OK))
+    good &= row("pmleg_foot_jacobian", "Jf vs finite differences (rel.)", ef, BOUNDS["jacobian"], np.all(st2 == OK))
+    rows.append(("pmleg_joint_rates", ops["pmleg_joint_rates"], "see tests/test_c_velocity.py", "", "", "-"))
+    rows.append(("pmleg_singularity", ops["pmleg_singularity"], "see tests/test_c_velocity.py", "", "", "-"))
     widths = [max(len(str(r[k])) for r in rows + [("function", "ops", "check", "max error", "bound", "result")])
               for k in range(6)]
     head = ("function", "ops", "check", "max error", "bound", "result")

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from tests import workspace
+from tests.checks import fd_jacobian, rel_err
 from tests.pmleg_c import E_INPUT, E_SINGULAR, E_UNREACHABLE, OK
 from tests.reference import kinematics as ref
 
@@ -26,23 +27,6 @@ def theta_of(G, x):
     th, _, ok = ref.ik(G, x)
     assert np.all(ok)
     return th
-
-
-def fd_jacobian(fun, x, h=1e-6):
-    """Central differences with one Richardson step (error ~h^4)."""
-    def central(step):
-        cols = []
-        for k in range(3):
-            d = np.zeros(3)
-            d[k] = step
-            cols.append((fun(x + d) - fun(x - d)) / (2 * step))
-        return np.stack(cols, axis=2)          # (N, out, 3)
-    return (4 * central(h / 2) - central(h)) / 3
-
-
-def rel_err(a, b):
-    """Largest entry error over the largest entry, per point."""
-    return np.abs(a - b).reshape(len(a), -1).max(axis=1) / np.abs(b).reshape(len(b), -1).max(axis=1)
 
 
 def test_jacobian_against_finite_differences(checker, pts):

@@ -16,13 +16,13 @@ ROOT = Path(__file__).resolve().parent.parent
 DEFAULT = (ROOT / "geometry" / "default.toml").read_text()
 
 
-def generate(geometry: Path, out: Path, env_seed=None):
+def generate(geometry: Path, out: Path, env_seed=None, figures=True):
     env = None
     if env_seed is not None:
         import os
         env = dict(os.environ, PYTHONHASHSEED=str(env_seed))
     return subprocess.run([sys.executable, "-m", "derive", "generate", "--geometry", str(geometry),
-                           "--out", str(out), "--quiet"], cwd=ROOT, capture_output=True, text=True, env=env)
+                           "--out", str(out), "--quiet"] + ([] if figures else ["--no-figures"]), cwd=ROOT, capture_output=True, text=True, env=env)
 
 
 def same_tree(a: Path, b: Path) -> bool:
@@ -95,7 +95,7 @@ def test_other_layout_verified(tmp_path, name):
     geo = tmp_path / f"{name}.toml"
     geo.write_text(text)
     out = tmp_path / name
-    r = generate(geo, out)
+    r = generate(geo, out, figures=False)
     assert r.returncode == 0, r.stderr
     c = PmlegC(out)
     G = workspace.reference_geometry(out)

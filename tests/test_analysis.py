@@ -1,0 +1,104 @@
+"""Figures of merit (generated/figures/summary.json) recomputed independently with
+the hand-written reference."""
+
+import json
+
+import numpy as np
+import pytest
+
+from tests import workspace
+from tests.reference import kinematics as ref
+
+
+@pytest.fixture(scope="module")
+def merit(generated):
+    return json.loads((generated / "figures" / "summary.json").read_text())
+
+
+def sin_delta(G, x):
+    A, B, C, D = ref.limb_terms(G, x)
+    with np.errstate(invalid="ignore"):
+        return np.where(np.all(D >= 0, axis=1), np.sqrt(np.maximum(D, 0) / (A * A + B * B)).min(axis=1), np.nan)
+
+
+def test_figures_exist(generated):
+    for name in ("workspace.png", "type1_surface.png", "type2_locus.png"):
+        data = (generated / "figures" / name).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 20_000
+        assert b"tIME" not in data          # no timestamp chunk
+
+
+def test_stroke(checker, merit):
+    G = checker.G
+    zs = np.linspace(-0.5, 0.0, 200_001)
+    ok = ref.ik(G, np.column_stack([zs, 0 * zs, 0 * zs]))[2]
+    assert merit["vertical_stroke_m"] == pytest.approx(zs[ok].max() - zs[ok].min(), abs=5e-6)
+
+
+def test_foot_workspace_volume_by_monte_carlo(checker, merit):
+    """Uniform foot points in a bounding box, inverted with the reference foot_ik
+    (a fixed-point method): the fraction whose task point is reachable, below the
+    base and within |psi| <= 1 rad, times the box volume."""
+    G = checker.G
+    rng = np.random.default_rng(51)
+    lo, hi = np.array([-0.22, -0.22, -0.61]), np.array([0.22, 0.22, -0.05])
+    F = lo + (hi - lo) * rng.uniform(size=(100_000, 3))
+    x, st = ref.foot_ik(G, F)
+    inside = (st == ref.OK) & (x[:, 0] < 0)
+    inside[inside] &= np.abs(x[inside, 1:]).max(axis=1) <= 1.0
+    p = inside.mean()
+    vol, se = np.prod(hi - lo) * p, np.prod(hi - lo) * np.sqrt(p * (1 - p) / len(F))
+    assert abs(merit["foot_workspace_volume_m3"] - vol) < 4 * se + 2e-4 * vol
+
+
+def test_usable_tilt(checker, merit):
+    """Along the worst direction the ray is clear up to the value and not 5 mrad beyond."""
+    G = checker.G
+    z = 0.5 * sum(merit["stroke_range_z_m"])
+    t_all = merit["max_tilt_at_mid_stroke_rad"]["all_directions"]
+    phi = np.linspace(0, 2 * np.pi, 360, endpoint=False)
+    worst = []
+    for p in phi:
+        t = np.linspace(0, t_all, 300)
+        x = np.column_stack([np.full_like(t, z), t * np.cos(p), t * np.sin(p)])
+        assert np.all(sin_delta(G, x) >= 0.02 * (1 - 1e-9))
+        assert np.all(workspace.type2_measure(G, x) >= 1e-3 * (1 - 1e-4))
+        xb = np.array([[z, (t_all + 5e-3) * np.cos(p), (t_all + 5e-3) * np.sin(p)]])
+        worst.append(bool(sin_delta(G, xb)[0] < 0.02 or workspace.type2_measure(G, xb)[0] < 1e-3))
+    assert any(worst)
+
+
+def test_min_inverse_condition(checker, merit):
+    G = checker.G
+    box = merit["working_box"]
+    zs = np.linspace(box["z_m"][0], box["z_m"][1], 21)
+    ts = np.linspace(-0.3, 0.3, 21)
+    x = np.stack(np.meshgrid(zs, ts, ts, indexing="ij"), axis=-1).reshape(-1, 3)
+    from tests.checks import fd_jacobian
+    J = fd_jacobian(lambda v: ref.ik(G, v)[0], x)
+    J[:, :, 0] /= G.l1 + G.l2
+    s = np.linalg.svd(J, compute_uv=False)
+    assert box["min_inverse_condition_of_J"] == pytest.approx((s[:, -1] / s[:, 0]).min(), rel=1e-6)
+
+
+def test_type3_found_at_large_tilt_only(checker, merit):
+    """The report says no type-3 singularity exists. At |psi| <= 1 rad the search
+    finds one (the reference confirms: limb type-1 and J_x singular together);
+    at |psi| <= 0.5 rad the type-2 measure stays above 0.01 on the type-1 surface."""
+    G = checker.G
+    big = merit["type3_search"]["tilt_up_to_1.0_rad"]
+    x = np.array([big["at_x"]])
+    assert sin_delta(G, x)[0] < 1e-6
+    assert workspace.type2_measure(G, x)[0] < 1e-7
+    small = merit["type3_search"]["tilt_up_to_0.5_rad"]
+    assert small["min_type2_on_type1"] > 0.01
+    # independent spot check on the type-1 surface within |psi| <= 0.5 (reference bisection)
+    rng = np.random.default_rng(52)
+    for _ in range(40):
+        px, py = rng.uniform(-0.5, 0.5, 2)
+        for hi in (-(G.l1 + G.l2 + abs(G.b - G.p)), -1e-3):
+            lo = ref.home(G)[0]
+            for _ in range(50):
+                mid = 0.5 * (lo + hi)
+                lo, hi = (mid, hi) if ref.ik(G, np.array([mid, px, py]))[2][0] else (lo, mid)
+            assert workspace.type2_measure(G, np.array([[lo, px, py]]))[0] > 0.01
