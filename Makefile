@@ -10,7 +10,7 @@ OUT ?= generated
 export PYTHONHASHSEED := 0
 export PYTHONDONTWRITEBYTECODE := 1
 
-.PHONY: all generate test check bench clean venv
+.PHONY: all generate figures test check bench clean venv
 
 all: generate
 
@@ -24,6 +24,9 @@ venv: $(VENV)/.stamp
 generate: $(VENV)/.stamp
 	$(PY) -m derive generate --geometry $(GEOMETRY) --out $(OUT)
 	$(PY) -m tests.verify $(OUT)
+
+# The workspace and singularity maps (generated/figures) are part of generate.
+figures: generate
 
 # Regenerate into a temporary folder and fail with a diff if generated/ is stale.
 check: $(VENV)/.stamp

@@ -371,6 +371,7 @@ def build_model(geometry: Geometry) -> Model:
     programs["jacobian"] = (prog, out)
     prog, out = vel.joint_rates_program(k)
     programs["joint_rates"] = (prog, out)
+    programs["passive_rates"] = vel.passive_rates_program(k)
     prog, out = kin.foot_ik_approx_program()
     programs["foot_ik_approx"] = (prog, {"x": out})
     prog, out = kin.home_program()
@@ -378,7 +379,10 @@ def build_model(geometry: Geometry) -> Model:
     kernels = {}
     wanted = {"jacobian": ("E", "R2", "Delta", "J"), "singularity": ("R2", "Delta", "det_Jx")}
     programs["singularity"] = programs["jacobian"]
+    casadi_only = {"passive_rates"}           # no C function in the contract
     for name, (prog, outs) in programs.items():
+        if name in casadi_only:
+            continue
         flat = [o for key, v in outs.items() if key in wanted.get(name, outs) for o in v]
         kernels[name] = c_kernel(prog.pruned(flat))
     params = {name: _params_used(kern) for name, kern in kernels.items()}
@@ -564,6 +568,8 @@ def casadi_functions(model: Model) -> dict:
     out["foot_jacobian"] = fn("foot_jacobian", "foot_jacobian", [kin.X], ["x"], [P["foot_jacobian"][1]["J"]], ["Jf"])
     out["singularity"] = fn("singularity", "jacobian", [kin.X], ["x"],
                             [P["jacobian"][1]["Delta"] + P["jacobian"][1]["det_Jx"]], ["s"])
+    out["passive_rates"] = fn("passive_rates", "passive_rates", [kin.X, vel.XD, vel.XDD], ["x", "xd", "xdd"],
+                              [P["passive_rates"][1]["phid"], P["passive_rates"][1]["phidd"]], ["phid", "phidd"])
     out["joint_rates"] = fn("joint_rates", "joint_rates", [kin.X, vel.XD, vel.XDD], ["x", "xd", "xdd"],
                             [P["joint_rates"][1]["thetad"], P["joint_rates"][1]["thetadd"]], ["thetad", "thetadd"])
     approx = fn("foot_ik_approx", "foot_ik_approx", [kin.foot_sym], ["foot"], [P["foot_ik_approx"][1]["x"]], ["x"])

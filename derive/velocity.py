@@ -64,3 +64,19 @@ def joint_rates_program(kin: Kinematics):
     thdd = [prog.define(f"thetadd_{r + 1}", acc[r]) for r in range(3)]
     return prog, {"E": E, "R2": [prog.step(f"R2_{k}") for k in (1, 2, 3)], "Delta": kin.D,
                   "thetad": thd, "thetadd": thdd}
+
+
+def passive_rates_program(kin: Kinematics):
+    """Passive joint rates phidot (the report's J_xi,phi xdot) and phiddot, as
+    forward-mode tangents of the IK's phi_i along (xdot, xddot)."""
+    prog = Program("passive_rates", list(X) + list(XD) + list(XDD), PARAMS)
+    kin.add_trig(prog)
+    kin.add_parasitic(prog)
+    kin.add_limbs(prog)
+    kin.add_angles(prog)
+    phid = prog.tangent(kin.phi, dict(zip(X, XD)), "passive rates phidot along xdot", suffix="_dot")
+    phid = [prog.define(f"phid_{k + 1}", e) for k, e in enumerate(phid)]
+    phidd = prog.tangent(phid, dict(zip(X, XD)) | dict(zip(XD, XDD)), "passive accelerations along (xdot, xddot)",
+                         suffix="_ddt")
+    phidd = [prog.define(f"phidd_{k + 1}", e) for k, e in enumerate(phidd)]
+    return prog, {"phid": phid, "phidd": phidd}

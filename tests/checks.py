@@ -39,6 +39,32 @@ def rel_err(a, b):
     return np.abs(a - b).reshape(len(a), -1).max(axis=1) / np.abs(b).reshape(len(b), -1).max(axis=1)
 
 
+def trajectory_derivatives(fun, x, xd, xdd, jerk=None):
+    """First and second time derivatives at t = 0 of fun(x(t)) along
+    x(t) = x + xd t + xdd t^2/2 + jerk t^3/6, by Richardson-extrapolated central
+    differences evaluated in long double (eps 1e-19, so the second difference's
+    rounding ~4 eps / h^2 stays small). Steps: 1e-6 s for the first derivative,
+    2e-5 s for the second, shrunk where fun moves fast."""
+    jerk = np.zeros_like(x) if jerk is None else jerk
+    X0, V, A, Jk = (np.asarray(a, dtype=np.longdouble) for a in (x, xd, xdd, jerk))
+
+    def f(t):
+        t = np.asarray(t, dtype=np.longdouble)[:, None]
+        return fun(X0 + V * t + A * t * t / 2 + Jk * t ** 3 / 6)
+
+    def d1(h):
+        return (f(h) - f(-h)) / (2 * h[:, None])
+
+    def d2(h):
+        return (f(h) - 2 * f(0 * h) + f(-h)) / (h * h)[:, None]
+
+    hv = np.full(len(x), 1e-6)
+    v = (4 * d1(hv / 2) - d1(hv)) / 3
+    ha = 2e-5 / np.maximum(1.0, np.abs(v).max(axis=1).astype(float))
+    a = (4 * d2(ha / 2) - d2(ha)) / 3
+    return v.astype(float), a.astype(float)
+
+
 class Checker:
     def __init__(self, gen_dir, n: int = 10_000, seed: int = 20261213):
         self.gen_dir = Path(gen_dir)

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from tests import workspace
-from tests.checks import fd_jacobian, rel_err
+from tests.checks import fd_jacobian, rel_err, trajectory_derivatives
 from tests.pmleg_c import E_INPUT, E_SINGULAR, E_UNREACHABLE, OK
 from tests.reference import kinematics as ref
 
@@ -48,11 +48,8 @@ def test_foot_jacobian_against_finite_differences(checker, pts):
 
 def test_joint_rates_along_smooth_trajectories(checker, pts):
     """x(t) = x + xd t + xdd t^2/2 + j t^3/6: thetadot(0), thetaddot(0) against
-    Richardson-extrapolated central differences of the reference theta(t),
-    evaluated in extended precision (numpy longdouble, eps 1e-19) so that the
-    second difference's rounding, ~4 eps / h^2, stays far below the bound.
-    Steps: 1e-6 s for velocities, 2e-5 s for accelerations, shrunk where theta
-    moves fast."""
+    Richardson-extrapolated differences of the reference theta(t) in long double
+    (tests.checks.trajectory_derivatives)."""
     G = checker.G
     rng = np.random.default_rng(32)
     n = len(pts)
@@ -60,23 +57,7 @@ def test_joint_rates_along_smooth_trajectories(checker, pts):
     xdd = rng.uniform(-1, 1, (n, 3)) * np.array([2.0, 5.0, 5.0])
     jerk = rng.uniform(-1, 1, (n, 3)) * np.array([20.0, 50.0, 50.0])
 
-    X0, V, A, Jk = (np.asarray(a, dtype=np.longdouble) for a in (pts, xd, xdd, jerk))
-
-    def th(t):
-        t = np.asarray(t, dtype=np.longdouble)[:, None]
-        return theta_of(G, X0 + V * t + A * t * t / 2 + Jk * t ** 3 / 6)
-
-    def d1(h):
-        return (th(h) - th(-h)) / (2 * h[:, None])
-
-    def d2(h):
-        return (th(h) - 2 * th(0 * h) + th(-h)) / (h * h)[:, None]
-
-    hv = np.full(n, 1e-6)
-    v_fd = (4 * d1(hv / 2) - d1(hv)) / 3
-    ha = 2e-5 / np.maximum(1.0, np.abs(v_fd).max(axis=1).astype(float))
-    a_fd = ((4 * d2(ha / 2) - d2(ha)) / 3).astype(float)
-    v_fd = v_fd.astype(float)
+    v_fd, a_fd = trajectory_derivatives(lambda v: theta_of(G, v), pts, xd, xdd, jerk)
     st, (v, a) = checker.c.run("pmleg_joint_rates", checker.g, [pts, xd, xdd], [3, 3])
     assert np.all(st == OK)
     ev, ea = rel_err(v, v_fd), rel_err(a, a_fd)

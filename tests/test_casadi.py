@@ -96,3 +96,18 @@ def test_velocity_functions_agree_with_c(generated, params, checker):
         for oc, ok in zip(outs_cas, outs_c):
             scale = np.maximum(1.0, np.abs(ok).max(axis=1))
             assert (np.abs(oc - ok).max(axis=1) / scale).max() <= 1e-11, name
+
+
+def test_passive_rates(generated, params, checker):
+    """phidot, phiddot (CasADi only: the contract has no C function for them) against
+    differences of the reference phi along smooth trajectories."""
+    f = ca.Function.load(str(generated / "casadi" / "passive_rates.casadi"))
+    x = workspace.reachable(checker.G, 2000, seed=43, margin=4e-4)
+    rng = np.random.default_rng(44)
+    xd = rng.uniform(-1, 1, x.shape) * np.array([0.2, 0.5, 0.5])
+    xdd = rng.uniform(-1, 1, x.shape) * np.array([2.0, 5.0, 5.0])
+    phid, phidd = mapped(f, params, x, xd, xdd)
+    from tests.checks import rel_err, trajectory_derivatives
+    v, a = trajectory_derivatives(lambda q: ref.ik(checker.G, q)[1], x, xd, xdd)
+    assert rel_err(phid, v).max() < 1e-7
+    assert rel_err(phidd, a).max() < 1e-7

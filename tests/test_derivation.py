@@ -95,3 +95,44 @@ def test_both_branches_match_the_reference(branch, name):
     th = np.array(run(params, x[:, 0], x[:, 1], x[:, 2])).T
     th_r, _, _ = ref.ik(G, x, branch=name)
     assert np.abs(np.angle(np.exp(1j * (th - th_r)))).max() < 1e-12
+
+
+def test_report_chain_equals_forward_mode_jacobian():
+    """The report's chain J = -J_theta^-1 J_S J_t,S J_xi,t, assembled from separately
+    derived pieces (pose Jacobian, spherical joints over the pose, loop equations
+    over the joints), equals the forward-mode J of derive/velocity.py."""
+    from derive import velocity as vel
+    k = Kinematics(DEFAULT)
+    prog_p, out_p = k.platform_program()
+    pose = [prog_p.expand(o) for o in out_p]                            # t(x), 6 entries
+    J_xi_t = sp.Matrix([[sp.diff(t, v) for v in kin.X] for t in pose])  # 6 x 3
+    T = sp.symbols("O7x_ O7y_ O7z_ px_ py_ pz_", real=True)
+    R = kin.rot_x(sp.cos(T[3]), sp.sin(T[3])) * kin.rot_y(sp.cos(T[4]), sp.sin(T[4])) * \
+        kin.rot_z(sp.cos(T[5]), sp.sin(T[5]))
+    S = [sp.Matrix(T[:3]) + p * R * k.c[i] for i in range(3)]
+    J_t_S = sp.Matrix.vstack(*[S[i].jacobian(T) for i in range(3)])       # 9 x 6
+    th_s = sp.symbols("th1:4", real=True)
+    Ssym = [sp.Matrix(sp.symbols(f"S{i}x S{i}y S{i}z", real=True)) for i in range(3)]
+    f = []
+    for i in range(3):
+        r, zz = (k.e[i].T * Ssym[i])[0] - kin.b, Ssym[i][2]
+        A, B, C = -2 * kin.l1 * r, 2 * kin.l1 * zz, r**2 + zz**2 + kin.l1**2 - kin.l2**2
+        f.append(A * sp.cos(th_s[i]) + B * sp.sin(th_s[i]) + C)
+    allS = [s for m in Ssym for s in m]
+    J_S = sp.Matrix([[sp.diff(fi, s) for s in allS] for fi in f])        # 3 x 9
+    J_th = sp.diag(*[sp.diff(f[i], th_s[i]) for i in range(3)])
+    chain = -J_th.inv() * J_S * J_t_S * J_xi_t
+
+    geo = [0.06, 0.04, 0.15, 0.25, 0.2] + [1.0] * 12
+    xv = (-0.29, 0.17, -0.23)
+    prog, out = vel.jacobian_program(k)
+    run = kin.numeric(prog, out["J"] + [prog.step(f"theta_{i}") for i in (1, 2, 3)])
+    res = [float(np.asarray(v).ravel()[0]) for v in run(geo, *[np.array([v]) for v in xv])]
+    J_fwd, thv = np.array(res[:9]).reshape(3, 3), res[9:]
+    vals = dict(zip(kin.PARAMS, geo)) | dict(zip(kin.X, xv)) | dict(zip(th_s, thv))
+    tv = [float(t.subs(vals)) for t in pose]
+    vals |= dict(zip(T, tv))
+    for i in range(3):
+        vals |= dict(zip(Ssym[i], [float(e.subs(vals)) for e in S[i]]))
+    J_chain = np.array(chain.subs(vals).evalf(), dtype=float)
+    assert np.abs(J_chain - J_fwd).max() <= 1e-12 * np.abs(J_fwd).max()

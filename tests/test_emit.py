@@ -53,6 +53,8 @@ def test_every_kernel_line_by_line():
               "xdd_z": 1.0, "xdd_psi_x": 2.0, "xdd_psi_y": 0.5, "F_x": 0.02, "F_y": -0.03, "F_z": -0.5,
               "ct_1": 0.8, "ct_2": 0.6, "ct_3": 0.7, "st_1": 0.6, "st_2": 0.8, "st_3": 0.71}
     for name, (prog, outs) in model.programs.items():
+        if name not in model.kernels:
+            continue
         env = dict(env0, **{str(s): sample[str(s)] for s in prog.inputs})
         expected = dict(env)
         for blk in prog.blocks:
