@@ -25,6 +25,7 @@ from jinja2 import Environment, FileSystemLoader, StrictUndefined
 from sympy.printing.c import C99CodePrinter
 
 from . import kinematics as kin
+from . import dynamics as dyn
 from . import velocity as vel
 from .geometry import PARAM_NAMES, UNITS, Geometry
 from .program import Program
@@ -297,8 +298,11 @@ NEWTON = {"maxit": 40, "tol": "1e-12", "maxstep": "0.1"}
 # Type-1 threshold: |E_i| <= TYPE1_TOL sqrt(A_i^2 + B_i^2), i.e. sin(delta_i) <= TYPE1_TOL
 # with delta_i the angle at the actuator between the lower link and the line to S_i.
 TYPE1_TOL = "1e-4"
-PARAM_FIELDS = {name: (f"ip[{'xyz'.index(name[-1])}]" if name.startswith("ip_") else name)
-                for name in PARAM_NAMES}
+# The 9 x 9 multiplier system is singular (PMLEG_E_SINGULAR) when a pivot of its LU
+# factorisation falls below DYN_TOL times the largest entry of its column.
+DYN_TOL = "1e-10"
+PARAM_FIELDS = {str(sym): (f"ip[{'xyz'.index(name[-1])}]" if name.startswith("ip_") else name)
+                for sym, name in zip(kin.PARAMS, PARAM_NAMES)}
 POSITIVE = {"b", "p", "l1", "l2", "leg"}
 
 
@@ -327,7 +331,7 @@ def _params_used(*kernels: CKernel) -> list[Param]:
             for line in blk.lines:
                 for tok in _tokens(line):
                     used.add(tok)
-    return [Param(n, PARAM_FIELDS[n], n in POSITIVE) for n in PARAM_NAMES if n in used]
+    return [Param(n, PARAM_FIELDS[n], n in POSITIVE) for n in PARAM_FIELDS if n in used]
 
 
 def _tokens(line: str):
@@ -372,23 +376,33 @@ def build_model(geometry: Geometry) -> Model:
     prog, out = vel.joint_rates_program(k)
     programs["joint_rates"] = (prog, out)
     programs["passive_rates"] = vel.passive_rates_program(k)
+    programs["dynamics"] = dyn.dynamics_program(k)
+    programs["energy"] = dyn.energy_program(k)
     prog, out = kin.foot_ik_approx_program()
     programs["foot_ik_approx"] = (prog, {"x": out})
     prog, out = kin.home_program()
     programs["home"] = (prog, {"z_home": out})
     kernels = {}
-    wanted = {"jacobian": ("E", "R2", "Delta", "J"), "singularity": ("R2", "Delta", "det_Jx")}
+    wanted = {"jacobian": ("E", "R2", "Delta", "J"), "singularity": ("R2", "Delta", "det_Jx"),
+              "dynamics": ("E", "R2", "Delta", "rhs", "G", "JFq")}
     programs["singularity"] = programs["jacobian"]
-    casadi_only = {"passive_rates"}           # no C function in the contract
+    casadi_only = {"passive_rates", "energy"}     # no C function in the contract
     for name, (prog, outs) in programs.items():
         if name in casadi_only:
             continue
-        flat = [o for key, v in outs.items() if key in wanted.get(name, outs) for o in v]
+        flat = [o for key, v in outs.items() if key in wanted.get(name, outs) for o in _flat(v)]
         kernels[name] = c_kernel(prog.pruned(flat))
     params = {name: _params_used(kern) for name, kern in kernels.items()}
     params["fk"] = _params_used(kernels["fk_newton"], kernels["home"])
     params["foot_ik"] = _params_used(kernels["foot_newton"], kernels["foot_ik_approx"], kernels["home"])
     return Model(geometry, programs, kernels, params)
+
+
+def _flat(v):
+    out = []
+    for item in v:
+        out.extend(_flat(item) if isinstance(item, (list, tuple)) else [item])
+    return [o for o in out if not getattr(sp.sympify(o), "is_Number", False)]
 
 
 def c_functions(model: Model) -> list[CFunction]:
@@ -507,6 +521,46 @@ def c_functions(model: Model) -> list[CFunction]:
              "PMLEG_E_UNREACHABLE where the IK has no solution."],
             "derive/velocity.py jacobian_program",
             K["singularity"].ops, f"{K['singularity'].ops} ops", "singularity.casadi"),
+        CFunction(
+            "pmleg_inverse_dynamics",
+            "int pmleg_inverse_dynamics(const pmleg_geometry *g, const double x[3], const double xd[3],\n"
+            "                           const double xdd[3], const double f_foot[3], double tau[3])",
+            ["Inverse dynamics: actuator torques for a task trajectory point and a foot force.", "",
+             x_doc,
+             "xd[3], xdd[3]  task velocity and acceleration (m/s, rad/s; m/s^2, rad/s^2)",
+             "f_foot[3] force the environment exerts on the foot centre, base frame [N]",
+             "tau[3]    out: actuator torques about the joint axes, positive increasing theta [N m]", "",
+             "Lagrange's equations with multipliers over q = (theta, phi, O7, psi): the 9",
+             "passive rows give the multipliers, the 3 actuated rows the torques.",
+             "PMLEG_E_SINGULAR at type-1 singularities (as pmleg_jacobian) and where the",
+             "multiplier system is singular (type 2: the platform cannot be held);",
+             "PMLEG_E_UNREACHABLE where the IK has no solution."],
+            "derive/dynamics.py dynamics_program",
+            K["dynamics"].ops, f"{K['dynamics'].ops} ops plus a 9x9 LU solve", "inverse_dynamics.casadi"),
+        CFunction(
+            "pmleg_inverse_dynamics_multipliers",
+            "int pmleg_inverse_dynamics_multipliers(const pmleg_geometry *g, const double x[3], const double xd[3],\n"
+            "                                       const double xdd[3], const double f_foot[3], double tau[3],\n"
+            "                                       double lambda[9])",
+            ["pmleg_inverse_dynamics, also returning the Lagrange multipliers:",
+             "lambda[3 i .. 3 i + 2] = force the platform exerts on limb i at its spherical",
+             "joint S_i, base frame [N] (the joint reaction; the limb pushes back with -lambda_i)."],
+            "derive/dynamics.py dynamics_program",
+            K["dynamics"].ops, f"{K['dynamics'].ops} ops plus a 9x9 LU solve", "inverse_dynamics.casadi"),
+        CFunction(
+            "pmleg_foot_force",
+            "int pmleg_foot_force(const pmleg_geometry *g, const double x[3], const double xd[3],\n"
+            "                     const double xdd[3], const double tau[3], double f_foot[3])",
+            ["Foot force from measured actuator torques at a known state: the exact inverse",
+             "of pmleg_inverse_dynamics in f_foot (tau is affine in f_foot: tau = tau_0 + T f,",
+             "with tau_0 the torques of the leg's own dynamics and gravity).", "",
+             "tau[3]    measured actuator torques [N m]",
+             "f_foot[3] out: force the environment exerts on the foot centre [N]", "",
+             "PMLEG_E_SINGULAR as pmleg_inverse_dynamics, or where T is singular",
+             "(|det T| <= PMLEG_DYN_TOL |T|^3: the foot Jacobian is singular)."],
+            "derive/dynamics.py dynamics_program",
+            K["dynamics"].ops, f"{K['dynamics'].ops} ops plus a 9x9 LU solve with 4 right-hand sides",
+            "foot_force.casadi"),
     ]
 
 
@@ -532,9 +586,16 @@ def render_c(model: Model) -> dict[str, str]:
     JF = [str(s) for s in model.programs["foot_newton"][1]["J"]]
     JX = [str(s) for s in model.programs["fk_newton"][1]["J"]]
     JV = [str(s) for s in model.programs["jacobian"][1]["J"]]
+    printer = CPrinter()
+    dout = model.programs["dynamics"][1]
+
+    def cval(v):
+        return printer.doprint(v) if sp.sympify(v).is_Number else str(v)
+    DYN = {"G": [[cval(v) for v in row] for row in dout["G"]], "JFq": [[cval(v) for v in row] for row in dout["JFq"]],
+           "rhs": [cval(v) for v in dout["rhs"]]}
     ctx = dict(geometry=gctx, K=model.kernels, P=model.params, functions=c_functions(model),
                params=PARAM_NAMES, newton=NEWTON, type1_tol=TYPE1_TOL, default_init=default_initializer(g),
-               JF=JF, JX=JX, JV=JV, S="double", SFX="", Z="0.0")
+               JF=JF, JX=JX, JV=JV, DYN=DYN, dyn_tol=DYN_TOL, S="double", SFX="", Z="0.0")
     out = {}
     for name in ("pmleg.h", "pmleg.c"):
         text = env.get_template(name + ".jinja").render(**ctx)
@@ -574,6 +635,30 @@ def casadi_functions(model: Model) -> dict:
                             [P["joint_rates"][1]["thetad"], P["joint_rates"][1]["thetadd"]], ["thetad", "thetadd"])
     approx = fn("foot_ik_approx", "foot_ik_approx", [kin.foot_sym], ["foot"], [P["foot_ik_approx"][1]["x"]], ["x"])
     out["foot_ik_approx"] = approx
+    # inverse dynamics: the same steps, the 9 x 9 multiplier system solved by CasADi
+    dprog, dout = model.programs["dynamics"]
+    xs_, xds, xdds, ffs = (ca.SX.sym(n, 3) for n in ("x", "xd", "xdd", "f_foot"))
+    env = dict(penv)
+    for a, syms in zip((xs_, xds, xdds, ffs), (kin.X, vel.XD, vel.XDD, dyn.FF)):
+        for k, s_ in enumerate(syms):
+            env[s_] = a[k]
+    env = casadi_eval(dprog, env)
+
+    def sx(v):
+        return env[v] if v in env else _to_sx(sp.sympify(v), env)
+    Gm = ca.vertcat(*[ca.horzcat(*[sx(v) for v in row]) for row in dout["G"]])      # 9 x 12
+    rhs = ca.vertcat(*[sx(v) for v in dout["rhs"]])
+    lam = ca.solve(Gm[:, 3:].T, rhs[3:])
+    tau = rhs[:3] - Gm[:, :3].T @ lam
+    out["inverse_dynamics"] = ca.Function("inverse_dynamics", [geo, xs_, xds, xdds, ffs], [tau, lam],
+                                          ["geometry", "x", "xd", "xdd", "f_foot"], ["tau", "lambda"])
+    taus = ca.SX.sym("tau", 3)
+    tau0 = ca.substitute(tau, ffs, ca.DM.zeros(3))
+    Tmap = ca.jacobian(tau, ffs)
+    out["foot_force"] = ca.Function("foot_force", [geo, xs_, xds, xdds, taus], [ca.solve(Tmap, taus - tau0)],
+                                    ["geometry", "x", "xd", "xdd", "tau"], ["f_foot"])
+    out["energy"] = fn("energy", "energy", [kin.X, vel.XD], ["x", "xd"],
+                       [P["energy"][1]["T"], P["energy"][1]["V"]], ["kinetic", "potential"])
     fk_inputs = model.programs["fk_newton"][0].inputs          # x, cos(theta), sin(theta)
     ct, st = fk_inputs[3:6], fk_inputs[6:9]
     loop = fn("loop_equations", "fk_newton", [kin.X, ct, st], ["x", "cos_theta", "sin_theta"],

@@ -38,7 +38,7 @@ b, p, l1, l2, leg = sp.symbols("b p l1 l2 leg", positive=True)
 m1, m2, mp = sp.symbols("m1 m2 mp", positive=True)
 d1, d2, dp = sp.symbols("d1 d2 dp", real=True)
 i1, i2, ip_xx, ip_yy, ip_zz = sp.symbols("i1 i2 ip_xx ip_yy ip_zz", nonnegative=True)
-grav = sp.Symbol("g", nonnegative=True)
+grav = sp.Symbol("gravity", nonnegative=True)       # the struct field g (g is the struct pointer in C)
 #: The runtime parameters in struct order (matches geometry.PARAM_NAMES).
 PARAMS = (b, p, l1, l2, leg, m1, m2, mp, d1, d2, dp, i1, i2, ip_xx, ip_yy, ip_zz, grav)
 

@@ -148,15 +148,20 @@ class Program:
                     table[(sym, var)] = self.define(f"d{sym.name}_d{var.name}{suffix}", d)
         return sp.Matrix([[d_of(o, v) for v in wrt] for o in outputs])
 
-    def tangent(self, outputs, direction: dict, title: str, suffix: str = "_dot") -> list:
+    def tangent(self, outputs, direction: dict, title: str, suffix: str = "_dot", known=None,
+                with_map: bool = False):
         """Directional derivative of ``outputs`` along ``direction`` (input symbol ->
         its rate), in forward mode with one tangent per step: s_dot = sum_v de/dv v_dot
-        + sum_u de/du u_dot. One tangent costs a third of a 3-column Jacobian."""
+        + sum_u de/du u_dot. One tangent costs a third of a 3-column Jacobian.
+
+        ``known`` maps steps to tangents already built (by an earlier call along
+        the same rates of their inputs), so a second derivative reuses the first.
+        With ``with_map`` also returns the step -> tangent map."""
         outputs = [sp.sympify(o) for o in outputs]
         keep = self.needed(outputs)
         order = [(s, e) for blk in self.blocks for s, e in blk.steps if s in keep]
         self.block(title)
-        dot: dict[sp.Symbol, sp.Expr] = {}
+        dot: dict[sp.Symbol, sp.Expr] = dict(known or {})
         reuse = self._reuse_map()
 
         def d_of(expr):
@@ -168,11 +173,15 @@ class Program:
             return reuse(total)
 
         for sym, expr in order:
+            if sym in dot:
+                continue
             d = d_of(expr)
             if d == 0:
+                dot[sym] = 0
                 continue
             dot[sym] = d if (d.is_Symbol or d.is_Number) else self.define(f"{sym.name}{suffix}", d)
-        return [d_of(o) for o in outputs]
+        result = [d_of(o) for o in outputs]
+        return (result, dot) if with_map else result
 
     def _reuse_map(self):
         """A function rewriting an expression in terms of existing steps: a step

@@ -50,7 +50,10 @@ def casadi_sources(gen: Path, work: Path) -> None:
     xd, xdd = ca.SX.sym("xd", 3), ca.SX.sym("xdd", 3)
     cas_jac = ca.Function("cas_jacobian", [geo, x], [jac(geo, x)])
     cas_rates = ca.Function("cas_joint_rates", [geo, x, xd, xdd], list(rates(geo, x, xd, xdd)))
-    funcs = (cas_ik, cas_fk, cas_jac, cas_rates)
+    idyn = ca.Function.load(str(gen / "casadi" / "inverse_dynamics.casadi"))
+    ff = ca.SX.sym("f", 3)
+    cas_id = ca.Function("cas_inverse_dynamics", [geo, x, xd, xdd, ff], list(idyn(geo, x, xd, xdd, ff)))
+    funcs = (cas_ik, cas_fk, cas_jac, cas_rates, cas_id)
     cg = ca.CodeGenerator("casadi_gen.c", {"with_header": True})
     for f in funcs:
         cg.add(f)
@@ -68,7 +71,7 @@ def build(gen: Path, work: Path) -> Path:
     c = ROOT / "tests" / "c"
     objs = []
     for src, flags in [(gen / "c" / "pmleg.c", FLAGS), (c / "hand_kinematics.c", FLAGS),
-                       (c / "hand_velocity.c", FLAGS),
+                       (c / "hand_velocity.c", FLAGS), (c / "hand_dynamics.c", FLAGS),
                        (work / "casadi_gen.c", ["-std=c99", "-O2"]), (c / "bench.c", ["-std=c99", "-O2"])]:
         obj = work / (src.stem + ".o")
         subprocess.run(["gcc", *flags, "-I", str(gen / "c"), "-I", str(c), "-I", str(work), "-c", str(src),
@@ -87,7 +90,9 @@ def points(gen: Path, path: Path, n: int = 1000) -> None:
     x0 = x + rng.uniform(-1, 1, x.shape) * np.array([1e-3, 5e-3, 5e-3])
     xd = rng.uniform(-1, 1, x.shape) * np.array([0.5, 2.0, 2.0])
     xdd = rng.uniform(-1, 1, x.shape) * np.array([5.0, 20.0, 20.0])
-    np.ascontiguousarray(np.hstack([x, th, x0, xd, xdd]), dtype=np.float64).tofile(path)
+    f = rng.uniform(-1, 1, x.shape) * np.array([50.0, 50.0, 300.0])
+    np.ascontiguousarray(np.hstack([x, th, x0, xd, xdd, f]), dtype=np.float64).tofile(path)
+    return x, xd, xdd, f
 
 
 def instructions(exe: Path, impl: str, func: str, pts: Path, reps: int) -> int:
@@ -102,6 +107,20 @@ def instructions(exe: Path, impl: str, func: str, pts: Path, reps: int) -> int:
         return int(m.group(1))
 
 
+def numpy_reference_ns(gen: Path, state) -> float:
+    from tests.reference import dynamics as rdyn
+    m = workspace.manifest(gen)["geometry"]["params"]
+    G = workspace.reference_geometry(gen)
+    M = rdyn.Masses.from_values(m["m1"], m["m2"], m["mp"], m["d1"], m["d2"], m["dp"], m["i1"], m["i2"],
+                                [m["ip_xx"], m["ip_yy"], m["ip_zz"]], m["g"])
+    best = float("inf")
+    for _ in range(3):
+        t = time.perf_counter()
+        rdyn.inverse_dynamics(G, M, *state)
+        best = min(best, time.perf_counter() - t)
+    return 1e9 * best / len(state[0])
+
+
 def main() -> int:
     if shutil.which("valgrind") is None:
         print("bench: valgrind is needed for instruction counts (apt-get install valgrind)", file=sys.stderr)
@@ -112,9 +131,9 @@ def main() -> int:
         work = Path(d)
         exe = build(gen, work)
         pts = work / "points.bin"
-        points(gen, pts, n)
+        state = points(gen, pts, n)
         rows = []
-        for func in ("ik", "fk", "jacobian", "joint_rates"):
+        for func in ("ik", "fk", "jacobian", "joint_rates", "inverse_dynamics"):
             res = {}
             for impl in ("gen", "hand", "casadi"):
                 i1 = instructions(exe, impl, func, pts, 0)
@@ -125,19 +144,22 @@ def main() -> int:
                                           capture_output=True, text=True, check=True).stdout)
                 res[impl] = (ipc, ns)
             rows.append((func, res))
+        ref_ns = numpy_reference_ns(gen, state)
     print(f"pmleg bench: {n} reachable task points (|psi| <= 0.5), gcc {' '.join(FLAGS[:2])}; "
           f"fk warm-started one control tick away; CasADi fk = {FK_UNROLL} unrolled Newton steps")
-    print(f"{'function':<18}{'implementation':<16}{'instr/call':>12}{'ns/call':>10}{'instr vs hand':>15}{'ns vs hand':>12}")
+    print(f"{'function':<24}{'implementation':<16}{'instr/call':>12}{'ns/call':>10}{'instr vs hand':>15}{'ns vs hand':>12}")
     for func, res in rows:
         hi, hn = res["hand"]
         for impl, label in (("gen", "generated"), ("hand", "hand-written"), ("casadi", "casadi codegen")):
             ipc, ns = res[impl]
-            print(f"pmleg_{func:<12}{label:<16}{ipc:>12.0f}{ns:>10.1f}{ipc / hi:>14.2f}x{ns / hn:>11.2f}x")
+            print(f"pmleg_{func:<18}{label:<16}{ipc:>12.0f}{ns:>10.1f}{ipc / hi:>14.2f}x{ns / hn:>11.2f}x")
+    print(f"pmleg_inverse_dynamics numpy reference (tests/reference/dynamics.py, vectorised over the "
+          f"{n} points): {ref_ns:.0f} ns/call, {ref_ns / rows[-1][1]['gen'][1]:.0f}x the generated C")
     # goals (issues 2, 3): generated ik, jacobian, joint_rates at or below the hand-written instructions
     failed = False
     for func, res in rows:
         ratio = res["gen"][0] / res["hand"][0]
-        if func != "fk" and ratio > 1.0:
+        if func in ("ik", "jacobian", "joint_rates") and ratio > 1.0:
             print(f"bench: FAIL: generated pmleg_{func} uses {ratio:.2f}x the hand-written instructions "
                   "(goal <= 1.0x)")
             failed = True

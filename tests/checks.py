@@ -117,6 +117,23 @@ class Checker:
         ef = rel_err(Jf.reshape(-1, 3, 3), fd_jacobian(lambda v: ref.foot(self.G, v), x))
         return st, e.max(), st2, ef.max()
 
+    def inverse_dynamics(self):
+        """pmleg_inverse_dynamics against the hand-written C (Kane's method) on states
+        of a running leg; relative error. Only for the default layout (the
+        hand-written C knows no other)."""
+        from tests.hand_c import HandC
+        rng = np.random.default_rng(61)
+        x = self.x
+        n = len(x)
+        xd = rng.uniform(-1, 1, (n, 3)) * np.array([1.0, 4.0, 4.0])
+        xdd = rng.uniform(-1, 1, (n, 3)) * np.array([30.0, 100.0, 100.0])
+        f = rng.uniform(-1, 1, (n, 3)) * np.array([50.0, 50.0, 300.0])
+        st, (tau,) = self.c.run("pmleg_inverse_dynamics", self.g, [x, xd, xdd, f], [3])
+        ok = st == OK
+        _, tau_h = HandC().inverse_dynamics(self.g, x[ok], xd[ok], xdd[ok], f[ok])
+        err = np.abs(tau[ok] - tau_h).max(axis=1) / np.abs(tau_h).max(axis=1)
+        return st, err.max()
+
     def fk_home(self):
         th, _, _ = ref.ik(self.G, self.x_fk)
         st, (xf,) = self.c.run("pmleg_fk", self.g, [th, None], [3])
@@ -158,6 +175,12 @@ def summary(gen_dir) -> bool:
     good &= row("pmleg_jacobian", "J vs finite differences (rel.)", e, BOUNDS["jacobian"], np.all(st == OK))
     good &= row("pmleg_foot_jacobian", "Jf vs finite differences (rel.)", ef, BOUNDS["jacobian"], np.all(st2 == OK))
     rows.append(("pmleg_joint_rates", ops["pmleg_joint_rates"], "see tests/test_c_velocity.py", "", "", "-"))
+    default_layout = (list(man["geometry"]["limb_angles_deg"]) == [0, 120, 240]
+                      and list(man["geometry"]["platform_angles_deg"]) == [0, 120, 240])
+    if default_layout:
+        st, e = ch.inverse_dynamics()
+        good &= row("pmleg_inverse_dynamics", "tau vs hand-written C (rel.)", e, 1e-11, np.mean(st == OK) > 0.999)
+    rows.append(("pmleg_foot_force", ops["pmleg_foot_force"], "see tests/test_c_dynamics.py", "", "", "-"))
     rows.append(("pmleg_singularity", ops["pmleg_singularity"], "see tests/test_c_velocity.py", "", "", "-"))
     widths = [max(len(str(r[k])) for r in rows + [("function", "ops", "check", "max error", "bound", "result")])
               for k in range(6)]

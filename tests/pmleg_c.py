@@ -66,7 +66,9 @@ class PmlegC:
         G = ctypes.POINTER(Geometry)
         for name, nargs in [("pmleg_platform", 2), ("pmleg_ik", 3), ("pmleg_foot", 2), ("pmleg_foot_ik", 2),
                             ("pmleg_foot_ik_approx", 2), ("pmleg_fk", 3), ("pmleg_jacobian", 2),
-                            ("pmleg_foot_jacobian", 2), ("pmleg_joint_rates", 5), ("pmleg_singularity", 2)]:
+                            ("pmleg_foot_jacobian", 2), ("pmleg_joint_rates", 5), ("pmleg_singularity", 2),
+                            ("pmleg_inverse_dynamics", 5), ("pmleg_inverse_dynamics_multipliers", 6),
+                            ("pmleg_foot_force", 5)]:
             fn = getattr(self.lib, name)
             fn.restype = ctypes.c_int
             fn.argtypes = [G] + [D3] * nargs

@@ -18,9 +18,31 @@ EXPECTED = {
 }
 
 
+DYNAMICS = {
+    "L_1 (6.3; L_2, L_3 alike)": "identical up to renaming",
+    "L_4 (6.3; L_5, L_6 alike)": "transcription damage",
+    "L_7 (6.3)": "identical",
+    "L_8 (6.3)": "identical",
+    "L_9 (6.3)": "identical up to transcription",
+    "L_10 (6.3)": "different (the report's model)",
+    "L_11 (6.3)": "different (the report's model)",
+    "L_12 (6.3)": "different (the report's model)",
+}
+
+
 @pytest.fixture(scope="module")
 def audit():
     return {e.label: e for e in rq.audit()}
+
+
+@pytest.fixture(scope="module")
+def audit_dynamics():
+    return {e.label: e for e in rq.audit(which="dynamics")}
+
+
+def test_dynamics_verdicts(audit_dynamics):
+    assert {k: v.verdict for k, v in audit_dynamics.items()} == DYNAMICS
+    assert "l2 -> l1" in audit_dynamics["L_1 (6.3; L_2, L_3 alike)"].detail
 
 
 def test_verdicts(audit):
@@ -36,6 +58,8 @@ def test_differences_are_large_not_rounding(audit):
 
 def test_documented(audit):
     from pathlib import Path
-    text = (Path(__file__).resolve().parent.parent / "docs" / "velocity.md").read_text()
-    for label, verdict in EXPECTED.items():
-        assert label.split(" (")[0] in text and verdict in text
+    docs = Path(__file__).resolve().parent.parent / "docs"
+    for name, table in (("velocity.md", EXPECTED), ("dynamics.md", DYNAMICS)):
+        text = (docs / name).read_text()
+        for label, verdict in table.items():
+            assert label.split(" (")[0] in text and verdict in text, (name, label)

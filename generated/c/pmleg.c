@@ -1827,3 +1827,905 @@ int pmleg_singularity(const pmleg_geometry *g, const double x[3], double s[4])
     }
     return PMLEG_OK;
 }
+
+/* ---- inverse dynamics ----------------------------------------------------------- */
+
+/* LU factorisation with partial pivoting of a row-major 9x9 matrix, in place.
+ * Returns -1 when a pivot is below PMLEG_DYN_TOL times its column's largest entry. */
+static int pmleg_lu9(double A[81], int piv[9])
+{
+    double colmax[9];
+    int i, j, k;
+    for (j = 0; j < 9; ++j) {
+        colmax[j] = 0.0;
+        for (i = 0; i < 9; ++i)
+            colmax[j] = fmax(colmax[j], fabs(A[9 * i + j]));
+        if (!(colmax[j] > 0.0) || !isfinite(colmax[j]))
+            return -1;
+    }
+    for (k = 0; k < 9; ++k) {
+        int p = k;
+        for (i = k + 1; i < 9; ++i)
+            if (fabs(A[9 * i + k]) > fabs(A[9 * p + k]))
+                p = i;
+        if (!(fabs(A[9 * p + k]) > PMLEG_DYN_TOL * colmax[k]))
+            return -1;
+        piv[k] = p;
+        if (p != k)
+            for (j = 0; j < 9; ++j) {
+                const double t = A[9 * k + j];
+                A[9 * k + j] = A[9 * p + j];
+                A[9 * p + j] = t;
+            }
+        for (i = k + 1; i < 9; ++i) {
+            const double m = A[9 * i + k] / A[9 * k + k];
+            A[9 * i + k] = m;
+            for (j = k + 1; j < 9; ++j)
+                A[9 * i + j] -= m * A[9 * k + j];
+        }
+    }
+    return 0;
+}
+
+/* Solve with the factors of pmleg_lu9; b is overwritten by the solution. */
+static void pmleg_lu9_solve(const double A[81], const int piv[9], double b[9])
+{
+    int i, j;
+    for (i = 0; i < 9; ++i) {
+        const double t = b[piv[i]];
+        b[piv[i]] = b[i];
+        b[i] = t;
+        for (j = 0; j < i; ++j)
+            b[i] -= A[9 * i + j] * b[j];
+    }
+    for (i = 8; i >= 0; --i) {
+        for (j = i + 1; j < 9; ++j)
+            b[i] -= A[9 * i + j] * b[j];
+        b[i] /= A[9 * i + i];
+    }
+}
+
+/* The whole inverse dynamics: tau (and lambda, and the foot-force map T with
+ * tau = tau(f = 0) + T f, when not NULL) at (x, xd, xdd, f). Outputs written
+ * only on PMLEG_OK. */
+static int pmleg_dynamics(const pmleg_geometry *g, const double x[3], const double xd[3], const double xdd[3],
+                          const double f[3], double tau[3], double lambda[9], double T[9])
+{
+    if (g == NULL || x == NULL || xd == NULL || xdd == NULL || f == NULL || tau == NULL ||
+        !pmleg_task_ok(x) || !pmleg_finite3(xd) || !pmleg_finite3(xdd) || !pmleg_finite3(f))
+        return PMLEG_E_INPUT;
+    if (!(g->m1 >= 0.0 && g->m2 >= 0.0 && g->mp >= 0.0 && g->i1 >= 0.0 && g->i2 >= 0.0 &&
+          g->ip[0] >= 0.0 && g->ip[1] >= 0.0 && g->ip[2] >= 0.0))
+        return PMLEG_E_INPUT;
+    {
+        const double b = g->b;
+        const double p = g->p;
+        const double l1 = g->l1;
+        const double l2 = g->l2;
+        const double leg = g->leg;
+        const double m1 = g->m1;
+        const double m2 = g->m2;
+        const double mp = g->mp;
+        const double d1 = g->d1;
+        const double d2 = g->d2;
+        const double dp = g->dp;
+        const double i1 = g->i1;
+        const double i2 = g->i2;
+        const double ip_xx = g->ip[0];
+        const double ip_yy = g->ip[1];
+        const double ip_zz = g->ip[2];
+        const double gravity = g->g;
+
+        const double z = x[0];
+        const double psi_x = x[1];
+        const double psi_y = x[2];
+
+        const double xd_z = xd[0], xd_psi_x = xd[1], xd_psi_y = xd[2];
+        const double xdd_z = xdd[0], xdd_psi_x = xdd[1], xdd_psi_y = xdd[2];
+        const double f_x = f[0], f_y = f[1], f_z = f[2];
+        if (!(pmleg_positive(b) && pmleg_positive(p) && pmleg_positive(l1) && pmleg_positive(l2) &&
+              pmleg_positive(leg) && isfinite(m1) && isfinite(m2) && isfinite(mp) &&
+              isfinite(d1) && isfinite(d2) && isfinite(dp) && isfinite(i1) &&
+              isfinite(i2) && isfinite(ip_xx) && isfinite(ip_yy) && isfinite(ip_zz) &&
+              isfinite(gravity)))
+            return PMLEG_E_INPUT;
+
+        /* task-angle trigonometry (4 ops) */
+        const double c_x = cos(psi_x);
+        const double s_x = sin(psi_x);
+        const double c_y = cos(psi_y);
+        const double s_y = sin(psi_y);
+        /* platform constraints reduced to P_z cos(psi_z) + Q_z sin(psi_z) = 0 (7 ops) */
+        const double P_z = s_x*s_y;
+        const double Q_z = c_x + c_y;
+        const double N_z = sqrt((P_z*P_z) + (Q_z*Q_z));
+
+        if (!(N_z > 0.0))
+            return PMLEG_E_SINGULAR;
+        {
+            /* parasitic motion: psi_z, O7x, O7y (28 ops) */
+            const double t0 = (1.0/N_z);
+            const double c_z = Q_z*t0;
+            const double s_z = -P_z*t0;
+            const double u_x = c_y*c_z;
+            const double t1 = c_x*s_z;
+            const double t2 = c_z*s_x;
+            const double u_y = s_y*t2 + t1;
+            const double t3 = c_x*c_z;
+            const double u_z = s_x*s_z - s_y*t3;
+            const double v_x = -c_y*s_z;
+            const double v_y = -s_x*s_y*s_z + t3;
+            const double v_z = s_y*t1 + t2;
+            const double t4 = 0.5*p;
+            const double O7x = t4*u_x - t4*v_y;
+            const double O7y = -t4*u_y - t4*v_x;
+            /* limb terms: loop equation f_i = A_i cos(theta_i) + B_i sin(theta_i) + C_i (86 ops) */
+            const double t5 = -b;
+            const double t6 = p*u_x;
+            const double r_1 = O7x + t5 + t6;
+            const double t7 = p*u_z;
+            const double z_1 = t7 + z;
+            const double t8 = 2.0*l1;
+            const double A_1 = -r_1*t8;
+            const double B_1 = t8*z_1;
+            const double t9 = (l1*l1) - (l2*l2);
+            const double C_1 = (r_1*r_1) + t9 + (z_1*z_1);
+            const double t10 = (A_1*A_1) + (B_1*B_1);
+            const double Delta_1 = -(C_1*C_1) + t10;
+            const double R2_1 = t10;
+            const double t11 = 0.4330127018922193*p;
+            const double t12 = -0.8660254037844386*O7y + t11*u_y + t11*v_x;
+            const double t13 = 0.5*O7x;
+            const double r_2 = -b + 0.25*p*u_x + 0.75*p*v_y - t12 - t13;
+            const double t14 = 0.5*t7;
+            const double t15 = 0.8660254037844386*p*v_z;
+            const double z_2 = -t14 + t15 + z;
+            const double A_2 = -r_2*t8;
+            const double B_2 = t8*z_2;
+            const double C_2 = (r_2*r_2) + t9 + (z_2*z_2);
+            const double t16 = (A_2*A_2) + (B_2*B_2);
+            const double Delta_2 = -(C_2*C_2) + t16;
+            const double R2_2 = t16;
+            const double r_3 = 0.75*p*v_y + t12 - t13 + t5 + 0.25*t6;
+            const double z_3 = -t14 - t15 + z;
+            const double A_3 = -r_3*t8;
+            const double B_3 = t8*z_3;
+            const double C_3 = (r_3*r_3) + t9 + (z_3*z_3);
+            const double t17 = (A_3*A_3) + (B_3*B_3);
+            const double Delta_3 = -(C_3*C_3) + t17;
+            const double R2_3 = t17;
+
+            if (!(Delta_1 >= 0.0 && Delta_2 >= 0.0 && Delta_3 >= 0.0))
+                return PMLEG_E_UNREACHABLE;
+            if (!(R2_1 > 0.0 && R2_2 > 0.0 && R2_3 > 0.0))
+                return PMLEG_E_SINGULAR;
+            {
+                /* joint angles (elbow-out) (36 ops) */
+                const double sqrtDelta_1 = sqrt(Delta_1);
+                const double Xc_1 = -A_1*C_1 - B_1*sqrtDelta_1;
+                const double Ys_1 = A_1*sqrtDelta_1 - B_1*C_1;
+                const double t18 = (1.0/R2_1);
+                const double ct_1 = Xc_1*t18;
+                const double st_1 = Ys_1*t18;
+                const double sqrtDelta_2 = sqrt(Delta_2);
+                const double Xc_2 = -A_2*C_2 - B_2*sqrtDelta_2;
+                const double Ys_2 = A_2*sqrtDelta_2 - B_2*C_2;
+                const double t19 = (1.0/R2_2);
+                const double ct_2 = Xc_2*t19;
+                const double st_2 = Ys_2*t19;
+                const double sqrtDelta_3 = sqrt(Delta_3);
+                const double Xc_3 = -A_3*C_3 - B_3*sqrtDelta_3;
+                const double Ys_3 = A_3*sqrtDelta_3 - B_3*C_3;
+                const double t20 = (1.0/R2_3);
+                const double ct_3 = Xc_3*t20;
+                const double st_3 = Ys_3*t20;
+                /* passive joint cosines and sines (22 ops) */
+                const double t21 = (1.0/l2);
+                const double cp_1 = t21*(-ct_1*l1 + r_1);
+                const double sp_1 = t21*(-l1*st_1 - z_1);
+                const double cp_2 = t21*(-ct_2*l1 + r_2);
+                const double sp_2 = t21*(-l1*st_2 - z_2);
+                const double cp_3 = t21*(-ct_3*l1 + r_3);
+                const double sp_3 = t21*(-l1*st_3 - z_3);
+                /* type-1 terms E_i = df_i/dtheta_i (9 ops) */
+                const double E_1 = -A_1*st_1 + B_1*ct_1;
+                const double E_2 = -A_2*st_2 + B_2*ct_2;
+                const double E_3 = -A_3*st_3 + B_3*ct_3;
+
+                if (pmleg_type1(E_1, E_2, E_3, R2_1, R2_2, R2_3))
+                    return PMLEG_E_SINGULAR;
+                {
+                    /* velocities qdot (forward mode along xdot) (343 ops) */
+                    const double c_x_dot = -s_x*xd_psi_x;
+                    const double s_x_dot = c_x*xd_psi_x;
+                    const double c_y_dot = -s_y*xd_psi_y;
+                    const double s_y_dot = c_y*xd_psi_y;
+                    const double t22 = s_x*s_y_dot;
+                    const double t23 = s_x_dot*s_y;
+                    const double P_z_dot = t22 + t23;
+                    const double Q_z_dot = c_x_dot + c_y_dot;
+                    const double t24 = (1.0/N_z);
+                    const double t25 = P_z_dot*t24;
+                    const double t26 = Q_z_dot*t24;
+                    const double N_z_dot = P_z*t25 + Q_z*t26;
+                    const double t27 = (1.0/(N_z*N_z));
+                    const double c_z_dot = -N_z_dot*Q_z*t27 + t26;
+                    const double s_z_dot = N_z_dot*P_z*t27 - t25;
+                    const double t28 = (1.0/((c_z*c_z) + (s_z*s_z)));
+                    const double psi_z_dot = c_z*s_z_dot*t28 - c_z_dot*s_z*t28;
+                    const double u_x_dot = c_y*c_z_dot + c_y_dot*c_z;
+                    const double t29 = c_x*s_z_dot;
+                    const double t30 = c_x_dot*s_z;
+                    const double t31 = c_z_dot*s_x;
+                    const double u_y_dot = c_z*t22 + c_z*t23 + s_y*t31 + t29 + t30;
+                    const double t32 = c_x*s_y_dot;
+                    const double u_z_dot = -c_x*c_z_dot*s_y - c_x_dot*c_z*s_y - c_z*t32 + s_x*s_z_dot + s_x_dot*s_z;
+                    const double v_x_dot = -c_y*s_z_dot - c_y_dot*s_z;
+                    const double v_y_dot = c_x*c_z_dot + c_x_dot*c_z - s_x*s_y*s_z_dot - s_z*t22 - s_z*t23;
+                    const double v_z_dot = c_z*s_x_dot + s_y*t29 + s_y*t30 + s_z*t32 + t31;
+                    const double t33 = p*u_x_dot;
+                    const double t34 = 0.5*p;
+                    const double O7x_dot = 0.5*t33 - t34*v_y_dot;
+                    const double O7y_dot = -t34*u_y_dot - t34*v_x_dot;
+                    const double r_1_dot = O7x_dot + t33;
+                    const double t35 = p*u_z_dot;
+                    const double z_1_dot = t35 + xd_z;
+                    const double t36 = 2.0*l1;
+                    const double A_1_dot = -r_1_dot*t36;
+                    const double B_1_dot = t36*z_1_dot;
+                    const double C_1_dot = 2.0*r_1*r_1_dot + 2.0*z_1*z_1_dot;
+                    const double t37 = 2.0*A_1*A_1_dot + 2.0*B_1*B_1_dot;
+                    const double Delta_1_dot = -2.0*C_1*C_1_dot + t37;
+                    const double R2_1_dot = t37;
+                    const double t38 = 0.5*O7x_dot;
+                    const double t39 = 0.4330127018922193*p;
+                    const double t40 = -0.8660254037844386*O7y_dot + t39*u_y_dot + t39*v_x_dot;
+                    const double r_2_dot = 0.25*p*u_x_dot + 0.75*p*v_y_dot - t38 - t40;
+                    const double t41 = 0.5*t35;
+                    const double t42 = 1.7320508075688772*t34*v_z_dot;
+                    const double z_2_dot = -t41 + t42 + xd_z;
+                    const double A_2_dot = -r_2_dot*t36;
+                    const double B_2_dot = t36*z_2_dot;
+                    const double C_2_dot = 2.0*r_2*r_2_dot + 2.0*z_2*z_2_dot;
+                    const double t43 = 2.0*A_2*A_2_dot + 2.0*B_2*B_2_dot;
+                    const double Delta_2_dot = -2.0*C_2*C_2_dot + t43;
+                    const double R2_2_dot = t43;
+                    const double r_3_dot = 0.75*p*v_y_dot + 0.25*t33 - t38 + t40;
+                    const double z_3_dot = -t41 - t42 + xd_z;
+                    const double A_3_dot = -r_3_dot*t36;
+                    const double B_3_dot = t36*z_3_dot;
+                    const double C_3_dot = 2.0*r_3*r_3_dot + 2.0*z_3*z_3_dot;
+                    const double t44 = 2.0*A_3*A_3_dot + 2.0*B_3*B_3_dot;
+                    const double Delta_3_dot = -2.0*C_3*C_3_dot + t44;
+                    const double R2_3_dot = t44;
+                    const double sqrtDelta_1_dot = 0.5*Delta_1_dot/sqrtDelta_1;
+                    const double Xc_1_dot = -A_1*C_1_dot - A_1_dot*C_1 - B_1*sqrtDelta_1_dot - B_1_dot*sqrtDelta_1;
+                    const double Ys_1_dot = A_1*sqrtDelta_1_dot + A_1_dot*sqrtDelta_1 - B_1*C_1_dot - B_1_dot*C_1;
+                    const double t45 = (1.0/((Xc_1*Xc_1) + (Ys_1*Ys_1)));
+                    const double theta_1_dot = Xc_1*Ys_1_dot*t45 - Xc_1_dot*Ys_1*t45;
+                    const double t46 = (1.0/R2_1);
+                    const double t47 = R2_1_dot/(R2_1*R2_1);
+                    const double ct_1_dot = -Xc_1*t47 + Xc_1_dot*t46;
+                    const double st_1_dot = -Ys_1*t47 + Ys_1_dot*t46;
+                    const double t48 = l1*st_1 + z_1;
+                    const double t49 = -ct_1*l1 + r_1;
+                    const double t50 = (1.0/((t48*t48) + (t49*t49)));
+                    const double t51 = t49*t50;
+                    const double phi_1_dot = -ct_1_dot*l1*t48*t50 - l1*st_1_dot*t51 + r_1_dot*t48*t50 - t51*z_1_dot;
+                    const double sqrtDelta_2_dot = 0.5*Delta_2_dot/sqrtDelta_2;
+                    const double Xc_2_dot = -A_2*C_2_dot - A_2_dot*C_2 - B_2*sqrtDelta_2_dot - B_2_dot*sqrtDelta_2;
+                    const double Ys_2_dot = A_2*sqrtDelta_2_dot + A_2_dot*sqrtDelta_2 - B_2*C_2_dot - B_2_dot*C_2;
+                    const double t52 = (1.0/((Xc_2*Xc_2) + (Ys_2*Ys_2)));
+                    const double theta_2_dot = Xc_2*Ys_2_dot*t52 - Xc_2_dot*Ys_2*t52;
+                    const double t53 = (1.0/R2_2);
+                    const double t54 = R2_2_dot/(R2_2*R2_2);
+                    const double ct_2_dot = -Xc_2*t54 + Xc_2_dot*t53;
+                    const double st_2_dot = -Ys_2*t54 + Ys_2_dot*t53;
+                    const double t55 = l1*st_2 + z_2;
+                    const double t56 = -ct_2*l1 + r_2;
+                    const double t57 = (1.0/((t55*t55) + (t56*t56)));
+                    const double t58 = t56*t57;
+                    const double phi_2_dot = -ct_2_dot*l1*t55*t57 - l1*st_2_dot*t58 + r_2_dot*t55*t57 - t58*z_2_dot;
+                    const double sqrtDelta_3_dot = 0.5*Delta_3_dot/sqrtDelta_3;
+                    const double Xc_3_dot = -A_3*C_3_dot - A_3_dot*C_3 - B_3*sqrtDelta_3_dot - B_3_dot*sqrtDelta_3;
+                    const double Ys_3_dot = A_3*sqrtDelta_3_dot + A_3_dot*sqrtDelta_3 - B_3*C_3_dot - B_3_dot*C_3;
+                    const double t59 = (1.0/((Xc_3*Xc_3) + (Ys_3*Ys_3)));
+                    const double theta_3_dot = Xc_3*Ys_3_dot*t59 - Xc_3_dot*Ys_3*t59;
+                    const double t60 = (1.0/R2_3);
+                    const double t61 = R2_3_dot/(R2_3*R2_3);
+                    const double ct_3_dot = -Xc_3*t61 + Xc_3_dot*t60;
+                    const double st_3_dot = -Ys_3*t61 + Ys_3_dot*t60;
+                    const double t62 = l1*st_3 + z_3;
+                    const double t63 = -ct_3*l1 + r_3;
+                    const double t64 = (1.0/((t62*t62) + (t63*t63)));
+                    const double t65 = t63*t64;
+                    const double phi_3_dot = -ct_3_dot*l1*t62*t64 - l1*st_3_dot*t65 + r_3_dot*t62*t64 - t65*z_3_dot;
+                    /* accelerations qddot (forward mode along xdot, xddot) (962 ops) */
+                    const double c_x_dot_ddt = -s_x*xdd_psi_x - s_x_dot*xd_psi_x;
+                    const double s_x_dot_ddt = c_x*xdd_psi_x + c_x_dot*xd_psi_x;
+                    const double c_y_dot_ddt = -s_y*xdd_psi_y - s_y_dot*xd_psi_y;
+                    const double s_y_dot_ddt = c_y*xdd_psi_y + c_y_dot*xd_psi_y;
+                    const double t66 = s_x*s_y_dot_ddt;
+                    const double t67 = s_x_dot_ddt*s_y;
+                    const double t68 = 2.0*s_x_dot;
+                    const double P_z_dot_ddt = s_y_dot*t68 + t66 + t67;
+                    const double Q_z_dot_ddt = c_x_dot_ddt + c_y_dot_ddt;
+                    const double t69 = (1.0/N_z);
+                    const double t70 = P_z_dot_ddt*t69;
+                    const double t71 = Q_z_dot_ddt*t69;
+                    const double t72 = (1.0/(N_z*N_z));
+                    const double t73 = P_z_dot*t72;
+                    const double t74 = Q_z_dot*t72;
+                    const double N_z_dot_ddt = N_z_dot*(-P_z*t73 - Q_z*t74) + P_z*t70 + (P_z_dot*P_z_dot)*t69 + Q_z*t71 + (Q_z_dot*Q_z_dot)*t69;
+                    const double t75 = (1.0/(N_z*N_z*N_z));
+                    const double t76 = N_z_dot_ddt*t72;
+                    const double c_z_dot_ddt = -N_z_dot*t74 + N_z_dot*(2.0*N_z_dot*Q_z*t75 - t74) - Q_z*t76 + t71;
+                    const double s_z_dot_ddt = N_z_dot*t73 + N_z_dot*(-2.0*N_z_dot*P_z*t75 + t73) + P_z*t76 - t70;
+                    const double t77 = (c_z*c_z);
+                    const double t78 = (s_z*s_z);
+                    const double t79 = t77 + t78;
+                    const double t80 = (1.0/t79);
+                    const double t81 = (1.0/(t79*t79));
+                    const double t82 = 2.0*t81;
+                    const double t83 = c_z*s_z;
+                    const double t84 = s_z_dot*t82;
+                    const double psi_z_dot_ddt = c_z*s_z_dot_ddt*t80 + c_z_dot*(c_z_dot*t82*t83 + s_z_dot*t80 - t77*t84) - c_z_dot_ddt*s_z*t80 + s_z_dot*(2.0*c_z_dot*t78*t81 - c_z_dot*t80 - t83*t84);
+                    const double t85 = 2.0*c_y_dot;
+                    const double u_x_dot_ddt = c_y*c_z_dot_ddt + c_y_dot_ddt*c_z + c_z_dot*t85;
+                    const double t86 = c_x*s_z_dot_ddt;
+                    const double t87 = c_x_dot_ddt*s_z;
+                    const double t88 = 2.0*c_x_dot;
+                    const double t89 = c_z_dot_ddt*s_x;
+                    const double t90 = s_x*s_y_dot + s_x_dot*s_y;
+                    const double t91 = c_z*s_y_dot + c_z_dot*s_y;
+                    const double u_y_dot_ddt = c_z*t66 + c_z*t67 + c_z_dot*t90 + s_x_dot*t91 + s_y*t89 + s_y_dot*(c_z*s_x_dot + c_z_dot*s_x) + s_z_dot*t88 + t86 + t87;
+                    const double t92 = s_x*s_z_dot_ddt;
+                    const double t93 = c_x*s_y_dot_ddt;
+                    const double t94 = c_x*c_z_dot_ddt;
+                    const double t95 = c_x_dot_ddt*c_z;
+                    const double t96 = c_x*s_y_dot + c_x_dot*s_y;
+                    const double u_z_dot_ddt = -c_x_dot*t91 - c_z*t93 - c_z_dot*t96 + s_x_dot_ddt*s_z - s_y*t94 - s_y*t95 + s_y_dot*(-c_x*c_z_dot - c_x_dot*c_z) + s_z_dot*t68 + t92;
+                    const double v_x_dot_ddt = -c_y*s_z_dot_ddt - c_y_dot_ddt*s_z - s_z_dot*t85;
+                    const double t97 = s_y*s_z_dot + s_y_dot*s_z;
+                    const double v_y_dot_ddt = c_z_dot*t88 - s_x_dot*t97 - s_y*t92 + s_y_dot*(-s_x*s_z_dot - s_x_dot*s_z) - s_z*t66 - s_z*t67 - s_z_dot*t90 + t94 + t95;
+                    const double v_z_dot_ddt = c_x_dot*t97 + c_z*s_x_dot_ddt + c_z_dot*t68 + s_y*t86 + s_y*t87 + s_y_dot*(c_x*s_z_dot + c_x_dot*s_z) + s_z*t93 + s_z_dot*t96 + t89;
+                    const double t98 = p*u_x_dot_ddt;
+                    const double t99 = 0.5*p;
+                    const double O7x_dot_ddt = 0.5*t98 - t99*v_y_dot_ddt;
+                    const double O7y_dot_ddt = -t99*u_y_dot_ddt - t99*v_x_dot_ddt;
+                    const double r_1_dot_ddt = O7x_dot_ddt + t98;
+                    const double t100 = p*u_z_dot_ddt;
+                    const double z_1_dot_ddt = t100 + xdd_z;
+                    const double t101 = 2.0*l1;
+                    const double A_1_dot_ddt = -r_1_dot_ddt*t101;
+                    const double B_1_dot_ddt = t101*z_1_dot_ddt;
+                    const double t102 = 2.0*r_1;
+                    const double t103 = 2.0*z_1;
+                    const double C_1_dot_ddt = 2.0*(r_1_dot*r_1_dot) + r_1_dot_ddt*t102 + t103*z_1_dot_ddt + 2.0*(z_1_dot*z_1_dot);
+                    const double t104 = 2.0*A_1*A_1_dot_ddt + 2.0*(A_1_dot*A_1_dot) + 2.0*B_1*B_1_dot_ddt + 2.0*(B_1_dot*B_1_dot);
+                    const double Delta_1_dot_ddt = -2.0*C_1*C_1_dot_ddt - 2.0*(C_1_dot*C_1_dot) + t104;
+                    const double R2_1_dot_ddt = t104;
+                    const double t105 = 0.5*O7x_dot_ddt;
+                    const double t106 = 0.4330127018922193*p;
+                    const double t107 = -0.8660254037844386*O7y_dot_ddt + t106*u_y_dot_ddt + t106*v_x_dot_ddt;
+                    const double r_2_dot_ddt = 0.25*p*u_x_dot_ddt + 0.75*p*v_y_dot_ddt - t105 - t107;
+                    const double t108 = 0.5*t100;
+                    const double t109 = 1.7320508075688772*t99*v_z_dot_ddt;
+                    const double z_2_dot_ddt = -t108 + t109 + xdd_z;
+                    const double A_2_dot_ddt = -r_2_dot_ddt*t101;
+                    const double B_2_dot_ddt = t101*z_2_dot_ddt;
+                    const double t110 = 2.0*r_2;
+                    const double t111 = 2.0*z_2;
+                    const double C_2_dot_ddt = 2.0*(r_2_dot*r_2_dot) + r_2_dot_ddt*t110 + t111*z_2_dot_ddt + 2.0*(z_2_dot*z_2_dot);
+                    const double t112 = 2.0*A_2*A_2_dot_ddt + 2.0*(A_2_dot*A_2_dot) + 2.0*B_2*B_2_dot_ddt + 2.0*(B_2_dot*B_2_dot);
+                    const double Delta_2_dot_ddt = -2.0*C_2*C_2_dot_ddt - 2.0*(C_2_dot*C_2_dot) + t112;
+                    const double R2_2_dot_ddt = t112;
+                    const double r_3_dot_ddt = 0.75*p*v_y_dot_ddt - t105 + t107 + 0.25*t98;
+                    const double z_3_dot_ddt = -t108 - t109 + xdd_z;
+                    const double A_3_dot_ddt = -r_3_dot_ddt*t101;
+                    const double B_3_dot_ddt = t101*z_3_dot_ddt;
+                    const double t113 = 2.0*r_3;
+                    const double t114 = 2.0*z_3;
+                    const double C_3_dot_ddt = 2.0*(r_3_dot*r_3_dot) + r_3_dot_ddt*t113 + t114*z_3_dot_ddt + 2.0*(z_3_dot*z_3_dot);
+                    const double t115 = 2.0*A_3*A_3_dot_ddt + 2.0*(A_3_dot*A_3_dot) + 2.0*B_3*B_3_dot_ddt + 2.0*(B_3_dot*B_3_dot);
+                    const double Delta_3_dot_ddt = -2.0*C_3*C_3_dot_ddt - 2.0*(C_3_dot*C_3_dot) + t115;
+                    const double R2_3_dot_ddt = t115;
+                    const double sqrtDelta_1_dot_ddt = -0.5*Delta_1_dot*sqrtDelta_1_dot/(sqrtDelta_1*sqrtDelta_1) + 0.5*Delta_1_dot_ddt/sqrtDelta_1;
+                    const double t116 = 2.0*C_1_dot;
+                    const double t117 = 2.0*sqrtDelta_1_dot;
+                    const double Xc_1_dot_ddt = -A_1*C_1_dot_ddt - A_1_dot*t116 - A_1_dot_ddt*C_1 - B_1*sqrtDelta_1_dot_ddt - B_1_dot*t117 - B_1_dot_ddt*sqrtDelta_1;
+                    const double Ys_1_dot_ddt = A_1*sqrtDelta_1_dot_ddt + A_1_dot*t117 + A_1_dot_ddt*sqrtDelta_1 - B_1*C_1_dot_ddt - B_1_dot*t116 - B_1_dot_ddt*C_1;
+                    const double t118 = (Xc_1*Xc_1);
+                    const double t119 = (Ys_1*Ys_1);
+                    const double t120 = t118 + t119;
+                    const double t121 = (1.0/t120);
+                    const double t122 = (1.0/(t120*t120));
+                    const double t123 = 2.0*t122;
+                    const double t124 = Xc_1*Ys_1;
+                    const double t125 = Ys_1_dot*t123;
+                    const double theta_1_dot_ddt = Xc_1*Ys_1_dot_ddt*t121 + Xc_1_dot*(Xc_1_dot*t123*t124 + Ys_1_dot*t121 - t118*t125) - Xc_1_dot_ddt*Ys_1*t121 + Ys_1_dot*(2.0*Xc_1_dot*t119*t122 - Xc_1_dot*t121 - t124*t125);
+                    const double t126 = (1.0/R2_1);
+                    const double t127 = (1.0/(R2_1*R2_1));
+                    const double t128 = Xc_1_dot*t127;
+                    const double t129 = R2_1_dot_ddt*t127;
+                    const double t130 = (1.0/(R2_1*R2_1*R2_1));
+                    const double ct_1_dot_ddt = -R2_1_dot*t128 + R2_1_dot*(2.0*R2_1_dot*Xc_1*t130 - t128) - Xc_1*t129 + Xc_1_dot_ddt*t126;
+                    const double t131 = Ys_1_dot*t127;
+                    const double st_1_dot_ddt = -R2_1_dot*t131 + R2_1_dot*(2.0*R2_1_dot*Ys_1*t130 - t131) - Ys_1*t129 + Ys_1_dot_ddt*t126;
+                    const double t132 = ct_1*l1;
+                    const double t133 = r_1 - t132;
+                    const double t134 = l1*st_1;
+                    const double t135 = t134 + z_1;
+                    const double t136 = -t135;
+                    const double t137 = (t133*t133);
+                    const double t138 = (t136*t136) + t137;
+                    const double t139 = (1.0/t138);
+                    const double t140 = t135*t139;
+                    const double t141 = t133*t139;
+                    const double t142 = (l1*l1);
+                    const double t143 = (1.0/(t138*t138));
+                    const double t144 = t137*t143;
+                    const double t145 = 2.0*t142;
+                    const double t146 = st_1_dot*t145;
+                    const double t147 = t133*t143;
+                    const double t148 = ct_1_dot*t135;
+                    const double t149 = t145*t148;
+                    const double t150 = ct_1_dot*t139;
+                    const double t151 = -t103 - 2.0*t134;
+                    const double t152 = t133*z_1_dot;
+                    const double t153 = t143*t151;
+                    const double t154 = l1*t153;
+                    const double t155 = st_1_dot*t133;
+                    const double t156 = -t102 + 2.0*t132;
+                    const double t157 = t143*t156;
+                    const double t158 = l1*t157;
+                    const double t159 = t136*t143;
+                    const double phi_1_dot_ddt = ct_1_dot*(2.0*l1*r_1_dot*t133*t135*t143 + l1*t139*z_1_dot + st_1_dot*t139*t142 - t101*t144*z_1_dot - t144*t146 - t147*t149) - ct_1_dot_ddt*l1*t140 - l1*st_1_dot_ddt*t141 + r_1_dot*(-l1*st_1_dot*t139 + r_1_dot*t135*t143*t156 - t139*z_1_dot - t148*t158 - t152*t157 - t155*t158) + r_1_dot_ddt*t140 + st_1_dot*(2.0*l1*r_1_dot*t135*t136*t143 + l1*r_1_dot*t139 - t101*t152*t159 - t136*t146*t147 - t142*t150 - t149*t159) - t141*z_1_dot_ddt + z_1_dot*(-l1*t150 + r_1_dot*t135*t143*t151 + r_1_dot*t139 - t148*t154 - t152*t153 - t154*t155);
+                    const double sqrtDelta_2_dot_ddt = -0.5*Delta_2_dot*sqrtDelta_2_dot/(sqrtDelta_2*sqrtDelta_2) + 0.5*Delta_2_dot_ddt/sqrtDelta_2;
+                    const double t160 = 2.0*C_2_dot;
+                    const double t161 = 2.0*sqrtDelta_2_dot;
+                    const double Xc_2_dot_ddt = -A_2*C_2_dot_ddt - A_2_dot*t160 - A_2_dot_ddt*C_2 - B_2*sqrtDelta_2_dot_ddt - B_2_dot*t161 - B_2_dot_ddt*sqrtDelta_2;
+                    const double Ys_2_dot_ddt = A_2*sqrtDelta_2_dot_ddt + A_2_dot*t161 + A_2_dot_ddt*sqrtDelta_2 - B_2*C_2_dot_ddt - B_2_dot*t160 - B_2_dot_ddt*C_2;
+                    const double t162 = (Xc_2*Xc_2);
+                    const double t163 = (Ys_2*Ys_2);
+                    const double t164 = t162 + t163;
+                    const double t165 = (1.0/t164);
+                    const double t166 = (1.0/(t164*t164));
+                    const double t167 = 2.0*t166;
+                    const double t168 = Xc_2*Ys_2;
+                    const double t169 = Ys_2_dot*t167;
+                    const double theta_2_dot_ddt = Xc_2*Ys_2_dot_ddt*t165 + Xc_2_dot*(Xc_2_dot*t167*t168 + Ys_2_dot*t165 - t162*t169) - Xc_2_dot_ddt*Ys_2*t165 + Ys_2_dot*(2.0*Xc_2_dot*t163*t166 - Xc_2_dot*t165 - t168*t169);
+                    const double t170 = (1.0/R2_2);
+                    const double t171 = (1.0/(R2_2*R2_2));
+                    const double t172 = Xc_2_dot*t171;
+                    const double t173 = R2_2_dot_ddt*t171;
+                    const double t174 = (1.0/(R2_2*R2_2*R2_2));
+                    const double ct_2_dot_ddt = -R2_2_dot*t172 + R2_2_dot*(2.0*R2_2_dot*Xc_2*t174 - t172) - Xc_2*t173 + Xc_2_dot_ddt*t170;
+                    const double t175 = Ys_2_dot*t171;
+                    const double st_2_dot_ddt = -R2_2_dot*t175 + R2_2_dot*(2.0*R2_2_dot*Ys_2*t174 - t175) - Ys_2*t173 + Ys_2_dot_ddt*t170;
+                    const double t176 = ct_2*l1;
+                    const double t177 = r_2 - t176;
+                    const double t178 = l1*st_2;
+                    const double t179 = t178 + z_2;
+                    const double t180 = -t179;
+                    const double t181 = (t177*t177);
+                    const double t182 = (t180*t180) + t181;
+                    const double t183 = (1.0/t182);
+                    const double t184 = t179*t183;
+                    const double t185 = t177*t183;
+                    const double t186 = (1.0/(t182*t182));
+                    const double t187 = t181*t186;
+                    const double t188 = st_2_dot*t145;
+                    const double t189 = t177*t186;
+                    const double t190 = ct_2_dot*t179;
+                    const double t191 = t145*t190;
+                    const double t192 = ct_2_dot*t183;
+                    const double t193 = -t111 - 2.0*t178;
+                    const double t194 = t177*z_2_dot;
+                    const double t195 = t186*t193;
+                    const double t196 = l1*t195;
+                    const double t197 = st_2_dot*t177;
+                    const double t198 = -t110 + 2.0*t176;
+                    const double t199 = t186*t198;
+                    const double t200 = l1*t199;
+                    const double t201 = t180*t186;
+                    const double phi_2_dot_ddt = ct_2_dot*(2.0*l1*r_2_dot*t177*t179*t186 + l1*t183*z_2_dot + st_2_dot*t142*t183 - t101*t187*z_2_dot - t187*t188 - t189*t191) - ct_2_dot_ddt*l1*t184 - l1*st_2_dot_ddt*t185 + r_2_dot*(-l1*st_2_dot*t183 + r_2_dot*t179*t186*t198 - t183*z_2_dot - t190*t200 - t194*t199 - t197*t200) + r_2_dot_ddt*t184 + st_2_dot*(2.0*l1*r_2_dot*t179*t180*t186 + l1*r_2_dot*t183 - t101*t194*t201 - t142*t192 - t180*t188*t189 - t191*t201) - t185*z_2_dot_ddt + z_2_dot*(-l1*t192 + r_2_dot*t179*t186*t193 + r_2_dot*t183 - t190*t196 - t194*t195 - t196*t197);
+                    const double sqrtDelta_3_dot_ddt = -0.5*Delta_3_dot*sqrtDelta_3_dot/(sqrtDelta_3*sqrtDelta_3) + 0.5*Delta_3_dot_ddt/sqrtDelta_3;
+                    const double t202 = 2.0*C_3_dot;
+                    const double t203 = 2.0*sqrtDelta_3_dot;
+                    const double Xc_3_dot_ddt = -A_3*C_3_dot_ddt - A_3_dot*t202 - A_3_dot_ddt*C_3 - B_3*sqrtDelta_3_dot_ddt - B_3_dot*t203 - B_3_dot_ddt*sqrtDelta_3;
+                    const double Ys_3_dot_ddt = A_3*sqrtDelta_3_dot_ddt + A_3_dot*t203 + A_3_dot_ddt*sqrtDelta_3 - B_3*C_3_dot_ddt - B_3_dot*t202 - B_3_dot_ddt*C_3;
+                    const double t204 = (Xc_3*Xc_3);
+                    const double t205 = (Ys_3*Ys_3);
+                    const double t206 = t204 + t205;
+                    const double t207 = (1.0/t206);
+                    const double t208 = (1.0/(t206*t206));
+                    const double t209 = 2.0*t208;
+                    const double t210 = Xc_3*Ys_3;
+                    const double t211 = Ys_3_dot*t209;
+                    const double theta_3_dot_ddt = Xc_3*Ys_3_dot_ddt*t207 + Xc_3_dot*(Xc_3_dot*t209*t210 + Ys_3_dot*t207 - t204*t211) - Xc_3_dot_ddt*Ys_3*t207 + Ys_3_dot*(2.0*Xc_3_dot*t205*t208 - Xc_3_dot*t207 - t210*t211);
+                    const double t212 = (1.0/R2_3);
+                    const double t213 = (1.0/(R2_3*R2_3));
+                    const double t214 = Xc_3_dot*t213;
+                    const double t215 = R2_3_dot_ddt*t213;
+                    const double t216 = (1.0/(R2_3*R2_3*R2_3));
+                    const double ct_3_dot_ddt = -R2_3_dot*t214 + R2_3_dot*(2.0*R2_3_dot*Xc_3*t216 - t214) - Xc_3*t215 + Xc_3_dot_ddt*t212;
+                    const double t217 = Ys_3_dot*t213;
+                    const double st_3_dot_ddt = -R2_3_dot*t217 + R2_3_dot*(2.0*R2_3_dot*Ys_3*t216 - t217) - Ys_3*t215 + Ys_3_dot_ddt*t212;
+                    const double t218 = ct_3*l1;
+                    const double t219 = r_3 - t218;
+                    const double t220 = l1*st_3;
+                    const double t221 = t220 + z_3;
+                    const double t222 = -t221;
+                    const double t223 = (t219*t219);
+                    const double t224 = (t222*t222) + t223;
+                    const double t225 = (1.0/t224);
+                    const double t226 = t221*t225;
+                    const double t227 = t219*t225;
+                    const double t228 = (1.0/(t224*t224));
+                    const double t229 = t223*t228;
+                    const double t230 = st_3_dot*t145;
+                    const double t231 = t219*t228;
+                    const double t232 = ct_3_dot*t221;
+                    const double t233 = t145*t232;
+                    const double t234 = ct_3_dot*t225;
+                    const double t235 = -t114 - 2.0*t220;
+                    const double t236 = t219*z_3_dot;
+                    const double t237 = t228*t235;
+                    const double t238 = l1*t237;
+                    const double t239 = st_3_dot*t219;
+                    const double t240 = -t113 + 2.0*t218;
+                    const double t241 = t228*t240;
+                    const double t242 = l1*t241;
+                    const double t243 = t222*t228;
+                    const double phi_3_dot_ddt = ct_3_dot*(2.0*l1*r_3_dot*t219*t221*t228 + l1*t225*z_3_dot + st_3_dot*t142*t225 - t101*t229*z_3_dot - t229*t230 - t231*t233) - ct_3_dot_ddt*l1*t226 - l1*st_3_dot_ddt*t227 + r_3_dot*(-l1*st_3_dot*t225 + r_3_dot*t221*t228*t240 - t225*z_3_dot - t232*t242 - t236*t241 - t239*t242) + r_3_dot_ddt*t226 + st_3_dot*(2.0*l1*r_3_dot*t221*t222*t228 + l1*r_3_dot*t225 - t101*t236*t243 - t142*t234 - t222*t230*t231 - t233*t243) - t227*z_3_dot_ddt + z_3_dot*(-l1*t234 + r_3_dot*t221*t228*t235 + r_3_dot*t225 - t232*t238 - t236*t237 - t238*t239);
+                    /* Lagrange terms L_n = d/dt dL/dqdot_n - dL/dq_n (386 ops) */
+                    const double t244 = ct_1*gravity;
+                    const double t245 = d1*m1;
+                    const double t246 = (d1*d1)*m1;
+                    const double t247 = (l1*l1)*m2;
+                    const double t248 = (st_1*st_1)*theta_1_dot_ddt;
+                    const double t249 = (phi_1_dot*phi_1_dot);
+                    const double t250 = l1*m2;
+                    const double t251 = cp_1*d2;
+                    const double t252 = t250*t251;
+                    const double t253 = st_1*t252;
+                    const double t254 = d2*t250;
+                    const double t255 = sp_1*t254;
+                    const double t256 = ct_1*t255;
+                    const double t257 = ct_1*t252;
+                    const double t258 = st_1*t255;
+                    const double t259 = (ct_1*ct_1)*theta_1_dot_ddt;
+                    const double L_1 = i1*theta_1_dot_ddt + phi_1_dot_ddt*t257 + phi_1_dot_ddt*t258 - t244*t245 - t244*t250 + t246*t248 + t246*t259 + t247*t248 + t247*t259 + t249*t253 - t249*t256;
+                    const double t260 = ct_2*gravity;
+                    const double t261 = cp_2*t254;
+                    const double t262 = ct_2*t261;
+                    const double t263 = sp_2*t254;
+                    const double t264 = st_2*t263;
+                    const double t265 = (ct_2*ct_2);
+                    const double t266 = t246*theta_2_dot_ddt;
+                    const double t267 = t247*theta_2_dot_ddt;
+                    const double t268 = (st_2*st_2);
+                    const double t269 = (phi_2_dot*phi_2_dot);
+                    const double t270 = st_2*t261;
+                    const double t271 = ct_2*t263;
+                    const double L_2 = i1*theta_2_dot_ddt + phi_2_dot_ddt*t262 + phi_2_dot_ddt*t264 - t245*t260 - t250*t260 + t265*t266 + t265*t267 + t266*t268 + t267*t268 + t269*t270 - t269*t271;
+                    const double t272 = ct_3*gravity;
+                    const double t273 = cp_3*t254;
+                    const double t274 = ct_3*t273;
+                    const double t275 = sp_3*t254;
+                    const double t276 = st_3*t275;
+                    const double t277 = (ct_3*ct_3);
+                    const double t278 = t246*theta_3_dot_ddt;
+                    const double t279 = t247*theta_3_dot_ddt;
+                    const double t280 = (st_3*st_3);
+                    const double t281 = (phi_3_dot*phi_3_dot);
+                    const double t282 = st_3*t273;
+                    const double t283 = ct_3*t275;
+                    const double L_3 = i1*theta_3_dot_ddt + phi_3_dot_ddt*t274 + phi_3_dot_ddt*t276 - t245*t272 - t250*t272 + t277*t278 + t277*t279 + t278*t280 + t279*t280 + t281*t282 - t281*t283;
+                    const double t284 = gravity*m2;
+                    const double t285 = (d2*d2)*m2;
+                    const double t286 = phi_1_dot_ddt*t285;
+                    const double t287 = (theta_1_dot*theta_1_dot);
+                    const double L_4 = (cp_1*cp_1)*t286 + i2*phi_1_dot_ddt + (sp_1*sp_1)*t286 - t251*t284 - t253*t287 + t256*t287 + t257*theta_1_dot_ddt + t258*theta_1_dot_ddt;
+                    const double t288 = d2*t284;
+                    const double t289 = phi_2_dot_ddt*t285;
+                    const double t290 = (theta_2_dot*theta_2_dot);
+                    const double L_5 = (cp_2*cp_2)*t289 - cp_2*t288 + i2*phi_2_dot_ddt + (sp_2*sp_2)*t289 + t262*theta_2_dot_ddt + t264*theta_2_dot_ddt - t270*t290 + t271*t290;
+                    const double t291 = phi_3_dot_ddt*t285;
+                    const double t292 = (theta_3_dot*theta_3_dot);
+                    const double L_6 = (cp_3*cp_3)*t291 - cp_3*t288 + i2*phi_3_dot_ddt + (sp_3*sp_3)*t291 + t274*theta_3_dot_ddt + t276*theta_3_dot_ddt - t282*t292 + t283*t292;
+                    const double t293 = O7x_dot_ddt*mp;
+                    const double t294 = dp*mp;
+                    const double t295 = c_y*t294;
+                    const double t296 = (xd_psi_y*xd_psi_y);
+                    const double t297 = s_y*t294;
+                    const double L_7 = t293 + t295*xdd_psi_y - t296*t297;
+                    const double t298 = O7y_dot_ddt*mp;
+                    const double t299 = t297*xdd_psi_y;
+                    const double t300 = c_x*t295;
+                    const double t301 = (xd_psi_x*xd_psi_x);
+                    const double t302 = s_x*t295;
+                    const double t303 = xd_psi_x*xd_psi_y;
+                    const double t304 = 2.0*t303;
+                    const double L_8 = c_x*t297*t304 + s_x*t299 + t296*t302 + t298 - t300*xdd_psi_x + t301*t302;
+                    const double L_9 = -c_x*t299 + 2.0*dp*mp*s_x*s_y*xd_psi_x*xd_psi_y + gravity*mp + mp*xdd_z - t296*t300 - t300*t301 - t302*xdd_psi_x;
+                    const double t305 = (s_x*s_x);
+                    const double t306 = (dp*dp)*mp;
+                    const double t307 = c_y*t306;
+                    const double t308 = s_y*t307;
+                    const double t309 = t304*t308;
+                    const double t310 = ip_zz*psi_z_dot_ddt;
+                    const double t311 = c_y*ip_zz;
+                    const double t312 = psi_z_dot*xd_psi_y;
+                    const double t313 = (s_y*s_y);
+                    const double t314 = ip_zz*xdd_psi_x;
+                    const double t315 = ip_xx*xdd_psi_y;
+                    const double t316 = c_z*s_z;
+                    const double t317 = c_y*t316;
+                    const double t318 = c_y*dp;
+                    const double t319 = ip_yy*xdd_psi_y;
+                    const double t320 = gravity*mp;
+                    const double t321 = s_x*t318;
+                    const double t322 = mp*xdd_z;
+                    const double t323 = t311*xd_psi_x;
+                    const double t324 = t323*xd_psi_y;
+                    const double t325 = 2.0*s_y;
+                    const double t326 = (c_z*c_z);
+                    const double t327 = ip_xx*t326;
+                    const double t328 = c_y*t312;
+                    const double t329 = (s_z*s_z);
+                    const double t330 = ip_yy*t329;
+                    const double t331 = t296*t316;
+                    const double t332 = ip_yy*t331;
+                    const double t333 = (c_y*c_y);
+                    const double t334 = t333*xdd_psi_x;
+                    const double t335 = ip_yy*t326;
+                    const double t336 = ip_xx*t329;
+                    const double t337 = ip_xx*t331;
+                    const double t338 = c_y*t327;
+                    const double t339 = t303*t338;
+                    const double t340 = c_y*t330;
+                    const double t341 = t303*t340;
+                    const double t342 = ip_xx*t316;
+                    const double t343 = psi_z_dot*xd_psi_x;
+                    const double t344 = 2.0*t333*t343;
+                    const double t345 = ip_yy*t316;
+                    const double t346 = (c_x*c_x);
+                    const double t347 = t306*t334;
+                    const double L_10 = -c_x*t298*t318 + s_y*t310 + s_y*t332 - s_y*t337 - t305*t309 + t305*t347 - t309*t346 + t311*t312 + t313*t314 + t315*t317 - t317*t319 - t320*t321 - t321*t322 + t324*t325 - t325*t339 - t325*t341 + t327*t328 + t327*t334 + t328*t330 - t328*t335 - t328*t336 + t330*t334 - t342*t344 + t344*t345 + t346*t347;
+                    const double t348 = dp*s_y;
+                    const double t349 = t317*xdd_psi_x;
+                    const double t350 = c_x*t348;
+                    const double t351 = 2.0*t312;
+                    const double t352 = s_y*t301;
+                    const double t353 = t306*xdd_psi_y;
+                    const double t354 = c_y*t343;
+                    const double t355 = t296*t308;
+                    const double t356 = t313*t353;
+                    const double t357 = t307*t352;
+                    const double L_11 = ip_xx*t349 - ip_yy*t349 - psi_z_dot*t323 + s_x*t298*t348 + t293*t318 + t305*t355 + t305*t356 + t305*t357 - t311*t352 + t315*t329 + t319*t326 - t320*t350 - t322*t350 + t333*t353 - t335*t354 - t336*t354 + t338*t343 + t338*t352 + t340*t343 + t340*t352 + t342*t351 - t345*t351 + t346*t355 + t346*t356 + t346*t357 - t355;
+                    const double t358 = c_y*t303;
+                    const double t359 = t301*t333;
+                    const double L_12 = s_y*t314 + t310 + t324 + t332 + t335*t358 + t336*t358 - t337 - t339 - t341 + t342*t359 - t345*t359;
+                    /* constraint Jacobian dGamma_k/dq_n (155 ops) */
+                    const double G_1_1 = -l1*st_1;
+                    const double G_1_4 = -l2*sp_1;
+                    const double t360 = c_z*p;
+                    const double t361 = s_y*t360;
+                    const double G_1_11 = t361;
+                    const double t362 = p*s_z;
+                    const double t363 = c_y*t362;
+                    const double G_1_12 = t363;
+                    const double t364 = c_x*t361;
+                    const double G_2_10 = p*s_x*s_z - t364;
+                    const double t365 = s_x*t360;
+                    const double t366 = c_y*t365;
+                    const double G_2_11 = -t366;
+                    const double t367 = c_x*t360;
+                    const double G_2_12 = p*s_x*s_y*s_z - t367;
+                    const double G_3_1 = -ct_1*l1;
+                    const double G_3_4 = -cp_1*l2;
+                    const double t368 = c_x*t362;
+                    const double t369 = s_x*t361;
+                    const double G_3_10 = -t368 - t369;
+                    const double t370 = c_y*t367;
+                    const double G_3_11 = t370;
+                    const double t371 = s_y*t368;
+                    const double G_3_12 = -t365 - t371;
+                    const double t372 = 0.5*l1;
+                    const double t373 = st_2*t372;
+                    const double G_4_2 = t373;
+                    const double t374 = 0.5*l2;
+                    const double t375 = sp_2*t374;
+                    const double G_4_5 = t375;
+                    const double t376 = 0.5*t361;
+                    const double t377 = 0.8660254037844386*s_y*t362;
+                    const double G_4_11 = -t376 - t377;
+                    const double t378 = 0.5*t363;
+                    const double t379 = 0.8660254037844386*c_y*t360;
+                    const double G_4_12 = -t378 + t379;
+                    const double G_5_2 = -1.7320508075688772*t373;
+                    const double G_5_5 = -1.7320508075688772*t375;
+                    const double t380 = s_x*t362;
+                    const double t381 = 0.5*t380;
+                    const double t382 = 0.5*t365;
+                    const double t383 = 0.8660254037844386*t371 + 1.7320508075688772*t382;
+                    const double G_5_10 = 0.5*t364 - t381 + t383;
+                    const double t384 = 0.5*t366;
+                    const double t385 = 1.7320508075688772*t378;
+                    const double t386 = s_x*t385;
+                    const double G_5_11 = t384 + t386;
+                    const double t387 = 0.5*t367;
+                    const double t388 = s_y*t380;
+                    const double t389 = 0.5*t388;
+                    const double t390 = 0.5*t368;
+                    const double t391 = 0.8660254037844386*t369 + 1.7320508075688772*t390;
+                    const double G_5_12 = t387 - t389 + t391;
+                    const double G_6_2 = -ct_2*l1;
+                    const double G_6_5 = -cp_2*l2;
+                    const double t392 = 1.7320508075688772*t387;
+                    const double t393 = 0.8660254037844386*t388;
+                    const double t394 = 0.5*t369 + t390;
+                    const double G_6_10 = -t392 + t393 + t394;
+                    const double t395 = 0.5*t370;
+                    const double t396 = c_x*t385;
+                    const double G_6_11 = -t395 - t396;
+                    const double t397 = 1.7320508075688772*t381;
+                    const double t398 = 0.8660254037844386*t364;
+                    const double t399 = 0.5*t371 + t382;
+                    const double G_6_12 = t397 - t398 + t399;
+                    const double t400 = st_3*t372;
+                    const double G_7_3 = t400;
+                    const double t401 = sp_3*t374;
+                    const double G_7_6 = t401;
+                    const double G_7_11 = -t376 + t377;
+                    const double G_7_12 = -t378 - t379;
+                    const double G_8_3 = 1.7320508075688772*t400;
+                    const double G_8_6 = 1.7320508075688772*t401;
+                    const double G_8_10 = 0.5*c_x*c_z*p*s_y - t381 - t383;
+                    const double G_8_11 = t384 - t386;
+                    const double G_8_12 = 0.5*c_x*c_z*p - t389 - t391;
+                    const double G_9_3 = -ct_3*l1;
+                    const double G_9_6 = -cp_3*l2;
+                    const double G_9_10 = t392 - t393 + t394;
+                    const double G_9_11 = -t395 + t396;
+                    const double G_9_12 = -t397 + t398 + t399;
+                    /* foot force as generalised force Q_n = f . dF/dq_n (16 ops) */
+                    const double t402 = c_y*leg;
+                    const double JFq_1_11 = -t402;
+                    const double JFq_2_10 = c_x*t402;
+                    const double t403 = leg*s_y;
+                    const double JFq_2_11 = -s_x*t403;
+                    const double JFq_3_10 = s_x*t402;
+                    const double JFq_3_11 = c_x*t403;
+                    const double Qf_7 = f_x;
+                    const double Qf_8 = f_y;
+                    const double Qf_9 = f_z;
+                    const double Qf_10 = JFq_2_10*f_y + JFq_3_10*f_z;
+                    const double Qf_11 = JFq_1_11*f_x + JFq_2_11*f_y + JFq_3_11*f_z;
+                    /* right-hand side L_n - Q_n (5 ops) */
+                    const double rhs_1 = L_1;
+                    const double rhs_2 = L_2;
+                    const double rhs_3 = L_3;
+                    const double rhs_4 = L_4;
+                    const double rhs_5 = L_5;
+                    const double rhs_6 = L_6;
+                    const double rhs_7 = L_7 - Qf_7;
+                    const double rhs_8 = L_8 - Qf_8;
+                    const double rhs_9 = L_9 - Qf_9;
+                    const double rhs_10 = L_10 - Qf_10;
+                    const double rhs_11 = L_11 - Qf_11;
+                    const double rhs_12 = L_12;
+
+                    /* passive rows n = 4..12: A[n][k] = dGamma_k/dq_n, b_n = L_n - Q_n */
+                    double A[81] = {
+                        G_1_4, 0.0, G_3_4, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                        0.0, 0.0, 0.0, G_4_5, G_5_5, G_6_5, 0.0, 0.0, 0.0,
+                        0.0, 0.0, 0.0, 0.0, 0.0, 0.0, G_7_6, G_8_6, G_9_6,
+                        -1.0, 0.0, 0.0, -1.0, 0.0, 0.0, -1.0, 0.0, 0.0,
+                        0.0, -1.0, 0.0, 0.0, -1.0, 0.0, 0.0, -1.0, 0.0,
+                        0.0, 0.0, -1.0, 0.0, 0.0, -1.0, 0.0, 0.0, -1.0,
+                        0.0, G_2_10, G_3_10, 0.0, G_5_10, G_6_10, 0.0, G_8_10, G_9_10,
+                        G_1_11, G_2_11, G_3_11, G_4_11, G_5_11, G_6_11, G_7_11, G_8_11, G_9_11,
+                        G_1_12, G_2_12, G_3_12, G_4_12, G_5_12, G_6_12, G_7_12, G_8_12, G_9_12
+                    };
+                    const double rhs[12] = {rhs_1, rhs_2, rhs_3, rhs_4, rhs_5, rhs_6, rhs_7, rhs_8, rhs_9, rhs_10, rhs_11, rhs_12};
+                    /* columns of the actuated rows: dGamma_k/dtheta_i */
+                    const double Ga[27] = {
+                        G_1_1, 0.0, G_3_1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                        0.0, 0.0, 0.0, G_4_2, G_5_2, G_6_2, 0.0, 0.0, 0.0,
+                        0.0, 0.0, 0.0, 0.0, 0.0, 0.0, G_7_3, G_8_3, G_9_3
+                    };
+                    double lam[9], out[3], Tm[9];
+                    int piv[9], i, j, k;
+                    if (pmleg_lu9(A, piv) != 0)
+                        return PMLEG_E_SINGULAR;
+                    for (k = 0; k < 9; ++k)
+                        lam[k] = rhs[3 + k];
+                    pmleg_lu9_solve(A, piv, lam);
+                    for (i = 0; i < 3; ++i) {
+                        out[i] = rhs[i];
+                        for (k = 0; k < 9; ++k)
+                            out[i] -= Ga[9 * i + k] * lam[k];
+                    }
+                    if (T != NULL) {
+                        /* d tau / d f_j: right-hand side -dF_j/dq_n (Q_n = f . dF/dq_n) */
+                        const double JFq[36] = {
+                            0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, JFq_1_11, 0.0,
+                            0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, JFq_2_10, JFq_2_11, 0.0,
+                            0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, JFq_3_10, JFq_3_11, 0.0
+                        };
+                        for (j = 0; j < 3; ++j) {
+                            double col[9];
+                            for (k = 0; k < 9; ++k)
+                                col[k] = -JFq[12 * j + 3 + k];
+                            pmleg_lu9_solve(A, piv, col);
+                            for (i = 0; i < 3; ++i) {
+                                Tm[3 * i + j] = -JFq[12 * j + i];
+                                for (k = 0; k < 9; ++k)
+                                    Tm[3 * i + j] -= Ga[9 * i + k] * col[k];
+                            }
+                        }
+                        for (k = 0; k < 9; ++k)
+                            if (!isfinite(Tm[k]))
+                                return PMLEG_E_SINGULAR;
+                    }
+                    if (!pmleg_finite3(out) || !pmleg_finite3(lam) || !pmleg_finite3(lam + 3) ||
+                        !pmleg_finite3(lam + 6))
+                        return PMLEG_E_SINGULAR;
+                    for (i = 0; i < 3; ++i)
+                        tau[i] = out[i];
+                    if (lambda != NULL)
+                        for (k = 0; k < 9; ++k)
+                            lambda[k] = lam[k];
+                    if (T != NULL)
+                        for (k = 0; k < 9; ++k)
+                            T[k] = Tm[k];
+                }
+            }
+        }
+    }
+    return PMLEG_OK;
+}
+
+int pmleg_inverse_dynamics(const pmleg_geometry *g, const double x[3], const double xd[3],
+                           const double xdd[3], const double f_foot[3], double tau[3])
+{
+    return pmleg_dynamics(g, x, xd, xdd, f_foot, tau, NULL, NULL);
+}
+
+int pmleg_inverse_dynamics_multipliers(const pmleg_geometry *g, const double x[3], const double xd[3],
+                                       const double xdd[3], const double f_foot[3], double tau[3],
+                                       double lambda[9])
+{
+    if (lambda == NULL)
+        return PMLEG_E_INPUT;
+    return pmleg_dynamics(g, x, xd, xdd, f_foot, tau, lambda, NULL);
+}
+
+int pmleg_foot_force(const pmleg_geometry *g, const double x[3], const double xd[3],
+                     const double xdd[3], const double tau[3], double f_foot[3])
+{
+    static const double zero[3] = {0.0, 0.0, 0.0};
+    double tau0[3], T[9], d[3], out[3], tmax = 0.0, det;
+    int k, s;
+    if (tau == NULL || f_foot == NULL || !pmleg_finite3(tau))
+        return PMLEG_E_INPUT;
+    s = pmleg_dynamics(g, x, xd, xdd, zero, tau0, NULL, T);
+    if (s != PMLEG_OK)
+        return s;
+    for (k = 0; k < 9; ++k)
+        tmax = fmax(tmax, fabs(T[k]));
+    det = T[0] * (T[4] * T[8] - T[5] * T[7]) - T[1] * (T[3] * T[8] - T[5] * T[6]) + T[2] * (T[3] * T[7] - T[4] * T[6]);
+    if (!(fabs(det) > PMLEG_DYN_TOL * tmax * tmax * tmax))
+        return PMLEG_E_SINGULAR;
+    for (k = 0; k < 3; ++k)
+        d[k] = tau[k] - tau0[k];
+    if (pmleg_solve3(T, d, out) != 0)
+        return PMLEG_E_SINGULAR;
+    f_foot[0] = out[0];
+    f_foot[1] = out[1];
+    f_foot[2] = out[2];
+    return PMLEG_OK;
+}

@@ -58,6 +58,10 @@ extern "C" {
  * |J| grows like 1 / sin(delta_i). */
 #define PMLEG_TYPE1_TOL 1e-4
 
+/* Singular multiplier system of the inverse dynamics: an LU pivot below
+ * PMLEG_DYN_TOL times the largest entry of its column. */
+#define PMLEG_DYN_TOL 1e-10
+
 typedef struct pmleg_geometry {
     double b, p, l1, l2, leg;     /* base radius, platform radius, lower link, upper link, leg link [m] */
     double m1, m2, mp, d1, d2, dp; /* masses [kg]; COM offsets along lower link, upper link, platform w [m] */
@@ -216,6 +220,55 @@ int pmleg_joint_rates(const pmleg_geometry *g, const double x[3], const double x
  * Cost: 424 ops.
  */
 int pmleg_singularity(const pmleg_geometry *g, const double x[3], double s[4]);
+
+/*
+ * Inverse dynamics: actuator torques for a task trajectory point and a foot force.
+ *
+ * x[3]      task coordinates (z [m], psi_x [rad], psi_y [rad]), |psi| < pi/2
+ * xd[3], xdd[3]  task velocity and acceleration (m/s, rad/s; m/s^2, rad/s^2)
+ * f_foot[3] force the environment exerts on the foot centre, base frame [N]
+ * tau[3]    out: actuator torques about the joint axes, positive increasing theta [N m]
+ *
+ * Lagrange's equations with multipliers over q = (theta, phi, O7, psi): the 9
+ * passive rows give the multipliers, the 3 actuated rows the torques.
+ * PMLEG_E_SINGULAR at type-1 singularities (as pmleg_jacobian) and where the
+ * multiplier system is singular (type 2: the platform cannot be held);
+ * PMLEG_E_UNREACHABLE where the IK has no solution.
+ *
+ * Implements: derive/dynamics.py dynamics_program
+ * Cost: 2059 ops plus a 9x9 LU solve.
+ */
+int pmleg_inverse_dynamics(const pmleg_geometry *g, const double x[3], const double xd[3],
+                           const double xdd[3], const double f_foot[3], double tau[3]);
+
+/*
+ * pmleg_inverse_dynamics, also returning the Lagrange multipliers:
+ * lambda[3 i .. 3 i + 2] = force the platform exerts on limb i at its spherical
+ * joint S_i, base frame [N] (the joint reaction; the limb pushes back with -lambda_i).
+ *
+ * Implements: derive/dynamics.py dynamics_program
+ * Cost: 2059 ops plus a 9x9 LU solve.
+ */
+int pmleg_inverse_dynamics_multipliers(const pmleg_geometry *g, const double x[3], const double xd[3],
+                                       const double xdd[3], const double f_foot[3], double tau[3],
+                                       double lambda[9]);
+
+/*
+ * Foot force from measured actuator torques at a known state: the exact inverse
+ * of pmleg_inverse_dynamics in f_foot (tau is affine in f_foot: tau = tau_0 + T f,
+ * with tau_0 the torques of the leg's own dynamics and gravity).
+ *
+ * tau[3]    measured actuator torques [N m]
+ * f_foot[3] out: force the environment exerts on the foot centre [N]
+ *
+ * PMLEG_E_SINGULAR as pmleg_inverse_dynamics, or where T is singular
+ * (|det T| <= PMLEG_DYN_TOL |T|^3: the foot Jacobian is singular).
+ *
+ * Implements: derive/dynamics.py dynamics_program
+ * Cost: 2059 ops plus a 9x9 LU solve with 4 right-hand sides.
+ */
+int pmleg_foot_force(const pmleg_geometry *g, const double x[3], const double xd[3],
+                     const double xdd[3], const double tau[3], double f_foot[3]);
 
 #ifdef __cplusplus
 }

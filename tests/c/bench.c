@@ -5,10 +5,10 @@
  * difference between two repetition counts (start-up cancels).
  *
  *   bench IMPL FUNC POINTS_FILE REPS
- *     IMPL: gen | hand | casadi   FUNC: ik | fk | jacobian | joint_rates
+ *     IMPL: gen | hand | casadi   FUNC: ik | fk | jacobian | joint_rates | inverse_dynamics
  *
  * The points file holds n rows of 15 doubles: x[3], theta[3], x0[3] (x0 = x plus a
- * control tick, the warm-start guess for fk), xd[3], xdd[3].
+ * control tick, the warm-start guess for fk), xd[3], xdd[3], f_foot[3].
  */
 #define _POSIX_C_SOURCE 199309L
 #include <stdio.h>
@@ -19,16 +19,18 @@
 #include "pmleg.h"
 #include "hand_kinematics.h"
 #include "hand_velocity.h"
+#include "hand_dynamics.h"
 #include "casadi_bench.h"
 
 #define MAXN 4096
 
-static double pts[MAXN][15];
+static double pts[MAXN][18];
 static volatile double sink;
 
 typedef int (*runner)(int k, double out[9]);
 static pmleg_geometry G;
 static hand_geometry H;
+static hand_masses HM;
 
 static int run_gen_ik(int k, double out[3]) { return pmleg_ik(&G, pts[k], out, NULL); }
 static int run_gen_fk(int k, double out[3]) { return pmleg_fk(&G, pts[k] + 3, pts[k] + 6, out); }
@@ -38,6 +40,8 @@ static int run_gen_jac(int k, double out[9]) { return pmleg_jacobian(&G, pts[k],
 static int run_hand_jac(int k, double out[9]) { return hand_jacobian(&H, pts[k], out); }
 static int run_gen_rates(int k, double out[9]) { return pmleg_joint_rates(&G, pts[k], pts[k] + 9, pts[k] + 12, out, out + 3); }
 static int run_hand_rates(int k, double out[9]) { return hand_joint_rates(&H, pts[k], pts[k] + 9, pts[k] + 12, out, out + 3); }
+static int run_gen_id(int k, double out[9]) { return pmleg_inverse_dynamics(&G, pts[k], pts[k] + 9, pts[k] + 12, pts[k] + 15, out); }
+static int run_hand_id(int k, double out[9]) { return hand_inverse_dynamics(&H, &HM, pts[k], pts[k] + 9, pts[k] + 12, pts[k] + 15, out); }
 
 static double cas_w[CAS_W];
 static casadi_int cas_iw[CAS_IW];
@@ -76,6 +80,15 @@ static int run_cas_rates(int k, double out[9])
     return cas_joint_rates(arg, res, cas_iw, cas_w, 0);
 }
 
+static int run_cas_id(int k, double out[9])
+{
+    const double geo[17] = {G.b, G.p, G.l1, G.l2, G.leg, G.m1, G.m2, G.mp, G.d1, G.d2, G.dp,
+                            G.i1, G.i2, G.ip[0], G.ip[1], G.ip[2], G.g};
+    const double *arg[CAS_ARG] = {geo, pts[k], pts[k] + 9, pts[k] + 12, pts[k] + 15};
+    double *res[CAS_RES] = {out, NULL};
+    return cas_inverse_dynamics(arg, res, cas_iw, cas_w, 0);
+}
+
 static runner pick(const char *impl, const char *func)
 {
     static const struct { const char *impl, *func; runner fn; } table[] = {
@@ -84,6 +97,8 @@ static runner pick(const char *impl, const char *func)
         {"gen", "jacobian", run_gen_jac}, {"hand", "jacobian", run_hand_jac}, {"casadi", "jacobian", run_cas_jac},
         {"gen", "joint_rates", run_gen_rates}, {"hand", "joint_rates", run_hand_rates},
         {"casadi", "joint_rates", run_cas_rates},
+        {"gen", "inverse_dynamics", run_gen_id}, {"hand", "inverse_dynamics", run_hand_id},
+        {"casadi", "inverse_dynamics", run_cas_id},
     };
     size_t k;
     for (k = 0; k < sizeof table / sizeof table[0]; ++k)
@@ -109,13 +124,15 @@ int main(int argc, char **argv)
         return 2;
     G = pmleg_default_geometry;
     H.b = G.b; H.p = G.p; H.l1 = G.l1; H.l2 = G.l2; H.leg = G.leg;
+    HM.m1 = G.m1; HM.m2 = G.m2; HM.mp = G.mp; HM.d1 = G.d1; HM.d2 = G.d2; HM.dp = G.dp;
+    HM.i1 = G.i1; HM.i2 = G.i2; HM.ip[0] = G.ip[0]; HM.ip[1] = G.ip[1]; HM.ip[2] = G.ip[2]; HM.g = G.g;
     fn = pick(argv[1], argv[2]);
     if (fn == NULL)
         return 2;
     f = fopen(argv[3], "rb");
     if (f == NULL)
         return 2;
-    n = (int)fread(pts, sizeof(double[15]), MAXN, f);
+    n = (int)fread(pts, sizeof(double[18]), MAXN, f);
     fclose(f);
     reps = atoi(argv[4]);
     for (run = 0; run < (reps > 0 ? 5 : 0); ++run) {

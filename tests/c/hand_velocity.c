@@ -94,46 +94,64 @@ int hand_jacobian(const hand_geometry *g, const double x[3], double J[9])
     return HAND_OK;
 }
 
-int hand_joint_rates(const hand_geometry *g, const double x[3], const double xd[3],
-                     const double xdd[3], double thetad[3], double thetadd[3])
+int hand_limbs_rates(const hand_geometry *g, const double x[3], const double xd[3],
+                     const double xdd[3], hand_limbs *L, double E[3], double J[3][3],
+                     double thetad[3], double thetadd[3])
 {
-    hand_limbs L;
-    double E[3], td[3], tdd[3];
     int i, k, st;
 
-    if (xd == NULL || xdd == NULL || thetad == NULL || thetadd == NULL ||
-        !hv_finite3(xdd)) {
+    if (xd == NULL || xdd == NULL || L == NULL || E == NULL || J == NULL || thetad == NULL ||
+        thetadd == NULL || !hv_finite3(xdd)) {
         return HAND_E_INPUT;
     }
-    st = hv_eval(g, x, xd, &L, E); /* checks g, x and xd */
+    st = hv_eval(g, x, xd, L, E); /* checks g, x and xd */
     if (st != HAND_OK) {
         return st;
     }
 
     for (i = 0; i < 3; ++i) {
         const double l1 = g->l1;
-        const double r = L.r[i], zi = L.z[i], c = L.ct[i], s = L.st[i];
+        const double r = L->r[i], zi = L->z[i], c = L->ct[i], s = L->st[i];
         double rd = 0.0, zd = 0.0, jxd = 0.0, jxdd = 0.0, jdot_xd;
 
         for (k = 0; k < 3; ++k) {
-            rd += L.dr[i][k] * xd[k];
-            zd += L.dz[i][k] * xd[k];
-            jxd += L.fx[i][k] * xd[k];
-            jxdd += L.fx[i][k] * xdd[k];
+            J[i][k] = -L->fx[i][k] / E[i];
+            rd += L->dr[i][k] * xd[k];
+            zd += L->dz[i][k] * xd[k];
+            jxd += L->fx[i][k] * xd[k];
+            jxdd += L->fx[i][k] * xdd[k];
         }
-        td[i] = -jxd / E[i]; /* (J xd)_i */
+        thetad[i] = -jxd / E[i]; /* (J xd)_i */
         {
             const double f_thth = 2.0 * l1 * (r * c - zi * s);
             const double f_thr = 2.0 * l1 * s;
             const double f_thz = 2.0 * l1 * c;
-            jdot_xd = -(L.fr[i] * L.ddr[i] + L.fz[i] * L.ddz[i] + f_thth * td[i] * td[i] +
-                        2.0 * (f_thr * rd + f_thz * zd) * td[i] + 2.0 * (rd * rd + zd * zd)) /
+            jdot_xd = -(L->fr[i] * L->ddr[i] + L->fz[i] * L->ddz[i] +
+                        f_thth * thetad[i] * thetad[i] +
+                        2.0 * (f_thr * rd + f_thz * zd) * thetad[i] + 2.0 * (rd * rd + zd * zd)) /
                       E[i];
         }
-        tdd[i] = -jxdd / E[i] + jdot_xd; /* (J xdd)_i + (Jdot xd)_i */
+        thetadd[i] = -jxdd / E[i] + jdot_xd; /* (J xdd)_i + (Jdot xd)_i */
     }
-    if (!hv_finite3(td) || !hv_finite3(tdd)) {
+    if (!hv_finite3(thetad) || !hv_finite3(thetadd)) {
         return HAND_E_SINGULAR;
+    }
+    return HAND_OK;
+}
+
+int hand_joint_rates(const hand_geometry *g, const double x[3], const double xd[3],
+                     const double xdd[3], double thetad[3], double thetadd[3])
+{
+    hand_limbs L;
+    double E[3], J[3][3], td[3], tdd[3];
+    int i, st;
+
+    if (thetad == NULL || thetadd == NULL) {
+        return HAND_E_INPUT;
+    }
+    st = hand_limbs_rates(g, x, xd, xdd, &L, E, J, td, tdd);
+    if (st != HAND_OK) {
+        return st;
     }
     for (i = 0; i < 3; ++i) {
         thetad[i] = td[i];

@@ -36,6 +36,19 @@ int hand_jacobian(const hand_geometry *g, const double x[3], double J[9]);
 int hand_joint_rates(const hand_geometry *g, const double x[3], const double xd[3],
                      const double xdd[3], double thetad[3], double thetadd[3]);
 
+/*
+ * Internal, shared with hand_dynamics.c (not a benchmark entry point).
+ * One pass of hand_limbs_eval along xd plus the first- and second-order
+ * rates: fills *L (as hand_limbs_eval with xd), E[i] = df_i/dtheta_i,
+ * J[i][k] = d theta_i / d x_k (as hand_jacobian), thetad = J xd and
+ * thetadd = J xdd + Jdot xd (as hand_joint_rates, bit for bit).  Same statuses
+ * as hand_joint_rates; J is not checked for finiteness.  Outputs are
+ * unspecified on error.
+ */
+int hand_limbs_rates(const hand_geometry *g, const double x[3], const double xd[3],
+                     const double xdd[3], hand_limbs *L, double E[3], double J[3][3],
+                     double thetad[3], double thetadd[3]);
+
 #ifdef __cplusplus
 }
 #endif
