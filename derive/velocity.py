@@ -17,11 +17,24 @@ from __future__ import annotations
 
 import sympy as sp
 
+from . import kinematics
 from .kinematics import PARAMS, X, Kinematics
 from .program import Program
 
 XD = sp.symbols("xd_z xd_psi_x xd_psi_y", real=True)       # task velocity
 XDD = sp.symbols("xdd_z xdd_psi_x xdd_psi_y", real=True)   # task acceleration
+
+
+def limb_gradient(kin: Kinematics, i: int, theta_i, S) -> sp.Matrix:
+    """D_i = df_i/dS_i (a row, 1 x 3) of f_i = A_i cos(theta_i) + B_i sin(theta_i) + C_i
+    with r_i = e_i . S_i - b and z_i = S_i . z: D_i = (df/dr) e_i^T + (df/dz) z^T,
+    df/dr = 2 r_i - 2 l1 cos(theta_i), df/dz = 2 z_i + 2 l1 sin(theta_i). The report's
+    J_S is diag(D_1, D_2, D_3)."""
+    r = (kin.e[i].T * S)[0] - kinematics.b
+    zi = S[2]
+    f = -2 * kinematics.l1 * r * sp.cos(theta_i) + 2 * kinematics.l1 * zi * sp.sin(theta_i) + r ** 2 + zi ** 2 \
+        + kinematics.l1 ** 2 - kinematics.l2 ** 2
+    return sp.Matrix([[sp.diff(f, s_) for s_ in S]])
 
 
 def _jacobian_steps(kin: Kinematics, prog: Program):

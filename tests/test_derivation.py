@@ -118,8 +118,7 @@ def test_report_chain_equals_forward_mode_jacobian():
         r, zz = (k.e[i].T * Ssym[i])[0] - kin.b, Ssym[i][2]
         A, B, C = -2 * kin.l1 * r, 2 * kin.l1 * zz, r**2 + zz**2 + kin.l1**2 - kin.l2**2
         f.append(A * sp.cos(th_s[i]) + B * sp.sin(th_s[i]) + C)
-    allS = [s for m in Ssym for s in m]
-    J_S = sp.Matrix([[sp.diff(fi, s) for s in allS] for fi in f])        # 3 x 9
+    J_S = sp.diag(*[vel.limb_gradient(k, i, th_s[i], Ssym[i]) for i in range(3)])   # 3 x 9, the D_i
     J_th = sp.diag(*[sp.diff(f[i], th_s[i]) for i in range(3)])
     chain = -J_th.inv() * J_S * J_t_S * J_xi_t
 
