@@ -10,7 +10,7 @@ OUT ?= generated
 export PYTHONHASHSEED := 0
 export PYTHONDONTWRITEBYTECODE := 1
 
-.PHONY: all generate figures test check bench clean venv
+.PHONY: all generate figures test check bench accuracy clean venv
 
 all: generate
 
@@ -44,6 +44,11 @@ test: $(VENV)/.stamp check
 # Instructions (callgrind) and ns per call against hand-written C and CasADi codegen.
 bench: $(VENV)/.stamp
 	$(PY) -m tests.bench
+
+# Single vs double precision across the workspace: writes docs/accuracy.md.
+accuracy: $(VENV)/.stamp
+	$(PY) -m tests.accuracy > /dev/null
+	@echo "accuracy: docs/accuracy.md written"
 
 clean:
 	rm -rf build .pytest_cache

@@ -40,18 +40,27 @@ class UnsupportedError(TypeError):
     pass
 
 
+#: The two builds: scalar type, name prefix, macro prefix, header, math suffix.
+SCALARS = {
+    "double": {"S": "double", "pfx": "pmleg", "PFX": "PMLEG", "SFX": "", "header": "pmleg.h", "source": "pmleg.c"},
+    "float": {"S": "float", "pfx": "pmlegf", "PFX": "PMLEGF", "SFX": "f", "header": "pmleg_f32.h",
+              "source": "pmleg_f32.c"},
+}
+
+
 class CPrinter(C99CodePrinter):
     """C99 for ``double`` or ``float``; fails loudly on anything unsupported."""
 
     _functions = {"sin": "sin", "cos": "cos", "atan2": "atan2", "atan": "atan", "sqrt": "sqrt",
                   "Abs": "fabs", "Max": "fmax"}
 
-    def __init__(self, scalar: str = "double"):
+    def __init__(self, scalar: str = "double", prefix: str | None = None):
         super().__init__({"strict": False})
         if scalar not in ("double", "float"):
             raise ValueError(scalar)
         self.scalar = scalar
         self.suffix = "f" if scalar == "float" else ""
+        self.prefix = prefix or SCALARS[scalar]["pfx"]
 
     def _print(self, expr, **kwargs):
         allowed = (sp.Symbol, sp.Number, sp.NumberSymbol, sp.Add, sp.Mul, sp.Pow)
@@ -109,7 +118,7 @@ class CPrinter(C99CodePrinter):
             return f"({self.literal(1)}/{sq}({self._print(base)}))"
         if e.is_Integer and 2 <= abs(int(e)) <= 4:
             n = abs(int(e))
-            body = "*".join([b] * n) if base.is_Atom else f"pmleg_sq{self.suffix}({self._print(base)})" if n == 2 \
+            body = "*".join([b] * n) if base.is_Atom else f"{self.prefix}_sq({self._print(base)})" if n == 2 \
                 else None
             if body is None:
                 raise UnsupportedError(f"power {e} of a compound base (use CSE): {expr}")
@@ -135,6 +144,7 @@ class CPrinter(C99CodePrinter):
 
     _print_Abs = _print_Function
     _print_atan2 = _print_Function
+    _print_sin = _print_cos = _print_atan = _print_sqrt = _print_Function
 
     def emptyPrinter(self, expr):
         raise UnsupportedError(f"cannot print {type(expr).__name__}: {expr}")
@@ -295,12 +305,15 @@ def casadi_eval(prog: Program, env: dict):
 
 # --- the generated API ------------------------------------------------------------------
 NEWTON = {"maxit": 40, "tol": "1e-12", "maxstep": "0.1"}
+# float: steps cannot shrink below the rounding of x (~1e-7), so converge at 1e-5
+NEWTON_F32 = {"maxit": 40, "tol": "1e-5f", "maxstep": "0.1f"}
 # Type-1 threshold: |E_i| <= TYPE1_TOL sqrt(A_i^2 + B_i^2), i.e. sin(delta_i) <= TYPE1_TOL
 # with delta_i the angle at the actuator between the lower link and the line to S_i.
 TYPE1_TOL = "1e-4"
 # The 9 x 9 multiplier system is singular (PMLEG_E_SINGULAR) when a pivot of its LU
 # factorisation falls below DYN_TOL times the largest entry of its column.
 DYN_TOL = "1e-10"
+DYN_TOL_F32 = "1e-5f"          # float: pivots carry ~1e-7 relative rounding
 PARAM_FIELDS = {str(sym): (f"ip[{'xyz'.index(name[-1])}]" if name.startswith("ip_") else name)
                 for sym, name in zip(kin.PARAMS, PARAM_NAMES)}
 POSITIVE = {"b", "p", "l1", "l2", "leg"}
@@ -353,6 +366,7 @@ class Model:
     programs: dict            # name -> (Program, outputs: dict[str, list])
     kernels: dict             # name -> CKernel (double)
     params: dict              # name -> list[Param]
+    kernels_f32: dict = field(default_factory=dict)   # name -> CKernel (float)
 
 
 def build_model(geometry: Geometry) -> Model:
@@ -382,7 +396,7 @@ def build_model(geometry: Geometry) -> Model:
     programs["foot_ik_approx"] = (prog, {"x": out})
     prog, out = kin.home_program()
     programs["home"] = (prog, {"z_home": out})
-    kernels = {}
+    kernels, kernels_f32 = {}, {}
     wanted = {"jacobian": ("E", "R2", "Delta", "J"), "singularity": ("R2", "Delta", "det_Jx"),
               "dynamics": ("E", "R2", "Delta", "rhs", "G", "JFq")}
     programs["singularity"] = programs["jacobian"]
@@ -391,11 +405,13 @@ def build_model(geometry: Geometry) -> Model:
         if name in casadi_only:
             continue
         flat = [o for key, v in outs.items() if key in wanted.get(name, outs) for o in _flat(v)]
-        kernels[name] = c_kernel(prog.pruned(flat))
+        pruned = prog.pruned(flat)
+        kernels[name] = c_kernel(pruned)
+        kernels_f32[name] = c_kernel(pruned, "float")
     params = {name: _params_used(kern) for name, kern in kernels.items()}
     params["fk"] = _params_used(kernels["fk_newton"], kernels["home"])
     params["foot_ik"] = _params_used(kernels["foot_newton"], kernels["foot_ik_approx"], kernels["home"])
-    return Model(geometry, programs, kernels, params)
+    return Model(geometry, programs, kernels, params, kernels_f32)
 
 
 def _flat(v):
@@ -564,8 +580,8 @@ def c_functions(model: Model) -> list[CFunction]:
     ]
 
 
-def default_initializer(g: Geometry) -> list[str]:
-    r = repr
+def default_initializer(g: Geometry, printer: "CPrinter") -> list[str]:
+    r = printer.literal
     return [f"{r(g.b)}, {r(g.p)}, {r(g.l1)}, {r(g.l2)}, {r(g.leg)},   /* b, p, l1, l2, leg [m] */",
             f"{r(g.m1)}, {r(g.m2)}, {r(g.mp)},   /* m1, m2, mp [kg] */",
             f"{r(g.d1)}, {r(g.d2)}, {r(g.dp)},   /* d1, d2, dp [m] */",
@@ -577,6 +593,13 @@ def _fmt_angles(a) -> str:
     return ", ".join(repr(float(v)).removesuffix(".0") if float(v).is_integer() else repr(float(v)) for v in a)
 
 
+def _for_scalar(text: str, scalar: str) -> str:
+    """Our own doc and prototype strings (c_functions) for the float build."""
+    if scalar == "double":
+        return text
+    return text.replace("pmleg_", "pmlegf_").replace("PMLEG_", "PMLEGF_").replace("double", "float")
+
+
 def render_c(model: Model) -> dict[str, str]:
     env = Environment(loader=FileSystemLoader(str(TEMPLATES)), undefined=StrictUndefined,
                       trim_blocks=True, lstrip_blocks=True, keep_trailing_newline=True)
@@ -586,20 +609,27 @@ def render_c(model: Model) -> dict[str, str]:
     JF = [str(s) for s in model.programs["foot_newton"][1]["J"]]
     JX = [str(s) for s in model.programs["fk_newton"][1]["J"]]
     JV = [str(s) for s in model.programs["jacobian"][1]["J"]]
-    printer = CPrinter()
     dout = model.programs["dynamics"][1]
-
-    def cval(v):
-        return printer.doprint(v) if sp.sympify(v).is_Number else str(v)
-    DYN = {"G": [[cval(v) for v in row] for row in dout["G"]], "JFq": [[cval(v) for v in row] for row in dout["JFq"]],
-           "rhs": [cval(v) for v in dout["rhs"]]}
-    ctx = dict(geometry=gctx, K=model.kernels, P=model.params, functions=c_functions(model),
-               params=PARAM_NAMES, newton=NEWTON, type1_tol=TYPE1_TOL, default_init=default_initializer(g),
-               JF=JF, JX=JX, JV=JV, DYN=DYN, dyn_tol=DYN_TOL, S="double", SFX="", Z="0.0")
     out = {}
-    for name in ("pmleg.h", "pmleg.c"):
-        text = env.get_template(name + ".jinja").render(**ctx)
-        out[f"c/{name}"] = "\n".join(line.rstrip() for line in text.split("\n"))
+    for scalar in ("double", "float"):
+        sc = SCALARS[scalar]
+        printer = CPrinter(scalar)
+
+        def cval(v):
+            return printer.doprint(v) if sp.sympify(v).is_Number else str(v)
+        DYN = {"G": [[cval(v) for v in row] for row in dout["G"]],
+               "JFq": [[cval(v) for v in row] for row in dout["JFq"]], "rhs": [cval(v) for v in dout["rhs"]]}
+        functions = [CFunction(f.name.replace("pmleg_", sc["pfx"] + "_"), _for_scalar(f.prototype, scalar),
+                               [_for_scalar(line, scalar) for line in f.doc], f.derivation, f.ops, f.cost, f.casadi)
+                     for f in c_functions(model)]
+        ctx = dict(geometry=gctx, K=model.kernels if scalar == "double" else model.kernels_f32, P=model.params,
+                   functions=functions, params=PARAM_NAMES, newton=NEWTON if scalar == "double" else NEWTON_F32,
+                   type1_tol=TYPE1_TOL + sc["SFX"], dyn_tol=DYN_TOL if scalar == "double" else DYN_TOL_F32,
+                   default_init=default_initializer(g, printer), JF=JF, JX=JX, JV=JV, DYN=DYN, **sc)
+        for name in ("pmleg.h", "pmleg.c"):
+            target = sc["header"] if name.endswith(".h") else sc["source"]
+            text = env.get_template(name + ".jinja").render(**ctx)
+            out[f"c/{target}"] = "\n".join(line.rstrip() for line in text.split("\n"))
     return out
 
 

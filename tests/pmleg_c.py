@@ -25,6 +25,10 @@ class Geometry(ctypes.Structure):
     _fields_ = [(n, ctypes.c_double) for n in STRUCT_FIELDS] + [("ip", ctypes.c_double * 3), ("g", ctypes.c_double)]
 
 
+class GeometryF32(ctypes.Structure):
+    _fields_ = [(n, ctypes.c_float) for n in STRUCT_FIELDS] + [("ip", ctypes.c_float * 3), ("g", ctypes.c_float)]
+
+
 def compile_shared(sources, name: str, extra=()) -> Path:
     """Compile C sources into a shared library (cached by content and flags)."""
     sources = [Path(s) for s in sources]
@@ -46,10 +50,11 @@ def compile_shared(sources, name: str, extra=()) -> Path:
 
 
 D3 = ctypes.POINTER(ctypes.c_double)
+F3 = ctypes.POINTER(ctypes.c_float)
 
 
-def _arr(a):
-    return np.ascontiguousarray(a, dtype=np.float64)
+def _arr(a, dtype=np.float64):
+    return np.ascontiguousarray(a, dtype=dtype)
 
 
 def _ptr(a):
@@ -57,25 +62,38 @@ def _ptr(a):
 
 
 class PmlegC:
-    """The generated API of one output folder."""
+    """The generated API of one output folder; ``scalar="float"`` loads the
+    single-precision build (pmlegf_ names; names given as pmleg_... are mapped)."""
 
-    def __init__(self, gen_dir: Path):
+    def __init__(self, gen_dir: Path, scalar: str = "double"):
         gen_dir = Path(gen_dir)
-        self.path = compile_shared([gen_dir / "c" / "pmleg.c"], f"pmleg-{gen_dir.name}")
+        self.scalar = scalar
+        f32 = scalar == "float"
+        src = gen_dir / "c" / ("pmleg_f32.c" if f32 else "pmleg.c")
+        extra = ["-Wdouble-promotion", "-Wfloat-conversion", "-Wvla"] if f32 else []
+        self.path = compile_shared([src], f"pmleg{'f' if f32 else ''}-{gen_dir.name}", extra)
         self.lib = ctypes.CDLL(str(self.path))
-        G = ctypes.POINTER(Geometry)
+        self.dtype = np.float32 if f32 else np.float64
+        self.ptr = F3 if f32 else D3
+        self.prefix = "pmlegf_" if f32 else "pmleg_"
+        Struct = GeometryF32 if f32 else Geometry
+        self.Struct = Struct
+        G = ctypes.POINTER(Struct)
         for name, nargs in [("pmleg_platform", 2), ("pmleg_ik", 3), ("pmleg_foot", 2), ("pmleg_foot_ik", 2),
                             ("pmleg_foot_ik_approx", 2), ("pmleg_fk", 3), ("pmleg_jacobian", 2),
                             ("pmleg_foot_jacobian", 2), ("pmleg_joint_rates", 5), ("pmleg_singularity", 2),
                             ("pmleg_inverse_dynamics", 5), ("pmleg_inverse_dynamics_multipliers", 6),
                             ("pmleg_foot_force", 5)]:
-            fn = getattr(self.lib, name)
+            fn = getattr(self.lib, name.replace("pmleg_", self.prefix))
             fn.restype = ctypes.c_int
-            fn.argtypes = [G] + [D3] * nargs
-        self.default = Geometry.in_dll(self.lib, "pmleg_default_geometry")
+            fn.argtypes = [G] + [self.ptr] * nargs
+        self.default = Struct.in_dll(self.lib, self.prefix + "default_geometry")
 
-    def geometry(self, **values) -> Geometry:
-        g = Geometry()
+    def fn(self, name):
+        return getattr(self.lib, name.replace("pmleg_", self.prefix))
+
+    def geometry(self, **values):
+        g = self.Struct()
         ctypes.pointer(g)[0] = self.default
         for k, v in values.items():
             if k == "ip":
@@ -87,18 +105,18 @@ class PmlegC:
     def call(self, name, g, *arrays):
         """Call ``name`` on each row; arrays are (N, k) inputs followed by (N, k) outputs
         (pre-filled by the caller, so untouched rows can be checked). Returns statuses."""
-        fn = getattr(self.lib, name)
+        fn = self.fn(name)
         gp = ctypes.byref(g) if g is not None else None
         n = arrays[0].shape[0]
         status = np.empty(n, dtype=int)
         for k in range(n):
-            status[k] = fn(gp, *[None if a is None else a[k].ctypes.data_as(D3) for a in arrays])
+            status[k] = fn(gp, *[None if a is None else a[k].ctypes.data_as(self.ptr) for a in arrays])
         return status
 
     # convenience wrappers returning fresh arrays (outputs NaN-filled)
     def run(self, name, g, inputs, out_widths, fill=np.nan):
-        inputs = [None if a is None else _arr(np.atleast_2d(a)) for a in inputs]
+        inputs = [None if a is None else _arr(np.atleast_2d(a), self.dtype) for a in inputs]
         n = inputs[0].shape[0]
-        outs = [np.full((n, w), fill) for w in out_widths]
+        outs = [np.full((n, w), fill, dtype=self.dtype) for w in out_widths]
         status = self.call(name, g, *inputs, *outs)
-        return status, outs
+        return status, [o.astype(np.float64) for o in outs]
