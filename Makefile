@@ -10,7 +10,7 @@ OUT ?= generated
 export PYTHONHASHSEED := 0
 export PYTHONDONTWRITEBYTECODE := 1
 
-.PHONY: all generate figures test check bench accuracy clean venv
+.PHONY: all generate figures test check bench accuracy firmware clean venv
 
 all: generate
 
@@ -32,7 +32,7 @@ figures: generate
 check: $(VENV)/.stamp
 	@tmp=$$(mktemp -d) && trap 'rm -rf "$$tmp"' EXIT && \
 	$(PY) -m derive generate --geometry geometry/default.toml --out "$$tmp/generated" --quiet && \
-	if diff -r generated "$$tmp/generated" > "$$tmp/diff"; then \
+	if diff -r -x firmware-report.md generated "$$tmp/generated" > "$$tmp/diff"; then \
 	  echo "check: generated/ is up to date"; \
 	else \
 	  echo "check: generated/ is stale; run 'make generate' and commit:"; head -n 60 "$$tmp/diff"; exit 1; \
@@ -49,6 +49,12 @@ bench: $(VENV)/.stamp
 accuracy: $(VENV)/.stamp
 	$(PY) -m tests.accuracy > /dev/null
 	@echo "accuracy: docs/accuracy.md written"
+
+# Cross-build the float library for a Cortex-M4F (installs the Debian toolchains
+# when missing), check size, stack and symbols, run the test vectors under
+# qemu-arm; writes generated/firmware-report.md.
+firmware: $(VENV)/.stamp
+	$(PY) -m tests.firmware
 
 clean:
 	rm -rf build .pytest_cache

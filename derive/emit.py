@@ -33,6 +33,8 @@ from .program import Program
 ROOT = Path(__file__).resolve().parent.parent
 TEMPLATES = ROOT / "templates"
 MARKER = "manifest.json"          # present in every folder that generate() wrote
+# Written into the output folder by other tools (make firmware), kept across generations.
+PRESERVED = ("firmware-report.md",)
 
 
 # --- C printing -----------------------------------------------------------------
@@ -767,6 +769,9 @@ def generate(geometry: Geometry, out_dir: str | Path, figures: bool = True) -> d
         if figures:
             from . import plots
             plots.write_all(model, tmp / "figures")
+        for name in PRESERVED:
+            if (out_dir / name).is_file():
+                shutil.copy2(out_dir / name, tmp / name)
         old = None
         if out_dir.exists():
             old = out_dir.parent / f".{out_dir.name}.old-{os.getpid()}"

@@ -26,7 +26,7 @@ def generate(geometry: Path, out: Path, env_seed=None, figures=True):
 
 
 def same_tree(a: Path, b: Path) -> bool:
-    cmp = filecmp.dircmp(a, b)
+    cmp = filecmp.dircmp(a, b, ignore=["firmware-report.md"])
     if cmp.left_only or cmp.right_only or cmp.diff_files or cmp.funny_files:
         return False
     for name in cmp.common_files:
