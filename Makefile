@@ -10,7 +10,7 @@ OUT ?= generated
 export PYTHONHASHSEED := 0
 export PYTHONDONTWRITEBYTECODE := 1
 
-.PHONY: all generate figures test check bench accuracy firmware clean venv
+.PHONY: all generate figures test check bench accuracy firmware arm-vectors static clean venv
 
 all: generate
 
@@ -55,6 +55,14 @@ accuracy: $(VENV)/.stamp
 # qemu-arm; writes generated/firmware-report.md.
 firmware: $(VENV)/.stamp
 	$(PY) -m tests.firmware
+
+# Only the test vectors under qemu-arm (part of make firmware; run by CI).
+arm-vectors: $(VENV)/.stamp
+	$(PY) -m tests.firmware --vectors-only
+
+# cppcheck, no dynamic memory, no VLA, no recursion in the generated C.
+static: $(VENV)/.stamp
+	$(PY) -m tests.static_checks
 
 clean:
 	rm -rf build .pytest_cache

@@ -143,6 +143,11 @@ def qemu_vectors(work: Path) -> str:
 
 def main() -> int:
     ensure_packages()
+    if "--vectors-only" in sys.argv:
+        with tempfile.TemporaryDirectory() as d:
+            text, ok = qemu_vectors(Path(d))
+        print(text)
+        return 0 if ok else 1
     failures = []
     with tempfile.TemporaryDirectory() as d:
         work = Path(d)

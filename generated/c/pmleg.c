@@ -2638,7 +2638,7 @@ static int pmleg_dynamics(const pmleg_geometry *g, const double x[3], const doub
                         0.0, 0.0, 0.0, 0.0, 0.0, 0.0, G_7_3, G_8_3, G_9_3
                     };
                     double lam[9], out[3], Tm[9];
-                    int piv[9], i, j, k;
+                    int piv[9], i, k;
                     if (pmleg_lu9(A, piv) != 0)
                         return PMLEG_E_SINGULAR;
                     for (k = 0; k < 9; ++k)
@@ -2650,6 +2650,7 @@ static int pmleg_dynamics(const pmleg_geometry *g, const double x[3], const doub
                             out[i] -= Ga[9 * i + k] * lam[k];
                     }
                     if (T != NULL) {
+                        int j;
                         /* d tau / d f_j: right-hand side -dF_j/dq_n (Q_n = f . dF/dq_n) */
                         const double JFq[36] = {
                             0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, JFq_1_11, 0.0,

@@ -2638,7 +2638,7 @@ static int pmlegf_dynamics(const pmlegf_geometry *g, const float x[3], const flo
                         0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, G_7_3, G_8_3, G_9_3
                     };
                     float lam[9], out[3], Tm[9];
-                    int piv[9], i, j, k;
+                    int piv[9], i, k;
                     if (pmlegf_lu9(A, piv) != 0)
                         return PMLEGF_E_SINGULAR;
                     for (k = 0; k < 9; ++k)
@@ -2650,6 +2650,7 @@ static int pmlegf_dynamics(const pmlegf_geometry *g, const float x[3], const flo
                             out[i] -= Ga[9 * i + k] * lam[k];
                     }
                     if (T != NULL) {
+                        int j;
                         /* d tau / d f_j: right-hand side -dF_j/dq_n (Q_n = f . dF/dq_n) */
                         const float JFq[36] = {
                             0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 1.0f, 0.0f, 0.0f, 0.0f, JFq_1_11, 0.0f,
