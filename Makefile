@@ -10,7 +10,7 @@ OUT ?= generated
 export PYTHONHASHSEED := 0
 export PYTHONDONTWRITEBYTECODE := 1
 
-.PHONY: all generate figures test check bench accuracy firmware arm-vectors static clean venv
+.PHONY: all generate figures test check bench accuracy firmware arm-vectors static fuzz clean venv
 
 all: generate
 
@@ -63,6 +63,10 @@ arm-vectors: $(VENV)/.stamp
 # cppcheck, no dynamic memory, no VLA, no recursion in the generated C.
 static: $(VENV)/.stamp
 	$(PY) -m tests.static_checks
+
+# libFuzzer on every entry point, double and float, FUZZ_SECONDS each (default 30).
+fuzz: $(VENV)/.stamp
+	$(PY) -m tests.fuzz
 
 clean:
 	rm -rf build .pytest_cache

@@ -70,7 +70,7 @@ def build(gen: Path, work: Path) -> Path:
     casadi_sources(gen, work)
     c = ROOT / "tests" / "c"
     objs = []
-    for src, flags in [(gen / "c" / "pmleg.c", FLAGS), (c / "hand_kinematics.c", FLAGS),
+    for src, flags in [(gen / "c" / "pmleg.c", FLAGS), (gen / "c" / "pmleg_f32.c", FLAGS), (c / "hand_kinematics.c", FLAGS),
                        (c / "hand_velocity.c", FLAGS), (c / "hand_dynamics.c", FLAGS),
                        (work / "casadi_gen.c", ["-std=c99", "-O2"]), (c / "bench.c", ["-std=c99", "-O2"])]:
         obj = work / (src.stem + ".o")
@@ -121,6 +121,33 @@ def numpy_reference_ns(gen: Path, state) -> float:
     return 1e9 * best / len(state[0])
 
 
+def write_readme(rows, ref_ns, gen: Path) -> None:
+    """The benchmark table in README.md, between the bench markers."""
+    ops = {f["name"]: f["ops"] for f in workspace.manifest(gen)["functions"]}
+    lines = ["| function | ops | instr/call | ns/call | f32 instr | f32 ns | hand-written instr | "
+             "generated / hand | CasADi codegen instr | CasADi / generated |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    total = 0.0
+    for func, res in rows:
+        g, f, h, c = res["gen"], res["f32"], res["hand"], res["casadi"]
+        if func in ("ik", "jacobian", "inverse_dynamics"):
+            total += g[0]
+        lines.append(f"| `pmleg_{func}` | {ops.get('pmleg_' + func, '')} | {g[0]:.0f} | {g[1]:.0f} | {f[0]:.0f} | "
+                     f"{f[1]:.0f} | {h[0]:.0f} | {g[0] / h[0]:.2f}x | {c[0]:.0f} | {c[0] / g[0]:.2f}x |")
+    text = "\n".join(lines) + (
+        f"\n\nNumpy reference inverse dynamics (vectorised): {ref_ns:.0f} ns per point. One full leg update "
+        f"(ik + jacobian + inverse dynamics, double): {total:.0f} instructions. Instructions from callgrind "
+        "(repeatable); times best of 5 on a shared machine (noisy); x86-64, gcc -O2; fk warm-started one "
+        f"control tick away, CasADi's fk {FK_UNROLL} unrolled Newton steps. Written by `make bench`.")
+    readme = ROOT / "README.md"
+    body = readme.read_text()
+    start, end = "<!-- bench:start -->", "<!-- bench:end -->"
+    if start in body and end in body:
+        head, rest = body.split(start, 1)
+        _, tail = rest.split(end, 1)
+        readme.write_text(head + start + "\n" + text + "\n" + end + tail)
+
+
 def main() -> int:
     if shutil.which("valgrind") is None:
         print("bench: valgrind is needed for instruction counts (apt-get install valgrind)", file=sys.stderr)
@@ -135,7 +162,7 @@ def main() -> int:
         rows = []
         for func in ("ik", "fk", "jacobian", "joint_rates", "inverse_dynamics"):
             res = {}
-            for impl in ("gen", "hand", "casadi"):
+            for impl in ("gen", "f32", "hand", "casadi"):
                 i1 = instructions(exe, impl, func, pts, 0)
                 i2 = instructions(exe, impl, func, pts, 1)
                 # reps=1 runs the loop 5 times (best-of-5 timing)
@@ -150,11 +177,13 @@ def main() -> int:
     print(f"{'function':<24}{'implementation':<16}{'instr/call':>12}{'ns/call':>10}{'instr vs hand':>15}{'ns vs hand':>12}")
     for func, res in rows:
         hi, hn = res["hand"]
-        for impl, label in (("gen", "generated"), ("hand", "hand-written"), ("casadi", "casadi codegen")):
+        for impl, label in (("gen", "generated"), ("f32", "generated f32"), ("hand", "hand-written"),
+                            ("casadi", "casadi codegen")):
             ipc, ns = res[impl]
             print(f"pmleg_{func:<18}{label:<16}{ipc:>12.0f}{ns:>10.1f}{ipc / hi:>14.2f}x{ns / hn:>11.2f}x")
     print(f"pmleg_inverse_dynamics numpy reference (tests/reference/dynamics.py, vectorised over the "
           f"{n} points): {ref_ns:.0f} ns/call, {ref_ns / rows[-1][1]['gen'][1]:.0f}x the generated C")
+    write_readme(rows, ref_ns, gen)
     # goals (issues 2, 3): generated ik, jacobian, joint_rates at or below the hand-written instructions
     failed = False
     for func, res in rows:

@@ -5,7 +5,7 @@
  * difference between two repetition counts (start-up cancels).
  *
  *   bench IMPL FUNC POINTS_FILE REPS
- *     IMPL: gen | hand | casadi   FUNC: ik | fk | jacobian | joint_rates | inverse_dynamics
+ *     IMPL: gen | f32 | hand | casadi   FUNC: ik | fk | jacobian | joint_rates | inverse_dynamics
  *
  * The points file holds n rows of 15 doubles: x[3], theta[3], x0[3] (x0 = x plus a
  * control tick, the warm-start guess for fk), xd[3], xdd[3], f_foot[3].
@@ -17,6 +17,7 @@
 #include <time.h>
 
 #include "pmleg.h"
+#include "pmleg_f32.h"
 #include "hand_kinematics.h"
 #include "hand_velocity.h"
 #include "hand_dynamics.h"
@@ -40,6 +41,13 @@ static int run_gen_jac(int k, double out[9]) { return pmleg_jacobian(&G, pts[k],
 static int run_hand_jac(int k, double out[9]) { return hand_jacobian(&H, pts[k], out); }
 static int run_gen_rates(int k, double out[9]) { return pmleg_joint_rates(&G, pts[k], pts[k] + 9, pts[k] + 12, out, out + 3); }
 static int run_hand_rates(int k, double out[9]) { return hand_joint_rates(&H, pts[k], pts[k] + 9, pts[k] + 12, out, out + 3); }
+static pmlegf_geometry GF;
+static float ptsf[MAXN][18];
+static int run_f32_ik(int k, double out[9]) { float o[3]; int s = pmlegf_ik(&GF, ptsf[k], o, NULL); out[0] = o[0]; return s; }
+static int run_f32_fk(int k, double out[9]) { float o[3]; int s = pmlegf_fk(&GF, ptsf[k] + 3, ptsf[k] + 6, o); out[0] = o[0]; return s; }
+static int run_f32_jac(int k, double out[9]) { float o[9]; int s = pmlegf_jacobian(&GF, ptsf[k], o); out[0] = o[0]; return s; }
+static int run_f32_rates(int k, double out[9]) { float o[6]; int s = pmlegf_joint_rates(&GF, ptsf[k], ptsf[k] + 9, ptsf[k] + 12, o, o + 3); out[0] = o[0]; return s; }
+static int run_f32_id(int k, double out[9]) { float o[3]; int s = pmlegf_inverse_dynamics(&GF, ptsf[k], ptsf[k] + 9, ptsf[k] + 12, ptsf[k] + 15, o); out[0] = o[0]; return s; }
 static int run_gen_id(int k, double out[9]) { return pmleg_inverse_dynamics(&G, pts[k], pts[k] + 9, pts[k] + 12, pts[k] + 15, out); }
 static int run_hand_id(int k, double out[9]) { return hand_inverse_dynamics(&H, &HM, pts[k], pts[k] + 9, pts[k] + 12, pts[k] + 15, out); }
 
@@ -97,6 +105,8 @@ static runner pick(const char *impl, const char *func)
         {"gen", "jacobian", run_gen_jac}, {"hand", "jacobian", run_hand_jac}, {"casadi", "jacobian", run_cas_jac},
         {"gen", "joint_rates", run_gen_rates}, {"hand", "joint_rates", run_hand_rates},
         {"casadi", "joint_rates", run_cas_rates},
+        {"f32", "ik", run_f32_ik}, {"f32", "fk", run_f32_fk}, {"f32", "jacobian", run_f32_jac},
+        {"f32", "joint_rates", run_f32_rates}, {"f32", "inverse_dynamics", run_f32_id},
         {"gen", "inverse_dynamics", run_gen_id}, {"hand", "inverse_dynamics", run_hand_id},
         {"casadi", "inverse_dynamics", run_cas_id},
     };
@@ -134,6 +144,10 @@ int main(int argc, char **argv)
         return 2;
     n = (int)fread(pts, sizeof(double[18]), MAXN, f);
     fclose(f);
+    GF = pmlegf_default_geometry;
+    for (k = 0; k < n; ++k)
+        for (r = 0; r < 18; ++r)
+            ptsf[k][r] = (float)pts[k][r];
     reps = atoi(argv[4]);
     for (run = 0; run < (reps > 0 ? 5 : 0); ++run) {
         double t0 = now(), t1;

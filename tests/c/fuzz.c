@@ -1,0 +1,78 @@
+/*
+ * libFuzzer target for every entry point of the generated library (double, or
+ * float with -DFUZZ_FLOAT). The first byte picks the function, the second whether
+ * to overwrite geometry fields with fuzz data; the rest are the real inputs.
+ * Aborts (a fuzzer finding) when a status is not one of the contract's, when an
+ * output is NaN or infinite under OK, or when an error changed an output.
+ *
+ *   clang -fsanitize=fuzzer,address,undefined -I generated/c tests/c/fuzz.c generated/c/pmleg.c -lm
+ */
+#include <math.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+#ifdef FUZZ_FLOAT
+#include "pmleg_f32.h"
+typedef float real;
+typedef pmlegf_geometry geometry;
+#define P(name) pmlegf_##name
+#else
+#include "pmleg.h"
+typedef double real;
+typedef pmleg_geometry geometry;
+#define P(name) pmleg_##name
+#endif
+
+#define NIN 12
+#define NOUT 12
+#define SENTINEL ((real)-12345.5)
+
+static void check(int status, const real *out, int n)
+{
+    int k;
+    if (status != 0 && status != -1 && status != -2 && status != -3 && status != -4)
+        abort();
+    for (k = 0; k < n; ++k) {
+        if (status == 0 && !isfinite(out[k]))
+            abort();
+        if (status != 0 && memcmp(&out[k], &(real){SENTINEL}, sizeof(real)) != 0)
+            abort();
+    }
+}
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+{
+    real in[NIN] = {0}, a[NOUT], b[NOUT];
+    geometry g = P(default_geometry);
+    int which, k, s;
+    if (size < 2)
+        return 0;
+    which = data[0] % 14;
+    if (data[1] & 1) {           /* hostile geometry: fuzz bytes over the struct's first fields */
+        size_t n = size - 2 < sizeof g ? size - 2 : sizeof g;
+        memcpy(&g, data + 2, (data[1] >> 1) % 2 ? n : n / 2);
+    }
+    memcpy(in, data + 2, size - 2 < sizeof in ? size - 2 : sizeof in);
+    for (k = 0; k < NOUT; ++k)
+        a[k] = b[k] = SENTINEL;
+    switch (which) {
+    case 0: s = P(platform)(&g, in, a); check(s, a, 6); break;
+    case 1: s = P(ik)(&g, in, a, b); check(s, a, 3); check(s, b, 3); break;
+    case 2: s = P(ik)(&g, in, a, NULL); check(s, a, 3); break;
+    case 3: s = P(foot)(&g, in, a); check(s, a, 3); break;
+    case 4: s = P(foot_ik)(&g, in, a); check(s, a, 3); break;
+    case 5: s = P(foot_ik_approx)(&g, in, a); check(s, a, 3); break;
+    case 6: s = P(fk)(&g, in, in + 3, a); check(s, a, 3); break;
+    case 7: s = P(fk)(&g, in, NULL, a); check(s, a, 3); break;
+    case 8: s = P(jacobian)(&g, in, a); check(s, a, 9); break;
+    case 9: s = P(foot_jacobian)(&g, in, a); check(s, a, 9); break;
+    case 10: s = P(joint_rates)(&g, in, in + 3, in + 6, a, b); check(s, a, 3); check(s, b, 3); break;
+    case 11: s = P(singularity)(&g, in, a); check(s, a, 4); break;
+    case 12: s = P(inverse_dynamics_multipliers)(&g, in, in + 3, in + 6, in + 9, a, b + 3); check(s, a, 3);
+             check(s, b + 3, 9); break;
+    default: s = P(foot_force)(&g, in, in + 3, in + 6, in + 9, a); check(s, a, 3); break;
+    }
+    return 0;
+}
