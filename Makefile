@@ -10,7 +10,7 @@ OUT ?= generated
 export PYTHONHASHSEED := 0
 export PYTHONDONTWRITEBYTECODE := 1
 
-.PHONY: all generate figures test check bench accuracy firmware arm-vectors static fuzz clean venv
+.PHONY: all generate figures report test check bench accuracy firmware arm-vectors static fuzz clean venv
 
 all: generate
 
@@ -25,8 +25,10 @@ generate: $(VENV)/.stamp
 	$(PY) -m derive generate --geometry $(GEOMETRY) --out $(OUT)
 	$(PY) -m tests.verify $(OUT)
 
-# The workspace and singularity maps (generated/figures) are part of generate.
+# The workspace and singularity maps (generated/figures) and the derivation report
+# (generated/DERIVATION.md) are part of generate.
 figures: generate
+report: generate
 
 # Regenerate into a temporary folder and fail with a diff if generated/ is stale.
 check: $(VENV)/.stamp

@@ -25,10 +25,22 @@ def main(argv=None) -> int:
     gen.add_argument("--quiet", action="store_true")
     gen.add_argument("--no-figures", action="store_true",
                      help="skip generated/figures (workspace and singularity maps, figures of merit)")
+    lst = sub.add_parser("list", help="list every named quantity of the derivation")
+    lst.add_argument("--geometry", default="geometry/default.toml")
+    show = sub.add_parser("show", help="show one named quantity")
+    show.add_argument("name")
+    show.add_argument("--geometry", default="geometry/default.toml")
+    fmt = show.add_mutually_exclusive_group()
+    fmt.add_argument("--latex", action="store_true")
+    fmt.add_argument("--c", action="store_true", help="the C statements that compute it (CSE'd)")
+    fmt.add_argument("--pretty", action="store_true")
     args = parser.parse_args(argv)
 
     from .emit import generate
     from .geometry import GeometryError, load
+
+    if args.command in ("list", "show"):
+        return inspect(args)
 
     start = time.perf_counter()
     try:
@@ -57,6 +69,57 @@ def main(argv=None) -> int:
             for k, v in t3.items():
                 print(f"  type-3 search, |psi|<={k.split('_')[3]}  min type-2 measure on the type-1 surface "
                       f"{v['min_type2_on_type1']:.2e}")
+    return 0
+
+
+def inspect(args) -> int:
+    import sympy as sp
+
+    from . import quantities as qmod
+    from .emit import CPrinter, build_model, c_kernel
+    from .geometry import GeometryError, load
+    try:
+        model = build_model(load(args.geometry))
+    except GeometryError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    if args.command == "list":
+        current = None
+        for q in qmod.quantities(model):
+            if q.section != current:
+                current = q.section
+                print(dict(qmod.SECTIONS)[q.section] + ":")
+            print(f"  {q.name:<22} {q.title}")
+        return 0
+    try:
+        q = qmod.find(model, args.name)
+    except KeyError as exc:
+        print(f"error: {exc.args[0]}", file=sys.stderr)
+        return 2
+    if args.latex:
+        print(sp.latex(q.expr))
+    elif args.pretty:
+        print(sp.pretty(q.expr, use_unicode=True))
+    elif args.c:
+        if q.program:
+            prog, _ = model.programs[q.program]
+            kern = c_kernel(prog.pruned([prog.step(q.name)]))
+            for blk in kern.blocks:
+                print(f"/* {blk.title} ({blk.ops} ops) */")
+                print("\n".join(blk.lines))
+        else:
+            exprs = list(q.expr) if isinstance(q.expr, sp.MatrixBase) else [q.expr]
+            temps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("t"))
+            printer = CPrinter()
+            for t, e in temps:
+                print(f"const double {t} = {printer.doprint(e)};")
+            for k, e in enumerate(reduced):
+                print(f"const double {q.name}{'_' + str(k) if len(reduced) > 1 else ''} = {printer.doprint(e)};")
+    else:
+        print(f"{q.name}: {q.title}")
+        print(f"  section: {dict(qmod.SECTIONS)[q.section]}; C: {q.c_function or '-'}; CasADi: "
+              f"{('generated/casadi/' + q.casadi + '.casadi') if q.casadi else '-'}; {q.ops} ops")
+        print(f"  = {q.expr}")
     return 0
 
 

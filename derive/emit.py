@@ -736,6 +736,31 @@ def manifest(model: Model) -> str:
     return json.dumps(data, indent=2, sort_keys=False) + "\n"
 
 
+def render_report(model: Model, figures: bool = True) -> str:
+    """generated/DERIVATION.md from the same expressions as the code."""
+    from . import quantities as qmod
+    from . import report_equations as rq
+    env = Environment(loader=FileSystemLoader(str(TEMPLATES)), undefined=StrictUndefined,
+                      trim_blocks=True, lstrip_blocks=True, keep_trailing_newline=True)
+    g = model.geometry
+    groups = {key: [] for key, _ in qmod.SECTIONS}
+    for q in qmod.quantities(model):
+        small = isinstance(q.expr, sp.MatrixBase) or q.ops <= 240      # larger scalars: by structure
+        q.latex = qmod.latex(q) if small else ""
+        q.name_latex = sp.latex(sp.Symbol(q.name))
+        free = sorted({str(s) for s in (q.expr.free_symbols if hasattr(q.expr, "free_symbols") else [])})
+        q.built_from = ", ".join(f"`{s}`" for s in free[:14]) + (" ..." if len(free) > 14 else "")
+        groups[q.section].append(q)
+    audit = [e for which in ("kinematics", "velocity", "mass centres", "dynamics") for e in rq.audit(which=which)]
+    G = model.programs["dynamics"][1]["G"]
+    text = env.get_template("DERIVATION.md.jinja").render(
+        geometry={"source": g.source, "sha256": g.sha256, "limb_angles": _fmt_angles(g.limb_angles_deg),
+                  "platform_angles": _fmt_angles(g.platform_angles_deg)},
+        audit=audit, sections=qmod.SECTIONS, groups=groups, figures=figures, newton=NEWTON,
+        g_nonzero=sum(1 for row in G for v in row if not sp.sympify(v).is_Number))
+    return "\n".join(line.rstrip() for line in text.split("\n"))
+
+
 def generate(geometry: Geometry, out_dir: str | Path, figures: bool = True) -> dict:
     """Derive, render and write everything for ``geometry`` into ``out_dir``.
 
@@ -750,6 +775,7 @@ def generate(geometry: Geometry, out_dir: str | Path, figures: bool = True) -> d
     model = build_model(geometry)
     files = render_c(model)
     files[MARKER] = manifest(model)
+    files["DERIVATION.md"] = render_report(model, figures)
     cas = casadi_functions(model)
     merit = None
     if figures:

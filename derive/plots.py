@@ -101,3 +101,59 @@ def write_all(model, out: Path) -> None:
     workspace_figure(ev, out / "workspace.png")
     type1_figure(ev, out / "type1_surface.png")
     type2_figure(ev, out / "type2_locus.png")
+    mechanism_figure(model, out / "mechanism.png")
+
+
+def mechanism_figure(model, path: Path) -> None:
+    """The leg at a slightly tilted pose, with the conventions' names."""
+    from . import kinematics as kin
+    g = model.geometry
+    prm = g.params()
+    x = np.array([0.5 * (-0.3995 - 0.098) * (g.l1 + g.l2) / 0.4, 0.15, -0.1])
+    prog, out = model.programs["ik"]
+    th_ph = kin.numeric(prog, out["theta"] + out["phi"])(prm, *[np.array([v]) for v in x])
+    th, ph = np.array(th_ph[:3]).ravel(), np.array(th_ph[3:]).ravel()
+    pprog, pout = model.programs["platform"]
+    pose = np.array([float(np.asarray(v).ravel()[0]) for v in kin.numeric(pprog, pout["pose"])(prm, *[np.array([v])
+                                                                                                       for v in x])])
+    cx_, sx_, cy_, sy_, cz, sz = (np.cos(pose[3]), np.sin(pose[3]), np.cos(pose[4]), np.sin(pose[4]),
+                                  np.cos(pose[5]), np.sin(pose[5]))
+    R = (np.array([[1, 0, 0], [0, cx_, -sx_], [0, sx_, cx_]]) @ np.array([[cy_, 0, sy_], [0, 1, 0], [-sy_, 0, cy_]])
+         @ np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]]))
+    O7 = pose[:3]
+    fig = plt.figure(figsize=(7, 7))
+    ax = fig.add_subplot(projection="3d")
+    t = np.linspace(0, 2 * np.pi, 100)
+    ax.plot(g.b * np.cos(t), g.b * np.sin(t), 0 * t, "k--", linewidth=0.6)
+    S = []
+    for i, (al, be) in enumerate(zip(np.radians(g.limb_angles_deg), np.radians(g.platform_angles_deg))):
+        e = np.array([np.cos(al), np.sin(al), 0.0])
+        zh = np.array([0, 0, 1.0])
+        O0 = g.b * e
+        El = O0 + g.l1 * (np.cos(th[i]) * e - np.sin(th[i]) * zh)
+        Si = El + g.l2 * (np.cos(ph[i]) * e - np.sin(ph[i]) * zh)
+        S.append(Si)
+        ax.plot(*np.array([O0, El]).T, color="tab:blue", linewidth=3)
+        ax.plot(*np.array([El, Si]).T, color="tab:orange", linewidth=2)
+        for pnt, lab in ((O0, f"O$_{{0{i + 1}}}$"), (El, f"O$_{{{i + 1}j}}$"), (Si, f"S$_{i + 1}$")):
+            ax.scatter(*pnt, color="k", s=12)
+            ax.text(*pnt, " " + lab, fontsize=9)
+        ax.text(*(O0 + 0.04 * e), rf" $\alpha_{i + 1}$", fontsize=8, color="gray")
+    S = np.array(S)
+    ax.plot(*np.vstack([S, S[:1]]).T, color="tab:green", linewidth=2)
+    F = O7 + R @ np.array([0, 0, -g.leg])
+    ax.plot(*np.array([O7, F]).T, color="tab:red", linewidth=3)
+    ax.scatter(*O7, color="k", s=14)
+    ax.text(*O7, " O$_7$", fontsize=9)
+    ax.scatter(*F, color="tab:red", s=80)
+    ax.text(*F, "  F (foot)", fontsize=9)
+    ax.quiver(0, 0, 0, 0, 0, 0.08, color="k", linewidth=1)
+    ax.text(0, 0, 0.09, "z", fontsize=9)
+    ax.quiver(0, 0, 0, 0.08, 0, 0, color="k", linewidth=1)
+    ax.text(0.09, 0, 0, "x", fontsize=9)
+    ax.set(xlabel="x [m]", ylabel="y [m]", zlabel="z [m]",
+           title=f"3-RRS leg at x = (z {x[0]:.3f} m, psi_x {x[1]}, psi_y {x[2]} rad)\n"
+                 "blue: lower links (theta), orange: upper links (phi), green: platform, red: leg and foot")
+    ax.set_box_aspect((1, 1, 1.6))
+    ax.view_init(elev=18, azim=-60)
+    _save(fig, path)

@@ -44,6 +44,7 @@ class Equation:
     rename: dict = field(default_factory=dict)    # printed symbols renamed before comparing
     alternatives: list = field(default_factory=list)   # (reading, expr): other readings of garbled print
     report_model: sp.Expr | None = None           # the same quantity from the report's own (flawed) model
+    sampler: object = None                         # rng, n -> {symbol: values} (consistent samples)
     note: str = ""
     verdict: str = ""
     detail: str = ""
@@ -128,6 +129,7 @@ def _sample(var, rng, n):
     ranges = {psx: (-0.6, 0.6), psy: (-0.6, 0.6), p: (0.02, 0.08), b: (0.03, 0.1), l1: (0.1, 0.2),
               l2: (0.15, 0.3), Ox: (0.01, 0.1), Oz: (-0.35, -0.15), th: (-0.5, 1.2), ph: (-1.2, 1.2),
               ca: (0.3, 1.0)}
+    ranges[kin.d1], ranges[kin.d2], ranges[kin.dp] = (0.02, 0.1), (0.05, 0.15), (-0.1, -0.02)
     lo, hi = ranges.get(var, (-1.0, 1.0))
     if var in (kin.m1, kin.m2, kin.mp, kin.i1, kin.i2, kin.ip_xx, kin.ip_yy, kin.ip_zz, kin.grav):
         lo, hi = (0.5, 2.0)                  # positive physical constants
@@ -146,33 +148,37 @@ def _evaluate(expr, vals: dict, n: int) -> np.ndarray:
 
 def audit(n: int = 200, seed: int = 20261213, which: str = "velocity") -> list[Equation]:
     rng = np.random.default_rng(seed)
-    eqs = equations() if which == "velocity" else dynamics_equations()
+    eqs = {"velocity": equations, "dynamics": dynamics_equations, "kinematics": kinematics_equations,
+           "mass centres": mass_centre_equations}[which]()
     for eq in eqs:
         if eq.printed is None or eq.derived is None:
             eq.verdict = "transcription damage"
             eq.detail = eq.note or "not transcribed"
             continue
-        vals = {v: _sample(v, rng, n) for v in eq.variables}
+        vals = eq.sampler(rng, n) if eq.sampler else {v: _sample(v, rng, n) for v in eq.variables}
         P = _evaluate(eq.printed, vals, n)
         D = _evaluate(eq.factor * sp.Matrix([eq.derived]) if isinstance(eq.derived, sp.MatrixBase)
                       else eq.factor * eq.derived, vals, n)
         scale = np.maximum(np.abs(D), 1.0)
-        diff = np.abs(P - D)
+        diff = np.where(np.isfinite(D), np.abs(P - D), 0.0)     # where the derived value exists
+        diff = np.where(np.isnan(diff), np.inf, diff)
         k = np.unravel_index(np.argmax(diff / scale), diff.shape)
         worst = worst_of(vals, k)
 
         def same(a, b):
-            return (np.abs(a - b) / scale).max() < 1e-12
+            d_ = np.where(np.isfinite(b), np.abs(a - b), 0.0)
+            return bool((np.nan_to_num(d_, nan=np.inf) / scale).max() < 1e-12)
         readings = ([(", ".join(f"{a} -> {b}" for a, b in eq.rename.items()), eq.printed.xreplace(eq.rename))]
                     if eq.rename else []) + list(eq.alternatives)
         off = f"as printed off by {diff[k]:.3g} (printed {P[k]:.6g}, derived {D[k]:.6g})"
         if same(P, D):
             eq.verdict = "identical" if eq.factor == 1 else "identical up to a factor"
             eq.detail = eq.factor_note or eq.note
-        elif any(same(_evaluate(expr, vals, n), D) for _, expr in readings):
-            reading = next(r for r, expr in readings if same(_evaluate(expr, vals, n), D))
-            eq.verdict = "identical up to renaming" if eq.rename else "identical up to transcription"
-            eq.detail = f"{reading}; {eq.note}; {off}"
+        elif any(same(_evaluate(alt[1], vals, n), D) for alt in readings):
+            alt = next(a for a in readings if same(_evaluate(a[1], vals, n), D))
+            eq.verdict = alt[2] if len(alt) > 2 else \
+                "identical up to renaming" if eq.rename else "identical up to transcription"
+            eq.detail = f"{alt[0]}; {eq.note}; {off}"
         elif eq.report_model is not None and any(
                 same(_evaluate(expr, vals, n), _evaluate(eq.report_model, vals, n))
                 for expr in [eq.printed] + [e for _, e in readings]):
@@ -258,4 +264,120 @@ def dynamics_equations() -> list[Equation]:
                                 L12 - (-Iy + Iz) * s(2 * px) * c(py) * (pyd - pydd) / 2)],
                  note="a bracket holds '(-I_Py + I_Pz) s2psi_x c psi_y psidot_y' where psi_y double-dot "
                       "belongs (read so, it is the report's model)"),
+    ]
+
+
+# --- section 3: loop equations and IK; section 6.1: mass centres; 6.3: energies ---------------
+def kinematics_equations() -> list[Equation]:
+    """Equations 3.4 - 3.19 and the passive angle, as printed, for the default
+    layout. Task-space symbols are the derivation's; per-limb quantities are
+    limb 1 (alpha = 0) unless the equation is limb 2's (3.5)."""
+    k, O7x, O7y, psi_z = _default_platform()
+    R = kin.rot_x(cx, sx) * kin.rot_y(cy, sy) * kin.rot_z(sp.cos(psi_z), sp.sin(psi_z))
+    u, v = R[:, 0], R[:, 1]
+    S = [k.platform_joint(i) for i in range(3)]
+    prog, _ = k.ik_program()
+
+    def expand(e):
+        return prog.expand(e) if hasattr(e, "free_symbols") else e
+    S = [sp.Matrix([expand(c_) for c_ in s_]) for s_ in S]
+    r3 = sp.sqrt(3)
+    # IK of limb 1 in the report's variables (O_74,x, O_74,z) = (Ox, Oz), alpha = 0
+    A = 2 * l1 * ca * (b * ca - Ox)
+    B = 2 * l1 * Oz * ca ** 2
+    C = Ox ** 2 - 2 * b * Ox * ca + ca ** 2 * (b ** 2 + l1 ** 2 - l2 ** 2 + Oz ** 2)
+    f = _limb_derived()
+    r1, z1 = Ox / ca - b, Oz                                  # contract's r, z of the limb
+    Ac, Bc, Cc = -2 * l1 * r1, 2 * l1 * z1, r1 ** 2 + z1 ** 2 + l1 ** 2 - l2 ** 2
+    disc = sp.sqrt(Ac ** 2 + Bc ** 2 - Cc ** 2)
+    th_out = sp.atan2(Bc, Ac) + sp.atan2(disc, -Cc)           # the derivation's elbow-out theta
+    th_rep_minus = 2 * sp.atan((-B - sp.sqrt(A ** 2 + B ** 2 - C ** 2)) / (C - A))
+    th_rep_plus = 2 * sp.atan((-B + sp.sqrt(A ** 2 + B ** 2 - C ** 2)) / (C - A))
+    cphi = (Ox - ca * (b + l1 * sp.cos(th_out))) / (l2 * ca)
+    sphi = -(Oz + l1 * sp.sin(th_out)) / l2
+    ikvars = (Ox, Oz, ca, b, l1, l2)
+
+    def ik_sampler(rng, n):
+        """Points a limb can reach: from random joint angles forward to (O_x, O_z)."""
+        t, q = rng.uniform(-0.3, 1.2, n), rng.uniform(0.4, 2.6, n)
+        vb, v1, v2, vc = rng.uniform(0.03, 0.1, n), rng.uniform(0.1, 0.2, n), rng.uniform(0.15, 0.3, n), \
+            rng.uniform(0.3, 1.0, n)
+        rho = vb + v1 * np.cos(t) + v2 * np.cos(q)
+        return {Ox: vc * rho, Oz: -v1 * np.sin(t) - v2 * np.sin(q), ca: vc, b: vb, l1: v1, l2: v2}
+    return [
+        Equation("3.4", "O_74 in the xz plane: O_74,y = O7y + p u_y = 0", expand(O7y) + p * u[1], sp.Integer(0),
+                 (psx, psy, p)),
+        Equation("3.5", "O_75 = O7 - p u / 2 + sqrt(3) p v / 2 on y = tan(120 deg) x",
+                 sp.Matrix([expand(O7x) - p * u[0] / 2 + r3 * p * v[0] / 2, expand(O7y) - p * u[1] / 2 + r3 * p * v[1] / 2]),
+                 sp.Matrix([S[1][0], S[1][1]]), (psx, psy, p)),
+        Equation("3.5 plane", "O_75,y = -sqrt(3) O_75,x", S[1][1] + r3 * S[1][0], sp.Integer(0), (psx, psy, p)),
+        Equation("O7y (i)", "O7y = -u_y p", -u[1] * p, expand(O7y), (psx, psy, p)),
+        Equation("O7y (ii)", "O7y from joint 5's plane",
+                 p * u[1] / 2 - r3 * p * v[1] / 2 - r3 * (expand(O7x) - p * u[0] / 2 + r3 * p * v[0] / 2),
+                 expand(O7y), (psx, psy, p)),
+        Equation("O7y (iii)", "O7y from joint 6's plane",
+                 p * u[1] / 2 + r3 * p * v[1] / 2 + r3 * (expand(O7x) - p * u[0] / 2 - r3 * p * v[0] / 2),
+                 expand(O7y), (psx, psy, p)),
+        Equation("3.15 - 3.17", "in-plane loop closure of limb 1 at the IK solution: (x, z) residuals",
+                 sp.Matrix([l2 * ca * cphi - (Ox - ca * (b + l1 * sp.cos(th_out))),
+                            l2 * sphi - (-Oz - l1 * sp.sin(th_out))]), sp.zeros(2, 1), ikvars,
+                 note="with phi from the derivation's branch", sampler=ik_sampler),
+        Equation("3.18", "A_i, B_i, C_i", sp.Matrix([A, B, C]), sp.Matrix([Ac, Bc, Cc]), ikvars, factor=ca ** 2, sampler=ik_sampler,
+                 factor_note="the report's A_i, B_i, C_i are the contract's times cos^2(alpha_i) (it divides "
+                             "by cos alpha_i: no limb may sit at 90 degrees)"),
+        Equation("3.19", "theta_i by the tangent half-angle", th_rep_plus, th_out, ikvars, sampler=ik_sampler,
+                 alternatives=[("with the '-' of the +-: that root is elbow-out", th_rep_minus,
+                                "identical (the '-' root)")],
+                 note="printed with +-; undefined where C_i = A_i"),
+        Equation("phi_i (after 3.19)", "phi_i = atan2(c phi, s phi) as printed", sp.atan2(cphi, sphi),
+                 sp.atan2(sphi, cphi), ikvars, note="the atan2 arguments are swapped: atan2(s phi, c phi)",
+                 sampler=ik_sampler),
+    ]
+
+
+def mass_centre_equations() -> list[Equation]:
+    """Section 6.1 (limb 1, alpha = 0) and the energies of 6.3."""
+    from . import dynamics as dyn
+    th, ph = dyn.TH[0], dyn.PH[0]
+    thd, phd = dyn.QD[0], dyn.QD[3]
+    c, s = sp.cos, sp.sin
+    d1, d2, dp, m1, m2, mp, g = kin.d1, kin.d2, kin.dp, kin.m1, kin.m2, kin.mp, kin.grav
+    k = Kinematics(Layout((0.0, 120.0, 240.0), (0.0, 120.0, 240.0)))
+    en = dyn.energies(k)
+    e = sp.Matrix([1, 0, 0])
+    zh = sp.Matrix([0, 0, 1])
+    pGi = b * e + d1 * (c(th) * e - s(th) * zh)
+    pGj = b * e + l1 * (c(th) * e - s(th) * zh) + d2 * (c(ph) * e - s(ph) * zh)
+    px_, py_ = dyn.PS[0], dyn.PS[1]
+    w = sp.Matrix([s(py_), -s(px_) * c(py_), c(px_) * c(py_)])
+    limb = (th, ph, thd, phd, b, l1, l2, d1, d2)
+    plat = (px_, py_, dp)
+    I1, I2 = kin.i1, kin.i2
+    return [
+        Equation("p_Gi (6.1)", "lower-link COM", sp.Matrix([b + d1 * c(th), 0, -d1 * s(th)]), pGi, limb),
+        Equation("J_theta,Gi (6.1)", "d p_Gi / d theta_i", -sp.Matrix([d1 * s(th), 0, d1 * c(th)]), pGi.diff(th), limb),
+        Equation("Jdot_theta,Gi (6.1)", "d/dt J_theta,Gi", sp.Matrix([-d1 * c(th), 0, d1 * s(th)]) * thd,
+                 pGi.diff(th).diff(th) * thd, limb),
+        Equation("p_Gj (6.1)", "upper-link COM", sp.Matrix([b + l1 * c(th) + d2 * c(ph), 0, -l1 * s(th) - d2 * s(ph)]),
+                 pGj, limb),
+        Equation("J_theta,Gj (6.1)", "d p_Gj / d theta_i", -sp.Matrix([l1 * s(th), 0, l1 * c(th)]), pGj.diff(th), limb),
+        Equation("J_phi,Gj (6.1)", "d p_Gj / d phi_i", -sp.Matrix([d2 * s(ph), 0, d2 * c(ph)]), pGj.diff(ph), limb),
+        Equation("Jdot_phi,Gj (6.1)", "d/dt J_phi,Gj", sp.Matrix([l1 * s(th), 0, l1 * c(th)]) * phd,
+                 pGj.diff(ph).diff(ph) * phd, limb, note="printed with the lower link's l1 and theta terms"),
+        Equation("p_GP (6.1)", "platform COM minus r_P", dp * w, dp * w, plat),
+        Equation("J_psi,GP (6.1)", "d p_GP / d psi",
+                 sp.Matrix([[0, dp * c(py_), 0], [-dp * c(px_) * c(py_), dp * s(px_) * s(py_), 0],
+                            [-dp * c(py_) * s(px_), -dp * c(px_) * s(py_), 0]]),
+                 (dp * w).jacobian(sp.Matrix(dyn.PS)), plat),
+        Equation("KE_i (6.3)", "lower-link kinetic energy", (I1 + m1 * d1 ** 2) * thd ** 2 / 2, en.kinetic[0],
+                 limb + (m1, I1)),
+        Equation("KE_j (6.3)", "upper-link kinetic energy",
+                 (m2 * l1 ** 2 * thd ** 2 + (I2 + m2 * d2 ** 2) * phd ** 2 + 2 * m2 * l1 * d2 * c(th - ph) * phd * thd) / 2,
+                 en.kinetic[1], limb + (m2, I2)),
+        Equation("PE_i (6.3)", "lower-link potential energy", -g * d1 * s(th), en.potential[0], limb + (m1, g),
+                 factor=1 / m1, factor_note="the mass m1 is missing"),
+        Equation("PE_j (6.3)", "upper-link potential energy", -g * (l1 * s(th) + d2 * s(ph)), en.potential[1],
+                 limb + (m2, g), factor=1 / m2, factor_note="the mass m2 is missing"),
+        Equation("PE_P (6.3)", "platform potential energy", g * (dyn.O7[2] + dp * c(px_) * c(py_)), en.potential[6],
+                 plat + (dyn.O7[2], mp, g), factor=1 / mp, factor_note="the mass m_P is missing"),
     ]

@@ -63,3 +63,27 @@ def test_documented(audit):
         text = (docs / name).read_text()
         for label, verdict in table.items():
             assert label.split(" (")[0] in text and verdict in text, (name, label)
+
+
+KINEMATICS = {"3.4": "identical", "3.5": "identical", "3.5 plane": "identical", "O7y (i)": "identical",
+              "O7y (ii)": "identical", "O7y (iii)": "identical", "3.15 - 3.17": "identical",
+              "3.18": "identical up to a factor", "3.19": "identical (the '-' root)",
+              "phi_i (after 3.19)": "different"}
+MASS_CENTRES = {"p_Gi (6.1)": "identical", "J_theta,Gi (6.1)": "identical", "Jdot_theta,Gi (6.1)": "identical",
+                "p_Gj (6.1)": "identical", "J_theta,Gj (6.1)": "identical", "J_phi,Gj (6.1)": "identical",
+                "Jdot_phi,Gj (6.1)": "different", "p_GP (6.1)": "identical", "J_psi,GP (6.1)": "identical",
+                "KE_i (6.3)": "identical", "KE_j (6.3)": "identical", "PE_i (6.3)": "identical up to a factor",
+                "PE_j (6.3)": "identical up to a factor", "PE_P (6.3)": "identical up to a factor"}
+
+
+@pytest.mark.parametrize("which, expected", [("kinematics", KINEMATICS), ("mass centres", MASS_CENTRES)])
+def test_more_verdicts(which, expected):
+    got = {e.label: e.verdict for e in rq.audit(which=which)}
+    assert got == expected
+
+
+def test_summary_table_in_the_derivation_report(generated):
+    text = (generated / "DERIVATION.md").read_text()
+    for table in (EXPECTED, DYNAMICS, KINEMATICS, MASS_CENTRES):
+        for label, verdict in table.items():
+            assert f"| {label} |" in text and f"**{verdict}**" in text, label

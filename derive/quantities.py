@@ -1,0 +1,170 @@
+"""Every named quantity of the derivation, in the order of DERIVATION.md.
+
+Pure: a Model (derive.emit.build_model) in, a list of Quantity out. Each entry
+holds the SymPy expression the code uses (as one named step: in terms of the
+named intermediates before it), the C function and CasADi file that implement it,
+and, for the quantities defined in generic coordinates (energies, Lagrange
+terms), the expression itself. Used by `python -m derive list|show` and by the
+derivation report.
+"""
+
+from __future__ import annotations
+
+import difflib
+from dataclasses import dataclass
+
+import sympy as sp
+
+from . import dynamics as dyn
+from . import kinematics as kin
+
+
+@dataclass
+class Quantity:
+    name: str
+    section: str
+    title: str
+    expr: sp.Expr | sp.Matrix
+    c_function: str = ""
+    casadi: str = ""
+    program: str = ""            # the model program holding it as a step ("" for generic expressions)
+
+    @property
+    def ops(self) -> int:
+        return int(sp.count_ops(self.expr))
+
+
+SECTIONS = [
+    ("constraints", "Platform constraints"),
+    ("parasitic", "Parasitic motion"),
+    ("loop", "Loop equations"),
+    ("ik", "Inverse kinematics"),
+    ("passive", "Passive joints"),
+    ("foot", "Foot map"),
+    ("fk", "Forward kinematics (Newton)"),
+    ("jacobians", "Jacobians"),
+    ("accelerations", "Accelerations"),
+    ("singularities", "Singularities"),
+    ("energies", "Energies"),
+    ("lagrangian", "Lagrangian and L_1 .. L_12"),
+    ("multipliers", "Constraints, multiplier system and torques"),
+]
+
+
+def _step(model, program: str, name: str):
+    prog, _ = model.programs[program]
+    sym = prog.step(name)
+    return prog.values[sym]
+
+
+def quantities(model) -> list[Quantity]:
+    k = kin.Kinematics(kin.Layout.of(model.geometry))
+    out: list[Quantity] = []
+
+    def add(name, section, title, expr, c="", cas="", program=""):
+        out.append(Quantity(name, section, title, expr, c, cas, program))
+
+    def step(name, section, title, program, c="", cas=""):
+        add(name, section, title, _step(model, program, name), c, cas, program)
+
+    # platform constraints n_i . S_i = 0 with the pose unknowns O7x, O7y, psi_z
+    pz, ox, oy = sp.symbols("psi_z O7x O7y", real=True)
+    R = kin.rot_x(sp.cos(kin.psi_x), sp.sin(kin.psi_x)) * kin.rot_y(sp.cos(kin.psi_y), sp.sin(kin.psi_y)) * \
+        kin.rot_z(sp.cos(pz), sp.sin(pz))
+    for i in range(3):
+        S = sp.Matrix([ox, oy, kin.z]) + kin.p * R * k.c[i]
+        add(f"constraint_{i + 1}", "constraints", f"spherical joint {i + 1} stays in limb plane {i + 1}: "
+            f"n_{i + 1} . S_{i + 1} = 0", sp.expand((k.n[i].T * S)[0]), "pmleg_platform", "platform")
+    step("P_z", "constraints", "P_z in P_z cos(psi_z) + Q_z sin(psi_z) = 0", "platform", "pmleg_platform", "platform")
+    step("Q_z", "constraints", "Q_z in P_z cos(psi_z) + Q_z sin(psi_z) = 0", "platform", "pmleg_platform", "platform")
+    for name, title in (("c_z", "cos(psi_z)"), ("s_z", "sin(psi_z)"), ("psi_z", "platform yaw psi_z"),
+                        ("O7x", "platform centre x"), ("O7y", "platform centre y")):
+        step(name, "parasitic", title, "platform", "pmleg_platform", "platform")
+    for i in (1, 2, 3):
+        for name, title in ((f"r_{i}", f"radial offset of S_{i} from the actuator"),
+                            (f"z_{i}", f"height of S_{i}"), (f"A_{i}", "A_i"), (f"B_{i}", "B_i"),
+                            (f"C_{i}", "C_i"), (f"Delta_{i}", "discriminant Delta_i (type 1 at 0)")):
+            step(name, "loop", title, "ik", "pmleg_ik", "ik")
+        add(f"f_{i}", "loop", f"loop equation of limb {i}",
+            sp.Symbol(f"A_{i}") * sp.cos(sp.Symbol(f"theta_{i}")) + sp.Symbol(f"B_{i}") * sp.sin(sp.Symbol(f"theta_{i}"))
+            + sp.Symbol(f"C_{i}"), "pmleg_fk", "loop_equations")
+    for i in (1, 2, 3):
+        for name, title in ((f"Xc_{i}", "(A^2 + B^2) cos(theta_i)"), (f"Ys_{i}", "(A^2 + B^2) sin(theta_i)"),
+                            (f"theta_{i}", f"actuated angle theta_{i} (elbow-out)")):
+            step(name, "ik", title, "ik", "pmleg_ik", "ik")
+        step(f"phi_{i}", "passive", f"passive angle phi_{i}", "ik", "pmleg_ik", "ik")
+    for a in "xyz":
+        step(f"F_{a}", "foot", f"foot centre {a}", "foot", "pmleg_foot", "foot")
+    for name, title in (("z0", "report mapping: z"), ("psi_x0", "report mapping: psi_x"),
+                        ("psi_y0", "report mapping: psi_y")):
+        step(name, "foot", title, "foot_ik_approx", "pmleg_foot_ik_approx", "foot_ik_approx")
+    fprog, fout = model.programs["fk_newton"]
+    add("J_x", "fk", "df/dx at fixed theta (the Newton Jacobian; type 2 where singular)",
+        sp.Matrix(3, 3, [fprog.values.get(s, s) if isinstance(s, sp.Symbol) else s for s in fout["J"]]),
+        "pmleg_fk", "fk")
+    for i in (1, 2, 3):
+        step(f"E_{i}", "jacobians", f"E_{i} = df_{i}/dtheta_{i}", "jacobian", "pmleg_jacobian", "jacobian")
+    jprog, jout = model.programs["jacobian"]
+    add("J", "jacobians", "task-to-joint Jacobian J = -J_theta^-1 J_x (thetadot = J xdot)",
+        sp.Matrix(3, 3, [jprog.values[s] for s in jout["J"]]), "pmleg_jacobian", "jacobian")
+    nprog, nout = model.programs["foot_newton"]
+    add("J_f", "jacobians", "foot Jacobian dF/dx", sp.Matrix(3, 3, [nprog.values.get(s, s) if isinstance(s, sp.Symbol)
+                                                                    else s for s in nout["J"]]),
+        "pmleg_foot_jacobian", "foot_jacobian")
+    rprog, rout = model.programs["joint_rates"]
+    for i in (1, 2, 3):
+        add(f"thetad_{i}", "accelerations", f"joint velocity thetadot_{i} = J xdot", rprog.values[rout["thetad"][i - 1]],
+            "pmleg_joint_rates", "joint_rates", "joint_rates")
+        add(f"thetadd_{i}", "accelerations", f"joint acceleration d/dt (J xdot)_{i}",
+            rprog.values[rout["thetadd"][i - 1]], "pmleg_joint_rates", "joint_rates", "joint_rates")
+    add("det_Jx", "singularities", "det(J_x), type 2 where 0", jprog.values[jout["det_Jx"][0]], "pmleg_singularity",
+        "singularity", "jacobian")
+    en = dyn.energies(k)
+    for name, T, V in zip(en.names, en.kinetic, en.potential):
+        key = name.replace(" ", "_").replace("body", "").strip("_")
+        add(f"T_{key}", "energies", f"kinetic energy, {name}", T, "pmleg_inverse_dynamics", "energy")
+        add(f"V_{key}", "energies", f"potential energy, {name}", V, "pmleg_inverse_dynamics", "energy")
+    add("Lagrangian", "lagrangian", "L = sum T - sum V", sum(en.kinetic) - sum(en.potential), "pmleg_inverse_dynamics")
+    for n, Ln in enumerate(dyn.lagrange_terms(en), start=1):
+        add(f"L_{n}", "lagrangian", f"Lagrange term of q_{n} = {dyn.Q[n - 1].name[2:]}", Ln, "pmleg_inverse_dynamics",
+            "inverse_dynamics")
+    G = dyn.constraints(k)
+    add("Gamma", "multipliers", "constraints Gamma = S_i(limb) - S_i(platform), 9 components", G,
+        "pmleg_inverse_dynamics", "inverse_dynamics")
+    add("Q_foot", "multipliers", "foot force as generalised force, Q_n = f . dF/dq_n",
+        sp.Matrix([sum(dyn.FF[a] * dyn.foot_jacobian_q()[a, n] for a in range(3)) for n in range(12)]),
+        "pmleg_inverse_dynamics", "inverse_dynamics")
+    return out
+
+
+def find(model, name: str) -> Quantity:
+    qs = {q.name: q for q in quantities(model)}
+    if name in qs:
+        return qs[name]
+    close = difflib.get_close_matches(name, list(qs), n=6, cutoff=0.5)
+    raise KeyError(f"no quantity {name!r}" + (f"; did you mean: {', '.join(close)}?" if close else
+                                                "; `python -m derive list` shows them all"))
+
+
+def _latex_names() -> dict:
+    names = {kin.grav: "g", kin.ip_xx: r"I_{P,x}", kin.ip_yy: r"I_{P,y}", kin.ip_zz: r"I_{P,z}",
+             kin.psi_x: r"\psi_x", kin.psi_y: r"\psi_y", kin.z: "z"}
+    labels = [r"\theta_{%d}" % i for i in (1, 2, 3)] + [r"\phi_{%d}" % i for i in (1, 2, 3)] + \
+        ["O_{7x}", "O_{7y}", "O_{7z}", r"\psi_x", r"\psi_y", r"\psi_z"]
+    for q, qd, qdd, lab in zip(dyn.Q, dyn.QD, dyn.QDD, labels):
+        names[q], names[qd], names[qdd] = lab, r"\dot{%s}" % lab, r"\ddot{%s}" % lab
+    return names
+
+
+def latex(q: Quantity) -> str:
+    """LaTeX of the quantity, exactly the expression the code is built from."""
+    expr = q.expr
+    names = _latex_names()
+    for s in expr.free_symbols:
+        if s not in names:
+            base, _, idx = s.name.partition("_")
+            if base.startswith("sqrt") and idx:
+                names[s] = r"\sqrt{\%s_{%s}}" % (base[4:], idx)
+            elif base in ("Delta", "theta", "phi", "psi") and idx:
+                names[s] = r"\%s_{%s}" % (base, idx)
+    return sp.latex(expr, symbol_names=names)
