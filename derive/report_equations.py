@@ -183,8 +183,8 @@ def audit(n: int = 200, seed: int = 20261213, which: str = "velocity") -> list[E
                 same(_evaluate(expr, vals, n), _evaluate(eq.report_model, vals, n))
                 for expr in [eq.printed] + [e for _, e in readings]):
             eq.verdict = "different (the report's model)"
-            eq.detail = (f"{eq.note + '; ' if eq.note else ''}it is the Lagrange term of the report's own energy, which pairs the spatial "
-                         f"angular velocity with the constant body inertia; {off}")
+            eq.detail = (f"{eq.note + '; ' if eq.note else ''}it matches the report's own model, which pairs the "
+                         f"spatial angular velocity with the constant body inertia; {off}")
         else:
             eq.verdict = "different"
             eq.detail = f"{eq.note + '; ' if eq.note else ''}largest difference {diff[k]:.3g} " \
@@ -241,9 +241,31 @@ def dynamics_equations() -> list[Equation]:
            + (sp.Rational(1, 2) * (-Iy + Iz) * s(2 * px) * c(py) * pyd + (Iz * c(px) ** 2 + Iy * s(px) ** 2)
               * c(py) ** 2 * pzdd)
            + Ix * s(py) * (pxdd + s(py) * pzdd))
+    TH, PH, QD = dyn.TH, dyn.PH, dyn.QD
+    Oxd, Oyd, Ozd = QD[6:9]
+    Lag = (-g * mp * (dp * c(px) * c(py) + dyn.O7[2]) + sum(d1 * g * m1 * s(TH[i]) for i in range(3))
+           - sum(g * m2 * (-l1 * s(TH[i]) - d2 * s(PH[i])) for i in range(3))
+           + sp.Rational(1, 2) * mp * (Oxd ** 2 + Oyd ** 2 + Ozd ** 2)
+           + sp.Rational(1, 2) * (I1 + d1 ** 2 * m1 + l1 ** 2 * m2) * sum(QD[i] ** 2 for i in range(3))
+           + sum(d2 * l1 * m2 * c(TH[i] - PH[i]) * QD[i] * QD[3 + i] for i in range(3))
+           + sp.Rational(1, 2) * (I2 + d2 ** 2 * m2) * sum(QD[3 + i] ** 2 for i in range(3))
+           + dp * mp * c(py) * (-c(px) * Oyd - s(px) * Ozd) * pxd
+           + (sp.Rational(1, 2) * Ix + dp ** 2 * mp / 4 + dp ** 2 * mp * c(2 * py) / 4) * pxd ** 2
+           + (Iy / 4 + Iz / 4 + dp ** 2 * mp / 2 + (Iy / 4 - Iz / 4) * c(2 * px)) * pyd ** 2
+           + dp * mp * (c(py) * Oxd + s(py) * (s(px) * Oyd - s(px) * Ozd)) * pyd
+           + (Ix * s(py) * pxd + (-Iy + Iz) * c(px) * s(px) * c(py) * pyd) * pzd
+           + sp.Rational(1, 2) * (Ix * s(py) ** 2 + c(py) ** 2 * (Iz * c(px) ** 2 + Iy * s(px) ** 2)) * pzd ** 2)
+    Lag_fixed = Lag + dp * mp * s(py) * (s(px) - c(px)) * Ozd * pyd      # c psi_x for the second s psi_x
+    all_vars = tuple(TH) + tuple(PH) + tuple(QD) + tuple(dyn.PS) + (dyn.O7[2], g, m1, m2, mp, d1, d2, dp, I1, I2,
+                                                                    Ix, Iy, Iz, l1, l2)
     lim = (th1, ph1, thd, phd, thdd, phdd, g, m1, m2, d1, d2, I1, I2, l1, l2)
     plat = (px, py, pz, pxd, pyd, pzd, pxdd, pydd, pzdd, Oxdd, Oydd, Ozdd, g, mp, dp, Ix, Iy, Iz)
-    return [
+    lagrangian = Equation("Lagrangian (6.3)", "L = sum KE - sum PE", Lag, sum(en.kinetic) - sum(en.potential),
+                          all_vars, report_model=sum(en.kinetic[:-1]) + t_report - sum(en.potential),
+                          alternatives=[("with c psi_x for the second s psi_x in the psidot_y cross term", Lag_fixed)],
+                          note="the psidot_y cross term prints s psi_x O7z-dot where the platform's velocity "
+                               "has c psi_x")
+    return [lagrangian,
         Equation("L_1 (6.3; L_2, L_3 alike)", "Lagrange term of theta_1", L1, L[0], lim,
                  rename={l2: l1}, note="printed with l2 where the lower link's l1 belongs"),
         Equation("L_4 (6.3; L_5, L_6 alike)", "Lagrange term of phi_1", None, L[3], lim,
@@ -329,10 +351,33 @@ def kinematics_equations() -> list[Equation]:
                  alternatives=[("with the '-' of the +-: that root is elbow-out", th_rep_minus,
                                 "identical (the '-' root)")],
                  note="printed with +-; undefined where C_i = A_i"),
+        Equation("type-1 polynomial (3.x)", "A_1^2 + B_1^2 - C_1^2 in the task coordinates, as printed",
+                 _type1_polynomial(), prog.expand(k.D[0]), (kin.z, psx, psy, b, l1, l2, p),
+                 sampler=_task_sampler,
+                 note="it contains no platform radius p; its zero set is not the derived type-1 surface "
+                      "(the two disagree in sign at reachable points)"),
         Equation("phi_i (after 3.19)", "phi_i = atan2(c phi, s phi) as printed", sp.atan2(cphi, sphi),
                  sp.atan2(sphi, cphi), ikvars, note="the atan2 arguments are swapped: atan2(s phi, c phi)",
                  sampler=ik_sampler),
     ]
+
+
+def _task_sampler(rng, n):
+    return {kin.z: rng.uniform(-0.4, -0.1, n), psx: rng.uniform(-0.5, 0.5, n), psy: rng.uniform(-0.5, 0.5, n),
+            b: np.full(n, 0.06), l1: np.full(n, 0.15), l2: np.full(n, 0.25), p: np.full(n, 0.04)}
+
+
+def _type1_polynomial():
+    """The report's type-1 condition, -(first factor)(second factor), term by term as printed."""
+    z_, c_x, c_y, s_x, s_y = kin.z, cx, cy, sx, sy
+    common = (-4 * b ** 2 - 4 * z_ ** 2 - 4 * b ** 2 * c_x ** 2 - b ** 2 * c_x ** 4 - 8 * z_ ** 2 * c_x * c_y
+              + 6 * b ** 2 * c_x ** 2 * c_y ** 2 - 4 * z_ ** 2 * c_x ** 2 * c_y ** 2 - 9 * b ** 2 * c_y ** 4
+              + 8 * b * z_ * s_y + 16 * b * z_ * c_x * c_y * s_y + 8 * b * z_ * c_x ** 2 * c_y ** 2 * s_y
+              - 4 * b ** 2 * s_y ** 2 - 8 * b ** 2 * c_x * c_y * s_y ** 2 - 4 * b ** 2 * c_x ** 2 * c_y ** 2 * s_y ** 2
+              - 4 * b ** 2 * s_x ** 2 * s_y ** 2 - b ** 2 * s_x ** 4 * s_y ** 4 - 2 * b ** 2 * c_x ** 2 * s_x ** 2 * s_y ** 2
+              + 6 * b ** 2 * c_y ** 2 * s_x ** 2 * s_y ** 2 + 12 * b ** 2 * c_y ** 2)
+    lengths = lambda sg: (4 * l1 ** 2 + sg * 8 * l1 * l2 + 4 * l2 ** 2) * (1 + 2 * c_x * c_y + c_x ** 2 * c_y ** 2)  # noqa: E731
+    return -(common + lengths(-1)) * (common + lengths(+1))
 
 
 def mass_centre_equations() -> list[Equation]:

@@ -19,6 +19,7 @@ EXPECTED = {
 
 
 DYNAMICS = {
+    "Lagrangian (6.3)": "different (the report's model)",
     "L_1 (6.3; L_2, L_3 alike)": "identical up to renaming",
     "L_4 (6.3; L_5, L_6 alike)": "transcription damage",
     "L_7 (6.3)": "identical",
@@ -68,6 +69,7 @@ def test_documented(audit):
 KINEMATICS = {"3.4": "identical", "3.5": "identical", "3.5 plane": "identical", "O7y (i)": "identical",
               "O7y (ii)": "identical", "O7y (iii)": "identical", "3.15 - 3.17": "identical",
               "3.18": "identical up to a factor", "3.19": "identical (the '-' root)",
+              "type-1 polynomial (3.x)": "different",
               "phi_i (after 3.19)": "different"}
 MASS_CENTRES = {"p_Gi (6.1)": "identical", "J_theta,Gi (6.1)": "identical", "Jdot_theta,Gi (6.1)": "identical",
                 "p_Gj (6.1)": "identical", "J_theta,Gj (6.1)": "identical", "J_phi,Gj (6.1)": "identical",
@@ -87,3 +89,18 @@ def test_summary_table_in_the_derivation_report(generated):
     for table in (EXPECTED, DYNAMICS, KINEMATICS, MASS_CENTRES):
         for label, verdict in table.items():
             assert f"| {label} |" in text and f"**{verdict}**" in text, label
+
+
+def test_type1_polynomial_zero_set_differs(checker):
+    """The printed type-1 polynomial is not the type-1 surface even up to a positive
+    factor: at reachable points its sign differs from Delta_1's."""
+    import numpy as np
+    import sympy as sp
+    from derive import kinematics as kin
+    from tests.reference import kinematics as ref
+    poly = sp.lambdify((kin.z, kin.psi_x, kin.psi_y, kin.b, kin.l1, kin.l2), rq._type1_polynomial(), "numpy")
+    G = checker.G
+    x = checker.x
+    D = ref.limb_terms(G, x)[3][:, 0]
+    P = poly(x[:, 0], x[:, 1], x[:, 2], G.b, G.l1, G.l2)
+    assert np.mean(np.sign(P) != np.sign(D)) > 0.005
