@@ -143,12 +143,9 @@ def _trig_map(prog: Program, k: Kinematics):
     return m
 
 
-def dynamics_program(k: Kinematics):
-    """From (x, xdot, xddot, f): q, qdot, qddot by the kinematics and its forward-mode
-    tangents, then L_n, dGamma/dq and Q_n as named steps; the template solves
-    dGamma/dq[passive]^T lambda = (L - Q)[passive] and tau = (L - Q)[actuated] -
-    dGamma/dq[actuated]^T lambda."""
-    prog = Program("dynamics", list(X) + list(XD) + list(XDD) + list(FF), PARAMS)
+def _coordinates(k: Kinematics, prog: Program) -> list:
+    """Add the kinematics to ``prog`` (pose, limb terms, angles, cos/sin of phi) and
+    return the 12 generalised coordinates as program steps, in the order of Q."""
     k.add_trig(prog)
     k.add_parasitic(prog, need_psi_z=True)
     k.add_limbs(prog)
@@ -157,10 +154,19 @@ def dynamics_program(k: Kinematics):
     for i in range(3):
         prog.define(f"cp_{i + 1}", (k.r[i] - kin.l1 * prog.step(f"ct_{i + 1}")) / kin.l2)
         prog.define(f"sp_{i + 1}", (-k.zl[i] - kin.l1 * prog.step(f"st_{i + 1}")) / kin.l2)
+    return list(k.theta) + list(k.phi) + [k.O7x, k.O7y, kin.z, kin.psi_x, kin.psi_y, prog.step("psi_z")]
+
+
+def dynamics_program(k: Kinematics):
+    """From (x, xdot, xddot, f): q, qdot, qddot by the kinematics and its forward-mode
+    tangents, then L_n, dGamma/dq and Q_n as named steps; the template solves
+    dGamma/dq[passive]^T lambda = (L - Q)[passive] and tau = (L - Q)[actuated] -
+    dGamma/dq[actuated]^T lambda."""
+    prog = Program("dynamics", list(X) + list(XD) + list(XDD) + list(FF), PARAMS)
+    q_steps = _coordinates(k, prog)
     prog.block("type-1 terms E_i = df_i/dtheta_i")
     E = [prog.define(f"E_{i + 1}", -k.A[i] * prog.step(f"st_{i + 1}") + k.B[i] * prog.step(f"ct_{i + 1}"))
          for i in range(3)]
-    q_steps = list(k.theta) + list(k.phi) + [k.O7x, k.O7y, kin.z, kin.psi_x, kin.psi_y, prog.step("psi_z")]
     qd, dmap = prog.tangent(q_steps, dict(zip(X, XD)), "velocities qdot (forward mode along xdot)",
                             with_map=True)
     qd = [prog.define(f"qd_{n + 1}", v) if not (v.is_Symbol or v.is_Number) else v for n, v in enumerate(qd)]
@@ -200,15 +206,7 @@ def dynamics_program(k: Kinematics):
 def energy_program(k: Kinematics):
     """Kinetic and potential energy [J] at (x, xdot), for tests and CasADi."""
     prog = Program("energy", list(X) + list(XD), PARAMS)
-    k.add_trig(prog)
-    k.add_parasitic(prog, need_psi_z=True)
-    k.add_limbs(prog)
-    k.add_angles(prog)
-    prog.block("passive joint cosines and sines")
-    for i in range(3):
-        prog.define(f"cp_{i + 1}", (k.r[i] - kin.l1 * prog.step(f"ct_{i + 1}")) / kin.l2)
-        prog.define(f"sp_{i + 1}", (-k.zl[i] - kin.l1 * prog.step(f"st_{i + 1}")) / kin.l2)
-    q_steps = list(k.theta) + list(k.phi) + [k.O7x, k.O7y, kin.z, kin.psi_x, kin.psi_y, prog.step("psi_z")]
+    q_steps = _coordinates(k, prog)
     qd = prog.tangent(q_steps, dict(zip(X, XD)), "velocities qdot (forward mode along xdot)")
     trig = _trig_map(prog, k)
     values = dict(zip(QD, qd)) | {O7[0]: k.O7x, O7[1]: k.O7y, O7[2]: kin.z}

@@ -396,6 +396,10 @@ def mass_centre_equations() -> list[Equation]:
     px_, py_ = dyn.PS[0], dyn.PS[1]
     w = sp.Matrix([s(py_), -s(px_) * c(py_), c(px_) * c(py_)])
     limb = (th, ph, thd, phd, b, l1, l2, d1, d2)
+    G_p = sp.Matrix(dyn.O7) + dyn.platform_rotation() * sp.Matrix([0, 0, dp])
+    v_p = G_p.jacobian(dyn.Q) * sp.Matrix(dyn.QD)
+    w_s = dyn.spatial_angular_velocity()
+    ke_p_report = (mp * (v_p.T * v_p)[0] + (w_s.T * sp.diag(kin.ip_xx, kin.ip_yy, kin.ip_zz) * w_s)[0]) / 2
     plat = (px_, py_, dp)
     I1, I2 = kin.i1, kin.i2
     return [
@@ -419,6 +423,10 @@ def mass_centre_equations() -> list[Equation]:
         Equation("KE_j (6.3)", "upper-link kinetic energy",
                  (m2 * l1 ** 2 * thd ** 2 + (I2 + m2 * d2 ** 2) * phd ** 2 + 2 * m2 * l1 * d2 * c(th - ph) * phd * thd) / 2,
                  en.kinetic[1], limb + (m2, I2)),
+        Equation("KE_P (6.3)", "platform kinetic energy 1/2 (m_P V_GP^2 + w^T I_P w)", ke_p_report, en.kinetic[6],
+                 tuple(dyn.QD[6:]) + tuple(dyn.PS) + (dp, mp, kin.ip_xx, kin.ip_yy, kin.ip_zz),
+                 report_model=ke_p_report,
+                 note="w is the report's J_t,omega tdot (the spatial angular velocity) with the constant I_P"),
         Equation("PE_i (6.3)", "lower-link potential energy", -g * d1 * s(th), en.potential[0], limb + (m1, g),
                  factor=1 / m1, factor_note="the mass m1 is missing"),
         Equation("PE_j (6.3)", "upper-link potential energy", -g * (l1 * s(th) + d2 * s(ph)), en.potential[1],

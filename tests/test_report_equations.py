@@ -74,7 +74,8 @@ KINEMATICS = {"3.4": "identical", "3.5": "identical", "3.5 plane": "identical", 
 MASS_CENTRES = {"p_Gi (6.1)": "identical", "J_theta,Gi (6.1)": "identical", "Jdot_theta,Gi (6.1)": "identical",
                 "p_Gj (6.1)": "identical", "J_theta,Gj (6.1)": "identical", "J_phi,Gj (6.1)": "identical",
                 "Jdot_phi,Gj (6.1)": "different", "p_GP (6.1)": "identical", "J_psi,GP (6.1)": "identical",
-                "KE_i (6.3)": "identical", "KE_j (6.3)": "identical", "PE_i (6.3)": "identical up to a factor",
+                "KE_i (6.3)": "identical", "KE_j (6.3)": "identical",
+                "KE_P (6.3)": "different (the report's model)", "PE_i (6.3)": "identical up to a factor",
                 "PE_j (6.3)": "identical up to a factor", "PE_P (6.3)": "identical up to a factor"}
 
 
