@@ -124,12 +124,7 @@ class Program:
             return (local if u in held_dep else shared).get((u, var), 0)
 
         def d_of(expr, var):
-            total = sp.diff(expr, var) if var in expr.free_symbols else sp.Integer(0)
-            for u in sorted(expr.free_symbols, key=lambda q: q.name):
-                du = lookup(u, var)
-                if du != 0:
-                    total += sp.diff(expr, u) * du
-            return reuse(total)
+            return self._chain(expr, lambda u: 1 if u == var else lookup(u, var), reuse)
 
         for sym, expr in order:
             if sym in hold:
@@ -165,12 +160,7 @@ class Program:
         reuse = self._reuse_map()
 
         def d_of(expr):
-            total = sp.Integer(0)
-            for u in sorted(expr.free_symbols, key=lambda q: q.name):
-                rate = direction.get(u, dot.get(u, 0))
-                if rate != 0:
-                    total += sp.diff(expr, u) * rate
-            return reuse(total)
+            return self._chain(expr, lambda u: direction.get(u, dot.get(u, 0)), reuse)
 
         for sym, expr in order:
             if sym in dot:
@@ -182,6 +172,17 @@ class Program:
             dot[sym] = d if (d.is_Symbol or d.is_Number) else self.define(f"{sym.name}{suffix}", d)
         result = [d_of(o) for o in outputs]
         return (result, dot) if with_map else result
+
+    @staticmethod
+    def _chain(expr, rate, reuse) -> sp.Expr:
+        """The chain rule over one step: sum_u de/du rate(u) for the symbols u of
+        expr (inputs and earlier steps), rewritten in terms of existing steps."""
+        total = sp.Integer(0)
+        for u in sorted(expr.free_symbols, key=lambda q: q.name):
+            r = rate(u)
+            if r != 0:
+                total += sp.diff(expr, u) * r
+        return reuse(total)
 
     def _reuse_map(self):
         """A function rewriting an expression in terms of existing steps: a step
