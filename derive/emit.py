@@ -602,12 +602,23 @@ def _for_scalar(text: str, scalar: str) -> str:
     return text.replace("pmleg_", "pmlegf_").replace("PMLEG_", "PMLEGF_").replace("double", "float")
 
 
-def render_c(model: Model) -> dict[str, str]:
+def _render(template: str, **ctx) -> str:
+    """Render one template (strict: an undefined name is an error); no trailing blanks."""
     env = Environment(loader=FileSystemLoader(str(TEMPLATES)), undefined=StrictUndefined,
                       trim_blocks=True, lstrip_blocks=True, keep_trailing_newline=True)
-    g = model.geometry
-    gctx = {"source": g.source, "sha256": g.sha256, "limb_angles": _fmt_angles(g.limb_angles_deg),
+    text = env.get_template(template).render(**ctx)
+    return "\n".join(line.rstrip() for line in text.split("\n"))
+
+
+def _geometry_context(g: Geometry) -> dict:
+    """What the banners and headers say about the geometry."""
+    return {"source": g.source, "sha256": g.sha256, "limb_angles": _fmt_angles(g.limb_angles_deg),
             "platform_angles": _fmt_angles(g.platform_angles_deg)}
+
+
+def render_c(model: Model) -> dict[str, str]:
+    g = model.geometry
+    gctx = _geometry_context(g)
     JF = [str(s) for s in model.programs["foot_newton"][1]["J"]]
     JX = [str(s) for s in model.programs["fk_newton"][1]["J"]]
     JV = [str(s) for s in model.programs["jacobian"][1]["J"]]
@@ -630,8 +641,7 @@ def render_c(model: Model) -> dict[str, str]:
                    default_init=default_initializer(g, printer), JF=JF, JX=JX, JV=JV, DYN=DYN, **sc)
         for name in ("pmleg.h", "pmleg.c"):
             target = sc["header"] if name.endswith(".h") else sc["source"]
-            text = env.get_template(name + ".jinja").render(**ctx)
-            out[f"c/{target}"] = "\n".join(line.rstrip() for line in text.split("\n"))
+            out[f"c/{target}"] = _render(name + ".jinja", **ctx)
     return out
 
 
@@ -740,9 +750,6 @@ def render_report(model: Model, figures: bool = True) -> str:
     """generated/DERIVATION.md from the same expressions as the code."""
     from . import quantities as qmod
     from . import report_equations as rq
-    env = Environment(loader=FileSystemLoader(str(TEMPLATES)), undefined=StrictUndefined,
-                      trim_blocks=True, lstrip_blocks=True, keep_trailing_newline=True)
-    g = model.geometry
     groups = {key: [] for key, _ in qmod.SECTIONS}
     for q in qmod.quantities(model):
         small = isinstance(q.expr, sp.MatrixBase) or q.ops <= 240      # larger scalars: by structure
@@ -753,12 +760,9 @@ def render_report(model: Model, figures: bool = True) -> str:
         groups[q.section].append(q)
     audit = [e for which in ("kinematics", "velocity", "mass centres", "dynamics") for e in rq.audit(which=which)]
     G = model.programs["dynamics"][1]["G"]
-    text = env.get_template("DERIVATION.md.jinja").render(
-        geometry={"source": g.source, "sha256": g.sha256, "limb_angles": _fmt_angles(g.limb_angles_deg),
-                  "platform_angles": _fmt_angles(g.platform_angles_deg)},
-        audit=audit, sections=qmod.SECTIONS, groups=groups, figures=figures, newton=NEWTON,
-        g_nonzero=sum(1 for row in G for v in row if not sp.sympify(v).is_Number))
-    return "\n".join(line.rstrip() for line in text.split("\n"))
+    return _render("DERIVATION.md.jinja", geometry=_geometry_context(model.geometry), audit=audit,
+                   sections=qmod.SECTIONS, groups=groups, figures=figures, newton=NEWTON,
+                   g_nonzero=sum(1 for row in G for v in row if not sp.sympify(v).is_Number))
 
 
 def generate(geometry: Geometry, out_dir: str | Path, figures: bool = True) -> dict:
