@@ -51,48 +51,41 @@ static int run_f32_id(int k, double out[9]) { float o[3]; int s = pmlegf_inverse
 static int run_gen_id(int k, double out[9]) { return pmleg_inverse_dynamics(&G, pts[k], pts[k] + 9, pts[k] + 12, pts[k] + 15, out); }
 static int run_hand_id(int k, double out[9]) { return hand_inverse_dynamics(&H, &HM, pts[k], pts[k] + 9, pts[k] + 12, pts[k] + 15, out); }
 
+/* The geometry vector of the CasADi functions (struct order), built once in main
+ * so that the timed calls do not rebuild it. */
+static double GEO[17];
 static double cas_w[CAS_W];
 static casadi_int cas_iw[CAS_IW];
 static int run_cas_ik(int k, double out[3])
 {
-    const double geo[17] = {G.b, G.p, G.l1, G.l2, G.leg, G.m1, G.m2, G.mp, G.d1, G.d2, G.dp,
-                            G.i1, G.i2, G.ip[0], G.ip[1], G.ip[2], G.g};
     double phi[3];
-    const double *arg[CAS_ARG] = {geo, pts[k]};
+    const double *arg[CAS_ARG] = {GEO, pts[k]};
     double *res[CAS_RES] = {out, phi};
     return cas_ik(arg, res, cas_iw, cas_w, 0);
 }
 static int run_cas_fk(int k, double out[3])
 {
-    const double geo[17] = {G.b, G.p, G.l1, G.l2, G.leg, G.m1, G.m2, G.mp, G.d1, G.d2, G.dp,
-                            G.i1, G.i2, G.ip[0], G.ip[1], G.ip[2], G.g};
-    const double *arg[CAS_ARG] = {geo, pts[k] + 3, pts[k] + 6};
+    const double *arg[CAS_ARG] = {GEO, pts[k] + 3, pts[k] + 6};
     double *res[CAS_RES] = {out, NULL};
     return cas_fk(arg, res, cas_iw, cas_w, 0);
 }
 
 static int run_cas_jac(int k, double out[9])
 {
-    const double geo[17] = {G.b, G.p, G.l1, G.l2, G.leg, G.m1, G.m2, G.mp, G.d1, G.d2, G.dp,
-                            G.i1, G.i2, G.ip[0], G.ip[1], G.ip[2], G.g};
-    const double *arg[CAS_ARG] = {geo, pts[k]};
+    const double *arg[CAS_ARG] = {GEO, pts[k]};
     double *res[CAS_RES] = {out};
     return cas_jacobian(arg, res, cas_iw, cas_w, 0);
 }
 static int run_cas_rates(int k, double out[9])
 {
-    const double geo[17] = {G.b, G.p, G.l1, G.l2, G.leg, G.m1, G.m2, G.mp, G.d1, G.d2, G.dp,
-                            G.i1, G.i2, G.ip[0], G.ip[1], G.ip[2], G.g};
-    const double *arg[CAS_ARG] = {geo, pts[k], pts[k] + 9, pts[k] + 12};
+    const double *arg[CAS_ARG] = {GEO, pts[k], pts[k] + 9, pts[k] + 12};
     double *res[CAS_RES] = {out, out + 3};
     return cas_joint_rates(arg, res, cas_iw, cas_w, 0);
 }
 
 static int run_cas_id(int k, double out[9])
 {
-    const double geo[17] = {G.b, G.p, G.l1, G.l2, G.leg, G.m1, G.m2, G.mp, G.d1, G.d2, G.dp,
-                            G.i1, G.i2, G.ip[0], G.ip[1], G.ip[2], G.g};
-    const double *arg[CAS_ARG] = {geo, pts[k], pts[k] + 9, pts[k] + 12, pts[k] + 15};
+    const double *arg[CAS_ARG] = {GEO, pts[k], pts[k] + 9, pts[k] + 12, pts[k] + 15};
     double *res[CAS_RES] = {out, NULL};
     return cas_inverse_dynamics(arg, res, cas_iw, cas_w, 0);
 }
@@ -133,6 +126,11 @@ int main(int argc, char **argv)
     if (argc != 5)
         return 2;
     G = pmleg_default_geometry;
+    {
+        const double v[17] = {G.b, G.p, G.l1, G.l2, G.leg, G.m1, G.m2, G.mp, G.d1, G.d2, G.dp,
+                              G.i1, G.i2, G.ip[0], G.ip[1], G.ip[2], G.g};
+        memcpy(GEO, v, sizeof GEO);
+    }
     H.b = G.b; H.p = G.p; H.l1 = G.l1; H.l2 = G.l2; H.leg = G.leg;
     HM.m1 = G.m1; HM.m2 = G.m2; HM.mp = G.mp; HM.d1 = G.d1; HM.d2 = G.d2; HM.dp = G.dp;
     HM.i1 = G.i1; HM.i2 = G.i2; HM.ip[0] = G.ip[0]; HM.ip[1] = G.ip[1]; HM.ip[2] = G.ip[2]; HM.g = G.g;
