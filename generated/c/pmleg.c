@@ -220,7 +220,7 @@ int pmleg_ik(const pmleg_geometry *g, const double x[3], double theta[3], double
             const double R2_3 = t17;
 
             if (!(Delta_1 >= 0.0 && Delta_2 >= 0.0 && Delta_3 >= 0.0))
-                return PMLEG_E_UNREACHABLE;
+                return PMLEG_E_UNREACHABLE;   /* a limb cannot close */
             if (!(R2_1 > 0.0 && R2_2 > 0.0 && R2_3 > 0.0))
                 return PMLEG_E_SINGULAR;   /* a spherical joint on its actuator axis */
             {
@@ -848,9 +848,9 @@ int pmleg_jacobian(const pmleg_geometry *g, const double x[3], double J[9])
             const double R2_3 = t17;
 
             if (!(Delta_1 >= 0.0 && Delta_2 >= 0.0 && Delta_3 >= 0.0))
-                return PMLEG_E_UNREACHABLE;
+                return PMLEG_E_UNREACHABLE;   /* a limb cannot close */
             if (!(R2_1 > 0.0 && R2_2 > 0.0 && R2_3 > 0.0))
-                return PMLEG_E_SINGULAR;
+                return PMLEG_E_SINGULAR;   /* a spherical joint on its actuator axis */
             {
                 /* joint angles (elbow-out) (36 ops) */
                 const double sqrtDelta_1 = sqrt(Delta_1);
@@ -1103,9 +1103,9 @@ int pmleg_joint_rates(const pmleg_geometry *g, const double x[3], const double x
             const double R2_3 = t17;
 
             if (!(Delta_1 >= 0.0 && Delta_2 >= 0.0 && Delta_3 >= 0.0))
-                return PMLEG_E_UNREACHABLE;
+                return PMLEG_E_UNREACHABLE;   /* a limb cannot close */
             if (!(R2_1 > 0.0 && R2_2 > 0.0 && R2_3 > 0.0))
-                return PMLEG_E_SINGULAR;
+                return PMLEG_E_SINGULAR;   /* a spherical joint on its actuator axis */
             {
                 /* joint angles (elbow-out) (36 ops) */
                 const double sqrtDelta_1 = sqrt(Delta_1);
@@ -1680,9 +1680,9 @@ int pmleg_singularity(const pmleg_geometry *g, const double x[3], double s[4])
             const double R2_3 = t17;
 
             if (!(Delta_1 >= 0.0 && Delta_2 >= 0.0 && Delta_3 >= 0.0))
-                return PMLEG_E_UNREACHABLE;
+                return PMLEG_E_UNREACHABLE;   /* a limb cannot close */
             if (!(R2_1 > 0.0 && R2_2 > 0.0 && R2_3 > 0.0))
-                return PMLEG_E_SINGULAR;
+                return PMLEG_E_SINGULAR;   /* a spherical joint on its actuator axis */
             {
                 /* joint angles (elbow-out) (36 ops) */
                 const double sqrtDelta_1 = sqrt(Delta_1);
@@ -1996,9 +1996,9 @@ static int pmleg_dynamics(const pmleg_geometry *g, const double x[3], const doub
             const double R2_3 = t17;
 
             if (!(Delta_1 >= 0.0 && Delta_2 >= 0.0 && Delta_3 >= 0.0))
-                return PMLEG_E_UNREACHABLE;
+                return PMLEG_E_UNREACHABLE;   /* a limb cannot close */
             if (!(R2_1 > 0.0 && R2_2 > 0.0 && R2_3 > 0.0))
-                return PMLEG_E_SINGULAR;
+                return PMLEG_E_SINGULAR;   /* a spherical joint on its actuator axis */
             {
                 /* joint angles (elbow-out) (36 ops) */
                 const double sqrtDelta_1 = sqrt(Delta_1);

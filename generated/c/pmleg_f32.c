@@ -220,7 +220,7 @@ int pmlegf_ik(const pmlegf_geometry *g, const float x[3], float theta[3], float 
             const float R2_3 = t17;
 
             if (!(Delta_1 >= 0.0f && Delta_2 >= 0.0f && Delta_3 >= 0.0f))
-                return PMLEGF_E_UNREACHABLE;
+                return PMLEGF_E_UNREACHABLE;   /* a limb cannot close */
             if (!(R2_1 > 0.0f && R2_2 > 0.0f && R2_3 > 0.0f))
                 return PMLEGF_E_SINGULAR;   /* a spherical joint on its actuator axis */
             {
@@ -848,9 +848,9 @@ int pmlegf_jacobian(const pmlegf_geometry *g, const float x[3], float J[9])
             const float R2_3 = t17;
 
             if (!(Delta_1 >= 0.0f && Delta_2 >= 0.0f && Delta_3 >= 0.0f))
-                return PMLEGF_E_UNREACHABLE;
+                return PMLEGF_E_UNREACHABLE;   /* a limb cannot close */
             if (!(R2_1 > 0.0f && R2_2 > 0.0f && R2_3 > 0.0f))
-                return PMLEGF_E_SINGULAR;
+                return PMLEGF_E_SINGULAR;   /* a spherical joint on its actuator axis */
             {
                 /* joint angles (elbow-out) (36 ops) */
                 const float sqrtDelta_1 = sqrtf(Delta_1);
@@ -1103,9 +1103,9 @@ int pmlegf_joint_rates(const pmlegf_geometry *g, const float x[3], const float x
             const float R2_3 = t17;
 
             if (!(Delta_1 >= 0.0f && Delta_2 >= 0.0f && Delta_3 >= 0.0f))
-                return PMLEGF_E_UNREACHABLE;
+                return PMLEGF_E_UNREACHABLE;   /* a limb cannot close */
             if (!(R2_1 > 0.0f && R2_2 > 0.0f && R2_3 > 0.0f))
-                return PMLEGF_E_SINGULAR;
+                return PMLEGF_E_SINGULAR;   /* a spherical joint on its actuator axis */
             {
                 /* joint angles (elbow-out) (36 ops) */
                 const float sqrtDelta_1 = sqrtf(Delta_1);
@@ -1680,9 +1680,9 @@ int pmlegf_singularity(const pmlegf_geometry *g, const float x[3], float s[4])
             const float R2_3 = t17;
 
             if (!(Delta_1 >= 0.0f && Delta_2 >= 0.0f && Delta_3 >= 0.0f))
-                return PMLEGF_E_UNREACHABLE;
+                return PMLEGF_E_UNREACHABLE;   /* a limb cannot close */
             if (!(R2_1 > 0.0f && R2_2 > 0.0f && R2_3 > 0.0f))
-                return PMLEGF_E_SINGULAR;
+                return PMLEGF_E_SINGULAR;   /* a spherical joint on its actuator axis */
             {
                 /* joint angles (elbow-out) (36 ops) */
                 const float sqrtDelta_1 = sqrtf(Delta_1);
@@ -1996,9 +1996,9 @@ static int pmlegf_dynamics(const pmlegf_geometry *g, const float x[3], const flo
             const float R2_3 = t17;
 
             if (!(Delta_1 >= 0.0f && Delta_2 >= 0.0f && Delta_3 >= 0.0f))
-                return PMLEGF_E_UNREACHABLE;
+                return PMLEGF_E_UNREACHABLE;   /* a limb cannot close */
             if (!(R2_1 > 0.0f && R2_2 > 0.0f && R2_3 > 0.0f))
-                return PMLEGF_E_SINGULAR;
+                return PMLEGF_E_SINGULAR;   /* a spherical joint on its actuator axis */
             {
                 /* joint angles (elbow-out) (36 ops) */
                 const float sqrtDelta_1 = sqrtf(Delta_1);
