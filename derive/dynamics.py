@@ -150,10 +150,6 @@ def _coordinates(k: Kinematics, prog: Program) -> list:
     k.add_parasitic(prog, need_psi_z=True)
     k.add_limbs(prog)
     k.add_angles(prog)
-    prog.block("passive joint cosines and sines")
-    for i in range(3):
-        prog.define(f"cp_{i + 1}", (k.r[i] - kin.l1 * prog.step(f"ct_{i + 1}")) / kin.l2)
-        prog.define(f"sp_{i + 1}", (-k.zl[i] - kin.l1 * prog.step(f"st_{i + 1}")) / kin.l2)
     return list(k.theta) + list(k.phi) + [k.O7x, k.O7y, kin.z, kin.psi_x, kin.psi_y, prog.step("psi_z")]
 
 
@@ -164,9 +160,7 @@ def dynamics_program(k: Kinematics):
     dGamma/dq[actuated]^T lambda."""
     prog = Program("dynamics", list(X) + list(XD) + list(XDD) + list(FF), PARAMS)
     q_steps = _coordinates(k, prog)
-    prog.block("type-1 terms E_i = df_i/dtheta_i")
-    E = [prog.define(f"E_{i + 1}", -k.A[i] * prog.step(f"st_{i + 1}") + k.B[i] * prog.step(f"ct_{i + 1}"))
-         for i in range(3)]
+    E = [prog.step(f"E_{i + 1}") for i in range(3)]
     qd, dmap = prog.tangent(q_steps, dict(zip(X, XD)), "velocities qdot (forward mode along xdot)",
                             with_map=True)
     qd = [prog.define(f"qd_{n + 1}", v) if not (v.is_Symbol or v.is_Number) else v for n, v in enumerate(qd)]

@@ -165,8 +165,10 @@ class Kinematics:
         prog.block("parasitic motion: psi_z, O7x, O7y")
         self.cz = prog.define("c_z", self.sigma * Qs / norm)
         self.sz = prog.define("s_z", -self.sigma * Ps / norm)
-        if need_psi_z:
-            prog.define("psi_z", sp.atan2(self.sz, self.cz))
+        psz = prog.define("psi_z", sp.atan2(self.sz, self.cz)) if need_psi_z else None
+        # P cos + Q sin = 0 in time: psi_z' (Q c_z - P s_z) = -(P' c_z + Q' s_z), Q c_z - P s_z = sigma N_z
+        cz, sz, sigma = self.cz, self.sz, self.sigma
+        prog.angle_rule("psi_z", psz, cz, sz, lambda d: -sigma * (d(Ps) * cz + d(Qs) * sz) / norm)
         u = M * sp.Matrix([self.cz, self.sz, 0])
         v = M * sp.Matrix([-self.sz, self.cz, 0])
         self.u = [prog.define(f"u_{a}", sp.expand(u[k])) for k, a in enumerate("xyz")]
@@ -213,8 +215,20 @@ class Kinematics:
             R2 = prog.step(f"R2_{k}")
             ct = prog.define(f"ct_{k}", Xc / R2)
             st = prog.define(f"st_{k}", Ys / R2)
+            E = prog.define(f"E_{k}", -A * st + B * ct)               # df_i/dtheta_i
+            # f_i = 0 in time: E_i theta_i' = -(A_i' cos + B_i' sin + C_i')
+            prog.angle_rule(f"theta_{k}", self.theta[-1], ct, st,
+                            lambda d, A=A, B=B, C=C, ct=ct, st=st, E=E: -(d(A) * ct + d(B) * st + d(C)) / E)
             # l2 cos(phi) = r - l1 cos(theta), l2 sin(phi) = -z - l1 sin(theta)
-            self.phi.append(prog.define(f"phi_{k}", sp.atan2(-self.zl[i] - l1 * st, self.r[i] - l1 * ct)))
+            r, zi = self.r[i], self.zl[i]
+            self.phi.append(prog.define(f"phi_{k}", sp.atan2(-zi - l1 * st, r - l1 * ct)))
+            cp = prog.define(f"cp_{k}", (r - l1 * ct) / l2)
+            sn = prog.define(f"sp_{k}", (-zi - l1 * st) / l2)
+            # in time: l2 phi' (-sin, cos) = (r' + l1 sin(theta) theta', -z' - l1 cos(theta) theta')
+            th = self.theta[-1]
+            prog.angle_rule(f"phi_{k}", self.phi[-1], cp, sn,
+                            lambda d, r=r, zi=zi, ct=ct, st=st, cp=cp, sn=sn, th=th:
+                            (cp * (-d(zi) - l1 * ct * d(th)) - sn * (d(r) + l1 * st * d(th))) / l2)
 
     def foot(self) -> sp.Matrix:
         """F = O7 + R (0, 0, -leg) = O7 - leg w, w = (s_y, -s_x c_y, c_x c_y)."""

@@ -24,6 +24,24 @@ class Block:
     steps: list[tuple[sp.Symbol, sp.Expr]] = field(default_factory=list)
 
 
+@dataclass
+class AngleRule:
+    """Steps (angle, c, s) = (an angle, its cosine, its sine), defined as the root of
+    an equation, with the angle's rate in closed form: ``rate(dot)`` gives it from
+    the tangents ``dot(u)`` of earlier steps (implicit differentiation of the
+    defining equation). ``angle`` may be None when only c and s are steps."""
+
+    name: str
+    angle: sp.Symbol | None
+    c: sp.Symbol
+    s: sp.Symbol
+    rate: object
+
+    @property
+    def members(self):
+        return [m for m in (self.angle, self.c, self.s) if m is not None]
+
+
 class Program:
     def __init__(self, name: str, inputs: list[sp.Symbol], params=()):
         self.name = name
@@ -31,6 +49,7 @@ class Program:
         self.params = tuple(params)       # runtime parameters (the geometry struct)
         self.blocks: list[Block] = []
         self.values: dict[sp.Symbol, sp.Expr] = {}
+        self.rules: dict[sp.Symbol, AngleRule] = {}
 
     # -- building ---------------------------------------------------------------
     def block(self, title: str) -> Block:
@@ -54,6 +73,32 @@ class Program:
         self.blocks[-1].steps.append((sym, expr))
         self.values[sym] = expr
         return sym
+
+    def angle_rule(self, name: str, angle, c, s, rate) -> None:
+        """Differentiate the steps ``angle``, ``c`` = cos(angle), ``s`` = sin(angle)
+        by ``rate`` instead of the chain rule through their formulas: angle' = rate,
+        c' = -s rate, s' = c rate. The formulas (a square root, an atan2, a division
+        by a norm) cost several times more to differentiate than the defining
+        equation does; both give the same derivative where the equation holds."""
+        rule = AngleRule(name, angle, c, s, rate)
+        for m in rule.members:
+            if m not in self.values:
+                raise KeyError(f"{self.name}: angle rule on undefined step {m}")
+            self.rules[m] = rule
+
+    def _apply_rule(self, rule: AngleRule, dot, store, name_of) -> None:
+        """Tangents of one angle's steps into ``store`` (step -> tangent)."""
+        rate = self._reuse_map()(sp.sympify(rule.rate(dot)))
+        if rate == 0:
+            for m in rule.members:
+                store[m] = 0
+            return
+        if not (rate.is_Symbol or rate.is_Number):
+            rate = self.define(name_of(rule.name), rate)
+        if rule.angle is not None:
+            store[rule.angle] = rate
+        store[rule.c] = self.define(name_of(rule.c.name), -rule.s * rate)
+        store[rule.s] = self.define(name_of(rule.s.name), rule.c * rate)
 
     def step(self, name: str) -> sp.Symbol:
         sym = sp.Symbol(name, real=True)
@@ -90,6 +135,7 @@ class Program:
             new = Block(blk.title, [(s, e) for s, e in blk.steps if s in keep])
             out.blocks.append(new)
             out.values.update(dict(new.steps))
+        out.rules = {k: r for k, r in self.rules.items() if all(m in keep for m in r.members)}
         return out
 
     # -- forward-mode differentiation --------------------------------------------
@@ -131,8 +177,16 @@ class Program:
                 continue
             table = local if sym in held_dep else shared
             suffix = "_held" if sym in held_dep else ""
+            rule = self.rules.get(sym) if sym not in held_dep else None
             for var in wrt:
                 if (sym, var) in table:
+                    continue
+                if rule is not None:
+                    got: dict = {}
+                    self._apply_rule(rule, lambda u, v=var: 1 if u == v else lookup(u, v), got,
+                                     lambda n, v=var: f"d{n}_d{v.name}")
+                    for m in rule.members:
+                        table[(m, var)] = got[m]
                     continue
                 d = d_of(expr, var)
                 if d == 0:
@@ -164,6 +218,10 @@ class Program:
 
         for sym, expr in order:
             if sym in dot:
+                continue
+            if sym in self.rules:
+                self._apply_rule(self.rules[sym], lambda u: direction.get(u, dot.get(u, 0)), dot,
+                                 lambda n: f"{n}{suffix}")
                 continue
             d = d_of(expr)
             if d == 0:

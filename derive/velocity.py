@@ -8,9 +8,10 @@ time gives  E_i thetadot_i + (df_i/dx) xdot = 0  with
     J   = -J_theta^-1 J_x,     thetadot = J xdot.
 
 At the IK solution E_i^2 = A_i^2 + B_i^2 - C_i^2 = Delta_i: J_theta is singular
-exactly on the type-1 boundary. Accelerations: thetaddot = J xddot + Jdot xdot,
-derived symbolically as the time derivative of thetadot = J(x) xdot along
-(xdot, xddot): one forward-mode tangent through every step.
+exactly on the type-1 boundary. Rates and accelerations: forward-mode tangents
+along xdot, then (xdot, xddot), with theta_i differentiated through f_i = 0
+(Program.angle_rule): thetadot_i = -(A_i' cos + B_i' sin + C_i') / E_i = (J xdot)_i,
+thetaddot = J xddot + Jdot xdot.
 """
 
 from __future__ import annotations
@@ -45,8 +46,8 @@ def _jacobian_steps(kin: Kinematics, prog: Program):
     kin.add_angles(prog)
     ct = [prog.step(f"ct_{k}") for k in (1, 2, 3)]
     st = [prog.step(f"st_{k}") for k in (1, 2, 3)]
-    prog.block("type-1 terms E_i = df_i/dtheta_i, loop equations at the IK solution")
-    E = [prog.define(f"E_{k}", -kin.A[k - 1] * st[k - 1] + kin.B[k - 1] * ct[k - 1]) for k in (1, 2, 3)]
+    E = [prog.step(f"E_{k}") for k in (1, 2, 3)]
+    prog.block("loop equations at the IK solution")
     f = [prog.define(f"f_{k}", kin.A[k - 1] * ct[k - 1] + kin.B[k - 1] * st[k - 1] + kin.C[k - 1])
          for k in (1, 2, 3)]
     Jx = prog.derivative(f, list(X), "J_x = df/dx at fixed theta (forward mode)", hold=ct + st)
@@ -68,11 +69,17 @@ def jacobian_program(kin: Kinematics):
 def joint_rates_program(kin: Kinematics):
     """thetadot = J xdot, thetaddot = J xddot + Jdot xdot."""
     prog = Program("joint_rates", list(X) + list(XD) + list(XDD), PARAMS)
-    E, _, J = _jacobian_steps(kin, prog)
+    kin.add_trig(prog)
+    kin.add_parasitic(prog)
+    kin.add_limbs(prog)
+    kin.add_angles(prog)
+    E = [prog.step(f"E_{k}") for k in (1, 2, 3)]
+    vel, dmap = prog.tangent(kin.theta, dict(zip(X, XD)), "task-to-joint rates: thetadot_i = -(A_i' cos + B_i' sin "
+                             "+ C_i') / E_i (forward mode along xdot)", with_map=True)
     prog.block("joint velocities thetadot = J xdot")
-    thd = [prog.define(f"thetad_{r + 1}", sum(J[r][c] * XD[c] for c in range(3))) for r in range(3)]
+    thd = [prog.define(f"thetad_{r + 1}", vel[r]) for r in range(3)]
     rates = dict(zip(X, XD)) | dict(zip(XD, XDD))
-    acc = prog.tangent(thd, rates, "time derivatives along (xdot, xddot) (forward mode)")
+    acc = prog.tangent(thd, rates, "time derivatives along (xdot, xddot) (forward mode)", suffix="_ddt", known=dmap)
     prog.block("joint accelerations thetaddot = d/dt (J xdot) = J xddot + Jdot xdot")
     thdd = [prog.define(f"thetadd_{r + 1}", acc[r]) for r in range(3)]
     return prog, {"E": E, "R2": [prog.step(f"R2_{k}") for k in (1, 2, 3)], "Delta": kin.D,

@@ -128,7 +128,7 @@ int pmleg_foot(const pmleg_geometry *g, const double x[3], double foot[3]);
  * cannot close; PMLEG_E_NOCONVERGE if no iteration converges in the domain.
  *
  * Implements: derive/kinematics.py Kinematics.foot_jacobian_program
- * Cost: 129 ops per Newton iteration, at most 40 iterations from each of 2 guesses, plus one pmleg_ik.
+ * Cost: 120 ops per Newton iteration, at most 40 iterations from each of 2 guesses, plus one pmleg_ik.
  */
 int pmleg_foot_ik(const pmleg_geometry *g, const double foot[3], double x[3]);
 
@@ -159,7 +159,7 @@ int pmleg_foot_ik_approx(const pmleg_geometry *g, const double foot[3], double x
  * PMLEG_E_NOCONVERGE if the iteration fails or leaves |psi| < pi/2.
  *
  * Implements: derive/kinematics.py Kinematics.fk_program
- * Cost: 368 ops per Newton iteration, at most 40 iterations.
+ * Cost: 359 ops per Newton iteration, at most 40 iterations.
  */
 int pmleg_fk(const pmleg_geometry *g, const double theta[3], const double x0[3], double x[3]);
 
@@ -174,7 +174,7 @@ int pmleg_fk(const pmleg_geometry *g, const double theta[3], const double x0[3],
  * PMLEG_E_UNREACHABLE where the IK has no solution.
  *
  * Implements: derive/velocity.py jacobian_program
- * Cost: 437 ops.
+ * Cost: 428 ops.
  */
 int pmleg_jacobian(const pmleg_geometry *g, const double x[3], double J[9]);
 
@@ -185,7 +185,7 @@ int pmleg_jacobian(const pmleg_geometry *g, const double x[3], double J[9]);
  * Jf[9]     out: row-major 3x3, Jf[3 i + k] = d F_i / d x_k [m/m, m/rad]
  *
  * Implements: derive/kinematics.py Kinematics.foot_jacobian_program
- * Cost: 104 ops.
+ * Cost: 95 ops.
  */
 int pmleg_foot_jacobian(const pmleg_geometry *g, const double x[3], double Jf[9]);
 
@@ -202,7 +202,7 @@ int pmleg_foot_jacobian(const pmleg_geometry *g, const double x[3], double Jf[9]
  * Statuses as pmleg_jacobian.
  *
  * Implements: derive/velocity.py joint_rates_program
- * Cost: 1237 ops.
+ * Cost: 684 ops.
  */
 int pmleg_joint_rates(const pmleg_geometry *g, const double x[3], const double xd[3],
                       const double xdd[3], double thetad[3], double thetadd[3]);
@@ -217,7 +217,7 @@ int pmleg_joint_rates(const pmleg_geometry *g, const double x[3], const double x
  * PMLEG_E_UNREACHABLE where the IK has no solution.
  *
  * Implements: derive/velocity.py jacobian_program
- * Cost: 424 ops.
+ * Cost: 415 ops.
  */
 int pmleg_singularity(const pmleg_geometry *g, const double x[3], double s[4]);
 
@@ -236,7 +236,7 @@ int pmleg_singularity(const pmleg_geometry *g, const double x[3], double s[4]);
  * PMLEG_E_UNREACHABLE where the IK has no solution.
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 2059 ops plus a 9x9 LU solve.
+ * Cost: 1405 ops plus a 9x9 LU solve.
  */
 int pmleg_inverse_dynamics(const pmleg_geometry *g, const double x[3], const double xd[3],
                            const double xdd[3], const double f_foot[3], double tau[3]);
@@ -247,7 +247,7 @@ int pmleg_inverse_dynamics(const pmleg_geometry *g, const double x[3], const dou
  * joint S_i, base frame [N] (the joint reaction; the limb pushes back with -lambda_i).
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 2059 ops plus a 9x9 LU solve.
+ * Cost: 1405 ops plus a 9x9 LU solve.
  */
 int pmleg_inverse_dynamics_multipliers(const pmleg_geometry *g, const double x[3], const double xd[3],
                                        const double xdd[3], const double f_foot[3], double tau[3],
@@ -265,7 +265,7 @@ int pmleg_inverse_dynamics_multipliers(const pmleg_geometry *g, const double x[3
  * (|det T| <= PMLEG_DYN_TOL |T|^3: the foot Jacobian is singular).
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 2059 ops plus a 9x9 LU solve with 4 right-hand sides.
+ * Cost: 1405 ops plus a 9x9 LU solve with 4 right-hand sides.
  */
 int pmleg_foot_force(const pmleg_geometry *g, const double x[3], const double xd[3],
                      const double xdd[3], const double tau[3], double f_foot[3]);
