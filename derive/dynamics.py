@@ -193,8 +193,56 @@ def dynamics_program(k: Kinematics):
     Qf = [v if v.is_Number else prog.define(f"Qf_{n + 1}", v) for n, v in enumerate(Qf)]
     prog.block("right-hand side L_n - Q_n")
     rhs = [prog.define(f"rhs_{n + 1}", L[n] - Qf[n]) for n in range(12)]
+    red = _reduced_multiplier_system(k, prog, Gq, rhs, JF)
     return prog, {"E": E, "R2": [prog.step(f"R2_{k_ + 1}") for k_ in range(3)], "Delta": k.D,
-                  "rhs": rhs, "G": Gq, "JFq": JF, "Qf": Qf, "L": L, "q": q_steps, "qd": qd, "qdd": qdd}
+                  "rhs": rhs, "G": Gq, "JFq": JF, "Qf": Qf, "L": L, "q": q_steps, "qd": qd, "qdd": qdd, **red}
+
+
+def _reduced_multiplier_system(k: Kinematics, prog: Program, Gq, rhs, JF) -> dict:
+    """The 9 passive rows with each lambda_i in the limb's orthonormal basis
+    (t_i, w_i, n_i): t_i = dGamma_i/dphi_i / l2 (normal to the upper link, in the limb
+    plane), w_i = t_i x n_i (along the upper link), n_i the limb-plane normal.
+
+    Row phi_i reads l2 t_i . lambda_i = rhs_phi_i, so lambda_i = mu_i t_i + kappa_i w_i
+    + nu_i n_i with mu_i = rhs_phi_i / l2 known. The 6 platform rows are then a 6 x 6
+    system W y = b for y = (kappa_1, nu_1, ..., kappa_3, nu_3): the platform's force
+    and moment balance on the six constraint lines (singular at type 2). Its columns
+    are W[n][(i, d)] = sum_r dGamma_{3i+r}/dq_n d_r for d = w_i, n_i; the right-hand
+    side b_n = rhs_n - sum_i mu_i (dGamma_i/dq_n . t_i). tau_i = rhs_theta_i -
+    dGamma_i/dtheta_i . lambda_i. The foot-force map T = d tau / d f solves the same W
+    with b = -dF/dq_n (the foot does not move with theta or phi)."""
+    def num(v):
+        return sp.sympify(v)
+
+    def col(i, n):
+        return [num(Gq[3 * i + r][n]) for r in range(3)]
+
+    prog.block("multiplier bases: t_i, w_i across and along the upper links, mu_i = lambda_i . t_i")
+    T, Wv, Nv, mu = [], [], [], []
+    for i in range(3):
+        t = [sp.expand(prog.values.get(g, g) / kin.l2) for g in col(i, 3 + i)]
+        T.append([v if v.is_Number or v.is_Symbol else prog.define(f"tl_{i + 1}_{a}", v) for v, a in zip(t, "xyz")])
+        w = sp.Matrix(T[i]).cross(k.n[i])
+        Wv.append([v if v.is_Number or v.is_Symbol else prog.define(f"wl_{i + 1}_{a}", v) for v, a in zip(w, "xyz")])
+        Nv.append(list(k.n[i]))
+        mu.append(prog.define(f"mu_{i + 1}", rhs[3 + i] / kin.l2))
+    prog.block("platform rows on the constraint lines: W y = b")
+    W = []
+    for n in range(6, 12):
+        row = []
+        for i in range(3):
+            g = col(i, n)
+            for d, tag in ((Wv[i], "w"), (Nv[i], "n")):
+                v = sum(g[r] * d[r] for r in range(3))
+                row.append(v if sp.sympify(v).is_Number else prog.define(f"W_{n - 5}_{tag}{i + 1}", v))
+        W.append(row)
+    b = [prog.define(f"b_{n - 5}", rhs[n] - sum(mu[i] * sum(col(i, n)[r] * T[i][r] for r in range(3))
+                                                 for i in range(3))) for n in range(6, 12)]
+    for a in range(3):
+        if any(not num(JF[a][m]).is_zero for m in range(6)):
+            raise ValueError("the foot moves with theta or phi: T needs the limb rows too")
+    bf = [[-num(JF[a][n]) for n in range(6, 12)] for a in range(3)]
+    return {"W": W, "b": b, "bf": bf, "tl": T, "wl": Wv, "nl": Nv, "mu": mu, "Ga": [col(i, i) for i in range(3)]}
 
 
 def energy_program(k: Kinematics):

@@ -3,8 +3,8 @@
 * :class:`CPrinter` prints SymPy expressions as C99 for a chosen scalar type
   (no ``pow(x, 2)``, no integer division, one literal per numeric coefficient);
   anything it does not know raises instead of printing ``// Not supported``.
-* :func:`c_blocks` runs CSE on each block of a :class:`~derive.program.Program`
-  and returns the C statements with the derivation's names kept.
+* :func:`c_kernel` runs CSE over a :class:`~derive.program.Program` and returns the
+  C statements block by block, with the derivation's names kept.
 * :func:`casadi_function` evaluates the same program steps on CasADi SX symbols.
 * :func:`generate` renders the Jinja2 templates, saves the CasADi functions and
   writes everything to the output folder atomically.
@@ -202,13 +202,15 @@ class CKernel:
         return sum(b.ops for b in blocks)
 
 
-def _cse_block(steps, counter):
-    """CSE over one block; returns (ordered assignments, new counter). Purely
-    numeric temporaries are folded back (they are literals), and every
-    temporary is placed just before the first named step that needs it, so
-    steps that use earlier steps of the same block stay in order."""
-    syms = [s for s, _ in steps]
-    temps, reduced = sp.cse([e for _, e in steps], symbols=sp.numbered_symbols("_cse", real=True))
+def _cse_program(blocks):
+    """CSE over a whole program at once; returns, per block, its ordered
+    assignments ``(symbol, expr, is_named_step)``. Purely numeric temporaries are
+    folded back (they are literals). Each temporary is placed just before the
+    first named step that needs it, so it lands in that step's block: a value
+    shared by two blocks is computed once, and nothing is hoisted above a guard
+    that stands between blocks."""
+    steps = [(s, e, k) for k, blk in enumerate(blocks) for s, e in blk.steps]
+    temps, reduced = sp.cse([e for _, e, _ in steps], symbols=sp.numbered_symbols("_cse", real=True))
     numeric = {}
     kept = []
     for t, e in temps:
@@ -219,35 +221,32 @@ def _cse_block(steps, counter):
             kept.append((t, e))
     reduced = [e.xreplace(numeric) for e in reduced]
     pending = dict(kept)
-    order: list[tuple[sp.Symbol, sp.Expr, bool]] = []
+    out: list[list[tuple[sp.Symbol, sp.Expr, bool]]] = [[] for _ in blocks]
     names = {}
 
-    def place(expr):
+    def place(expr, k):
         for sym in sorted(expr.free_symbols, key=lambda q: q.name):
             if sym in pending:
                 value = pending.pop(sym)
-                place(value)
-                names[sym] = sp.Symbol(f"t{counter + len(names)}", real=True)
-                order.append((sym, value, False))
+                place(value, k)
+                names[sym] = sp.Symbol(f"t{len(names)}", real=True)
+                out[k].append((sym, value, False))
 
-    for sym, expr in zip(syms, reduced):
-        place(expr)
-        order.append((sym, expr, True))
-    renamed = [(names.get(s, s), e.xreplace(names), named) for s, e, named in order]
-    return renamed, counter + len(names)
+    for (sym, _, k), expr in zip(steps, reduced):
+        place(expr, k)
+        out[k].append((sym, expr, True))
+    return [[(names.get(s, s), e.xreplace(names), named) for s, e, named in blk] for blk in out]
 
 
 def c_kernel(prog: Program, scalar: str = "double") -> CKernel:
-    """C statements for every block of ``prog``: common subexpressions become
-    ``t<k>`` temporaries, each named step a ``const`` of the same name."""
+    """C statements for every block of ``prog``: common subexpressions (over the
+    whole program) become ``t<k>`` temporaries, each named step a ``const`` of
+    the same name."""
     printer = CPrinter(scalar)
-    counter = 0
     blocks = []
     names = []
-    for blk in prog.blocks:
-        if not blk.steps:
-            continue
-        assignments, counter = _cse_block(blk.steps, counter)
+    live = [blk for blk in prog.blocks if blk.steps]
+    for blk, assignments in zip(live, _cse_program(live)):
         lines, ops = [], 0
         for sym, expr, named in assignments:
             lines.append(f"const {scalar} {sym} = {printer.doprint(expr)};")
@@ -312,7 +311,7 @@ NEWTON_F32 = {"maxit": 40, "tol": "1e-5f", "maxstep": "0.1f"}
 # Type-1 threshold: |E_i| <= TYPE1_TOL sqrt(A_i^2 + B_i^2), i.e. sin(delta_i) <= TYPE1_TOL
 # with delta_i the angle at the actuator between the lower link and the line to S_i.
 TYPE1_TOL = "1e-4"
-# The 9 x 9 multiplier system is singular (PMLEG_E_SINGULAR) when a pivot of its LU
+# The 6 x 6 platform system of the multipliers is singular (PMLEG_E_SINGULAR) when a pivot of its LU
 # factorisation falls below DYN_TOL times the largest entry of its column.
 DYN_TOL = "1e-10"
 DYN_TOL_F32 = "1e-5f"          # float: pivots carry ~1e-7 relative rounding
@@ -400,7 +399,7 @@ def build_model(geometry: Geometry) -> Model:
     programs["home"] = (prog, {"z_home": out})
     kernels, kernels_f32 = {}, {}
     wanted = {"jacobian": ("E", "R2", "Delta", "J"), "singularity": ("R2", "Delta", "det_Jx"),
-              "dynamics": ("E", "R2", "Delta", "rhs", "G", "JFq")}
+              "dynamics": ("E", "R2", "Delta", "W", "b", "bf", "tl", "wl", "mu", "Ga", "rhs")}
     programs["singularity"] = programs["jacobian"]
     casadi_only = {"passive_rates", "energy"}     # no C function in the contract
     for name, (prog, outs) in programs.items():
@@ -549,12 +548,13 @@ def c_functions(model: Model) -> list[CFunction]:
              "f_foot[3] force the environment exerts on the foot centre, base frame [N]",
              "tau[3]    out: actuator torques about the joint axes, positive increasing theta [N m]", "",
              "Lagrange's equations with multipliers over q = (theta, phi, O7, psi): the 9",
-             "passive rows give the multipliers, the 3 actuated rows the torques.",
+             "passive rows give the multipliers (the 3 upper-link rows directly, the 6",
+             "platform rows as a 6x6 system), the 3 actuated rows the torques.",
              "PMLEG_E_SINGULAR at type-1 singularities (as pmleg_jacobian) and where the",
              "multiplier system is singular (type 2: the platform cannot be held);",
              "PMLEG_E_UNREACHABLE where the IK has no solution."],
             "derive/dynamics.py dynamics_program",
-            K["dynamics"].ops, f"{K['dynamics'].ops} ops plus a 9x9 LU solve", "inverse_dynamics.casadi"),
+            K["dynamics"].ops, f"{K['dynamics'].ops} ops plus a 6x6 LU solve", "inverse_dynamics.casadi"),
         CFunction(
             "pmleg_inverse_dynamics_multipliers",
             "int pmleg_inverse_dynamics_multipliers(const pmleg_geometry *g, const double x[3], const double xd[3],\n"
@@ -564,7 +564,7 @@ def c_functions(model: Model) -> list[CFunction]:
              "lambda[3 i .. 3 i + 2] = force the platform exerts on limb i at its spherical",
              "joint S_i, base frame [N] (the joint reaction; the limb pushes back with -lambda_i)."],
             "derive/dynamics.py dynamics_program",
-            K["dynamics"].ops, f"{K['dynamics'].ops} ops plus a 9x9 LU solve", "inverse_dynamics.casadi"),
+            K["dynamics"].ops, f"{K['dynamics'].ops} ops plus a 6x6 LU solve", "inverse_dynamics.casadi"),
         CFunction(
             "pmleg_foot_force",
             "int pmleg_foot_force(const pmleg_geometry *g, const double x[3], const double xd[3],\n"
@@ -577,7 +577,7 @@ def c_functions(model: Model) -> list[CFunction]:
              "PMLEG_E_SINGULAR as pmleg_inverse_dynamics, or where T is singular",
              "(|det T| <= PMLEG_DYN_TOL |T|^3: the foot Jacobian is singular)."],
             "derive/dynamics.py dynamics_program",
-            K["dynamics"].ops, f"{K['dynamics'].ops} ops plus a 9x9 LU solve with 4 right-hand sides",
+            K["dynamics"].ops, f"{K['dynamics'].ops} ops plus a 6x6 LU solve with 4 right-hand sides",
             "foot_force.casadi"),
     ]
 
@@ -629,9 +629,10 @@ def render_c(model: Model) -> dict[str, str]:
         printer = CPrinter(scalar)
 
         def cval(v):
-            return printer.doprint(v) if sp.sympify(v).is_Number else str(v)
-        DYN = {"G": [[cval(v) for v in row] for row in dout["G"]],
-               "JFq": [[cval(v) for v in row] for row in dout["JFq"]], "rhs": [cval(v) for v in dout["rhs"]]}
+            return printer.literal(sp.N(v, 30)) if sp.sympify(v).is_number else str(v)
+        DYN = {key: [[cval(v) for v in row] for row in dout[key]] for key in ("W", "bf")}
+        DYN |= {key: [cval(v) for row in dout[key] for v in row] for key in ("tl", "wl", "nl", "Ga")}
+        DYN |= {key: [cval(v) for v in dout[key]] for key in ("b", "mu", "rhs")}
         functions = [CFunction(f.name.replace("pmleg_", sc["pfx"] + "_"), _for_scalar(f.prototype, scalar),
                                [_for_scalar(line, scalar) for line in f.doc], f.derivation, f.ops, f.cost, f.casadi)
                      for f in c_functions(model)]
@@ -677,7 +678,7 @@ def casadi_functions(model: Model) -> dict:
                             [P["joint_rates"][1]["thetad"], P["joint_rates"][1]["thetadd"]], ["thetad", "thetadd"])
     approx = fn("foot_ik_approx", "foot_ik_approx", [kin.foot_sym], ["foot"], [P["foot_ik_approx"][1]["x"]], ["x"])
     out["foot_ik_approx"] = approx
-    # inverse dynamics: the same steps, the 9 x 9 multiplier system solved by CasADi
+    # inverse dynamics: the same steps, the 6 x 6 platform system solved by CasADi
     dprog, dout = model.programs["dynamics"]
     xs_, xds, xdds, ffs = (ca.SX.sym(n, 3) for n in ("x", "xd", "xdd", "f_foot"))
     env = dict(penv)
@@ -688,10 +689,14 @@ def casadi_functions(model: Model) -> dict:
 
     def sx(v):
         return env[v] if v in env else _to_sx(sp.sympify(v), env)
-    Gm = ca.vertcat(*[ca.horzcat(*[sx(v) for v in row]) for row in dout["G"]])      # 9 x 12
-    rhs = ca.vertcat(*[sx(v) for v in dout["rhs"]])
-    lam = ca.solve(Gm[:, 3:].T, rhs[3:])
-    tau = rhs[:3] - Gm[:, :3].T @ lam
+    W = ca.vertcat(*[ca.horzcat(*[sx(v) for v in row]) for row in dout["W"]])       # 6 x 6
+    y = ca.solve(W, ca.vertcat(*[sx(v) for v in dout["b"]]))
+    lam_i = [sx(dout["mu"][i]) * ca.vertcat(*[sx(v) for v in dout["tl"][i]]) +
+             y[2 * i] * ca.vertcat(*[sx(v) for v in dout["wl"][i]]) +
+             y[2 * i + 1] * ca.vertcat(*[sx(v) for v in dout["nl"][i]]) for i in range(3)]
+    lam = ca.vertcat(*lam_i)
+    tau = ca.vertcat(*[sx(dout["rhs"][i]) - ca.dot(ca.vertcat(*[sx(v) for v in dout["Ga"][i]]), lam_i[i])
+                       for i in range(3)])
     out["inverse_dynamics"] = ca.Function("inverse_dynamics", [geo, xs_, xds, xdds, ffs], [tau, lam],
                                           ["geometry", "x", "xd", "xdd", "f_foot"], ["tau", "lambda"])
     taus = ca.SX.sym("tau", 3)

@@ -85,7 +85,7 @@ enum { PMLEG_OK = 0, PMLEG_E_INPUT = -1, PMLEG_E_UNREACHABLE = -2,
  * PMLEG_E_SINGULAR if the plane constraints degenerate (P_z = Q_z = 0).
  *
  * Implements: derive/kinematics.py Kinematics.add_parasitic (platform constraints n_i . S_i = 0)
- * Cost: 34 ops.
+ * Cost: 33 ops.
  */
 int pmleg_platform(const pmleg_geometry *g, const double x[3], double pose[6]);
 
@@ -101,7 +101,7 @@ int pmleg_platform(const pmleg_geometry *g, const double x[3], double pose[6]);
  * PMLEG_E_SINGULAR if the platform constraints degenerate.
  *
  * Implements: derive/kinematics.py Kinematics.add_limbs, add_angles (loop equations f_i)
- * Cost: 182 ops.
+ * Cost: 180 ops.
  */
 int pmleg_ik(const pmleg_geometry *g, const double x[3], double theta[3], double phi[3]);
 
@@ -112,7 +112,7 @@ int pmleg_ik(const pmleg_geometry *g, const double x[3], double theta[3], double
  * foot[3]   out: foot centre (x, y, z) [m]
  *
  * Implements: derive/kinematics.py Kinematics.foot
- * Cost: 40 ops.
+ * Cost: 39 ops.
  */
 int pmleg_foot(const pmleg_geometry *g, const double x[3], double foot[3]);
 
@@ -128,7 +128,7 @@ int pmleg_foot(const pmleg_geometry *g, const double x[3], double foot[3]);
  * cannot close; PMLEG_E_NOCONVERGE if no iteration converges in the domain.
  *
  * Implements: derive/kinematics.py Kinematics.foot_jacobian_program
- * Cost: 120 ops per Newton iteration, at most 40 iterations from each of 2 guesses, plus one pmleg_ik.
+ * Cost: 114 ops per Newton iteration, at most 40 iterations from each of 2 guesses, plus one pmleg_ik.
  */
 int pmleg_foot_ik(const pmleg_geometry *g, const double foot[3], double x[3]);
 
@@ -159,7 +159,7 @@ int pmleg_foot_ik_approx(const pmleg_geometry *g, const double foot[3], double x
  * PMLEG_E_NOCONVERGE if the iteration fails or leaves |psi| < pi/2.
  *
  * Implements: derive/kinematics.py Kinematics.fk_program
- * Cost: 359 ops per Newton iteration, at most 40 iterations.
+ * Cost: 340 ops per Newton iteration, at most 40 iterations.
  */
 int pmleg_fk(const pmleg_geometry *g, const double theta[3], const double x0[3], double x[3]);
 
@@ -174,7 +174,7 @@ int pmleg_fk(const pmleg_geometry *g, const double theta[3], const double x0[3],
  * PMLEG_E_UNREACHABLE where the IK has no solution.
  *
  * Implements: derive/velocity.py jacobian_program
- * Cost: 428 ops.
+ * Cost: 409 ops.
  */
 int pmleg_jacobian(const pmleg_geometry *g, const double x[3], double J[9]);
 
@@ -185,7 +185,7 @@ int pmleg_jacobian(const pmleg_geometry *g, const double x[3], double J[9]);
  * Jf[9]     out: row-major 3x3, Jf[3 i + k] = d F_i / d x_k [m/m, m/rad]
  *
  * Implements: derive/kinematics.py Kinematics.foot_jacobian_program
- * Cost: 95 ops.
+ * Cost: 93 ops.
  */
 int pmleg_foot_jacobian(const pmleg_geometry *g, const double x[3], double Jf[9]);
 
@@ -202,7 +202,7 @@ int pmleg_foot_jacobian(const pmleg_geometry *g, const double x[3], double Jf[9]
  * Statuses as pmleg_jacobian.
  *
  * Implements: derive/velocity.py joint_rates_program
- * Cost: 684 ops.
+ * Cost: 614 ops.
  */
 int pmleg_joint_rates(const pmleg_geometry *g, const double x[3], const double xd[3],
                       const double xdd[3], double thetad[3], double thetadd[3]);
@@ -217,7 +217,7 @@ int pmleg_joint_rates(const pmleg_geometry *g, const double x[3], const double x
  * PMLEG_E_UNREACHABLE where the IK has no solution.
  *
  * Implements: derive/velocity.py jacobian_program
- * Cost: 415 ops.
+ * Cost: 396 ops.
  */
 int pmleg_singularity(const pmleg_geometry *g, const double x[3], double s[4]);
 
@@ -230,13 +230,14 @@ int pmleg_singularity(const pmleg_geometry *g, const double x[3], double s[4]);
  * tau[3]    out: actuator torques about the joint axes, positive increasing theta [N m]
  *
  * Lagrange's equations with multipliers over q = (theta, phi, O7, psi): the 9
- * passive rows give the multipliers, the 3 actuated rows the torques.
+ * passive rows give the multipliers (the 3 upper-link rows directly, the 6
+ * platform rows as a 6x6 system), the 3 actuated rows the torques.
  * PMLEG_E_SINGULAR at type-1 singularities (as pmleg_jacobian) and where the
  * multiplier system is singular (type 2: the platform cannot be held);
  * PMLEG_E_UNREACHABLE where the IK has no solution.
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 1405 ops plus a 9x9 LU solve.
+ * Cost: 1449 ops plus a 6x6 LU solve.
  */
 int pmleg_inverse_dynamics(const pmleg_geometry *g, const double x[3], const double xd[3],
                            const double xdd[3], const double f_foot[3], double tau[3]);
@@ -247,7 +248,7 @@ int pmleg_inverse_dynamics(const pmleg_geometry *g, const double x[3], const dou
  * joint S_i, base frame [N] (the joint reaction; the limb pushes back with -lambda_i).
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 1405 ops plus a 9x9 LU solve.
+ * Cost: 1449 ops plus a 6x6 LU solve.
  */
 int pmleg_inverse_dynamics_multipliers(const pmleg_geometry *g, const double x[3], const double xd[3],
                                        const double xdd[3], const double f_foot[3], double tau[3],
@@ -265,7 +266,7 @@ int pmleg_inverse_dynamics_multipliers(const pmleg_geometry *g, const double x[3
  * (|det T| <= PMLEG_DYN_TOL |T|^3: the foot Jacobian is singular).
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 1405 ops plus a 9x9 LU solve with 4 right-hand sides.
+ * Cost: 1449 ops plus a 6x6 LU solve with 4 right-hand sides.
  */
 int pmleg_foot_force(const pmleg_geometry *g, const double x[3], const double xd[3],
                      const double xdd[3], const double tau[3], double f_foot[3]);

@@ -85,7 +85,7 @@ enum { PMLEGF_OK = 0, PMLEGF_E_INPUT = -1, PMLEGF_E_UNREACHABLE = -2,
  * PMLEGF_E_SINGULAR if the plane constraints degenerate (P_z = Q_z = 0).
  *
  * Implements: derive/kinematics.py Kinematics.add_parasitic (platform constraints n_i . S_i = 0)
- * Cost: 34 ops.
+ * Cost: 33 ops.
  */
 int pmlegf_platform(const pmlegf_geometry *g, const float x[3], float pose[6]);
 
@@ -101,7 +101,7 @@ int pmlegf_platform(const pmlegf_geometry *g, const float x[3], float pose[6]);
  * PMLEGF_E_SINGULAR if the platform constraints degenerate.
  *
  * Implements: derive/kinematics.py Kinematics.add_limbs, add_angles (loop equations f_i)
- * Cost: 182 ops.
+ * Cost: 180 ops.
  */
 int pmlegf_ik(const pmlegf_geometry *g, const float x[3], float theta[3], float phi[3]);
 
@@ -112,7 +112,7 @@ int pmlegf_ik(const pmlegf_geometry *g, const float x[3], float theta[3], float 
  * foot[3]   out: foot centre (x, y, z) [m]
  *
  * Implements: derive/kinematics.py Kinematics.foot
- * Cost: 40 ops.
+ * Cost: 39 ops.
  */
 int pmlegf_foot(const pmlegf_geometry *g, const float x[3], float foot[3]);
 
@@ -128,7 +128,7 @@ int pmlegf_foot(const pmlegf_geometry *g, const float x[3], float foot[3]);
  * cannot close; PMLEGF_E_NOCONVERGE if no iteration converges in the domain.
  *
  * Implements: derive/kinematics.py Kinematics.foot_jacobian_program
- * Cost: 120 ops per Newton iteration, at most 40 iterations from each of 2 guesses, plus one pmleg_ik.
+ * Cost: 114 ops per Newton iteration, at most 40 iterations from each of 2 guesses, plus one pmleg_ik.
  */
 int pmlegf_foot_ik(const pmlegf_geometry *g, const float foot[3], float x[3]);
 
@@ -159,7 +159,7 @@ int pmlegf_foot_ik_approx(const pmlegf_geometry *g, const float foot[3], float x
  * PMLEGF_E_NOCONVERGE if the iteration fails or leaves |psi| < pi/2.
  *
  * Implements: derive/kinematics.py Kinematics.fk_program
- * Cost: 359 ops per Newton iteration, at most 40 iterations.
+ * Cost: 340 ops per Newton iteration, at most 40 iterations.
  */
 int pmlegf_fk(const pmlegf_geometry *g, const float theta[3], const float x0[3], float x[3]);
 
@@ -174,7 +174,7 @@ int pmlegf_fk(const pmlegf_geometry *g, const float theta[3], const float x0[3],
  * PMLEGF_E_UNREACHABLE where the IK has no solution.
  *
  * Implements: derive/velocity.py jacobian_program
- * Cost: 428 ops.
+ * Cost: 409 ops.
  */
 int pmlegf_jacobian(const pmlegf_geometry *g, const float x[3], float J[9]);
 
@@ -185,7 +185,7 @@ int pmlegf_jacobian(const pmlegf_geometry *g, const float x[3], float J[9]);
  * Jf[9]     out: row-major 3x3, Jf[3 i + k] = d F_i / d x_k [m/m, m/rad]
  *
  * Implements: derive/kinematics.py Kinematics.foot_jacobian_program
- * Cost: 95 ops.
+ * Cost: 93 ops.
  */
 int pmlegf_foot_jacobian(const pmlegf_geometry *g, const float x[3], float Jf[9]);
 
@@ -202,7 +202,7 @@ int pmlegf_foot_jacobian(const pmlegf_geometry *g, const float x[3], float Jf[9]
  * Statuses as pmlegf_jacobian.
  *
  * Implements: derive/velocity.py joint_rates_program
- * Cost: 684 ops.
+ * Cost: 614 ops.
  */
 int pmlegf_joint_rates(const pmlegf_geometry *g, const float x[3], const float xd[3],
                       const float xdd[3], float thetad[3], float thetadd[3]);
@@ -217,7 +217,7 @@ int pmlegf_joint_rates(const pmlegf_geometry *g, const float x[3], const float x
  * PMLEGF_E_UNREACHABLE where the IK has no solution.
  *
  * Implements: derive/velocity.py jacobian_program
- * Cost: 415 ops.
+ * Cost: 396 ops.
  */
 int pmlegf_singularity(const pmlegf_geometry *g, const float x[3], float s[4]);
 
@@ -230,13 +230,14 @@ int pmlegf_singularity(const pmlegf_geometry *g, const float x[3], float s[4]);
  * tau[3]    out: actuator torques about the joint axes, positive increasing theta [N m]
  *
  * Lagrange's equations with multipliers over q = (theta, phi, O7, psi): the 9
- * passive rows give the multipliers, the 3 actuated rows the torques.
+ * passive rows give the multipliers (the 3 upper-link rows directly, the 6
+ * platform rows as a 6x6 system), the 3 actuated rows the torques.
  * PMLEGF_E_SINGULAR at type-1 singularities (as pmlegf_jacobian) and where the
  * multiplier system is singular (type 2: the platform cannot be held);
  * PMLEGF_E_UNREACHABLE where the IK has no solution.
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 1405 ops plus a 9x9 LU solve.
+ * Cost: 1449 ops plus a 6x6 LU solve.
  */
 int pmlegf_inverse_dynamics(const pmlegf_geometry *g, const float x[3], const float xd[3],
                            const float xdd[3], const float f_foot[3], float tau[3]);
@@ -247,7 +248,7 @@ int pmlegf_inverse_dynamics(const pmlegf_geometry *g, const float x[3], const fl
  * joint S_i, base frame [N] (the joint reaction; the limb pushes back with -lambda_i).
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 1405 ops plus a 9x9 LU solve.
+ * Cost: 1449 ops plus a 6x6 LU solve.
  */
 int pmlegf_inverse_dynamics_multipliers(const pmlegf_geometry *g, const float x[3], const float xd[3],
                                        const float xdd[3], const float f_foot[3], float tau[3],
@@ -265,7 +266,7 @@ int pmlegf_inverse_dynamics_multipliers(const pmlegf_geometry *g, const float x[
  * (|det T| <= PMLEGF_DYN_TOL |T|^3: the foot Jacobian is singular).
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 1405 ops plus a 9x9 LU solve with 4 right-hand sides.
+ * Cost: 1449 ops plus a 6x6 LU solve with 4 right-hand sides.
  */
 int pmlegf_foot_force(const pmlegf_geometry *g, const float x[3], const float xd[3],
                      const float xdd[3], const float tau[3], float f_foot[3]);
