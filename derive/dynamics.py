@@ -199,50 +199,72 @@ def dynamics_program(k: Kinematics):
 
 
 def _reduced_multiplier_system(k: Kinematics, prog: Program, Gq, rhs, JF) -> dict:
-    """The 9 passive rows with each lambda_i in the limb's orthonormal basis
-    (t_i, w_i, n_i): t_i = dGamma_i/dphi_i / l2 (normal to the upper link, in the limb
-    plane), w_i = t_i x n_i (along the upper link), n_i the limb-plane normal.
+    """The 9 passive rows solved in closed form, in each limb's orthonormal basis
+    (t_i, w_i, n_i): t_i = dGamma_i/dphi_i / l2 (in the limb plane, across the upper
+    link), w_i = t_i x n_i (along the upper link), n_i the limb-plane normal.
 
-    Row phi_i reads l2 t_i . lambda_i = rhs_phi_i, so lambda_i = mu_i t_i + kappa_i w_i
-    + nu_i n_i with mu_i = rhs_phi_i / l2 known. The 6 platform rows are then a 6 x 6
-    system W y = b for y = (kappa_1, nu_1, ..., kappa_3, nu_3): the platform's force
-    and moment balance on the six constraint lines (singular at type 2). Its columns
-    are W[n][(i, d)] = sum_r dGamma_{3i+r}/dq_n d_r for d = w_i, n_i; the right-hand
-    side b_n = rhs_n - sum_i mu_i (dGamma_i/dq_n . t_i). tau_i = rhs_theta_i -
-    dGamma_i/dtheta_i . lambda_i. The foot-force map T = d tau / d f solves the same W
-    with b = -dF/dq_n (the foot does not move with theta or phi)."""
+    * Row phi_i reads l2 t_i . lambda_i = rhs_phi_i, so lambda_i = mu_i t_i + kappa_i w_i
+      + nu_i n_i with mu_i = rhs_phi_i / l2.
+    * The 6 platform rows are W_k kappa + W_n nu = b, b_n = rhs_n - sum_i mu_i
+      dGamma_i/dq_n . t_i, with columns W_k[n][i] = dGamma_i/dq_n . w_i, W_n[n][i] =
+      dGamma_i/dq_n . n_i (forces along the six constraint lines).
+    * Multiplied by the platform's task motions Gp = d(pose)/dx (6 x 3), the nu terms
+      vanish: Gp^T W_n = -(dS_i/dx . n_i) = 0 because n_i . S_i = 0 for every x. So
+      K kappa = c with K = Gp^T W_k (3 x 3, K[j][i] = -dS_i/dx_j . w_i, proportional to
+      J_x^T: singular exactly at type 2) and c = Gp^T b.
+    * Then nu from the rest, W_n nu = b - W_k kappa (consistent; least squares with
+      N = W_n^T W_n), only when the multipliers are asked for.
+    * tau_i = rhs_theta_i - dGamma_i/dtheta_i . lambda_i = rhs_theta_i - gt_i mu_i - gw_i
+      kappa_i (dGamma_i/dtheta_i lies in the limb plane, so n_i drops out).
+    * The foot-force map T = d tau / d f: f enters b only, as -dF/dq_n (the foot does not
+      move with theta or phi), so dc/df = -Gp^T (dF/dq)^T = -(dF/dx)^T."""
     def num(v):
         return sp.sympify(v)
 
     def col(i, n):
         return [num(Gq[3 * i + r][n]) for r in range(3)]
 
+    def named(name, v):
+        v = sp.sympify(v)
+        return v if v.is_number or v.is_Symbol else prog.define(name, v)
+
     prog.block("multiplier bases: t_i, w_i across and along the upper links, mu_i = lambda_i . t_i")
-    T, Wv, Nv, mu = [], [], [], []
+    T, Wv, Nv, mu, gt, gw = [], [], [], [], [], []
     for i in range(3):
         t = [sp.expand(prog.values.get(g, g) / kin.l2) for g in col(i, 3 + i)]
-        T.append([v if v.is_Number or v.is_Symbol else prog.define(f"tl_{i + 1}_{a}", v) for v, a in zip(t, "xyz")])
+        T.append([named(f"tl_{i + 1}_{a}", v) for v, a in zip(t, "xyz")])
         w = sp.Matrix(T[i]).cross(k.n[i])
-        Wv.append([v if v.is_Number or v.is_Symbol else prog.define(f"wl_{i + 1}_{a}", v) for v, a in zip(w, "xyz")])
+        Wv.append([named(f"wl_{i + 1}_{a}", v) for v, a in zip(w, "xyz")])
         Nv.append(list(k.n[i]))
         mu.append(prog.define(f"mu_{i + 1}", rhs[3 + i] / kin.l2))
-    prog.block("platform rows on the constraint lines: W y = b")
-    W = []
-    for n in range(6, 12):
-        row = []
-        for i in range(3):
-            g = col(i, n)
-            for d, tag in ((Wv[i], "w"), (Nv[i], "n")):
-                v = sum(g[r] * d[r] for r in range(3))
-                row.append(v if sp.sympify(v).is_Number else prog.define(f"W_{n - 5}_{tag}{i + 1}", v))
-        W.append(row)
+        ga = col(i, i)
+        gt.append(named(f"gt_{i + 1}", sum(ga[r] * T[i][r] for r in range(3))))
+        gw.append(named(f"gw_{i + 1}", sum(ga[r] * Wv[i][r] for r in range(3))))
+    prog.block("platform rows W_k kappa + W_n nu = b")
+    Wk = [[named(f"Wk_{n - 5}_{i + 1}", sum(col(i, n)[r] * Wv[i][r] for r in range(3))) for i in range(3)]
+          for n in range(6, 12)]
     b = [prog.define(f"b_{n - 5}", rhs[n] - sum(mu[i] * sum(col(i, n)[r] * T[i][r] for r in range(3))
                                                  for i in range(3))) for n in range(6, 12)]
+    pose = [k.O7x, k.O7y, kin.z, kin.psi_x, kin.psi_y, prog.step("psi_z")]
+    Gp = prog.derivative(pose, list(X), "task motions of the platform Gp = d(pose)/dx (forward mode)")
+    prog.block("platform rows on the task motions: K kappa = c (K = Gp^T W_k, c = Gp^T b)")
+    K = [[named(f"K_{j + 1}_{i + 1}", sum(Gp[n, j] * Wk[n][i] for n in range(6))) for i in range(3)]
+         for j in range(3)]
+    c = [named(f"c_{j + 1}", sum(Gp[n, j] * b[n] for n in range(6))) for j in range(3)]
     for a in range(3):
         if any(not num(JF[a][m]).is_zero for m in range(6)):
             raise ValueError("the foot moves with theta or phi: T needs the limb rows too")
-    bf = [[-num(JF[a][n]) for n in range(6, 12)] for a in range(3)]
-    return {"W": W, "b": b, "bf": bf, "tl": T, "wl": Wv, "nl": Nv, "mu": mu, "Ga": [col(i, i) for i in range(3)]}
+    cf = [[named(f"cf_{a + 1}_{j + 1}", -sum(Gp[n, j] * num(JF[a][6 + n]) for n in range(6))) for j in range(3)]
+          for a in range(3)]
+    prog.block("multipliers only: W_n and N = W_n^T W_n")
+    Wn = [[named(f"Wn_{n - 5}_{i + 1}", sum(col(i, n)[r] * Nv[i][r] for r in range(3))) for i in range(3)]
+          for n in range(6, 12)]
+    N = [[None] * 3 for _ in range(3)]
+    for i in range(3):
+        for j in range(i, 3):
+            N[i][j] = N[j][i] = named(f"N_{i + 1}_{j + 1}", sum(Wn[n][i] * Wn[n][j] for n in range(6)))
+    return {"K": K, "c": c, "cf": cf, "b": b, "Wk": Wk, "Wn": Wn, "N": N, "tl": T, "wl": Wv, "nl": Nv,
+            "mu": mu, "gt": gt, "gw": gw}
 
 
 def energy_program(k: Kinematics):

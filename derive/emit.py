@@ -238,6 +238,18 @@ def _cse_program(blocks):
     return [[(names.get(s, s), e.xreplace(names), named) for s, e, named in blk] for blk in out]
 
 
+def _as_late_as_possible(assignments):
+    """Each assignment moved down to just before its first use in the block (those
+    used only by later blocks go last): values are computed where they are needed,
+    which keeps fewer of them alive at once (fewer register spills)."""
+    placed: list = []
+    for item in reversed(assignments):
+        sym = item[0]
+        at = next((k for k, other in enumerate(placed) if sym in other[1].free_symbols), len(placed))
+        placed.insert(at, item)
+    return placed
+
+
 def c_kernel(prog: Program, scalar: str = "double") -> CKernel:
     """C statements for every block of ``prog``: common subexpressions (over the
     whole program) become ``t<k>`` temporaries, each named step a ``const`` of
@@ -247,6 +259,7 @@ def c_kernel(prog: Program, scalar: str = "double") -> CKernel:
     names = []
     live = [blk for blk in prog.blocks if blk.steps]
     for blk, assignments in zip(live, _cse_program(live)):
+        assignments = _as_late_as_possible(assignments)
         lines, ops = [], 0
         for sym, expr, named in assignments:
             lines.append(f"const {scalar} {sym} = {printer.doprint(expr)};")
@@ -311,10 +324,10 @@ NEWTON_F32 = {"maxit": 40, "tol": "1e-5f", "maxstep": "0.1f"}
 # Type-1 threshold: |E_i| <= TYPE1_TOL sqrt(A_i^2 + B_i^2), i.e. sin(delta_i) <= TYPE1_TOL
 # with delta_i the angle at the actuator between the lower link and the line to S_i.
 TYPE1_TOL = "1e-4"
-# The 6 x 6 platform system of the multipliers is singular (PMLEG_E_SINGULAR) when a pivot of its LU
-# factorisation falls below DYN_TOL times the largest entry of its column.
+# Type 2 (PMLEG_E_SINGULAR in the inverse dynamics): the unit-free measure
+# |det(J_x D)| / prod_i |row_i(J_x D)| (docs/velocity.md) at or below DYN_TOL.
 DYN_TOL = "1e-10"
-DYN_TOL_F32 = "1e-5f"          # float: pivots carry ~1e-7 relative rounding
+DYN_TOL_F32 = "1e-5f"          # float: the measure carries ~1e-7 rounding
 PARAM_FIELDS = {str(sym): (f"ip[{'xyz'.index(name[-1])}]" if name.startswith("ip_") else name)
                 for sym, name in zip(kin.PARAMS, PARAM_NAMES)}
 POSITIVE = {"b", "p", "l1", "l2", "leg"}
@@ -399,7 +412,8 @@ def build_model(geometry: Geometry) -> Model:
     programs["home"] = (prog, {"z_home": out})
     kernels, kernels_f32 = {}, {}
     wanted = {"jacobian": ("E", "R2", "Delta", "J"), "singularity": ("R2", "Delta", "det_Jx"),
-              "dynamics": ("E", "R2", "Delta", "W", "b", "bf", "tl", "wl", "mu", "Ga", "rhs")}
+              "dynamics": ("E", "R2", "Delta", "K", "c", "cf", "b", "Wk", "Wn", "N", "tl", "wl", "mu", "gt", "gw",
+                           "rhs")}
     programs["singularity"] = programs["jacobian"]
     casadi_only = {"passive_rates", "energy"}     # no C function in the contract
     for name, (prog, outs) in programs.items():
@@ -549,12 +563,13 @@ def c_functions(model: Model) -> list[CFunction]:
              "tau[3]    out: actuator torques about the joint axes, positive increasing theta [N m]", "",
              "Lagrange's equations with multipliers over q = (theta, phi, O7, psi): the 9",
              "passive rows give the multipliers (the 3 upper-link rows directly, the 6",
-             "platform rows as a 6x6 system), the 3 actuated rows the torques.",
+             "platform rows, projected on the task motions, as a 3x3 system), the 3",
+             "actuated rows the torques.",
              "PMLEG_E_SINGULAR at type-1 singularities (as pmleg_jacobian) and where the",
              "multiplier system is singular (type 2: the platform cannot be held);",
              "PMLEG_E_UNREACHABLE where the IK has no solution."],
             "derive/dynamics.py dynamics_program",
-            K["dynamics"].ops, f"{K['dynamics'].ops} ops plus a 6x6 LU solve", "inverse_dynamics.casadi"),
+            K["dynamics"].ops, f"{K['dynamics'].ops} ops plus a 3x3 solve", "inverse_dynamics.casadi"),
         CFunction(
             "pmleg_inverse_dynamics_multipliers",
             "int pmleg_inverse_dynamics_multipliers(const pmleg_geometry *g, const double x[3], const double xd[3],\n"
@@ -564,7 +579,7 @@ def c_functions(model: Model) -> list[CFunction]:
              "lambda[3 i .. 3 i + 2] = force the platform exerts on limb i at its spherical",
              "joint S_i, base frame [N] (the joint reaction; the limb pushes back with -lambda_i)."],
             "derive/dynamics.py dynamics_program",
-            K["dynamics"].ops, f"{K['dynamics'].ops} ops plus a 6x6 LU solve", "inverse_dynamics.casadi"),
+            K["dynamics"].ops, f"{K['dynamics'].ops} ops plus a 3x3 solve", "inverse_dynamics.casadi"),
         CFunction(
             "pmleg_foot_force",
             "int pmleg_foot_force(const pmleg_geometry *g, const double x[3], const double xd[3],\n"
@@ -577,7 +592,7 @@ def c_functions(model: Model) -> list[CFunction]:
              "PMLEG_E_SINGULAR as pmleg_inverse_dynamics, or where T is singular",
              "(|det T| <= PMLEG_DYN_TOL |T|^3: the foot Jacobian is singular)."],
             "derive/dynamics.py dynamics_program",
-            K["dynamics"].ops, f"{K['dynamics'].ops} ops plus a 6x6 LU solve with 4 right-hand sides",
+            K["dynamics"].ops, f"{K['dynamics'].ops} ops plus 4 3x3 solves",
             "foot_force.casadi"),
     ]
 
@@ -630,9 +645,8 @@ def render_c(model: Model) -> dict[str, str]:
 
         def cval(v):
             return printer.literal(sp.N(v, 30)) if sp.sympify(v).is_number else str(v)
-        DYN = {key: [[cval(v) for v in row] for row in dout[key]] for key in ("W", "bf")}
-        DYN |= {key: [cval(v) for row in dout[key] for v in row] for key in ("tl", "wl", "nl", "Ga")}
-        DYN |= {key: [cval(v) for v in dout[key]] for key in ("b", "mu", "rhs")}
+        DYN = {key: [cval(v) for row in dout[key] for v in row] for key in ("K", "cf", "Wk", "Wn", "N", "tl", "wl", "nl")}
+        DYN |= {key: [cval(v) for v in dout[key]] for key in ("rhs", "c", "b", "mu", "gt", "gw")}
         functions = [CFunction(f.name.replace("pmleg_", sc["pfx"] + "_"), _for_scalar(f.prototype, scalar),
                                [_for_scalar(line, scalar) for line in f.doc], f.derivation, f.ops, f.cost, f.casadi)
                      for f in c_functions(model)]
@@ -678,7 +692,7 @@ def casadi_functions(model: Model) -> dict:
                             [P["joint_rates"][1]["thetad"], P["joint_rates"][1]["thetadd"]], ["thetad", "thetadd"])
     approx = fn("foot_ik_approx", "foot_ik_approx", [kin.foot_sym], ["foot"], [P["foot_ik_approx"][1]["x"]], ["x"])
     out["foot_ik_approx"] = approx
-    # inverse dynamics: the same steps, the 6 x 6 platform system solved by CasADi
+    # inverse dynamics: the same steps and the same 3 x 3 systems, solved by CasADi
     dprog, dout = model.programs["dynamics"]
     xs_, xds, xdds, ffs = (ca.SX.sym(n, 3) for n in ("x", "xd", "xdd", "f_foot"))
     env = dict(penv)
@@ -689,13 +703,17 @@ def casadi_functions(model: Model) -> dict:
 
     def sx(v):
         return env[v] if v in env else _to_sx(sp.sympify(v), env)
-    W = ca.vertcat(*[ca.horzcat(*[sx(v) for v in row]) for row in dout["W"]])       # 6 x 6
-    y = ca.solve(W, ca.vertcat(*[sx(v) for v in dout["b"]]))
-    lam_i = [sx(dout["mu"][i]) * ca.vertcat(*[sx(v) for v in dout["tl"][i]]) +
-             y[2 * i] * ca.vertcat(*[sx(v) for v in dout["wl"][i]]) +
-             y[2 * i + 1] * ca.vertcat(*[sx(v) for v in dout["nl"][i]]) for i in range(3)]
-    lam = ca.vertcat(*lam_i)
-    tau = ca.vertcat(*[sx(dout["rhs"][i]) - ca.dot(ca.vertcat(*[sx(v) for v in dout["Ga"][i]]), lam_i[i])
+    def mat(key):
+        return ca.vertcat(*[ca.horzcat(*[sx(v) for v in row]) for row in dout[key]])
+
+    def vec(key):
+        return ca.vertcat(*[sx(v) for v in dout[key]])
+    kap = ca.solve(mat("K"), vec("c"))                   # as in the C: derive/dynamics.py
+    nu = ca.solve(mat("N"), mat("Wn").T @ (vec("b") - mat("Wk") @ kap))
+    lam = ca.vertcat(*[sx(dout["mu"][i]) * ca.vertcat(*[sx(v) for v in dout["tl"][i]]) +
+                       kap[i] * ca.vertcat(*[sx(v) for v in dout["wl"][i]]) +
+                       nu[i] * ca.vertcat(*[sx(v) for v in dout["nl"][i]]) for i in range(3)])
+    tau = ca.vertcat(*[sx(dout["rhs"][i]) - sx(dout["gt"][i]) * sx(dout["mu"][i]) - sx(dout["gw"][i]) * kap[i]
                        for i in range(3)])
     out["inverse_dynamics"] = ca.Function("inverse_dynamics", [geo, xs_, xds, xdds, ffs], [tau, lam],
                                           ["geometry", "x", "xd", "xdd", "f_foot"], ["tau", "lambda"])

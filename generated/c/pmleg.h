@@ -58,8 +58,9 @@ extern "C" {
  * |J| grows like 1 / sin(delta_i). */
 #define PMLEG_TYPE1_TOL 1e-4
 
-/* Singular multiplier system of the inverse dynamics: an LU pivot below
- * PMLEG_DYN_TOL times the largest entry of its column. */
+/* Type-2 threshold of the inverse dynamics (the platform cannot be held): the
+ * measure |det(J_x D)| / prod_i |row_i(J_x D)|, D = diag(l1 + l2, 1, 1), at or below
+ * PMLEG_DYN_TOL. In [0, 1] and free of units. */
 #define PMLEG_DYN_TOL 1e-10
 
 typedef struct pmleg_geometry {
@@ -231,13 +232,14 @@ int pmleg_singularity(const pmleg_geometry *g, const double x[3], double s[4]);
  *
  * Lagrange's equations with multipliers over q = (theta, phi, O7, psi): the 9
  * passive rows give the multipliers (the 3 upper-link rows directly, the 6
- * platform rows as a 6x6 system), the 3 actuated rows the torques.
+ * platform rows, projected on the task motions, as a 3x3 system), the 3
+ * actuated rows the torques.
  * PMLEG_E_SINGULAR at type-1 singularities (as pmleg_jacobian) and where the
  * multiplier system is singular (type 2: the platform cannot be held);
  * PMLEG_E_UNREACHABLE where the IK has no solution.
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 1449 ops plus a 6x6 LU solve.
+ * Cost: 1608 ops plus a 3x3 solve.
  */
 int pmleg_inverse_dynamics(const pmleg_geometry *g, const double x[3], const double xd[3],
                            const double xdd[3], const double f_foot[3], double tau[3]);
@@ -248,7 +250,7 @@ int pmleg_inverse_dynamics(const pmleg_geometry *g, const double x[3], const dou
  * joint S_i, base frame [N] (the joint reaction; the limb pushes back with -lambda_i).
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 1449 ops plus a 6x6 LU solve.
+ * Cost: 1608 ops plus a 3x3 solve.
  */
 int pmleg_inverse_dynamics_multipliers(const pmleg_geometry *g, const double x[3], const double xd[3],
                                        const double xdd[3], const double f_foot[3], double tau[3],
@@ -266,7 +268,7 @@ int pmleg_inverse_dynamics_multipliers(const pmleg_geometry *g, const double x[3
  * (|det T| <= PMLEG_DYN_TOL |T|^3: the foot Jacobian is singular).
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 1449 ops plus a 6x6 LU solve with 4 right-hand sides.
+ * Cost: 1608 ops plus 4 3x3 solves.
  */
 int pmleg_foot_force(const pmleg_geometry *g, const double x[3], const double xd[3],
                      const double xdd[3], const double tau[3], double f_foot[3]);
