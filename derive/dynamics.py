@@ -26,6 +26,7 @@ import sympy as sp
 from . import kinematics as kin
 from .kinematics import PARAMS, X, Kinematics, rot_x, rot_y, rot_z
 from .program import Program
+from . import velocity as vel
 from .velocity import XD, XDD
 
 # generic coordinates, rates and accelerations
@@ -143,127 +144,142 @@ def _trig_map(prog: Program, k: Kinematics):
     return m
 
 
+def _unit_pairs(prog: Program, k: Kinematics) -> list:
+    """The (cos, sin) steps of the angles: c^2 + s^2 = 1 for each."""
+    out = [(k.cx, k.sx), (k.cy, k.sy), (k.cz, k.sz)]
+    for i in range(3):
+        out += [(prog.step(f"ct_{i + 1}"), prog.step(f"st_{i + 1}")), (prog.step(f"cp_{i + 1}"), prog.step(f"sp_{i + 1}"))]
+    return out
+
+
+def _pythagoras(expr, pairs):
+    """``expr`` with s^2 = 1 - c^2 for every (cos, sin) pair, expanded: the terms
+    that differ only by c^2 and s^2 collapse (fewer operations, the same value where
+    the angles' cosines and sines are consistent, as they are at the solution)."""
+    sq = {s: c for c, s in pairs}
+
+    def rule(e):
+        n = int(e.exp)
+        return (1 - sq[e.base] ** 2) ** (n // 2) * e.base ** (n % 2)
+    out = expr.replace(lambda e: e.is_Pow and e.base in sq and e.exp.is_Integer and e.exp >= 2, rule)
+    return sp.expand(out)
+
+
 def _coordinates(k: Kinematics, prog: Program) -> list:
-    """Add the kinematics to ``prog`` (pose, limb terms, angles, cos/sin of phi) and
+    """Add the kinematics to ``prog`` (pose, limb terms, cos/sin of the angles) and
     return the 12 generalised coordinates as program steps, in the order of Q."""
-    k.add_trig(prog)
-    k.add_parasitic(prog, need_psi_z=True)
-    k.add_limbs(prog)
-    k.add_angles(prog)
-    return list(k.theta) + list(k.phi) + [k.O7x, k.O7y, kin.z, kin.psi_x, kin.psi_y, prog.step("psi_z")]
+    vel.add_position(k, prog, need_psi_z=True)
+    return vel.coordinates(k, prog)
 
 
 def dynamics_program(k: Kinematics):
-    """From (x, xdot, xddot, f): q, qdot, qddot by the kinematics and its forward-mode
-    tangents, then L_n, dGamma/dq and Q_n as named steps; the template solves
-    dGamma/dq[passive]^T lambda = (L - Q)[passive] and tau = (L - Q)[actuated] -
-    dGamma/dq[actuated]^T lambda."""
+    """From (x, xdot, xddot, f): the kinematics, J_x, q, qdot, qddot (the steps the
+    velocity functions share), then L_n and the multiplier system solved in closed
+    form (_multiplier_system); the template solves the 3 x 3 systems."""
     prog = Program("dynamics", list(X) + list(XD) + list(XDD) + list(FF), PARAMS)
     q_steps = _coordinates(k, prog)
-    E = [prog.step(f"E_{i + 1}") for i in range(3)]
-    qd, dmap = prog.tangent(q_steps, dict(zip(X, XD)), "velocities qdot (forward mode along xdot)",
-                            with_map=True)
-    qd = [prog.define(f"qd_{n + 1}", v) if not (v.is_Symbol or v.is_Number) else v for n, v in enumerate(qd)]
-    qdd = prog.tangent(qd, dict(zip(X, XD)) | dict(zip(XD, XDD)),
-                       "accelerations qddot (forward mode along xdot, xddot)", suffix="_ddt", known=dmap)
-    qdd = [prog.define(f"qdd_{n + 1}", v) if not (v.is_Symbol or v.is_Number) else v for n, v in enumerate(qdd)]
+    E, Jx, _ = vel._jacobian_steps(k, prog)
+    qd, qdd = vel.add_rates(k, prog, q_steps)
+    L, mapped = add_lagrange(k, prog, qd, qdd)
+    red = _multiplier_system(k, prog, L, Jx, mapped, q_steps)
+    return prog, {"E": E, "R2": [prog.step(f"R2_{k_ + 1}") for k_ in range(3)], "Delta": k.D,
+                  "L": L, "q": q_steps, "qd": qd, "qdd": qdd, **red}
+
+
+def add_lagrange(k: Kinematics, prog: Program, qd, qdd):
+    """The Lagrange terms L_n as steps of ``prog`` (after the rates), and the map
+    that rewrites an expression in q, qdot, qddot in terms of the program's steps."""
     trig = _trig_map(prog, k)
     values = dict(zip(QD, qd)) | dict(zip(QDD, qdd)) | {O7[0]: k.O7x, O7[1]: k.O7y, O7[2]: kin.z}
+
+    pairs = _unit_pairs(prog, k)
 
     def mapped(expr):
         expr = sp.expand(sp.expand_trig(expr)).xreplace(trig).xreplace(values)
         left = expr.free_symbols & set(Q)
         if left:
             raise ValueError(f"coordinates left outside trig functions: {sorted(map(str, left))}")
-        return expr
+        return _pythagoras(expr, pairs)
 
-    en = energies(k)
-    Ls = lagrange_terms(en)
+    cache = k.__dict__.setdefault("_lagrange_terms", {})
+    if "L" not in cache:                   # the same symbolic terms for every program of k
+        cache["L"] = [mapped(e) for e in lagrange_terms(energies(k))]
     prog.block("Lagrange terms L_n = d/dt dL/dqdot_n - dL/dq_n")
-    L = [prog.define(f"L_{n + 1}", mapped(e)) for n, e in enumerate(Ls)]
+    L = [prog.define(f"L_{n + 1}", e) for n, e in enumerate(cache["L"])]
+    return L, mapped
+
+
+def _multiplier_system(k: Kinematics, prog: Program, L, Jx, mapped, q_steps) -> dict:
+    """Lagrange's equations with multipliers, sum_k lambda_k dGamma_k/dq_n = L_n - Q_n,
+    solved in closed form in each limb's orthonormal basis (t_i, w_i, n_i):
+    t_i = dGamma_i/dphi_i / l2 (in the limb plane, across the upper link), w_i = t_i x n_i
+    (along the upper link), n_i the limb-plane normal.
+
+    * Row phi_i reads l2 t_i . lambda_i = L_phi_i (the foot does not move with phi), so
+      lambda_i = mu_i t_i + kappa_i w_i + nu_i n_i with mu_i = L_phi_i / l2.
+    * The 6 platform rows are W_k kappa + W_n nu = b, b_n = L_n - Q_n - sum_i mu_i
+      dGamma_i/dq_n . t_i, with W_k[n][i] = dGamma_i/dq_n . w_i, W_n[n][i] = dGamma_i/dq_n . n_i
+      (forces along the six constraint lines). Multiplied by the platform's task motions
+      Gp = d(pose)/dx (6 x 3), the nu terms vanish: Gp^T W_n = -(dS_i/dx . n_i) = 0 because
+      n_i . S_i = 0 for every x. With dGamma_i/dpose Gp = -dS_i/dx this leaves K kappa = c:
+      K[j][i] = -dS_i/dx_j . w_i = -J_x[i][j] / (2 l2) (df_i/dS_i = 2 l2 w_i^T; singular
+      exactly at type 2), c_j = Gp_j . L_pose + sum_i mu_i dS_i/dx_j . t_i - dF/dx_j . f.
+    * tau_i = L_theta_i - dGamma_i/dtheta_i . lambda_i = L_theta_i - gt_i mu_i - gw_i kappa_i
+      (dGamma_i/dtheta_i lies in the limb plane, so nu_i drops out).
+    * nu, only for the multipliers: the rest W_n nu = b - W_k kappa is consistent, so
+      three of its rows suffice: O7x, O7y and psi_z, whose W_n is the Jacobian of the
+      plane constraints n_i . S_i = 0 in (O7x, O7y, psi_z), regular wherever the
+      parasitic motion is determined (N_z > 0).
+    * The foot force from measured torques (pmleg_foot_force): each tau_i gives kappa_i
+      (gw_i != 0 away from type 1), then (dF/dx)^T f = c(f = 0) - K kappa."""
     G = constraints(k).jacobian(Q)
-    prog.block("constraint Jacobian dGamma_k/dq_n")
-    Gq = [[G[r, c] if G[r, c].is_Number else prog.define(f"G_{r + 1}_{c + 1}", mapped(G[r, c]))
-           for c in range(12)] for r in range(9)]
-    prog.block("foot force as generalised force Q_n = f . dF/dq_n")
-    JFq = foot_jacobian_q()
-    JF = [[JFq[a, n] if JFq[a, n].is_Number else prog.define(f"JFq_{a + 1}_{n + 1}", mapped(JFq[a, n]))
-           for n in range(12)] for a in range(3)]
-    Qf = [sum(FF[a] * JF[a][n] for a in range(3)) for n in range(12)]
-    Qf = [v if v.is_Number else prog.define(f"Qf_{n + 1}", v) for n, v in enumerate(Qf)]
-    prog.block("right-hand side L_n - Q_n")
-    rhs = [prog.define(f"rhs_{n + 1}", L[n] - Qf[n]) for n in range(12)]
-    red = _reduced_multiplier_system(k, prog, Gq, rhs, JF)
-    return prog, {"E": E, "R2": [prog.step(f"R2_{k_ + 1}") for k_ in range(3)], "Delta": k.D,
-                  "rhs": rhs, "G": Gq, "JFq": JF, "Qf": Qf, "L": L, "q": q_steps, "qd": qd, "qdd": qdd, **red}
-
-
-def _reduced_multiplier_system(k: Kinematics, prog: Program, Gq, rhs, JF) -> dict:
-    """The 9 passive rows solved in closed form, in each limb's orthonormal basis
-    (t_i, w_i, n_i): t_i = dGamma_i/dphi_i / l2 (in the limb plane, across the upper
-    link), w_i = t_i x n_i (along the upper link), n_i the limb-plane normal.
-
-    * Row phi_i reads l2 t_i . lambda_i = rhs_phi_i, so lambda_i = mu_i t_i + kappa_i w_i
-      + nu_i n_i with mu_i = rhs_phi_i / l2.
-    * The 6 platform rows are W_k kappa + W_n nu = b, b_n = rhs_n - sum_i mu_i
-      dGamma_i/dq_n . t_i, with columns W_k[n][i] = dGamma_i/dq_n . w_i, W_n[n][i] =
-      dGamma_i/dq_n . n_i (forces along the six constraint lines).
-    * Multiplied by the platform's task motions Gp = d(pose)/dx (6 x 3), the nu terms
-      vanish: Gp^T W_n = -(dS_i/dx . n_i) = 0 because n_i . S_i = 0 for every x. So
-      K kappa = c with K = Gp^T W_k (3 x 3, K[j][i] = -dS_i/dx_j . w_i, proportional to
-      J_x^T: singular exactly at type 2) and c = Gp^T b.
-    * Then nu from the rest, W_n nu = b - W_k kappa (consistent; least squares with
-      N = W_n^T W_n), only when the multipliers are asked for.
-    * tau_i = rhs_theta_i - dGamma_i/dtheta_i . lambda_i = rhs_theta_i - gt_i mu_i - gw_i
-      kappa_i (dGamma_i/dtheta_i lies in the limb plane, so n_i drops out).
-    * The foot-force map T = d tau / d f: f enters b only, as -dF/dq_n (the foot does not
-      move with theta or phi), so dc/df = -Gp^T (dF/dq)^T = -(dF/dx)^T."""
-    def num(v):
-        return sp.sympify(v)
-
-    def col(i, n):
-        return [num(Gq[3 * i + r][n]) for r in range(3)]
 
     def named(name, v):
         v = sp.sympify(v)
         return v if v.is_number or v.is_Symbol else prog.define(name, v)
 
+    def gcol(i, n, tag):
+        return [named(f"G_{3 * i + r + 1}_{n + 1}", mapped(G[3 * i + r, n])) for r in range(3)]
+
     prog.block("multiplier bases: t_i, w_i across and along the upper links, mu_i = lambda_i . t_i")
     T, Wv, Nv, mu, gt, gw = [], [], [], [], [], []
     for i in range(3):
-        t = [sp.expand(prog.values.get(g, g) / kin.l2) for g in col(i, 3 + i)]
+        t = [sp.expand(mapped(G[3 * i + r, 3 + i]) / kin.l2) for r in range(3)]
         T.append([named(f"tl_{i + 1}_{a}", v) for v, a in zip(t, "xyz")])
         w = sp.Matrix(T[i]).cross(k.n[i])
         Wv.append([named(f"wl_{i + 1}_{a}", v) for v, a in zip(w, "xyz")])
         Nv.append(list(k.n[i]))
-        mu.append(prog.define(f"mu_{i + 1}", rhs[3 + i] / kin.l2))
-        ga = col(i, i)
-        gt.append(named(f"gt_{i + 1}", sum(ga[r] * T[i][r] for r in range(3))))
-        gw.append(named(f"gw_{i + 1}", sum(ga[r] * Wv[i][r] for r in range(3))))
-    prog.block("platform rows W_k kappa + W_n nu = b")
-    Wk = [[named(f"Wk_{n - 5}_{i + 1}", sum(col(i, n)[r] * Wv[i][r] for r in range(3))) for i in range(3)]
-          for n in range(6, 12)]
-    b = [prog.define(f"b_{n - 5}", rhs[n] - sum(mu[i] * sum(col(i, n)[r] * T[i][r] for r in range(3))
-                                                 for i in range(3))) for n in range(6, 12)]
-    pose = [k.O7x, k.O7y, kin.z, kin.psi_x, kin.psi_y, prog.step("psi_z")]
+        mu.append(prog.define(f"mu_{i + 1}", L[3 + i] / kin.l2))
+        ga = [mapped(G[3 * i + r, i]) for r in range(3)]
+        gt.append(named(f"gt_{i + 1}", sp.expand(sum(ga[r] * T[i][r] for r in range(3)))))
+        gw.append(named(f"gw_{i + 1}", sp.expand(sum(ga[r] * Wv[i][r] for r in range(3)))))
+    pose = q_steps[6:]
     Gp = prog.derivative(pose, list(X), "task motions of the platform Gp = d(pose)/dx (forward mode)")
-    prog.block("platform rows on the task motions: K kappa = c (K = Gp^T W_k, c = Gp^T b)")
-    K = [[named(f"K_{j + 1}_{i + 1}", sum(Gp[n, j] * Wk[n][i] for n in range(6))) for i in range(3)]
-         for j in range(3)]
-    c = [named(f"c_{j + 1}", sum(Gp[n, j] * b[n] for n in range(6))) for j in range(3)]
+    S = [k.platform_joint(i) for i in range(3)]
+    dS = [prog.derivative(list(S[i]), list(X), f"motion of spherical joint {i + 1} dS_{i + 1}/dx (forward mode)")
+          for i in range(3)]
+    F = k.foot()
+    dF = prog.derivative(list(F), list(X), "foot motion dF/dx (forward mode)")
+    prog.block("platform rows on the task motions: K kappa = c")
+    K = [[named(f"K_{j + 1}_{i + 1}", -Jx[i][j] / (2 * kin.l2)) for i in range(3)] for j in range(3)]
+    dFT = [[named(f"dF_{a + 1}_{j + 1}", dF[a, j]) for a in range(3)] for j in range(3)]
+    c = [named(f"c_{j + 1}", sum(Gp[n, j] * L[6 + n] for n in range(6))
+               + sum(mu[i] * sum(dS[i][r, j] * T[i][r] for r in range(3)) for i in range(3))
+               - sum(dFT[j][a] * FF[a] for a in range(3))) for j in range(3)]
+    prog.block("multipliers only: platform rows O7x, O7y, psi_z of W_k, W_n, b")
+    JFq = foot_jacobian_q()
+    Wk, Wn, b = [], [], []
+    for n in (6, 7, 11):
+        cols = [gcol(i, n, "p") for i in range(3)]
+        Wk.append([named(f"Wk_{n - 5}_{i + 1}", sum(cols[i][r] * Wv[i][r] for r in range(3))) for i in range(3)])
+        Wn.append([named(f"Wn_{n - 5}_{i + 1}", sum(cols[i][r] * Nv[i][r] for r in range(3))) for i in range(3)])
+        Qf = sum(FF[a] * mapped(JFq[a, n]) for a in range(3))
+        b.append(named(f"b_{n - 5}", L[n] - Qf - sum(mu[i] * sum(cols[i][r] * T[i][r] for r in range(3))
+                                                      for i in range(3))))
     for a in range(3):
-        if any(not num(JF[a][m]).is_zero for m in range(6)):
-            raise ValueError("the foot moves with theta or phi: T needs the limb rows too")
-    cf = [[named(f"cf_{a + 1}_{j + 1}", -sum(Gp[n, j] * num(JF[a][6 + n]) for n in range(6))) for j in range(3)]
-          for a in range(3)]
-    prog.block("multipliers only: W_n and N = W_n^T W_n")
-    Wn = [[named(f"Wn_{n - 5}_{i + 1}", sum(col(i, n)[r] * Nv[i][r] for r in range(3))) for i in range(3)]
-          for n in range(6, 12)]
-    N = [[None] * 3 for _ in range(3)]
-    for i in range(3):
-        for j in range(i, 3):
-            N[i][j] = N[j][i] = named(f"N_{i + 1}_{j + 1}", sum(Wn[n][i] * Wn[n][j] for n in range(6)))
-    return {"K": K, "c": c, "cf": cf, "b": b, "Wk": Wk, "Wn": Wn, "N": N, "tl": T, "wl": Wv, "nl": Nv,
+        if any(not JFq[a, m].is_zero for m in range(6)):
+            raise ValueError("the foot moves with theta or phi: the limb rows need the foot force too")
+    return {"K": K, "c": c, "dFT": dFT, "b": b, "Wk": Wk, "Wn": Wn, "tl": T, "wl": Wv, "nl": Nv,
             "mu": mu, "gt": gt, "gw": gw}
 
 

@@ -13,6 +13,7 @@
 from __future__ import annotations
 
 import json
+import re
 import os
 import shutil
 import tempfile
@@ -372,15 +373,101 @@ def _tokens(line: str):
             word = ""
 
 
+#: The shared kinematics, by level: the blocks (title prefixes) each level computes.
+#: ``pose``: the platform pose from x; ``limbs``: loop-equation terms, cosines and
+#: sines of the joint angles, E_i. The angles themselves (atan2) are not shared.
+CORE_LEVELS = (("pose", ("task-angle trigonometry", "platform constraints", "parasitic motion")),
+               ("foot", ("foot centre", "foot Jacobian")),
+               ("limbs", ("limb terms", "joint angles (elbow-out)")),
+               ("jacobian", ("loop equations at the IK solution", "J_x = df/dx")),
+               ("rates", ("velocities qdot", "accelerations qddot")),
+               ("lagrange", ("Lagrange terms",)))
+#: The core levels each C function calls, in order (the others compute everything
+#: themselves). A level reads only the levels before it in CORE_LEVELS.
+LEVELS_OF = {"platform": ("pose",), "foot": ("pose", "foot"), "foot_newton": ("pose", "foot"),
+             "foot_jacobian": ("pose", "foot"), "fk_newton": ("pose", "foot"), "ik": ("pose", "limbs"),
+             "jacobian": ("pose", "foot", "limbs", "jacobian"), "singularity": ("pose", "foot", "limbs", "jacobian"),
+             "joint_rates": ("pose", "limbs", "rates"),
+             "dynamics": ("pose", "foot", "limbs", "jacobian", "rates", "lagrange")}
+#: Functions whose own kernel runs in a helper that gets the struct by pointer (its
+#: frame then does not add to the core levels' frames: the stack bound).
+BY_POINTER = {"dynamics"}
+#: Fields every caller of ``limbs`` reads directly (the type-1 check).
+LIMB_FIELDS = [f"{v}_{k}" for v in ("E", "R2") for k in (1, 2, 3)]
+#: Fields the templates read besides the kernels (pmleg_platform, _singularity, _jacobian).
+TEMPLATE_FIELDS = ["O7x", "O7y"] + [f"{v}_{k}" for v in ("Delta", "L") for k in (1, 2, 3)] + \
+    [f"F_{a}" for a in "xyz"]
+
+
+def _level_of_steps(core: Program) -> dict:
+    """Core step -> the level that computes it."""
+    out = {}
+    for blk in core.blocks:
+        for name, titles in CORE_LEVELS:
+            if blk.title.startswith(titles):
+                out.update({s: name for s, _ in blk.steps})
+    return out
+
+
+def _split(prog: Program, levels: tuple, core: Program, step_level: dict):
+    """(core blocks, own blocks) of a function's program. The blocks of its core
+    levels must hold exactly the shared core's steps (same names, same expressions);
+    a step of its own blocks that one of its levels computes too is dropped (read
+    from the struct instead)."""
+    titles = tuple(t for name, ts in CORE_LEVELS if name in levels for t in ts)
+    mine, rest = [], []
+    for blk in prog.blocks:
+        (mine if titles and blk.title.startswith(titles) else rest).append(blk)
+    for blk in mine:
+        for sym, expr in blk.steps:
+            if core.values.get(sym) != expr:
+                raise ValueError(f"{prog.name}: step {sym} differs from the shared core's")
+    from .program import Block
+    own = []
+    for blk in rest:
+        steps = [(s, e) for s, e in blk.steps if not (step_level.get(s) in levels and core.values.get(s) == e)]
+        if steps:
+            own.append(Block(blk.title, steps))
+    return mine, own
+
+
+@dataclass
+class Core:
+    """The kinematics every function starts with, emitted once: one static C function
+    per level (``pose``, then ``limbs``) filling a struct with the steps the
+    functions' own kernels read (``fields``)."""
+
+    levels: dict              # level -> CKernel (double)
+    levels_f32: dict          # level -> CKernel (float)
+    fields: dict              # level -> step names it stores
+    params: dict              # level -> list[Param]
+
+    def ops(self, levels) -> int:
+        return sum(self.levels[n].ops for n in levels)
+
+
 @dataclass
 class Model:
     """Everything the templates and the CasADi export need, for one geometry."""
 
     geometry: Geometry
     programs: dict            # name -> (Program, outputs: dict[str, list])
-    kernels: dict             # name -> CKernel (double)
-    params: dict              # name -> list[Param]
+    kernels: dict             # name -> CKernel (double): the function's own steps, after its core level
+    params: dict              # name -> list[Param] every parameter it uses (core included): validated
     kernels_f32: dict = field(default_factory=dict)   # name -> CKernel (float)
+    core: Core | None = None
+    level: dict = field(default_factory=dict)          # name -> the core levels it calls
+    tail_params: dict = field(default_factory=dict)    # name -> list[Param] its own kernel reads
+
+    def ops(self, name: str) -> int:
+        """Operations of a function: its core levels and its own kernel."""
+        return self.kernels[name].ops + self.core.ops(self.level.get(name, ()))
+
+    def blocks(self, name: str, scalar: str = "double") -> list:
+        """All C blocks a function runs, core levels first (for tests and docs)."""
+        core = self.core.levels if scalar == "double" else self.core.levels_f32
+        kern = self.kernels if scalar == "double" else self.kernels_f32
+        return [b for n in self.level.get(name, ()) for b in core[n].blocks] + kern[name].blocks
 
 
 def build_model(geometry: Geometry) -> Model:
@@ -410,23 +497,116 @@ def build_model(geometry: Geometry) -> Model:
     programs["foot_ik_approx"] = (prog, {"x": out})
     prog, out = kin.home_program()
     programs["home"] = (prog, {"z_home": out})
+    core_prog = Program("core", list(kin.X) + list(vel.XD) + list(vel.XDD), kin.PARAMS)
+    k.add_trig(core_prog)
+    k.add_parasitic(core_prog, need_psi_z=True)
+    k.add_foot(core_prog)
+    k.add_limbs(core_prog)
+    k.add_angles(core_prog)
+    vel._jacobian_steps(k, core_prog)
+    qd, qdd = vel.add_rates(k, core_prog, vel.coordinates(k, core_prog))
+    dyn.add_lagrange(k, core_prog, qd, qdd)
+    step_level = _level_of_steps(core_prog)
     kernels, kernels_f32 = {}, {}
     wanted = {"jacobian": ("E", "R2", "Delta", "J"), "singularity": ("R2", "Delta", "det_Jx"),
-              "dynamics": ("E", "R2", "Delta", "K", "c", "cf", "b", "Wk", "Wn", "N", "tl", "wl", "mu", "gt", "gw",
-                           "rhs")}
+              "dynamics": ("E", "R2", "Delta", "K", "c", "dFT", "b", "Wk", "Wn", "tl", "wl", "mu", "gt", "gw",
+                           "L")}
     programs["singularity"] = programs["jacobian"]
     casadi_only = {"passive_rates", "energy"}     # no C function in the contract
+    own = {}
     for name, (prog, outs) in programs.items():
         if name in casadi_only:
             continue
         flat = [o for key, v in outs.items() if key in wanted.get(name, outs) for o in _flat(v)]
-        pruned = prog.pruned(flat)
-        kernels[name] = c_kernel(pruned)
-        kernels_f32[name] = c_kernel(pruned, "float")
-    params = {name: _params_used(kern) for name, kern in kernels.items()}
-    params["fk"] = _params_used(kernels["fk_newton"], kernels["home"])
-    params["foot_ik"] = _params_used(kernels["foot_newton"], kernels["foot_ik_approx"], kernels["home"])
-    return Model(geometry, programs, kernels, params, kernels_f32)
+        _, own[name] = _split(prog.pruned(flat), LEVELS_OF.get(name, ()), core_prog, step_level)
+    for name, blocks in own.items():
+        tail = Program(name, programs[name][0].inputs, kin.PARAMS)
+        tail.blocks = blocks
+        kernels[name] = c_kernel(tail)
+        kernels_f32[name] = c_kernel(tail, "float")
+    jf = [str(s) for s in programs["foot_newton"][1]["J"] if isinstance(s, sp.Symbol)]
+    core = _build_core(core_prog, kernels, jf)
+    level = {name: LEVELS_OF.get(name, ()) for name in kernels}
+    tail_params = {name: _params_used(kern) for name, kern in kernels.items()}
+    params = {}
+    for name, kern in kernels.items():
+        params[name] = _params_used(kern, *(core.levels[n] for n in level[name]))
+    for name in kernels:          # the shared steps are read from the struct where used
+        names = [f for n in level[name] for f in core.fields[n]]
+        access = "core->" if name in BY_POINTER else "core."
+        kernels[name] = _via_struct(kernels[name], names, access)
+        kernels_f32[name] = _via_struct(kernels_f32[name], names, access)
+    for n in core.levels:
+        names = [f for m in core.fields if m != n for f in core.fields[m]]
+        core.levels[n] = _via_struct(core.levels[n], names, "core->")
+        core.levels_f32[n] = _via_struct(core.levels_f32[n], names, "core->")
+    params["fk"] = _merge_params(params["fk_newton"], params["home"])
+    params["foot_ik"] = _merge_params(params["foot_newton"], params["foot_ik_approx"], params["home"])
+    return Model(geometry, programs, kernels, params, kernels_f32, core, level, tail_params)
+
+
+def _via_struct(kern: CKernel, names, access: str) -> CKernel:
+    """``kern`` with the shared steps ``names`` read as ``<access><name>`` (a struct
+    field) on the right-hand sides: loaded where they are used, not copied into
+    locals first (copies would be spilled to the stack a second time)."""
+    if not names:
+        return kern
+    pat = re.compile(r"\b(" + "|".join(sorted(set(names), key=len, reverse=True)) + r")\b")
+    blocks = []
+    for b in kern.blocks:
+        lines = []
+        for line in b.lines:
+            lhs, rhs = line.split(" = ", 1)
+            lines.append(lhs + " = " + pat.sub(lambda m: access + m.group(1), rhs))
+        blocks.append(CBlock(b.title, lines, b.ops))
+    return CKernel(kern.name, blocks, kern.steps)
+
+
+def _merge_params(*lists) -> list[Param]:
+    names = {p.name for lst in lists for p in lst}
+    return [Param(n, PARAM_FIELDS[n], n in POSITIVE) for n in PARAM_FIELDS if n in names]
+
+
+def _build_core(core_prog: Program, kernels: dict, extra=()) -> Core:
+    """The static core functions: each level stores the steps that a later level or
+    a function's own kernel reads."""
+    names = [n for n, _ in CORE_LEVELS]
+    block_level = {}
+    for n, titles in CORE_LEVELS:
+        for blk in core_prog.blocks:
+            if any(blk.title.startswith(t) for t in titles):
+                block_level[blk.title] = n
+    level_steps = {n: [s.name for blk in core_prog.blocks if block_level.get(blk.title) == n for s, _ in blk.steps]
+                   for n in names}
+    readers = {n: [kern for name, kern in kernels.items() if n in LEVELS_OF.get(name, ())] for n in names}
+    needed = set(LIMB_FIELDS) | set(TEMPLATE_FIELDS) | set(extra)
+    for n in names:
+        for kern in readers[n]:
+            needed |= {s for s in level_steps[n] if kern.uses(s)}
+    fields, levels, levels_f32 = {}, {}, {}
+    for idx in reversed(range(len(names))):          # a level's needs include what later levels read
+        n = names[idx]
+        blocks = [blk for blk in core_prog.blocks if block_level.get(blk.title) == n]
+        fields[n] = [s for s in level_steps[n] if s in needed]
+        sub = Program(f"core_{n}", core_prog.inputs, kin.PARAMS)
+        sub.blocks = blocks
+        sub.values = {s: e for blk in blocks for s, e in blk.steps}
+        outs = [sp.Symbol(f, real=True) for f in fields[n]]
+        keep = sub.needed(outs)
+        pruned = Program(sub.name, sub.inputs, kin.PARAMS)
+        from .program import Block
+        pruned.blocks = [Block(b.title, [(s, e) for s, e in b.steps if s in keep]) for b in blocks]
+        levels[n] = c_kernel(pruned)
+        levels_f32[n] = c_kernel(pruned, "float")
+        for earlier in names[:idx]:
+            needed |= {s for s in level_steps[earlier] if levels[n].uses(s)}
+    for fn, lvls in LEVELS_OF.items():
+        for n in lvls:
+            reads = {m for m in names if m != n and any(levels[n].uses(f) for f in fields[m])}
+            if not reads <= set(lvls):
+                raise ValueError(f"core level {n} reads {sorted(reads - set(lvls))}, which {fn} does not call")
+    params = {n: _params_used(levels[n]) for n in names}
+    return Core(levels, levels_f32, {n: fields[n] for n in names}, params)
 
 
 def _flat(v):
@@ -437,9 +617,8 @@ def _flat(v):
 
 
 def c_functions(model: Model) -> list[CFunction]:
-    K = model.kernels
     maxit = NEWTON["maxit"]
-    fk_ops, foot_ops = K["fk_newton"].ops, K["foot_newton"].ops
+    fk_ops, foot_ops = model.ops("fk_newton"), model.ops("foot_newton")
     x_doc = "x[3]      task coordinates (z [m], psi_x [rad], psi_y [rad]), |psi| < pi/2"
     return [
         CFunction(
@@ -451,7 +630,7 @@ def c_functions(model: Model) -> list[CFunction]:
              "O7x, O7y, psi_z are the parasitic motion fixed by the three limb planes.",
              "PMLEG_E_SINGULAR if the plane constraints degenerate (P_z = Q_z = 0)."],
             "derive/kinematics.py Kinematics.add_parasitic (platform constraints n_i . S_i = 0)",
-            K["platform"].ops, f"{K['platform'].ops} ops", "platform.casadi"),
+            model.ops("platform"), f"{model.ops('platform')} ops", "platform.casadi"),
         CFunction(
             "pmleg_ik",
             "int pmleg_ik(const pmleg_geometry *g, const double x[3], double theta[3], double phi[3])",
@@ -463,7 +642,7 @@ def c_functions(model: Model) -> list[CFunction]:
              "PMLEG_E_UNREACHABLE if any Delta_i < 0 (a limb cannot close);",
              "PMLEG_E_SINGULAR if the platform constraints degenerate."],
             "derive/kinematics.py Kinematics.add_limbs, add_angles (loop equations f_i)",
-            K["ik"].ops, f"{K['ik'].ops} ops", "ik.casadi"),
+            model.ops("ik"), f"{model.ops('ik')} ops", "ik.casadi"),
         CFunction(
             "pmleg_foot",
             "int pmleg_foot(const pmleg_geometry *g, const double x[3], double foot[3])",
@@ -471,7 +650,7 @@ def c_functions(model: Model) -> list[CFunction]:
              x_doc,
              "foot[3]   out: foot centre (x, y, z) [m]"],
             "derive/kinematics.py Kinematics.foot",
-            K["foot"].ops, f"{K['foot'].ops} ops", "foot.casadi"),
+            model.ops("foot"), f"{model.ops('foot')} ops", "foot.casadi"),
         CFunction(
             "pmleg_foot_ik",
             "int pmleg_foot_ik(const pmleg_geometry *g, const double foot[3], double x[3])",
@@ -493,7 +672,7 @@ def c_functions(model: Model) -> list[CFunction]:
              "Not exact (see docs/kinematics.md for its error); pmleg_foot_ik uses it as a guess.", "",
              "PMLEG_E_UNREACHABLE if h <= 0 (platform not below the base)."],
             "derive/kinematics.py foot_ik_approx_program",
-            K["foot_ik_approx"].ops, f"{K['foot_ik_approx'].ops} ops", "foot_ik_approx.casadi"),
+            model.ops("foot_ik_approx"), f"{model.ops('foot_ik_approx')} ops", "foot_ik_approx.casadi"),
         CFunction(
             "pmleg_fk",
             "int pmleg_fk(const pmleg_geometry *g, const double theta[3], const double x0[3], double x[3])",
@@ -519,7 +698,7 @@ def c_functions(model: Model) -> list[CFunction]:
              "PMLEG_E_SINGULAR near a type-1 singularity: |E_i| <= PMLEG_TYPE1_TOL sqrt(A_i^2 + B_i^2);",
              "PMLEG_E_UNREACHABLE where the IK has no solution."],
             "derive/velocity.py jacobian_program",
-            K["jacobian"].ops, f"{K['jacobian'].ops} ops", "jacobian.casadi"),
+            model.ops("jacobian"), f"{model.ops('jacobian')} ops", "jacobian.casadi"),
         CFunction(
             "pmleg_foot_jacobian",
             "int pmleg_foot_jacobian(const pmleg_geometry *g, const double x[3], double Jf[9])",
@@ -527,7 +706,7 @@ def c_functions(model: Model) -> list[CFunction]:
              x_doc,
              "Jf[9]     out: row-major 3x3, Jf[3 i + k] = d F_i / d x_k [m/m, m/rad]"],
             "derive/kinematics.py Kinematics.foot_jacobian_program",
-            K["foot_jacobian"].ops, f"{K['foot_jacobian'].ops} ops", "foot_jacobian.casadi"),
+            model.ops("foot_jacobian"), f"{model.ops('foot_jacobian')} ops", "foot_jacobian.casadi"),
         CFunction(
             "pmleg_joint_rates",
             "int pmleg_joint_rates(const pmleg_geometry *g, const double x[3], const double xd[3],\n"
@@ -541,7 +720,7 @@ def c_functions(model: Model) -> list[CFunction]:
              "thetadd[3] out: joint accelerations [rad/s^2]", "",
              "Statuses as pmleg_jacobian."],
             "derive/velocity.py joint_rates_program",
-            K["joint_rates"].ops, f"{K['joint_rates'].ops} ops", "joint_rates.casadi"),
+            model.ops("joint_rates"), f"{model.ops('joint_rates')} ops", "joint_rates.casadi"),
         CFunction(
             "pmleg_singularity",
             "int pmleg_singularity(const pmleg_geometry *g, const double x[3], double s[4])",
@@ -551,7 +730,7 @@ def c_functions(model: Model) -> list[CFunction]:
              "          det(df/dx) at fixed theta [m^6/rad^2] (type 2 where 0)", "",
              "PMLEG_E_UNREACHABLE where the IK has no solution."],
             "derive/velocity.py jacobian_program",
-            K["singularity"].ops, f"{K['singularity'].ops} ops", "singularity.casadi"),
+            model.ops("singularity"), f"{model.ops('singularity')} ops", "singularity.casadi"),
         CFunction(
             "pmleg_inverse_dynamics",
             "int pmleg_inverse_dynamics(const pmleg_geometry *g, const double x[3], const double xd[3],\n"
@@ -569,7 +748,7 @@ def c_functions(model: Model) -> list[CFunction]:
              "multiplier system is singular (type 2: the platform cannot be held);",
              "PMLEG_E_UNREACHABLE where the IK has no solution."],
             "derive/dynamics.py dynamics_program",
-            K["dynamics"].ops, f"{K['dynamics'].ops} ops plus a 3x3 solve", "inverse_dynamics.casadi"),
+            model.ops("dynamics"), f"{model.ops('dynamics')} ops plus a 3x3 solve", "inverse_dynamics.casadi"),
         CFunction(
             "pmleg_inverse_dynamics_multipliers",
             "int pmleg_inverse_dynamics_multipliers(const pmleg_geometry *g, const double x[3], const double xd[3],\n"
@@ -579,20 +758,21 @@ def c_functions(model: Model) -> list[CFunction]:
              "lambda[3 i .. 3 i + 2] = force the platform exerts on limb i at its spherical",
              "joint S_i, base frame [N] (the joint reaction; the limb pushes back with -lambda_i)."],
             "derive/dynamics.py dynamics_program",
-            K["dynamics"].ops, f"{K['dynamics'].ops} ops plus a 3x3 solve", "inverse_dynamics.casadi"),
+            model.ops("dynamics"), f"{model.ops('dynamics')} ops plus a 3x3 solve", "inverse_dynamics.casadi"),
         CFunction(
             "pmleg_foot_force",
             "int pmleg_foot_force(const pmleg_geometry *g, const double x[3], const double xd[3],\n"
             "                     const double xdd[3], const double tau[3], double f_foot[3])",
             ["Foot force from measured actuator torques at a known state: the exact inverse",
-             "of pmleg_inverse_dynamics in f_foot (tau is affine in f_foot: tau = tau_0 + T f,",
-             "with tau_0 the torques of the leg's own dynamics and gravity).", "",
+             "of pmleg_inverse_dynamics in f_foot, compensating the leg's own dynamics and",
+             "gravity (the multiplier system run backwards: tau gives the upper-link forces,",
+             "then (dF/dx)^T f).", "",
              "tau[3]    measured actuator torques [N m]",
              "f_foot[3] out: force the environment exerts on the foot centre [N]", "",
-             "PMLEG_E_SINGULAR as pmleg_inverse_dynamics, or where T is singular",
-             "(|det T| <= PMLEG_DYN_TOL |T|^3: the foot Jacobian is singular)."],
+             "PMLEG_E_SINGULAR as pmleg_inverse_dynamics, or where the foot Jacobian",
+             "dF/dx is singular (its measure at or below PMLEG_DYN_TOL)."],
             "derive/dynamics.py dynamics_program",
-            K["dynamics"].ops, f"{K['dynamics'].ops} ops plus 4 3x3 solves",
+            model.ops("dynamics"), f"{model.ops('dynamics')} ops plus 2 3x3 solves",
             "foot_force.casadi"),
     ]
 
@@ -643,17 +823,24 @@ def render_c(model: Model) -> dict[str, str]:
         sc = SCALARS[scalar]
         printer = CPrinter(scalar)
 
-        def cval(v):
-            return printer.literal(sp.N(v, 30)) if sp.sympify(v).is_number else str(v)
-        DYN = {key: [cval(v) for row in dout[key] for v in row] for key in ("K", "cf", "Wk", "Wn", "N", "tl", "wl", "nl")}
-        DYN |= {key: [cval(v) for v in dout[key]] for key in ("rhs", "c", "b", "mu", "gt", "gw")}
+        shared = {f for n in model.level["dynamics"] for f in model.core.fields[n]}
+
+        def cval(v):                      # the dynamics' own names, or its struct's
+            if sp.sympify(v).is_number:
+                return printer.literal(sp.N(v, 30))
+            return f"core->{v}" if str(v) in shared else str(v)
+        DYN = {key: [cval(v) for row in dout[key] for v in row] for key in ("K", "dFT", "Wk", "Wn", "tl", "wl", "nl")}
+        DYN |= {key: [cval(v) for v in dout[key]] for key in ("L", "c", "b", "mu", "gt", "gw")}
         functions = [CFunction(f.name.replace("pmleg_", sc["pfx"] + "_"), _for_scalar(f.prototype, scalar),
                                [_for_scalar(line, scalar) for line in f.doc], f.derivation, f.ops, f.cost, f.casadi)
                      for f in c_functions(model)]
         ctx = dict(geometry=gctx, K=model.kernels if scalar == "double" else model.kernels_f32, P=model.params,
+                   PT=model.tail_params, core=model.core, level=model.level,
+                   CK=model.core.levels if scalar == "double" else model.core.levels_f32,
                    functions=functions, params=PARAM_NAMES, newton=NEWTON if scalar == "double" else NEWTON_F32,
                    type1_tol=TYPE1_TOL + sc["SFX"], dyn_tol=DYN_TOL if scalar == "double" else DYN_TOL_F32,
-                   default_init=default_initializer(g, printer), JF=JF, JX=JX, JV=JV, DYN=DYN, **sc)
+                   default_init=default_initializer(g, printer), JF=JF, JX=JX, JV=JV, DYN=DYN,
+                   JFS=[n for n in JF if n.isidentifier()], **sc)
         for name in ("pmleg.h", "pmleg.c"):
             target = sc["header"] if name.endswith(".h") else sc["source"]
             out[f"c/{target}"] = _render(name + ".jinja", **ctx)
@@ -709,11 +896,11 @@ def casadi_functions(model: Model) -> dict:
     def vec(key):
         return ca.vertcat(*[sx(v) for v in dout[key]])
     kap = ca.solve(mat("K"), vec("c"))                   # as in the C: derive/dynamics.py
-    nu = ca.solve(mat("N"), mat("Wn").T @ (vec("b") - mat("Wk") @ kap))
+    nu = ca.solve(mat("Wn"), vec("b") - mat("Wk") @ kap)
     lam = ca.vertcat(*[sx(dout["mu"][i]) * ca.vertcat(*[sx(v) for v in dout["tl"][i]]) +
                        kap[i] * ca.vertcat(*[sx(v) for v in dout["wl"][i]]) +
                        nu[i] * ca.vertcat(*[sx(v) for v in dout["nl"][i]]) for i in range(3)])
-    tau = ca.vertcat(*[sx(dout["rhs"][i]) - sx(dout["gt"][i]) * sx(dout["mu"][i]) - sx(dout["gw"][i]) * kap[i]
+    tau = ca.vertcat(*[sx(dout["L"][i]) - sx(dout["gt"][i]) * sx(dout["mu"][i]) - sx(dout["gw"][i]) * kap[i]
                        for i in range(3)])
     out["inverse_dynamics"] = ca.Function("inverse_dynamics", [geo, xs_, xds, xdds, ffs], [tau, lam],
                                           ["geometry", "x", "xd", "xdd", "f_foot"], ["tau", "lambda"])
@@ -782,10 +969,10 @@ def render_report(model: Model, figures: bool = True) -> str:
         q.built_from = ", ".join(f"`{s}`" for s in free[:14]) + (" ..." if len(free) > 14 else "")
         groups[q.section].append(q)
     audit = [e for which in ("kinematics", "velocity", "mass centres", "dynamics") for e in rq.audit(which=which)]
-    G = model.programs["dynamics"][1]["G"]
+    G = dyn.constraints(kin.Kinematics(kin.Layout.of(model.geometry))).jacobian(dyn.Q)
     return _render("DERIVATION.md.jinja", geometry=_geometry_context(model.geometry), audit=audit,
                    sections=qmod.SECTIONS, groups=groups, figures=figures, newton=NEWTON,
-                   g_nonzero=sum(1 for row in G for v in row if not sp.sympify(v).is_Number))
+                   g_nonzero=sum(1 for v in G if not v.is_number))
 
 
 def generate(geometry: Geometry, out_dir: str | Path, figures: bool = True) -> dict:

@@ -17,8 +17,9 @@ The derivation, in order:
 3. The in-plane components of (1): r_i = l1 cos theta + l2 cos phi,
    z_i = -l1 sin theta - l2 sin phi; eliminating phi gives the loop equation
    f_i = A_i cos theta_i + B_i sin theta_i + C_i = 0.
-4. theta_i = atan2(B, A) + atan2(sqrt(Delta), -C), written as one atan2 of
-   (A sqrt(Delta) - B C, -A C - B sqrt(Delta)), finite wherever C = A.
+4. theta_i = atan2(B, A) + atan2(sqrt(Delta), -C): its cosine and sine in closed
+   form, (-A C - B sqrt(Delta), A sqrt(Delta) - B C) / (A^2 + B^2), finite wherever
+   C = A, and theta_i = atan2(sin, cos).
 """
 
 from __future__ import annotations
@@ -165,10 +166,6 @@ class Kinematics:
         prog.block("parasitic motion: psi_z, O7x, O7y")
         self.cz = prog.define("c_z", self.sigma * Qs / norm)
         self.sz = prog.define("s_z", -self.sigma * Ps / norm)
-        psz = prog.define("psi_z", sp.atan2(self.sz, self.cz)) if need_psi_z else None
-        # P cos + Q sin = 0 in time: psi_z' (Q c_z - P s_z) = -(P' c_z + Q' s_z), Q c_z - P s_z = sigma N_z
-        cz, sz, sigma = self.cz, self.sz, self.sigma
-        prog.angle_rule("psi_z", psz, cz, sz, lambda d: -sigma * (d(Ps) * cz + d(Qs) * sz) / norm)
         u = M * sp.Matrix([self.cz, self.sz, 0])
         v = M * sp.Matrix([-self.sz, self.cz, 0])
         self.u = [prog.define(f"u_{a}", sp.expand(u[k])) for k, a in enumerate("xyz")]
@@ -178,6 +175,13 @@ class Kinematics:
         o = -p * self.K * h
         self.O7x = prog.define("O7x", sp.expand(o[0]))
         self.O7y = prog.define("O7y", sp.expand(o[1]))
+        psz = None
+        if need_psi_z:
+            prog.block("yaw angle psi_z")
+            psz = prog.define("psi_z", sp.atan2(self.sz, self.cz))
+        # P cos + Q sin = 0 in time: psi_z' (Q c_z - P s_z) = -(P' c_z + Q' s_z), Q c_z - P s_z = sigma N_z
+        cz, sz, sigma = self.cz, self.sz, self.sigma
+        prog.angle_rule("psi_z", psz, cz, sz, lambda d: -sigma * (d(Ps) * cz + d(Qs) * sz) / norm)
 
     def platform_joint(self, i: int) -> sp.Matrix:
         """S_i = O7 + R p c_i with R c_i = cos(beta_i) u + sin(beta_i) v."""
@@ -201,32 +205,40 @@ class Kinematics:
             for lst, val in zip((self.r, self.zl, self.A, self.B, self.C, self.D), (r, zi, A, B, C, D)):
                 lst.append(val)
 
-    def add_angles(self, prog: Program, branch: int = +1):
-        """theta_i (elbow-out for branch=+1) and the passive angles phi_i."""
+    def add_angles(self, prog: Program, branch: int = +1, angles: bool = True):
+        """cos, sin of theta_i (elbow-out for branch=+1) and of the passive angles phi_i,
+        E_i = df_i/dtheta_i; with ``angles`` also theta_i, phi_i themselves (atan2)."""
         prog.block("joint angles (elbow-out)" if branch > 0 else "joint angles (elbow-in)")
-        self.theta, self.phi = [], []
+        cs = []
         for i in range(3):
             k = i + 1
             A, B, C = self.A[i], self.B[i], self.C[i]
             sq = prog.define(f"sqrtDelta_{k}", sp.sqrt(self.D[i]))
             Xc = prog.define(f"Xc_{k}", -A * C - branch * B * sq)       # (A^2+B^2) cos(theta_i)
             Ys = prog.define(f"Ys_{k}", branch * A * sq - B * C)        # (A^2+B^2) sin(theta_i)
-            self.theta.append(prog.define(f"theta_{k}", sp.atan2(Ys, Xc)))
             R2 = prog.step(f"R2_{k}")
             ct = prog.define(f"ct_{k}", Xc / R2)
             st = prog.define(f"st_{k}", Ys / R2)
             E = prog.define(f"E_{k}", -A * st + B * ct)               # df_i/dtheta_i
-            # f_i = 0 in time: E_i theta_i' = -(A_i' cos + B_i' sin + C_i')
-            prog.angle_rule(f"theta_{k}", self.theta[-1], ct, st,
-                            lambda d, A=A, B=B, C=C, ct=ct, st=st, E=E: -(d(A) * ct + d(B) * st + d(C)) / E)
             # l2 cos(phi) = r - l1 cos(theta), l2 sin(phi) = -z - l1 sin(theta)
             r, zi = self.r[i], self.zl[i]
-            self.phi.append(prog.define(f"phi_{k}", sp.atan2(-zi - l1 * st, r - l1 * ct)))
             cp = prog.define(f"cp_{k}", (r - l1 * ct) / l2)
             sn = prog.define(f"sp_{k}", (-zi - l1 * st) / l2)
+            cs.append((A, B, C, Xc, Ys, ct, st, E, r, zi, cp, sn))
+        self.theta, self.phi = [None] * 3, [None] * 3
+        if angles:
+            prog.block("joint angles by atan2")
+            for i, (A, B, C, Xc, Ys, ct, st, E, r, zi, cp, sn) in enumerate(cs):
+                self.theta[i] = prog.define(f"theta_{i + 1}", sp.atan2(st, ct))
+                self.phi[i] = prog.define(f"phi_{i + 1}", sp.atan2(-zi - l1 * st, r - l1 * ct))
+        for i, (A, B, C, Xc, Ys, ct, st, E, r, zi, cp, sn) in enumerate(cs):
+            k = i + 1
+            th = sp.Symbol(f"theta_{k}", real=True)        # the rate's name, with or without the atan2 step
+            # f_i = 0 in time: E_i theta_i' = -(A_i' cos + B_i' sin + C_i')
+            prog.angle_rule(f"theta_{k}", self.theta[i], ct, st,
+                            lambda d, A=A, B=B, C=C, ct=ct, st=st, E=E: -(d(A) * ct + d(B) * st + d(C)) / E)
             # in time: l2 phi' (-sin, cos) = (r' + l1 sin(theta) theta', -z' - l1 cos(theta) theta')
-            th = self.theta[-1]
-            prog.angle_rule(f"phi_{k}", self.phi[-1], cp, sn,
+            prog.angle_rule(f"phi_{k}", self.phi[i], cp, sn,
                             lambda d, r=r, zi=zi, ct=ct, st=st, cp=cp, sn=sn, th=th:
                             (cp * (-d(zi) - l1 * ct * d(th)) - sn * (d(r) + l1 * st * d(th))) / l2)
 
@@ -252,21 +264,26 @@ class Kinematics:
         return prog, {"Delta": self.D, "R2": [prog.step(f"R2_{k}") for k in (1, 2, 3)],
                       "theta": self.theta, "phi": self.phi}
 
-    def foot_program(self):
-        prog = Program("foot", list(X), PARAMS)
-        self.add_trig(prog)
-        self.add_parasitic(prog)
+    def add_foot(self, prog: Program):
+        """The foot centre F and its Jacobian dF/dx (forward mode) as steps; returns both."""
         prog.block("foot centre F = O7 + R (0, 0, -leg)")
         F = self.foot()
-        outs = [prog.define(f"F_{a}", F[k]) for k, a in enumerate("xyz")]
-        return prog, outs
+        F = [prog.define(f"F_{a}", F[k]) for k, a in enumerate("xyz")]
+        J = prog.derivative(F, list(X), "foot Jacobian dF/dx (forward mode)")
+        return F, self._named(prog, J, "JF")
+
+    def foot_program(self):
+        prog, F, _ = self.foot_jacobian_program()
+        prog.name = "foot"
+        return prog, F
 
     def foot_jacobian_program(self):
         """F(x) and dF/dx, for the exact foot inverse (Newton)."""
-        prog, F = self.foot_program()
-        prog.name = "foot_newton"
-        J = prog.derivative(F, list(X), "foot Jacobian dF/dx (forward mode)")
-        return prog, F, self._named(prog, J, "JF")
+        prog = Program("foot_newton", list(X), PARAMS)
+        self.add_trig(prog)
+        self.add_parasitic(prog)
+        F, J = self.add_foot(prog)
+        return prog, F, J
 
     def fk_program(self):
         """Loop equations f_i(theta, x) at fixed theta (ct_i, st_i = cos, sin theta_i

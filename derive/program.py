@@ -24,6 +24,11 @@ class Block:
     steps: list[tuple[sp.Symbol, sp.Expr]] = field(default_factory=list)
 
 
+def _trivial(d) -> bool:
+    """A derivative used inline rather than named: a number, a symbol or its negative."""
+    return d.is_Symbol or d.is_Number or (d.is_Mul and len(d.args) == 2 and d.args[0] == -1 and d.args[1].is_Symbol)
+
+
 @dataclass
 class AngleRule:
     """Steps (angle, c, s) = (an angle, its cosine, its sine), defined as the root of
@@ -40,6 +45,12 @@ class AngleRule:
     @property
     def members(self):
         return [m for m in (self.angle, self.c, self.s) if m is not None]
+
+    @property
+    def key(self) -> sp.Symbol:
+        """The angle's symbol: its rate is found under it even when the angle
+        itself is not a step (only its cosine and sine are)."""
+        return sp.Symbol(self.name, real=True)
 
 
 class Program:
@@ -90,13 +101,12 @@ class Program:
         """Tangents of one angle's steps into ``store`` (step -> tangent)."""
         rate = self._reuse_map()(sp.sympify(rule.rate(dot)))
         if rate == 0:
-            for m in rule.members:
+            for m in rule.members + [rule.key]:
                 store[m] = 0
             return
-        if not (rate.is_Symbol or rate.is_Number):
+        if not _trivial(rate):
             rate = self.define(name_of(rule.name), rate)
-        if rule.angle is not None:
-            store[rule.angle] = rate
+        store[rule.key] = rate
         store[rule.c] = self.define(name_of(rule.c.name), -rule.s * rate)
         store[rule.s] = self.define(name_of(rule.s.name), rule.c * rate)
 
@@ -185,13 +195,13 @@ class Program:
                     got: dict = {}
                     self._apply_rule(rule, lambda u, v=var: 1 if u == v else lookup(u, v), got,
                                      lambda n, v=var: f"d{n}_d{v.name}")
-                    for m in rule.members:
+                    for m in rule.members + [rule.key]:
                         table[(m, var)] = got[m]
                     continue
                 d = d_of(expr, var)
                 if d == 0:
                     table[(sym, var)] = 0
-                elif d.is_Symbol or d.is_Number:
+                elif _trivial(d):
                     table[(sym, var)] = d
                 else:
                     table[(sym, var)] = self.define(f"d{sym.name}_d{var.name}{suffix}", d)
@@ -227,7 +237,7 @@ class Program:
             if d == 0:
                 dot[sym] = 0
                 continue
-            dot[sym] = d if (d.is_Symbol or d.is_Number) else self.define(f"{sym.name}{suffix}", d)
+            dot[sym] = d if _trivial(d) else self.define(f"{sym.name}{suffix}", d)
         result = [d_of(o) for o in outputs]
         return (result, dot) if with_map else result
 

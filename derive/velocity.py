@@ -38,12 +38,35 @@ def limb_gradient(kin: Kinematics, i: int, theta_i, S) -> sp.Matrix:
     return sp.Matrix([[sp.diff(f, s_) for s_ in S]])
 
 
-def _jacobian_steps(kin: Kinematics, prog: Program):
-    """IK, then E_i, J_x (theta held) and J = -diag(E)^-1 J_x as named steps."""
+def add_position(kin: Kinematics, prog: Program, need_psi_z: bool = False):
+    """The position kinematics every velocity and dynamics program starts with."""
     kin.add_trig(prog)
-    kin.add_parasitic(prog)
+    kin.add_parasitic(prog, need_psi_z=need_psi_z)
     kin.add_limbs(prog)
     kin.add_angles(prog)
+
+
+def add_rates(kin: Kinematics, prog: Program, q: list):
+    """Rates and accelerations of the steps ``q`` (the generalised coordinates) as
+    forward-mode tangents along xdot, then (xdot, xddot) reusing the first; the
+    angles through their defining equations (Program.angle_rule). Returns (qdot, qddot)."""
+    qd, dmap = prog.tangent(q, dict(zip(X, XD)), "velocities qdot (forward mode along xdot)", with_map=True)
+    qd = [prog.define(f"qd_{n + 1}", v) if not (v.is_Symbol or v.is_Number) else v for n, v in enumerate(qd)]
+    qdd = prog.tangent(qd, dict(zip(X, XD)) | dict(zip(XD, XDD)),
+                       "accelerations qddot (forward mode along xdot, xddot)", suffix="_ddt", known=dmap)
+    qdd = [prog.define(f"qdd_{n + 1}", v) if not (v.is_Symbol or v.is_Number) else v for n, v in enumerate(qdd)]
+    return qd, qdd
+
+
+def coordinates(kin: Kinematics, prog: Program) -> list:
+    """The 12 generalised coordinates q = (theta, phi, O7, psi) as steps of ``prog``
+    (after add_position with need_psi_z)."""
+    return list(kin.theta) + list(kin.phi) + [kin.O7x, kin.O7y, kinematics.z, kinematics.psi_x,
+                                              kinematics.psi_y, prog.step("psi_z")]
+
+
+def _jacobian_steps(kin: Kinematics, prog: Program):
+    """E_i, J_x (theta held) and J = -diag(E)^-1 J_x as named steps (after add_position)."""
     ct = [prog.step(f"ct_{k}") for k in (1, 2, 3)]
     st = [prog.step(f"st_{k}") for k in (1, 2, 3)]
     E = [prog.step(f"E_{k}") for k in (1, 2, 3)]
@@ -59,6 +82,7 @@ def _jacobian_steps(kin: Kinematics, prog: Program):
 
 def jacobian_program(kin: Kinematics):
     prog = Program("jacobian", list(X), PARAMS)
+    add_position(kin, prog)
     E, Jx, J = _jacobian_steps(kin, prog)
     prog.block("type-2 measure det(J_x)")
     det = prog.define("det_Jx", sp.Matrix(Jx).det(method="berkowitz"))
@@ -69,19 +93,12 @@ def jacobian_program(kin: Kinematics):
 def joint_rates_program(kin: Kinematics):
     """thetadot = J xdot, thetaddot = J xddot + Jdot xdot."""
     prog = Program("joint_rates", list(X) + list(XD) + list(XDD), PARAMS)
-    kin.add_trig(prog)
-    kin.add_parasitic(prog)
-    kin.add_limbs(prog)
-    kin.add_angles(prog)
-    E = [prog.step(f"E_{k}") for k in (1, 2, 3)]
-    vel, dmap = prog.tangent(kin.theta, dict(zip(X, XD)), "task-to-joint rates: thetadot_i = -(A_i' cos + B_i' sin "
-                             "+ C_i') / E_i (forward mode along xdot)", with_map=True)
-    prog.block("joint velocities thetadot = J xdot")
-    thd = [prog.define(f"thetad_{r + 1}", vel[r]) for r in range(3)]
-    rates = dict(zip(X, XD)) | dict(zip(XD, XDD))
-    acc = prog.tangent(thd, rates, "time derivatives along (xdot, xddot) (forward mode)", suffix="_ddt", known=dmap)
-    prog.block("joint accelerations thetaddot = d/dt (J xdot) = J xddot + Jdot xdot")
-    thdd = [prog.define(f"thetadd_{r + 1}", acc[r]) for r in range(3)]
+    add_position(kin, prog, need_psi_z=True)
+    E, _, _ = _jacobian_steps(kin, prog)
+    qd, qdd = add_rates(kin, prog, coordinates(kin, prog))
+    prog.block("joint velocities thetadot = J xdot and accelerations thetaddot = J xddot + Jdot xdot")
+    thd = [prog.define(f"thetad_{r + 1}", qd[r]) for r in range(3)]
+    thdd = [prog.define(f"thetadd_{r + 1}", qdd[r]) for r in range(3)]
     return prog, {"E": E, "R2": [prog.step(f"R2_{k}") for k in (1, 2, 3)], "Delta": kin.D,
                   "thetad": thd, "thetadd": thdd}
 

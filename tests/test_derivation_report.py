@@ -35,7 +35,7 @@ def test_sections_in_order_with_every_quantity(report, generated):
 
 def test_latex_is_the_code_expression(report):
     # the IK step exactly as the code computes it
-    assert r"\theta_{1} = \operatorname{atan}_{2}{\left(Ys_{1},Xc_{1} \right)}" in report
+    assert r"\theta_{1} = \operatorname{atan}_{2}{\left(st_{1},ct_{1} \right)}" in report
     assert "Too large to read" in report          # the big ones are shown by structure
 
 
@@ -51,7 +51,7 @@ def test_cli_list_and_show():
     r = run("show", "Delta_1", "--latex")
     assert r.returncode == 0 and "C_{1}^{2}" in r.stdout
     r = run("show", "theta_1", "--c")
-    assert r.returncode == 0 and "const double theta_1 = atan2(Ys_1, Xc_1);" in r.stdout
+    assert r.returncode == 0 and "const double theta_1 = atan2(st_1, ct_1);" in r.stdout
     r = run("show", "L_7", "--pretty")
     assert r.returncode == 0 and r.stdout.strip()
     r = run("show", "T_platform", "--c")

@@ -44,8 +44,9 @@ def test_unsupported_fails_loudly(expr):
 
 
 def test_every_kernel_line_by_line():
-    """Each emitted statement of every C kernel, evaluated in order, reproduces
-    the derivation's value of every named step at a sample point."""
+    """Each emitted statement of every C kernel (the shared core levels it calls,
+    then its own), evaluated in order, reproduces the derivation's value of every
+    named step at a sample point."""
     g = geometry.load(emit.ROOT / "geometry" / "default.toml")
     model = emit.build_model(g)
     env0 = {str(s): v for s, v in zip(kin.PARAMS, g.params())}
@@ -63,9 +64,10 @@ def test_every_kernel_line_by_line():
                 free = {str(q): expected[str(q)] for q in expr.free_symbols}
                 expected[str(sym)] = float(sp.lambdify(list(map(sp.Symbol, free)), expr, "math")(*free.values()))
         got = dict(env)
-        for blk in model.kernels[name].blocks:
+        for blk in model.blocks(name):
             for line in blk.lines:
                 lhs, rhs = line.split(" ", 2)[2].rstrip(";").split(" = ", 1)
+                rhs = rhs.replace("core->", "").replace("core.", "")      # the struct of shared steps
                 got[lhs] = c_eval(rhs, got)
                 if lhs in expected:
                     assert got[lhs] == pytest.approx(expected[lhs], rel=1e-11, abs=1e-14), (name, line)

@@ -11,6 +11,14 @@
 #include <math.h>
 #include <stddef.h>
 
+/* The shared kinematics levels below stay separate functions (one copy in .text, and
+ * their frames are not added to their callers'). */
+#if defined(__GNUC__)
+#define PMLEG_NOINLINE __attribute__((noinline))
+#else
+#define PMLEG_NOINLINE
+#endif
+
 #define PMLEG_PI 3.141592653589793
 #define PMLEG_HALF_PI 1.5707963267948966
 
@@ -77,6 +85,765 @@ static double pmleg_type2_measure(const double K[9], double span)
     return h > 0.0 ? fabs(det) / h : 0.0;
 }
 
+/* ---- shared kinematics (internal) -------------------------------------------------- */
+
+/* The steps of the kinematics that more than one function reads, computed once per
+ * call by the level functions below (derive/emit.py CORE_LEVELS). */
+typedef struct pmleg_core {
+    /* pose */
+    double c_x, s_x, c_y, s_y, P_z, Q_z, N_z, c_z;
+    double s_z, u_x, u_y, u_z, v_x, v_y, v_z, O7x;
+    double O7y;
+    /* foot */
+    double F_x, F_y, F_z, dpsi_z_dpsi_x, dc_z_dpsi_x, ds_z_dpsi_x, dpsi_z_dpsi_y, dc_z_dpsi_y;
+    double ds_z_dpsi_y, du_x_dpsi_x, du_x_dpsi_y, du_y_dpsi_x, du_y_dpsi_y, dv_x_dpsi_x, dv_x_dpsi_y, dv_y_dpsi_x;
+    double dv_y_dpsi_y, dO7x_dpsi_x, dO7x_dpsi_y, dO7y_dpsi_x, dO7y_dpsi_y, dF_x_dpsi_y, dF_y_dpsi_x, dF_y_dpsi_y;
+    double dF_z_dpsi_x, dF_z_dpsi_y;
+    /* limbs */
+    double r_1, z_1, A_1, B_1, Delta_1, R2_1, r_2, z_2;
+    double A_2, B_2, Delta_2, R2_2, r_3, z_3, A_3, B_3;
+    double Delta_3, R2_3, ct_1, st_1, E_1, cp_1, sp_1, ct_2;
+    double st_2, E_2, cp_2, sp_2, ct_3, st_3, E_3, cp_3;
+    double sp_3;
+    /* jacobian */
+    double du_z_dpsi_x, du_z_dpsi_y, dv_z_dpsi_x, dv_z_dpsi_y, df_1_dz_held, df_1_dpsi_x_held, df_1_dpsi_y_held, df_2_dz_held;
+    double df_2_dpsi_x_held, df_2_dpsi_y_held, df_3_dz_held, df_3_dpsi_x_held, df_3_dpsi_y_held;
+    /* rates */
+    double psi_z_dot, theta_1_dot, theta_2_dot, theta_3_dot, phi_1_dot, phi_2_dot, phi_3_dot, psi_z_dot_ddt;
+    double O7x_dot_ddt, O7y_dot_ddt, theta_1_dot_ddt, theta_2_dot_ddt, theta_3_dot_ddt, phi_1_dot_ddt, phi_2_dot_ddt, phi_3_dot_ddt;
+    /* lagrange */
+    double L_1, L_2, L_3, L_4, L_5, L_6, L_7, L_8;
+    double L_9, L_10, L_11, L_12;
+} pmleg_core;
+
+/* Platform pose from the task coordinates: the plane constraints solved for psi_z,
+ * O7x, O7y. Returns PMLEG_E_SINGULAR if they degenerate (P_z = Q_z = 0). */
+static PMLEG_NOINLINE int pmleg_core_pose(const pmleg_geometry *g, const double x[3], pmleg_core *core)
+{
+    const double p = g->p;
+
+    const double psi_x = x[1];
+    const double psi_y = x[2];
+
+    /* task-angle trigonometry (4 ops) */
+    const double s_y = sin(psi_y);
+    const double c_y = cos(psi_y);
+    const double s_x = sin(psi_x);
+    const double c_x = cos(psi_x);
+    /* platform constraints reduced to P_z cos(psi_z) + Q_z sin(psi_z) = 0 (7 ops) */
+    const double Q_z = c_x + c_y;
+    const double t0 = s_x*s_y;
+    const double P_z = t0;
+    const double N_z = sqrt((P_z*P_z) + (Q_z*Q_z));
+
+    if (!(N_z > 0.0))
+        return PMLEG_E_SINGULAR;
+    {
+        /* parasitic motion: psi_z, O7x, O7y (27 ops) */
+        const double t4 = 0.5*p;
+        const double t1 = (1.0/N_z);
+        const double s_z = -P_z*t1;
+        const double v_x = -c_y*s_z;
+        const double t2 = c_x*s_z;
+        const double c_z = Q_z*t1;
+        const double u_y = c_z*t0 + t2;
+        const double O7y = -t4*u_y - t4*v_x;
+        const double t3 = c_x*c_z;
+        const double v_y = -s_z*t0 + t3;
+        const double u_x = c_y*c_z;
+        const double O7x = t4*u_x - t4*v_y;
+        const double v_z = c_z*s_x + s_y*t2;
+        const double u_z = s_x*s_z - s_y*t3;
+
+        core->c_x = c_x;
+        core->s_x = s_x;
+        core->c_y = c_y;
+        core->s_y = s_y;
+        core->P_z = P_z;
+        core->Q_z = Q_z;
+        core->N_z = N_z;
+        core->c_z = c_z;
+        core->s_z = s_z;
+        core->u_x = u_x;
+        core->u_y = u_y;
+        core->u_z = u_z;
+        core->v_x = v_x;
+        core->v_y = v_y;
+        core->v_z = v_z;
+        core->O7x = O7x;
+        core->O7y = O7y;
+    }
+    return PMLEG_OK;
+}
+
+/* Limb terms at the pose of pmleg_core_pose, and the cosines and sines of the joint
+ * angles (elbow-out). PMLEG_E_UNREACHABLE if a limb cannot close, PMLEG_E_SINGULAR
+ * if a spherical joint lies on its actuator axis. */
+static PMLEG_NOINLINE int pmleg_core_limbs(const pmleg_geometry *g, const double x[3], pmleg_core *core)
+{
+    const double b = g->b;
+    const double p = g->p;
+    const double l1 = g->l1;
+    const double l2 = g->l2;
+
+    const double z = x[0];
+
+
+    /* limb terms: loop equation f_i = A_i cos(theta_i) + B_i sin(theta_i) + C_i (86 ops) */
+    const double t10 = 0.8660254037844386*p*core->v_z;
+    const double t2 = p*core->u_z;
+    const double t9 = 0.5*t2;
+    const double z_3 = -t10 - t9 + z;
+    const double t3 = 2.0*l1;
+    const double B_3 = t3*z_3;
+    const double t8 = 0.5*core->O7x;
+    const double t6 = 0.4330127018922193*p;
+    const double t7 = -0.8660254037844386*core->O7y + t6*core->u_y + t6*core->v_x;
+    const double t1 = p*core->u_x;
+    const double t0 = -b;
+    const double r_3 = 0.75*p*core->v_y + t0 + 0.25*t1 + t7 - t8;
+    const double A_3 = -r_3*t3;
+    const double t12 = (A_3*A_3) + (B_3*B_3);
+    const double R2_3 = t12;
+    const double t4 = (l1*l1) - (l2*l2);
+    const double C_3 = (r_3*r_3) + t4 + (z_3*z_3);
+    const double Delta_3 = -(C_3*C_3) + t12;
+    const double z_2 = t10 - t9 + z;
+    const double B_2 = t3*z_2;
+    const double r_2 = -b + 0.25*p*core->u_x + 0.75*p*core->v_y - t7 - t8;
+    const double A_2 = -r_2*t3;
+    const double t11 = (A_2*A_2) + (B_2*B_2);
+    const double R2_2 = t11;
+    const double C_2 = (r_2*r_2) + t4 + (z_2*z_2);
+    const double Delta_2 = -(C_2*C_2) + t11;
+    const double z_1 = t2 + z;
+    const double B_1 = t3*z_1;
+    const double r_1 = core->O7x + t0 + t1;
+    const double A_1 = -r_1*t3;
+    const double t5 = (A_1*A_1) + (B_1*B_1);
+    const double R2_1 = t5;
+    const double C_1 = (r_1*r_1) + t4 + (z_1*z_1);
+    const double Delta_1 = -(C_1*C_1) + t5;
+
+    if (!(Delta_1 >= 0.0 && Delta_2 >= 0.0 && Delta_3 >= 0.0))
+        return PMLEG_E_UNREACHABLE;   /* a limb cannot close */
+    if (!(R2_1 > 0.0 && R2_2 > 0.0 && R2_3 > 0.0))
+        return PMLEG_E_SINGULAR;   /* a spherical joint on its actuator axis */
+    {
+        /* joint angles (elbow-out) (67 ops) */
+        const double t16 = (1.0/R2_3);
+        const double sqrtDelta_3 = sqrt(Delta_3);
+        const double Ys_3 = A_3*sqrtDelta_3 - B_3*C_3;
+        const double st_3 = Ys_3*t16;
+        const double t14 = (1.0/l2);
+        const double sp_3 = t14*(-l1*st_3 - z_3);
+        const double Xc_3 = -A_3*C_3 - B_3*sqrtDelta_3;
+        const double ct_3 = Xc_3*t16;
+        const double cp_3 = t14*(-ct_3*l1 + r_3);
+        const double E_3 = -A_3*st_3 + B_3*ct_3;
+        const double t15 = (1.0/R2_2);
+        const double sqrtDelta_2 = sqrt(Delta_2);
+        const double Ys_2 = A_2*sqrtDelta_2 - B_2*C_2;
+        const double st_2 = Ys_2*t15;
+        const double sp_2 = t14*(-l1*st_2 - z_2);
+        const double Xc_2 = -A_2*C_2 - B_2*sqrtDelta_2;
+        const double ct_2 = Xc_2*t15;
+        const double cp_2 = t14*(-ct_2*l1 + r_2);
+        const double E_2 = -A_2*st_2 + B_2*ct_2;
+        const double t13 = (1.0/R2_1);
+        const double sqrtDelta_1 = sqrt(Delta_1);
+        const double Ys_1 = A_1*sqrtDelta_1 - B_1*C_1;
+        const double st_1 = Ys_1*t13;
+        const double sp_1 = t14*(-l1*st_1 - z_1);
+        const double Xc_1 = -A_1*C_1 - B_1*sqrtDelta_1;
+        const double ct_1 = Xc_1*t13;
+        const double cp_1 = t14*(-ct_1*l1 + r_1);
+        const double E_1 = -A_1*st_1 + B_1*ct_1;
+
+        core->r_1 = r_1;
+        core->z_1 = z_1;
+        core->A_1 = A_1;
+        core->B_1 = B_1;
+        core->Delta_1 = Delta_1;
+        core->R2_1 = R2_1;
+        core->r_2 = r_2;
+        core->z_2 = z_2;
+        core->A_2 = A_2;
+        core->B_2 = B_2;
+        core->Delta_2 = Delta_2;
+        core->R2_2 = R2_2;
+        core->r_3 = r_3;
+        core->z_3 = z_3;
+        core->A_3 = A_3;
+        core->B_3 = B_3;
+        core->Delta_3 = Delta_3;
+        core->R2_3 = R2_3;
+        core->ct_1 = ct_1;
+        core->st_1 = st_1;
+        core->E_1 = E_1;
+        core->cp_1 = cp_1;
+        core->sp_1 = sp_1;
+        core->ct_2 = ct_2;
+        core->st_2 = st_2;
+        core->E_2 = E_2;
+        core->cp_2 = cp_2;
+        core->sp_2 = sp_2;
+        core->ct_3 = ct_3;
+        core->st_3 = st_3;
+        core->E_3 = E_3;
+        core->cp_3 = cp_3;
+        core->sp_3 = sp_3;
+    }
+    return PMLEG_OK;
+}
+
+/* The foot centre F and dF/dx (with the pose derivatives they need) (finite unless at a type-1 singularity, which the callers check;
+ * xd, xdd may be NULL where this level does not read them). */
+static PMLEG_NOINLINE void pmleg_core_foot(const pmleg_geometry *g, const double x[3], const double xd[3],
+                                           const double xdd[3], pmleg_core *core)
+{
+    const double p = g->p;
+    const double leg = g->leg;
+
+    const double z = x[0];
+
+    (void)xd;
+    (void)xdd;
+
+
+    /* foot centre F = O7 + R (0, 0, -leg) (8 ops) */
+    const double t3 = core->c_y*leg;
+    const double t4 = core->c_x*t3;
+    const double F_z = -t4 + z;
+    const double t1 = core->c_y*core->s_x;
+    const double t2 = leg*t1;
+    const double F_y = core->O7y + t2;
+    const double t0 = leg*core->s_y;
+    const double F_x = core->O7x - t0;
+    /* foot Jacobian dF/dx (forward mode) (73 ops) */
+    const double dF_z_dpsi_y = core->c_x*t0;
+    const double dF_z_dpsi_x = t2;
+    const double t10 = 0.5*p;
+    const double t8 = -core->s_y*core->s_z;
+    const double t6 = (1.0/core->N_z);
+    const double dP_z_dpsi_y = t1;
+    const double dpsi_z_dpsi_y = t6*(-core->c_z*dP_z_dpsi_y - t8);
+    const double ds_z_dpsi_y = core->c_z*dpsi_z_dpsi_y;
+    const double dv_x_dpsi_y = -core->c_y*ds_z_dpsi_y - t8;
+    const double t9 = core->s_x*core->s_y;
+    const double dc_z_dpsi_y = -dpsi_z_dpsi_y*core->s_z;
+    const double du_y_dpsi_y = core->c_x*ds_z_dpsi_y + core->c_z*t1 + dc_z_dpsi_y*t9;
+    const double dO7y_dpsi_y = -du_y_dpsi_y*t10 - dv_x_dpsi_y*t10;
+    const double dF_y_dpsi_y = dO7y_dpsi_y - core->s_x*t0;
+    const double t7 = -core->s_x*core->s_z;
+    const double t5 = core->c_x*core->s_y;
+    const double dP_z_dpsi_x = t5;
+    const double dpsi_z_dpsi_x = t6*(-core->c_z*dP_z_dpsi_x - t7);
+    const double ds_z_dpsi_x = core->c_z*dpsi_z_dpsi_x;
+    const double dv_x_dpsi_x = -core->c_y*ds_z_dpsi_x;
+    const double dc_z_dpsi_x = -dpsi_z_dpsi_x*core->s_z;
+    const double du_y_dpsi_x = core->c_x*ds_z_dpsi_x + core->c_z*t5 + dc_z_dpsi_x*t9 + t7;
+    const double dO7y_dpsi_x = -du_y_dpsi_x*t10 - dv_x_dpsi_x*t10;
+    const double dF_y_dpsi_x = dO7y_dpsi_x + t4;
+    const double dv_y_dpsi_y = core->c_x*dc_z_dpsi_y - ds_z_dpsi_y*t9 - core->s_z*t1;
+    const double du_x_dpsi_y = core->c_y*dc_z_dpsi_y - core->c_z*core->s_y;
+    const double dO7x_dpsi_y = du_x_dpsi_y*t10 - dv_y_dpsi_y*t10;
+    const double dF_x_dpsi_y = dO7x_dpsi_y - t3;
+    const double dv_y_dpsi_x = core->c_x*dc_z_dpsi_x - core->c_z*core->s_x - ds_z_dpsi_x*t9 - core->s_z*t5;
+    const double du_x_dpsi_x = core->c_y*dc_z_dpsi_x;
+    const double dO7x_dpsi_x = du_x_dpsi_x*t10 - dv_y_dpsi_x*t10;
+
+    core->F_x = F_x;
+    core->F_y = F_y;
+    core->F_z = F_z;
+    core->dpsi_z_dpsi_x = dpsi_z_dpsi_x;
+    core->dc_z_dpsi_x = dc_z_dpsi_x;
+    core->ds_z_dpsi_x = ds_z_dpsi_x;
+    core->dpsi_z_dpsi_y = dpsi_z_dpsi_y;
+    core->dc_z_dpsi_y = dc_z_dpsi_y;
+    core->ds_z_dpsi_y = ds_z_dpsi_y;
+    core->du_x_dpsi_x = du_x_dpsi_x;
+    core->du_x_dpsi_y = du_x_dpsi_y;
+    core->du_y_dpsi_x = du_y_dpsi_x;
+    core->du_y_dpsi_y = du_y_dpsi_y;
+    core->dv_x_dpsi_x = dv_x_dpsi_x;
+    core->dv_x_dpsi_y = dv_x_dpsi_y;
+    core->dv_y_dpsi_x = dv_y_dpsi_x;
+    core->dv_y_dpsi_y = dv_y_dpsi_y;
+    core->dO7x_dpsi_x = dO7x_dpsi_x;
+    core->dO7x_dpsi_y = dO7x_dpsi_y;
+    core->dO7y_dpsi_x = dO7y_dpsi_x;
+    core->dO7y_dpsi_y = dO7y_dpsi_y;
+    core->dF_x_dpsi_y = dF_x_dpsi_y;
+    core->dF_y_dpsi_x = dF_y_dpsi_x;
+    core->dF_y_dpsi_y = dF_y_dpsi_y;
+    core->dF_z_dpsi_x = dF_z_dpsi_x;
+    core->dF_z_dpsi_y = dF_z_dpsi_y;
+}
+
+/* J_x = df/dx at fixed theta, after the limbs level (finite unless at a type-1 singularity, which the callers check;
+ * xd, xdd may be NULL where this level does not read them). */
+static PMLEG_NOINLINE void pmleg_core_jacobian(const pmleg_geometry *g, const double x[3], const double xd[3],
+                                               const double xdd[3], pmleg_core *core)
+{
+    const double p = g->p;
+    const double l1 = g->l1;
+
+    (void)x;
+
+    (void)xd;
+    (void)xdd;
+
+
+    /* J_x = df/dx at fixed theta (forward mode) (169 ops) */
+    const double t25 = 2.0*core->r_3;
+    const double t24 = 2.0*core->z_3;
+    const double t17 = 0.8660254037844386*p;
+    const double t2 = core->c_x*core->s_y;
+    const double t0 = core->c_x*core->s_z;
+    const double dv_z_dpsi_y = core->c_y*t0 + core->dc_z_dpsi_y*core->s_x + core->ds_z_dpsi_y*t2;
+    const double t20 = dv_z_dpsi_y*t17;
+    const double t3 = core->c_x*core->c_z;
+    const double du_z_dpsi_y = -core->c_y*t3 - core->dc_z_dpsi_y*t2 + core->ds_z_dpsi_y*core->s_x;
+    const double t7 = du_z_dpsi_y*p;
+    const double t19 = 0.5*t7;
+    const double dz_3_dpsi_y = -t19 - t20;
+    const double t23 = 0.75*p;
+    const double t12 = 0.4330127018922193*p;
+    const double t15 = -0.8660254037844386*core->dO7y_dpsi_y + core->du_y_dpsi_y*t12 + core->dv_x_dpsi_y*t12;
+    const double t14 = 0.5*core->dO7x_dpsi_y;
+    const double t5 = core->du_x_dpsi_y*p;
+    const double dr_3_dpsi_y = core->dv_y_dpsi_y*t23 - t14 + t15 + 0.25*t5;
+    const double dC_3_dpsi_y = dr_3_dpsi_y*t25 + dz_3_dpsi_y*t24;
+    const double t8 = 2.0*l1;
+    const double dB_3_dpsi_y = dz_3_dpsi_y*t8;
+    const double dA_3_dpsi_y = -dr_3_dpsi_y*t8;
+    const double df_3_dpsi_y_held = core->ct_3*dA_3_dpsi_y + dB_3_dpsi_y*core->st_3 + dC_3_dpsi_y;
+    const double t1 = core->s_x*core->s_y;
+    const double dv_z_dpsi_x = core->dc_z_dpsi_x*core->s_x + core->ds_z_dpsi_x*t2 - core->s_z*t1 + t3;
+    const double t18 = dv_z_dpsi_x*t17;
+    const double du_z_dpsi_x = core->c_z*t1 - core->dc_z_dpsi_x*t2 + core->ds_z_dpsi_x*core->s_x + t0;
+    const double t6 = du_z_dpsi_x*p;
+    const double t16 = 0.5*t6;
+    const double dz_3_dpsi_x = -t16 - t18;
+    const double t13 = -0.8660254037844386*core->dO7y_dpsi_x + core->du_y_dpsi_x*t12 + core->dv_x_dpsi_x*t12;
+    const double t11 = 0.5*core->dO7x_dpsi_x;
+    const double t4 = core->du_x_dpsi_x*p;
+    const double dr_3_dpsi_x = core->dv_y_dpsi_x*t23 - t11 + t13 + 0.25*t4;
+    const double dC_3_dpsi_x = dr_3_dpsi_x*t25 + dz_3_dpsi_x*t24;
+    const double dB_3_dpsi_x = dz_3_dpsi_x*t8;
+    const double dA_3_dpsi_x = -dr_3_dpsi_x*t8;
+    const double df_3_dpsi_x_held = core->ct_3*dA_3_dpsi_x + dB_3_dpsi_x*core->st_3 + dC_3_dpsi_x;
+    const double dC_3_dz = t24;
+    const double dB_3_dz = t8;
+    const double df_3_dz_held = dB_3_dz*core->st_3 + dC_3_dz;
+    const double t22 = 2.0*core->r_2;
+    const double t21 = 2.0*core->z_2;
+    const double dz_2_dpsi_y = -t19 + t20;
+    const double dr_2_dpsi_y = 0.25*core->du_x_dpsi_y*p + 0.75*core->dv_y_dpsi_y*p - t14 - t15;
+    const double dC_2_dpsi_y = dr_2_dpsi_y*t22 + dz_2_dpsi_y*t21;
+    const double dB_2_dpsi_y = dz_2_dpsi_y*t8;
+    const double dA_2_dpsi_y = -dr_2_dpsi_y*t8;
+    const double df_2_dpsi_y_held = core->ct_2*dA_2_dpsi_y + dB_2_dpsi_y*core->st_2 + dC_2_dpsi_y;
+    const double dz_2_dpsi_x = -t16 + t18;
+    const double dr_2_dpsi_x = 0.25*core->du_x_dpsi_x*p + 0.75*core->dv_y_dpsi_x*p - t11 - t13;
+    const double dC_2_dpsi_x = dr_2_dpsi_x*t22 + dz_2_dpsi_x*t21;
+    const double dB_2_dpsi_x = dz_2_dpsi_x*t8;
+    const double dA_2_dpsi_x = -dr_2_dpsi_x*t8;
+    const double df_2_dpsi_x_held = core->ct_2*dA_2_dpsi_x + dB_2_dpsi_x*core->st_2 + dC_2_dpsi_x;
+    const double dC_2_dz = t21;
+    const double dB_2_dz = t8;
+    const double df_2_dz_held = dB_2_dz*core->st_2 + dC_2_dz;
+    const double t10 = 2.0*core->r_1;
+    const double t9 = 2.0*core->z_1;
+    const double dz_1_dpsi_y = t7;
+    const double dr_1_dpsi_y = core->dO7x_dpsi_y + t5;
+    const double dC_1_dpsi_y = dr_1_dpsi_y*t10 + dz_1_dpsi_y*t9;
+    const double dB_1_dpsi_y = dz_1_dpsi_y*t8;
+    const double dA_1_dpsi_y = -dr_1_dpsi_y*t8;
+    const double df_1_dpsi_y_held = core->ct_1*dA_1_dpsi_y + dB_1_dpsi_y*core->st_1 + dC_1_dpsi_y;
+    const double dz_1_dpsi_x = t6;
+    const double dr_1_dpsi_x = core->dO7x_dpsi_x + t4;
+    const double dC_1_dpsi_x = dr_1_dpsi_x*t10 + dz_1_dpsi_x*t9;
+    const double dB_1_dpsi_x = dz_1_dpsi_x*t8;
+    const double dA_1_dpsi_x = -dr_1_dpsi_x*t8;
+    const double df_1_dpsi_x_held = core->ct_1*dA_1_dpsi_x + dB_1_dpsi_x*core->st_1 + dC_1_dpsi_x;
+    const double dC_1_dz = t9;
+    const double dB_1_dz = t8;
+    const double df_1_dz_held = dB_1_dz*core->st_1 + dC_1_dz;
+
+    core->du_z_dpsi_x = du_z_dpsi_x;
+    core->du_z_dpsi_y = du_z_dpsi_y;
+    core->dv_z_dpsi_x = dv_z_dpsi_x;
+    core->dv_z_dpsi_y = dv_z_dpsi_y;
+    core->df_1_dz_held = df_1_dz_held;
+    core->df_1_dpsi_x_held = df_1_dpsi_x_held;
+    core->df_1_dpsi_y_held = df_1_dpsi_y_held;
+    core->df_2_dz_held = df_2_dz_held;
+    core->df_2_dpsi_x_held = df_2_dpsi_x_held;
+    core->df_2_dpsi_y_held = df_2_dpsi_y_held;
+    core->df_3_dz_held = df_3_dz_held;
+    core->df_3_dpsi_x_held = df_3_dpsi_x_held;
+    core->df_3_dpsi_y_held = df_3_dpsi_y_held;
+}
+
+/* Rates and accelerations of the generalised coordinates along (xd, xdd) (finite unless at a type-1 singularity, which the callers check;
+ * xd, xdd may be NULL where this level does not read them). */
+static PMLEG_NOINLINE void pmleg_core_rates(const pmleg_geometry *g, const double x[3], const double xd[3],
+                                            const double xdd[3], pmleg_core *core)
+{
+    const double p = g->p;
+    const double l1 = g->l1;
+    const double l2 = g->l2;
+
+    (void)x;
+
+    const double xd_z = xd[0];
+    const double xd_psi_x = xd[1];
+    const double xd_psi_y = xd[2];
+    const double xdd_z = xdd[0];
+    const double xdd_psi_x = xdd[1];
+    const double xdd_psi_y = xdd[2];
+
+
+    /* velocities qdot (forward mode along xdot) (210 ops) */
+    const double t34 = 2.0*core->z_3;
+    const double t33 = 2.0*core->r_3;
+    const double t19 = 0.5*p;
+    const double t28 = 1.7320508075688772*t19;
+    const double c_y_dot = -core->s_y*xd_psi_y;
+    const double c_x_dot = -core->s_x*xd_psi_x;
+    const double Q_z_dot = c_x_dot + c_y_dot;
+    const double s_x_dot = core->c_x*xd_psi_x;
+    const double t1 = s_x_dot*core->s_y;
+    const double s_y_dot = core->c_y*xd_psi_y;
+    const double t0 = core->s_x*s_y_dot;
+    const double t2 = t0 + t1;
+    const double P_z_dot = t2;
+    const double t6 = -P_z_dot*core->c_z - Q_z_dot*core->s_z;
+    const double t3 = (1.0/core->N_z);
+    const double psi_z_dot = t3*t6;
+    const double c_z_dot = -psi_z_dot*core->s_z;
+    const double t10 = c_z_dot*core->s_x;
+    const double t17 = core->c_z*s_x_dot + t10;
+    const double t16 = core->c_x*s_y_dot;
+    const double t8 = c_x_dot*core->s_z;
+    const double s_z_dot = core->c_z*psi_z_dot;
+    const double t7 = core->c_x*s_z_dot;
+    const double v_z_dot = core->s_y*t7 + core->s_y*t8 + core->s_z*t16 + t17;
+    const double t29 = t28*v_z_dot;
+    const double t15 = c_x_dot*core->c_z;
+    const double t14 = core->c_x*c_z_dot;
+    const double t13 = core->c_z*s_y_dot;
+    const double t12 = s_x_dot*core->s_z;
+    const double t11 = core->s_x*s_z_dot;
+    const double u_z_dot = -core->c_x*t13 - core->s_y*t14 - core->s_y*t15 + t11 + t12;
+    const double t20 = p*u_z_dot;
+    const double t27 = 0.5*t20;
+    const double z_3_dot = -t27 - t29 + xd_z;
+    const double t32 = 0.75*p;
+    const double t25 = 0.4330127018922193*p;
+    const double v_x_dot = -core->c_y*s_z_dot - c_y_dot*core->s_z;
+    const double t9 = t7 + t8;
+    const double u_y_dot = core->c_z*t0 + core->c_z*t1 + core->s_y*t10 + t9;
+    const double O7y_dot = -t19*u_y_dot - t19*v_x_dot;
+    const double t26 = -0.8660254037844386*O7y_dot + t25*u_y_dot + t25*v_x_dot;
+    const double u_x_dot = core->c_y*c_z_dot + c_y_dot*core->c_z;
+    const double t18 = p*u_x_dot;
+    const double v_y_dot = -core->s_y*t11 - core->s_z*t0 - core->s_z*t1 + t14 + t15;
+    const double O7x_dot = 0.5*t18 - t19*v_y_dot;
+    const double t24 = 0.5*O7x_dot;
+    const double r_3_dot = 0.25*t18 - t24 + t26 + t32*v_y_dot;
+    const double C_3_dot = r_3_dot*t33 + t34*z_3_dot;
+    const double t21 = 2.0*l1;
+    const double B_3_dot = t21*z_3_dot;
+    const double A_3_dot = -r_3_dot*t21;
+    const double t44 = -A_3_dot*core->ct_3 - B_3_dot*core->st_3 - C_3_dot;
+    const double t43 = (1.0/core->E_3);
+    const double theta_3_dot = t43*t44;
+    const double t46 = core->ct_3*theta_3_dot;
+    const double t53 = -l1*t46 - z_3_dot;
+    const double t45 = core->st_3*theta_3_dot;
+    const double t52 = l1*t45 + r_3_dot;
+    const double t47 = (1.0/l2);
+    const double phi_3_dot = t47*(core->cp_3*t53 - core->sp_3*t52);
+    const double sp_3_dot = core->cp_3*phi_3_dot;
+    const double cp_3_dot = -phi_3_dot*core->sp_3;
+    const double t31 = 2.0*core->z_2;
+    const double t30 = 2.0*core->r_2;
+    const double z_2_dot = -t27 + t29 + xd_z;
+    const double r_2_dot = 0.25*p*u_x_dot + 0.75*p*v_y_dot - t24 - t26;
+    const double C_2_dot = r_2_dot*t30 + t31*z_2_dot;
+    const double B_2_dot = t21*z_2_dot;
+    const double A_2_dot = -r_2_dot*t21;
+    const double t40 = -A_2_dot*core->ct_2 - B_2_dot*core->st_2 - C_2_dot;
+    const double t39 = (1.0/core->E_2);
+    const double theta_2_dot = t39*t40;
+    const double t42 = core->ct_2*theta_2_dot;
+    const double t51 = -l1*t42 - z_2_dot;
+    const double t41 = core->st_2*theta_2_dot;
+    const double t50 = l1*t41 + r_2_dot;
+    const double phi_2_dot = t47*(core->cp_2*t51 - core->sp_2*t50);
+    const double sp_2_dot = core->cp_2*phi_2_dot;
+    const double cp_2_dot = -phi_2_dot*core->sp_2;
+    const double t23 = 2.0*core->z_1;
+    const double t22 = 2.0*core->r_1;
+    const double z_1_dot = t20 + xd_z;
+    const double r_1_dot = O7x_dot + t18;
+    const double C_1_dot = r_1_dot*t22 + t23*z_1_dot;
+    const double B_1_dot = t21*z_1_dot;
+    const double A_1_dot = -r_1_dot*t21;
+    const double t36 = -A_1_dot*core->ct_1 - B_1_dot*core->st_1 - C_1_dot;
+    const double t35 = (1.0/core->E_1);
+    const double theta_1_dot = t35*t36;
+    const double t38 = core->ct_1*theta_1_dot;
+    const double t49 = -l1*t38 - z_1_dot;
+    const double t37 = core->st_1*theta_1_dot;
+    const double t48 = l1*t37 + r_1_dot;
+    const double phi_1_dot = t47*(core->cp_1*t49 - core->sp_1*t48);
+    const double sp_1_dot = core->cp_1*phi_1_dot;
+    const double cp_1_dot = -phi_1_dot*core->sp_1;
+    const double st_3_dot = t46;
+    const double ct_3_dot = -t45;
+    const double st_2_dot = t42;
+    const double ct_2_dot = -t41;
+    const double st_1_dot = t38;
+    const double ct_1_dot = -t37;
+    const double t5 = Q_z_dot*t3;
+    const double t4 = P_z_dot*t3;
+    const double N_z_dot = core->P_z*t4 + core->Q_z*t5;
+    /* accelerations qddot (forward mode along xdot, xddot) (366 ops) */
+    const double t83 = l1*core->sp_3;
+    const double t82 = t47*theta_3_dot;
+    const double t81 = core->cp_3*l1;
+    const double t68 = core->s_y*s_z_dot + s_y_dot*core->s_z;
+    const double t67 = c_x_dot*core->s_y + t16;
+    const double s_y_dot_ddt = core->c_y*xdd_psi_y + c_y_dot*xd_psi_y;
+    const double t64 = core->c_x*s_y_dot_ddt;
+    const double c_y_dot_ddt = -core->s_y*xdd_psi_y - s_y_dot*xd_psi_y;
+    const double c_x_dot_ddt = -core->s_x*xdd_psi_x - s_x_dot*xd_psi_x;
+    const double Q_z_dot_ddt = c_x_dot_ddt + c_y_dot_ddt;
+    const double t56 = 2.0*s_x_dot;
+    const double s_x_dot_ddt = core->c_x*xdd_psi_x + c_x_dot*xd_psi_x;
+    const double t55 = s_x_dot_ddt*core->s_y;
+    const double t54 = core->s_x*s_y_dot_ddt;
+    const double P_z_dot_ddt = s_y_dot*t56 + t54 + t55;
+    const double psi_z_dot_ddt = -P_z_dot_ddt*core->c_z*t3 - Q_z_dot_ddt*core->s_z*t3 - c_z_dot*t4 - s_z_dot*t5 - N_z_dot*t6/(core->N_z*core->N_z);
+    const double c_z_dot_ddt = -psi_z_dot*s_z_dot - psi_z_dot_ddt*core->s_z;
+    const double t61 = c_z_dot_ddt*core->s_x;
+    const double t59 = c_x_dot_ddt*core->s_z;
+    const double s_z_dot_ddt = core->c_z*psi_z_dot_ddt + c_z_dot*psi_z_dot;
+    const double t58 = core->c_x*s_z_dot_ddt;
+    const double v_z_dot_ddt = c_x_dot*t68 + core->c_z*s_x_dot_ddt + c_z_dot*t56 + core->s_y*t58 + core->s_y*t59 + s_y_dot*t9 + core->s_z*t64 + s_z_dot*t67 + t61;
+    const double t74 = t28*v_z_dot_ddt;
+    const double t66 = c_x_dot_ddt*core->c_z;
+    const double t65 = core->c_x*c_z_dot_ddt;
+    const double t63 = core->s_x*s_z_dot_ddt;
+    const double t62 = c_z_dot*core->s_y + t13;
+    const double u_z_dot_ddt = -c_x_dot*t62 - core->c_z*t64 - c_z_dot*t67 + s_x_dot_ddt*core->s_z - core->s_y*t65 - core->s_y*t66 + s_y_dot*(-t14 - t15) + s_z_dot*t56 + t63;
+    const double t70 = p*u_z_dot_ddt;
+    const double t73 = 0.5*t70;
+    const double z_3_dot_ddt = -t73 - t74 + xdd_z;
+    const double t57 = 2.0*c_y_dot;
+    const double v_x_dot_ddt = -core->c_y*s_z_dot_ddt - c_y_dot_ddt*core->s_z - s_z_dot*t57;
+    const double t60 = 2.0*c_x_dot;
+    const double u_y_dot_ddt = core->c_z*t54 + core->c_z*t55 + c_z_dot*t2 + s_x_dot*t62 + core->s_y*t61 + s_y_dot*t17 + s_z_dot*t60 + t58 + t59;
+    const double O7y_dot_ddt = -t19*u_y_dot_ddt - t19*v_x_dot_ddt;
+    const double t72 = -0.8660254037844386*O7y_dot_ddt + t25*u_y_dot_ddt + t25*v_x_dot_ddt;
+    const double u_x_dot_ddt = core->c_y*c_z_dot_ddt + c_y_dot_ddt*core->c_z + c_z_dot*t57;
+    const double t69 = p*u_x_dot_ddt;
+    const double v_y_dot_ddt = c_z_dot*t60 - s_x_dot*t68 - core->s_y*t63 + s_y_dot*(-t11 - t12) - core->s_z*t54 - core->s_z*t55 - s_z_dot*t2 + t65 + t66;
+    const double O7x_dot_ddt = -t19*v_y_dot_ddt + 0.5*t69;
+    const double t71 = 0.5*O7x_dot_ddt;
+    const double r_3_dot_ddt = t32*v_y_dot_ddt + 0.25*t69 - t71 + t72;
+    const double C_3_dot_ddt = 2.0*(r_3_dot*r_3_dot) + r_3_dot_ddt*t33 + t34*z_3_dot_ddt + 2.0*(z_3_dot*z_3_dot);
+    const double B_3_dot_ddt = t21*z_3_dot_ddt;
+    const double A_3_dot_ddt = -r_3_dot_ddt*t21;
+    const double E_3_ddt = -core->A_3*st_3_dot - A_3_dot*core->st_3 + core->B_3*ct_3_dot + B_3_dot*core->ct_3;
+    const double theta_3_dot_ddt = -A_3_dot*ct_3_dot*t43 - A_3_dot_ddt*core->ct_3*t43 - B_3_dot*st_3_dot*t43 - B_3_dot_ddt*core->st_3*t43 - C_3_dot_ddt*t43 - E_3_ddt*t44/(core->E_3*core->E_3);
+    const double phi_3_dot_ddt = -core->cp_3*t47*z_3_dot_ddt + cp_3_dot*t47*t53 - ct_3_dot*t81*t82 - r_3_dot_ddt*core->sp_3*t47 - sp_3_dot*t47*t52 - st_3_dot*t82*t83 + t47*theta_3_dot_ddt*(-core->ct_3*t81 - core->st_3*t83);
+    const double t80 = l1*core->sp_2;
+    const double t79 = t47*theta_2_dot;
+    const double t78 = core->cp_2*l1;
+    const double z_2_dot_ddt = -t73 + t74 + xdd_z;
+    const double r_2_dot_ddt = 0.25*p*u_x_dot_ddt + 0.75*p*v_y_dot_ddt - t71 - t72;
+    const double C_2_dot_ddt = 2.0*(r_2_dot*r_2_dot) + r_2_dot_ddt*t30 + t31*z_2_dot_ddt + 2.0*(z_2_dot*z_2_dot);
+    const double B_2_dot_ddt = t21*z_2_dot_ddt;
+    const double A_2_dot_ddt = -r_2_dot_ddt*t21;
+    const double E_2_ddt = -core->A_2*st_2_dot - A_2_dot*core->st_2 + core->B_2*ct_2_dot + B_2_dot*core->ct_2;
+    const double theta_2_dot_ddt = -A_2_dot*ct_2_dot*t39 - A_2_dot_ddt*core->ct_2*t39 - B_2_dot*st_2_dot*t39 - B_2_dot_ddt*core->st_2*t39 - C_2_dot_ddt*t39 - E_2_ddt*t40/(core->E_2*core->E_2);
+    const double phi_2_dot_ddt = -core->cp_2*t47*z_2_dot_ddt + cp_2_dot*t47*t51 - ct_2_dot*t78*t79 - r_2_dot_ddt*core->sp_2*t47 - sp_2_dot*t47*t50 - st_2_dot*t79*t80 + t47*theta_2_dot_ddt*(-core->ct_2*t78 - core->st_2*t80);
+    const double t77 = l1*core->sp_1;
+    const double t76 = t47*theta_1_dot;
+    const double t75 = core->cp_1*l1;
+    const double z_1_dot_ddt = t70 + xdd_z;
+    const double r_1_dot_ddt = O7x_dot_ddt + t69;
+    const double C_1_dot_ddt = 2.0*(r_1_dot*r_1_dot) + r_1_dot_ddt*t22 + t23*z_1_dot_ddt + 2.0*(z_1_dot*z_1_dot);
+    const double B_1_dot_ddt = t21*z_1_dot_ddt;
+    const double A_1_dot_ddt = -r_1_dot_ddt*t21;
+    const double E_1_ddt = -core->A_1*st_1_dot - A_1_dot*core->st_1 + core->B_1*ct_1_dot + B_1_dot*core->ct_1;
+    const double theta_1_dot_ddt = -A_1_dot*ct_1_dot*t35 - A_1_dot_ddt*core->ct_1*t35 - B_1_dot*st_1_dot*t35 - B_1_dot_ddt*core->st_1*t35 - C_1_dot_ddt*t35 - E_1_ddt*t36/(core->E_1*core->E_1);
+    const double phi_1_dot_ddt = -core->cp_1*t47*z_1_dot_ddt + cp_1_dot*t47*t49 - ct_1_dot*t75*t76 - r_1_dot_ddt*core->sp_1*t47 - sp_1_dot*t47*t48 - st_1_dot*t76*t77 + t47*theta_1_dot_ddt*(-core->ct_1*t75 - core->st_1*t77);
+
+    core->psi_z_dot = psi_z_dot;
+    core->theta_1_dot = theta_1_dot;
+    core->theta_2_dot = theta_2_dot;
+    core->theta_3_dot = theta_3_dot;
+    core->phi_1_dot = phi_1_dot;
+    core->phi_2_dot = phi_2_dot;
+    core->phi_3_dot = phi_3_dot;
+    core->psi_z_dot_ddt = psi_z_dot_ddt;
+    core->O7x_dot_ddt = O7x_dot_ddt;
+    core->O7y_dot_ddt = O7y_dot_ddt;
+    core->theta_1_dot_ddt = theta_1_dot_ddt;
+    core->theta_2_dot_ddt = theta_2_dot_ddt;
+    core->theta_3_dot_ddt = theta_3_dot_ddt;
+    core->phi_1_dot_ddt = phi_1_dot_ddt;
+    core->phi_2_dot_ddt = phi_2_dot_ddt;
+    core->phi_3_dot_ddt = phi_3_dot_ddt;
+}
+
+/* The Lagrange terms L_n at (q, qdot, qddot) (finite unless at a type-1 singularity, which the callers check;
+ * xd, xdd may be NULL where this level does not read them). */
+static PMLEG_NOINLINE void pmleg_core_lagrange(const pmleg_geometry *g, const double x[3], const double xd[3],
+                                               const double xdd[3], pmleg_core *core)
+{
+    const double l1 = g->l1;
+    const double m1 = g->m1;
+    const double m2 = g->m2;
+    const double mp = g->mp;
+    const double d1 = g->d1;
+    const double d2 = g->d2;
+    const double dp = g->dp;
+    const double i1 = g->i1;
+    const double i2 = g->i2;
+    const double ip_xx = g->ip[0];
+    const double ip_yy = g->ip[1];
+    const double ip_zz = g->ip[2];
+    const double gravity = g->g;
+
+    (void)x;
+
+    const double xd_psi_x = xd[1];
+    const double xd_psi_y = xd[2];
+    const double xdd_z = xdd[0];
+    const double xdd_psi_x = xdd[1];
+    const double xdd_psi_y = xdd[2];
+
+
+    /* Lagrange terms L_n = d/dt dL/dqdot_n - dL/dq_n (364 ops) */
+    const double t52 = (core->c_y*core->c_y);
+    const double t47 = (xd_psi_x*xd_psi_x);
+    const double t84 = t47*t52;
+    const double t63 = (core->c_z*core->c_z);
+    const double t66 = ip_xx*t63;
+    const double t82 = 2.0*t66;
+    const double t81 = core->c_y*ip_zz;
+    const double t55 = core->c_z*core->s_z;
+    const double t80 = ip_yy*t55;
+    const double t75 = core->c_y*ip_xx;
+    const double t70 = ip_xx*t55;
+    const double t50 = xd_psi_x*xd_psi_y;
+    const double t67 = core->c_y*t50;
+    const double t64 = 2.0*t63;
+    const double t39 = (xd_psi_y*xd_psi_y);
+    const double t61 = t39*t55;
+    const double t62 = ip_xx*t61;
+    const double t58 = core->c_y*ip_yy;
+    const double t59 = t50*t58;
+    const double t53 = ip_zz*xdd_psi_x;
+    const double L_12 = ip_yy*t61 + ip_zz*core->psi_z_dot_ddt + core->s_y*t53 + t50*t75 + t50*t81 + t59*t64 - t59 - t62 - t67*t82 + t70*t84 - t80*t84;
+    const double t77 = core->s_y*t47;
+    const double t83 = core->c_y*t77;
+    const double t51 = core->psi_z_dot*xd_psi_y;
+    const double t79 = 2.0*t51;
+    const double t78 = t58*t77;
+    const double t76 = t55*xdd_psi_x;
+    const double t71 = core->psi_z_dot*xd_psi_x;
+    const double t74 = core->c_y*t71;
+    const double t73 = t58*t71;
+    const double t72 = ip_xx*xdd_psi_y;
+    const double t65 = (dp*dp);
+    const double t69 = mp*t65;
+    const double t57 = mp*xdd_z;
+    const double t56 = gravity*mp;
+    const double t54 = ip_yy*xdd_psi_y;
+    const double t41 = dp*core->s_y;
+    const double t49 = core->c_x*t41;
+    const double t42 = core->O7y_dot_ddt*mp;
+    const double t38 = core->c_y*dp;
+    const double t37 = mp*xdd_psi_y;
+    const double t36 = core->O7x_dot_ddt*mp;
+    const double L_11 = -ip_xx*t74 - ip_zz*t74 + core->s_x*t41*t42 + t36*t38 + t37*t65 - t49*t56 - t49*t57 + t54*t63 - t58*t76 - t63*t72 - t63*t78 - t64*t73 + t66*t83 + t69*t83 + t70*t79 + t72 + t73 + t74*t82 + t75*t76 - t77*t81 + t78 - t79*t80;
+    const double t60 = 2.0*core->s_y;
+    const double t68 = t60*t67;
+    const double t46 = core->s_x*t38;
+    const double t44 = core->c_x*t38;
+    const double L_10 = core->c_y*core->c_z*ip_xx*core->s_z*xdd_psi_y + 2.0*core->c_y*ip_xx*core->psi_z_dot*t63*xd_psi_y - core->c_y*ip_xx*t51 + core->c_y*ip_yy*core->psi_z_dot*xd_psi_y + 2.0*core->c_y*ip_yy*core->s_y*t63*xd_psi_x*xd_psi_y + core->c_y*ip_zz*core->psi_z_dot*xd_psi_y + 2.0*core->c_y*ip_zz*core->s_y*xd_psi_x*xd_psi_y - core->c_y*t54*t55 + 2.0*core->c_z*ip_yy*core->psi_z_dot*core->s_z*t52*xd_psi_x + core->c_z*ip_yy*core->s_y*core->s_z*t39 + ip_xx*t52*t63*xdd_psi_x - ip_yy*t52*t63*xdd_psi_x + ip_yy*t52*xdd_psi_x + ip_zz*core->psi_z_dot_ddt*core->s_y + ip_zz*xdd_psi_x + mp*t52*t65*xdd_psi_x - core->s_y*t62 - t42*t44 - t46*t56 - t46*t57 - t51*t58*t64 - t52*t53 - 2.0*t52*t70*t71 - t59*t60 - t66*t68 - t68*t69;
+    const double t48 = mp*t47;
+    const double t45 = mp*xdd_psi_x;
+    const double t43 = t37*t41;
+    const double t40 = mp*t39;
+    const double L_9 = -core->c_x*t43 + 2.0*dp*mp*core->s_x*core->s_y*xd_psi_x*xd_psi_y + gravity*mp + mp*xdd_z - t40*t44 - t44*t48 - t45*t46;
+    const double L_8 = 2.0*mp*t49*t50 + core->s_x*t43 + t40*t46 + t42 - t44*t45 + t46*t48;
+    const double L_7 = t36 + t37*t38 - t40*t41;
+    const double t35 = (core->theta_3_dot*core->theta_3_dot);
+    const double t31 = gravity*m2;
+    const double t33 = d2*t31;
+    const double t30 = (d2*d2)*m2;
+    const double t2 = l1*m2;
+    const double t3 = d2*t2;
+    const double t25 = core->sp_3*t3;
+    const double t29 = core->ct_3*t25;
+    const double t23 = core->cp_3*t3;
+    const double t28 = core->st_3*t23;
+    const double t26 = core->st_3*t25;
+    const double t24 = core->ct_3*t23;
+    const double L_6 = -core->cp_3*t33 + i2*core->phi_3_dot_ddt + core->phi_3_dot_ddt*t30 + t24*core->theta_3_dot_ddt + t26*core->theta_3_dot_ddt - t28*t35 + t29*t35;
+    const double t34 = (core->theta_2_dot*core->theta_2_dot);
+    const double t17 = core->sp_2*t3;
+    const double t21 = core->ct_2*t17;
+    const double t15 = core->cp_2*t3;
+    const double t20 = core->st_2*t15;
+    const double t18 = core->st_2*t17;
+    const double t16 = core->ct_2*t15;
+    const double L_5 = -core->cp_2*t33 + i2*core->phi_2_dot_ddt + core->phi_2_dot_ddt*t30 + t16*core->theta_2_dot_ddt + t18*core->theta_2_dot_ddt - t20*t34 + t21*t34;
+    const double t32 = (core->theta_1_dot*core->theta_1_dot);
+    const double t7 = core->cp_1*d2;
+    const double t8 = t2*t7;
+    const double t13 = core->ct_1*t8;
+    const double t4 = core->sp_1*t3;
+    const double t10 = core->ct_1*t4;
+    const double t9 = core->st_1*t8;
+    const double t5 = core->st_1*t4;
+    const double L_4 = i2*core->phi_1_dot_ddt + core->phi_1_dot_ddt*t30 + t10*t32 + t13*core->theta_1_dot_ddt - t31*t7 - t32*t9 + t5*core->theta_1_dot_ddt;
+    const double t27 = (core->phi_3_dot*core->phi_3_dot);
+    const double t22 = core->ct_3*gravity;
+    const double t12 = d1*m1;
+    const double t1 = (l1*l1)*m2;
+    const double t0 = (d1*d1)*m1;
+    const double L_3 = i1*core->theta_3_dot_ddt + core->phi_3_dot_ddt*t24 + core->phi_3_dot_ddt*t26 + t0*core->theta_3_dot_ddt + t1*core->theta_3_dot_ddt - t12*t22 - t2*t22 + t27*t28 - t27*t29;
+    const double t19 = (core->phi_2_dot*core->phi_2_dot);
+    const double t14 = core->ct_2*gravity;
+    const double L_2 = i1*core->theta_2_dot_ddt + core->phi_2_dot_ddt*t16 + core->phi_2_dot_ddt*t18 + t0*core->theta_2_dot_ddt + t1*core->theta_2_dot_ddt - t12*t14 - t14*t2 + t19*t20 - t19*t21;
+    const double t11 = core->ct_1*gravity;
+    const double t6 = (core->phi_1_dot*core->phi_1_dot);
+    const double L_1 = i1*core->theta_1_dot_ddt + core->phi_1_dot_ddt*t13 + core->phi_1_dot_ddt*t5 + t0*core->theta_1_dot_ddt + t1*core->theta_1_dot_ddt - t10*t6 - t11*t12 - t11*t2 + t6*t9;
+
+    core->L_1 = L_1;
+    core->L_2 = L_2;
+    core->L_3 = L_3;
+    core->L_4 = L_4;
+    core->L_5 = L_5;
+    core->L_6 = L_6;
+    core->L_7 = L_7;
+    core->L_8 = L_8;
+    core->L_9 = L_9;
+    core->L_10 = L_10;
+    core->L_11 = L_11;
+    core->L_12 = L_12;
+}
+
 /* Home pose x = (z_home, 0, 0): mid-stroke of the untilted platform. */
 static void pmleg_home(const pmleg_geometry *g, double x[3])
 {
@@ -101,40 +868,21 @@ int pmleg_platform(const pmleg_geometry *g, const double x[3], double pose[6])
     if (g == NULL || x == NULL || pose == NULL || !pmleg_task_ok(x))
         return PMLEG_E_INPUT;
     {
-        const double p = g->p;
-
-        const double psi_x = x[1];
-        const double psi_y = x[2];
-
-        if (!(pmleg_positive(p)))
+        if (!(pmleg_positive(g->p)))
             return PMLEG_E_INPUT;
 
-        /* task-angle trigonometry (4 ops) */
-        const double s_y = sin(psi_y);
-        const double c_y = cos(psi_y);
-        const double s_x = sin(psi_x);
-        const double c_x = cos(psi_x);
-        /* platform constraints reduced to P_z cos(psi_z) + Q_z sin(psi_z) = 0 (7 ops) */
-        const double Q_z = c_x + c_y;
-        const double t0 = s_x*s_y;
-        const double P_z = t0;
-        const double N_z = sqrt((P_z*P_z) + (Q_z*Q_z));
+        pmleg_core core;
+        int status = pmleg_core_pose(g, x, &core);
+        if (status != PMLEG_OK)
+            return status;
+        const double O7x = core.O7x;
+        const double O7y = core.O7y;
 
-        if (!(N_z > 0.0))
-            return PMLEG_E_SINGULAR;
+
+
         {
-            /* parasitic motion: psi_z, O7x, O7y (22 ops) */
-            const double t2 = 0.5*p;
-            const double t1 = (1.0/N_z);
-            const double s_z = -P_z*t1;
-            const double v_x = -c_y*s_z;
-            const double c_z = Q_z*t1;
-            const double u_y = c_x*s_z + c_z*t0;
-            const double O7y = -t2*u_y - t2*v_x;
-            const double v_y = c_x*c_z - s_z*t0;
-            const double u_x = c_y*c_z;
-            const double O7x = t2*u_x - t2*v_y;
-            const double psi_z = atan2(s_z, c_z);
+            /* yaw angle psi_z (1 ops) */
+            const double psi_z = atan2(core.s_z, core.c_z);
 
             const double out[6] = {O7x, O7y, x[0], x[1], x[2], pmleg_wrap(psi_z)};
             int k;
@@ -155,113 +903,28 @@ int pmleg_ik(const pmleg_geometry *g, const double x[3], double theta[3], double
     if (g == NULL || x == NULL || theta == NULL || !pmleg_task_ok(x))
         return PMLEG_E_INPUT;
     {
-        const double b = g->b;
-        const double p = g->p;
-        const double l1 = g->l1;
-        const double l2 = g->l2;
-
-        const double z = x[0];
-        const double psi_x = x[1];
-        const double psi_y = x[2];
-
-        if (!(pmleg_positive(b) && pmleg_positive(p) && pmleg_positive(l1) && pmleg_positive(l2)))
+        if (!(pmleg_positive(g->b) && pmleg_positive(g->p) && pmleg_positive(g->l1) && pmleg_positive(g->l2)))
             return PMLEG_E_INPUT;
 
-        /* task-angle trigonometry (4 ops) */
-        const double s_y = sin(psi_y);
-        const double c_y = cos(psi_y);
-        const double s_x = sin(psi_x);
-        const double c_x = cos(psi_x);
-        /* platform constraints reduced to P_z cos(psi_z) + Q_z sin(psi_z) = 0 (7 ops) */
-        const double Q_z = c_x + c_y;
-        const double t0 = s_x*s_y;
-        const double P_z = t0;
-        const double N_z = sqrt((P_z*P_z) + (Q_z*Q_z));
+        pmleg_core core;
+        int status = pmleg_core_pose(g, x, &core);
+        if (status == PMLEG_OK)
+            status = pmleg_core_limbs(g, x, &core);
+        if (status != PMLEG_OK)
+            return status;
 
-        if (!(N_z > 0.0))
-            return PMLEG_E_SINGULAR;
+        const double l1 = g->l1;
+
+
         {
-            /* parasitic motion: psi_z, O7x, O7y (28 ops) */
-            const double t5 = 0.5*p;
-            const double t1 = (1.0/N_z);
-            const double s_z = -P_z*t1;
-            const double v_x = -c_y*s_z;
-            const double t2 = c_x*s_z;
-            const double c_z = Q_z*t1;
-            const double u_y = c_z*t0 + t2;
-            const double O7y = -t5*u_y - t5*v_x;
-            const double u_x = c_y*c_z;
-            const double t4 = p*u_x;
-            const double t3 = c_x*c_z;
-            const double v_y = -s_z*t0 + t3;
-            const double O7x = 0.5*t4 - t5*v_y;
-            const double v_z = c_z*s_x + s_y*t2;
-            const double u_z = s_x*s_z - s_y*t3;
-            /* limb terms: loop equation f_i = A_i cos(theta_i) + B_i sin(theta_i) + C_i (84 ops) */
-            const double t15 = 1.7320508075688772*t5*v_z;
-            const double t7 = p*u_z;
-            const double t14 = 0.5*t7;
-            const double z_3 = -t14 - t15 + z;
-            const double t8 = 2.0*l1;
-            const double B_3 = t8*z_3;
-            const double t12 = 0.4330127018922193*p;
-            const double t13 = -0.8660254037844386*O7y + t12*u_y + t12*v_x;
-            const double t11 = 0.5*O7x;
-            const double t6 = -b;
-            const double r_3 = 0.75*p*v_y - t11 + t13 + 0.25*t4 + t6;
-            const double A_3 = -r_3*t8;
-            const double t17 = (A_3*A_3) + (B_3*B_3);
-            const double R2_3 = t17;
-            const double t9 = (l1*l1) - (l2*l2);
-            const double C_3 = (r_3*r_3) + t9 + (z_3*z_3);
-            const double Delta_3 = -(C_3*C_3) + t17;
-            const double z_2 = -t14 + t15 + z;
-            const double B_2 = t8*z_2;
-            const double r_2 = -b + 0.25*p*u_x + 0.75*p*v_y - t11 - t13;
-            const double A_2 = -r_2*t8;
-            const double t16 = (A_2*A_2) + (B_2*B_2);
-            const double R2_2 = t16;
-            const double C_2 = (r_2*r_2) + t9 + (z_2*z_2);
-            const double Delta_2 = -(C_2*C_2) + t16;
-            const double z_1 = t7 + z;
-            const double B_1 = t8*z_1;
-            const double r_1 = O7x + t4 + t6;
-            const double A_1 = -r_1*t8;
-            const double t10 = (A_1*A_1) + (B_1*B_1);
-            const double R2_1 = t10;
-            const double C_1 = (r_1*r_1) + t9 + (z_1*z_1);
-            const double Delta_1 = -(C_1*C_1) + t10;
-
-            if (!(Delta_1 >= 0.0 && Delta_2 >= 0.0 && Delta_3 >= 0.0))
-                return PMLEG_E_UNREACHABLE;   /* a limb cannot close */
-            if (!(R2_1 > 0.0 && R2_2 > 0.0 && R2_3 > 0.0))
-                return PMLEG_E_SINGULAR;   /* a spherical joint on its actuator axis */
             {
-                /* joint angles (elbow-out) (57 ops) */
-                const double t20 = (1.0/R2_3);
-                const double sqrtDelta_3 = sqrt(Delta_3);
-                const double Ys_3 = A_3*sqrtDelta_3 - B_3*C_3;
-                const double st_3 = Ys_3*t20;
-                const double Xc_3 = -A_3*C_3 - B_3*sqrtDelta_3;
-                const double ct_3 = Xc_3*t20;
-                const double phi_3 = atan2(-l1*st_3 - z_3, -ct_3*l1 + r_3);
-                const double theta_3 = atan2(Ys_3, Xc_3);
-                const double t19 = (1.0/R2_2);
-                const double sqrtDelta_2 = sqrt(Delta_2);
-                const double Ys_2 = A_2*sqrtDelta_2 - B_2*C_2;
-                const double st_2 = Ys_2*t19;
-                const double Xc_2 = -A_2*C_2 - B_2*sqrtDelta_2;
-                const double ct_2 = Xc_2*t19;
-                const double phi_2 = atan2(-l1*st_2 - z_2, -ct_2*l1 + r_2);
-                const double theta_2 = atan2(Ys_2, Xc_2);
-                const double t18 = (1.0/R2_1);
-                const double sqrtDelta_1 = sqrt(Delta_1);
-                const double Ys_1 = A_1*sqrtDelta_1 - B_1*C_1;
-                const double st_1 = Ys_1*t18;
-                const double Xc_1 = -A_1*C_1 - B_1*sqrtDelta_1;
-                const double ct_1 = Xc_1*t18;
-                const double phi_1 = atan2(-l1*st_1 - z_1, -ct_1*l1 + r_1);
-                const double theta_1 = atan2(Ys_1, Xc_1);
+                /* joint angles by atan2 (21 ops) */
+                const double phi_3 = atan2(-l1*core.st_3 - core.z_3, -core.ct_3*l1 + core.r_3);
+                const double theta_3 = atan2(core.st_3, core.ct_3);
+                const double phi_2 = atan2(-l1*core.st_2 - core.z_2, -core.ct_2*l1 + core.r_2);
+                const double theta_2 = atan2(core.st_2, core.ct_2);
+                const double phi_1 = atan2(-l1*core.st_1 - core.z_1, -core.ct_1*l1 + core.r_1);
+                const double theta_1 = atan2(core.st_1, core.ct_1);
 
                 const double th[3] = {theta_1, theta_2, theta_3};
                 const double ph[3] = {phi_1, phi_2, phi_3};
@@ -288,46 +951,21 @@ int pmleg_foot(const pmleg_geometry *g, const double x[3], double foot[3])
     if (g == NULL || x == NULL || foot == NULL || !pmleg_task_ok(x))
         return PMLEG_E_INPUT;
     {
-        const double p = g->p;
-        const double leg = g->leg;
-
-        const double z = x[0];
-        const double psi_x = x[1];
-        const double psi_y = x[2];
-
-        if (!(pmleg_positive(p) && pmleg_positive(leg)))
+        if (!(pmleg_positive(g->p) && pmleg_positive(g->leg)))
             return PMLEG_E_INPUT;
 
-        /* task-angle trigonometry (4 ops) */
-        const double s_y = sin(psi_y);
-        const double c_y = cos(psi_y);
-        const double s_x = sin(psi_x);
-        const double c_x = cos(psi_x);
-        /* platform constraints reduced to P_z cos(psi_z) + Q_z sin(psi_z) = 0 (7 ops) */
-        const double Q_z = c_x + c_y;
-        const double t0 = s_x*s_y;
-        const double P_z = t0;
-        const double N_z = sqrt((P_z*P_z) + (Q_z*Q_z));
+        pmleg_core core;
+        int status = pmleg_core_pose(g, x, &core);
+        if (status != PMLEG_OK)
+            return status;
+        pmleg_core_foot(g, x, NULL, NULL, &core);
+        const double F_x = core.F_x;
+        const double F_y = core.F_y;
+        const double F_z = core.F_z;
 
-        if (!(N_z > 0.0))
-            return PMLEG_E_SINGULAR;
+
+
         {
-            /* parasitic motion: psi_z, O7x, O7y (21 ops) */
-            const double t2 = 0.5*p;
-            const double t1 = (1.0/N_z);
-            const double s_z = -P_z*t1;
-            const double v_x = -c_y*s_z;
-            const double c_z = Q_z*t1;
-            const double u_y = c_x*s_z + c_z*t0;
-            const double O7y = -t2*u_y - t2*v_x;
-            const double v_y = c_x*c_z - s_z*t0;
-            const double u_x = c_y*c_z;
-            const double O7x = t2*u_x - t2*v_y;
-            /* foot centre F = O7 + R (0, 0, -leg) (7 ops) */
-            const double t3 = c_y*leg;
-            const double F_z = -c_x*t3 + z;
-            const double F_y = O7y + s_x*t3;
-            const double F_x = O7x - leg*s_y;
 
             const double out[3] = {F_x, F_y, F_z};
             if (!pmleg_finite3(out))
@@ -350,7 +988,7 @@ int pmleg_foot_ik_approx(const pmleg_geometry *g, const double foot[3], double x
         const double leg = g->leg;
 
         const double F_x = foot[0], F_y = foot[1], F_z = foot[2];
-        if (!(pmleg_positive(leg)))
+        if (!(pmleg_positive(g->leg)))
             return PMLEG_E_INPUT;
 
         if (!(F_z + leg < 0.0))
@@ -377,80 +1015,24 @@ int pmleg_foot_ik_approx(const pmleg_geometry *g, const double foot[3], double x
 static int pmleg_foot_newton_step(const pmleg_geometry *g, const double x[3], const double target[3],
                                   double step[3])
 {
-    const double p = g->p;
-    const double leg = g->leg;
-
-    const double z = x[0];
-    const double psi_x = x[1];
-    const double psi_y = x[2];
-
-    /* task-angle trigonometry (4 ops) */
-    const double s_y = sin(psi_y);
-    const double c_y = cos(psi_y);
-    const double s_x = sin(psi_x);
-    const double c_x = cos(psi_x);
-    /* platform constraints reduced to P_z cos(psi_z) + Q_z sin(psi_z) = 0 (7 ops) */
-    const double Q_z = c_x + c_y;
-    const double t0 = s_x*s_y;
-    const double P_z = t0;
-    const double N_z = sqrt((P_z*P_z) + (Q_z*Q_z));
-
-    if (!(N_z > 0.0))
+    pmleg_core core;
+    int status = pmleg_core_pose(g, x, &core);
+    if (status != PMLEG_OK)
         return -1;
+    pmleg_core_foot(g, x, NULL, NULL, &core);
+    const double F_x = core.F_x;
+    const double F_y = core.F_y;
+    const double F_z = core.F_z;
+    const double dO7x_dpsi_x = core.dO7x_dpsi_x;
+    const double dF_x_dpsi_y = core.dF_x_dpsi_y;
+    const double dF_y_dpsi_x = core.dF_y_dpsi_x;
+    const double dF_y_dpsi_y = core.dF_y_dpsi_y;
+    const double dF_z_dpsi_x = core.dF_z_dpsi_x;
+    const double dF_z_dpsi_y = core.dF_z_dpsi_y;
+
+
+
     {
-        /* parasitic motion: psi_z, O7x, O7y (21 ops) */
-        const double t6 = 0.5*p;
-        const double t1 = (1.0/N_z);
-        const double s_z = -P_z*t1;
-        const double t4 = c_y*s_z;
-        const double v_x = -t4;
-        const double t3 = c_x*s_z;
-        const double c_z = Q_z*t1;
-        const double u_y = c_z*t0 + t3;
-        const double O7y = -t6*u_y - t6*v_x;
-        const double t5 = c_x*c_z;
-        const double v_y = -s_z*t0 + t5;
-        const double t2 = c_y*c_z;
-        const double u_x = t2;
-        const double O7x = t6*u_x - t6*v_y;
-        /* foot centre F = O7 + R (0, 0, -leg) (8 ops) */
-        const double t8 = c_y*leg;
-        const double t9 = c_x*t8;
-        const double F_z = -t9 + z;
-        const double t7 = c_y*s_x;
-        const double F_y = O7y + leg*t7;
-        const double F_x = O7x - leg*s_y;
-        /* foot Jacobian dF/dx (forward mode) (74 ops) */
-        const double dc_y_dpsi_y = -s_y;
-        const double t12 = dc_y_dpsi_y*leg;
-        const double dF_z_dpsi_y = -c_x*t12;
-        const double dc_x_dpsi_x = -s_x;
-        const double dF_z_dpsi_x = -dc_x_dpsi_x*t8;
-        const double t11 = dc_y_dpsi_y*s_z;
-        const double dP_z_dpsi_y = t7;
-        const double dpsi_z_dpsi_y = t1*(-c_z*dP_z_dpsi_y - t11);
-        const double ds_z_dpsi_y = c_z*dpsi_z_dpsi_y;
-        const double dv_x_dpsi_y = -c_y*ds_z_dpsi_y - t11;
-        const double dc_z_dpsi_y = -dpsi_z_dpsi_y*s_z;
-        const double du_y_dpsi_y = c_x*ds_z_dpsi_y + dc_z_dpsi_y*t0 + s_x*t2;
-        const double dO7y_dpsi_y = -du_y_dpsi_y*t6 - dv_x_dpsi_y*t6;
-        const double dF_y_dpsi_y = dO7y_dpsi_y + s_x*t12;
-        const double t10 = dc_x_dpsi_x*s_z;
-        const double dP_z_dpsi_x = c_x*s_y;
-        const double dpsi_z_dpsi_x = t1*(-c_z*dP_z_dpsi_x - t10);
-        const double ds_z_dpsi_x = c_z*dpsi_z_dpsi_x;
-        const double dv_x_dpsi_x = -c_y*ds_z_dpsi_x;
-        const double dc_z_dpsi_x = -dpsi_z_dpsi_x*s_z;
-        const double du_y_dpsi_x = c_x*ds_z_dpsi_x + dc_z_dpsi_x*t0 + s_y*t5 + t10;
-        const double dO7y_dpsi_x = -du_y_dpsi_x*t6 - dv_x_dpsi_x*t6;
-        const double dF_y_dpsi_x = dO7y_dpsi_x + t9;
-        const double dv_y_dpsi_y = c_x*dc_z_dpsi_y - ds_z_dpsi_y*t0 - s_x*t4;
-        const double du_x_dpsi_y = c_y*dc_z_dpsi_y + c_z*dc_y_dpsi_y;
-        const double dO7x_dpsi_y = du_x_dpsi_y*t6 - dv_y_dpsi_y*t6;
-        const double dF_x_dpsi_y = dO7x_dpsi_y - t8;
-        const double dv_y_dpsi_x = c_x*dc_z_dpsi_x + c_z*dc_x_dpsi_x - ds_z_dpsi_x*t0 - s_y*t3;
-        const double du_x_dpsi_x = c_y*dc_z_dpsi_x;
-        const double dO7x_dpsi_x = du_x_dpsi_x*t6 - dv_y_dpsi_x*t6;
 
         const double res[3] = {F_x - target[0], F_y - target[1], F_z - target[2]};
         const double J[9] = {0, dO7x_dpsi_x, dF_x_dpsi_y, 0, dF_y_dpsi_x, dF_y_dpsi_y, 1, dF_z_dpsi_x, dF_z_dpsi_y};
@@ -463,174 +1045,125 @@ static int pmleg_foot_newton_step(const pmleg_geometry *g, const double x[3], co
 static int pmleg_fk_newton_step(const pmleg_geometry *g, const double x[3], const double ct[3],
                                 const double st[3], double step[3])
 {
+    pmleg_core core;
+    int status = pmleg_core_pose(g, x, &core);
+    if (status != PMLEG_OK)
+        return -1;
+    pmleg_core_foot(g, x, NULL, NULL, &core);
+
     const double b = g->b;
     const double p = g->p;
     const double l1 = g->l1;
     const double l2 = g->l2;
 
     const double z = x[0];
-    const double psi_x = x[1];
-    const double psi_y = x[2];
 
     const double ct_1 = ct[0], ct_2 = ct[1], ct_3 = ct[2];
     const double st_1 = st[0], st_2 = st[1], st_3 = st[2];
-    /* task-angle trigonometry (4 ops) */
-    const double s_y = sin(psi_y);
-    const double c_y = cos(psi_y);
-    const double s_x = sin(psi_x);
-    const double c_x = cos(psi_x);
-    /* platform constraints reduced to P_z cos(psi_z) + Q_z sin(psi_z) = 0 (7 ops) */
-    const double Q_z = c_x + c_y;
-    const double t0 = s_x*s_y;
-    const double P_z = t0;
-    const double N_z = sqrt((P_z*P_z) + (Q_z*Q_z));
-
-    if (!(N_z > 0.0))
-        return -1;
     {
-        /* parasitic motion: psi_z, O7x, O7y (28 ops) */
-        const double t8 = 0.5*p;
-        const double t1 = (1.0/N_z);
-        const double s_z = -P_z*t1;
-        const double v_x = -c_y*s_z;
-        const double t3 = c_x*s_z;
-        const double c_z = Q_z*t1;
-        const double u_y = c_z*t0 + t3;
-        const double O7y = -t8*u_y - t8*v_x;
-        const double t2 = c_y*c_z;
-        const double u_x = t2;
-        const double t7 = p*u_x;
-        const double t4 = c_x*c_z;
-        const double v_y = -s_z*t0 + t4;
-        const double O7x = 0.5*t7 - t8*v_y;
-        const double t6 = s_y*t3;
-        const double v_z = c_z*s_x + t6;
-        const double t5 = s_y*t4;
-        const double u_z = s_x*s_z - t5;
-        /* limb terms: loop equation f_i = A_i cos(theta_i) + B_i sin(theta_i) + C_i (69 ops) */
-        const double t17 = 1.7320508075688772*t8;
-        const double t18 = t17*v_z;
-        const double t10 = p*u_z;
-        const double t16 = 0.5*t10;
-        const double z_3 = -t16 - t18 + z;
-        const double t19 = 0.75*p;
-        const double t14 = 0.4330127018922193*p;
-        const double t15 = -0.8660254037844386*O7y + t14*u_y + t14*v_x;
-        const double t13 = 0.5*O7x;
-        const double t9 = -b;
-        const double r_3 = -t13 + t15 + t19*v_y + 0.25*t7 + t9;
-        const double t12 = (l1*l1) - (l2*l2);
-        const double C_3 = (r_3*r_3) + t12 + (z_3*z_3);
-        const double t11 = 2.0*l1;
-        const double B_3 = t11*z_3;
-        const double A_3 = -r_3*t11;
-        const double z_2 = -t16 + t18 + z;
-        const double r_2 = -b + 0.25*p*u_x + 0.75*p*v_y - t13 - t15;
-        const double C_2 = (r_2*r_2) + t12 + (z_2*z_2);
-        const double B_2 = t11*z_2;
-        const double A_2 = -r_2*t11;
-        const double z_1 = t10 + z;
-        const double r_1 = O7x + t7 + t9;
-        const double C_1 = (r_1*r_1) + t12 + (z_1*z_1);
-        const double B_1 = t11*z_1;
-        const double A_1 = -r_1*t11;
+        /* limb terms: loop equation f_i = A_i cos(theta_i) + B_i sin(theta_i) + C_i (71 ops) */
+        const double t9 = 0.8660254037844386*p;
+        const double t10 = t9*core.v_z;
+        const double t2 = p*core.u_z;
+        const double t8 = 0.5*t2;
+        const double z_3 = -t10 - t8 + z;
+        const double t11 = 0.75*p;
+        const double t6 = 0.4330127018922193*p;
+        const double t7 = -0.8660254037844386*core.O7y + t6*core.u_y + t6*core.v_x;
+        const double t5 = 0.5*core.O7x;
+        const double t1 = p*core.u_x;
+        const double t0 = -b;
+        const double r_3 = t0 + 0.25*t1 + t11*core.v_y - t5 + t7;
+        const double t4 = (l1*l1) - (l2*l2);
+        const double C_3 = (r_3*r_3) + t4 + (z_3*z_3);
+        const double t3 = 2.0*l1;
+        const double B_3 = t3*z_3;
+        const double A_3 = -r_3*t3;
+        const double z_2 = t10 - t8 + z;
+        const double r_2 = -b + 0.25*p*core.u_x + 0.75*p*core.v_y - t5 - t7;
+        const double C_2 = (r_2*r_2) + t4 + (z_2*z_2);
+        const double B_2 = t3*z_2;
+        const double A_2 = -r_2*t3;
+        const double z_1 = t2 + z;
+        const double r_1 = core.O7x + t0 + t1;
+        const double C_1 = (r_1*r_1) + t4 + (z_1*z_1);
+        const double B_1 = t3*z_1;
+        const double A_1 = -r_1*t3;
         /* loop equations f_i (12 ops) */
         const double f_3 = A_3*ct_3 + B_3*st_3 + C_3;
         const double f_2 = A_2*ct_2 + B_2*st_2 + C_2;
         const double f_1 = A_1*ct_1 + B_1*st_1 + C_1;
-        /* Jacobian df/dx at fixed theta (forward mode) (220 ops) */
-        const double t41 = 2.0*r_3;
-        const double t40 = 2.0*z_3;
-        const double dc_y_dpsi_y = -s_y;
-        const double t22 = dc_y_dpsi_y*s_z;
-        const double dP_z_dpsi_y = c_y*s_x;
-        const double dpsi_z_dpsi_y = t1*(-c_z*dP_z_dpsi_y - t22);
-        const double ds_z_dpsi_y = c_z*dpsi_z_dpsi_y;
-        const double dc_z_dpsi_y = -dpsi_z_dpsi_y*s_z;
-        const double t20 = c_x*s_y;
-        const double dv_z_dpsi_y = c_y*t3 + dc_z_dpsi_y*s_x + ds_z_dpsi_y*t20;
-        const double t37 = dv_z_dpsi_y*t17;
-        const double du_z_dpsi_y = -c_x*t2 - dc_z_dpsi_y*t20 + ds_z_dpsi_y*s_x;
-        const double t27 = du_z_dpsi_y*p;
-        const double t36 = 0.5*t27;
-        const double dz_3_dpsi_y = -t36 - t37;
-        const double dv_x_dpsi_y = -c_y*ds_z_dpsi_y - t22;
-        const double du_y_dpsi_y = c_x*ds_z_dpsi_y + dc_z_dpsi_y*t0 + s_x*t2;
-        const double dO7y_dpsi_y = -du_y_dpsi_y*t8 - dv_x_dpsi_y*t8;
-        const double t33 = -0.8660254037844386*dO7y_dpsi_y + du_y_dpsi_y*t14 + dv_x_dpsi_y*t14;
-        const double du_x_dpsi_y = c_y*dc_z_dpsi_y + c_z*dc_y_dpsi_y;
-        const double t25 = du_x_dpsi_y*p;
-        const double dv_y_dpsi_y = c_x*dc_z_dpsi_y - c_y*s_x*s_z - ds_z_dpsi_y*t0;
-        const double dO7x_dpsi_y = -dv_y_dpsi_y*t8 + 0.5*t25;
-        const double t32 = 0.5*dO7x_dpsi_y;
-        const double dr_3_dpsi_y = dv_y_dpsi_y*t19 + 0.25*t25 - t32 + t33;
-        const double dC_3_dpsi_y = dr_3_dpsi_y*t41 + dz_3_dpsi_y*t40;
-        const double dB_3_dpsi_y = dz_3_dpsi_y*t11;
-        const double dA_3_dpsi_y = -dr_3_dpsi_y*t11;
+        /* Jacobian df/dx at fixed theta (forward mode) (158 ops) */
+        const double t33 = 2.0*r_3;
+        const double t32 = 2.0*z_3;
+        const double t14 = core.c_x*core.s_y;
+        const double t12 = core.c_x*core.s_z;
+        const double dv_z_dpsi_y = core.c_y*t12 + core.dc_z_dpsi_y*core.s_x + core.ds_z_dpsi_y*t14;
+        const double t29 = dv_z_dpsi_y*t9;
+        const double t15 = core.c_x*core.c_z;
+        const double du_z_dpsi_y = -core.c_y*t15 - core.dc_z_dpsi_y*t14 + core.ds_z_dpsi_y*core.s_x;
+        const double t19 = du_z_dpsi_y*p;
+        const double t28 = 0.5*t19;
+        const double dz_3_dpsi_y = -t28 - t29;
+        const double t25 = -0.8660254037844386*core.dO7y_dpsi_y + core.du_y_dpsi_y*t6 + core.dv_x_dpsi_y*t6;
+        const double t24 = 0.5*core.dO7x_dpsi_y;
+        const double t17 = core.du_x_dpsi_y*p;
+        const double dr_3_dpsi_y = core.dv_y_dpsi_y*t11 + 0.25*t17 - t24 + t25;
+        const double dC_3_dpsi_y = dr_3_dpsi_y*t33 + dz_3_dpsi_y*t32;
+        const double dB_3_dpsi_y = dz_3_dpsi_y*t3;
+        const double dA_3_dpsi_y = -dr_3_dpsi_y*t3;
         const double df_3_dpsi_y = ct_3*dA_3_dpsi_y + dB_3_dpsi_y*st_3 + dC_3_dpsi_y;
-        const double dc_x_dpsi_x = -s_x;
-        const double t21 = dc_x_dpsi_x*s_z;
-        const double dP_z_dpsi_x = t20;
-        const double dpsi_z_dpsi_x = t1*(-c_z*dP_z_dpsi_x - t21);
-        const double ds_z_dpsi_x = c_z*dpsi_z_dpsi_x;
-        const double dc_z_dpsi_x = -dpsi_z_dpsi_x*s_z;
-        const double dv_z_dpsi_x = dc_z_dpsi_x*s_x + ds_z_dpsi_x*t20 + s_y*t21 + t4;
-        const double t35 = dv_z_dpsi_x*t17;
-        const double t23 = c_z*dc_x_dpsi_x;
-        const double du_z_dpsi_x = c_x*s_z - dc_z_dpsi_x*t20 + ds_z_dpsi_x*s_x - s_y*t23;
-        const double t26 = du_z_dpsi_x*p;
-        const double t34 = 0.5*t26;
-        const double dz_3_dpsi_x = -t34 - t35;
-        const double dv_x_dpsi_x = -c_y*ds_z_dpsi_x;
-        const double du_y_dpsi_x = c_x*ds_z_dpsi_x + dc_z_dpsi_x*t0 + t21 + t5;
-        const double dO7y_dpsi_x = -du_y_dpsi_x*t8 - dv_x_dpsi_x*t8;
-        const double t31 = -0.8660254037844386*dO7y_dpsi_x + du_y_dpsi_x*t14 + dv_x_dpsi_x*t14;
-        const double du_x_dpsi_x = c_y*dc_z_dpsi_x;
-        const double t24 = du_x_dpsi_x*p;
-        const double dv_y_dpsi_x = c_x*dc_z_dpsi_x - ds_z_dpsi_x*t0 + t23 - t6;
-        const double dO7x_dpsi_x = -dv_y_dpsi_x*t8 + 0.5*t24;
-        const double t30 = 0.5*dO7x_dpsi_x;
-        const double dr_3_dpsi_x = dv_y_dpsi_x*t19 + 0.25*t24 - t30 + t31;
-        const double dC_3_dpsi_x = dr_3_dpsi_x*t41 + dz_3_dpsi_x*t40;
-        const double dB_3_dpsi_x = dz_3_dpsi_x*t11;
-        const double dA_3_dpsi_x = -dr_3_dpsi_x*t11;
+        const double t13 = core.s_x*core.s_y;
+        const double dv_z_dpsi_x = core.dc_z_dpsi_x*core.s_x + core.ds_z_dpsi_x*t14 - core.s_z*t13 + t15;
+        const double t27 = dv_z_dpsi_x*t9;
+        const double du_z_dpsi_x = core.c_z*t13 - core.dc_z_dpsi_x*t14 + core.ds_z_dpsi_x*core.s_x + t12;
+        const double t18 = du_z_dpsi_x*p;
+        const double t26 = 0.5*t18;
+        const double dz_3_dpsi_x = -t26 - t27;
+        const double t23 = -0.8660254037844386*core.dO7y_dpsi_x + core.du_y_dpsi_x*t6 + core.dv_x_dpsi_x*t6;
+        const double t22 = 0.5*core.dO7x_dpsi_x;
+        const double t16 = core.du_x_dpsi_x*p;
+        const double dr_3_dpsi_x = core.dv_y_dpsi_x*t11 + 0.25*t16 - t22 + t23;
+        const double dC_3_dpsi_x = dr_3_dpsi_x*t33 + dz_3_dpsi_x*t32;
+        const double dB_3_dpsi_x = dz_3_dpsi_x*t3;
+        const double dA_3_dpsi_x = -dr_3_dpsi_x*t3;
         const double df_3_dpsi_x = ct_3*dA_3_dpsi_x + dB_3_dpsi_x*st_3 + dC_3_dpsi_x;
-        const double dC_3_dz = t40;
-        const double dB_3_dz = t11;
+        const double dC_3_dz = t32;
+        const double dB_3_dz = t3;
         const double df_3_dz = dB_3_dz*st_3 + dC_3_dz;
-        const double t39 = 2.0*r_2;
-        const double t38 = 2.0*z_2;
-        const double dz_2_dpsi_y = -t36 + t37;
-        const double dr_2_dpsi_y = 0.25*du_x_dpsi_y*p + 0.75*dv_y_dpsi_y*p - t32 - t33;
-        const double dC_2_dpsi_y = dr_2_dpsi_y*t39 + dz_2_dpsi_y*t38;
-        const double dB_2_dpsi_y = dz_2_dpsi_y*t11;
-        const double dA_2_dpsi_y = -dr_2_dpsi_y*t11;
+        const double t31 = 2.0*r_2;
+        const double t30 = 2.0*z_2;
+        const double dz_2_dpsi_y = -t28 + t29;
+        const double dr_2_dpsi_y = 0.25*core.du_x_dpsi_y*p + 0.75*core.dv_y_dpsi_y*p - t24 - t25;
+        const double dC_2_dpsi_y = dr_2_dpsi_y*t31 + dz_2_dpsi_y*t30;
+        const double dB_2_dpsi_y = dz_2_dpsi_y*t3;
+        const double dA_2_dpsi_y = -dr_2_dpsi_y*t3;
         const double df_2_dpsi_y = ct_2*dA_2_dpsi_y + dB_2_dpsi_y*st_2 + dC_2_dpsi_y;
-        const double dz_2_dpsi_x = -t34 + t35;
-        const double dr_2_dpsi_x = 0.25*du_x_dpsi_x*p + 0.75*dv_y_dpsi_x*p - t30 - t31;
-        const double dC_2_dpsi_x = dr_2_dpsi_x*t39 + dz_2_dpsi_x*t38;
-        const double dB_2_dpsi_x = dz_2_dpsi_x*t11;
-        const double dA_2_dpsi_x = -dr_2_dpsi_x*t11;
+        const double dz_2_dpsi_x = -t26 + t27;
+        const double dr_2_dpsi_x = 0.25*core.du_x_dpsi_x*p + 0.75*core.dv_y_dpsi_x*p - t22 - t23;
+        const double dC_2_dpsi_x = dr_2_dpsi_x*t31 + dz_2_dpsi_x*t30;
+        const double dB_2_dpsi_x = dz_2_dpsi_x*t3;
+        const double dA_2_dpsi_x = -dr_2_dpsi_x*t3;
         const double df_2_dpsi_x = ct_2*dA_2_dpsi_x + dB_2_dpsi_x*st_2 + dC_2_dpsi_x;
-        const double dC_2_dz = t38;
-        const double dB_2_dz = t11;
+        const double dC_2_dz = t30;
+        const double dB_2_dz = t3;
         const double df_2_dz = dB_2_dz*st_2 + dC_2_dz;
-        const double t29 = 2.0*r_1;
-        const double t28 = 2.0*z_1;
-        const double dz_1_dpsi_y = t27;
-        const double dr_1_dpsi_y = dO7x_dpsi_y + t25;
-        const double dC_1_dpsi_y = dr_1_dpsi_y*t29 + dz_1_dpsi_y*t28;
-        const double dB_1_dpsi_y = dz_1_dpsi_y*t11;
-        const double dA_1_dpsi_y = -dr_1_dpsi_y*t11;
+        const double t21 = 2.0*r_1;
+        const double t20 = 2.0*z_1;
+        const double dz_1_dpsi_y = t19;
+        const double dr_1_dpsi_y = core.dO7x_dpsi_y + t17;
+        const double dC_1_dpsi_y = dr_1_dpsi_y*t21 + dz_1_dpsi_y*t20;
+        const double dB_1_dpsi_y = dz_1_dpsi_y*t3;
+        const double dA_1_dpsi_y = -dr_1_dpsi_y*t3;
         const double df_1_dpsi_y = ct_1*dA_1_dpsi_y + dB_1_dpsi_y*st_1 + dC_1_dpsi_y;
-        const double dz_1_dpsi_x = t26;
-        const double dr_1_dpsi_x = dO7x_dpsi_x + t24;
-        const double dC_1_dpsi_x = dr_1_dpsi_x*t29 + dz_1_dpsi_x*t28;
-        const double dB_1_dpsi_x = dz_1_dpsi_x*t11;
-        const double dA_1_dpsi_x = -dr_1_dpsi_x*t11;
+        const double dz_1_dpsi_x = t18;
+        const double dr_1_dpsi_x = core.dO7x_dpsi_x + t16;
+        const double dC_1_dpsi_x = dr_1_dpsi_x*t21 + dz_1_dpsi_x*t20;
+        const double dB_1_dpsi_x = dz_1_dpsi_x*t3;
+        const double dA_1_dpsi_x = -dr_1_dpsi_x*t3;
         const double df_1_dpsi_x = ct_1*dA_1_dpsi_x + dB_1_dpsi_x*st_1 + dC_1_dpsi_x;
-        const double dC_1_dz = t28;
-        const double dB_1_dz = t11;
+        const double dC_1_dz = t20;
+        const double dB_1_dz = t3;
         const double df_1_dz = dB_1_dz*st_1 + dC_1_dz;
 
         const double f[3] = {f_1, f_2, f_3};
@@ -680,14 +1213,8 @@ int pmleg_foot_ik(const pmleg_geometry *g, const double foot[3], double x[3])
     if (g == NULL || foot == NULL || x == NULL || !pmleg_finite3(foot))
         return PMLEG_E_INPUT;
     {
-        const double b = g->b;
-        const double p = g->p;
-        const double l1 = g->l1;
-        const double l2 = g->l2;
-        const double leg = g->leg;
-
-        if (!(pmleg_positive(b) && pmleg_positive(p) && pmleg_positive(l1) && pmleg_positive(l2) &&
-              pmleg_positive(leg)))
+        if (!(pmleg_positive(g->b) && pmleg_positive(g->p) && pmleg_positive(g->l1) && pmleg_positive(g->l2) &&
+              pmleg_positive(g->leg)))
             return PMLEG_E_INPUT;
 
     }
@@ -725,12 +1252,8 @@ int pmleg_fk(const pmleg_geometry *g, const double theta[3], const double x0[3],
     if (x0 != NULL && !pmleg_task_ok(x0))
         return PMLEG_E_INPUT;
     {
-        const double b = g->b;
-        const double p = g->p;
-        const double l1 = g->l1;
-        const double l2 = g->l2;
-
-        if (!(pmleg_positive(b) && pmleg_positive(p) && pmleg_positive(l1) && pmleg_positive(l2)))
+        if (!(pmleg_positive(g->b) && pmleg_positive(g->p) && pmleg_positive(g->l1) && pmleg_positive(g->l2) &&
+              pmleg_positive(g->leg)))
             return PMLEG_E_INPUT;
 
     }
@@ -757,11 +1280,11 @@ int pmleg_fk(const pmleg_geometry *g, const double theta[3], const double x0[3],
 
 /* ---- velocity kinematics -------------------------------------------------------- */
 
-/* Type-1 check shared by pmleg_jacobian and pmleg_joint_rates. */
-static inline int pmleg_type1(double E1, double E2, double E3, double R2_1, double R2_2, double R2_3)
+/* Type-1 check shared by the velocity and dynamics functions. */
+static int pmleg_type1(const pmleg_core *c)
 {
-    return fabs(E1) <= PMLEG_TYPE1_TOL * sqrt(R2_1) || fabs(E2) <= PMLEG_TYPE1_TOL * sqrt(R2_2) ||
-           fabs(E3) <= PMLEG_TYPE1_TOL * sqrt(R2_3);
+    return fabs(c->E_1) <= PMLEG_TYPE1_TOL * sqrt(c->R2_1) || fabs(c->E_2) <= PMLEG_TYPE1_TOL * sqrt(c->R2_2) ||
+           fabs(c->E_3) <= PMLEG_TYPE1_TOL * sqrt(c->R2_3);
 }
 
 int pmleg_jacobian(const pmleg_geometry *g, const double x[3], double J[9])
@@ -769,226 +1292,39 @@ int pmleg_jacobian(const pmleg_geometry *g, const double x[3], double J[9])
     if (g == NULL || x == NULL || J == NULL || !pmleg_task_ok(x))
         return PMLEG_E_INPUT;
     {
-        const double b = g->b;
-        const double p = g->p;
-        const double l1 = g->l1;
-        const double l2 = g->l2;
-
-        const double z = x[0];
-        const double psi_x = x[1];
-        const double psi_y = x[2];
-
-        if (!(pmleg_positive(b) && pmleg_positive(p) && pmleg_positive(l1) && pmleg_positive(l2)))
+        if (!(pmleg_positive(g->b) && pmleg_positive(g->p) && pmleg_positive(g->l1) && pmleg_positive(g->l2) &&
+              pmleg_positive(g->leg)))
             return PMLEG_E_INPUT;
 
-        /* task-angle trigonometry (4 ops) */
-        const double s_y = sin(psi_y);
-        const double c_y = cos(psi_y);
-        const double s_x = sin(psi_x);
-        const double c_x = cos(psi_x);
-        /* platform constraints reduced to P_z cos(psi_z) + Q_z sin(psi_z) = 0 (7 ops) */
-        const double Q_z = c_x + c_y;
-        const double t0 = s_x*s_y;
-        const double P_z = t0;
-        const double N_z = sqrt((P_z*P_z) + (Q_z*Q_z));
+        pmleg_core core;
+        int status = pmleg_core_pose(g, x, &core);
+        if (status == PMLEG_OK)
+            status = pmleg_core_limbs(g, x, &core);
+        if (status != PMLEG_OK)
+            return status;
+        pmleg_core_foot(g, x, NULL, NULL, &core);
+        pmleg_core_jacobian(g, x, NULL, NULL, &core);
 
-        if (!(N_z > 0.0))
-            return PMLEG_E_SINGULAR;
+
+
         {
-            /* parasitic motion: psi_z, O7x, O7y (28 ops) */
-            const double t8 = 0.5*p;
-            const double t1 = (1.0/N_z);
-            const double s_z = -P_z*t1;
-            const double v_x = -c_y*s_z;
-            const double t3 = c_x*s_z;
-            const double c_z = Q_z*t1;
-            const double u_y = c_z*t0 + t3;
-            const double O7y = -t8*u_y - t8*v_x;
-            const double t2 = c_y*c_z;
-            const double u_x = t2;
-            const double t7 = p*u_x;
-            const double t4 = c_x*c_z;
-            const double v_y = -s_z*t0 + t4;
-            const double O7x = 0.5*t7 - t8*v_y;
-            const double t6 = s_y*t3;
-            const double v_z = c_z*s_x + t6;
-            const double t5 = s_y*t4;
-            const double u_z = s_x*s_z - t5;
-            /* limb terms: loop equation f_i = A_i cos(theta_i) + B_i sin(theta_i) + C_i (84 ops) */
-            const double t18 = 1.7320508075688772*t8;
-            const double t19 = t18*v_z;
-            const double t10 = p*u_z;
-            const double t17 = 0.5*t10;
-            const double z_3 = -t17 - t19 + z;
-            const double t11 = 2.0*l1;
-            const double B_3 = t11*z_3;
-            const double t21 = 0.75*p;
-            const double t15 = 0.4330127018922193*p;
-            const double t16 = -0.8660254037844386*O7y + t15*u_y + t15*v_x;
-            const double t14 = 0.5*O7x;
-            const double t9 = -b;
-            const double r_3 = -t14 + t16 + t21*v_y + 0.25*t7 + t9;
-            const double A_3 = -r_3*t11;
-            const double t22 = (A_3*A_3) + (B_3*B_3);
-            const double R2_3 = t22;
-            const double t12 = (l1*l1) - (l2*l2);
-            const double C_3 = (r_3*r_3) + t12 + (z_3*z_3);
-            const double Delta_3 = -(C_3*C_3) + t22;
-            const double z_2 = -t17 + t19 + z;
-            const double B_2 = t11*z_2;
-            const double r_2 = -b + 0.25*p*u_x + 0.75*p*v_y - t14 - t16;
-            const double A_2 = -r_2*t11;
-            const double t20 = (A_2*A_2) + (B_2*B_2);
-            const double R2_2 = t20;
-            const double C_2 = (r_2*r_2) + t12 + (z_2*z_2);
-            const double Delta_2 = -(C_2*C_2) + t20;
-            const double z_1 = t10 + z;
-            const double B_1 = t11*z_1;
-            const double r_1 = O7x + t7 + t9;
-            const double A_1 = -r_1*t11;
-            const double t13 = (A_1*A_1) + (B_1*B_1);
-            const double R2_1 = t13;
-            const double C_1 = (r_1*r_1) + t12 + (z_1*z_1);
-            const double Delta_1 = -(C_1*C_1) + t13;
-
-            if (!(Delta_1 >= 0.0 && Delta_2 >= 0.0 && Delta_3 >= 0.0))
-                return PMLEG_E_UNREACHABLE;   /* a limb cannot close */
-            if (!(R2_1 > 0.0 && R2_2 > 0.0 && R2_3 > 0.0))
-                return PMLEG_E_SINGULAR;   /* a spherical joint on its actuator axis */
             {
-                /* joint angles (elbow-out) (45 ops) */
-                const double t25 = (1.0/R2_3);
-                const double sqrtDelta_3 = sqrt(Delta_3);
-                const double Ys_3 = A_3*sqrtDelta_3 - B_3*C_3;
-                const double st_3 = Ys_3*t25;
-                const double Xc_3 = -A_3*C_3 - B_3*sqrtDelta_3;
-                const double ct_3 = Xc_3*t25;
-                const double E_3 = -A_3*st_3 + B_3*ct_3;
-                const double t24 = (1.0/R2_2);
-                const double sqrtDelta_2 = sqrt(Delta_2);
-                const double Ys_2 = A_2*sqrtDelta_2 - B_2*C_2;
-                const double st_2 = Ys_2*t24;
-                const double Xc_2 = -A_2*C_2 - B_2*sqrtDelta_2;
-                const double ct_2 = Xc_2*t24;
-                const double E_2 = -A_2*st_2 + B_2*ct_2;
-                const double t23 = (1.0/R2_1);
-                const double sqrtDelta_1 = sqrt(Delta_1);
-                const double Ys_1 = A_1*sqrtDelta_1 - B_1*C_1;
-                const double st_1 = Ys_1*t23;
-                const double Xc_1 = -A_1*C_1 - B_1*sqrtDelta_1;
-                const double ct_1 = Xc_1*t23;
-                const double E_1 = -A_1*st_1 + B_1*ct_1;
-                /* J_x = df/dx at fixed theta (forward mode) (220 ops) */
-                const double t47 = 2.0*r_3;
-                const double t46 = 2.0*z_3;
-                const double dc_y_dpsi_y = -s_y;
-                const double t28 = dc_y_dpsi_y*s_z;
-                const double dP_z_dpsi_y = c_y*s_x;
-                const double dpsi_z_dpsi_y = t1*(-c_z*dP_z_dpsi_y - t28);
-                const double ds_z_dpsi_y = c_z*dpsi_z_dpsi_y;
-                const double dc_z_dpsi_y = -dpsi_z_dpsi_y*s_z;
-                const double t26 = c_x*s_y;
-                const double dv_z_dpsi_y = c_y*t3 + dc_z_dpsi_y*s_x + ds_z_dpsi_y*t26;
-                const double t43 = dv_z_dpsi_y*t18;
-                const double du_z_dpsi_y = -c_x*t2 - dc_z_dpsi_y*t26 + ds_z_dpsi_y*s_x;
-                const double t33 = du_z_dpsi_y*p;
-                const double t42 = 0.5*t33;
-                const double dz_3_dpsi_y = -t42 - t43;
-                const double dv_x_dpsi_y = -c_y*ds_z_dpsi_y - t28;
-                const double du_y_dpsi_y = c_x*ds_z_dpsi_y + dc_z_dpsi_y*t0 + s_x*t2;
-                const double dO7y_dpsi_y = -du_y_dpsi_y*t8 - dv_x_dpsi_y*t8;
-                const double t39 = -0.8660254037844386*dO7y_dpsi_y + du_y_dpsi_y*t15 + dv_x_dpsi_y*t15;
-                const double du_x_dpsi_y = c_y*dc_z_dpsi_y + c_z*dc_y_dpsi_y;
-                const double t31 = du_x_dpsi_y*p;
-                const double dv_y_dpsi_y = c_x*dc_z_dpsi_y - c_y*s_x*s_z - ds_z_dpsi_y*t0;
-                const double dO7x_dpsi_y = -dv_y_dpsi_y*t8 + 0.5*t31;
-                const double t38 = 0.5*dO7x_dpsi_y;
-                const double dr_3_dpsi_y = dv_y_dpsi_y*t21 + 0.25*t31 - t38 + t39;
-                const double dC_3_dpsi_y = dr_3_dpsi_y*t47 + dz_3_dpsi_y*t46;
-                const double dB_3_dpsi_y = dz_3_dpsi_y*t11;
-                const double dA_3_dpsi_y = -dr_3_dpsi_y*t11;
-                const double df_3_dpsi_y_held = ct_3*dA_3_dpsi_y + dB_3_dpsi_y*st_3 + dC_3_dpsi_y;
-                const double dc_x_dpsi_x = -s_x;
-                const double t27 = dc_x_dpsi_x*s_z;
-                const double dP_z_dpsi_x = t26;
-                const double dpsi_z_dpsi_x = t1*(-c_z*dP_z_dpsi_x - t27);
-                const double ds_z_dpsi_x = c_z*dpsi_z_dpsi_x;
-                const double dc_z_dpsi_x = -dpsi_z_dpsi_x*s_z;
-                const double dv_z_dpsi_x = dc_z_dpsi_x*s_x + ds_z_dpsi_x*t26 + s_y*t27 + t4;
-                const double t41 = dv_z_dpsi_x*t18;
-                const double t29 = c_z*dc_x_dpsi_x;
-                const double du_z_dpsi_x = c_x*s_z - dc_z_dpsi_x*t26 + ds_z_dpsi_x*s_x - s_y*t29;
-                const double t32 = du_z_dpsi_x*p;
-                const double t40 = 0.5*t32;
-                const double dz_3_dpsi_x = -t40 - t41;
-                const double dv_x_dpsi_x = -c_y*ds_z_dpsi_x;
-                const double du_y_dpsi_x = c_x*ds_z_dpsi_x + dc_z_dpsi_x*t0 + t27 + t5;
-                const double dO7y_dpsi_x = -du_y_dpsi_x*t8 - dv_x_dpsi_x*t8;
-                const double t37 = -0.8660254037844386*dO7y_dpsi_x + du_y_dpsi_x*t15 + dv_x_dpsi_x*t15;
-                const double du_x_dpsi_x = c_y*dc_z_dpsi_x;
-                const double t30 = du_x_dpsi_x*p;
-                const double dv_y_dpsi_x = c_x*dc_z_dpsi_x - ds_z_dpsi_x*t0 + t29 - t6;
-                const double dO7x_dpsi_x = -dv_y_dpsi_x*t8 + 0.5*t30;
-                const double t36 = 0.5*dO7x_dpsi_x;
-                const double dr_3_dpsi_x = dv_y_dpsi_x*t21 + 0.25*t30 - t36 + t37;
-                const double dC_3_dpsi_x = dr_3_dpsi_x*t47 + dz_3_dpsi_x*t46;
-                const double dB_3_dpsi_x = dz_3_dpsi_x*t11;
-                const double dA_3_dpsi_x = -dr_3_dpsi_x*t11;
-                const double df_3_dpsi_x_held = ct_3*dA_3_dpsi_x + dB_3_dpsi_x*st_3 + dC_3_dpsi_x;
-                const double dC_3_dz = t46;
-                const double dB_3_dz = t11;
-                const double df_3_dz_held = dB_3_dz*st_3 + dC_3_dz;
-                const double t45 = 2.0*r_2;
-                const double t44 = 2.0*z_2;
-                const double dz_2_dpsi_y = -t42 + t43;
-                const double dr_2_dpsi_y = 0.25*du_x_dpsi_y*p + 0.75*dv_y_dpsi_y*p - t38 - t39;
-                const double dC_2_dpsi_y = dr_2_dpsi_y*t45 + dz_2_dpsi_y*t44;
-                const double dB_2_dpsi_y = dz_2_dpsi_y*t11;
-                const double dA_2_dpsi_y = -dr_2_dpsi_y*t11;
-                const double df_2_dpsi_y_held = ct_2*dA_2_dpsi_y + dB_2_dpsi_y*st_2 + dC_2_dpsi_y;
-                const double dz_2_dpsi_x = -t40 + t41;
-                const double dr_2_dpsi_x = 0.25*du_x_dpsi_x*p + 0.75*dv_y_dpsi_x*p - t36 - t37;
-                const double dC_2_dpsi_x = dr_2_dpsi_x*t45 + dz_2_dpsi_x*t44;
-                const double dB_2_dpsi_x = dz_2_dpsi_x*t11;
-                const double dA_2_dpsi_x = -dr_2_dpsi_x*t11;
-                const double df_2_dpsi_x_held = ct_2*dA_2_dpsi_x + dB_2_dpsi_x*st_2 + dC_2_dpsi_x;
-                const double dC_2_dz = t44;
-                const double dB_2_dz = t11;
-                const double df_2_dz_held = dB_2_dz*st_2 + dC_2_dz;
-                const double t35 = 2.0*r_1;
-                const double t34 = 2.0*z_1;
-                const double dz_1_dpsi_y = t33;
-                const double dr_1_dpsi_y = dO7x_dpsi_y + t31;
-                const double dC_1_dpsi_y = dr_1_dpsi_y*t35 + dz_1_dpsi_y*t34;
-                const double dB_1_dpsi_y = dz_1_dpsi_y*t11;
-                const double dA_1_dpsi_y = -dr_1_dpsi_y*t11;
-                const double df_1_dpsi_y_held = ct_1*dA_1_dpsi_y + dB_1_dpsi_y*st_1 + dC_1_dpsi_y;
-                const double dz_1_dpsi_x = t32;
-                const double dr_1_dpsi_x = dO7x_dpsi_x + t30;
-                const double dC_1_dpsi_x = dr_1_dpsi_x*t35 + dz_1_dpsi_x*t34;
-                const double dB_1_dpsi_x = dz_1_dpsi_x*t11;
-                const double dA_1_dpsi_x = -dr_1_dpsi_x*t11;
-                const double df_1_dpsi_x_held = ct_1*dA_1_dpsi_x + dB_1_dpsi_x*st_1 + dC_1_dpsi_x;
-                const double dC_1_dz = t34;
-                const double dB_1_dz = t11;
-                const double df_1_dz_held = dB_1_dz*st_1 + dC_1_dz;
-
-                if (pmleg_type1(E_1, E_2, E_3, R2_1, R2_2, R2_3))
+                if (pmleg_type1(&core))
                     return PMLEG_E_SINGULAR;
                 {
                     /* task-to-joint Jacobian J = -J_theta^-1 J_x (21 ops) */
-                    const double t50 = (1.0/E_3);
-                    const double J_33 = -df_3_dpsi_y_held*t50;
-                    const double J_32 = -df_3_dpsi_x_held*t50;
-                    const double J_31 = -df_3_dz_held*t50;
-                    const double t49 = (1.0/E_2);
-                    const double J_23 = -df_2_dpsi_y_held*t49;
-                    const double J_22 = -df_2_dpsi_x_held*t49;
-                    const double J_21 = -df_2_dz_held*t49;
-                    const double t48 = (1.0/E_1);
-                    const double J_13 = -df_1_dpsi_y_held*t48;
-                    const double J_12 = -df_1_dpsi_x_held*t48;
-                    const double J_11 = -df_1_dz_held*t48;
+                    const double t2 = (1.0/core.E_3);
+                    const double J_33 = -core.df_3_dpsi_y_held*t2;
+                    const double J_32 = -core.df_3_dpsi_x_held*t2;
+                    const double J_31 = -core.df_3_dz_held*t2;
+                    const double t1 = (1.0/core.E_2);
+                    const double J_23 = -core.df_2_dpsi_y_held*t1;
+                    const double J_22 = -core.df_2_dpsi_x_held*t1;
+                    const double J_21 = -core.df_2_dz_held*t1;
+                    const double t0 = (1.0/core.E_1);
+                    const double J_13 = -core.df_1_dpsi_y_held*t0;
+                    const double J_12 = -core.df_1_dpsi_x_held*t0;
+                    const double J_11 = -core.df_1_dz_held*t0;
 
                     const double out[9] = {J_11, J_12, J_13, J_21, J_22, J_23, J_31, J_32, J_33};
                     int k;
@@ -1011,258 +1347,32 @@ int pmleg_joint_rates(const pmleg_geometry *g, const double x[3], const double x
         !pmleg_task_ok(x) || !pmleg_finite3(xd) || !pmleg_finite3(xdd))
         return PMLEG_E_INPUT;
     {
-        const double b = g->b;
-        const double p = g->p;
-        const double l1 = g->l1;
-        const double l2 = g->l2;
-
-        const double z = x[0];
-        const double psi_x = x[1];
-        const double psi_y = x[2];
-
-        const double xd_z = xd[0], xd_psi_x = xd[1], xd_psi_y = xd[2];
-        const double xdd_z = xdd[0], xdd_psi_x = xdd[1], xdd_psi_y = xdd[2];
-        if (!(pmleg_positive(b) && pmleg_positive(p) && pmleg_positive(l1) && pmleg_positive(l2)))
+        if (!(pmleg_positive(g->b) && pmleg_positive(g->p) && pmleg_positive(g->l1) && pmleg_positive(g->l2)))
             return PMLEG_E_INPUT;
 
-        /* task-angle trigonometry (4 ops) */
-        const double s_y = sin(psi_y);
-        const double c_y = cos(psi_y);
-        const double s_x = sin(psi_x);
-        const double c_x = cos(psi_x);
-        /* platform constraints reduced to P_z cos(psi_z) + Q_z sin(psi_z) = 0 (7 ops) */
-        const double Q_z = c_x + c_y;
-        const double t0 = s_x*s_y;
-        const double P_z = t0;
-        const double N_z = sqrt((P_z*P_z) + (Q_z*Q_z));
+        pmleg_core core;
+        int status = pmleg_core_pose(g, x, &core);
+        if (status == PMLEG_OK)
+            status = pmleg_core_limbs(g, x, &core);
+        if (status != PMLEG_OK)
+            return status;
+        pmleg_core_rates(g, x, xd, xdd, &core);
 
-        if (!(N_z > 0.0))
-            return PMLEG_E_SINGULAR;
+
+
+
         {
-            /* parasitic motion: psi_z, O7x, O7y (28 ops) */
-            const double t8 = 0.5*p;
-            const double t1 = (1.0/N_z);
-            const double t3 = P_z*t1;
-            const double s_z = -t3;
-            const double v_x = -c_y*s_z;
-            const double t4 = c_x*s_z;
-            const double t2 = Q_z*t1;
-            const double c_z = t2;
-            const double u_y = c_z*t0 + t4;
-            const double O7y = -t8*u_y - t8*v_x;
-            const double u_x = c_y*c_z;
-            const double t7 = p*u_x;
-            const double t5 = c_x*c_z;
-            const double v_y = -s_z*t0 + t5;
-            const double O7x = 0.5*t7 - t8*v_y;
-            const double t6 = c_z*s_x;
-            const double v_z = s_y*t4 + t6;
-            const double u_z = s_x*s_z - s_y*t5;
-            /* limb terms: loop equation f_i = A_i cos(theta_i) + B_i sin(theta_i) + C_i (84 ops) */
-            const double t18 = 1.7320508075688772*t8;
-            const double t19 = t18*v_z;
-            const double t10 = p*u_z;
-            const double t17 = 0.5*t10;
-            const double z_3 = -t17 - t19 + z;
-            const double t11 = 2.0*l1;
-            const double B_3 = t11*z_3;
-            const double t21 = 0.75*p;
-            const double t15 = 0.4330127018922193*p;
-            const double t16 = -0.8660254037844386*O7y + t15*u_y + t15*v_x;
-            const double t14 = 0.5*O7x;
-            const double t9 = -b;
-            const double r_3 = -t14 + t16 + t21*v_y + 0.25*t7 + t9;
-            const double A_3 = -r_3*t11;
-            const double t22 = (A_3*A_3) + (B_3*B_3);
-            const double R2_3 = t22;
-            const double t12 = (l1*l1) - (l2*l2);
-            const double C_3 = (r_3*r_3) + t12 + (z_3*z_3);
-            const double Delta_3 = -(C_3*C_3) + t22;
-            const double z_2 = -t17 + t19 + z;
-            const double B_2 = t11*z_2;
-            const double r_2 = -b + 0.25*p*u_x + 0.75*p*v_y - t14 - t16;
-            const double A_2 = -r_2*t11;
-            const double t20 = (A_2*A_2) + (B_2*B_2);
-            const double R2_2 = t20;
-            const double C_2 = (r_2*r_2) + t12 + (z_2*z_2);
-            const double Delta_2 = -(C_2*C_2) + t20;
-            const double z_1 = t10 + z;
-            const double B_1 = t11*z_1;
-            const double r_1 = O7x + t7 + t9;
-            const double A_1 = -r_1*t11;
-            const double t13 = (A_1*A_1) + (B_1*B_1);
-            const double R2_1 = t13;
-            const double C_1 = (r_1*r_1) + t12 + (z_1*z_1);
-            const double Delta_1 = -(C_1*C_1) + t13;
-
-            if (!(Delta_1 >= 0.0 && Delta_2 >= 0.0 && Delta_3 >= 0.0))
-                return PMLEG_E_UNREACHABLE;   /* a limb cannot close */
-            if (!(R2_1 > 0.0 && R2_2 > 0.0 && R2_3 > 0.0))
-                return PMLEG_E_SINGULAR;   /* a spherical joint on its actuator axis */
             {
-                /* joint angles (elbow-out) (45 ops) */
-                const double t25 = (1.0/R2_3);
-                const double sqrtDelta_3 = sqrt(Delta_3);
-                const double Ys_3 = A_3*sqrtDelta_3 - B_3*C_3;
-                const double st_3 = Ys_3*t25;
-                const double Xc_3 = -A_3*C_3 - B_3*sqrtDelta_3;
-                const double ct_3 = Xc_3*t25;
-                const double E_3 = -A_3*st_3 + B_3*ct_3;
-                const double t24 = (1.0/R2_2);
-                const double sqrtDelta_2 = sqrt(Delta_2);
-                const double Ys_2 = A_2*sqrtDelta_2 - B_2*C_2;
-                const double st_2 = Ys_2*t24;
-                const double Xc_2 = -A_2*C_2 - B_2*sqrtDelta_2;
-                const double ct_2 = Xc_2*t24;
-                const double E_2 = -A_2*st_2 + B_2*ct_2;
-                const double t23 = (1.0/R2_1);
-                const double sqrtDelta_1 = sqrt(Delta_1);
-                const double Ys_1 = A_1*sqrtDelta_1 - B_1*C_1;
-                const double st_1 = Ys_1*t23;
-                const double Xc_1 = -A_1*C_1 - B_1*sqrtDelta_1;
-                const double ct_1 = Xc_1*t23;
-                const double E_1 = -A_1*st_1 + B_1*ct_1;
-
-                if (pmleg_type1(E_1, E_2, E_3, R2_1, R2_2, R2_3))
+                if (pmleg_type1(&core))
                     return PMLEG_E_SINGULAR;
                 {
-                    /* task-to-joint rates: thetadot_i = -(A_i' cos + B_i' sin + C_i') / E_i (forward mode along xdot) (158 ops) */
-                    const double t49 = 2.0*z_3;
-                    const double t48 = 2.0*r_3;
-                    const double c_y_dot = -s_y*xd_psi_y;
-                    const double c_x_dot = -s_x*xd_psi_x;
-                    const double Q_z_dot = c_x_dot + c_y_dot;
-                    const double s_x_dot = c_x*xd_psi_x;
-                    const double t26 = s_x_dot*s_y;
-                    const double s_y_dot = c_y*xd_psi_y;
-                    const double t27 = s_x*s_y_dot + t26;
-                    const double P_z_dot = t27;
-                    const double t28 = -P_z_dot*c_z - Q_z_dot*s_z;
-                    const double psi_z_dot = t1*t28;
-                    const double c_z_dot = -psi_z_dot*s_z;
-                    const double t37 = c_z*s_x_dot + c_z_dot*s_x;
-                    const double t30 = c_x_dot*s_z;
-                    const double s_z_dot = c_z*psi_z_dot;
-                    const double t29 = c_x*s_z_dot;
-                    const double v_z_dot = s_y*t29 + s_y*t30 + s_y_dot*t4 + t37;
-                    const double t45 = t18*v_z_dot;
-                    const double t35 = c_x_dot*c_z;
-                    const double t34 = c_x*c_z_dot;
-                    const double t33 = s_x_dot*s_z;
-                    const double t32 = s_x*s_z_dot;
-                    const double u_z_dot = -s_y*t34 - s_y*t35 - s_y_dot*t5 + t32 + t33;
-                    const double t39 = p*u_z_dot;
-                    const double t44 = 0.5*t39;
-                    const double z_3_dot = -t44 - t45 + xd_z;
-                    const double v_x_dot = -c_y*s_z_dot - c_y_dot*s_z;
-                    const double t31 = t29 + t30;
-                    const double u_y_dot = c_z*t26 + c_z_dot*t0 + s_y_dot*t6 + t31;
-                    const double O7y_dot = -t8*u_y_dot - t8*v_x_dot;
-                    const double t43 = -0.8660254037844386*O7y_dot + t15*u_y_dot + t15*v_x_dot;
-                    const double u_x_dot = c_y*c_z_dot + c_y_dot*c_z;
-                    const double t38 = p*u_x_dot;
-                    const double t36 = s_x*s_z;
-                    const double v_y_dot = -s_y_dot*t36 - s_z*t26 - s_z_dot*t0 + t34 + t35;
-                    const double O7x_dot = 0.5*t38 - t8*v_y_dot;
-                    const double t42 = 0.5*O7x_dot;
-                    const double r_3_dot = t21*v_y_dot + 0.25*t38 - t42 + t43;
-                    const double C_3_dot = r_3_dot*t48 + t49*z_3_dot;
-                    const double B_3_dot = t11*z_3_dot;
-                    const double A_3_dot = -r_3_dot*t11;
-                    const double t55 = -A_3_dot*ct_3 - B_3_dot*st_3 - C_3_dot;
-                    const double t54 = (1.0/E_3);
-                    const double theta_3_dot = t54*t55;
-                    const double st_3_dot = ct_3*theta_3_dot;
-                    const double ct_3_dot = -st_3*theta_3_dot;
-                    const double t47 = 2.0*z_2;
-                    const double t46 = 2.0*r_2;
-                    const double z_2_dot = -t44 + t45 + xd_z;
-                    const double r_2_dot = 0.25*p*u_x_dot + 0.75*p*v_y_dot - t42 - t43;
-                    const double C_2_dot = r_2_dot*t46 + t47*z_2_dot;
-                    const double B_2_dot = t11*z_2_dot;
-                    const double A_2_dot = -r_2_dot*t11;
-                    const double t53 = -A_2_dot*ct_2 - B_2_dot*st_2 - C_2_dot;
-                    const double t52 = (1.0/E_2);
-                    const double theta_2_dot = t52*t53;
-                    const double st_2_dot = ct_2*theta_2_dot;
-                    const double ct_2_dot = -st_2*theta_2_dot;
-                    const double t41 = 2.0*z_1;
-                    const double t40 = 2.0*r_1;
-                    const double z_1_dot = t39 + xd_z;
-                    const double r_1_dot = O7x_dot + t38;
-                    const double C_1_dot = r_1_dot*t40 + t41*z_1_dot;
-                    const double B_1_dot = t11*z_1_dot;
-                    const double A_1_dot = -r_1_dot*t11;
-                    const double t51 = -A_1_dot*ct_1 - B_1_dot*st_1 - C_1_dot;
-                    const double t50 = (1.0/E_1);
-                    const double theta_1_dot = t50*t51;
-                    const double st_1_dot = ct_1*theta_1_dot;
-                    const double ct_1_dot = -st_1*theta_1_dot;
-                    const double N_z_dot = P_z_dot*t3 + Q_z_dot*t2;
-                    /* joint velocities thetadot = J xdot (0 ops) */
-                    const double thetad_3 = theta_3_dot;
-                    const double thetad_2 = theta_2_dot;
-                    const double thetad_1 = theta_1_dot;
-                    /* time derivatives along (xdot, xddot) (forward mode) (288 ops) */
-                    const double t66 = s_y*s_z_dot + s_y_dot*s_z;
-                    const double t65 = c_x*s_y_dot + c_x_dot*s_y;
-                    const double c_x_dot_ddt = -s_x*xdd_psi_x - s_x_dot*xd_psi_x;
-                    const double t60 = c_x_dot_ddt*s_z;
-                    const double c_y_dot_ddt = -s_y*xdd_psi_y - s_y_dot*xd_psi_y;
-                    const double Q_z_dot_ddt = c_x_dot_ddt + c_y_dot_ddt;
-                    const double t57 = 2.0*s_x_dot;
-                    const double s_x_dot_ddt = c_x*xdd_psi_x + c_x_dot*xd_psi_x;
-                    const double t56 = s_x_dot_ddt*s_y;
-                    const double s_y_dot_ddt = c_y*xdd_psi_y + c_y_dot*xd_psi_y;
-                    const double P_z_dot_ddt = s_x*s_y_dot_ddt + s_y_dot*t57 + t56;
-                    const double psi_z_dot_ddt = -P_z_dot*c_z_dot*t1 - P_z_dot_ddt*c_z*t1 - Q_z_dot*s_z_dot*t1 - Q_z_dot_ddt*s_z*t1 - N_z_dot*t28/(N_z*N_z);
-                    const double s_z_dot_ddt = c_z*psi_z_dot_ddt + c_z_dot*psi_z_dot;
-                    const double t59 = c_x*s_z_dot_ddt;
-                    const double c_z_dot_ddt = -psi_z_dot*s_z_dot - psi_z_dot_ddt*s_z;
-                    const double v_z_dot_ddt = c_x_dot*t66 + c_z*s_x_dot_ddt + c_z_dot*t57 + c_z_dot_ddt*s_x + s_y*t59 + s_y*t60 + s_y_dot*t31 + s_y_dot_ddt*t4 + s_z_dot*t65;
-                    const double t72 = t18*v_z_dot_ddt;
-                    const double t64 = c_x_dot_ddt*c_z;
-                    const double t63 = c_x*c_z_dot_ddt;
-                    const double t62 = c_z*s_y_dot + c_z_dot*s_y;
-                    const double u_z_dot_ddt = -c_x_dot*t62 - c_z_dot*t65 + s_x*s_z_dot_ddt + s_x_dot_ddt*s_z - s_y*t63 - s_y*t64 + s_y_dot*(-t34 - t35) - s_y_dot_ddt*t5 + s_z_dot*t57;
-                    const double t68 = p*u_z_dot_ddt;
-                    const double t71 = 0.5*t68;
-                    const double z_3_dot_ddt = -t71 - t72 + xdd_z;
-                    const double t58 = 2.0*c_y_dot;
-                    const double v_x_dot_ddt = -c_y*s_z_dot_ddt - c_y_dot_ddt*s_z - s_z_dot*t58;
-                    const double t61 = 2.0*c_x_dot;
-                    const double u_y_dot_ddt = c_z*t56 + c_z_dot*t27 + c_z_dot_ddt*t0 + s_x_dot*t62 + s_y_dot*t37 + s_y_dot_ddt*t6 + s_z_dot*t61 + t59 + t60;
-                    const double O7y_dot_ddt = -t8*u_y_dot_ddt - t8*v_x_dot_ddt;
-                    const double t70 = -0.8660254037844386*O7y_dot_ddt + t15*u_y_dot_ddt + t15*v_x_dot_ddt;
-                    const double u_x_dot_ddt = c_y*c_z_dot_ddt + c_y_dot_ddt*c_z + c_z_dot*t58;
-                    const double t67 = p*u_x_dot_ddt;
-                    const double v_y_dot_ddt = c_z_dot*t61 - s_x_dot*t66 + s_y_dot*(-t32 - t33) - s_y_dot_ddt*t36 - s_z*t56 - s_z_dot*t27 - s_z_dot_ddt*t0 + t63 + t64;
-                    const double O7x_dot_ddt = 0.5*t67 - t8*v_y_dot_ddt;
-                    const double t69 = 0.5*O7x_dot_ddt;
-                    const double r_3_dot_ddt = t21*v_y_dot_ddt + 0.25*t67 - t69 + t70;
-                    const double C_3_dot_ddt = 2.0*(r_3_dot*r_3_dot) + r_3_dot_ddt*t48 + t49*z_3_dot_ddt + 2.0*(z_3_dot*z_3_dot);
-                    const double B_3_dot_ddt = t11*z_3_dot_ddt;
-                    const double A_3_dot_ddt = -r_3_dot_ddt*t11;
-                    const double E_3_ddt = -A_3*st_3_dot - A_3_dot*st_3 + B_3*ct_3_dot + B_3_dot*ct_3;
-                    const double theta_3_dot_ddt = -A_3_dot*ct_3_dot*t54 - A_3_dot_ddt*ct_3*t54 - B_3_dot*st_3_dot*t54 - B_3_dot_ddt*st_3*t54 - C_3_dot_ddt*t54 - E_3_ddt*t55/(E_3*E_3);
-                    const double z_2_dot_ddt = -t71 + t72 + xdd_z;
-                    const double r_2_dot_ddt = 0.25*p*u_x_dot_ddt + 0.75*p*v_y_dot_ddt - t69 - t70;
-                    const double C_2_dot_ddt = 2.0*(r_2_dot*r_2_dot) + r_2_dot_ddt*t46 + t47*z_2_dot_ddt + 2.0*(z_2_dot*z_2_dot);
-                    const double B_2_dot_ddt = t11*z_2_dot_ddt;
-                    const double A_2_dot_ddt = -r_2_dot_ddt*t11;
-                    const double E_2_ddt = -A_2*st_2_dot - A_2_dot*st_2 + B_2*ct_2_dot + B_2_dot*ct_2;
-                    const double theta_2_dot_ddt = -A_2_dot*ct_2_dot*t52 - A_2_dot_ddt*ct_2*t52 - B_2_dot*st_2_dot*t52 - B_2_dot_ddt*st_2*t52 - C_2_dot_ddt*t52 - E_2_ddt*t53/(E_2*E_2);
-                    const double z_1_dot_ddt = t68 + xdd_z;
-                    const double r_1_dot_ddt = O7x_dot_ddt + t67;
-                    const double C_1_dot_ddt = 2.0*(r_1_dot*r_1_dot) + r_1_dot_ddt*t40 + t41*z_1_dot_ddt + 2.0*(z_1_dot*z_1_dot);
-                    const double B_1_dot_ddt = t11*z_1_dot_ddt;
-                    const double A_1_dot_ddt = -r_1_dot_ddt*t11;
-                    const double E_1_ddt = -A_1*st_1_dot - A_1_dot*st_1 + B_1*ct_1_dot + B_1_dot*ct_1;
-                    const double theta_1_dot_ddt = -A_1_dot*ct_1_dot*t50 - A_1_dot_ddt*ct_1*t50 - B_1_dot*st_1_dot*t50 - B_1_dot_ddt*st_1*t50 - C_1_dot_ddt*t50 - E_1_ddt*t51/(E_1*E_1);
-                    /* joint accelerations thetaddot = d/dt (J xdot) = J xddot + Jdot xdot (0 ops) */
-                    const double thetadd_3 = theta_3_dot_ddt;
-                    const double thetadd_2 = theta_2_dot_ddt;
-                    const double thetadd_1 = theta_1_dot_ddt;
+                    /* joint velocities thetadot = J xdot and accelerations thetaddot = J xddot + Jdot xdot (0 ops) */
+                    const double thetadd_3 = core.theta_3_dot_ddt;
+                    const double thetadd_2 = core.theta_2_dot_ddt;
+                    const double thetadd_1 = core.theta_1_dot_ddt;
+                    const double thetad_3 = core.theta_3_dot;
+                    const double thetad_2 = core.theta_2_dot;
+                    const double thetad_1 = core.theta_1_dot;
 
                     const double v[3] = {thetad_1, thetad_2, thetad_3};
                     const double a[3] = {thetadd_1, thetadd_2, thetadd_3};
@@ -1286,68 +1396,24 @@ int pmleg_foot_jacobian(const pmleg_geometry *g, const double x[3], double Jf[9]
     if (g == NULL || x == NULL || Jf == NULL || !pmleg_task_ok(x))
         return PMLEG_E_INPUT;
     {
-        const double p = g->p;
-        const double leg = g->leg;
-
-        const double psi_x = x[1];
-        const double psi_y = x[2];
-
-        if (!(pmleg_positive(p) && pmleg_positive(leg)))
+        if (!(pmleg_positive(g->p) && pmleg_positive(g->leg)))
             return PMLEG_E_INPUT;
 
-        /* task-angle trigonometry (4 ops) */
-        const double s_y = sin(psi_y);
-        const double c_y = cos(psi_y);
-        const double s_x = sin(psi_x);
-        const double c_x = cos(psi_x);
-        /* platform constraints reduced to P_z cos(psi_z) + Q_z sin(psi_z) = 0 (7 ops) */
-        const double Q_z = c_x + c_y;
-        const double t0 = s_x*s_y;
-        const double P_z = t0;
-        const double N_z = sqrt((P_z*P_z) + (Q_z*Q_z));
+        pmleg_core core;
+        int status = pmleg_core_pose(g, x, &core);
+        if (status != PMLEG_OK)
+            return status;
+        pmleg_core_foot(g, x, NULL, NULL, &core);
+        const double dO7x_dpsi_x = core.dO7x_dpsi_x;
+        const double dF_x_dpsi_y = core.dF_x_dpsi_y;
+        const double dF_y_dpsi_x = core.dF_y_dpsi_x;
+        const double dF_y_dpsi_y = core.dF_y_dpsi_y;
+        const double dF_z_dpsi_x = core.dF_z_dpsi_x;
+        const double dF_z_dpsi_y = core.dF_z_dpsi_y;
 
-        if (!(N_z > 0.0))
-            return PMLEG_E_SINGULAR;
+
+
         {
-            /* parasitic motion: psi_z, O7x, O7y (4 ops) */
-            const double t1 = (1.0/N_z);
-            const double s_z = -P_z*t1;
-            const double c_z = Q_z*t1;
-            /* foot Jacobian dF/dx (forward mode) (78 ops) */
-            const double dc_y_dpsi_y = -s_y;
-            const double t8 = dc_y_dpsi_y*leg;
-            const double dF_z_dpsi_y = -c_x*t8;
-            const double t7 = c_y*leg;
-            const double dc_x_dpsi_x = -s_x;
-            const double dF_z_dpsi_x = -dc_x_dpsi_x*t7;
-            const double t6 = 0.5*p;
-            const double t5 = dc_y_dpsi_y*s_z;
-            const double t3 = c_y*s_x;
-            const double dP_z_dpsi_y = t3;
-            const double dpsi_z_dpsi_y = t1*(-c_z*dP_z_dpsi_y - t5);
-            const double ds_z_dpsi_y = c_z*dpsi_z_dpsi_y;
-            const double dv_x_dpsi_y = -c_y*ds_z_dpsi_y - t5;
-            const double dc_z_dpsi_y = -dpsi_z_dpsi_y*s_z;
-            const double du_y_dpsi_y = c_x*ds_z_dpsi_y + c_z*t3 + dc_z_dpsi_y*t0;
-            const double dO7y_dpsi_y = -du_y_dpsi_y*t6 - dv_x_dpsi_y*t6;
-            const double dF_y_dpsi_y = dO7y_dpsi_y + s_x*t8;
-            const double t4 = dc_x_dpsi_x*s_z;
-            const double t2 = c_x*s_y;
-            const double dP_z_dpsi_x = t2;
-            const double dpsi_z_dpsi_x = t1*(-c_z*dP_z_dpsi_x - t4);
-            const double ds_z_dpsi_x = c_z*dpsi_z_dpsi_x;
-            const double dv_x_dpsi_x = -c_y*ds_z_dpsi_x;
-            const double dc_z_dpsi_x = -dpsi_z_dpsi_x*s_z;
-            const double du_y_dpsi_x = c_x*ds_z_dpsi_x + c_z*t2 + dc_z_dpsi_x*t0 + t4;
-            const double dO7y_dpsi_x = -du_y_dpsi_x*t6 - dv_x_dpsi_x*t6;
-            const double dF_y_dpsi_x = c_x*t7 + dO7y_dpsi_x;
-            const double dv_y_dpsi_y = c_x*dc_z_dpsi_y - ds_z_dpsi_y*t0 - s_z*t3;
-            const double du_x_dpsi_y = c_y*dc_z_dpsi_y + c_z*dc_y_dpsi_y;
-            const double dO7x_dpsi_y = du_x_dpsi_y*t6 - dv_y_dpsi_y*t6;
-            const double dF_x_dpsi_y = dO7x_dpsi_y - t7;
-            const double dv_y_dpsi_x = c_x*dc_z_dpsi_x + c_z*dc_x_dpsi_x - ds_z_dpsi_x*t0 - s_z*t2;
-            const double du_x_dpsi_x = c_y*dc_z_dpsi_x;
-            const double dO7x_dpsi_x = du_x_dpsi_x*t6 - dv_y_dpsi_x*t6;
 
             const double out[9] = {0, dO7x_dpsi_x, dF_x_dpsi_y, 0, dF_y_dpsi_x, dF_y_dpsi_y, 1, dF_z_dpsi_x, dF_z_dpsi_y};
             int k;
@@ -1366,208 +1432,28 @@ int pmleg_singularity(const pmleg_geometry *g, const double x[3], double s[4])
     if (g == NULL || x == NULL || s == NULL || !pmleg_task_ok(x))
         return PMLEG_E_INPUT;
     {
-        const double b = g->b;
-        const double p = g->p;
-        const double l1 = g->l1;
-        const double l2 = g->l2;
-
-        const double z = x[0];
-        const double psi_x = x[1];
-        const double psi_y = x[2];
-
-        if (!(pmleg_positive(b) && pmleg_positive(p) && pmleg_positive(l1) && pmleg_positive(l2)))
+        if (!(pmleg_positive(g->b) && pmleg_positive(g->p) && pmleg_positive(g->l1) && pmleg_positive(g->l2) &&
+              pmleg_positive(g->leg)))
             return PMLEG_E_INPUT;
 
-        /* task-angle trigonometry (4 ops) */
-        const double s_y = sin(psi_y);
-        const double c_y = cos(psi_y);
-        const double s_x = sin(psi_x);
-        const double c_x = cos(psi_x);
-        /* platform constraints reduced to P_z cos(psi_z) + Q_z sin(psi_z) = 0 (7 ops) */
-        const double Q_z = c_x + c_y;
-        const double t0 = s_x*s_y;
-        const double P_z = t0;
-        const double N_z = sqrt((P_z*P_z) + (Q_z*Q_z));
+        pmleg_core core;
+        int status = pmleg_core_pose(g, x, &core);
+        if (status == PMLEG_OK)
+            status = pmleg_core_limbs(g, x, &core);
+        if (status != PMLEG_OK)
+            return status;
+        pmleg_core_foot(g, x, NULL, NULL, &core);
+        pmleg_core_jacobian(g, x, NULL, NULL, &core);
+        const double Delta_1 = core.Delta_1;
+        const double Delta_2 = core.Delta_2;
+        const double Delta_3 = core.Delta_3;
 
-        if (!(N_z > 0.0))
-            return PMLEG_E_SINGULAR;
+
+
         {
-            /* parasitic motion: psi_z, O7x, O7y (28 ops) */
-            const double t8 = 0.5*p;
-            const double t1 = (1.0/N_z);
-            const double s_z = -P_z*t1;
-            const double v_x = -c_y*s_z;
-            const double t3 = c_x*s_z;
-            const double c_z = Q_z*t1;
-            const double u_y = c_z*t0 + t3;
-            const double O7y = -t8*u_y - t8*v_x;
-            const double t2 = c_y*c_z;
-            const double u_x = t2;
-            const double t7 = p*u_x;
-            const double t4 = c_x*c_z;
-            const double v_y = -s_z*t0 + t4;
-            const double O7x = 0.5*t7 - t8*v_y;
-            const double t6 = s_y*t3;
-            const double v_z = c_z*s_x + t6;
-            const double t5 = s_y*t4;
-            const double u_z = s_x*s_z - t5;
-            /* limb terms: loop equation f_i = A_i cos(theta_i) + B_i sin(theta_i) + C_i (84 ops) */
-            const double t18 = 1.7320508075688772*t8;
-            const double t19 = t18*v_z;
-            const double t10 = p*u_z;
-            const double t17 = 0.5*t10;
-            const double z_3 = -t17 - t19 + z;
-            const double t11 = 2.0*l1;
-            const double B_3 = t11*z_3;
-            const double t21 = 0.75*p;
-            const double t15 = 0.4330127018922193*p;
-            const double t16 = -0.8660254037844386*O7y + t15*u_y + t15*v_x;
-            const double t14 = 0.5*O7x;
-            const double t9 = -b;
-            const double r_3 = -t14 + t16 + t21*v_y + 0.25*t7 + t9;
-            const double A_3 = -r_3*t11;
-            const double t22 = (A_3*A_3) + (B_3*B_3);
-            const double R2_3 = t22;
-            const double t12 = (l1*l1) - (l2*l2);
-            const double C_3 = (r_3*r_3) + t12 + (z_3*z_3);
-            const double Delta_3 = -(C_3*C_3) + t22;
-            const double z_2 = -t17 + t19 + z;
-            const double B_2 = t11*z_2;
-            const double r_2 = -b + 0.25*p*u_x + 0.75*p*v_y - t14 - t16;
-            const double A_2 = -r_2*t11;
-            const double t20 = (A_2*A_2) + (B_2*B_2);
-            const double R2_2 = t20;
-            const double C_2 = (r_2*r_2) + t12 + (z_2*z_2);
-            const double Delta_2 = -(C_2*C_2) + t20;
-            const double z_1 = t10 + z;
-            const double B_1 = t11*z_1;
-            const double r_1 = O7x + t7 + t9;
-            const double A_1 = -r_1*t11;
-            const double t13 = (A_1*A_1) + (B_1*B_1);
-            const double R2_1 = t13;
-            const double C_1 = (r_1*r_1) + t12 + (z_1*z_1);
-            const double Delta_1 = -(C_1*C_1) + t13;
-
-            if (!(Delta_1 >= 0.0 && Delta_2 >= 0.0 && Delta_3 >= 0.0))
-                return PMLEG_E_UNREACHABLE;   /* a limb cannot close */
-            if (!(R2_1 > 0.0 && R2_2 > 0.0 && R2_3 > 0.0))
-                return PMLEG_E_SINGULAR;   /* a spherical joint on its actuator axis */
             {
-                /* joint angles (elbow-out) (36 ops) */
-                const double t25 = (1.0/R2_3);
-                const double sqrtDelta_3 = sqrt(Delta_3);
-                const double Ys_3 = A_3*sqrtDelta_3 - B_3*C_3;
-                const double st_3 = Ys_3*t25;
-                const double Xc_3 = -A_3*C_3 - B_3*sqrtDelta_3;
-                const double ct_3 = Xc_3*t25;
-                const double t24 = (1.0/R2_2);
-                const double sqrtDelta_2 = sqrt(Delta_2);
-                const double Ys_2 = A_2*sqrtDelta_2 - B_2*C_2;
-                const double st_2 = Ys_2*t24;
-                const double Xc_2 = -A_2*C_2 - B_2*sqrtDelta_2;
-                const double ct_2 = Xc_2*t24;
-                const double t23 = (1.0/R2_1);
-                const double sqrtDelta_1 = sqrt(Delta_1);
-                const double Ys_1 = A_1*sqrtDelta_1 - B_1*C_1;
-                const double st_1 = Ys_1*t23;
-                const double Xc_1 = -A_1*C_1 - B_1*sqrtDelta_1;
-                const double ct_1 = Xc_1*t23;
-                /* J_x = df/dx at fixed theta (forward mode) (220 ops) */
-                const double t47 = 2.0*r_3;
-                const double t46 = 2.0*z_3;
-                const double dc_y_dpsi_y = -s_y;
-                const double t28 = dc_y_dpsi_y*s_z;
-                const double dP_z_dpsi_y = c_y*s_x;
-                const double dpsi_z_dpsi_y = t1*(-c_z*dP_z_dpsi_y - t28);
-                const double ds_z_dpsi_y = c_z*dpsi_z_dpsi_y;
-                const double dc_z_dpsi_y = -dpsi_z_dpsi_y*s_z;
-                const double t26 = c_x*s_y;
-                const double dv_z_dpsi_y = c_y*t3 + dc_z_dpsi_y*s_x + ds_z_dpsi_y*t26;
-                const double t43 = dv_z_dpsi_y*t18;
-                const double du_z_dpsi_y = -c_x*t2 - dc_z_dpsi_y*t26 + ds_z_dpsi_y*s_x;
-                const double t33 = du_z_dpsi_y*p;
-                const double t42 = 0.5*t33;
-                const double dz_3_dpsi_y = -t42 - t43;
-                const double dv_x_dpsi_y = -c_y*ds_z_dpsi_y - t28;
-                const double du_y_dpsi_y = c_x*ds_z_dpsi_y + dc_z_dpsi_y*t0 + s_x*t2;
-                const double dO7y_dpsi_y = -du_y_dpsi_y*t8 - dv_x_dpsi_y*t8;
-                const double t39 = -0.8660254037844386*dO7y_dpsi_y + du_y_dpsi_y*t15 + dv_x_dpsi_y*t15;
-                const double du_x_dpsi_y = c_y*dc_z_dpsi_y + c_z*dc_y_dpsi_y;
-                const double t31 = du_x_dpsi_y*p;
-                const double dv_y_dpsi_y = c_x*dc_z_dpsi_y - c_y*s_x*s_z - ds_z_dpsi_y*t0;
-                const double dO7x_dpsi_y = -dv_y_dpsi_y*t8 + 0.5*t31;
-                const double t38 = 0.5*dO7x_dpsi_y;
-                const double dr_3_dpsi_y = dv_y_dpsi_y*t21 + 0.25*t31 - t38 + t39;
-                const double dC_3_dpsi_y = dr_3_dpsi_y*t47 + dz_3_dpsi_y*t46;
-                const double dB_3_dpsi_y = dz_3_dpsi_y*t11;
-                const double dA_3_dpsi_y = -dr_3_dpsi_y*t11;
-                const double df_3_dpsi_y_held = ct_3*dA_3_dpsi_y + dB_3_dpsi_y*st_3 + dC_3_dpsi_y;
-                const double dc_x_dpsi_x = -s_x;
-                const double t27 = dc_x_dpsi_x*s_z;
-                const double dP_z_dpsi_x = t26;
-                const double dpsi_z_dpsi_x = t1*(-c_z*dP_z_dpsi_x - t27);
-                const double ds_z_dpsi_x = c_z*dpsi_z_dpsi_x;
-                const double dc_z_dpsi_x = -dpsi_z_dpsi_x*s_z;
-                const double dv_z_dpsi_x = dc_z_dpsi_x*s_x + ds_z_dpsi_x*t26 + s_y*t27 + t4;
-                const double t41 = dv_z_dpsi_x*t18;
-                const double t29 = c_z*dc_x_dpsi_x;
-                const double du_z_dpsi_x = c_x*s_z - dc_z_dpsi_x*t26 + ds_z_dpsi_x*s_x - s_y*t29;
-                const double t32 = du_z_dpsi_x*p;
-                const double t40 = 0.5*t32;
-                const double dz_3_dpsi_x = -t40 - t41;
-                const double dv_x_dpsi_x = -c_y*ds_z_dpsi_x;
-                const double du_y_dpsi_x = c_x*ds_z_dpsi_x + dc_z_dpsi_x*t0 + t27 + t5;
-                const double dO7y_dpsi_x = -du_y_dpsi_x*t8 - dv_x_dpsi_x*t8;
-                const double t37 = -0.8660254037844386*dO7y_dpsi_x + du_y_dpsi_x*t15 + dv_x_dpsi_x*t15;
-                const double du_x_dpsi_x = c_y*dc_z_dpsi_x;
-                const double t30 = du_x_dpsi_x*p;
-                const double dv_y_dpsi_x = c_x*dc_z_dpsi_x - ds_z_dpsi_x*t0 + t29 - t6;
-                const double dO7x_dpsi_x = -dv_y_dpsi_x*t8 + 0.5*t30;
-                const double t36 = 0.5*dO7x_dpsi_x;
-                const double dr_3_dpsi_x = dv_y_dpsi_x*t21 + 0.25*t30 - t36 + t37;
-                const double dC_3_dpsi_x = dr_3_dpsi_x*t47 + dz_3_dpsi_x*t46;
-                const double dB_3_dpsi_x = dz_3_dpsi_x*t11;
-                const double dA_3_dpsi_x = -dr_3_dpsi_x*t11;
-                const double df_3_dpsi_x_held = ct_3*dA_3_dpsi_x + dB_3_dpsi_x*st_3 + dC_3_dpsi_x;
-                const double dC_3_dz = t46;
-                const double dB_3_dz = t11;
-                const double df_3_dz_held = dB_3_dz*st_3 + dC_3_dz;
-                const double t45 = 2.0*r_2;
-                const double t44 = 2.0*z_2;
-                const double dz_2_dpsi_y = -t42 + t43;
-                const double dr_2_dpsi_y = 0.25*du_x_dpsi_y*p + 0.75*dv_y_dpsi_y*p - t38 - t39;
-                const double dC_2_dpsi_y = dr_2_dpsi_y*t45 + dz_2_dpsi_y*t44;
-                const double dB_2_dpsi_y = dz_2_dpsi_y*t11;
-                const double dA_2_dpsi_y = -dr_2_dpsi_y*t11;
-                const double df_2_dpsi_y_held = ct_2*dA_2_dpsi_y + dB_2_dpsi_y*st_2 + dC_2_dpsi_y;
-                const double dz_2_dpsi_x = -t40 + t41;
-                const double dr_2_dpsi_x = 0.25*du_x_dpsi_x*p + 0.75*dv_y_dpsi_x*p - t36 - t37;
-                const double dC_2_dpsi_x = dr_2_dpsi_x*t45 + dz_2_dpsi_x*t44;
-                const double dB_2_dpsi_x = dz_2_dpsi_x*t11;
-                const double dA_2_dpsi_x = -dr_2_dpsi_x*t11;
-                const double df_2_dpsi_x_held = ct_2*dA_2_dpsi_x + dB_2_dpsi_x*st_2 + dC_2_dpsi_x;
-                const double dC_2_dz = t44;
-                const double dB_2_dz = t11;
-                const double df_2_dz_held = dB_2_dz*st_2 + dC_2_dz;
-                const double t35 = 2.0*r_1;
-                const double t34 = 2.0*z_1;
-                const double dz_1_dpsi_y = t33;
-                const double dr_1_dpsi_y = dO7x_dpsi_y + t31;
-                const double dC_1_dpsi_y = dr_1_dpsi_y*t35 + dz_1_dpsi_y*t34;
-                const double dB_1_dpsi_y = dz_1_dpsi_y*t11;
-                const double dA_1_dpsi_y = -dr_1_dpsi_y*t11;
-                const double df_1_dpsi_y_held = ct_1*dA_1_dpsi_y + dB_1_dpsi_y*st_1 + dC_1_dpsi_y;
-                const double dz_1_dpsi_x = t32;
-                const double dr_1_dpsi_x = dO7x_dpsi_x + t30;
-                const double dC_1_dpsi_x = dr_1_dpsi_x*t35 + dz_1_dpsi_x*t34;
-                const double dB_1_dpsi_x = dz_1_dpsi_x*t11;
-                const double dA_1_dpsi_x = -dr_1_dpsi_x*t11;
-                const double df_1_dpsi_x_held = ct_1*dA_1_dpsi_x + dB_1_dpsi_x*st_1 + dC_1_dpsi_x;
-                const double dC_1_dz = t34;
-                const double dB_1_dz = t11;
-                const double df_1_dz_held = dB_1_dz*st_1 + dC_1_dz;
                 /* type-2 measure det(J_x) (17 ops) */
-                const double det_Jx = df_1_dpsi_x_held*df_2_dpsi_y_held*df_3_dz_held - df_1_dpsi_x_held*df_2_dz_held*df_3_dpsi_y_held - df_1_dpsi_y_held*df_2_dpsi_x_held*df_3_dz_held + df_1_dpsi_y_held*df_2_dz_held*df_3_dpsi_x_held + df_1_dz_held*df_2_dpsi_x_held*df_3_dpsi_y_held - df_1_dz_held*df_2_dpsi_y_held*df_3_dpsi_x_held;
+                const double det_Jx = core.df_1_dpsi_x_held*core.df_2_dpsi_y_held*core.df_3_dz_held - core.df_1_dpsi_x_held*core.df_2_dz_held*core.df_3_dpsi_y_held - core.df_1_dpsi_y_held*core.df_2_dpsi_x_held*core.df_3_dz_held + core.df_1_dpsi_y_held*core.df_2_dz_held*core.df_3_dpsi_x_held + core.df_1_dz_held*core.df_2_dpsi_x_held*core.df_3_dpsi_y_held - core.df_1_dz_held*core.df_2_dpsi_y_held*core.df_3_dpsi_x_held;
 
                 const double out[4] = {Delta_1, Delta_2, Delta_3, det_Jx};
                 int k;
@@ -1584,743 +1470,252 @@ int pmleg_singularity(const pmleg_geometry *g, const double x[3], double s[4])
 
 /* ---- inverse dynamics ----------------------------------------------------------- */
 
-/* The whole inverse dynamics: tau (and lambda, and the foot-force map T with
- * tau = tau(f = 0) + T f, when not NULL) at (x, xd, xdd, f). Outputs written
- * only on PMLEG_OK. */
-static int pmleg_dynamics(const pmleg_geometry *g, const double x[3], const double xd[3], const double xdd[3],
-                          const double f[3], double tau[3], double lambda[9], double T[9])
+/* The inverse dynamics after the core levels: the multiplier system in closed form
+ * (derive/dynamics.py _multiplier_system). A function of its own so that its frame
+ * and the core levels' frames are not on the stack at the same time. */
+static PMLEG_NOINLINE int pmleg_dynamics_solve(const pmleg_geometry *g, const pmleg_core *core,
+                                                  const double f[3], double tau[3], double lambda[9],
+                                                  const double tau_meas[3], double f_out[3])
 {
-    if (g == NULL || x == NULL || xd == NULL || xdd == NULL || f == NULL || tau == NULL ||
+    const double p = g->p;
+    const double l1 = g->l1;
+    const double l2 = g->l2;
+    const double leg = g->leg;
+
+    const double f_x = f[0], f_y = f[1], f_z = f[2];
+    /* multiplier bases: t_i, w_i across and along the upper links, mu_i = lambda_i . t_i (91 ops) */
+    const double t12 = l1*core->st_3;
+    const double t11 = core->ct_3*l1;
+    const double t7 = 0.5*core->sp_3;
+    const double tl_3_y = 1.7320508075688772*t7;
+    const double t10 = 0.8660254037844386*tl_3_y;
+    const double tl_3_x = t7;
+    const double t9 = 0.5*tl_3_x;
+    const double wl_3_z = -t10 - t9;
+    const double tl_3_z = -core->cp_3;
+    const double t8 = 0.5*tl_3_z;
+    const double wl_3_y = 1.7320508075688772*t8;
+    const double wl_3_x = t8;
+    const double gw_3 = -t11*wl_3_z + 0.5*t12*wl_3_x + 0.8660254037844386*t12*wl_3_y;
+    const double gt_3 = t10*t12 - t11*tl_3_z + t12*t9;
+    const double t0 = (1.0/l2);
+    const double mu_3 = core->L_6*t0;
+    const double t6 = l1*core->st_2;
+    const double t5 = core->ct_2*l1;
+    const double t3 = 0.5*core->sp_2;
+    const double tl_2_y = -1.7320508075688772*t3;
+    const double tl_2_x = t3;
+    const double wl_2_z = -0.5*tl_2_x + 0.8660254037844386*tl_2_y;
+    const double tl_2_z = -core->cp_2;
+    const double t4 = 0.5*tl_2_z;
+    const double wl_2_y = -1.7320508075688772*t4;
+    const double wl_2_x = t4;
+    const double gw_2 = 0.5*l1*core->st_2*wl_2_x - t5*wl_2_z - 0.8660254037844386*t6*wl_2_y;
+    const double gt_2 = 0.5*l1*core->st_2*tl_2_x - t5*tl_2_z - 0.8660254037844386*t6*tl_2_y;
+    const double mu_2 = core->L_5*t0;
+    const double t2 = l1*core->st_1;
+    const double t1 = core->ct_1*l1;
+    const double tl_1_z = -core->cp_1;
+    const double wl_1_x = -tl_1_z;
+    const double tl_1_x = -core->sp_1;
+    const double gw_1 = -t1*tl_1_x - t2*wl_1_x;
+    const double gt_1 = -t1*tl_1_z - t2*tl_1_x;
+    const double mu_1 = core->L_4*t0;
+    /* platform rows on the task motions: K kappa = c (145 ops) */
+    const double t20 = 0.8660254037844386*p;
+    const double t33 = core->dv_y_dpsi_y*t20;
+    const double t24 = 0.5*p;
+    const double t32 = core->du_y_dpsi_y*t24;
+    const double t31 = core->dv_x_dpsi_y*t20;
+    const double t27 = core->du_x_dpsi_y*p;
+    const double t30 = 0.5*t27;
+    const double t29 = core->dv_z_dpsi_y*t20;
+    const double t28 = core->du_z_dpsi_y*t24;
+    const double t16 = leg*core->s_y;
+    const double dF_3_3 = core->c_x*t16;
+    const double dF_2_3 = core->dO7y_dpsi_y - core->s_x*t16;
+    const double t15 = -core->dO7x_dpsi_y;
+    const double t14 = core->c_y*leg;
+    const double dF_1_3 = -t14 - t15;
+    const double c_3 = core->L_11 + core->L_12*core->dpsi_z_dpsi_y + core->L_7*core->dO7x_dpsi_y + core->L_8*core->dO7y_dpsi_y - dF_1_3*f_x - dF_2_3*f_y - dF_3_3*f_z + mu_1*(core->du_z_dpsi_y*p*tl_1_z + tl_1_x*(core->dO7x_dpsi_y + t27)) + mu_2*(tl_2_x*(core->dO7x_dpsi_y - t30 + t31) + tl_2_y*(core->dO7y_dpsi_y - t32 + t33) + tl_2_z*(-t28 + t29)) + mu_3*(tl_3_x*(-t15 - t30 - t31) + tl_3_y*(core->dO7y_dpsi_y - t32 - t33) + tl_3_z*(-t28 - t29));
+    const double t26 = core->dv_y_dpsi_x*t20;
+    const double t25 = core->du_y_dpsi_x*t24;
+    const double t23 = core->dv_x_dpsi_x*t20;
+    const double t18 = core->du_x_dpsi_x*p;
+    const double t22 = 0.5*t18;
+    const double t21 = core->dv_z_dpsi_x*t20;
+    const double t17 = core->du_z_dpsi_x*p;
+    const double t19 = 0.5*t17;
+    const double dF_3_2 = core->s_x*t14;
+    const double dF_2_2 = core->c_x*t14 + core->dO7y_dpsi_x;
+    const double c_2 = core->L_10 + core->L_12*core->dpsi_z_dpsi_x + core->L_7*core->dO7x_dpsi_x + core->L_8*core->dO7y_dpsi_x - dF_2_2*f_y - dF_3_2*f_z - core->dO7x_dpsi_x*f_x + mu_1*(t17*tl_1_z + tl_1_x*(core->dO7x_dpsi_x + t18)) + mu_2*(tl_2_x*(core->dO7x_dpsi_x - t22 + t23) + tl_2_y*(core->dO7y_dpsi_x - t25 + t26) + tl_2_z*(-t19 + t21)) + mu_3*(tl_3_x*(core->dO7x_dpsi_x - t22 - t23) + tl_3_y*(core->dO7y_dpsi_x - t25 - t26) + tl_3_z*(-t19 - t21));
+    const double c_1 = core->L_9 - f_z + mu_1*tl_1_z + mu_2*tl_2_z + mu_3*tl_3_z;
+    const double t13 = 0.5*t0;
+    const double K_3_3 = -core->df_3_dpsi_y_held*t13;
+    const double K_3_2 = -core->df_2_dpsi_y_held*t13;
+    const double K_3_1 = -core->df_1_dpsi_y_held*t13;
+    const double K_2_3 = -core->df_3_dpsi_x_held*t13;
+    const double K_2_2 = -core->df_2_dpsi_x_held*t13;
+    const double K_2_1 = -core->df_1_dpsi_x_held*t13;
+    const double K_1_3 = -core->df_3_dz_held*t13;
+    const double K_1_2 = -core->df_2_dz_held*t13;
+    const double K_1_1 = -core->df_1_dz_held*t13;
+
+    /* kappa_i (force along upper link i) from the platform rows on the task motions;
+     * tau_i = L_theta_i - gt_i mu_i - gw_i kappa_i */
+    const double K[9] = {K_1_1, K_1_2, K_1_3, K_2_1, K_2_2, K_2_3, K_3_1, K_3_2, K_3_3};
+    const double c[3] = {c_1, c_2, c_3};
+    double kap[3], out[3], fo[3];
+    int i;
+    if (!(pmleg_type2_measure(K, g->l1 + g->l2) > PMLEG_DYN_TOL) || pmleg_solve3(K, c, kap) != 0)
+        return PMLEG_E_SINGULAR;   /* type 2: the platform cannot be held */
+    out[0] = core->L_1 - gt_1 * mu_1 - gw_1 * kap[0];
+    out[1] = core->L_2 - gt_2 * mu_2 - gw_2 * kap[1];
+    out[2] = core->L_3 - gt_3 * mu_3 - gw_3 * kap[2];
+    if (f_out != NULL) {
+        /* the foot force the measured torques imply: kappa_i from tau_i = L_i - gt_i mu_i
+         * - gw_i kappa_i (gw_i != 0 away from type 1), then dF/dx^T f = c(f = 0) - K kappa */
+        const double M[9] = {0.0, 0.0, 1.0, core->dO7x_dpsi_x, dF_2_2, dF_3_2, dF_1_3, dF_2_3, dF_3_3};
+        double km[3], r[3];
+        km[0] = (core->L_1 - gt_1 * mu_1 - tau_meas[0]) / gw_1;
+        km[1] = (core->L_2 - gt_2 * mu_2 - tau_meas[1]) / gw_2;
+        km[2] = (core->L_3 - gt_3 * mu_3 - tau_meas[2]) / gw_3;
+        for (i = 0; i < 3; ++i)
+            r[i] = c[i] - K[3 * i] * km[0] - K[3 * i + 1] * km[1] - K[3 * i + 2] * km[2];
+        if (!(pmleg_type2_measure(M, g->l1 + g->l2) > PMLEG_DYN_TOL) || pmleg_solve3(M, r, fo) != 0)
+            return PMLEG_E_SINGULAR;   /* the foot Jacobian is singular */
+    }
+    if (!pmleg_finite3(out))
+        return PMLEG_E_SINGULAR;
+    if (lambda != NULL) {
+        /* nu_i (force normal to limb plane i): rows O7x, O7y, psi_z of W_n nu = b - W_k kappa */
+        /* multipliers only: platform rows O7x, O7y, psi_z of W_k, W_n, b (116 ops) */
+        const double t38 = core->s_z*t24;
+        const double t42 = core->s_y*t38;
+        const double t41 = core->c_z*t24;
+        const double t49 = core->c_x*t42 + core->s_x*t41;
+        const double t45 = 0.8660254037844386*core->s_y;
+        const double t35 = core->c_z*p;
+        const double t36 = core->c_x*t35;
+        const double t48 = t36*t45;
+        const double t34 = p*core->s_z;
+        const double t44 = 0.8660254037844386*t34;
+        const double t47 = core->s_x*t44;
+        const double G_9_12 = -t47 + t48 + t49;
+        const double t37 = core->s_x*t35;
+        const double t46 = core->c_x*t44 + t37*t45;
+        const double t43 = core->s_x*t42;
+        const double G_8_12 = 0.5*core->c_x*core->c_z*p - t43 - t46;
+        const double t40 = 0.8660254037844386*core->c_y*t35;
+        const double t39 = core->c_y*t38;
+        const double G_7_12 = -t39 - t40;
+        const double G_6_12 = t47 - t48 + t49;
+        const double G_5_12 = core->c_x*t41 - t43 + t46;
+        const double G_4_12 = -t39 + t40;
+        const double G_3_12 = -core->c_x*core->s_y*t34 - t37;
+        const double G_1_12 = core->c_y*t34;
+        const double b_6 = core->L_12 - mu_1*(G_1_12*tl_1_x + G_3_12*tl_1_z) - mu_2*(G_4_12*tl_2_x + G_5_12*tl_2_y + G_6_12*tl_2_z) - mu_3*(G_7_12*tl_3_x + G_8_12*tl_3_y + G_9_12*tl_3_z);
+        const double Wn_6_3 = 0.8660254037844386*G_7_12 - 0.5*G_8_12;
+        const double Wn_6_2 = -0.8660254037844386*G_4_12 - 0.5*G_5_12;
+        const double Wk_6_3 = G_7_12*wl_3_x + G_8_12*wl_3_y + G_9_12*wl_3_z;
+        const double Wk_6_2 = G_4_12*wl_2_x + G_5_12*wl_2_y + G_6_12*wl_2_z;
+        const double Wk_6_1 = G_1_12*wl_1_x + G_3_12*tl_1_x;
+        const double G_2_12 = p*core->s_x*core->s_y*core->s_z - t36;
+        const double b_2 = core->L_8 - f_y + mu_2*tl_2_y + mu_3*tl_3_y;
+        const double Wk_2_3 = -wl_3_y;
+        const double Wk_2_2 = -wl_2_y;
+        const double b_1 = core->L_7 - f_x + mu_1*tl_1_x + mu_2*tl_2_x + mu_3*tl_3_x;
+        const double Wk_1_3 = -wl_3_x;
+        const double Wk_1_2 = -wl_2_x;
+        const double Wk_1_1 = -wl_1_x;
+
+        const double Wn[9] = {0.0, 0.8660254037844386, -0.8660254037844386, -1.0, 0.5, 0.5, G_2_12, Wn_6_2, Wn_6_3};
+        double res[3], nu[3], lam[9];
+        res[0] = b_1 - Wk_1_1 * kap[0] - Wk_1_2 * kap[1] - Wk_1_3 * kap[2];
+        res[1] = b_2 - 0.0 * kap[0] - Wk_2_2 * kap[1] - Wk_2_3 * kap[2];
+        res[2] = b_6 - Wk_6_1 * kap[0] - Wk_6_2 * kap[1] - Wk_6_3 * kap[2];
+        if (pmleg_solve3(Wn, res, nu) != 0)
+            return PMLEG_E_SINGULAR;
+        lam[0] = mu_1 * tl_1_x + kap[0] * wl_1_x + nu[0] * 0.0;
+        lam[1] = mu_1 * 0.0 + kap[0] * 0.0 + nu[0] * 1.0;
+        lam[2] = mu_1 * tl_1_z + kap[0] * tl_1_x + nu[0] * 0.0;
+        lam[3] = mu_2 * tl_2_x + kap[1] * wl_2_x + nu[1] * -0.8660254037844386;
+        lam[4] = mu_2 * tl_2_y + kap[1] * wl_2_y + nu[1] * -0.5;
+        lam[5] = mu_2 * tl_2_z + kap[1] * wl_2_z + nu[1] * 0.0;
+        lam[6] = mu_3 * tl_3_x + kap[2] * wl_3_x + nu[2] * 0.8660254037844386;
+        lam[7] = mu_3 * tl_3_y + kap[2] * wl_3_y + nu[2] * -0.5;
+        lam[8] = mu_3 * tl_3_z + kap[2] * wl_3_z + nu[2] * 0.0;
+        if (!pmleg_finite3(lam) || !pmleg_finite3(lam + 3) || !pmleg_finite3(lam + 6))
+            return PMLEG_E_SINGULAR;
+        for (i = 0; i < 9; ++i)
+            lambda[i] = lam[i];   /* nothing fails after this */
+    }
+    if (tau != NULL)
+        for (i = 0; i < 3; ++i)
+            tau[i] = out[i];
+    if (f_out != NULL)
+        for (i = 0; i < 3; ++i)
+            f_out[i] = fo[i];
+    return PMLEG_OK;
+}
+
+/* The inverse dynamics up to the multiplier system: the inputs checked, then the
+ * core levels into `core` (PMLEG_E_SINGULAR at type 1). */
+static int pmleg_dynamics_prepare(const pmleg_geometry *g, const double x[3], const double xd[3],
+                                  const double xdd[3], const double f[3], pmleg_core *core)
+{
+    if (g == NULL || x == NULL || xd == NULL || xdd == NULL || f == NULL ||
         !pmleg_task_ok(x) || !pmleg_finite3(xd) || !pmleg_finite3(xdd) || !pmleg_finite3(f))
         return PMLEG_E_INPUT;
     if (!(g->m1 >= 0.0 && g->m2 >= 0.0 && g->mp >= 0.0 && g->i1 >= 0.0 && g->i2 >= 0.0 &&
           g->ip[0] >= 0.0 && g->ip[1] >= 0.0 && g->ip[2] >= 0.0))
         return PMLEG_E_INPUT;
     {
-        const double b = g->b;
-        const double p = g->p;
-        const double l1 = g->l1;
-        const double l2 = g->l2;
-        const double leg = g->leg;
-        const double m1 = g->m1;
-        const double m2 = g->m2;
-        const double mp = g->mp;
-        const double d1 = g->d1;
-        const double d2 = g->d2;
-        const double dp = g->dp;
-        const double i1 = g->i1;
-        const double i2 = g->i2;
-        const double ip_xx = g->ip[0];
-        const double ip_yy = g->ip[1];
-        const double ip_zz = g->ip[2];
-        const double gravity = g->g;
-
-        const double z = x[0];
-        const double psi_x = x[1];
-        const double psi_y = x[2];
-
-        const double xd_z = xd[0], xd_psi_x = xd[1], xd_psi_y = xd[2];
-        const double xdd_z = xdd[0], xdd_psi_x = xdd[1], xdd_psi_y = xdd[2];
-        const double f_x = f[0], f_y = f[1], f_z = f[2];
-        if (!(pmleg_positive(b) && pmleg_positive(p) && pmleg_positive(l1) && pmleg_positive(l2) &&
-              pmleg_positive(leg) && isfinite(m1) && isfinite(m2) && isfinite(mp) &&
-              isfinite(d1) && isfinite(d2) && isfinite(dp) && isfinite(i1) &&
-              isfinite(i2) && isfinite(ip_xx) && isfinite(ip_yy) && isfinite(ip_zz) &&
-              isfinite(gravity)))
+        if (!(pmleg_positive(g->b) && pmleg_positive(g->p) && pmleg_positive(g->l1) && pmleg_positive(g->l2) &&
+              pmleg_positive(g->leg) && isfinite(g->m1) && isfinite(g->m2) && isfinite(g->mp) &&
+              isfinite(g->d1) && isfinite(g->d2) && isfinite(g->dp) && isfinite(g->i1) &&
+              isfinite(g->i2) && isfinite(g->ip[0]) && isfinite(g->ip[1]) && isfinite(g->ip[2]) &&
+              isfinite(g->g)))
             return PMLEG_E_INPUT;
 
-        /* task-angle trigonometry (4 ops) */
-        const double s_y = sin(psi_y);
-        const double c_y = cos(psi_y);
-        const double s_x = sin(psi_x);
-        const double c_x = cos(psi_x);
-        /* platform constraints reduced to P_z cos(psi_z) + Q_z sin(psi_z) = 0 (7 ops) */
-        const double Q_z = c_x + c_y;
-        const double t0 = s_x*s_y;
-        const double P_z = t0;
-        const double N_z = sqrt((P_z*P_z) + (Q_z*Q_z));
+        int status = pmleg_core_pose(g, x, core);
+        if (status == PMLEG_OK)
+            status = pmleg_core_limbs(g, x, core);
+        if (status != PMLEG_OK)
+            return status;
+        pmleg_core_foot(g, x, xd, xdd, core);
+        pmleg_core_jacobian(g, x, xd, xdd, core);
+        pmleg_core_rates(g, x, xd, xdd, core);
+        pmleg_core_lagrange(g, x, xd, xdd, core);
 
-        if (!(N_z > 0.0))
-            return PMLEG_E_SINGULAR;
-        {
-            /* parasitic motion: psi_z, O7x, O7y (28 ops) */
-            const double t14 = 0.5*p;
-            const double t1 = (1.0/N_z);
-            const double t3 = P_z*t1;
-            const double s_z = -t3;
-            const double t9 = c_y*s_z;
-            const double v_x = -t9;
-            const double t2 = Q_z*t1;
-            const double c_z = t2;
-            const double t6 = c_z*t0;
-            const double t5 = c_x*s_z;
-            const double u_y = t5 + t6;
-            const double O7y = -t14*u_y - t14*v_x;
-            const double t4 = c_y*c_z;
-            const double u_x = t4;
-            const double t13 = p*u_x;
-            const double t10 = s_z*t0;
-            const double t7 = c_x*c_z;
-            const double v_y = -t10 + t7;
-            const double O7x = 0.5*t13 - t14*v_y;
-            const double t12 = s_y*t5;
-            const double t11 = c_z*s_x;
-            const double v_z = t11 + t12;
-            const double t8 = s_y*t7;
-            const double u_z = s_x*s_z - t8;
-            /* limb terms: loop equation f_i = A_i cos(theta_i) + B_i sin(theta_i) + C_i (84 ops) */
-            const double t25 = 1.7320508075688772*t14;
-            const double t26 = t25*v_z;
-            const double t16 = p*u_z;
-            const double t24 = 0.5*t16;
-            const double z_3 = -t24 - t26 + z;
-            const double t17 = 2.0*l1;
-            const double B_3 = t17*z_3;
-            const double t28 = 0.75*p;
-            const double t22 = 0.4330127018922193*p;
-            const double t23 = -0.8660254037844386*O7y + t22*u_y + t22*v_x;
-            const double t21 = 0.5*O7x;
-            const double t15 = -b;
-            const double r_3 = 0.25*t13 + t15 - t21 + t23 + t28*v_y;
-            const double A_3 = -r_3*t17;
-            const double t29 = (A_3*A_3) + (B_3*B_3);
-            const double R2_3 = t29;
-            const double t18 = (l1*l1);
-            const double t19 = -(l2*l2) + t18;
-            const double C_3 = (r_3*r_3) + t19 + (z_3*z_3);
-            const double Delta_3 = -(C_3*C_3) + t29;
-            const double z_2 = -t24 + t26 + z;
-            const double B_2 = t17*z_2;
-            const double r_2 = -b + 0.25*p*u_x + 0.75*p*v_y - t21 - t23;
-            const double A_2 = -r_2*t17;
-            const double t27 = (A_2*A_2) + (B_2*B_2);
-            const double R2_2 = t27;
-            const double C_2 = (r_2*r_2) + t19 + (z_2*z_2);
-            const double Delta_2 = -(C_2*C_2) + t27;
-            const double z_1 = t16 + z;
-            const double B_1 = t17*z_1;
-            const double r_1 = O7x + t13 + t15;
-            const double A_1 = -r_1*t17;
-            const double t20 = (A_1*A_1) + (B_1*B_1);
-            const double R2_1 = t20;
-            const double C_1 = (r_1*r_1) + t19 + (z_1*z_1);
-            const double Delta_1 = -(C_1*C_1) + t20;
-
-            if (!(Delta_1 >= 0.0 && Delta_2 >= 0.0 && Delta_3 >= 0.0))
-                return PMLEG_E_UNREACHABLE;   /* a limb cannot close */
-            if (!(R2_1 > 0.0 && R2_2 > 0.0 && R2_3 > 0.0))
-                return PMLEG_E_SINGULAR;   /* a spherical joint on its actuator axis */
-            {
-                /* joint angles (elbow-out) (67 ops) */
-                const double t37 = (1.0/R2_3);
-                const double sqrtDelta_3 = sqrt(Delta_3);
-                const double Ys_3 = A_3*sqrtDelta_3 - B_3*C_3;
-                const double st_3 = Ys_3*t37;
-                const double t39 = l1*st_3;
-                const double t31 = (1.0/l2);
-                const double sp_3 = t31*(-t39 - z_3);
-                const double Xc_3 = -A_3*C_3 - B_3*sqrtDelta_3;
-                const double ct_3 = Xc_3*t37;
-                const double t38 = ct_3*l1;
-                const double cp_3 = t31*(r_3 - t38);
-                const double E_3 = -A_3*st_3 + B_3*ct_3;
-                const double t34 = (1.0/R2_2);
-                const double sqrtDelta_2 = sqrt(Delta_2);
-                const double Ys_2 = A_2*sqrtDelta_2 - B_2*C_2;
-                const double st_2 = Ys_2*t34;
-                const double t36 = l1*st_2;
-                const double sp_2 = t31*(-t36 - z_2);
-                const double Xc_2 = -A_2*C_2 - B_2*sqrtDelta_2;
-                const double ct_2 = Xc_2*t34;
-                const double t35 = ct_2*l1;
-                const double cp_2 = t31*(r_2 - t35);
-                const double E_2 = -A_2*st_2 + B_2*ct_2;
-                const double t30 = (1.0/R2_1);
-                const double sqrtDelta_1 = sqrt(Delta_1);
-                const double Ys_1 = A_1*sqrtDelta_1 - B_1*C_1;
-                const double st_1 = Ys_1*t30;
-                const double t33 = l1*st_1;
-                const double sp_1 = t31*(-t33 - z_1);
-                const double Xc_1 = -A_1*C_1 - B_1*sqrtDelta_1;
-                const double ct_1 = Xc_1*t30;
-                const double t32 = ct_1*l1;
-                const double cp_1 = t31*(r_1 - t32);
-                const double E_1 = -A_1*st_1 + B_1*ct_1;
-
-                if (pmleg_type1(E_1, E_2, E_3, R2_1, R2_2, R2_3))
-                    return PMLEG_E_SINGULAR;
-                {
-                    /* velocities qdot (forward mode along xdot) (194 ops) */
-                    const double t67 = 2.0*z_3;
-                    const double t66 = 2.0*r_3;
-                    const double t41 = s_y*xd_psi_y;
-                    const double c_y_dot = -t41;
-                    const double c_x_dot = -s_x*xd_psi_x;
-                    const double Q_z_dot = c_x_dot + c_y_dot;
-                    const double t40 = c_x*xd_psi_x;
-                    const double s_x_dot = t40;
-                    const double t43 = s_x_dot*s_y;
-                    const double t42 = c_y*xd_psi_y;
-                    const double s_y_dot = t42;
-                    const double t44 = s_x*s_y_dot + t43;
-                    const double P_z_dot = t44;
-                    const double t45 = -P_z_dot*c_z - Q_z_dot*s_z;
-                    const double psi_z_dot = t1*t45;
-                    const double t46 = psi_z_dot*s_z;
-                    const double c_z_dot = -t46;
-                    const double t55 = c_z*s_x_dot + c_z_dot*s_x;
-                    const double t48 = c_x_dot*s_z;
-                    const double s_z_dot = c_z*psi_z_dot;
-                    const double t47 = c_x*s_z_dot;
-                    const double v_z_dot = s_y*t47 + s_y*t48 + s_y_dot*t5 + t55;
-                    const double t63 = t25*v_z_dot;
-                    const double t53 = c_x_dot*c_z;
-                    const double t52 = c_x*c_z_dot;
-                    const double t51 = s_x_dot*s_z;
-                    const double t50 = s_x*s_z_dot;
-                    const double u_z_dot = -s_y*t52 - s_y*t53 - s_y_dot*t7 + t50 + t51;
-                    const double t57 = p*u_z_dot;
-                    const double t62 = 0.5*t57;
-                    const double z_3_dot = -t62 - t63 + xd_z;
-                    const double v_x_dot = -c_y*s_z_dot - c_y_dot*s_z;
-                    const double t49 = t47 + t48;
-                    const double u_y_dot = c_z*t43 + c_z_dot*t0 + s_y_dot*t11 + t49;
-                    const double O7y_dot = -t14*u_y_dot - t14*v_x_dot;
-                    const double t61 = -0.8660254037844386*O7y_dot + t22*u_y_dot + t22*v_x_dot;
-                    const double u_x_dot = c_y*c_z_dot + c_y_dot*c_z;
-                    const double t56 = p*u_x_dot;
-                    const double t54 = s_x*s_z;
-                    const double v_y_dot = -s_y_dot*t54 - s_z*t43 - s_z_dot*t0 + t52 + t53;
-                    const double O7x_dot = -t14*v_y_dot + 0.5*t56;
-                    const double t60 = 0.5*O7x_dot;
-                    const double r_3_dot = t28*v_y_dot + 0.25*t56 - t60 + t61;
-                    const double C_3_dot = r_3_dot*t66 + t67*z_3_dot;
-                    const double B_3_dot = t17*z_3_dot;
-                    const double A_3_dot = -r_3_dot*t17;
-                    const double t77 = -A_3_dot*ct_3 - B_3_dot*st_3 - C_3_dot;
-                    const double t76 = (1.0/E_3);
-                    const double theta_3_dot = t76*t77;
-                    const double t79 = -t38*theta_3_dot - z_3_dot;
-                    const double t78 = r_3_dot + t39*theta_3_dot;
-                    const double phi_3_dot = t31*(cp_3*t79 - sp_3*t78);
-                    const double sp_3_dot = cp_3*phi_3_dot;
-                    const double cp_3_dot = -phi_3_dot*sp_3;
-                    const double st_3_dot = ct_3*theta_3_dot;
-                    const double ct_3_dot = -st_3*theta_3_dot;
-                    const double t65 = 2.0*z_2;
-                    const double t64 = 2.0*r_2;
-                    const double z_2_dot = -t62 + t63 + xd_z;
-                    const double r_2_dot = 0.25*p*u_x_dot + 0.75*p*v_y_dot - t60 - t61;
-                    const double C_2_dot = r_2_dot*t64 + t65*z_2_dot;
-                    const double B_2_dot = t17*z_2_dot;
-                    const double A_2_dot = -r_2_dot*t17;
-                    const double t73 = -A_2_dot*ct_2 - B_2_dot*st_2 - C_2_dot;
-                    const double t72 = (1.0/E_2);
-                    const double theta_2_dot = t72*t73;
-                    const double t75 = -t35*theta_2_dot - z_2_dot;
-                    const double t74 = r_2_dot + t36*theta_2_dot;
-                    const double phi_2_dot = t31*(cp_2*t75 - sp_2*t74);
-                    const double sp_2_dot = cp_2*phi_2_dot;
-                    const double cp_2_dot = -phi_2_dot*sp_2;
-                    const double st_2_dot = ct_2*theta_2_dot;
-                    const double ct_2_dot = -st_2*theta_2_dot;
-                    const double t59 = 2.0*z_1;
-                    const double t58 = 2.0*r_1;
-                    const double z_1_dot = t57 + xd_z;
-                    const double r_1_dot = O7x_dot + t56;
-                    const double C_1_dot = r_1_dot*t58 + t59*z_1_dot;
-                    const double B_1_dot = t17*z_1_dot;
-                    const double A_1_dot = -r_1_dot*t17;
-                    const double t69 = -A_1_dot*ct_1 - B_1_dot*st_1 - C_1_dot;
-                    const double t68 = (1.0/E_1);
-                    const double theta_1_dot = t68*t69;
-                    const double t71 = -t32*theta_1_dot - z_1_dot;
-                    const double t70 = r_1_dot + t33*theta_1_dot;
-                    const double phi_1_dot = t31*(cp_1*t71 - sp_1*t70);
-                    const double sp_1_dot = cp_1*phi_1_dot;
-                    const double cp_1_dot = -phi_1_dot*sp_1;
-                    const double st_1_dot = ct_1*theta_1_dot;
-                    const double ct_1_dot = -st_1*theta_1_dot;
-                    const double N_z_dot = P_z_dot*t3 + Q_z_dot*t2;
-                    /* accelerations qddot (forward mode along xdot, xddot) (363 ops) */
-                    const double t115 = sp_3*t39;
-                    const double t114 = cp_3*t38;
-                    const double t113 = l1*theta_3_dot;
-                    const double t112 = sp_3*t31;
-                    const double t111 = cp_3*t31;
-                    const double t94 = s_y*s_z_dot + s_y_dot*s_z;
-                    const double t93 = c_x*s_y_dot + c_x_dot*s_y;
-                    const double t80 = s_x*xdd_psi_x;
-                    const double c_x_dot_ddt = -s_x_dot*xd_psi_x - t80;
-                    const double t88 = c_x_dot_ddt*s_z;
-                    const double t82 = s_y*xdd_psi_y;
-                    const double c_y_dot_ddt = -s_y_dot*xd_psi_y - t82;
-                    const double Q_z_dot_ddt = c_x_dot_ddt + c_y_dot_ddt;
-                    const double t85 = 2.0*s_x_dot;
-                    const double t81 = c_x*xdd_psi_x;
-                    const double s_x_dot_ddt = c_x_dot*xd_psi_x + t81;
-                    const double t84 = s_x_dot_ddt*s_y;
-                    const double t83 = c_y*xdd_psi_y;
-                    const double s_y_dot_ddt = c_y_dot*xd_psi_y + t83;
-                    const double P_z_dot_ddt = s_x*s_y_dot_ddt + s_y_dot*t85 + t84;
-                    const double psi_z_dot_ddt = -P_z_dot*c_z_dot*t1 - P_z_dot_ddt*c_z*t1 - Q_z_dot*s_z_dot*t1 - Q_z_dot_ddt*s_z*t1 - N_z_dot*t45/(N_z*N_z);
-                    const double s_z_dot_ddt = c_z*psi_z_dot_ddt + c_z_dot*psi_z_dot;
-                    const double t87 = c_x*s_z_dot_ddt;
-                    const double c_z_dot_ddt = -psi_z_dot*s_z_dot - psi_z_dot_ddt*s_z;
-                    const double v_z_dot_ddt = c_x_dot*t94 + c_z*s_x_dot_ddt + c_z_dot*t85 + c_z_dot_ddt*s_x + s_y*t87 + s_y*t88 + s_y_dot*t49 + s_y_dot_ddt*t5 + s_z_dot*t93;
-                    const double t100 = t25*v_z_dot_ddt;
-                    const double t92 = c_x_dot_ddt*c_z;
-                    const double t91 = c_x*c_z_dot_ddt;
-                    const double t90 = c_z*s_y_dot + c_z_dot*s_y;
-                    const double u_z_dot_ddt = -c_x_dot*t90 - c_z_dot*t93 + s_x*s_z_dot_ddt + s_x_dot_ddt*s_z - s_y*t91 - s_y*t92 + s_y_dot*(-t52 - t53) - s_y_dot_ddt*t7 + s_z_dot*t85;
-                    const double t96 = p*u_z_dot_ddt;
-                    const double t99 = 0.5*t96;
-                    const double z_3_dot_ddt = -t100 - t99 + xdd_z;
-                    const double t86 = 2.0*c_y_dot;
-                    const double u_x_dot_ddt = c_y*c_z_dot_ddt + c_y_dot_ddt*c_z + c_z_dot*t86;
-                    const double t95 = p*u_x_dot_ddt;
-                    const double t89 = 2.0*c_x_dot;
-                    const double v_y_dot_ddt = c_z_dot*t89 - s_x_dot*t94 + s_y_dot*(-t50 - t51) - s_y_dot_ddt*t54 - s_z*t84 - s_z_dot*t44 - s_z_dot_ddt*t0 + t91 + t92;
-                    const double O7x_dot_ddt = -t14*v_y_dot_ddt + 0.5*t95;
-                    const double t98 = 0.5*O7x_dot_ddt;
-                    const double v_x_dot_ddt = -c_y*s_z_dot_ddt - c_y_dot_ddt*s_z - s_z_dot*t86;
-                    const double u_y_dot_ddt = c_z*t84 + c_z_dot*t44 + c_z_dot_ddt*t0 + s_x_dot*t90 + s_y_dot*t55 + s_y_dot_ddt*t11 + s_z_dot*t89 + t87 + t88;
-                    const double O7y_dot_ddt = -t14*u_y_dot_ddt - t14*v_x_dot_ddt;
-                    const double t97 = -0.8660254037844386*O7y_dot_ddt + t22*u_y_dot_ddt + t22*v_x_dot_ddt;
-                    const double r_3_dot_ddt = t28*v_y_dot_ddt + 0.25*t95 + t97 - t98;
-                    const double C_3_dot_ddt = 2.0*(r_3_dot*r_3_dot) + r_3_dot_ddt*t66 + t67*z_3_dot_ddt + 2.0*(z_3_dot*z_3_dot);
-                    const double B_3_dot_ddt = t17*z_3_dot_ddt;
-                    const double A_3_dot_ddt = -r_3_dot_ddt*t17;
-                    const double E_3_ddt = -A_3*st_3_dot - A_3_dot*st_3 + B_3*ct_3_dot + B_3_dot*ct_3;
-                    const double theta_3_dot_ddt = -A_3_dot*ct_3_dot*t76 - A_3_dot_ddt*ct_3*t76 - B_3_dot*st_3_dot*t76 - B_3_dot_ddt*st_3*t76 - C_3_dot_ddt*t76 - E_3_ddt*t77/(E_3*E_3);
-                    const double phi_3_dot_ddt = cp_3_dot*t31*t79 - ct_3_dot*t111*t113 - r_3_dot_ddt*t112 - sp_3_dot*t31*t78 - st_3_dot*t112*t113 - t111*z_3_dot_ddt + t31*theta_3_dot_ddt*(-t114 - t115);
-                    const double t110 = sp_2*t36;
-                    const double t109 = cp_2*t35;
-                    const double t108 = l1*theta_2_dot;
-                    const double t107 = sp_2*t31;
-                    const double t106 = cp_2*t31;
-                    const double z_2_dot_ddt = t100 - t99 + xdd_z;
-                    const double r_2_dot_ddt = 0.25*p*u_x_dot_ddt + 0.75*p*v_y_dot_ddt - t97 - t98;
-                    const double C_2_dot_ddt = 2.0*(r_2_dot*r_2_dot) + r_2_dot_ddt*t64 + t65*z_2_dot_ddt + 2.0*(z_2_dot*z_2_dot);
-                    const double B_2_dot_ddt = t17*z_2_dot_ddt;
-                    const double A_2_dot_ddt = -r_2_dot_ddt*t17;
-                    const double E_2_ddt = -A_2*st_2_dot - A_2_dot*st_2 + B_2*ct_2_dot + B_2_dot*ct_2;
-                    const double theta_2_dot_ddt = -A_2_dot*ct_2_dot*t72 - A_2_dot_ddt*ct_2*t72 - B_2_dot*st_2_dot*t72 - B_2_dot_ddt*st_2*t72 - C_2_dot_ddt*t72 - E_2_ddt*t73/(E_2*E_2);
-                    const double phi_2_dot_ddt = cp_2_dot*t31*t75 - ct_2_dot*t106*t108 - r_2_dot_ddt*t107 - sp_2_dot*t31*t74 - st_2_dot*t107*t108 - t106*z_2_dot_ddt + t31*theta_2_dot_ddt*(-t109 - t110);
-                    const double t105 = sp_1*t33;
-                    const double t104 = cp_1*t32;
-                    const double t103 = l1*theta_1_dot;
-                    const double t102 = sp_1*t31;
-                    const double t101 = cp_1*t31;
-                    const double z_1_dot_ddt = t96 + xdd_z;
-                    const double r_1_dot_ddt = O7x_dot_ddt + t95;
-                    const double C_1_dot_ddt = 2.0*(r_1_dot*r_1_dot) + r_1_dot_ddt*t58 + t59*z_1_dot_ddt + 2.0*(z_1_dot*z_1_dot);
-                    const double B_1_dot_ddt = t17*z_1_dot_ddt;
-                    const double A_1_dot_ddt = -r_1_dot_ddt*t17;
-                    const double E_1_ddt = -A_1*st_1_dot - A_1_dot*st_1 + B_1*ct_1_dot + B_1_dot*ct_1;
-                    const double theta_1_dot_ddt = -A_1_dot*ct_1_dot*t68 - A_1_dot_ddt*ct_1*t68 - B_1_dot*st_1_dot*t68 - B_1_dot_ddt*st_1*t68 - C_1_dot_ddt*t68 - E_1_ddt*t69/(E_1*E_1);
-                    const double phi_1_dot_ddt = cp_1_dot*t31*t71 - ct_1_dot*t101*t103 - r_1_dot_ddt*t102 - sp_1_dot*t31*t70 - st_1_dot*t102*t103 - t101*z_1_dot_ddt + t31*theta_1_dot_ddt*(-t104 - t105);
-                    /* Lagrange terms L_n = d/dt dL/dqdot_n - dL/dq_n (384 ops) */
-                    const double t185 = (c_y*c_y);
-                    const double t160 = (xd_psi_x*xd_psi_x);
-                    const double t209 = s_z*t160*t185;
-                    const double t208 = t42*xd_psi_x;
-                    const double t192 = c_z*ip_yy;
-                    const double t190 = c_z*ip_xx;
-                    const double t156 = (xd_psi_y*xd_psi_y);
-                    const double t184 = s_z*t156;
-                    const double t189 = ip_xx*t184;
-                    const double t181 = (s_z*s_z);
-                    const double t188 = ip_xx*t181;
-                    const double t178 = (c_z*c_z);
-                    const double t187 = ip_yy*t178;
-                    const double t182 = ip_yy*t181;
-                    const double t179 = ip_xx*t178;
-                    const double t168 = ip_zz*xdd_psi_x;
-                    const double t165 = ip_zz*psi_z_dot_ddt;
-                    const double L_12 = -c_z*t189 + ip_zz*t208 + s_y*t168 + t165 - t179*t208 - t182*t208 + t184*t192 + t187*t208 + t188*t208 + t190*t209 - t192*t209;
-                    const double t164 = c_y*t160;
-                    const double t202 = s_y*t164;
-                    const double t194 = (dp*dp)*mp;
-                    const double t207 = t194*t202;
-                    const double t204 = t194*xdd_psi_y;
-                    const double t167 = (s_y*s_y);
-                    const double t206 = t167*t204;
-                    const double t205 = c_y*s_y*t156*t194;
-                    const double t176 = c_y*xd_psi_x;
-                    const double t203 = psi_z_dot*t176;
-                    const double t201 = 2.0*t46*xd_psi_y;
-                    const double t199 = c_x*s_y;
-                    const double t200 = dp*t199;
-                    const double t170 = s_z*t4;
-                    const double t198 = t170*xdd_psi_x;
-                    const double t196 = (s_x*s_x);
-                    const double t193 = (c_x*c_x);
-                    const double t175 = mp*xdd_z;
-                    const double t173 = gravity*mp;
-                    const double t172 = ip_yy*xdd_psi_y;
-                    const double t171 = c_y*dp;
-                    const double t169 = ip_xx*xdd_psi_y;
-                    const double t166 = ip_zz*psi_z_dot;
-                    const double t158 = O7y_dot_ddt*mp;
-                    const double t154 = O7x_dot_ddt*mp;
-                    const double L_11 = dp*t0*t158 + ip_xx*t198 - ip_yy*t198 - ip_zz*t202 + t154*t171 - t166*t176 + t169*t181 + t172*t178 - t173*t200 - t175*t200 + t179*t202 + t179*t203 + t182*t202 + t182*t203 + t185*t204 - t187*t203 - t188*t203 + t190*t201 - t192*t201 + t193*t205 + t193*t206 + t193*t207 + t196*t205 + t196*t206 + t196*t207 - t205;
-                    const double t162 = 2.0*t41;
-                    const double t177 = t162*t176;
-                    const double t197 = t177*t194;
-                    const double t186 = t185*xdd_psi_x;
-                    const double t195 = t186*t194;
-                    const double t191 = 2.0*t185*t46*xd_psi_x;
-                    const double t183 = c_z*s_y;
-                    const double t180 = psi_z_dot*t42;
-                    const double t161 = c_y*s_x;
-                    const double t174 = dp*t161;
-                    const double L_10 = -c_x*t158*t171 + ip_yy*t183*t184 + ip_zz*t177 + s_y*t165 + t166*t42 + t167*t168 + t169*t170 - t170*t172 - t173*t174 - t174*t175 - t177*t179 - t177*t182 + t179*t180 + t179*t186 + t180*t182 - t180*t187 - t180*t188 + t182*t186 - t183*t189 - t190*t191 + t191*t192 + t193*t195 - t193*t197 + t195*t196 - t196*t197;
-                    const double t155 = dp*mp;
-                    const double t163 = c_x*t155;
-                    const double t159 = c_y*t155;
-                    const double t157 = t155*t156;
-                    const double L_9 = -c_x*c_y*t157 + 2.0*dp*mp*s_x*s_y*xd_psi_x*xd_psi_y + gravity*mp + mp*xdd_z - t159*t80 - t163*t164 - t163*t82;
-                    const double L_8 = t0*t155*xdd_psi_y + t155*t160*t161 + t155*t162*t40 + t157*t161 + t158 - t159*t81;
-                    const double L_7 = -s_y*t157 + t154 + t155*t83;
-                    const double t118 = d2*m2;
-                    const double t153 = t118*(theta_3_dot*theta_3_dot);
-                    const double t145 = (d2*d2)*m2;
-                    const double t152 = phi_3_dot_ddt*t145;
-                    const double t151 = t118*theta_3_dot_ddt;
-                    const double t117 = gravity*m2;
-                    const double t143 = d2*t117;
-                    const double t142 = sp_3*t38;
-                    const double t141 = cp_3*t39;
-                    const double L_6 = (cp_3*cp_3)*t152 - cp_3*t143 + i2*phi_3_dot_ddt + (sp_3*sp_3)*t152 + t114*t151 + t115*t151 - t141*t153 + t142*t153;
-                    const double t150 = t118*(theta_2_dot*theta_2_dot);
-                    const double t149 = phi_2_dot_ddt*t145;
-                    const double t148 = t118*theta_2_dot_ddt;
-                    const double t134 = sp_2*t35;
-                    const double t133 = cp_2*t36;
-                    const double L_5 = (cp_2*cp_2)*t149 - cp_2*t143 + i2*phi_2_dot_ddt + (sp_2*sp_2)*t149 + t109*t148 + t110*t148 - t133*t150 + t134*t150;
-                    const double t147 = t118*(theta_1_dot*theta_1_dot);
-                    const double t146 = phi_1_dot_ddt*t145;
-                    const double t144 = t118*theta_1_dot_ddt;
-                    const double t126 = sp_1*t32;
-                    const double t125 = cp_1*t33;
-                    const double L_4 = (cp_1*cp_1)*t146 - cp_1*t143 + i2*phi_1_dot_ddt + (sp_1*sp_1)*t146 + t104*t144 + t105*t144 - t125*t147 + t126*t147;
-                    const double t140 = (phi_3_dot*phi_3_dot)*t118;
-                    const double t139 = (st_3*st_3);
-                    const double t122 = m2*t18;
-                    const double t138 = t122*theta_3_dot_ddt;
-                    const double t121 = (d1*d1)*m1;
-                    const double t137 = t121*theta_3_dot_ddt;
-                    const double t136 = (ct_3*ct_3);
-                    const double t135 = phi_3_dot_ddt*t118;
-                    const double t116 = d1*gravity*m1;
-                    const double L_3 = -ct_3*t116 + i1*theta_3_dot_ddt + t114*t135 + t115*t135 - t117*t38 + t136*t137 + t136*t138 + t137*t139 + t138*t139 + t140*t141 - t140*t142;
-                    const double t132 = (phi_2_dot*phi_2_dot)*t118;
-                    const double t131 = (st_2*st_2);
-                    const double t130 = t122*theta_2_dot_ddt;
-                    const double t129 = t121*theta_2_dot_ddt;
-                    const double t128 = (ct_2*ct_2);
-                    const double t127 = phi_2_dot_ddt*t118;
-                    const double L_2 = -ct_2*t116 + i1*theta_2_dot_ddt + t109*t127 + t110*t127 - t117*t35 + t128*t129 + t128*t130 + t129*t131 + t130*t131 + t132*t133 - t132*t134;
-                    const double t124 = (phi_1_dot*phi_1_dot)*t118;
-                    const double t123 = (st_1*st_1)*theta_1_dot_ddt;
-                    const double t120 = (ct_1*ct_1)*theta_1_dot_ddt;
-                    const double t119 = phi_1_dot_ddt*t118;
-                    const double L_1 = -ct_1*t116 + i1*theta_1_dot_ddt + t104*t119 + t105*t119 - t117*t32 + t120*t121 + t120*t122 + t121*t123 + t122*t123 + t124*t125 - t124*t126;
-                    /* constraint Jacobian dGamma_k/dq_n (103 ops) */
-                    const double t231 = t11*t14 + t12*t14;
-                    const double t230 = t25*t8;
-                    const double t229 = t25*t54;
-                    const double G_9_12 = -t229 + t230 + t231;
-                    const double t222 = t25*t5;
-                    const double t228 = c_y*t222;
-                    const double t211 = c_x*t4;
-                    const double t227 = t14*t211;
-                    const double G_9_11 = -t227 + t228;
-                    const double t226 = t14*t5 + t14*t6;
-                    const double t225 = t10*t25;
-                    const double t224 = t25*t7;
-                    const double G_9_10 = t224 - t225 + t226;
-                    const double G_9_3 = -t38;
-                    const double t223 = t222 + t25*t6;
-                    const double t221 = t10*t14;
-                    const double G_8_12 = 0.5*c_x*c_z*p - t221 - t223;
-                    const double t219 = c_y*t54;
-                    const double t220 = t219*t25;
-                    const double t210 = s_x*t4;
-                    const double t218 = t14*t210;
-                    const double G_8_11 = t218 - t220;
-                    const double t217 = t11*t25 + t12*t25;
-                    const double t216 = t14*t54;
-                    const double G_8_10 = 0.5*c_x*c_z*p*s_y - t216 - t217;
-                    const double G_8_3 = 0.8660254037844386*t39;
-                    const double t215 = t25*t4;
-                    const double t214 = t14*t9;
-                    const double G_7_12 = -t214 - t215;
-                    const double t213 = s_y*s_z*t25;
-                    const double t212 = t14*t183;
-                    const double G_7_11 = -t212 + t213;
-                    const double G_7_3 = 0.5*t39;
-                    const double G_6_12 = t229 - t230 + t231;
-                    const double G_6_11 = -t227 - t228;
-                    const double G_6_10 = -t224 + t225 + t226;
-                    const double G_6_2 = -t35;
-                    const double G_5_12 = t14*t7 - t221 + t223;
-                    const double G_5_11 = t218 + t220;
-                    const double G_5_10 = t14*t8 - t216 + t217;
-                    const double G_5_2 = -0.8660254037844386*t36;
-                    const double G_4_12 = -t214 + t215;
-                    const double G_4_11 = -t212 - t213;
-                    const double G_4_2 = 0.5*t36;
-                    const double G_3_12 = -p*t11 - p*t12;
-                    const double G_3_11 = p*t211;
-                    const double G_3_10 = -p*t5 - p*t6;
-                    const double G_3_1 = -t32;
-                    const double G_2_12 = p*s_x*s_y*s_z - p*t7;
-                    const double G_2_11 = -p*t210;
-                    const double G_2_10 = p*s_x*s_z - p*t8;
-                    const double G_1_12 = p*t9;
-                    const double G_1_11 = p*t183;
-                    const double G_1_1 = -t33;
-                    /* foot force as generalised force Q_n = f . dF/dq_n (15 ops) */
-                    const double JFq_3_11 = leg*t199;
-                    const double JFq_2_11 = -leg*t0;
-                    const double t232 = c_y*leg;
-                    const double JFq_1_11 = -t232;
-                    const double Qf_11 = JFq_1_11*f_x + JFq_2_11*f_y + JFq_3_11*f_z;
-                    const double JFq_3_10 = s_x*t232;
-                    const double JFq_2_10 = c_x*t232;
-                    const double Qf_10 = JFq_2_10*f_y + JFq_3_10*f_z;
-                    const double Qf_9 = f_z;
-                    const double Qf_8 = f_y;
-                    const double Qf_7 = f_x;
-                    /* right-hand side L_n - Q_n (5 ops) */
-                    const double rhs_12 = L_12;
-                    const double rhs_11 = L_11 - Qf_11;
-                    const double rhs_10 = L_10 - Qf_10;
-                    const double rhs_9 = L_9 - Qf_9;
-                    const double rhs_8 = L_8 - Qf_8;
-                    const double rhs_7 = L_7 - Qf_7;
-                    const double rhs_6 = L_6;
-                    const double rhs_5 = L_5;
-                    const double rhs_4 = L_4;
-                    const double rhs_3 = L_3;
-                    const double rhs_2 = L_2;
-                    const double rhs_1 = L_1;
-                    /* multiplier bases: t_i, w_i across and along the upper links, mu_i = lambda_i . t_i (65 ops) */
-                    const double t235 = 0.5*sp_3;
-                    const double tl_3_y = 1.7320508075688772*t235;
-                    const double tl_3_x = t235;
-                    const double wl_3_z = -0.5*tl_3_x - 0.8660254037844386*tl_3_y;
-                    const double tl_3_z = -cp_3;
-                    const double t236 = 0.5*tl_3_z;
-                    const double wl_3_y = 1.7320508075688772*t236;
-                    const double wl_3_x = t236;
-                    const double gw_3 = G_7_3*wl_3_x + G_8_3*wl_3_y + G_9_3*wl_3_z;
-                    const double gt_3 = G_7_3*tl_3_x + G_8_3*tl_3_y + G_9_3*tl_3_z;
-                    const double mu_3 = rhs_6*t31;
-                    const double t233 = 0.5*sp_2;
-                    const double tl_2_y = -1.7320508075688772*t233;
-                    const double tl_2_x = t233;
-                    const double wl_2_z = -0.5*tl_2_x + 0.8660254037844386*tl_2_y;
-                    const double tl_2_z = -cp_2;
-                    const double t234 = 0.5*tl_2_z;
-                    const double wl_2_y = -1.7320508075688772*t234;
-                    const double wl_2_x = t234;
-                    const double gw_2 = G_4_2*wl_2_x + G_5_2*wl_2_y + G_6_2*wl_2_z;
-                    const double gt_2 = G_4_2*tl_2_x + G_5_2*tl_2_y + G_6_2*tl_2_z;
-                    const double mu_2 = rhs_5*t31;
-                    const double tl_1_z = -cp_1;
-                    const double wl_1_x = -tl_1_z;
-                    const double tl_1_x = -sp_1;
-                    const double gw_1 = G_1_1*wl_1_x + G_3_1*tl_1_x;
-                    const double gt_1 = G_1_1*tl_1_x + G_3_1*tl_1_z;
-                    const double mu_1 = rhs_4*t31;
-                    /* platform rows W_k kappa + W_n nu = b (107 ops) */
-                    const double b_6 = -mu_1*(G_1_12*tl_1_x + G_3_12*tl_1_z) - mu_2*(G_4_12*tl_2_x + G_5_12*tl_2_y + G_6_12*tl_2_z) - mu_3*(G_7_12*tl_3_x + G_8_12*tl_3_y + G_9_12*tl_3_z) + rhs_12;
-                    const double b_5 = -mu_1*(G_1_11*tl_1_x + G_3_11*tl_1_z) - mu_2*(G_4_11*tl_2_x + G_5_11*tl_2_y + G_6_11*tl_2_z) - mu_3*(G_7_11*tl_3_x + G_8_11*tl_3_y + G_9_11*tl_3_z) + rhs_11;
-                    const double t237 = mu_1*tl_1_z;
-                    const double b_4 = -G_3_10*t237 - mu_2*(G_5_10*tl_2_y + G_6_10*tl_2_z) - mu_3*(G_8_10*tl_3_y + G_9_10*tl_3_z) + rhs_10;
-                    const double b_3 = mu_2*tl_2_z + mu_3*tl_3_z + rhs_9 + t237;
-                    const double b_2 = mu_2*tl_2_y + mu_3*tl_3_y + rhs_8;
-                    const double b_1 = mu_1*tl_1_x + mu_2*tl_2_x + mu_3*tl_3_x + rhs_7;
-                    const double Wk_6_3 = G_7_12*wl_3_x + G_8_12*wl_3_y + G_9_12*wl_3_z;
-                    const double Wk_6_2 = G_4_12*wl_2_x + G_5_12*wl_2_y + G_6_12*wl_2_z;
-                    const double Wk_6_1 = G_1_12*wl_1_x + G_3_12*tl_1_x;
-                    const double Wk_5_3 = G_7_11*wl_3_x + G_8_11*wl_3_y + G_9_11*wl_3_z;
-                    const double Wk_5_2 = G_4_11*wl_2_x + G_5_11*wl_2_y + G_6_11*wl_2_z;
-                    const double Wk_5_1 = G_1_11*wl_1_x + G_3_11*tl_1_x;
-                    const double Wk_4_3 = G_8_10*wl_3_y + G_9_10*wl_3_z;
-                    const double Wk_4_2 = G_5_10*wl_2_y + G_6_10*wl_2_z;
-                    const double Wk_4_1 = G_3_10*tl_1_x;
-                    const double Wk_3_3 = -wl_3_z;
-                    const double Wk_3_2 = -wl_2_z;
-                    const double Wk_3_1 = -tl_1_x;
-                    const double Wk_2_3 = -wl_3_y;
-                    const double Wk_2_2 = -wl_2_y;
-                    const double Wk_1_3 = -wl_3_x;
-                    const double Wk_1_2 = -wl_2_x;
-                    const double Wk_1_1 = -wl_1_x;
-                    /* task motions of the platform Gp = d(pose)/dx (forward mode) (60 ops) */
-                    const double dc_y_dpsi_y = -s_y;
-                    const double t239 = dc_y_dpsi_y*s_z;
-                    const double dP_z_dpsi_y = t161;
-                    const double dpsi_z_dpsi_y = t1*(-c_z*dP_z_dpsi_y - t239);
-                    const double ds_z_dpsi_y = c_z*dpsi_z_dpsi_y;
-                    const double dv_x_dpsi_y = -c_y*ds_z_dpsi_y - t239;
-                    const double dc_z_dpsi_y = -dpsi_z_dpsi_y*s_z;
-                    const double du_y_dpsi_y = c_x*ds_z_dpsi_y + dc_z_dpsi_y*t0 + t210;
-                    const double dO7y_dpsi_y = -du_y_dpsi_y*t14 - dv_x_dpsi_y*t14;
-                    const double dc_x_dpsi_x = -s_x;
-                    const double t238 = dc_x_dpsi_x*s_z;
-                    const double dP_z_dpsi_x = t199;
-                    const double dpsi_z_dpsi_x = t1*(-c_z*dP_z_dpsi_x - t238);
-                    const double ds_z_dpsi_x = c_z*dpsi_z_dpsi_x;
-                    const double dv_x_dpsi_x = -c_y*ds_z_dpsi_x;
-                    const double dc_z_dpsi_x = -dpsi_z_dpsi_x*s_z;
-                    const double du_y_dpsi_x = c_x*ds_z_dpsi_x + dc_z_dpsi_x*t0 + t238 + t8;
-                    const double dO7y_dpsi_x = -du_y_dpsi_x*t14 - dv_x_dpsi_x*t14;
-                    const double dv_y_dpsi_y = c_x*dc_z_dpsi_y - ds_z_dpsi_y*t0 - t219;
-                    const double du_x_dpsi_y = c_y*dc_z_dpsi_y + c_z*dc_y_dpsi_y;
-                    const double dO7x_dpsi_y = du_x_dpsi_y*t14 - dv_y_dpsi_y*t14;
-                    const double dv_y_dpsi_x = c_x*dc_z_dpsi_x + c_z*dc_x_dpsi_x - ds_z_dpsi_x*t0 - t12;
-                    const double du_x_dpsi_x = c_y*dc_z_dpsi_x;
-                    const double dO7x_dpsi_x = du_x_dpsi_x*t14 - dv_y_dpsi_x*t14;
-                    /* platform rows on the task motions: K kappa = c (K = Gp^T W_k, c = Gp^T b) (53 ops) */
-                    const double cf_3_3 = -JFq_3_11;
-                    const double cf_3_2 = -JFq_3_10;
-                    const double cf_2_3 = -JFq_2_11 - dO7y_dpsi_y;
-                    const double cf_2_2 = -JFq_2_10 - dO7y_dpsi_x;
-                    const double cf_1_3 = -JFq_1_11 - dO7x_dpsi_y;
-                    const double cf_1_2 = -dO7x_dpsi_x;
-                    const double c_3 = b_1*dO7x_dpsi_y + b_2*dO7y_dpsi_y + b_5 + b_6*dpsi_z_dpsi_y;
-                    const double c_2 = b_1*dO7x_dpsi_x + b_2*dO7y_dpsi_x + b_4 + b_6*dpsi_z_dpsi_x;
-                    const double K_3_3 = Wk_1_3*dO7x_dpsi_y + Wk_2_3*dO7y_dpsi_y + Wk_5_3 + Wk_6_3*dpsi_z_dpsi_y;
-                    const double K_3_2 = Wk_1_2*dO7x_dpsi_y + Wk_2_2*dO7y_dpsi_y + Wk_5_2 + Wk_6_2*dpsi_z_dpsi_y;
-                    const double K_3_1 = Wk_1_1*dO7x_dpsi_y + Wk_5_1 + Wk_6_1*dpsi_z_dpsi_y;
-                    const double K_2_3 = Wk_1_3*dO7x_dpsi_x + Wk_2_3*dO7y_dpsi_x + Wk_4_3 + Wk_6_3*dpsi_z_dpsi_x;
-                    const double K_2_2 = Wk_1_2*dO7x_dpsi_x + Wk_2_2*dO7y_dpsi_x + Wk_4_2 + Wk_6_2*dpsi_z_dpsi_x;
-                    const double K_2_1 = Wk_1_1*dO7x_dpsi_x + Wk_4_1 + Wk_6_1*dpsi_z_dpsi_x;
-
-                    /* kappa_i (force along upper link i) from the platform rows on the task
-                     * motions; tau_i = rhs_theta_i - gt_i mu_i - gw_i kappa_i (derive/dynamics.py) */
-                    const double K[9] = {Wk_3_1, Wk_3_2, Wk_3_3, K_2_1, K_2_2, K_2_3, K_3_1, K_3_2, K_3_3};
-                    const double c[3] = {b_3, c_2, c_3};
-                    double kap[3], out[3], lam[9], Tm[9];
-                    int i;
-                    if (!(pmleg_type2_measure(K, l1 + l2) > PMLEG_DYN_TOL) || pmleg_solve3(K, c, kap) != 0)
-                        return PMLEG_E_SINGULAR;   /* type 2: the platform cannot be held */
-                    out[0] = rhs_1 - gt_1 * mu_1 - gw_1 * kap[0];
-                    out[1] = rhs_2 - gt_2 * mu_2 - gw_2 * kap[1];
-                    out[2] = rhs_3 - gt_3 * mu_3 - gw_3 * kap[2];
-                    if (lambda != NULL) {
-                        /* nu_i (force normal to limb plane i): W_n nu = b - W_k kappa, by least squares */
-                        /* multipliers only: W_n and N = W_n^T W_n (69 ops) */
-                        const double Wn_6_3 = 0.8660254037844386*G_7_12 - 0.5*G_8_12;
-                        const double Wn_5_3 = 0.8660254037844386*G_7_11 - 0.5*G_8_11;
-                        const double Wn_4_3 = -0.5*G_8_10;
-                        const double N_3_3 = (Wn_4_3*Wn_4_3) + (Wn_5_3*Wn_5_3) + (Wn_6_3*Wn_6_3) + 1.0;
-                        const double Wn_6_2 = -0.8660254037844386*G_4_12 - 0.5*G_5_12;
-                        const double Wn_5_2 = -0.8660254037844386*G_4_11 - 0.5*G_5_11;
-                        const double Wn_4_2 = -0.5*G_5_10;
-                        const double N_2_3 = Wn_4_2*Wn_4_3 + Wn_5_2*Wn_5_3 + Wn_6_2*Wn_6_3 - 0.5;
-                        const double N_2_2 = (Wn_4_2*Wn_4_2) + (Wn_5_2*Wn_5_2) + (Wn_6_2*Wn_6_2) + 1.0;
-                        const double N_1_3 = G_2_10*Wn_4_3 + G_2_11*Wn_5_3 + G_2_12*Wn_6_3 - 0.5;
-                        const double N_1_2 = G_2_10*Wn_4_2 + G_2_11*Wn_5_2 + G_2_12*Wn_6_2 - 0.5;
-                        const double N_1_1 = (G_2_10*G_2_10) + (G_2_11*G_2_11) + (G_2_12*G_2_12) + 1.0;
-
-                        const double Wk[18] = {Wk_1_1, Wk_1_2, Wk_1_3, 0.0, Wk_2_2, Wk_2_3, Wk_3_1, Wk_3_2, Wk_3_3, Wk_4_1, Wk_4_2, Wk_4_3, Wk_5_1, Wk_5_2, Wk_5_3, Wk_6_1, Wk_6_2, Wk_6_3};
-                        const double Wn[18] = {0.0, 0.8660254037844386, -0.8660254037844386, -1.0, 0.5, 0.5, 0.0, 0.0, 0.0, G_2_10, Wn_4_2, Wn_4_3, G_2_11, Wn_5_2, Wn_5_3, G_2_12, Wn_6_2, Wn_6_3};
-                        const double bb[6] = {b_1, b_2, b_3, b_4, b_5, b_6};
-                        const double N[9] = {N_1_1, N_1_2, N_1_3, N_1_2, N_2_2, N_2_3, N_1_3, N_2_3, N_3_3};
-                        const double tl[9] = {tl_1_x, 0.0, tl_1_z, tl_2_x, tl_2_y, tl_2_z, tl_3_x, tl_3_y, tl_3_z};
-                        const double wl[9] = {wl_1_x, 0.0, tl_1_x, wl_2_x, wl_2_y, wl_2_z, wl_3_x, wl_3_y, wl_3_z};
-                        const double nl[9] = {0.0, 1.0, 0.0, -0.8660254037844386, -0.5, 0.0, 0.8660254037844386, -0.5, 0.0};
-                        const double mu[3] = {mu_1, mu_2, mu_3};
-                        double q[3] = {0.0, 0.0, 0.0}, nu[3];
-                        int n, r;
-                        for (n = 0; n < 6; ++n) {
-                            const double res = bb[n] - Wk[3 * n] * kap[0] - Wk[3 * n + 1] * kap[1] - Wk[3 * n + 2] * kap[2];
-                            for (i = 0; i < 3; ++i)
-                                q[i] += Wn[3 * n + i] * res;
-                        }
-                        if (pmleg_solve3(N, q, nu) != 0)
-                            return PMLEG_E_SINGULAR;
-                        for (i = 0; i < 3; ++i)
-                            for (r = 0; r < 3; ++r)
-                                lam[3 * i + r] = mu[i] * tl[3 * i + r] + kap[i] * wl[3 * i + r] + nu[i] * nl[3 * i + r];
-                    }
-                    if (T != NULL) {
-                        /* d tau / d f_a: f enters c only, dc/df_a = cf_a = -(dF_a/dx) */
-                        const double cf[9] = {0.0, cf_1_2, cf_1_3, 0.0, cf_2_2, cf_2_3, -1.0, cf_3_2, cf_3_3};
-                        const double gw[3] = {gw_1, gw_2, gw_3};
-                        int a;
-                        for (a = 0; a < 3; ++a) {
-                            double dk[3];
-                            if (pmleg_solve3(K, cf + 3 * a, dk) != 0)
-                                return PMLEG_E_SINGULAR;
-                            for (i = 0; i < 3; ++i)
-                                Tm[3 * i + a] = -gw[i] * dk[i];
-                        }
-                        for (i = 0; i < 9; ++i)
-                            if (!isfinite(Tm[i]))
-                                return PMLEG_E_SINGULAR;
-                    }
-                    if (!pmleg_finite3(out) ||
-                        (lambda != NULL && (!pmleg_finite3(lam) || !pmleg_finite3(lam + 3) || !pmleg_finite3(lam + 6))))
-                        return PMLEG_E_SINGULAR;
-                    for (i = 0; i < 3; ++i)
-                        tau[i] = out[i];
-                    if (lambda != NULL)
-                        for (i = 0; i < 9; ++i)
-                            lambda[i] = lam[i];
-                    if (T != NULL)
-                        for (i = 0; i < 9; ++i)
-                            T[i] = Tm[i];
-                }
-            }
-        }
+        return pmleg_type1(core) ? PMLEG_E_SINGULAR : PMLEG_OK;
     }
-    return PMLEG_OK;
 }
 
 int pmleg_inverse_dynamics(const pmleg_geometry *g, const double x[3], const double xd[3],
                            const double xdd[3], const double f_foot[3], double tau[3])
 {
-    return pmleg_dynamics(g, x, xd, xdd, f_foot, tau, NULL, NULL);
+    pmleg_core core;
+    const int s = tau == NULL ? PMLEG_E_INPUT : pmleg_dynamics_prepare(g, x, xd, xdd, f_foot, &core);
+    return s != PMLEG_OK ? s : pmleg_dynamics_solve(g, &core, f_foot, tau, NULL, NULL, NULL);
 }
 
 int pmleg_inverse_dynamics_multipliers(const pmleg_geometry *g, const double x[3], const double xd[3],
                                        const double xdd[3], const double f_foot[3], double tau[3],
                                        double lambda[9])
 {
-    if (lambda == NULL)
-        return PMLEG_E_INPUT;
-    return pmleg_dynamics(g, x, xd, xdd, f_foot, tau, lambda, NULL);
+    pmleg_core core;
+    const int s = tau == NULL || lambda == NULL ? PMLEG_E_INPUT
+                                                : pmleg_dynamics_prepare(g, x, xd, xdd, f_foot, &core);
+    return s != PMLEG_OK ? s : pmleg_dynamics_solve(g, &core, f_foot, tau, lambda, NULL, NULL);
 }
 
 int pmleg_foot_force(const pmleg_geometry *g, const double x[3], const double xd[3],
                      const double xdd[3], const double tau[3], double f_foot[3])
 {
     static const double zero[3] = {0.0, 0.0, 0.0};
-    double tau0[3], T[9], d[3], out[3], tmax = 0.0, det;
-    int k, s;
-    if (tau == NULL || f_foot == NULL || !pmleg_finite3(tau))
-        return PMLEG_E_INPUT;
-    s = pmleg_dynamics(g, x, xd, xdd, zero, tau0, NULL, T);
-    if (s != PMLEG_OK)
-        return s;
-    for (k = 0; k < 9; ++k)
-        tmax = fmax(tmax, fabs(T[k]));
-    det = T[0] * (T[4] * T[8] - T[5] * T[7]) - T[1] * (T[3] * T[8] - T[5] * T[6]) + T[2] * (T[3] * T[7] - T[4] * T[6]);
-    if (!(fabs(det) > PMLEG_DYN_TOL * tmax * tmax * tmax))
-        return PMLEG_E_SINGULAR;
-    for (k = 0; k < 3; ++k)
-        d[k] = tau[k] - tau0[k];
-    if (pmleg_solve3(T, d, out) != 0)
-        return PMLEG_E_SINGULAR;
-    f_foot[0] = out[0];
-    f_foot[1] = out[1];
-    f_foot[2] = out[2];
-    return PMLEG_OK;
+    pmleg_core core;
+    const int s = tau == NULL || f_foot == NULL || !pmleg_finite3(tau) ? PMLEG_E_INPUT
+                                                                      : pmleg_dynamics_prepare(g, x, xd, xdd, zero, &core);
+    return s != PMLEG_OK ? s : pmleg_dynamics_solve(g, &core, zero, NULL, NULL, tau, f_foot);
 }

@@ -86,7 +86,7 @@ enum { PMLEG_OK = 0, PMLEG_E_INPUT = -1, PMLEG_E_UNREACHABLE = -2,
  * PMLEG_E_SINGULAR if the plane constraints degenerate (P_z = Q_z = 0).
  *
  * Implements: derive/kinematics.py Kinematics.add_parasitic (platform constraints n_i . S_i = 0)
- * Cost: 33 ops.
+ * Cost: 39 ops.
  */
 int pmleg_platform(const pmleg_geometry *g, const double x[3], double pose[6]);
 
@@ -102,7 +102,7 @@ int pmleg_platform(const pmleg_geometry *g, const double x[3], double pose[6]);
  * PMLEG_E_SINGULAR if the platform constraints degenerate.
  *
  * Implements: derive/kinematics.py Kinematics.add_limbs, add_angles (loop equations f_i)
- * Cost: 180 ops.
+ * Cost: 212 ops.
  */
 int pmleg_ik(const pmleg_geometry *g, const double x[3], double theta[3], double phi[3]);
 
@@ -113,7 +113,7 @@ int pmleg_ik(const pmleg_geometry *g, const double x[3], double theta[3], double
  * foot[3]   out: foot centre (x, y, z) [m]
  *
  * Implements: derive/kinematics.py Kinematics.foot
- * Cost: 39 ops.
+ * Cost: 119 ops.
  */
 int pmleg_foot(const pmleg_geometry *g, const double x[3], double foot[3]);
 
@@ -129,7 +129,7 @@ int pmleg_foot(const pmleg_geometry *g, const double x[3], double foot[3]);
  * cannot close; PMLEG_E_NOCONVERGE if no iteration converges in the domain.
  *
  * Implements: derive/kinematics.py Kinematics.foot_jacobian_program
- * Cost: 114 ops per Newton iteration, at most 40 iterations from each of 2 guesses, plus one pmleg_ik.
+ * Cost: 119 ops per Newton iteration, at most 40 iterations from each of 2 guesses, plus one pmleg_ik.
  */
 int pmleg_foot_ik(const pmleg_geometry *g, const double foot[3], double x[3]);
 
@@ -160,7 +160,7 @@ int pmleg_foot_ik_approx(const pmleg_geometry *g, const double foot[3], double x
  * PMLEG_E_NOCONVERGE if the iteration fails or leaves |psi| < pi/2.
  *
  * Implements: derive/kinematics.py Kinematics.fk_program
- * Cost: 340 ops per Newton iteration, at most 40 iterations.
+ * Cost: 360 ops per Newton iteration, at most 40 iterations.
  */
 int pmleg_fk(const pmleg_geometry *g, const double theta[3], const double x0[3], double x[3]);
 
@@ -175,7 +175,7 @@ int pmleg_fk(const pmleg_geometry *g, const double theta[3], const double x0[3],
  * PMLEG_E_UNREACHABLE where the IK has no solution.
  *
  * Implements: derive/velocity.py jacobian_program
- * Cost: 409 ops.
+ * Cost: 462 ops.
  */
 int pmleg_jacobian(const pmleg_geometry *g, const double x[3], double J[9]);
 
@@ -186,7 +186,7 @@ int pmleg_jacobian(const pmleg_geometry *g, const double x[3], double J[9]);
  * Jf[9]     out: row-major 3x3, Jf[3 i + k] = d F_i / d x_k [m/m, m/rad]
  *
  * Implements: derive/kinematics.py Kinematics.foot_jacobian_program
- * Cost: 93 ops.
+ * Cost: 119 ops.
  */
 int pmleg_foot_jacobian(const pmleg_geometry *g, const double x[3], double Jf[9]);
 
@@ -203,7 +203,7 @@ int pmleg_foot_jacobian(const pmleg_geometry *g, const double x[3], double Jf[9]
  * Statuses as pmleg_jacobian.
  *
  * Implements: derive/velocity.py joint_rates_program
- * Cost: 614 ops.
+ * Cost: 767 ops.
  */
 int pmleg_joint_rates(const pmleg_geometry *g, const double x[3], const double xd[3],
                       const double xdd[3], double thetad[3], double thetadd[3]);
@@ -218,7 +218,7 @@ int pmleg_joint_rates(const pmleg_geometry *g, const double x[3], const double x
  * PMLEG_E_UNREACHABLE where the IK has no solution.
  *
  * Implements: derive/velocity.py jacobian_program
- * Cost: 396 ops.
+ * Cost: 458 ops.
  */
 int pmleg_singularity(const pmleg_geometry *g, const double x[3], double s[4]);
 
@@ -239,7 +239,7 @@ int pmleg_singularity(const pmleg_geometry *g, const double x[3], double s[4]);
  * PMLEG_E_UNREACHABLE where the IK has no solution.
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 1608 ops plus a 3x3 solve.
+ * Cost: 1733 ops plus a 3x3 solve.
  */
 int pmleg_inverse_dynamics(const pmleg_geometry *g, const double x[3], const double xd[3],
                            const double xdd[3], const double f_foot[3], double tau[3]);
@@ -250,7 +250,7 @@ int pmleg_inverse_dynamics(const pmleg_geometry *g, const double x[3], const dou
  * joint S_i, base frame [N] (the joint reaction; the limb pushes back with -lambda_i).
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 1608 ops plus a 3x3 solve.
+ * Cost: 1733 ops plus a 3x3 solve.
  */
 int pmleg_inverse_dynamics_multipliers(const pmleg_geometry *g, const double x[3], const double xd[3],
                                        const double xdd[3], const double f_foot[3], double tau[3],
@@ -258,17 +258,18 @@ int pmleg_inverse_dynamics_multipliers(const pmleg_geometry *g, const double x[3
 
 /*
  * Foot force from measured actuator torques at a known state: the exact inverse
- * of pmleg_inverse_dynamics in f_foot (tau is affine in f_foot: tau = tau_0 + T f,
- * with tau_0 the torques of the leg's own dynamics and gravity).
+ * of pmleg_inverse_dynamics in f_foot, compensating the leg's own dynamics and
+ * gravity (the multiplier system run backwards: tau gives the upper-link forces,
+ * then (dF/dx)^T f).
  *
  * tau[3]    measured actuator torques [N m]
  * f_foot[3] out: force the environment exerts on the foot centre [N]
  *
- * PMLEG_E_SINGULAR as pmleg_inverse_dynamics, or where T is singular
- * (|det T| <= PMLEG_DYN_TOL |T|^3: the foot Jacobian is singular).
+ * PMLEG_E_SINGULAR as pmleg_inverse_dynamics, or where the foot Jacobian
+ * dF/dx is singular (its measure at or below PMLEG_DYN_TOL).
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 1608 ops plus 4 3x3 solves.
+ * Cost: 1733 ops plus 2 3x3 solves.
  */
 int pmleg_foot_force(const pmleg_geometry *g, const double x[3], const double xd[3],
                      const double xdd[3], const double tau[3], double f_foot[3]);
