@@ -146,7 +146,10 @@ class CPrinter(C99CodePrinter):
         return self._print_Function(expr)
 
     _print_Abs = _print_Function
-    _print_atan2 = _print_Function
+
+    def _print_atan2(self, expr):
+        """The library's own atan2 (one atan: the template's {prefix}_atan2)."""
+        return f"{self.prefix}_atan2({self._print(expr.args[0])}, {self._print(expr.args[1])})"
     _print_sin = _print_cos = _print_atan = _print_sqrt = _print_Function
 
     def emptyPrinter(self, expr):

@@ -51,7 +51,7 @@ def test_cli_list_and_show():
     r = run("show", "Delta_1", "--latex")
     assert r.returncode == 0 and "C_{1}^{2}" in r.stdout
     r = run("show", "theta_1", "--c")
-    assert r.returncode == 0 and "const double theta_1 = atan2(st_1, ct_1);" in r.stdout
+    assert r.returncode == 0 and "const double theta_1 = pmleg_atan2(st_1, ct_1);" in r.stdout
     r = run("show", "L_7", "--pretty")
     assert r.returncode == 0 and r.stdout.strip()
     r = run("show", "T_platform", "--c")

@@ -11,7 +11,7 @@ from derive import kinematics as kin
 from derive.emit import CPrinter, UnsupportedError
 
 a, b, c = sp.symbols("a b c", positive=True)
-FUNCS = dict(sqrt=math.sqrt, atan2=math.atan2, cos=math.cos, sin=math.sin, fabs=abs, fmax=max, atan=math.atan,
+FUNCS = dict(sqrt=math.sqrt, atan2=math.atan2, pmleg_atan2=math.atan2, cos=math.cos, sin=math.sin, fabs=abs, fmax=max, atan=math.atan,
              pmleg_sq=lambda v: v * v)
 
 

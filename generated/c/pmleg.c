@@ -47,6 +47,19 @@ static inline int pmleg_task_ok(const double x[3])
     return pmleg_finite3(x) && fabs(x[1]) < PMLEG_HALF_PI && fabs(x[2]) < PMLEG_HALF_PI;
 }
 
+/* atan2 from one atan and a division (libm's atan2 costs about twice its atan), for
+ * the finite arguments of this library, not both zero. [-pi, pi], as atan2. */
+static double pmleg_atan2(double y, double x)
+{
+    if (fabs(x) >= fabs(y)) {
+        const double a = atan(y / x);
+        return x > 0.0 ? a : (y >= 0.0 ? a + PMLEG_PI : a - PMLEG_PI);
+    } else {
+        const double a = atan(x / y);
+        return y > 0.0 ? PMLEG_HALF_PI - a : -PMLEG_HALF_PI - a;
+    }
+}
+
 /* atan2 returns [-pi, pi]; the contract's range is (-pi, pi]. */
 static inline double pmleg_wrap(double a) { return a <= -PMLEG_PI ? a + 2.0 * PMLEG_PI : a; }
 
@@ -882,7 +895,7 @@ int pmleg_platform(const pmleg_geometry *g, const double x[3], double pose[6])
 
         {
             /* yaw angle psi_z (1 ops) */
-            const double psi_z = atan2(core.s_z, core.c_z);
+            const double psi_z = pmleg_atan2(core.s_z, core.c_z);
 
             const double out[6] = {O7x, O7y, x[0], x[1], x[2], pmleg_wrap(psi_z)};
             int k;
@@ -919,12 +932,12 @@ int pmleg_ik(const pmleg_geometry *g, const double x[3], double theta[3], double
         {
             {
                 /* joint angles by atan2 (21 ops) */
-                const double phi_3 = atan2(-l1*core.st_3 - core.z_3, -core.ct_3*l1 + core.r_3);
-                const double theta_3 = atan2(core.st_3, core.ct_3);
-                const double phi_2 = atan2(-l1*core.st_2 - core.z_2, -core.ct_2*l1 + core.r_2);
-                const double theta_2 = atan2(core.st_2, core.ct_2);
-                const double phi_1 = atan2(-l1*core.st_1 - core.z_1, -core.ct_1*l1 + core.r_1);
-                const double theta_1 = atan2(core.st_1, core.ct_1);
+                const double phi_3 = pmleg_atan2(-l1*core.st_3 - core.z_3, -core.ct_3*l1 + core.r_3);
+                const double theta_3 = pmleg_atan2(core.st_3, core.ct_3);
+                const double phi_2 = pmleg_atan2(-l1*core.st_2 - core.z_2, -core.ct_2*l1 + core.r_2);
+                const double theta_2 = pmleg_atan2(core.st_2, core.ct_2);
+                const double phi_1 = pmleg_atan2(-l1*core.st_1 - core.z_1, -core.ct_1*l1 + core.r_1);
+                const double theta_1 = pmleg_atan2(core.st_1, core.ct_1);
 
                 const double th[3] = {theta_1, theta_2, theta_3};
                 const double ph[3] = {phi_1, phi_2, phi_3};

@@ -47,6 +47,19 @@ static inline int pmlegf_task_ok(const float x[3])
     return pmlegf_finite3(x) && fabsf(x[1]) < PMLEGF_HALF_PI && fabsf(x[2]) < PMLEGF_HALF_PI;
 }
 
+/* atan2 from one atan and a division (libm's atan2 costs about twice its atan), for
+ * the finite arguments of this library, not both zero. [-pi, pi], as atan2. */
+static float pmlegf_atan2(float y, float x)
+{
+    if (fabsf(x) >= fabsf(y)) {
+        const float a = atanf(y / x);
+        return x > 0.0f ? a : (y >= 0.0f ? a + PMLEGF_PI : a - PMLEGF_PI);
+    } else {
+        const float a = atanf(x / y);
+        return y > 0.0f ? PMLEGF_HALF_PI - a : -PMLEGF_HALF_PI - a;
+    }
+}
+
 /* atan2 returns [-pi, pi]; the contract's range is (-pi, pi]. */
 static inline float pmlegf_wrap(float a) { return a <= -PMLEGF_PI ? a + 2.0f * PMLEGF_PI : a; }
 
@@ -882,7 +895,7 @@ int pmlegf_platform(const pmlegf_geometry *g, const float x[3], float pose[6])
 
         {
             /* yaw angle psi_z (1 ops) */
-            const float psi_z = atan2f(core.s_z, core.c_z);
+            const float psi_z = pmlegf_atan2(core.s_z, core.c_z);
 
             const float out[6] = {O7x, O7y, x[0], x[1], x[2], pmlegf_wrap(psi_z)};
             int k;
@@ -919,12 +932,12 @@ int pmlegf_ik(const pmlegf_geometry *g, const float x[3], float theta[3], float 
         {
             {
                 /* joint angles by atan2 (21 ops) */
-                const float phi_3 = atan2f(-l1*core.st_3 - core.z_3, -core.ct_3*l1 + core.r_3);
-                const float theta_3 = atan2f(core.st_3, core.ct_3);
-                const float phi_2 = atan2f(-l1*core.st_2 - core.z_2, -core.ct_2*l1 + core.r_2);
-                const float theta_2 = atan2f(core.st_2, core.ct_2);
-                const float phi_1 = atan2f(-l1*core.st_1 - core.z_1, -core.ct_1*l1 + core.r_1);
-                const float theta_1 = atan2f(core.st_1, core.ct_1);
+                const float phi_3 = pmlegf_atan2(-l1*core.st_3 - core.z_3, -core.ct_3*l1 + core.r_3);
+                const float theta_3 = pmlegf_atan2(core.st_3, core.ct_3);
+                const float phi_2 = pmlegf_atan2(-l1*core.st_2 - core.z_2, -core.ct_2*l1 + core.r_2);
+                const float theta_2 = pmlegf_atan2(core.st_2, core.ct_2);
+                const float phi_1 = pmlegf_atan2(-l1*core.st_1 - core.z_1, -core.ct_1*l1 + core.r_1);
+                const float theta_1 = pmlegf_atan2(core.st_1, core.ct_1);
 
                 const float th[3] = {theta_1, theta_2, theta_3};
                 const float ph[3] = {phi_1, phi_2, phi_3};
