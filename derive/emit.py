@@ -242,18 +242,6 @@ def _cse_program(blocks):
     return [[(names.get(s, s), e.xreplace(names), named) for s, e, named in blk] for blk in out]
 
 
-def _as_late_as_possible(assignments):
-    """Each assignment moved down to just before its first use in the block (those
-    used only by later blocks go last): values are computed where they are needed,
-    which keeps fewer of them alive at once (fewer register spills)."""
-    placed: list = []
-    for item in reversed(assignments):
-        sym = item[0]
-        at = next((k for k, other in enumerate(placed) if sym in other[1].free_symbols), len(placed))
-        placed.insert(at, item)
-    return placed
-
-
 def c_kernel(prog: Program, scalar: str = "double") -> CKernel:
     """C statements for every block of ``prog``: common subexpressions (over the
     whole program) become ``t<k>`` temporaries, each named step a ``const`` of
@@ -263,7 +251,6 @@ def c_kernel(prog: Program, scalar: str = "double") -> CKernel:
     names = []
     live = [blk for blk in prog.blocks if blk.steps]
     for blk, assignments in zip(live, _cse_program(live)):
-        assignments = _as_late_as_possible(assignments)
         lines, ops = [], 0
         for sym, expr, named in assignments:
             lines.append(f"const {scalar} {sym} = {printer.doprint(expr)};")
@@ -381,24 +368,30 @@ def _tokens(line: str):
 #: sines of the joint angles, E_i. The angles themselves (atan2) are not shared.
 CORE_LEVELS = (("pose", ("task-angle trigonometry", "platform constraints", "parasitic motion")),
                ("foot", ("foot centre", "foot Jacobian")),
-               ("limbs", ("limb terms", "joint angles (elbow-out)")),
-               ("jacobian", ("loop equations at the IK solution", "J_x = df/dx")),
+               ("terms", ("limb terms",)),
+               ("angles", ("joint angles (elbow-out)",)),
+               ("jacobian", ("loop equations f_i at the joint angles", "J_x = df/dx")),
                ("rates", ("velocities qdot", "accelerations qddot")),
                ("lagrange", ("Lagrange terms",)))
 #: The core levels each C function calls, in order (the others compute everything
 #: themselves). A level reads only the levels before it in CORE_LEVELS.
 LEVELS_OF = {"platform": ("pose",), "foot": ("pose", "foot"), "foot_newton": ("pose", "foot"),
-             "foot_jacobian": ("pose", "foot"), "fk_newton": ("pose", "foot"), "ik": ("pose", "limbs"),
-             "jacobian": ("pose", "foot", "limbs", "jacobian"), "singularity": ("pose", "foot", "limbs", "jacobian"),
-             "joint_rates": ("pose", "limbs", "rates"),
-             "dynamics": ("pose", "foot", "limbs", "jacobian", "rates", "lagrange")}
+             "foot_jacobian": ("pose", "foot"), "fk_newton": ("pose", "foot", "terms", "jacobian"),
+             "ik": ("pose", "terms", "angles"),
+             "jacobian": ("pose", "foot", "terms", "angles", "jacobian"),
+             "singularity": ("pose", "foot", "terms", "angles", "jacobian"),
+             "joint_rates": ("pose", "terms", "angles", "rates"),
+             "dynamics": ("pose", "foot", "terms", "angles", "jacobian", "rates", "lagrange")}
+#: Fields a function sets itself before calling a level that reads them (the
+#: forward kinematics holds theta at its inputs: J_x at given cos and sin).
+PROVIDES = {"fk_newton": tuple(f"{c}_{k}" for c in ("ct", "st") for k in (1, 2, 3))}
 #: Functions whose own kernel runs in a helper that gets the struct by pointer (its
 #: frame then does not add to the core levels' frames: the stack bound).
 BY_POINTER = {"dynamics"}
-#: Fields every caller of ``limbs`` reads directly (the type-1 check).
+#: Fields every caller of ``angles`` reads directly (the type-1 check).
 LIMB_FIELDS = [f"{v}_{k}" for v in ("E", "R2") for k in (1, 2, 3)]
-#: Fields the templates read besides the kernels (pmleg_platform, _singularity, _jacobian).
-TEMPLATE_FIELDS = ["O7x", "O7y"] + [f"{v}_{k}" for v in ("Delta", "L") for k in (1, 2, 3)] + \
+#: Fields the templates read besides the kernels (platform, singularity, dynamics, fk, foot).
+TEMPLATE_FIELDS = ["O7x", "O7y"] + [f"{v}_{k}" for v in ("Delta", "L", "f") for k in (1, 2, 3)] + \
     [f"F_{a}" for a in "xyz"]
 
 
@@ -527,7 +520,7 @@ def build_model(geometry: Geometry) -> Model:
         tail.blocks = blocks
         kernels[name] = c_kernel(tail)
         kernels_f32[name] = c_kernel(tail, "float")
-    jf = [str(s) for s in programs["foot_newton"][1]["J"] if isinstance(s, sp.Symbol)]
+    jf = [str(s) for key in ("foot_newton", "fk_newton") for s in programs[key][1]["J"] if isinstance(s, sp.Symbol)]
     core = _build_core(core_prog, kernels, jf)
     level = {name: LEVELS_OF.get(name, ()) for name in kernels}
     tail_params = {name: _params_used(kern) for name, kern in kernels.items()}
@@ -605,7 +598,8 @@ def _build_core(core_prog: Program, kernels: dict, extra=()) -> Core:
             needed |= {s for s in level_steps[earlier] if levels[n].uses(s)}
     for fn, lvls in LEVELS_OF.items():
         for n in lvls:
-            reads = {m for m in names if m != n and any(levels[n].uses(f) for f in fields[m])}
+            given = set(PROVIDES.get(fn, ()))
+            reads = {m for m in names if m != n and any(levels[n].uses(f) for f in fields[m] if f not in given)}
             if not reads <= set(lvls):
                 raise ValueError(f"core level {n} reads {sorted(reads - set(lvls))}, which {fn} does not call")
     params = {n: _params_used(levels[n]) for n in names}
@@ -838,7 +832,7 @@ def render_c(model: Model) -> dict[str, str]:
                                [_for_scalar(line, scalar) for line in f.doc], f.derivation, f.ops, f.cost, f.casadi)
                      for f in c_functions(model)]
         ctx = dict(geometry=gctx, K=model.kernels if scalar == "double" else model.kernels_f32, P=model.params,
-                   PT=model.tail_params, core=model.core, level=model.level,
+                   PT=model.tail_params, core=model.core, level=model.level, provides=PROVIDES,
                    CK=model.core.levels if scalar == "double" else model.core.levels_f32,
                    functions=functions, params=PARAM_NAMES, newton=NEWTON if scalar == "double" else NEWTON_F32,
                    type1_tol=TYPE1_TOL + sc["SFX"], dyn_tol=DYN_TOL if scalar == "double" else DYN_TOL_F32,

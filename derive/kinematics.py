@@ -294,11 +294,17 @@ class Kinematics:
         self.add_trig(prog)
         self.add_parasitic(prog)
         self.add_limbs(prog)
-        prog.block("loop equations f_i")
+        f, J = self.add_loop_jacobian(prog, ct, st)
+        return prog, (ct, st), f, J
+
+    def add_loop_jacobian(self, prog: Program, ct, st):
+        """The loop equations f_i = A_i cos(theta_i) + B_i sin(theta_i) + C_i at the given
+        cosines and sines (steps or inputs) and J_x = df/dx with them held."""
+        prog.block("loop equations f_i at the joint angles")
         f = [prog.define(f"f_{k}", self.A[k - 1] * ct[k - 1] + self.B[k - 1] * st[k - 1] + self.C[k - 1])
              for k in (1, 2, 3)]
-        J = prog.derivative(f, list(X), "Jacobian df/dx at fixed theta (forward mode)")
-        return prog, (ct, st), f, self._named(prog, J, "Jx")
+        J = prog.derivative(f, list(X), "J_x = df/dx at fixed theta (forward mode)", hold=list(ct) + list(st))
+        return f, self._named(prog, J, "Jx")
 
     @staticmethod
     def _named(prog: Program, J: sp.Matrix, name: str):

@@ -70,11 +70,7 @@ def _jacobian_steps(kin: Kinematics, prog: Program):
     ct = [prog.step(f"ct_{k}") for k in (1, 2, 3)]
     st = [prog.step(f"st_{k}") for k in (1, 2, 3)]
     E = [prog.step(f"E_{k}") for k in (1, 2, 3)]
-    prog.block("loop equations at the IK solution")
-    f = [prog.define(f"f_{k}", kin.A[k - 1] * ct[k - 1] + kin.B[k - 1] * st[k - 1] + kin.C[k - 1])
-         for k in (1, 2, 3)]
-    Jx = prog.derivative(f, list(X), "J_x = df/dx at fixed theta (forward mode)", hold=ct + st)
-    Jx = Kinematics._named(prog, Jx, "Jx")
+    _, Jx = kin.add_loop_jacobian(prog, ct, st)
     prog.block("task-to-joint Jacobian J = -J_theta^-1 J_x")
     J = [[prog.define(f"J_{r + 1}{c + 1}", -Jx[r][c] / E[r]) for c in range(3)] for r in range(3)]
     return E, Jx, J

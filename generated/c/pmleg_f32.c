@@ -12,11 +12,14 @@
 #include <stddef.h>
 
 /* The shared kinematics levels below stay separate functions (one copy in .text, and
- * their frames are not added to their callers'). */
+ * their frames are not added to their callers'); the small type-2 measure is inlined
+ * (its frame would add to the deepest call chain). */
 #if defined(__GNUC__)
 #define PMLEGF_NOINLINE __attribute__((noinline))
+#define PMLEGF_INLINE __attribute__((always_inline)) inline
 #else
 #define PMLEGF_NOINLINE
+#define PMLEGF_INLINE inline
 #endif
 
 #define PMLEGF_PI 3.141592653589793f
@@ -89,7 +92,7 @@ static int pmlegf_solve3(const float J[9], const float f[3], float d[3])
  * product of the column norms of D K, D = diag(span, 1, 1), in [0, 1] and free of units
  * (the columns of K are the rows of J_x, one per limb; span = l1 + l2 puts z in the units
  * of the tilts). As the measure of docs/velocity.md. */
-static float pmlegf_type2_measure(const float K[9], float span)
+static PMLEGF_INLINE float pmlegf_type2_measure(const float K[9], float span)
 {
     const float a = span * K[0], b = span * K[1], c = span * K[2];
     const float det = a * (K[4] * K[8] - K[5] * K[7]) - b * (K[3] * K[8] - K[5] * K[6]) + c * (K[3] * K[7] - K[4] * K[6]);
@@ -104,29 +107,35 @@ static float pmlegf_type2_measure(const float K[9], float span)
  * call by the level functions below (derive/emit.py CORE_LEVELS). */
 typedef struct pmlegf_core {
     /* pose */
-    float c_x, s_x, c_y, s_y, P_z, Q_z, N_z, c_z;
-    float s_z, u_x, u_y, u_z, v_x, v_y, v_z, O7x;
-    float O7y;
+    float c_x, s_x, c_y, s_y, P_z, Q_z;
+    float N_z, c_z, s_z, u_x, u_y, u_z;
+    float v_x, v_y, v_z, O7x, O7y;
     /* foot */
-    float F_x, F_y, F_z, dpsi_z_dpsi_x, dc_z_dpsi_x, ds_z_dpsi_x, dpsi_z_dpsi_y, dc_z_dpsi_y;
-    float ds_z_dpsi_y, du_x_dpsi_x, du_x_dpsi_y, du_y_dpsi_x, du_y_dpsi_y, dv_x_dpsi_x, dv_x_dpsi_y, dv_y_dpsi_x;
-    float dv_y_dpsi_y, dO7x_dpsi_x, dO7x_dpsi_y, dO7y_dpsi_x, dO7y_dpsi_y, dF_x_dpsi_y, dF_y_dpsi_x, dF_y_dpsi_y;
+    float F_x, F_y, F_z, dpsi_z_dpsi_x, dc_z_dpsi_x, ds_z_dpsi_x;
+    float dpsi_z_dpsi_y, dc_z_dpsi_y, ds_z_dpsi_y, du_x_dpsi_x, du_x_dpsi_y, du_y_dpsi_x;
+    float du_y_dpsi_y, dv_x_dpsi_x, dv_x_dpsi_y, dv_y_dpsi_x, dv_y_dpsi_y, dO7x_dpsi_x;
+    float dO7x_dpsi_y, dO7y_dpsi_x, dO7y_dpsi_y, dF_x_dpsi_y, dF_y_dpsi_x, dF_y_dpsi_y;
     float dF_z_dpsi_x, dF_z_dpsi_y;
-    /* limbs */
-    float r_1, z_1, A_1, B_1, Delta_1, R2_1, r_2, z_2;
-    float A_2, B_2, Delta_2, R2_2, r_3, z_3, A_3, B_3;
-    float Delta_3, R2_3, ct_1, st_1, E_1, cp_1, sp_1, ct_2;
-    float st_2, E_2, cp_2, sp_2, ct_3, st_3, E_3, cp_3;
-    float sp_3;
+    /* terms */
+    float r_1, z_1, A_1, B_1, C_1, Delta_1;
+    float R2_1, r_2, z_2, A_2, B_2, C_2;
+    float Delta_2, R2_2, r_3, z_3, A_3, B_3;
+    float C_3, Delta_3, R2_3;
+    /* angles */
+    float ct_1, st_1, E_1, cp_1, sp_1, ct_2;
+    float st_2, E_2, cp_2, sp_2, ct_3, st_3;
+    float E_3, cp_3, sp_3;
     /* jacobian */
-    float du_z_dpsi_x, du_z_dpsi_y, dv_z_dpsi_x, dv_z_dpsi_y, df_1_dz_held, df_1_dpsi_x_held, df_1_dpsi_y_held, df_2_dz_held;
-    float df_2_dpsi_x_held, df_2_dpsi_y_held, df_3_dz_held, df_3_dpsi_x_held, df_3_dpsi_y_held;
+    float f_1, f_2, f_3, du_z_dpsi_x, du_z_dpsi_y, dv_z_dpsi_x;
+    float dv_z_dpsi_y, df_1_dz_held, df_1_dpsi_x_held, df_1_dpsi_y_held, df_2_dz_held, df_2_dpsi_x_held;
+    float df_2_dpsi_y_held, df_3_dz_held, df_3_dpsi_x_held, df_3_dpsi_y_held;
     /* rates */
-    float psi_z_dot, theta_1_dot, theta_2_dot, theta_3_dot, phi_1_dot, phi_2_dot, phi_3_dot, psi_z_dot_ddt;
-    float O7x_dot_ddt, O7y_dot_ddt, theta_1_dot_ddt, theta_2_dot_ddt, theta_3_dot_ddt, phi_1_dot_ddt, phi_2_dot_ddt, phi_3_dot_ddt;
+    float psi_z_dot, theta_1_dot, theta_2_dot, theta_3_dot, phi_1_dot, phi_2_dot;
+    float phi_3_dot, psi_z_dot_ddt, O7x_dot_ddt, O7y_dot_ddt, theta_1_dot_ddt, theta_2_dot_ddt;
+    float theta_3_dot_ddt, phi_1_dot_ddt, phi_2_dot_ddt, phi_3_dot_ddt;
     /* lagrange */
-    float L_1, L_2, L_3, L_4, L_5, L_6, L_7, L_8;
-    float L_9, L_10, L_11, L_12;
+    float L_1, L_2, L_3, L_4, L_5, L_6;
+    float L_7, L_8, L_9, L_10, L_11, L_12;
 } pmlegf_core;
 
 /* Platform pose from the task coordinates: the plane constraints solved for psi_z,
@@ -139,34 +148,34 @@ static PMLEGF_NOINLINE int pmlegf_core_pose(const pmlegf_geometry *g, const floa
     const float psi_y = x[2];
 
     /* task-angle trigonometry (4 ops) */
-    const float s_y = sinf(psi_y);
-    const float c_y = cosf(psi_y);
-    const float s_x = sinf(psi_x);
     const float c_x = cosf(psi_x);
+    const float s_x = sinf(psi_x);
+    const float c_y = cosf(psi_y);
+    const float s_y = sinf(psi_y);
     /* platform constraints reduced to P_z cos(psi_z) + Q_z sin(psi_z) = 0 (7 ops) */
-    const float Q_z = c_x + c_y;
     const float t0 = s_x*s_y;
     const float P_z = t0;
+    const float Q_z = c_x + c_y;
     const float N_z = sqrtf((P_z*P_z) + (Q_z*Q_z));
 
     if (!(N_z > 0.0f))
         return PMLEGF_E_SINGULAR;
     {
         /* parasitic motion: psi_z, O7x, O7y (27 ops) */
-        const float t4 = 0.5f*p;
         const float t1 = (1.0f/N_z);
-        const float s_z = -P_z*t1;
-        const float v_x = -c_y*s_z;
-        const float t2 = c_x*s_z;
         const float c_z = Q_z*t1;
-        const float u_y = c_z*t0 + t2;
-        const float O7y = -t4*u_y - t4*v_x;
-        const float t3 = c_x*c_z;
-        const float v_y = -s_z*t0 + t3;
+        const float s_z = -P_z*t1;
         const float u_x = c_y*c_z;
-        const float O7x = t4*u_x - t4*v_y;
-        const float v_z = c_z*s_x + s_y*t2;
+        const float t2 = c_x*s_z;
+        const float u_y = c_z*t0 + t2;
+        const float t3 = c_x*c_z;
         const float u_z = s_x*s_z - s_y*t3;
+        const float v_x = -c_y*s_z;
+        const float v_y = -s_z*t0 + t3;
+        const float v_z = c_z*s_x + s_y*t2;
+        const float t4 = 0.5f*p;
+        const float O7x = t4*u_x - t4*v_y;
+        const float O7y = -t4*u_y - t4*v_x;
 
         core->c_x = c_x;
         core->s_x = s_x;
@@ -189,108 +198,51 @@ static PMLEGF_NOINLINE int pmlegf_core_pose(const pmlegf_geometry *g, const floa
     return PMLEGF_OK;
 }
 
-/* Limb terms at the pose of pmlegf_core_pose, and the cosines and sines of the joint
- * angles (elbow-out). PMLEGF_E_UNREACHABLE if a limb cannot close, PMLEGF_E_SINGULAR
- * if a spherical joint lies on its actuator axis. */
-static PMLEGF_NOINLINE int pmlegf_core_limbs(const pmlegf_geometry *g, const float x[3], pmlegf_core *core)
+/* Cosines and sines of the joint angles (elbow-out) and E_i, after the limb terms.
+ * PMLEGF_E_UNREACHABLE if a limb cannot close, PMLEGF_E_SINGULAR if a spherical
+ * joint lies on its actuator axis. */
+static PMLEGF_NOINLINE int pmlegf_core_angles(const pmlegf_geometry *g, const float x[3], pmlegf_core *core)
 {
-    const float b = g->b;
-    const float p = g->p;
-    const float l1 = g->l1;
-    const float l2 = g->l2;
-
-    const float z = x[0];
-
-
-    /* limb terms: loop equation f_i = A_i cos(theta_i) + B_i sin(theta_i) + C_i (86 ops) */
-    const float t10 = 0.8660254f*p*core->v_z;
-    const float t2 = p*core->u_z;
-    const float t9 = 0.5f*t2;
-    const float z_3 = -t10 - t9 + z;
-    const float t3 = 2.0f*l1;
-    const float B_3 = t3*z_3;
-    const float t8 = 0.5f*core->O7x;
-    const float t6 = 0.4330127f*p;
-    const float t7 = -0.8660254f*core->O7y + t6*core->u_y + t6*core->v_x;
-    const float t1 = p*core->u_x;
-    const float t0 = -b;
-    const float r_3 = 0.75f*p*core->v_y + t0 + 0.25f*t1 + t7 - t8;
-    const float A_3 = -r_3*t3;
-    const float t12 = (A_3*A_3) + (B_3*B_3);
-    const float R2_3 = t12;
-    const float t4 = (l1*l1) - (l2*l2);
-    const float C_3 = (r_3*r_3) + t4 + (z_3*z_3);
-    const float Delta_3 = -(C_3*C_3) + t12;
-    const float z_2 = t10 - t9 + z;
-    const float B_2 = t3*z_2;
-    const float r_2 = -b + 0.25f*p*core->u_x + 0.75f*p*core->v_y - t7 - t8;
-    const float A_2 = -r_2*t3;
-    const float t11 = (A_2*A_2) + (B_2*B_2);
-    const float R2_2 = t11;
-    const float C_2 = (r_2*r_2) + t4 + (z_2*z_2);
-    const float Delta_2 = -(C_2*C_2) + t11;
-    const float z_1 = t2 + z;
-    const float B_1 = t3*z_1;
-    const float r_1 = core->O7x + t0 + t1;
-    const float A_1 = -r_1*t3;
-    const float t5 = (A_1*A_1) + (B_1*B_1);
-    const float R2_1 = t5;
-    const float C_1 = (r_1*r_1) + t4 + (z_1*z_1);
-    const float Delta_1 = -(C_1*C_1) + t5;
-
-    if (!(Delta_1 >= 0.0f && Delta_2 >= 0.0f && Delta_3 >= 0.0f))
+    if (!(core->Delta_1 >= 0.0f && core->Delta_2 >= 0.0f && core->Delta_3 >= 0.0f))
         return PMLEGF_E_UNREACHABLE;   /* a limb cannot close */
-    if (!(R2_1 > 0.0f && R2_2 > 0.0f && R2_3 > 0.0f))
+    if (!(core->R2_1 > 0.0f && core->R2_2 > 0.0f && core->R2_3 > 0.0f))
         return PMLEGF_E_SINGULAR;   /* a spherical joint on its actuator axis */
     {
-        /* joint angles (elbow-out) (67 ops) */
-        const float t16 = (1.0f/R2_3);
-        const float sqrtDelta_3 = sqrtf(Delta_3);
-        const float Ys_3 = A_3*sqrtDelta_3 - B_3*C_3;
-        const float st_3 = Ys_3*t16;
-        const float t14 = (1.0f/l2);
-        const float sp_3 = t14*(-l1*st_3 - z_3);
-        const float Xc_3 = -A_3*C_3 - B_3*sqrtDelta_3;
-        const float ct_3 = Xc_3*t16;
-        const float cp_3 = t14*(-ct_3*l1 + r_3);
-        const float E_3 = -A_3*st_3 + B_3*ct_3;
-        const float t15 = (1.0f/R2_2);
-        const float sqrtDelta_2 = sqrtf(Delta_2);
-        const float Ys_2 = A_2*sqrtDelta_2 - B_2*C_2;
-        const float st_2 = Ys_2*t15;
-        const float sp_2 = t14*(-l1*st_2 - z_2);
-        const float Xc_2 = -A_2*C_2 - B_2*sqrtDelta_2;
-        const float ct_2 = Xc_2*t15;
-        const float cp_2 = t14*(-ct_2*l1 + r_2);
-        const float E_2 = -A_2*st_2 + B_2*ct_2;
-        const float t13 = (1.0f/R2_1);
-        const float sqrtDelta_1 = sqrtf(Delta_1);
-        const float Ys_1 = A_1*sqrtDelta_1 - B_1*C_1;
-        const float st_1 = Ys_1*t13;
-        const float sp_1 = t14*(-l1*st_1 - z_1);
-        const float Xc_1 = -A_1*C_1 - B_1*sqrtDelta_1;
-        const float ct_1 = Xc_1*t13;
-        const float cp_1 = t14*(-ct_1*l1 + r_1);
-        const float E_1 = -A_1*st_1 + B_1*ct_1;
+        const float l1 = g->l1;
+        const float l2 = g->l2;
 
-        core->r_1 = r_1;
-        core->z_1 = z_1;
-        core->A_1 = A_1;
-        core->B_1 = B_1;
-        core->Delta_1 = Delta_1;
-        core->R2_1 = R2_1;
-        core->r_2 = r_2;
-        core->z_2 = z_2;
-        core->A_2 = A_2;
-        core->B_2 = B_2;
-        core->Delta_2 = Delta_2;
-        core->R2_2 = R2_2;
-        core->r_3 = r_3;
-        core->z_3 = z_3;
-        core->A_3 = A_3;
-        core->B_3 = B_3;
-        core->Delta_3 = Delta_3;
-        core->R2_3 = R2_3;
+        (void)x;
+
+        /* joint angles (elbow-out) (67 ops) */
+        const float sqrtDelta_1 = sqrtf(core->Delta_1);
+        const float Xc_1 = -core->A_1*core->C_1 - core->B_1*sqrtDelta_1;
+        const float Ys_1 = core->A_1*sqrtDelta_1 - core->B_1*core->C_1;
+        const float t0 = (1.0f/core->R2_1);
+        const float ct_1 = Xc_1*t0;
+        const float st_1 = Ys_1*t0;
+        const float E_1 = -core->A_1*st_1 + core->B_1*ct_1;
+        const float t1 = (1.0f/l2);
+        const float cp_1 = t1*(-ct_1*l1 + core->r_1);
+        const float sp_1 = t1*(-l1*st_1 - core->z_1);
+        const float sqrtDelta_2 = sqrtf(core->Delta_2);
+        const float Xc_2 = -core->A_2*core->C_2 - core->B_2*sqrtDelta_2;
+        const float Ys_2 = core->A_2*sqrtDelta_2 - core->B_2*core->C_2;
+        const float t2 = (1.0f/core->R2_2);
+        const float ct_2 = Xc_2*t2;
+        const float st_2 = Ys_2*t2;
+        const float E_2 = -core->A_2*st_2 + core->B_2*ct_2;
+        const float cp_2 = t1*(-ct_2*l1 + core->r_2);
+        const float sp_2 = t1*(-l1*st_2 - core->z_2);
+        const float sqrtDelta_3 = sqrtf(core->Delta_3);
+        const float Xc_3 = -core->A_3*core->C_3 - core->B_3*sqrtDelta_3;
+        const float Ys_3 = core->A_3*sqrtDelta_3 - core->B_3*core->C_3;
+        const float t3 = (1.0f/core->R2_3);
+        const float ct_3 = Xc_3*t3;
+        const float st_3 = Ys_3*t3;
+        const float E_3 = -core->A_3*st_3 + core->B_3*ct_3;
+        const float cp_3 = t1*(-ct_3*l1 + core->r_3);
+        const float sp_3 = t1*(-l1*st_3 - core->z_3);
+
         core->ct_1 = ct_1;
         core->st_1 = st_1;
         core->E_1 = E_1;
@@ -310,8 +262,9 @@ static PMLEGF_NOINLINE int pmlegf_core_limbs(const pmlegf_geometry *g, const flo
     return PMLEGF_OK;
 }
 
-/* The foot centre F and dF/dx (with the pose derivatives they need) (finite unless at a type-1 singularity, which the callers check;
- * xd, xdd may be NULL where this level does not read them). */
+/* The foot centre F and dF/dx (with the pose derivatives they need).
+ * Finite unless at a type-1 singularity (the callers check); xd, xdd may be NULL
+ * where this level does not read them. */
 static PMLEGF_NOINLINE void pmlegf_core_foot(const pmlegf_geometry *g, const float x[3], const float xd[3],
                                              const float xdd[3], pmlegf_core *core)
 {
@@ -325,46 +278,46 @@ static PMLEGF_NOINLINE void pmlegf_core_foot(const pmlegf_geometry *g, const flo
 
 
     /* foot centre F = O7 + R (0, 0, -leg) (8 ops) */
-    const float t3 = core->c_y*leg;
-    const float t4 = core->c_x*t3;
-    const float F_z = -t4 + z;
+    const float t0 = leg*core->s_y;
+    const float F_x = core->O7x - t0;
     const float t1 = core->c_y*core->s_x;
     const float t2 = leg*t1;
     const float F_y = core->O7y + t2;
-    const float t0 = leg*core->s_y;
-    const float F_x = core->O7x - t0;
+    const float t3 = core->c_y*leg;
+    const float t4 = core->c_x*t3;
+    const float F_z = -t4 + z;
     /* foot Jacobian dF/dx (forward mode) (73 ops) */
-    const float dF_z_dpsi_y = core->c_x*t0;
-    const float dF_z_dpsi_x = t2;
-    const float t10 = 0.5f*p;
-    const float t8 = -core->s_y*core->s_z;
-    const float t6 = (1.0f/core->N_z);
-    const float dP_z_dpsi_y = t1;
-    const float dpsi_z_dpsi_y = t6*(-core->c_z*dP_z_dpsi_y - t8);
-    const float ds_z_dpsi_y = core->c_z*dpsi_z_dpsi_y;
-    const float dv_x_dpsi_y = -core->c_y*ds_z_dpsi_y - t8;
-    const float t9 = core->s_x*core->s_y;
-    const float dc_z_dpsi_y = -dpsi_z_dpsi_y*core->s_z;
-    const float du_y_dpsi_y = core->c_x*ds_z_dpsi_y + core->c_z*t1 + dc_z_dpsi_y*t9;
-    const float dO7y_dpsi_y = -du_y_dpsi_y*t10 - dv_x_dpsi_y*t10;
-    const float dF_y_dpsi_y = dO7y_dpsi_y - core->s_x*t0;
-    const float t7 = -core->s_x*core->s_z;
     const float t5 = core->c_x*core->s_y;
     const float dP_z_dpsi_x = t5;
+    const float dP_z_dpsi_y = t1;
+    const float t6 = (1.0f/core->N_z);
+    const float t7 = -core->s_x*core->s_z;
     const float dpsi_z_dpsi_x = t6*(-core->c_z*dP_z_dpsi_x - t7);
-    const float ds_z_dpsi_x = core->c_z*dpsi_z_dpsi_x;
-    const float dv_x_dpsi_x = -core->c_y*ds_z_dpsi_x;
     const float dc_z_dpsi_x = -dpsi_z_dpsi_x*core->s_z;
-    const float du_y_dpsi_x = core->c_x*ds_z_dpsi_x + core->c_z*t5 + dc_z_dpsi_x*t9 + t7;
-    const float dO7y_dpsi_x = -du_y_dpsi_x*t10 - dv_x_dpsi_x*t10;
-    const float dF_y_dpsi_x = dO7y_dpsi_x + t4;
-    const float dv_y_dpsi_y = core->c_x*dc_z_dpsi_y - ds_z_dpsi_y*t9 - core->s_z*t1;
-    const float du_x_dpsi_y = core->c_y*dc_z_dpsi_y - core->c_z*core->s_y;
-    const float dO7x_dpsi_y = du_x_dpsi_y*t10 - dv_y_dpsi_y*t10;
-    const float dF_x_dpsi_y = dO7x_dpsi_y - t3;
-    const float dv_y_dpsi_x = core->c_x*dc_z_dpsi_x - core->c_z*core->s_x - ds_z_dpsi_x*t9 - core->s_z*t5;
+    const float ds_z_dpsi_x = core->c_z*dpsi_z_dpsi_x;
+    const float t8 = -core->s_y*core->s_z;
+    const float dpsi_z_dpsi_y = t6*(-core->c_z*dP_z_dpsi_y - t8);
+    const float dc_z_dpsi_y = -dpsi_z_dpsi_y*core->s_z;
+    const float ds_z_dpsi_y = core->c_z*dpsi_z_dpsi_y;
     const float du_x_dpsi_x = core->c_y*dc_z_dpsi_x;
+    const float du_x_dpsi_y = core->c_y*dc_z_dpsi_y - core->c_z*core->s_y;
+    const float t9 = core->s_x*core->s_y;
+    const float du_y_dpsi_x = core->c_x*ds_z_dpsi_x + core->c_z*t5 + dc_z_dpsi_x*t9 + t7;
+    const float du_y_dpsi_y = core->c_x*ds_z_dpsi_y + core->c_z*t1 + dc_z_dpsi_y*t9;
+    const float dv_x_dpsi_x = -core->c_y*ds_z_dpsi_x;
+    const float dv_x_dpsi_y = -core->c_y*ds_z_dpsi_y - t8;
+    const float dv_y_dpsi_x = core->c_x*dc_z_dpsi_x - core->c_z*core->s_x - ds_z_dpsi_x*t9 - core->s_z*t5;
+    const float dv_y_dpsi_y = core->c_x*dc_z_dpsi_y - ds_z_dpsi_y*t9 - core->s_z*t1;
+    const float t10 = 0.5f*p;
     const float dO7x_dpsi_x = du_x_dpsi_x*t10 - dv_y_dpsi_x*t10;
+    const float dO7x_dpsi_y = du_x_dpsi_y*t10 - dv_y_dpsi_y*t10;
+    const float dO7y_dpsi_x = -du_y_dpsi_x*t10 - dv_x_dpsi_x*t10;
+    const float dO7y_dpsi_y = -du_y_dpsi_y*t10 - dv_x_dpsi_y*t10;
+    const float dF_x_dpsi_y = dO7x_dpsi_y - t3;
+    const float dF_y_dpsi_x = dO7y_dpsi_x + t4;
+    const float dF_y_dpsi_y = dO7y_dpsi_y - core->s_x*t0;
+    const float dF_z_dpsi_x = t2;
+    const float dF_z_dpsi_y = core->c_x*t0;
 
     core->F_x = F_x;
     core->F_y = F_y;
@@ -394,8 +347,85 @@ static PMLEGF_NOINLINE void pmlegf_core_foot(const pmlegf_geometry *g, const flo
     core->dF_z_dpsi_y = dF_z_dpsi_y;
 }
 
-/* J_x = df/dx at fixed theta, after the limbs level (finite unless at a type-1 singularity, which the callers check;
- * xd, xdd may be NULL where this level does not read them). */
+/* Limb terms at the pose: the loop equation coefficients A_i, B_i, C_i and Delta_i.
+ * Finite unless at a type-1 singularity (the callers check); xd, xdd may be NULL
+ * where this level does not read them. */
+static PMLEGF_NOINLINE void pmlegf_core_terms(const pmlegf_geometry *g, const float x[3], const float xd[3],
+                                              const float xdd[3], pmlegf_core *core)
+{
+    const float b = g->b;
+    const float p = g->p;
+    const float l1 = g->l1;
+    const float l2 = g->l2;
+
+    const float z = x[0];
+
+    (void)xd;
+    (void)xdd;
+
+
+    /* limb terms: loop equation f_i = A_i cos(theta_i) + B_i sin(theta_i) + C_i (86 ops) */
+    const float t0 = -b;
+    const float t1 = p*core->u_x;
+    const float r_1 = core->O7x + t0 + t1;
+    const float t2 = p*core->u_z;
+    const float z_1 = t2 + z;
+    const float t3 = 2.0f*l1;
+    const float A_1 = -r_1*t3;
+    const float B_1 = t3*z_1;
+    const float t4 = (l1*l1) - (l2*l2);
+    const float C_1 = (r_1*r_1) + t4 + (z_1*z_1);
+    const float t5 = (A_1*A_1) + (B_1*B_1);
+    const float Delta_1 = -(C_1*C_1) + t5;
+    const float R2_1 = t5;
+    const float t6 = 0.4330127f*p;
+    const float t7 = -0.8660254f*core->O7y + t6*core->u_y + t6*core->v_x;
+    const float t8 = 0.5f*core->O7x;
+    const float r_2 = -b + 0.25f*p*core->u_x + 0.75f*p*core->v_y - t7 - t8;
+    const float t9 = 0.5f*t2;
+    const float t10 = 0.8660254f*p*core->v_z;
+    const float z_2 = t10 - t9 + z;
+    const float A_2 = -r_2*t3;
+    const float B_2 = t3*z_2;
+    const float C_2 = (r_2*r_2) + t4 + (z_2*z_2);
+    const float t11 = (A_2*A_2) + (B_2*B_2);
+    const float Delta_2 = -(C_2*C_2) + t11;
+    const float R2_2 = t11;
+    const float r_3 = 0.75f*p*core->v_y + t0 + 0.25f*t1 + t7 - t8;
+    const float z_3 = -t10 - t9 + z;
+    const float A_3 = -r_3*t3;
+    const float B_3 = t3*z_3;
+    const float C_3 = (r_3*r_3) + t4 + (z_3*z_3);
+    const float t12 = (A_3*A_3) + (B_3*B_3);
+    const float Delta_3 = -(C_3*C_3) + t12;
+    const float R2_3 = t12;
+
+    core->r_1 = r_1;
+    core->z_1 = z_1;
+    core->A_1 = A_1;
+    core->B_1 = B_1;
+    core->C_1 = C_1;
+    core->Delta_1 = Delta_1;
+    core->R2_1 = R2_1;
+    core->r_2 = r_2;
+    core->z_2 = z_2;
+    core->A_2 = A_2;
+    core->B_2 = B_2;
+    core->C_2 = C_2;
+    core->Delta_2 = Delta_2;
+    core->R2_2 = R2_2;
+    core->r_3 = r_3;
+    core->z_3 = z_3;
+    core->A_3 = A_3;
+    core->B_3 = B_3;
+    core->C_3 = C_3;
+    core->Delta_3 = Delta_3;
+    core->R2_3 = R2_3;
+}
+
+/* J_x = df/dx at fixed theta, after the limbs level.
+ * Finite unless at a type-1 singularity (the callers check); xd, xdd may be NULL
+ * where this level does not read them. */
 static PMLEGF_NOINLINE void pmlegf_core_jacobian(const pmlegf_geometry *g, const float x[3], const float xd[3],
                                                  const float xdd[3], pmlegf_core *core)
 {
@@ -408,83 +438,90 @@ static PMLEGF_NOINLINE void pmlegf_core_jacobian(const pmlegf_geometry *g, const
     (void)xdd;
 
 
+    /* loop equations f_i at the joint angles (12 ops) */
+    const float f_1 = core->A_1*core->ct_1 + core->B_1*core->st_1 + core->C_1;
+    const float f_2 = core->A_2*core->ct_2 + core->B_2*core->st_2 + core->C_2;
+    const float f_3 = core->A_3*core->ct_3 + core->B_3*core->st_3 + core->C_3;
     /* J_x = df/dx at fixed theta (forward mode) (169 ops) */
-    const float t25 = 2.0f*core->r_3;
-    const float t24 = 2.0f*core->z_3;
-    const float t17 = 0.8660254f*p;
-    const float t2 = core->c_x*core->s_y;
     const float t0 = core->c_x*core->s_z;
-    const float dv_z_dpsi_y = core->c_y*t0 + core->dc_z_dpsi_y*core->s_x + core->ds_z_dpsi_y*t2;
-    const float t20 = dv_z_dpsi_y*t17;
+    const float t1 = core->s_x*core->s_y;
+    const float t2 = core->c_x*core->s_y;
+    const float du_z_dpsi_x = core->c_z*t1 - core->dc_z_dpsi_x*t2 + core->ds_z_dpsi_x*core->s_x + t0;
     const float t3 = core->c_x*core->c_z;
     const float du_z_dpsi_y = -core->c_y*t3 - core->dc_z_dpsi_y*t2 + core->ds_z_dpsi_y*core->s_x;
-    const float t7 = du_z_dpsi_y*p;
-    const float t19 = 0.5f*t7;
-    const float dz_3_dpsi_y = -t19 - t20;
-    const float t23 = 0.75f*p;
-    const float t12 = 0.4330127f*p;
-    const float t15 = -0.8660254f*core->dO7y_dpsi_y + core->du_y_dpsi_y*t12 + core->dv_x_dpsi_y*t12;
-    const float t14 = 0.5f*core->dO7x_dpsi_y;
-    const float t5 = core->du_x_dpsi_y*p;
-    const float dr_3_dpsi_y = core->dv_y_dpsi_y*t23 - t14 + t15 + 0.25f*t5;
-    const float dC_3_dpsi_y = dr_3_dpsi_y*t25 + dz_3_dpsi_y*t24;
-    const float t8 = 2.0f*l1;
-    const float dB_3_dpsi_y = dz_3_dpsi_y*t8;
-    const float dA_3_dpsi_y = -dr_3_dpsi_y*t8;
-    const float df_3_dpsi_y_held = core->ct_3*dA_3_dpsi_y + dB_3_dpsi_y*core->st_3 + dC_3_dpsi_y;
-    const float t1 = core->s_x*core->s_y;
     const float dv_z_dpsi_x = core->dc_z_dpsi_x*core->s_x + core->ds_z_dpsi_x*t2 - core->s_z*t1 + t3;
-    const float t18 = dv_z_dpsi_x*t17;
-    const float du_z_dpsi_x = core->c_z*t1 - core->dc_z_dpsi_x*t2 + core->ds_z_dpsi_x*core->s_x + t0;
-    const float t6 = du_z_dpsi_x*p;
-    const float t16 = 0.5f*t6;
-    const float dz_3_dpsi_x = -t16 - t18;
-    const float t13 = -0.8660254f*core->dO7y_dpsi_x + core->du_y_dpsi_x*t12 + core->dv_x_dpsi_x*t12;
-    const float t11 = 0.5f*core->dO7x_dpsi_x;
+    const float dv_z_dpsi_y = core->c_y*t0 + core->dc_z_dpsi_y*core->s_x + core->ds_z_dpsi_y*t2;
     const float t4 = core->du_x_dpsi_x*p;
-    const float dr_3_dpsi_x = core->dv_y_dpsi_x*t23 - t11 + t13 + 0.25f*t4;
-    const float dC_3_dpsi_x = dr_3_dpsi_x*t25 + dz_3_dpsi_x*t24;
-    const float dB_3_dpsi_x = dz_3_dpsi_x*t8;
-    const float dA_3_dpsi_x = -dr_3_dpsi_x*t8;
-    const float df_3_dpsi_x_held = core->ct_3*dA_3_dpsi_x + dB_3_dpsi_x*core->st_3 + dC_3_dpsi_x;
-    const float dC_3_dz = t24;
-    const float dB_3_dz = t8;
-    const float df_3_dz_held = dB_3_dz*core->st_3 + dC_3_dz;
-    const float t22 = 2.0f*core->r_2;
-    const float t21 = 2.0f*core->z_2;
-    const float dz_2_dpsi_y = -t19 + t20;
-    const float dr_2_dpsi_y = 0.25f*core->du_x_dpsi_y*p + 0.75f*core->dv_y_dpsi_y*p - t14 - t15;
-    const float dC_2_dpsi_y = dr_2_dpsi_y*t22 + dz_2_dpsi_y*t21;
-    const float dB_2_dpsi_y = dz_2_dpsi_y*t8;
-    const float dA_2_dpsi_y = -dr_2_dpsi_y*t8;
-    const float df_2_dpsi_y_held = core->ct_2*dA_2_dpsi_y + dB_2_dpsi_y*core->st_2 + dC_2_dpsi_y;
-    const float dz_2_dpsi_x = -t16 + t18;
-    const float dr_2_dpsi_x = 0.25f*core->du_x_dpsi_x*p + 0.75f*core->dv_y_dpsi_x*p - t11 - t13;
-    const float dC_2_dpsi_x = dr_2_dpsi_x*t22 + dz_2_dpsi_x*t21;
-    const float dB_2_dpsi_x = dz_2_dpsi_x*t8;
-    const float dA_2_dpsi_x = -dr_2_dpsi_x*t8;
-    const float df_2_dpsi_x_held = core->ct_2*dA_2_dpsi_x + dB_2_dpsi_x*core->st_2 + dC_2_dpsi_x;
-    const float dC_2_dz = t21;
-    const float dB_2_dz = t8;
-    const float df_2_dz_held = dB_2_dz*core->st_2 + dC_2_dz;
-    const float t10 = 2.0f*core->r_1;
-    const float t9 = 2.0f*core->z_1;
-    const float dz_1_dpsi_y = t7;
-    const float dr_1_dpsi_y = core->dO7x_dpsi_y + t5;
-    const float dC_1_dpsi_y = dr_1_dpsi_y*t10 + dz_1_dpsi_y*t9;
-    const float dB_1_dpsi_y = dz_1_dpsi_y*t8;
-    const float dA_1_dpsi_y = -dr_1_dpsi_y*t8;
-    const float df_1_dpsi_y_held = core->ct_1*dA_1_dpsi_y + dB_1_dpsi_y*core->st_1 + dC_1_dpsi_y;
-    const float dz_1_dpsi_x = t6;
     const float dr_1_dpsi_x = core->dO7x_dpsi_x + t4;
-    const float dC_1_dpsi_x = dr_1_dpsi_x*t10 + dz_1_dpsi_x*t9;
-    const float dB_1_dpsi_x = dz_1_dpsi_x*t8;
+    const float t5 = core->du_x_dpsi_y*p;
+    const float dr_1_dpsi_y = core->dO7x_dpsi_y + t5;
+    const float t6 = du_z_dpsi_x*p;
+    const float dz_1_dpsi_x = t6;
+    const float t7 = du_z_dpsi_y*p;
+    const float dz_1_dpsi_y = t7;
+    const float t8 = 2.0f*l1;
     const float dA_1_dpsi_x = -dr_1_dpsi_x*t8;
-    const float df_1_dpsi_x_held = core->ct_1*dA_1_dpsi_x + dB_1_dpsi_x*core->st_1 + dC_1_dpsi_x;
-    const float dC_1_dz = t9;
+    const float dA_1_dpsi_y = -dr_1_dpsi_y*t8;
     const float dB_1_dz = t8;
+    const float dB_1_dpsi_x = dz_1_dpsi_x*t8;
+    const float dB_1_dpsi_y = dz_1_dpsi_y*t8;
+    const float t9 = 2.0f*core->z_1;
+    const float dC_1_dz = t9;
+    const float t10 = 2.0f*core->r_1;
+    const float dC_1_dpsi_x = dr_1_dpsi_x*t10 + dz_1_dpsi_x*t9;
+    const float dC_1_dpsi_y = dr_1_dpsi_y*t10 + dz_1_dpsi_y*t9;
+    const float t11 = 0.5f*core->dO7x_dpsi_x;
+    const float t12 = 0.4330127f*p;
+    const float t13 = -0.8660254f*core->dO7y_dpsi_x + core->du_y_dpsi_x*t12 + core->dv_x_dpsi_x*t12;
+    const float dr_2_dpsi_x = 0.25f*core->du_x_dpsi_x*p + 0.75f*core->dv_y_dpsi_x*p - t11 - t13;
+    const float t14 = 0.5f*core->dO7x_dpsi_y;
+    const float t15 = -0.8660254f*core->dO7y_dpsi_y + core->du_y_dpsi_y*t12 + core->dv_x_dpsi_y*t12;
+    const float dr_2_dpsi_y = 0.25f*core->du_x_dpsi_y*p + 0.75f*core->dv_y_dpsi_y*p - t14 - t15;
+    const float t16 = 0.5f*t6;
+    const float t17 = 0.8660254f*p;
+    const float t18 = dv_z_dpsi_x*t17;
+    const float dz_2_dpsi_x = -t16 + t18;
+    const float t19 = 0.5f*t7;
+    const float t20 = dv_z_dpsi_y*t17;
+    const float dz_2_dpsi_y = -t19 + t20;
+    const float dA_2_dpsi_x = -dr_2_dpsi_x*t8;
+    const float dA_2_dpsi_y = -dr_2_dpsi_y*t8;
+    const float dB_2_dz = t8;
+    const float dB_2_dpsi_x = dz_2_dpsi_x*t8;
+    const float dB_2_dpsi_y = dz_2_dpsi_y*t8;
+    const float t21 = 2.0f*core->z_2;
+    const float dC_2_dz = t21;
+    const float t22 = 2.0f*core->r_2;
+    const float dC_2_dpsi_x = dr_2_dpsi_x*t22 + dz_2_dpsi_x*t21;
+    const float dC_2_dpsi_y = dr_2_dpsi_y*t22 + dz_2_dpsi_y*t21;
+    const float t23 = 0.75f*p;
+    const float dr_3_dpsi_x = core->dv_y_dpsi_x*t23 - t11 + t13 + 0.25f*t4;
+    const float dr_3_dpsi_y = core->dv_y_dpsi_y*t23 - t14 + t15 + 0.25f*t5;
+    const float dz_3_dpsi_x = -t16 - t18;
+    const float dz_3_dpsi_y = -t19 - t20;
+    const float dA_3_dpsi_x = -dr_3_dpsi_x*t8;
+    const float dA_3_dpsi_y = -dr_3_dpsi_y*t8;
+    const float dB_3_dz = t8;
+    const float dB_3_dpsi_x = dz_3_dpsi_x*t8;
+    const float dB_3_dpsi_y = dz_3_dpsi_y*t8;
+    const float t24 = 2.0f*core->z_3;
+    const float dC_3_dz = t24;
+    const float t25 = 2.0f*core->r_3;
+    const float dC_3_dpsi_x = dr_3_dpsi_x*t25 + dz_3_dpsi_x*t24;
+    const float dC_3_dpsi_y = dr_3_dpsi_y*t25 + dz_3_dpsi_y*t24;
     const float df_1_dz_held = dB_1_dz*core->st_1 + dC_1_dz;
+    const float df_1_dpsi_x_held = core->ct_1*dA_1_dpsi_x + dB_1_dpsi_x*core->st_1 + dC_1_dpsi_x;
+    const float df_1_dpsi_y_held = core->ct_1*dA_1_dpsi_y + dB_1_dpsi_y*core->st_1 + dC_1_dpsi_y;
+    const float df_2_dz_held = dB_2_dz*core->st_2 + dC_2_dz;
+    const float df_2_dpsi_x_held = core->ct_2*dA_2_dpsi_x + dB_2_dpsi_x*core->st_2 + dC_2_dpsi_x;
+    const float df_2_dpsi_y_held = core->ct_2*dA_2_dpsi_y + dB_2_dpsi_y*core->st_2 + dC_2_dpsi_y;
+    const float df_3_dz_held = dB_3_dz*core->st_3 + dC_3_dz;
+    const float df_3_dpsi_x_held = core->ct_3*dA_3_dpsi_x + dB_3_dpsi_x*core->st_3 + dC_3_dpsi_x;
+    const float df_3_dpsi_y_held = core->ct_3*dA_3_dpsi_y + dB_3_dpsi_y*core->st_3 + dC_3_dpsi_y;
 
+    core->f_1 = f_1;
+    core->f_2 = f_2;
+    core->f_3 = f_3;
     core->du_z_dpsi_x = du_z_dpsi_x;
     core->du_z_dpsi_y = du_z_dpsi_y;
     core->dv_z_dpsi_x = dv_z_dpsi_x;
@@ -500,8 +537,9 @@ static PMLEGF_NOINLINE void pmlegf_core_jacobian(const pmlegf_geometry *g, const
     core->df_3_dpsi_y_held = df_3_dpsi_y_held;
 }
 
-/* Rates and accelerations of the generalised coordinates along (xd, xdd) (finite unless at a type-1 singularity, which the callers check;
- * xd, xdd may be NULL where this level does not read them). */
+/* Rates and accelerations of the generalised coordinates along (xd, xdd).
+ * Finite unless at a type-1 singularity (the callers check); xd, xdd may be NULL
+ * where this level does not read them. */
 static PMLEGF_NOINLINE void pmlegf_core_rates(const pmlegf_geometry *g, const float x[3], const float xd[3],
                                               const float xdd[3], pmlegf_core *core)
 {
@@ -520,183 +558,183 @@ static PMLEGF_NOINLINE void pmlegf_core_rates(const pmlegf_geometry *g, const fl
 
 
     /* velocities qdot (forward mode along xdot) (210 ops) */
-    const float t34 = 2.0f*core->z_3;
-    const float t33 = 2.0f*core->r_3;
-    const float t19 = 0.5f*p;
-    const float t28 = 1.7320508f*t19;
-    const float c_y_dot = -core->s_y*xd_psi_y;
     const float c_x_dot = -core->s_x*xd_psi_x;
-    const float Q_z_dot = c_x_dot + c_y_dot;
     const float s_x_dot = core->c_x*xd_psi_x;
-    const float t1 = s_x_dot*core->s_y;
+    const float c_y_dot = -core->s_y*xd_psi_y;
     const float s_y_dot = core->c_y*xd_psi_y;
     const float t0 = core->s_x*s_y_dot;
+    const float t1 = s_x_dot*core->s_y;
     const float t2 = t0 + t1;
     const float P_z_dot = t2;
-    const float t6 = -P_z_dot*core->c_z - Q_z_dot*core->s_z;
+    const float Q_z_dot = c_x_dot + c_y_dot;
     const float t3 = (1.0f/core->N_z);
+    const float t4 = P_z_dot*t3;
+    const float t5 = Q_z_dot*t3;
+    const float N_z_dot = core->P_z*t4 + core->Q_z*t5;
+    const float t6 = -P_z_dot*core->c_z - Q_z_dot*core->s_z;
     const float psi_z_dot = t3*t6;
     const float c_z_dot = -psi_z_dot*core->s_z;
-    const float t10 = c_z_dot*core->s_x;
-    const float t17 = core->c_z*s_x_dot + t10;
-    const float t16 = core->c_x*s_y_dot;
-    const float t8 = c_x_dot*core->s_z;
     const float s_z_dot = core->c_z*psi_z_dot;
-    const float t7 = core->c_x*s_z_dot;
-    const float v_z_dot = core->s_y*t7 + core->s_y*t8 + core->s_z*t16 + t17;
-    const float t29 = t28*v_z_dot;
-    const float t15 = c_x_dot*core->c_z;
-    const float t14 = core->c_x*c_z_dot;
-    const float t13 = core->c_z*s_y_dot;
-    const float t12 = s_x_dot*core->s_z;
-    const float t11 = core->s_x*s_z_dot;
-    const float u_z_dot = -core->c_x*t13 - core->s_y*t14 - core->s_y*t15 + t11 + t12;
-    const float t20 = p*u_z_dot;
-    const float t27 = 0.5f*t20;
-    const float z_3_dot = -t27 - t29 + xd_z;
-    const float t32 = 0.75f*p;
-    const float t25 = 0.4330127f*p;
-    const float v_x_dot = -core->c_y*s_z_dot - c_y_dot*core->s_z;
-    const float t9 = t7 + t8;
-    const float u_y_dot = core->c_z*t0 + core->c_z*t1 + core->s_y*t10 + t9;
-    const float O7y_dot = -t19*u_y_dot - t19*v_x_dot;
-    const float t26 = -0.8660254f*O7y_dot + t25*u_y_dot + t25*v_x_dot;
     const float u_x_dot = core->c_y*c_z_dot + c_y_dot*core->c_z;
-    const float t18 = p*u_x_dot;
+    const float t7 = core->c_x*s_z_dot;
+    const float t8 = c_x_dot*core->s_z;
+    const float t9 = t7 + t8;
+    const float t10 = c_z_dot*core->s_x;
+    const float u_y_dot = core->c_z*t0 + core->c_z*t1 + core->s_y*t10 + t9;
+    const float t11 = core->s_x*s_z_dot;
+    const float t12 = s_x_dot*core->s_z;
+    const float t13 = core->c_z*s_y_dot;
+    const float t14 = core->c_x*c_z_dot;
+    const float t15 = c_x_dot*core->c_z;
+    const float u_z_dot = -core->c_x*t13 - core->s_y*t14 - core->s_y*t15 + t11 + t12;
+    const float v_x_dot = -core->c_y*s_z_dot - c_y_dot*core->s_z;
     const float v_y_dot = -core->s_y*t11 - core->s_z*t0 - core->s_z*t1 + t14 + t15;
+    const float t16 = core->c_x*s_y_dot;
+    const float t17 = core->c_z*s_x_dot + t10;
+    const float v_z_dot = core->s_y*t7 + core->s_y*t8 + core->s_z*t16 + t17;
+    const float t18 = p*u_x_dot;
+    const float t19 = 0.5f*p;
     const float O7x_dot = 0.5f*t18 - t19*v_y_dot;
-    const float t24 = 0.5f*O7x_dot;
-    const float r_3_dot = 0.25f*t18 - t24 + t26 + t32*v_y_dot;
-    const float C_3_dot = r_3_dot*t33 + t34*z_3_dot;
-    const float t21 = 2.0f*l1;
-    const float B_3_dot = t21*z_3_dot;
-    const float A_3_dot = -r_3_dot*t21;
-    const float t44 = -A_3_dot*core->ct_3 - B_3_dot*core->st_3 - C_3_dot;
-    const float t43 = (1.0f/core->E_3);
-    const float theta_3_dot = t43*t44;
-    const float t46 = core->ct_3*theta_3_dot;
-    const float t53 = -l1*t46 - z_3_dot;
-    const float t45 = core->st_3*theta_3_dot;
-    const float t52 = l1*t45 + r_3_dot;
-    const float t47 = (1.0f/l2);
-    const float phi_3_dot = t47*(core->cp_3*t53 - core->sp_3*t52);
-    const float sp_3_dot = core->cp_3*phi_3_dot;
-    const float cp_3_dot = -phi_3_dot*core->sp_3;
-    const float t31 = 2.0f*core->z_2;
-    const float t30 = 2.0f*core->r_2;
-    const float z_2_dot = -t27 + t29 + xd_z;
-    const float r_2_dot = 0.25f*p*u_x_dot + 0.75f*p*v_y_dot - t24 - t26;
-    const float C_2_dot = r_2_dot*t30 + t31*z_2_dot;
-    const float B_2_dot = t21*z_2_dot;
-    const float A_2_dot = -r_2_dot*t21;
-    const float t40 = -A_2_dot*core->ct_2 - B_2_dot*core->st_2 - C_2_dot;
-    const float t39 = (1.0f/core->E_2);
-    const float theta_2_dot = t39*t40;
-    const float t42 = core->ct_2*theta_2_dot;
-    const float t51 = -l1*t42 - z_2_dot;
-    const float t41 = core->st_2*theta_2_dot;
-    const float t50 = l1*t41 + r_2_dot;
-    const float phi_2_dot = t47*(core->cp_2*t51 - core->sp_2*t50);
-    const float sp_2_dot = core->cp_2*phi_2_dot;
-    const float cp_2_dot = -phi_2_dot*core->sp_2;
-    const float t23 = 2.0f*core->z_1;
-    const float t22 = 2.0f*core->r_1;
-    const float z_1_dot = t20 + xd_z;
+    const float O7y_dot = -t19*u_y_dot - t19*v_x_dot;
     const float r_1_dot = O7x_dot + t18;
-    const float C_1_dot = r_1_dot*t22 + t23*z_1_dot;
-    const float B_1_dot = t21*z_1_dot;
+    const float t20 = p*u_z_dot;
+    const float z_1_dot = t20 + xd_z;
+    const float t21 = 2.0f*l1;
     const float A_1_dot = -r_1_dot*t21;
-    const float t36 = -A_1_dot*core->ct_1 - B_1_dot*core->st_1 - C_1_dot;
+    const float B_1_dot = t21*z_1_dot;
+    const float t22 = 2.0f*core->r_1;
+    const float t23 = 2.0f*core->z_1;
+    const float C_1_dot = r_1_dot*t22 + t23*z_1_dot;
+    const float t24 = 0.5f*O7x_dot;
+    const float t25 = 0.4330127f*p;
+    const float t26 = -0.8660254f*O7y_dot + t25*u_y_dot + t25*v_x_dot;
+    const float r_2_dot = 0.25f*p*u_x_dot + 0.75f*p*v_y_dot - t24 - t26;
+    const float t27 = 0.5f*t20;
+    const float t28 = 1.7320508f*t19;
+    const float t29 = t28*v_z_dot;
+    const float z_2_dot = -t27 + t29 + xd_z;
+    const float A_2_dot = -r_2_dot*t21;
+    const float B_2_dot = t21*z_2_dot;
+    const float t30 = 2.0f*core->r_2;
+    const float t31 = 2.0f*core->z_2;
+    const float C_2_dot = r_2_dot*t30 + t31*z_2_dot;
+    const float t32 = 0.75f*p;
+    const float r_3_dot = 0.25f*t18 - t24 + t26 + t32*v_y_dot;
+    const float z_3_dot = -t27 - t29 + xd_z;
+    const float A_3_dot = -r_3_dot*t21;
+    const float B_3_dot = t21*z_3_dot;
+    const float t33 = 2.0f*core->r_3;
+    const float t34 = 2.0f*core->z_3;
+    const float C_3_dot = r_3_dot*t33 + t34*z_3_dot;
     const float t35 = (1.0f/core->E_1);
+    const float t36 = -A_1_dot*core->ct_1 - B_1_dot*core->st_1 - C_1_dot;
     const float theta_1_dot = t35*t36;
-    const float t38 = core->ct_1*theta_1_dot;
-    const float t49 = -l1*t38 - z_1_dot;
     const float t37 = core->st_1*theta_1_dot;
-    const float t48 = l1*t37 + r_1_dot;
-    const float phi_1_dot = t47*(core->cp_1*t49 - core->sp_1*t48);
-    const float sp_1_dot = core->cp_1*phi_1_dot;
-    const float cp_1_dot = -phi_1_dot*core->sp_1;
-    const float st_3_dot = t46;
-    const float ct_3_dot = -t45;
-    const float st_2_dot = t42;
-    const float ct_2_dot = -t41;
-    const float st_1_dot = t38;
     const float ct_1_dot = -t37;
-    const float t5 = Q_z_dot*t3;
-    const float t4 = P_z_dot*t3;
-    const float N_z_dot = core->P_z*t4 + core->Q_z*t5;
+    const float t38 = core->ct_1*theta_1_dot;
+    const float st_1_dot = t38;
+    const float t39 = (1.0f/core->E_2);
+    const float t40 = -A_2_dot*core->ct_2 - B_2_dot*core->st_2 - C_2_dot;
+    const float theta_2_dot = t39*t40;
+    const float t41 = core->st_2*theta_2_dot;
+    const float ct_2_dot = -t41;
+    const float t42 = core->ct_2*theta_2_dot;
+    const float st_2_dot = t42;
+    const float t43 = (1.0f/core->E_3);
+    const float t44 = -A_3_dot*core->ct_3 - B_3_dot*core->st_3 - C_3_dot;
+    const float theta_3_dot = t43*t44;
+    const float t45 = core->st_3*theta_3_dot;
+    const float ct_3_dot = -t45;
+    const float t46 = core->ct_3*theta_3_dot;
+    const float st_3_dot = t46;
+    const float t47 = (1.0f/l2);
+    const float t48 = l1*t37 + r_1_dot;
+    const float t49 = -l1*t38 - z_1_dot;
+    const float phi_1_dot = t47*(core->cp_1*t49 - core->sp_1*t48);
+    const float cp_1_dot = -phi_1_dot*core->sp_1;
+    const float sp_1_dot = core->cp_1*phi_1_dot;
+    const float t50 = l1*t41 + r_2_dot;
+    const float t51 = -l1*t42 - z_2_dot;
+    const float phi_2_dot = t47*(core->cp_2*t51 - core->sp_2*t50);
+    const float cp_2_dot = -phi_2_dot*core->sp_2;
+    const float sp_2_dot = core->cp_2*phi_2_dot;
+    const float t52 = l1*t45 + r_3_dot;
+    const float t53 = -l1*t46 - z_3_dot;
+    const float phi_3_dot = t47*(core->cp_3*t53 - core->sp_3*t52);
+    const float cp_3_dot = -phi_3_dot*core->sp_3;
+    const float sp_3_dot = core->cp_3*phi_3_dot;
     /* accelerations qddot (forward mode along xdot, xddot) (366 ops) */
-    const float t83 = l1*core->sp_3;
-    const float t82 = t47*theta_3_dot;
-    const float t81 = core->cp_3*l1;
-    const float t68 = core->s_y*s_z_dot + s_y_dot*core->s_z;
-    const float t67 = c_x_dot*core->s_y + t16;
-    const float s_y_dot_ddt = core->c_y*xdd_psi_y + c_y_dot*xd_psi_y;
-    const float t64 = core->c_x*s_y_dot_ddt;
-    const float c_y_dot_ddt = -core->s_y*xdd_psi_y - s_y_dot*xd_psi_y;
+    const float E_1_ddt = -core->A_1*st_1_dot - A_1_dot*core->st_1 + core->B_1*ct_1_dot + B_1_dot*core->ct_1;
+    const float E_2_ddt = -core->A_2*st_2_dot - A_2_dot*core->st_2 + core->B_2*ct_2_dot + B_2_dot*core->ct_2;
+    const float E_3_ddt = -core->A_3*st_3_dot - A_3_dot*core->st_3 + core->B_3*ct_3_dot + B_3_dot*core->ct_3;
     const float c_x_dot_ddt = -core->s_x*xdd_psi_x - s_x_dot*xd_psi_x;
-    const float Q_z_dot_ddt = c_x_dot_ddt + c_y_dot_ddt;
-    const float t56 = 2.0f*s_x_dot;
     const float s_x_dot_ddt = core->c_x*xdd_psi_x + c_x_dot*xd_psi_x;
-    const float t55 = s_x_dot_ddt*core->s_y;
+    const float c_y_dot_ddt = -core->s_y*xdd_psi_y - s_y_dot*xd_psi_y;
+    const float s_y_dot_ddt = core->c_y*xdd_psi_y + c_y_dot*xd_psi_y;
     const float t54 = core->s_x*s_y_dot_ddt;
+    const float t55 = s_x_dot_ddt*core->s_y;
+    const float t56 = 2.0f*s_x_dot;
     const float P_z_dot_ddt = s_y_dot*t56 + t54 + t55;
+    const float Q_z_dot_ddt = c_x_dot_ddt + c_y_dot_ddt;
     const float psi_z_dot_ddt = -P_z_dot_ddt*core->c_z*t3 - Q_z_dot_ddt*core->s_z*t3 - c_z_dot*t4 - s_z_dot*t5 - N_z_dot*t6/(core->N_z*core->N_z);
     const float c_z_dot_ddt = -psi_z_dot*s_z_dot - psi_z_dot_ddt*core->s_z;
-    const float t61 = c_z_dot_ddt*core->s_x;
-    const float t59 = c_x_dot_ddt*core->s_z;
     const float s_z_dot_ddt = core->c_z*psi_z_dot_ddt + c_z_dot*psi_z_dot;
-    const float t58 = core->c_x*s_z_dot_ddt;
-    const float v_z_dot_ddt = c_x_dot*t68 + core->c_z*s_x_dot_ddt + c_z_dot*t56 + core->s_y*t58 + core->s_y*t59 + s_y_dot*t9 + core->s_z*t64 + s_z_dot*t67 + t61;
-    const float t74 = t28*v_z_dot_ddt;
-    const float t66 = c_x_dot_ddt*core->c_z;
-    const float t65 = core->c_x*c_z_dot_ddt;
-    const float t63 = core->s_x*s_z_dot_ddt;
-    const float t62 = c_z_dot*core->s_y + t13;
-    const float u_z_dot_ddt = -c_x_dot*t62 - core->c_z*t64 - c_z_dot*t67 + s_x_dot_ddt*core->s_z - core->s_y*t65 - core->s_y*t66 + s_y_dot*(-t14 - t15) + s_z_dot*t56 + t63;
-    const float t70 = p*u_z_dot_ddt;
-    const float t73 = 0.5f*t70;
-    const float z_3_dot_ddt = -t73 - t74 + xdd_z;
     const float t57 = 2.0f*c_y_dot;
-    const float v_x_dot_ddt = -core->c_y*s_z_dot_ddt - c_y_dot_ddt*core->s_z - s_z_dot*t57;
-    const float t60 = 2.0f*c_x_dot;
-    const float u_y_dot_ddt = core->c_z*t54 + core->c_z*t55 + c_z_dot*t2 + s_x_dot*t62 + core->s_y*t61 + s_y_dot*t17 + s_z_dot*t60 + t58 + t59;
-    const float O7y_dot_ddt = -t19*u_y_dot_ddt - t19*v_x_dot_ddt;
-    const float t72 = -0.8660254f*O7y_dot_ddt + t25*u_y_dot_ddt + t25*v_x_dot_ddt;
     const float u_x_dot_ddt = core->c_y*c_z_dot_ddt + c_y_dot_ddt*core->c_z + c_z_dot*t57;
-    const float t69 = p*u_x_dot_ddt;
+    const float t58 = core->c_x*s_z_dot_ddt;
+    const float t59 = c_x_dot_ddt*core->s_z;
+    const float t60 = 2.0f*c_x_dot;
+    const float t61 = c_z_dot_ddt*core->s_x;
+    const float t62 = c_z_dot*core->s_y + t13;
+    const float u_y_dot_ddt = core->c_z*t54 + core->c_z*t55 + c_z_dot*t2 + s_x_dot*t62 + core->s_y*t61 + s_y_dot*t17 + s_z_dot*t60 + t58 + t59;
+    const float t63 = core->s_x*s_z_dot_ddt;
+    const float t64 = core->c_x*s_y_dot_ddt;
+    const float t65 = core->c_x*c_z_dot_ddt;
+    const float t66 = c_x_dot_ddt*core->c_z;
+    const float t67 = c_x_dot*core->s_y + t16;
+    const float u_z_dot_ddt = -c_x_dot*t62 - core->c_z*t64 - c_z_dot*t67 + s_x_dot_ddt*core->s_z - core->s_y*t65 - core->s_y*t66 + s_y_dot*(-t14 - t15) + s_z_dot*t56 + t63;
+    const float v_x_dot_ddt = -core->c_y*s_z_dot_ddt - c_y_dot_ddt*core->s_z - s_z_dot*t57;
+    const float t68 = core->s_y*s_z_dot + s_y_dot*core->s_z;
     const float v_y_dot_ddt = c_z_dot*t60 - s_x_dot*t68 - core->s_y*t63 + s_y_dot*(-t11 - t12) - core->s_z*t54 - core->s_z*t55 - s_z_dot*t2 + t65 + t66;
+    const float v_z_dot_ddt = c_x_dot*t68 + core->c_z*s_x_dot_ddt + c_z_dot*t56 + core->s_y*t58 + core->s_y*t59 + s_y_dot*t9 + core->s_z*t64 + s_z_dot*t67 + t61;
+    const float t69 = p*u_x_dot_ddt;
     const float O7x_dot_ddt = -t19*v_y_dot_ddt + 0.5f*t69;
-    const float t71 = 0.5f*O7x_dot_ddt;
-    const float r_3_dot_ddt = t32*v_y_dot_ddt + 0.25f*t69 - t71 + t72;
-    const float C_3_dot_ddt = 2.0f*(r_3_dot*r_3_dot) + r_3_dot_ddt*t33 + t34*z_3_dot_ddt + 2.0f*(z_3_dot*z_3_dot);
-    const float B_3_dot_ddt = t21*z_3_dot_ddt;
-    const float A_3_dot_ddt = -r_3_dot_ddt*t21;
-    const float E_3_ddt = -core->A_3*st_3_dot - A_3_dot*core->st_3 + core->B_3*ct_3_dot + B_3_dot*core->ct_3;
-    const float theta_3_dot_ddt = -A_3_dot*ct_3_dot*t43 - A_3_dot_ddt*core->ct_3*t43 - B_3_dot*st_3_dot*t43 - B_3_dot_ddt*core->st_3*t43 - C_3_dot_ddt*t43 - E_3_ddt*t44/(core->E_3*core->E_3);
-    const float phi_3_dot_ddt = -core->cp_3*t47*z_3_dot_ddt + cp_3_dot*t47*t53 - ct_3_dot*t81*t82 - r_3_dot_ddt*core->sp_3*t47 - sp_3_dot*t47*t52 - st_3_dot*t82*t83 + t47*theta_3_dot_ddt*(-core->ct_3*t81 - core->st_3*t83);
-    const float t80 = l1*core->sp_2;
-    const float t79 = t47*theta_2_dot;
-    const float t78 = core->cp_2*l1;
-    const float z_2_dot_ddt = -t73 + t74 + xdd_z;
-    const float r_2_dot_ddt = 0.25f*p*u_x_dot_ddt + 0.75f*p*v_y_dot_ddt - t71 - t72;
-    const float C_2_dot_ddt = 2.0f*(r_2_dot*r_2_dot) + r_2_dot_ddt*t30 + t31*z_2_dot_ddt + 2.0f*(z_2_dot*z_2_dot);
-    const float B_2_dot_ddt = t21*z_2_dot_ddt;
-    const float A_2_dot_ddt = -r_2_dot_ddt*t21;
-    const float E_2_ddt = -core->A_2*st_2_dot - A_2_dot*core->st_2 + core->B_2*ct_2_dot + B_2_dot*core->ct_2;
-    const float theta_2_dot_ddt = -A_2_dot*ct_2_dot*t39 - A_2_dot_ddt*core->ct_2*t39 - B_2_dot*st_2_dot*t39 - B_2_dot_ddt*core->st_2*t39 - C_2_dot_ddt*t39 - E_2_ddt*t40/(core->E_2*core->E_2);
-    const float phi_2_dot_ddt = -core->cp_2*t47*z_2_dot_ddt + cp_2_dot*t47*t51 - ct_2_dot*t78*t79 - r_2_dot_ddt*core->sp_2*t47 - sp_2_dot*t47*t50 - st_2_dot*t79*t80 + t47*theta_2_dot_ddt*(-core->ct_2*t78 - core->st_2*t80);
-    const float t77 = l1*core->sp_1;
-    const float t76 = t47*theta_1_dot;
-    const float t75 = core->cp_1*l1;
-    const float z_1_dot_ddt = t70 + xdd_z;
+    const float O7y_dot_ddt = -t19*u_y_dot_ddt - t19*v_x_dot_ddt;
     const float r_1_dot_ddt = O7x_dot_ddt + t69;
-    const float C_1_dot_ddt = 2.0f*(r_1_dot*r_1_dot) + r_1_dot_ddt*t22 + t23*z_1_dot_ddt + 2.0f*(z_1_dot*z_1_dot);
-    const float B_1_dot_ddt = t21*z_1_dot_ddt;
+    const float t70 = p*u_z_dot_ddt;
+    const float z_1_dot_ddt = t70 + xdd_z;
     const float A_1_dot_ddt = -r_1_dot_ddt*t21;
-    const float E_1_ddt = -core->A_1*st_1_dot - A_1_dot*core->st_1 + core->B_1*ct_1_dot + B_1_dot*core->ct_1;
+    const float B_1_dot_ddt = t21*z_1_dot_ddt;
+    const float C_1_dot_ddt = 2.0f*(r_1_dot*r_1_dot) + r_1_dot_ddt*t22 + t23*z_1_dot_ddt + 2.0f*(z_1_dot*z_1_dot);
+    const float t71 = 0.5f*O7x_dot_ddt;
+    const float t72 = -0.8660254f*O7y_dot_ddt + t25*u_y_dot_ddt + t25*v_x_dot_ddt;
+    const float r_2_dot_ddt = 0.25f*p*u_x_dot_ddt + 0.75f*p*v_y_dot_ddt - t71 - t72;
+    const float t73 = 0.5f*t70;
+    const float t74 = t28*v_z_dot_ddt;
+    const float z_2_dot_ddt = -t73 + t74 + xdd_z;
+    const float A_2_dot_ddt = -r_2_dot_ddt*t21;
+    const float B_2_dot_ddt = t21*z_2_dot_ddt;
+    const float C_2_dot_ddt = 2.0f*(r_2_dot*r_2_dot) + r_2_dot_ddt*t30 + t31*z_2_dot_ddt + 2.0f*(z_2_dot*z_2_dot);
+    const float r_3_dot_ddt = t32*v_y_dot_ddt + 0.25f*t69 - t71 + t72;
+    const float z_3_dot_ddt = -t73 - t74 + xdd_z;
+    const float A_3_dot_ddt = -r_3_dot_ddt*t21;
+    const float B_3_dot_ddt = t21*z_3_dot_ddt;
+    const float C_3_dot_ddt = 2.0f*(r_3_dot*r_3_dot) + r_3_dot_ddt*t33 + t34*z_3_dot_ddt + 2.0f*(z_3_dot*z_3_dot);
     const float theta_1_dot_ddt = -A_1_dot*ct_1_dot*t35 - A_1_dot_ddt*core->ct_1*t35 - B_1_dot*st_1_dot*t35 - B_1_dot_ddt*core->st_1*t35 - C_1_dot_ddt*t35 - E_1_ddt*t36/(core->E_1*core->E_1);
+    const float theta_2_dot_ddt = -A_2_dot*ct_2_dot*t39 - A_2_dot_ddt*core->ct_2*t39 - B_2_dot*st_2_dot*t39 - B_2_dot_ddt*core->st_2*t39 - C_2_dot_ddt*t39 - E_2_ddt*t40/(core->E_2*core->E_2);
+    const float theta_3_dot_ddt = -A_3_dot*ct_3_dot*t43 - A_3_dot_ddt*core->ct_3*t43 - B_3_dot*st_3_dot*t43 - B_3_dot_ddt*core->st_3*t43 - C_3_dot_ddt*t43 - E_3_ddt*t44/(core->E_3*core->E_3);
+    const float t75 = core->cp_1*l1;
+    const float t76 = t47*theta_1_dot;
+    const float t77 = l1*core->sp_1;
     const float phi_1_dot_ddt = -core->cp_1*t47*z_1_dot_ddt + cp_1_dot*t47*t49 - ct_1_dot*t75*t76 - r_1_dot_ddt*core->sp_1*t47 - sp_1_dot*t47*t48 - st_1_dot*t76*t77 + t47*theta_1_dot_ddt*(-core->ct_1*t75 - core->st_1*t77);
+    const float t78 = core->cp_2*l1;
+    const float t79 = t47*theta_2_dot;
+    const float t80 = l1*core->sp_2;
+    const float phi_2_dot_ddt = -core->cp_2*t47*z_2_dot_ddt + cp_2_dot*t47*t51 - ct_2_dot*t78*t79 - r_2_dot_ddt*core->sp_2*t47 - sp_2_dot*t47*t50 - st_2_dot*t79*t80 + t47*theta_2_dot_ddt*(-core->ct_2*t78 - core->st_2*t80);
+    const float t81 = core->cp_3*l1;
+    const float t82 = t47*theta_3_dot;
+    const float t83 = l1*core->sp_3;
+    const float phi_3_dot_ddt = -core->cp_3*t47*z_3_dot_ddt + cp_3_dot*t47*t53 - ct_3_dot*t81*t82 - r_3_dot_ddt*core->sp_3*t47 - sp_3_dot*t47*t52 - st_3_dot*t82*t83 + t47*theta_3_dot_ddt*(-core->ct_3*t81 - core->st_3*t83);
 
     core->psi_z_dot = psi_z_dot;
     core->theta_1_dot = theta_1_dot;
@@ -716,8 +754,9 @@ static PMLEGF_NOINLINE void pmlegf_core_rates(const pmlegf_geometry *g, const fl
     core->phi_3_dot_ddt = phi_3_dot_ddt;
 }
 
-/* The Lagrange terms L_n at (q, qdot, qddot) (finite unless at a type-1 singularity, which the callers check;
- * xd, xdd may be NULL where this level does not read them). */
+/* The Lagrange terms L_n at (q, qdot, qddot).
+ * Finite unless at a type-1 singularity (the callers check); xd, xdd may be NULL
+ * where this level does not read them. */
 static PMLEGF_NOINLINE void pmlegf_core_lagrange(const pmlegf_geometry *g, const float x[3], const float xd[3],
                                                  const float xdd[3], pmlegf_core *core)
 {
@@ -745,103 +784,103 @@ static PMLEGF_NOINLINE void pmlegf_core_lagrange(const pmlegf_geometry *g, const
 
 
     /* Lagrange terms L_n = d/dt dL/dqdot_n - dL/dq_n (364 ops) */
-    const float t52 = (core->c_y*core->c_y);
-    const float t47 = (xd_psi_x*xd_psi_x);
-    const float t84 = t47*t52;
-    const float t63 = (core->c_z*core->c_z);
-    const float t66 = ip_xx*t63;
-    const float t82 = 2.0f*t66;
-    const float t81 = core->c_y*ip_zz;
-    const float t55 = core->c_z*core->s_z;
-    const float t80 = ip_yy*t55;
-    const float t75 = core->c_y*ip_xx;
-    const float t70 = ip_xx*t55;
-    const float t50 = xd_psi_x*xd_psi_y;
-    const float t67 = core->c_y*t50;
-    const float t64 = 2.0f*t63;
-    const float t39 = (xd_psi_y*xd_psi_y);
-    const float t61 = t39*t55;
-    const float t62 = ip_xx*t61;
-    const float t58 = core->c_y*ip_yy;
-    const float t59 = t50*t58;
-    const float t53 = ip_zz*xdd_psi_x;
-    const float L_12 = ip_yy*t61 + ip_zz*core->psi_z_dot_ddt + core->s_y*t53 + t50*t75 + t50*t81 + t59*t64 - t59 - t62 - t67*t82 + t70*t84 - t80*t84;
-    const float t77 = core->s_y*t47;
-    const float t83 = core->c_y*t77;
-    const float t51 = core->psi_z_dot*xd_psi_y;
-    const float t79 = 2.0f*t51;
-    const float t78 = t58*t77;
-    const float t76 = t55*xdd_psi_x;
-    const float t71 = core->psi_z_dot*xd_psi_x;
-    const float t74 = core->c_y*t71;
-    const float t73 = t58*t71;
-    const float t72 = ip_xx*xdd_psi_y;
-    const float t65 = (dp*dp);
-    const float t69 = mp*t65;
-    const float t57 = mp*xdd_z;
-    const float t56 = gravity*mp;
-    const float t54 = ip_yy*xdd_psi_y;
-    const float t41 = dp*core->s_y;
-    const float t49 = core->c_x*t41;
-    const float t42 = core->O7y_dot_ddt*mp;
-    const float t38 = core->c_y*dp;
-    const float t37 = mp*xdd_psi_y;
-    const float t36 = core->O7x_dot_ddt*mp;
-    const float L_11 = -ip_xx*t74 - ip_zz*t74 + core->s_x*t41*t42 + t36*t38 + t37*t65 - t49*t56 - t49*t57 + t54*t63 - t58*t76 - t63*t72 - t63*t78 - t64*t73 + t66*t83 + t69*t83 + t70*t79 + t72 + t73 + t74*t82 + t75*t76 - t77*t81 + t78 - t79*t80;
-    const float t60 = 2.0f*core->s_y;
-    const float t68 = t60*t67;
-    const float t46 = core->s_x*t38;
-    const float t44 = core->c_x*t38;
-    const float L_10 = core->c_y*core->c_z*ip_xx*core->s_z*xdd_psi_y + 2.0f*core->c_y*ip_xx*core->psi_z_dot*t63*xd_psi_y - core->c_y*ip_xx*t51 + core->c_y*ip_yy*core->psi_z_dot*xd_psi_y + 2.0f*core->c_y*ip_yy*core->s_y*t63*xd_psi_x*xd_psi_y + core->c_y*ip_zz*core->psi_z_dot*xd_psi_y + 2.0f*core->c_y*ip_zz*core->s_y*xd_psi_x*xd_psi_y - core->c_y*t54*t55 + 2.0f*core->c_z*ip_yy*core->psi_z_dot*core->s_z*t52*xd_psi_x + core->c_z*ip_yy*core->s_y*core->s_z*t39 + ip_xx*t52*t63*xdd_psi_x - ip_yy*t52*t63*xdd_psi_x + ip_yy*t52*xdd_psi_x + ip_zz*core->psi_z_dot_ddt*core->s_y + ip_zz*xdd_psi_x + mp*t52*t65*xdd_psi_x - core->s_y*t62 - t42*t44 - t46*t56 - t46*t57 - t51*t58*t64 - t52*t53 - 2.0f*t52*t70*t71 - t59*t60 - t66*t68 - t68*t69;
-    const float t48 = mp*t47;
-    const float t45 = mp*xdd_psi_x;
-    const float t43 = t37*t41;
-    const float t40 = mp*t39;
-    const float L_9 = -core->c_x*t43 + 2.0f*dp*mp*core->s_x*core->s_y*xd_psi_x*xd_psi_y + gravity*mp + mp*xdd_z - t40*t44 - t44*t48 - t45*t46;
-    const float L_8 = 2.0f*mp*t49*t50 + core->s_x*t43 + t40*t46 + t42 - t44*t45 + t46*t48;
-    const float L_7 = t36 + t37*t38 - t40*t41;
-    const float t35 = (core->theta_3_dot*core->theta_3_dot);
-    const float t31 = gravity*m2;
-    const float t33 = d2*t31;
-    const float t30 = (d2*d2)*m2;
+    const float t0 = (d1*d1)*m1;
+    const float t1 = (l1*l1)*m2;
     const float t2 = l1*m2;
     const float t3 = d2*t2;
-    const float t25 = core->sp_3*t3;
-    const float t29 = core->ct_3*t25;
-    const float t23 = core->cp_3*t3;
-    const float t28 = core->st_3*t23;
-    const float t26 = core->st_3*t25;
-    const float t24 = core->ct_3*t23;
-    const float L_6 = -core->cp_3*t33 + i2*core->phi_3_dot_ddt + core->phi_3_dot_ddt*t30 + t24*core->theta_3_dot_ddt + t26*core->theta_3_dot_ddt - t28*t35 + t29*t35;
-    const float t34 = (core->theta_2_dot*core->theta_2_dot);
-    const float t17 = core->sp_2*t3;
-    const float t21 = core->ct_2*t17;
-    const float t15 = core->cp_2*t3;
-    const float t20 = core->st_2*t15;
-    const float t18 = core->st_2*t17;
-    const float t16 = core->ct_2*t15;
-    const float L_5 = -core->cp_2*t33 + i2*core->phi_2_dot_ddt + core->phi_2_dot_ddt*t30 + t16*core->theta_2_dot_ddt + t18*core->theta_2_dot_ddt - t20*t34 + t21*t34;
-    const float t32 = (core->theta_1_dot*core->theta_1_dot);
+    const float t4 = core->sp_1*t3;
+    const float t5 = core->st_1*t4;
+    const float t6 = (core->phi_1_dot*core->phi_1_dot);
     const float t7 = core->cp_1*d2;
     const float t8 = t2*t7;
-    const float t13 = core->ct_1*t8;
-    const float t4 = core->sp_1*t3;
-    const float t10 = core->ct_1*t4;
     const float t9 = core->st_1*t8;
-    const float t5 = core->st_1*t4;
-    const float L_4 = i2*core->phi_1_dot_ddt + core->phi_1_dot_ddt*t30 + t10*t32 + t13*core->theta_1_dot_ddt - t31*t7 - t32*t9 + t5*core->theta_1_dot_ddt;
-    const float t27 = (core->phi_3_dot*core->phi_3_dot);
-    const float t22 = core->ct_3*gravity;
-    const float t12 = d1*m1;
-    const float t1 = (l1*l1)*m2;
-    const float t0 = (d1*d1)*m1;
-    const float L_3 = i1*core->theta_3_dot_ddt + core->phi_3_dot_ddt*t24 + core->phi_3_dot_ddt*t26 + t0*core->theta_3_dot_ddt + t1*core->theta_3_dot_ddt - t12*t22 - t2*t22 + t27*t28 - t27*t29;
-    const float t19 = (core->phi_2_dot*core->phi_2_dot);
-    const float t14 = core->ct_2*gravity;
-    const float L_2 = i1*core->theta_2_dot_ddt + core->phi_2_dot_ddt*t16 + core->phi_2_dot_ddt*t18 + t0*core->theta_2_dot_ddt + t1*core->theta_2_dot_ddt - t12*t14 - t14*t2 + t19*t20 - t19*t21;
+    const float t10 = core->ct_1*t4;
     const float t11 = core->ct_1*gravity;
-    const float t6 = (core->phi_1_dot*core->phi_1_dot);
+    const float t12 = d1*m1;
+    const float t13 = core->ct_1*t8;
     const float L_1 = i1*core->theta_1_dot_ddt + core->phi_1_dot_ddt*t13 + core->phi_1_dot_ddt*t5 + t0*core->theta_1_dot_ddt + t1*core->theta_1_dot_ddt - t10*t6 - t11*t12 - t11*t2 + t6*t9;
+    const float t14 = core->ct_2*gravity;
+    const float t15 = core->cp_2*t3;
+    const float t16 = core->ct_2*t15;
+    const float t17 = core->sp_2*t3;
+    const float t18 = core->st_2*t17;
+    const float t19 = (core->phi_2_dot*core->phi_2_dot);
+    const float t20 = core->st_2*t15;
+    const float t21 = core->ct_2*t17;
+    const float L_2 = i1*core->theta_2_dot_ddt + core->phi_2_dot_ddt*t16 + core->phi_2_dot_ddt*t18 + t0*core->theta_2_dot_ddt + t1*core->theta_2_dot_ddt - t12*t14 - t14*t2 + t19*t20 - t19*t21;
+    const float t22 = core->ct_3*gravity;
+    const float t23 = core->cp_3*t3;
+    const float t24 = core->ct_3*t23;
+    const float t25 = core->sp_3*t3;
+    const float t26 = core->st_3*t25;
+    const float t27 = (core->phi_3_dot*core->phi_3_dot);
+    const float t28 = core->st_3*t23;
+    const float t29 = core->ct_3*t25;
+    const float L_3 = i1*core->theta_3_dot_ddt + core->phi_3_dot_ddt*t24 + core->phi_3_dot_ddt*t26 + t0*core->theta_3_dot_ddt + t1*core->theta_3_dot_ddt - t12*t22 - t2*t22 + t27*t28 - t27*t29;
+    const float t30 = (d2*d2)*m2;
+    const float t31 = gravity*m2;
+    const float t32 = (core->theta_1_dot*core->theta_1_dot);
+    const float L_4 = i2*core->phi_1_dot_ddt + core->phi_1_dot_ddt*t30 + t10*t32 + t13*core->theta_1_dot_ddt - t31*t7 - t32*t9 + t5*core->theta_1_dot_ddt;
+    const float t33 = d2*t31;
+    const float t34 = (core->theta_2_dot*core->theta_2_dot);
+    const float L_5 = -core->cp_2*t33 + i2*core->phi_2_dot_ddt + core->phi_2_dot_ddt*t30 + t16*core->theta_2_dot_ddt + t18*core->theta_2_dot_ddt - t20*t34 + t21*t34;
+    const float t35 = (core->theta_3_dot*core->theta_3_dot);
+    const float L_6 = -core->cp_3*t33 + i2*core->phi_3_dot_ddt + core->phi_3_dot_ddt*t30 + t24*core->theta_3_dot_ddt + t26*core->theta_3_dot_ddt - t28*t35 + t29*t35;
+    const float t36 = core->O7x_dot_ddt*mp;
+    const float t37 = mp*xdd_psi_y;
+    const float t38 = core->c_y*dp;
+    const float t39 = (xd_psi_y*xd_psi_y);
+    const float t40 = mp*t39;
+    const float t41 = dp*core->s_y;
+    const float L_7 = t36 + t37*t38 - t40*t41;
+    const float t42 = core->O7y_dot_ddt*mp;
+    const float t43 = t37*t41;
+    const float t44 = core->c_x*t38;
+    const float t45 = mp*xdd_psi_x;
+    const float t46 = core->s_x*t38;
+    const float t47 = (xd_psi_x*xd_psi_x);
+    const float t48 = mp*t47;
+    const float t49 = core->c_x*t41;
+    const float t50 = xd_psi_x*xd_psi_y;
+    const float L_8 = 2.0f*mp*t49*t50 + core->s_x*t43 + t40*t46 + t42 - t44*t45 + t46*t48;
+    const float L_9 = -core->c_x*t43 + 2.0f*dp*mp*core->s_x*core->s_y*xd_psi_x*xd_psi_y + gravity*mp + mp*xdd_z - t40*t44 - t44*t48 - t45*t46;
+    const float t51 = core->psi_z_dot*xd_psi_y;
+    const float t52 = (core->c_y*core->c_y);
+    const float t53 = ip_zz*xdd_psi_x;
+    const float t54 = ip_yy*xdd_psi_y;
+    const float t55 = core->c_z*core->s_z;
+    const float t56 = gravity*mp;
+    const float t57 = mp*xdd_z;
+    const float t58 = core->c_y*ip_yy;
+    const float t59 = t50*t58;
+    const float t60 = 2.0f*core->s_y;
+    const float t61 = t39*t55;
+    const float t62 = ip_xx*t61;
+    const float t63 = (core->c_z*core->c_z);
+    const float t64 = 2.0f*t63;
+    const float t65 = (dp*dp);
+    const float t66 = ip_xx*t63;
+    const float t67 = core->c_y*t50;
+    const float t68 = t60*t67;
+    const float t69 = mp*t65;
+    const float t70 = ip_xx*t55;
+    const float t71 = core->psi_z_dot*xd_psi_x;
+    const float L_10 = core->c_y*core->c_z*ip_xx*core->s_z*xdd_psi_y + 2.0f*core->c_y*ip_xx*core->psi_z_dot*t63*xd_psi_y - core->c_y*ip_xx*t51 + core->c_y*ip_yy*core->psi_z_dot*xd_psi_y + 2.0f*core->c_y*ip_yy*core->s_y*t63*xd_psi_x*xd_psi_y + core->c_y*ip_zz*core->psi_z_dot*xd_psi_y + 2.0f*core->c_y*ip_zz*core->s_y*xd_psi_x*xd_psi_y - core->c_y*t54*t55 + 2.0f*core->c_z*ip_yy*core->psi_z_dot*core->s_z*t52*xd_psi_x + core->c_z*ip_yy*core->s_y*core->s_z*t39 + ip_xx*t52*t63*xdd_psi_x - ip_yy*t52*t63*xdd_psi_x + ip_yy*t52*xdd_psi_x + ip_zz*core->psi_z_dot_ddt*core->s_y + ip_zz*xdd_psi_x + mp*t52*t65*xdd_psi_x - core->s_y*t62 - t42*t44 - t46*t56 - t46*t57 - t51*t58*t64 - t52*t53 - 2.0f*t52*t70*t71 - t59*t60 - t66*t68 - t68*t69;
+    const float t72 = ip_xx*xdd_psi_y;
+    const float t73 = t58*t71;
+    const float t74 = core->c_y*t71;
+    const float t75 = core->c_y*ip_xx;
+    const float t76 = t55*xdd_psi_x;
+    const float t77 = core->s_y*t47;
+    const float t78 = t58*t77;
+    const float t79 = 2.0f*t51;
+    const float t80 = ip_yy*t55;
+    const float t81 = core->c_y*ip_zz;
+    const float t82 = 2.0f*t66;
+    const float t83 = core->c_y*t77;
+    const float L_11 = -ip_xx*t74 - ip_zz*t74 + core->s_x*t41*t42 + t36*t38 + t37*t65 - t49*t56 - t49*t57 + t54*t63 - t58*t76 - t63*t72 - t63*t78 - t64*t73 + t66*t83 + t69*t83 + t70*t79 + t72 + t73 + t74*t82 + t75*t76 - t77*t81 + t78 - t79*t80;
+    const float t84 = t47*t52;
+    const float L_12 = ip_yy*t61 + ip_zz*core->psi_z_dot_ddt + core->s_y*t53 + t50*t75 + t50*t81 + t59*t64 - t59 - t62 - t67*t82 + t70*t84 - t80*t84;
 
     core->L_1 = L_1;
     core->L_2 = L_2;
@@ -921,8 +960,10 @@ int pmlegf_ik(const pmlegf_geometry *g, const float x[3], float theta[3], float 
 
         pmlegf_core core;
         int status = pmlegf_core_pose(g, x, &core);
-        if (status == PMLEGF_OK)
-            status = pmlegf_core_limbs(g, x, &core);
+        if (status != PMLEGF_OK)
+            return status;
+        pmlegf_core_terms(g, x, NULL, NULL, &core);
+        status = pmlegf_core_angles(g, x, &core);
         if (status != PMLEGF_OK)
             return status;
 
@@ -932,12 +973,12 @@ int pmlegf_ik(const pmlegf_geometry *g, const float x[3], float theta[3], float 
         {
             {
                 /* joint angles by atan2 (21 ops) */
-                const float phi_3 = pmlegf_atan2(-l1*core.st_3 - core.z_3, -core.ct_3*l1 + core.r_3);
-                const float theta_3 = pmlegf_atan2(core.st_3, core.ct_3);
-                const float phi_2 = pmlegf_atan2(-l1*core.st_2 - core.z_2, -core.ct_2*l1 + core.r_2);
-                const float theta_2 = pmlegf_atan2(core.st_2, core.ct_2);
-                const float phi_1 = pmlegf_atan2(-l1*core.st_1 - core.z_1, -core.ct_1*l1 + core.r_1);
                 const float theta_1 = pmlegf_atan2(core.st_1, core.ct_1);
+                const float phi_1 = pmlegf_atan2(-l1*core.st_1 - core.z_1, -core.ct_1*l1 + core.r_1);
+                const float theta_2 = pmlegf_atan2(core.st_2, core.ct_2);
+                const float phi_2 = pmlegf_atan2(-l1*core.st_2 - core.z_2, -core.ct_2*l1 + core.r_2);
+                const float theta_3 = pmlegf_atan2(core.st_3, core.ct_3);
+                const float phi_3 = pmlegf_atan2(-l1*core.st_3 - core.z_3, -core.ct_3*l1 + core.r_3);
 
                 const float th[3] = {theta_1, theta_2, theta_3};
                 const float ph[3] = {phi_1, phi_2, phi_3};
@@ -1011,8 +1052,8 @@ int pmlegf_foot_ik_approx(const pmlegf_geometry *g, const float foot[3], float x
             const float z0 = F_z + leg;
             const float h = -z0;
             const float t0 = (1.0f/h);
-            const float psi_y0 = -atanf(F_x*t0);
             const float psi_x0 = atanf(F_y*t0);
+            const float psi_y0 = -atanf(F_x*t0);
 
             x[0] = z0;
             x[1] = psi_x0;
@@ -1063,124 +1104,19 @@ static int pmlegf_fk_newton_step(const pmlegf_geometry *g, const float x[3], con
     if (status != PMLEGF_OK)
         return -1;
     pmlegf_core_foot(g, x, NULL, NULL, &core);
+    pmlegf_core_terms(g, x, NULL, NULL, &core);
+    core.ct_1 = ct[0];
+    core.ct_2 = ct[1];
+    core.ct_3 = ct[2];
+    core.st_1 = st[0];
+    core.st_2 = st[1];
+    core.st_3 = st[2];
+    pmlegf_core_jacobian(g, x, NULL, NULL, &core);
 
-    const float b = g->b;
-    const float p = g->p;
-    const float l1 = g->l1;
-    const float l2 = g->l2;
-
-    const float z = x[0];
-
-    const float ct_1 = ct[0], ct_2 = ct[1], ct_3 = ct[2];
-    const float st_1 = st[0], st_2 = st[1], st_3 = st[2];
     {
-        /* limb terms: loop equation f_i = A_i cos(theta_i) + B_i sin(theta_i) + C_i (71 ops) */
-        const float t9 = 0.8660254f*p;
-        const float t10 = t9*core.v_z;
-        const float t2 = p*core.u_z;
-        const float t8 = 0.5f*t2;
-        const float z_3 = -t10 - t8 + z;
-        const float t11 = 0.75f*p;
-        const float t6 = 0.4330127f*p;
-        const float t7 = -0.8660254f*core.O7y + t6*core.u_y + t6*core.v_x;
-        const float t5 = 0.5f*core.O7x;
-        const float t1 = p*core.u_x;
-        const float t0 = -b;
-        const float r_3 = t0 + 0.25f*t1 + t11*core.v_y - t5 + t7;
-        const float t4 = (l1*l1) - (l2*l2);
-        const float C_3 = (r_3*r_3) + t4 + (z_3*z_3);
-        const float t3 = 2.0f*l1;
-        const float B_3 = t3*z_3;
-        const float A_3 = -r_3*t3;
-        const float z_2 = t10 - t8 + z;
-        const float r_2 = -b + 0.25f*p*core.u_x + 0.75f*p*core.v_y - t5 - t7;
-        const float C_2 = (r_2*r_2) + t4 + (z_2*z_2);
-        const float B_2 = t3*z_2;
-        const float A_2 = -r_2*t3;
-        const float z_1 = t2 + z;
-        const float r_1 = core.O7x + t0 + t1;
-        const float C_1 = (r_1*r_1) + t4 + (z_1*z_1);
-        const float B_1 = t3*z_1;
-        const float A_1 = -r_1*t3;
-        /* loop equations f_i (12 ops) */
-        const float f_3 = A_3*ct_3 + B_3*st_3 + C_3;
-        const float f_2 = A_2*ct_2 + B_2*st_2 + C_2;
-        const float f_1 = A_1*ct_1 + B_1*st_1 + C_1;
-        /* Jacobian df/dx at fixed theta (forward mode) (158 ops) */
-        const float t33 = 2.0f*r_3;
-        const float t32 = 2.0f*z_3;
-        const float t14 = core.c_x*core.s_y;
-        const float t12 = core.c_x*core.s_z;
-        const float dv_z_dpsi_y = core.c_y*t12 + core.dc_z_dpsi_y*core.s_x + core.ds_z_dpsi_y*t14;
-        const float t29 = dv_z_dpsi_y*t9;
-        const float t15 = core.c_x*core.c_z;
-        const float du_z_dpsi_y = -core.c_y*t15 - core.dc_z_dpsi_y*t14 + core.ds_z_dpsi_y*core.s_x;
-        const float t19 = du_z_dpsi_y*p;
-        const float t28 = 0.5f*t19;
-        const float dz_3_dpsi_y = -t28 - t29;
-        const float t25 = -0.8660254f*core.dO7y_dpsi_y + core.du_y_dpsi_y*t6 + core.dv_x_dpsi_y*t6;
-        const float t24 = 0.5f*core.dO7x_dpsi_y;
-        const float t17 = core.du_x_dpsi_y*p;
-        const float dr_3_dpsi_y = core.dv_y_dpsi_y*t11 + 0.25f*t17 - t24 + t25;
-        const float dC_3_dpsi_y = dr_3_dpsi_y*t33 + dz_3_dpsi_y*t32;
-        const float dB_3_dpsi_y = dz_3_dpsi_y*t3;
-        const float dA_3_dpsi_y = -dr_3_dpsi_y*t3;
-        const float df_3_dpsi_y = ct_3*dA_3_dpsi_y + dB_3_dpsi_y*st_3 + dC_3_dpsi_y;
-        const float t13 = core.s_x*core.s_y;
-        const float dv_z_dpsi_x = core.dc_z_dpsi_x*core.s_x + core.ds_z_dpsi_x*t14 - core.s_z*t13 + t15;
-        const float t27 = dv_z_dpsi_x*t9;
-        const float du_z_dpsi_x = core.c_z*t13 - core.dc_z_dpsi_x*t14 + core.ds_z_dpsi_x*core.s_x + t12;
-        const float t18 = du_z_dpsi_x*p;
-        const float t26 = 0.5f*t18;
-        const float dz_3_dpsi_x = -t26 - t27;
-        const float t23 = -0.8660254f*core.dO7y_dpsi_x + core.du_y_dpsi_x*t6 + core.dv_x_dpsi_x*t6;
-        const float t22 = 0.5f*core.dO7x_dpsi_x;
-        const float t16 = core.du_x_dpsi_x*p;
-        const float dr_3_dpsi_x = core.dv_y_dpsi_x*t11 + 0.25f*t16 - t22 + t23;
-        const float dC_3_dpsi_x = dr_3_dpsi_x*t33 + dz_3_dpsi_x*t32;
-        const float dB_3_dpsi_x = dz_3_dpsi_x*t3;
-        const float dA_3_dpsi_x = -dr_3_dpsi_x*t3;
-        const float df_3_dpsi_x = ct_3*dA_3_dpsi_x + dB_3_dpsi_x*st_3 + dC_3_dpsi_x;
-        const float dC_3_dz = t32;
-        const float dB_3_dz = t3;
-        const float df_3_dz = dB_3_dz*st_3 + dC_3_dz;
-        const float t31 = 2.0f*r_2;
-        const float t30 = 2.0f*z_2;
-        const float dz_2_dpsi_y = -t28 + t29;
-        const float dr_2_dpsi_y = 0.25f*core.du_x_dpsi_y*p + 0.75f*core.dv_y_dpsi_y*p - t24 - t25;
-        const float dC_2_dpsi_y = dr_2_dpsi_y*t31 + dz_2_dpsi_y*t30;
-        const float dB_2_dpsi_y = dz_2_dpsi_y*t3;
-        const float dA_2_dpsi_y = -dr_2_dpsi_y*t3;
-        const float df_2_dpsi_y = ct_2*dA_2_dpsi_y + dB_2_dpsi_y*st_2 + dC_2_dpsi_y;
-        const float dz_2_dpsi_x = -t26 + t27;
-        const float dr_2_dpsi_x = 0.25f*core.du_x_dpsi_x*p + 0.75f*core.dv_y_dpsi_x*p - t22 - t23;
-        const float dC_2_dpsi_x = dr_2_dpsi_x*t31 + dz_2_dpsi_x*t30;
-        const float dB_2_dpsi_x = dz_2_dpsi_x*t3;
-        const float dA_2_dpsi_x = -dr_2_dpsi_x*t3;
-        const float df_2_dpsi_x = ct_2*dA_2_dpsi_x + dB_2_dpsi_x*st_2 + dC_2_dpsi_x;
-        const float dC_2_dz = t30;
-        const float dB_2_dz = t3;
-        const float df_2_dz = dB_2_dz*st_2 + dC_2_dz;
-        const float t21 = 2.0f*r_1;
-        const float t20 = 2.0f*z_1;
-        const float dz_1_dpsi_y = t19;
-        const float dr_1_dpsi_y = core.dO7x_dpsi_y + t17;
-        const float dC_1_dpsi_y = dr_1_dpsi_y*t21 + dz_1_dpsi_y*t20;
-        const float dB_1_dpsi_y = dz_1_dpsi_y*t3;
-        const float dA_1_dpsi_y = -dr_1_dpsi_y*t3;
-        const float df_1_dpsi_y = ct_1*dA_1_dpsi_y + dB_1_dpsi_y*st_1 + dC_1_dpsi_y;
-        const float dz_1_dpsi_x = t18;
-        const float dr_1_dpsi_x = core.dO7x_dpsi_x + t16;
-        const float dC_1_dpsi_x = dr_1_dpsi_x*t21 + dz_1_dpsi_x*t20;
-        const float dB_1_dpsi_x = dz_1_dpsi_x*t3;
-        const float dA_1_dpsi_x = -dr_1_dpsi_x*t3;
-        const float df_1_dpsi_x = ct_1*dA_1_dpsi_x + dB_1_dpsi_x*st_1 + dC_1_dpsi_x;
-        const float dC_1_dz = t20;
-        const float dB_1_dz = t3;
-        const float df_1_dz = dB_1_dz*st_1 + dC_1_dz;
-
-        const float f[3] = {f_1, f_2, f_3};
-        const float J[9] = {df_1_dz, df_1_dpsi_x, df_1_dpsi_y, df_2_dz, df_2_dpsi_x, df_2_dpsi_y, df_3_dz, df_3_dpsi_x, df_3_dpsi_y};
+        /* the loop equations and J_x at the given theta (the jacobian level with theta held) */
+        const float f[3] = {core.f_1, core.f_2, core.f_3};
+        const float J[9] = {core.df_1_dz_held, core.df_1_dpsi_x_held, core.df_1_dpsi_y_held, core.df_2_dz_held, core.df_2_dpsi_x_held, core.df_2_dpsi_y_held, core.df_3_dz_held, core.df_3_dpsi_x_held, core.df_3_dpsi_y_held};
         return pmlegf_solve3(J, f, step);
     }
 }
@@ -1311,11 +1247,13 @@ int pmlegf_jacobian(const pmlegf_geometry *g, const float x[3], float J[9])
 
         pmlegf_core core;
         int status = pmlegf_core_pose(g, x, &core);
-        if (status == PMLEGF_OK)
-            status = pmlegf_core_limbs(g, x, &core);
         if (status != PMLEGF_OK)
             return status;
         pmlegf_core_foot(g, x, NULL, NULL, &core);
+        pmlegf_core_terms(g, x, NULL, NULL, &core);
+        status = pmlegf_core_angles(g, x, &core);
+        if (status != PMLEGF_OK)
+            return status;
         pmlegf_core_jacobian(g, x, NULL, NULL, &core);
 
 
@@ -1326,18 +1264,18 @@ int pmlegf_jacobian(const pmlegf_geometry *g, const float x[3], float J[9])
                     return PMLEGF_E_SINGULAR;
                 {
                     /* task-to-joint Jacobian J = -J_theta^-1 J_x (21 ops) */
-                    const float t2 = (1.0f/core.E_3);
-                    const float J_33 = -core.df_3_dpsi_y_held*t2;
-                    const float J_32 = -core.df_3_dpsi_x_held*t2;
-                    const float J_31 = -core.df_3_dz_held*t2;
-                    const float t1 = (1.0f/core.E_2);
-                    const float J_23 = -core.df_2_dpsi_y_held*t1;
-                    const float J_22 = -core.df_2_dpsi_x_held*t1;
-                    const float J_21 = -core.df_2_dz_held*t1;
                     const float t0 = (1.0f/core.E_1);
-                    const float J_13 = -core.df_1_dpsi_y_held*t0;
-                    const float J_12 = -core.df_1_dpsi_x_held*t0;
                     const float J_11 = -core.df_1_dz_held*t0;
+                    const float J_12 = -core.df_1_dpsi_x_held*t0;
+                    const float J_13 = -core.df_1_dpsi_y_held*t0;
+                    const float t1 = (1.0f/core.E_2);
+                    const float J_21 = -core.df_2_dz_held*t1;
+                    const float J_22 = -core.df_2_dpsi_x_held*t1;
+                    const float J_23 = -core.df_2_dpsi_y_held*t1;
+                    const float t2 = (1.0f/core.E_3);
+                    const float J_31 = -core.df_3_dz_held*t2;
+                    const float J_32 = -core.df_3_dpsi_x_held*t2;
+                    const float J_33 = -core.df_3_dpsi_y_held*t2;
 
                     const float out[9] = {J_11, J_12, J_13, J_21, J_22, J_23, J_31, J_32, J_33};
                     int k;
@@ -1365,8 +1303,10 @@ int pmlegf_joint_rates(const pmlegf_geometry *g, const float x[3], const float x
 
         pmlegf_core core;
         int status = pmlegf_core_pose(g, x, &core);
-        if (status == PMLEGF_OK)
-            status = pmlegf_core_limbs(g, x, &core);
+        if (status != PMLEGF_OK)
+            return status;
+        pmlegf_core_terms(g, x, xd, xdd, &core);
+        status = pmlegf_core_angles(g, x, &core);
         if (status != PMLEGF_OK)
             return status;
         pmlegf_core_rates(g, x, xd, xdd, &core);
@@ -1380,12 +1320,12 @@ int pmlegf_joint_rates(const pmlegf_geometry *g, const float x[3], const float x
                     return PMLEGF_E_SINGULAR;
                 {
                     /* joint velocities thetadot = J xdot and accelerations thetaddot = J xddot + Jdot xdot (0 ops) */
-                    const float thetadd_3 = core.theta_3_dot_ddt;
-                    const float thetadd_2 = core.theta_2_dot_ddt;
-                    const float thetadd_1 = core.theta_1_dot_ddt;
-                    const float thetad_3 = core.theta_3_dot;
-                    const float thetad_2 = core.theta_2_dot;
                     const float thetad_1 = core.theta_1_dot;
+                    const float thetad_2 = core.theta_2_dot;
+                    const float thetad_3 = core.theta_3_dot;
+                    const float thetadd_1 = core.theta_1_dot_ddt;
+                    const float thetadd_2 = core.theta_2_dot_ddt;
+                    const float thetadd_3 = core.theta_3_dot_ddt;
 
                     const float v[3] = {thetad_1, thetad_2, thetad_3};
                     const float a[3] = {thetadd_1, thetadd_2, thetadd_3};
@@ -1451,11 +1391,13 @@ int pmlegf_singularity(const pmlegf_geometry *g, const float x[3], float s[4])
 
         pmlegf_core core;
         int status = pmlegf_core_pose(g, x, &core);
-        if (status == PMLEGF_OK)
-            status = pmlegf_core_limbs(g, x, &core);
         if (status != PMLEGF_OK)
             return status;
         pmlegf_core_foot(g, x, NULL, NULL, &core);
+        pmlegf_core_terms(g, x, NULL, NULL, &core);
+        status = pmlegf_core_angles(g, x, &core);
+        if (status != PMLEGF_OK)
+            return status;
         pmlegf_core_jacobian(g, x, NULL, NULL, &core);
         const float Delta_1 = core.Delta_1;
         const float Delta_2 = core.Delta_2;
@@ -1497,82 +1439,82 @@ static PMLEGF_NOINLINE int pmlegf_dynamics_solve(const pmlegf_geometry *g, const
 
     const float f_x = f[0], f_y = f[1], f_z = f[2];
     /* multiplier bases: t_i, w_i across and along the upper links, mu_i = lambda_i . t_i (91 ops) */
-    const float t12 = l1*core->st_3;
-    const float t11 = core->ct_3*l1;
-    const float t7 = 0.5f*core->sp_3;
-    const float tl_3_y = 1.7320508f*t7;
-    const float t10 = 0.8660254f*tl_3_y;
-    const float tl_3_x = t7;
-    const float t9 = 0.5f*tl_3_x;
-    const float wl_3_z = -t10 - t9;
-    const float tl_3_z = -core->cp_3;
-    const float t8 = 0.5f*tl_3_z;
-    const float wl_3_y = 1.7320508f*t8;
-    const float wl_3_x = t8;
-    const float gw_3 = -t11*wl_3_z + 0.5f*t12*wl_3_x + 0.8660254f*t12*wl_3_y;
-    const float gt_3 = t10*t12 - t11*tl_3_z + t12*t9;
-    const float t0 = (1.0f/l2);
-    const float mu_3 = core->L_6*t0;
-    const float t6 = l1*core->st_2;
-    const float t5 = core->ct_2*l1;
-    const float t3 = 0.5f*core->sp_2;
-    const float tl_2_y = -1.7320508f*t3;
-    const float tl_2_x = t3;
-    const float wl_2_z = -0.5f*tl_2_x + 0.8660254f*tl_2_y;
-    const float tl_2_z = -core->cp_2;
-    const float t4 = 0.5f*tl_2_z;
-    const float wl_2_y = -1.7320508f*t4;
-    const float wl_2_x = t4;
-    const float gw_2 = 0.5f*l1*core->st_2*wl_2_x - t5*wl_2_z - 0.8660254f*t6*wl_2_y;
-    const float gt_2 = 0.5f*l1*core->st_2*tl_2_x - t5*tl_2_z - 0.8660254f*t6*tl_2_y;
-    const float mu_2 = core->L_5*t0;
-    const float t2 = l1*core->st_1;
-    const float t1 = core->ct_1*l1;
+    const float tl_1_x = -core->sp_1;
     const float tl_1_z = -core->cp_1;
     const float wl_1_x = -tl_1_z;
-    const float tl_1_x = -core->sp_1;
-    const float gw_1 = -t1*tl_1_x - t2*wl_1_x;
-    const float gt_1 = -t1*tl_1_z - t2*tl_1_x;
+    const float t0 = (1.0f/l2);
     const float mu_1 = core->L_4*t0;
+    const float t1 = core->ct_1*l1;
+    const float t2 = l1*core->st_1;
+    const float gt_1 = -t1*tl_1_z - t2*tl_1_x;
+    const float gw_1 = -t1*tl_1_x - t2*wl_1_x;
+    const float t3 = 0.5f*core->sp_2;
+    const float tl_2_x = t3;
+    const float tl_2_y = -1.7320508f*t3;
+    const float tl_2_z = -core->cp_2;
+    const float t4 = 0.5f*tl_2_z;
+    const float wl_2_x = t4;
+    const float wl_2_y = -1.7320508f*t4;
+    const float wl_2_z = -0.5f*tl_2_x + 0.8660254f*tl_2_y;
+    const float mu_2 = core->L_5*t0;
+    const float t5 = core->ct_2*l1;
+    const float t6 = l1*core->st_2;
+    const float gt_2 = 0.5f*l1*core->st_2*tl_2_x - t5*tl_2_z - 0.8660254f*t6*tl_2_y;
+    const float gw_2 = 0.5f*l1*core->st_2*wl_2_x - t5*wl_2_z - 0.8660254f*t6*wl_2_y;
+    const float t7 = 0.5f*core->sp_3;
+    const float tl_3_x = t7;
+    const float tl_3_y = 1.7320508f*t7;
+    const float tl_3_z = -core->cp_3;
+    const float t8 = 0.5f*tl_3_z;
+    const float wl_3_x = t8;
+    const float wl_3_y = 1.7320508f*t8;
+    const float t9 = 0.5f*tl_3_x;
+    const float t10 = 0.8660254f*tl_3_y;
+    const float wl_3_z = -t10 - t9;
+    const float mu_3 = core->L_6*t0;
+    const float t11 = core->ct_3*l1;
+    const float t12 = l1*core->st_3;
+    const float gt_3 = t10*t12 - t11*tl_3_z + t12*t9;
+    const float gw_3 = -t11*wl_3_z + 0.5f*t12*wl_3_x + 0.8660254f*t12*wl_3_y;
     /* platform rows on the task motions: K kappa = c (145 ops) */
-    const float t20 = 0.8660254f*p;
-    const float t33 = core->dv_y_dpsi_y*t20;
-    const float t24 = 0.5f*p;
-    const float t32 = core->du_y_dpsi_y*t24;
-    const float t31 = core->dv_x_dpsi_y*t20;
-    const float t27 = core->du_x_dpsi_y*p;
-    const float t30 = 0.5f*t27;
-    const float t29 = core->dv_z_dpsi_y*t20;
-    const float t28 = core->du_z_dpsi_y*t24;
-    const float t16 = leg*core->s_y;
-    const float dF_3_3 = core->c_x*t16;
-    const float dF_2_3 = core->dO7y_dpsi_y - core->s_x*t16;
-    const float t15 = -core->dO7x_dpsi_y;
-    const float t14 = core->c_y*leg;
-    const float dF_1_3 = -t14 - t15;
-    const float c_3 = core->L_11 + core->L_12*core->dpsi_z_dpsi_y + core->L_7*core->dO7x_dpsi_y + core->L_8*core->dO7y_dpsi_y - dF_1_3*f_x - dF_2_3*f_y - dF_3_3*f_z + mu_1*(core->du_z_dpsi_y*p*tl_1_z + tl_1_x*(core->dO7x_dpsi_y + t27)) + mu_2*(tl_2_x*(core->dO7x_dpsi_y - t30 + t31) + tl_2_y*(core->dO7y_dpsi_y - t32 + t33) + tl_2_z*(-t28 + t29)) + mu_3*(tl_3_x*(-t15 - t30 - t31) + tl_3_y*(core->dO7y_dpsi_y - t32 - t33) + tl_3_z*(-t28 - t29));
-    const float t26 = core->dv_y_dpsi_x*t20;
-    const float t25 = core->du_y_dpsi_x*t24;
-    const float t23 = core->dv_x_dpsi_x*t20;
-    const float t18 = core->du_x_dpsi_x*p;
-    const float t22 = 0.5f*t18;
-    const float t21 = core->dv_z_dpsi_x*t20;
-    const float t17 = core->du_z_dpsi_x*p;
-    const float t19 = 0.5f*t17;
-    const float dF_3_2 = core->s_x*t14;
-    const float dF_2_2 = core->c_x*t14 + core->dO7y_dpsi_x;
-    const float c_2 = core->L_10 + core->L_12*core->dpsi_z_dpsi_x + core->L_7*core->dO7x_dpsi_x + core->L_8*core->dO7y_dpsi_x - dF_2_2*f_y - dF_3_2*f_z - core->dO7x_dpsi_x*f_x + mu_1*(t17*tl_1_z + tl_1_x*(core->dO7x_dpsi_x + t18)) + mu_2*(tl_2_x*(core->dO7x_dpsi_x - t22 + t23) + tl_2_y*(core->dO7y_dpsi_x - t25 + t26) + tl_2_z*(-t19 + t21)) + mu_3*(tl_3_x*(core->dO7x_dpsi_x - t22 - t23) + tl_3_y*(core->dO7y_dpsi_x - t25 - t26) + tl_3_z*(-t19 - t21));
-    const float c_1 = core->L_9 - f_z + mu_1*tl_1_z + mu_2*tl_2_z + mu_3*tl_3_z;
     const float t13 = 0.5f*t0;
-    const float K_3_3 = -core->df_3_dpsi_y_held*t13;
-    const float K_3_2 = -core->df_2_dpsi_y_held*t13;
-    const float K_3_1 = -core->df_1_dpsi_y_held*t13;
-    const float K_2_3 = -core->df_3_dpsi_x_held*t13;
-    const float K_2_2 = -core->df_2_dpsi_x_held*t13;
-    const float K_2_1 = -core->df_1_dpsi_x_held*t13;
-    const float K_1_3 = -core->df_3_dz_held*t13;
-    const float K_1_2 = -core->df_2_dz_held*t13;
     const float K_1_1 = -core->df_1_dz_held*t13;
+    const float K_1_2 = -core->df_2_dz_held*t13;
+    const float K_1_3 = -core->df_3_dz_held*t13;
+    const float K_2_1 = -core->df_1_dpsi_x_held*t13;
+    const float K_2_2 = -core->df_2_dpsi_x_held*t13;
+    const float K_2_3 = -core->df_3_dpsi_x_held*t13;
+    const float K_3_1 = -core->df_1_dpsi_y_held*t13;
+    const float K_3_2 = -core->df_2_dpsi_y_held*t13;
+    const float K_3_3 = -core->df_3_dpsi_y_held*t13;
+    const float t14 = core->c_y*leg;
+    const float dF_2_2 = core->c_x*t14 + core->dO7y_dpsi_x;
+    const float dF_3_2 = core->s_x*t14;
+    const float t15 = -core->dO7x_dpsi_y;
+    const float dF_1_3 = -t14 - t15;
+    const float t16 = leg*core->s_y;
+    const float dF_2_3 = core->dO7y_dpsi_y - core->s_x*t16;
+    const float dF_3_3 = core->c_x*t16;
+    const float c_1 = core->L_9 - f_z + mu_1*tl_1_z + mu_2*tl_2_z + mu_3*tl_3_z;
+    const float t17 = core->du_z_dpsi_x*p;
+    const float t18 = core->du_x_dpsi_x*p;
+    const float t19 = 0.5f*t17;
+    const float t20 = 0.8660254f*p;
+    const float t21 = core->dv_z_dpsi_x*t20;
+    const float t22 = 0.5f*t18;
+    const float t23 = core->dv_x_dpsi_x*t20;
+    const float t24 = 0.5f*p;
+    const float t25 = core->du_y_dpsi_x*t24;
+    const float t26 = core->dv_y_dpsi_x*t20;
+    const float c_2 = core->L_10 + core->L_12*core->dpsi_z_dpsi_x + core->L_7*core->dO7x_dpsi_x + core->L_8*core->dO7y_dpsi_x - dF_2_2*f_y - dF_3_2*f_z - core->dO7x_dpsi_x*f_x + mu_1*(t17*tl_1_z + tl_1_x*(core->dO7x_dpsi_x + t18)) + mu_2*(tl_2_x*(core->dO7x_dpsi_x - t22 + t23) + tl_2_y*(core->dO7y_dpsi_x - t25 + t26) + tl_2_z*(-t19 + t21)) + mu_3*(tl_3_x*(core->dO7x_dpsi_x - t22 - t23) + tl_3_y*(core->dO7y_dpsi_x - t25 - t26) + tl_3_z*(-t19 - t21));
+    const float t27 = core->du_x_dpsi_y*p;
+    const float t28 = core->du_z_dpsi_y*t24;
+    const float t29 = core->dv_z_dpsi_y*t20;
+    const float t30 = 0.5f*t27;
+    const float t31 = core->dv_x_dpsi_y*t20;
+    const float t32 = core->du_y_dpsi_y*t24;
+    const float t33 = core->dv_y_dpsi_y*t20;
+    const float c_3 = core->L_11 + core->L_12*core->dpsi_z_dpsi_y + core->L_7*core->dO7x_dpsi_y + core->L_8*core->dO7y_dpsi_y - dF_1_3*f_x - dF_2_3*f_y - dF_3_3*f_z + mu_1*(core->du_z_dpsi_y*p*tl_1_z + tl_1_x*(core->dO7x_dpsi_y + t27)) + mu_2*(tl_2_x*(core->dO7x_dpsi_y - t30 + t31) + tl_2_y*(core->dO7y_dpsi_y - t32 + t33) + tl_2_z*(-t28 + t29)) + mu_3*(tl_3_x*(-t15 - t30 - t31) + tl_3_y*(core->dO7y_dpsi_y - t32 - t33) + tl_3_z*(-t28 - t29));
 
     /* kappa_i (force along upper link i) from the platform rows on the task motions;
      * tau_i = L_theta_i - gt_i mu_i - gw_i kappa_i */
@@ -1603,44 +1545,44 @@ static PMLEGF_NOINLINE int pmlegf_dynamics_solve(const pmlegf_geometry *g, const
     if (lambda != NULL) {
         /* nu_i (force normal to limb plane i): rows O7x, O7y, psi_z of W_n nu = b - W_k kappa */
         /* multipliers only: platform rows O7x, O7y, psi_z of W_k, W_n, b (116 ops) */
-        const float t38 = core->s_z*t24;
-        const float t42 = core->s_y*t38;
-        const float t41 = core->c_z*t24;
-        const float t49 = core->c_x*t42 + core->s_x*t41;
-        const float t45 = 0.8660254f*core->s_y;
+        const float Wk_1_1 = -wl_1_x;
+        const float Wk_1_2 = -wl_2_x;
+        const float Wk_1_3 = -wl_3_x;
+        const float b_1 = core->L_7 - f_x + mu_1*tl_1_x + mu_2*tl_2_x + mu_3*tl_3_x;
+        const float Wk_2_2 = -wl_2_y;
+        const float Wk_2_3 = -wl_3_y;
+        const float b_2 = core->L_8 - f_y + mu_2*tl_2_y + mu_3*tl_3_y;
+        const float t34 = p*core->s_z;
+        const float G_1_12 = core->c_y*t34;
         const float t35 = core->c_z*p;
         const float t36 = core->c_x*t35;
-        const float t48 = t36*t45;
-        const float t34 = p*core->s_z;
-        const float t44 = 0.8660254f*t34;
-        const float t47 = core->s_x*t44;
-        const float G_9_12 = -t47 + t48 + t49;
-        const float t37 = core->s_x*t35;
-        const float t46 = core->c_x*t44 + t37*t45;
-        const float t43 = core->s_x*t42;
-        const float G_8_12 = 0.5f*core->c_x*core->c_z*p - t43 - t46;
-        const float t40 = 0.8660254f*core->c_y*t35;
-        const float t39 = core->c_y*t38;
-        const float G_7_12 = -t39 - t40;
-        const float G_6_12 = t47 - t48 + t49;
-        const float G_5_12 = core->c_x*t41 - t43 + t46;
-        const float G_4_12 = -t39 + t40;
-        const float G_3_12 = -core->c_x*core->s_y*t34 - t37;
-        const float G_1_12 = core->c_y*t34;
-        const float b_6 = core->L_12 - mu_1*(G_1_12*tl_1_x + G_3_12*tl_1_z) - mu_2*(G_4_12*tl_2_x + G_5_12*tl_2_y + G_6_12*tl_2_z) - mu_3*(G_7_12*tl_3_x + G_8_12*tl_3_y + G_9_12*tl_3_z);
-        const float Wn_6_3 = 0.8660254f*G_7_12 - 0.5f*G_8_12;
-        const float Wn_6_2 = -0.8660254f*G_4_12 - 0.5f*G_5_12;
-        const float Wk_6_3 = G_7_12*wl_3_x + G_8_12*wl_3_y + G_9_12*wl_3_z;
-        const float Wk_6_2 = G_4_12*wl_2_x + G_5_12*wl_2_y + G_6_12*wl_2_z;
-        const float Wk_6_1 = G_1_12*wl_1_x + G_3_12*tl_1_x;
         const float G_2_12 = p*core->s_x*core->s_y*core->s_z - t36;
-        const float b_2 = core->L_8 - f_y + mu_2*tl_2_y + mu_3*tl_3_y;
-        const float Wk_2_3 = -wl_3_y;
-        const float Wk_2_2 = -wl_2_y;
-        const float b_1 = core->L_7 - f_x + mu_1*tl_1_x + mu_2*tl_2_x + mu_3*tl_3_x;
-        const float Wk_1_3 = -wl_3_x;
-        const float Wk_1_2 = -wl_2_x;
-        const float Wk_1_1 = -wl_1_x;
+        const float t37 = core->s_x*t35;
+        const float G_3_12 = -core->c_x*core->s_y*t34 - t37;
+        const float t38 = core->s_z*t24;
+        const float t39 = core->c_y*t38;
+        const float t40 = 0.8660254f*core->c_y*t35;
+        const float G_4_12 = -t39 + t40;
+        const float t41 = core->c_z*t24;
+        const float t42 = core->s_y*t38;
+        const float t43 = core->s_x*t42;
+        const float t44 = 0.8660254f*t34;
+        const float t45 = 0.8660254f*core->s_y;
+        const float t46 = core->c_x*t44 + t37*t45;
+        const float G_5_12 = core->c_x*t41 - t43 + t46;
+        const float t47 = core->s_x*t44;
+        const float t48 = t36*t45;
+        const float t49 = core->c_x*t42 + core->s_x*t41;
+        const float G_6_12 = t47 - t48 + t49;
+        const float G_7_12 = -t39 - t40;
+        const float G_8_12 = 0.5f*core->c_x*core->c_z*p - t43 - t46;
+        const float G_9_12 = -t47 + t48 + t49;
+        const float Wk_6_1 = G_1_12*wl_1_x + G_3_12*tl_1_x;
+        const float Wk_6_2 = G_4_12*wl_2_x + G_5_12*wl_2_y + G_6_12*wl_2_z;
+        const float Wk_6_3 = G_7_12*wl_3_x + G_8_12*wl_3_y + G_9_12*wl_3_z;
+        const float Wn_6_2 = -0.8660254f*G_4_12 - 0.5f*G_5_12;
+        const float Wn_6_3 = 0.8660254f*G_7_12 - 0.5f*G_8_12;
+        const float b_6 = core->L_12 - mu_1*(G_1_12*tl_1_x + G_3_12*tl_1_z) - mu_2*(G_4_12*tl_2_x + G_5_12*tl_2_y + G_6_12*tl_2_z) - mu_3*(G_7_12*tl_3_x + G_8_12*tl_3_y + G_9_12*tl_3_z);
 
         const float Wn[9] = {0.0f, 0.8660254f, -0.8660254f, -1.0f, 0.5f, 0.5f, G_2_12, Wn_6_2, Wn_6_3};
         float res[3], nu[3], lam[9];
@@ -1692,11 +1634,13 @@ static int pmlegf_dynamics_prepare(const pmlegf_geometry *g, const float x[3], c
             return PMLEGF_E_INPUT;
 
         int status = pmlegf_core_pose(g, x, core);
-        if (status == PMLEGF_OK)
-            status = pmlegf_core_limbs(g, x, core);
         if (status != PMLEGF_OK)
             return status;
         pmlegf_core_foot(g, x, xd, xdd, core);
+        pmlegf_core_terms(g, x, xd, xdd, core);
+        status = pmlegf_core_angles(g, x, core);
+        if (status != PMLEGF_OK)
+            return status;
         pmlegf_core_jacobian(g, x, xd, xdd, core);
         pmlegf_core_rates(g, x, xd, xdd, core);
         pmlegf_core_lagrange(g, x, xd, xdd, core);
