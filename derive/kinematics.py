@@ -227,9 +227,11 @@ class Kinematics:
             cs.append((A, B, C, Xc, Ys, ct, st, E, r, zi, cp, sn))
         self.theta, self.phi = [None] * 3, [None] * 3
         if angles:
-            prog.block("joint angles by atan2")
+            prog.block("joint angles theta_i by atan2")
             for i, (A, B, C, Xc, Ys, ct, st, E, r, zi, cp, sn) in enumerate(cs):
                 self.theta[i] = prog.define(f"theta_{i + 1}", sp.atan2(st, ct))
+            prog.block("passive angles phi_i by atan2")
+            for i, (A, B, C, Xc, Ys, ct, st, E, r, zi, cp, sn) in enumerate(cs):
                 self.phi[i] = prog.define(f"phi_{i + 1}", sp.atan2(-zi - l1 * st, r - l1 * ct))
         for i, (A, B, C, Xc, Ys, ct, st, E, r, zi, cp, sn) in enumerate(cs):
             k = i + 1

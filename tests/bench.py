@@ -1,4 +1,4 @@
-"""`make bench`: ns and instructions per call of pmleg_ik and pmleg_fk.
+"""`make bench`: ns and instructions per call of the generated functions.
 
 Three implementations of each, built with the same flags and measured in the
 same run: the generated C, the hand-written C (tests/c/hand_kinematics.c) and
@@ -121,22 +121,21 @@ def numpy_reference_ns(gen: Path, state) -> float:
     return 1e9 * best / len(state[0])
 
 
-def write_readme(rows, ref_ns, gen: Path) -> None:
+def write_readme(rows, ref_ns, gen: Path, leg: dict) -> None:
     """The benchmark table in README.md, between the bench markers."""
     ops = {f["name"]: f["ops"] for f in workspace.manifest(gen)["functions"]}
     lines = ["| function | ops | instr/call | ns/call | f32 instr | f32 ns | hand-written instr | "
              "generated / hand | CasADi codegen instr | CasADi / generated |",
              "|---|---|---|---|---|---|---|---|---|---|"]
-    total = 0.0
     for func, res in rows:
         g, f, h, c = res["gen"], res["f32"], res["hand"], res["casadi"]
-        if func in ("ik", "jacobian", "inverse_dynamics"):
-            total += g[0]
         lines.append(f"| `pmleg_{func}` | {ops.get('pmleg_' + func, '')} | {g[0]:.0f} | {g[1]:.0f} | {f[0]:.0f} | "
                      f"{f[1]:.0f} | {h[0]:.0f} | {g[0] / h[0]:.2f}x | {c[0]:.0f} | {c[0] / g[0]:.2f}x |")
     text = "\n".join(lines) + (
-        f"\n\nNumpy reference inverse dynamics (vectorised): {ref_ns:.0f} ns per point. One full leg update "
-        f"(ik + jacobian + inverse dynamics, double): {total:.0f} instructions. Instructions from callgrind "
+        f"\n\nNumpy reference inverse dynamics (vectorised): {ref_ns:.0f} ns per point. One leg's control tick "
+        f"(pmleg_ik without phi, pmleg_jacobian, pmleg_inverse_dynamics): {leg['gen']:.0f} instructions "
+        f"(double), {leg['f32']:.0f} (float). `pmleg_ik` above computes theta and phi, as the hand-written "
+        "and CasADi versions do. Instructions from callgrind "
         "(repeatable); times best of 5 on a shared machine (noisy); x86-64, gcc -O2; fk warm-started one "
         f"control tick away, CasADi's fk {FK_UNROLL} unrolled Newton steps. Written by `make bench`.")
     readme = ROOT / "README.md"
@@ -171,6 +170,11 @@ def main() -> int:
                                           capture_output=True, text=True, check=True).stdout)
                 res[impl] = (ipc, ns)
             rows.append((func, res))
+        leg = {}
+        for impl in ("gen", "f32"):
+            i1 = instructions(exe, impl, "leg", pts, 0)
+            i2 = instructions(exe, impl, "leg", pts, 1)
+            leg[impl] = (i2 - i1) / (5 * n)
         ref_ns = numpy_reference_ns(gen, state)
     print(f"pmleg bench: {n} reachable task points (|psi| <= 0.5), gcc {' '.join(FLAGS[:2])}; "
           f"fk warm-started one control tick away; CasADi fk = {FK_UNROLL} unrolled Newton steps")
@@ -183,12 +187,14 @@ def main() -> int:
             print(f"pmleg_{func:<18}{label:<16}{ipc:>12.0f}{ns:>10.1f}{ipc / hi:>14.2f}x{ns / hn:>11.2f}x")
     print(f"pmleg_inverse_dynamics numpy reference (tests/reference/dynamics.py, vectorised over the "
           f"{n} points): {ref_ns:.0f} ns/call, {ref_ns / rows[-1][1]['gen'][1]:.0f}x the generated C")
-    write_readme(rows, ref_ns, gen)
-    # goals (issues 2, 3): generated ik, jacobian, joint_rates at or below the hand-written instructions
+    print(f"one leg's tick (pmleg_ik without phi, pmleg_jacobian, pmleg_inverse_dynamics): "
+          f"{leg['gen']:.0f} instructions (double), {leg['f32']:.0f} (float)")
+    write_readme(rows, ref_ns, gen, leg)
+    # goal (issue 5): every generated function at or below the hand-written instructions
     failed = False
     for func, res in rows:
         ratio = res["gen"][0] / res["hand"][0]
-        if func in ("ik", "jacobian", "joint_rates") and ratio > 1.0:
+        if ratio > 1.0:
             print(f"bench: FAIL: generated pmleg_{func} uses {ratio:.2f}x the hand-written instructions "
                   "(goal <= 1.0x)")
             failed = True

@@ -972,26 +972,30 @@ int pmleg_ik(const pmleg_geometry *g, const double x[3], double theta[3], double
 
         {
             {
-                /* joint angles by atan2 (21 ops) */
+                /* joint angles theta_i by atan2 (3 ops) */
                 const double theta_1 = pmleg_atan2(core.st_1, core.ct_1);
-                const double phi_1 = pmleg_atan2(-l1*core.st_1 - core.z_1, -core.ct_1*l1 + core.r_1);
                 const double theta_2 = pmleg_atan2(core.st_2, core.ct_2);
-                const double phi_2 = pmleg_atan2(-l1*core.st_2 - core.z_2, -core.ct_2*l1 + core.r_2);
                 const double theta_3 = pmleg_atan2(core.st_3, core.ct_3);
-                const double phi_3 = pmleg_atan2(-l1*core.st_3 - core.z_3, -core.ct_3*l1 + core.r_3);
 
                 const double th[3] = {theta_1, theta_2, theta_3};
-                const double ph[3] = {phi_1, phi_2, phi_3};
-                if (!pmleg_finite3(th) || !pmleg_finite3(ph))
+                if (!pmleg_finite3(th))
                     return PMLEG_E_SINGULAR;
-                theta[0] = pmleg_wrap(th[0]);
-                theta[1] = pmleg_wrap(th[1]);
-                theta[2] = pmleg_wrap(th[2]);
-                if (phi != NULL) {
+                if (phi != NULL) {   /* only when asked for: three more atan2 */
+                    /* passive angles phi_i by atan2 (18 ops) */
+                    const double phi_1 = pmleg_atan2(-l1*core.st_1 - core.z_1, -core.ct_1*l1 + core.r_1);
+                    const double phi_2 = pmleg_atan2(-l1*core.st_2 - core.z_2, -core.ct_2*l1 + core.r_2);
+                    const double phi_3 = pmleg_atan2(-l1*core.st_3 - core.z_3, -core.ct_3*l1 + core.r_3);
+
+                    const double ph[3] = {phi_1, phi_2, phi_3};
+                    if (!pmleg_finite3(ph))
+                        return PMLEG_E_SINGULAR;
                     phi[0] = pmleg_wrap(ph[0]);
                     phi[1] = pmleg_wrap(ph[1]);
                     phi[2] = pmleg_wrap(ph[2]);
                 }
+                theta[0] = pmleg_wrap(th[0]);
+                theta[1] = pmleg_wrap(th[1]);
+                theta[2] = pmleg_wrap(th[2]);
             }
         }
     }

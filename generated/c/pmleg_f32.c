@@ -972,26 +972,30 @@ int pmlegf_ik(const pmlegf_geometry *g, const float x[3], float theta[3], float 
 
         {
             {
-                /* joint angles by atan2 (21 ops) */
+                /* joint angles theta_i by atan2 (3 ops) */
                 const float theta_1 = pmlegf_atan2(core.st_1, core.ct_1);
-                const float phi_1 = pmlegf_atan2(-l1*core.st_1 - core.z_1, -core.ct_1*l1 + core.r_1);
                 const float theta_2 = pmlegf_atan2(core.st_2, core.ct_2);
-                const float phi_2 = pmlegf_atan2(-l1*core.st_2 - core.z_2, -core.ct_2*l1 + core.r_2);
                 const float theta_3 = pmlegf_atan2(core.st_3, core.ct_3);
-                const float phi_3 = pmlegf_atan2(-l1*core.st_3 - core.z_3, -core.ct_3*l1 + core.r_3);
 
                 const float th[3] = {theta_1, theta_2, theta_3};
-                const float ph[3] = {phi_1, phi_2, phi_3};
-                if (!pmlegf_finite3(th) || !pmlegf_finite3(ph))
+                if (!pmlegf_finite3(th))
                     return PMLEGF_E_SINGULAR;
-                theta[0] = pmlegf_wrap(th[0]);
-                theta[1] = pmlegf_wrap(th[1]);
-                theta[2] = pmlegf_wrap(th[2]);
-                if (phi != NULL) {
+                if (phi != NULL) {   /* only when asked for: three more atan2 */
+                    /* passive angles phi_i by atan2 (18 ops) */
+                    const float phi_1 = pmlegf_atan2(-l1*core.st_1 - core.z_1, -core.ct_1*l1 + core.r_1);
+                    const float phi_2 = pmlegf_atan2(-l1*core.st_2 - core.z_2, -core.ct_2*l1 + core.r_2);
+                    const float phi_3 = pmlegf_atan2(-l1*core.st_3 - core.z_3, -core.ct_3*l1 + core.r_3);
+
+                    const float ph[3] = {phi_1, phi_2, phi_3};
+                    if (!pmlegf_finite3(ph))
+                        return PMLEGF_E_SINGULAR;
                     phi[0] = pmlegf_wrap(ph[0]);
                     phi[1] = pmlegf_wrap(ph[1]);
                     phi[2] = pmlegf_wrap(ph[2]);
                 }
+                theta[0] = pmlegf_wrap(th[0]);
+                theta[1] = pmlegf_wrap(th[1]);
+                theta[2] = pmlegf_wrap(th[2]);
             }
         }
     }

@@ -6,6 +6,7 @@
  *
  *   bench IMPL FUNC POINTS_FILE REPS
  *     IMPL: gen | f32 | hand | casadi   FUNC: ik | fk | jacobian | joint_rates | inverse_dynamics
+ *     (and gen | f32 with FUNC leg: ik without phi, jacobian and inverse dynamics in one tick)
  *
  * The points file holds n rows of 15 doubles: x[3], theta[3], x0[3] (x0 = x plus a
  * control tick, the warm-start guess for fk), xd[3], xdd[3], f_foot[3].
@@ -33,7 +34,8 @@ static pmleg_geometry G;
 static hand_geometry H;
 static hand_masses HM;
 
-static int run_gen_ik(int k, double out[3]) { return pmleg_ik(&G, pts[k], out, NULL); }
+/* ik computes theta and phi in every implementation (the same work) */
+static int run_gen_ik(int k, double out[3]) { double phi[3]; return pmleg_ik(&G, pts[k], out, phi); }
 static int run_gen_fk(int k, double out[3]) { return pmleg_fk(&G, pts[k] + 3, pts[k] + 6, out); }
 static int run_hand_ik(int k, double out[3]) { double phi[3]; return hand_ik(&H, pts[k], out, phi); }
 static int run_hand_fk(int k, double out[3]) { return hand_fk(&H, pts[k] + 3, pts[k] + 6, out); }
@@ -43,12 +45,31 @@ static int run_gen_rates(int k, double out[9]) { return pmleg_joint_rates(&G, pt
 static int run_hand_rates(int k, double out[9]) { return hand_joint_rates(&H, pts[k], pts[k] + 9, pts[k] + 12, out, out + 3); }
 static pmlegf_geometry GF;
 static float ptsf[MAXN][18];
-static int run_f32_ik(int k, double out[9]) { float o[3]; int s = pmlegf_ik(&GF, ptsf[k], o, NULL); out[0] = o[0]; return s; }
+static int run_f32_ik(int k, double out[9]) { float o[3], ph[3]; int s = pmlegf_ik(&GF, ptsf[k], o, ph); out[0] = o[0]; return s; }
 static int run_f32_fk(int k, double out[9]) { float o[3]; int s = pmlegf_fk(&GF, ptsf[k] + 3, ptsf[k] + 6, o); out[0] = o[0]; return s; }
 static int run_f32_jac(int k, double out[9]) { float o[9]; int s = pmlegf_jacobian(&GF, ptsf[k], o); out[0] = o[0]; return s; }
 static int run_f32_rates(int k, double out[9]) { float o[6]; int s = pmlegf_joint_rates(&GF, ptsf[k], ptsf[k] + 9, ptsf[k] + 12, o, o + 3); out[0] = o[0]; return s; }
 static int run_f32_id(int k, double out[9]) { float o[3]; int s = pmlegf_inverse_dynamics(&GF, ptsf[k], ptsf[k] + 9, ptsf[k] + 12, ptsf[k] + 15, o); out[0] = o[0]; return s; }
 static int run_gen_id(int k, double out[9]) { return pmleg_inverse_dynamics(&G, pts[k], pts[k] + 9, pts[k] + 12, pts[k] + 15, out); }
+/* One leg's control tick: ik (theta only, as firmware calls it), jacobian, inverse dynamics. */
+static int run_gen_leg(int k, double out[9])
+{
+    double th[3], J[9];
+    int s = pmleg_ik(&G, pts[k], th, NULL);
+    s |= pmleg_jacobian(&G, pts[k], J);
+    s |= pmleg_inverse_dynamics(&G, pts[k], pts[k] + 9, pts[k] + 12, pts[k] + 15, out);
+    out[0] += th[0] + J[0];
+    return s;
+}
+static int run_f32_leg(int k, double out[9])
+{
+    float th[3], J[9], tau[3];
+    int s = pmlegf_ik(&GF, ptsf[k], th, NULL);
+    s |= pmlegf_jacobian(&GF, ptsf[k], J);
+    s |= pmlegf_inverse_dynamics(&GF, ptsf[k], ptsf[k] + 9, ptsf[k] + 12, ptsf[k] + 15, tau);
+    out[0] = (double)(th[0] + J[0] + tau[0]);
+    return s;
+}
 static int run_hand_id(int k, double out[9]) { return hand_inverse_dynamics(&H, &HM, pts[k], pts[k] + 9, pts[k] + 12, pts[k] + 15, out); }
 
 /* The geometry vector of the CasADi functions (struct order), built once in main
@@ -101,7 +122,7 @@ static runner pick(const char *impl, const char *func)
         {"f32", "ik", run_f32_ik}, {"f32", "fk", run_f32_fk}, {"f32", "jacobian", run_f32_jac},
         {"f32", "joint_rates", run_f32_rates}, {"f32", "inverse_dynamics", run_f32_id},
         {"gen", "inverse_dynamics", run_gen_id}, {"hand", "inverse_dynamics", run_hand_id},
-        {"casadi", "inverse_dynamics", run_cas_id},
+        {"casadi", "inverse_dynamics", run_cas_id}, {"gen", "leg", run_gen_leg}, {"f32", "leg", run_f32_leg},
     };
     size_t k;
     for (k = 0; k < sizeof table / sizeof table[0]; ++k)
