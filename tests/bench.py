@@ -92,7 +92,7 @@ def points(gen: Path, path: Path, n: int = 1000) -> None:
     xdd = rng.uniform(-1, 1, x.shape) * np.array([5.0, 20.0, 20.0])
     f = rng.uniform(-1, 1, x.shape) * np.array([50.0, 50.0, 300.0])
     np.ascontiguousarray(np.hstack([x, th, x0, xd, xdd, f]), dtype=np.float64).tofile(path)
-    return x, xd, xdd, f
+    return x, xd, xdd, f, th, x0
 
 
 def instructions(exe: Path, impl: str, func: str, pts: Path, reps: int) -> int:
@@ -107,32 +107,44 @@ def instructions(exe: Path, impl: str, func: str, pts: Path, reps: int) -> int:
         return int(m.group(1))
 
 
-def numpy_reference_ns(gen: Path, state) -> float:
+def _best_ns(fn, n: int) -> float:
+    best = float("inf")
+    for _ in range(3):
+        t = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t)
+    return 1e9 * best / n
+
+
+def numpy_reference_ns(gen: Path, state) -> dict:
+    """ns per point of the numpy references, vectorised over all points, where the
+    reference has the function (jacobian and joint rates it differentiates numerically)."""
     from tests.reference import dynamics as rdyn
     m = workspace.manifest(gen)["geometry"]["params"]
     G = workspace.reference_geometry(gen)
     M = rdyn.Masses.from_values(m["m1"], m["m2"], m["mp"], m["d1"], m["d2"], m["dp"], m["i1"], m["i2"],
                                 [m["ip_xx"], m["ip_yy"], m["ip_zz"]], m["g"])
-    best = float("inf")
-    for _ in range(3):
-        t = time.perf_counter()
-        rdyn.inverse_dynamics(G, M, *state)
-        best = min(best, time.perf_counter() - t)
-    return 1e9 * best / len(state[0])
+    x, xd, xdd, f, th, x0 = state
+    n = len(x)
+    return {"ik": _best_ns(lambda: ref.ik(G, x), n), "fk": _best_ns(lambda: ref.fk(G, th, x0), n),
+            "inverse_dynamics": _best_ns(lambda: rdyn.inverse_dynamics(G, M, x, xd, xdd, f), n)}
 
 
 def write_readme(rows, ref_ns, gen: Path, leg: dict) -> None:
     """The benchmark table in README.md, between the bench markers."""
     ops = {f["name"]: f["ops"] for f in workspace.manifest(gen)["functions"]}
     lines = ["| function | ops | instr/call | ns/call | f32 instr | f32 ns | hand-written instr | "
-             "generated / hand | CasADi codegen instr | CasADi / generated |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "generated / hand | CasADi codegen instr | CasADi / generated | numpy ns | numpy / generated (ns) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for func, res in rows:
         g, f, h, c = res["gen"], res["f32"], res["hand"], res["casadi"]
+        npy = (f"{ref_ns[func]:.0f} | {ref_ns[func] / g[1]:.0f}x") if func in ref_ns else "- | -"
         lines.append(f"| `pmleg_{func}` | {ops.get('pmleg_' + func, '')} | {g[0]:.0f} | {g[1]:.0f} | {f[0]:.0f} | "
-                     f"{f[1]:.0f} | {h[0]:.0f} | {g[0] / h[0]:.2f}x | {c[0]:.0f} | {c[0] / g[0]:.2f}x |")
+                     f"{f[1]:.0f} | {h[0]:.0f} | {g[0] / h[0]:.2f}x | {c[0]:.0f} | {c[0] / g[0]:.2f}x | {npy} |")
     text = "\n".join(lines) + (
-        f"\n\nNumpy reference inverse dynamics (vectorised): {ref_ns:.0f} ns per point. One leg's control tick "
+        "\n\nnumpy ns: the references of tests/reference/, vectorised over all points, per point; the jacobian "
+        "and the joint rates have none of their own (the tests differentiate the reference IK numerically). "
+        "One leg's control tick "
         f"(pmleg_ik without phi, pmleg_jacobian, pmleg_inverse_dynamics): {leg['gen']:.0f} instructions "
         f"(double), {leg['f32']:.0f} (float). `pmleg_ik` above computes theta and phi, as the hand-written "
         "and CasADi versions do. Instructions from callgrind "
@@ -185,8 +197,9 @@ def main() -> int:
                             ("casadi", "casadi codegen")):
             ipc, ns = res[impl]
             print(f"pmleg_{func:<18}{label:<16}{ipc:>12.0f}{ns:>10.1f}{ipc / hi:>14.2f}x{ns / hn:>11.2f}x")
-    print(f"pmleg_inverse_dynamics numpy reference (tests/reference/dynamics.py, vectorised over the "
-          f"{n} points): {ref_ns:.0f} ns/call, {ref_ns / rows[-1][1]['gen'][1]:.0f}x the generated C")
+    for func, ns in ref_ns.items():
+        gen_ns = dict(rows)[func]["gen"][1]
+        print(f"pmleg_{func:<18}{'numpy reference':<16}{'':>12}{ns:>10.0f}   ({ns / gen_ns:.0f}x the generated C's ns)")
     print(f"one leg's tick (pmleg_ik without phi, pmleg_jacobian, pmleg_inverse_dynamics): "
           f"{leg['gen']:.0f} instructions (double), {leg['f32']:.0f} (float)")
     write_readme(rows, ref_ns, gen, leg)
