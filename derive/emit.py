@@ -363,9 +363,11 @@ def _tokens(line: str):
             word = ""
 
 
-#: The shared kinematics, by level: the blocks (title prefixes) each level computes.
-#: ``pose``: the platform pose from x; ``limbs``: loop-equation terms, cosines and
-#: sines of the joint angles, E_i. The angles themselves (atan2) are not shared.
+#: The shared kinematics, by level: the blocks (title prefixes) each level computes,
+#: in the order they run. ``pose``: the platform pose from x; ``foot``: F, dF/dx and
+#: the pose derivatives; ``terms``: loop-equation coefficients; ``angles``: cosines and
+#: sines of the joint angles, E_i (the angles themselves, atan2, are not shared);
+#: ``jacobian``: f and J_x at given angles; ``rates``: qdot, qddot; ``lagrange``: L_n.
 CORE_LEVELS = (("pose", ("task-angle trigonometry", "platform constraints", "parasitic motion")),
                ("foot", ("foot centre", "foot Jacobian")),
                ("terms", ("limb terms",)),
@@ -421,7 +423,10 @@ def _split(prog: Program, levels: tuple, core: Program, step_level: dict):
     from .program import Block
     own = []
     for blk in rest:
-        steps = [(s, e) for s, e in blk.steps if not (step_level.get(s) in levels and core.values.get(s) == e)]
+        for s, e in blk.steps:
+            if step_level.get(s) in levels and core.values.get(s) != e:
+                raise ValueError(f"{prog.name}: own step {s} differs from the shared core's step of that name")
+        steps = [(s, e) for s, e in blk.steps if step_level.get(s) not in levels]
         if steps:
             own.append(Block(blk.title, steps))
     return mine, own
@@ -430,8 +435,8 @@ def _split(prog: Program, levels: tuple, core: Program, step_level: dict):
 @dataclass
 class Core:
     """The kinematics every function starts with, emitted once: one static C function
-    per level (``pose``, then ``limbs``) filling a struct with the steps the
-    functions' own kernels read (``fields``)."""
+    per level of CORE_LEVELS filling a struct with the steps that later levels and
+    the functions' own kernels read (``fields``)."""
 
     levels: dict              # level -> CKernel (double)
     levels_f32: dict          # level -> CKernel (float)

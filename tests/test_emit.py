@@ -71,3 +71,27 @@ def test_every_kernel_line_by_line():
                 got[lhs] = c_eval(rhs, got)
                 if lhs in expected:
                     assert got[lhs] == pytest.approx(expected[lhs], rel=1e-11, abs=1e-14), (name, line)
+
+
+def test_shared_steps_must_be_the_levels_own():
+    """A function's step that bears the name of a step of a core level it calls must
+    be that step (then it is read from the struct); a different expression under the
+    same name is refused instead of silently reading the level's value."""
+    from derive.program import Program
+    core = Program("core", list(kin.X), kin.PARAMS)
+    core.block("task-angle trigonometry")
+    core.define("c_x", sp.cos(kin.psi_x))
+    levels = emit._level_of_steps(core)
+    same = Program("f", list(kin.X), kin.PARAMS)
+    same.block("own work")
+    c = same.define("c_x", sp.cos(kin.psi_x))
+    same.define("w", 2 * c)
+    _, own = emit._split(same, ("pose",), core, levels)
+    assert [s.name for blk in own for s, _ in blk.steps] == ["w"]
+    other = Program("g", list(kin.X), kin.PARAMS)
+    other.block("own work")
+    other.define("c_x", sp.sin(kin.psi_x))
+    with pytest.raises(ValueError, match="c_x"):
+        emit._split(other, ("pose",), core, levels)
+    _, own = emit._split(other, (), core, levels)          # not calling the level: its own step
+    assert [s.name for blk in own for s, _ in blk.steps] == ["c_x"]

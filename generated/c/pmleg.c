@@ -423,7 +423,7 @@ static PMLEG_NOINLINE void pmleg_core_terms(const pmleg_geometry *g, const doubl
     core->R2_3 = R2_3;
 }
 
-/* J_x = df/dx at fixed theta, after the limbs level.
+/* f and J_x = df/dx at the angles in the struct (theta held), after the terms level.
  * Finite unless at a type-1 singularity (the callers check); xd, xdd may be NULL
  * where this level does not read them. */
 static PMLEG_NOINLINE void pmleg_core_jacobian(const pmleg_geometry *g, const double x[3], const double xd[3],

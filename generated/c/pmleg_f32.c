@@ -423,7 +423,7 @@ static PMLEGF_NOINLINE void pmlegf_core_terms(const pmlegf_geometry *g, const fl
     core->R2_3 = R2_3;
 }
 
-/* J_x = df/dx at fixed theta, after the limbs level.
+/* f and J_x = df/dx at the angles in the struct (theta held), after the terms level.
  * Finite unless at a type-1 singularity (the callers check); xd, xdd may be NULL
  * where this level does not read them. */
 static PMLEGF_NOINLINE void pmlegf_core_jacobian(const pmlegf_geometry *g, const float x[3], const float xd[3],
