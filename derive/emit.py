@@ -364,11 +364,12 @@ def _tokens(line: str):
 
 
 #: The shared kinematics, by level: the blocks (title prefixes) each level computes,
-#: in the order they run. ``pose``: the platform pose from x; ``foot``: F, dF/dx and
-#: the pose derivatives; ``terms``: loop-equation coefficients; ``angles``: cosines and
+#: in the order they run. ``pose``: the platform pose from x; ``dpose``: its
+#: derivatives in x; ``foot``: F and dF/dx; ``terms``: loop-equation coefficients; ``angles``: cosines and
 #: sines of the joint angles, E_i (the angles themselves, atan2, are not shared);
 #: ``jacobian``: f and J_x at given angles; ``rates``: qdot, qddot; ``lagrange``: L_n.
 CORE_LEVELS = (("pose", ("task-angle trigonometry", "platform constraints", "parasitic motion")),
+               ("dpose", ("pose derivatives",)),
                ("foot", ("foot centre", "foot Jacobian")),
                ("terms", ("limb terms",)),
                ("angles", ("joint angles (elbow-out)",)),
@@ -377,13 +378,13 @@ CORE_LEVELS = (("pose", ("task-angle trigonometry", "platform constraints", "par
                ("lagrange", ("Lagrange terms",)))
 #: The core levels each C function calls, in order (the others compute everything
 #: themselves). A level reads only the levels before it in CORE_LEVELS.
-LEVELS_OF = {"platform": ("pose",), "foot": ("pose", "foot"), "foot_newton": ("pose", "foot"),
-             "foot_jacobian": ("pose", "foot"), "fk_newton": ("pose", "foot", "terms", "jacobian"),
+LEVELS_OF = {"platform": ("pose",), "foot": ("pose", "dpose", "foot"), "foot_newton": ("pose", "dpose", "foot"),
+             "foot_jacobian": ("pose", "dpose", "foot"), "fk_newton": ("pose", "dpose", "terms", "jacobian"),
              "ik": ("pose", "terms", "angles"),
-             "jacobian": ("pose", "foot", "terms", "angles", "jacobian"),
-             "singularity": ("pose", "foot", "terms", "angles", "jacobian"),
+             "jacobian": ("pose", "dpose", "terms", "angles", "jacobian"),
+             "singularity": ("pose", "dpose", "terms", "angles", "jacobian"),
              "joint_rates": ("pose", "terms", "angles", "rates"),
-             "dynamics": ("pose", "foot", "terms", "angles", "jacobian", "rates", "lagrange")}
+             "dynamics": ("pose", "dpose", "foot", "terms", "angles", "jacobian", "rates", "lagrange")}
 #: Fields a function sets itself before calling a level that reads them (the
 #: forward kinematics holds theta at its inputs: J_x at given cos and sin).
 PROVIDES = {"fk_newton": tuple(f"{c}_{k}" for c in ("ct", "st") for k in (1, 2, 3))}
@@ -501,6 +502,7 @@ def build_model(geometry: Geometry) -> Model:
     core_prog = Program("core", list(kin.X) + list(vel.XD) + list(vel.XDD), kin.PARAMS)
     k.add_trig(core_prog)
     k.add_parasitic(core_prog, need_psi_z=True)
+    k.add_pose_derivatives(core_prog)
     k.add_foot(core_prog)
     k.add_limbs(core_prog)
     k.add_angles(core_prog)

@@ -266,6 +266,12 @@ class Kinematics:
         return prog, {"Delta": self.D, "R2": [prog.step(f"R2_{k}") for k in (1, 2, 3)],
                       "theta": self.theta, "phi": self.phi}
 
+    def add_pose_derivatives(self, prog: Program):
+        """d(u, v, O7x, O7y)/dx as steps (forward mode): the platform's motion, which
+        the foot, the loop equations and the dynamics differentiate further."""
+        prog.derivative(list(self.u) + list(self.v) + [self.O7x, self.O7y], list(X),
+                        "pose derivatives d(u, v, O7x, O7y)/dx (forward mode)")
+
     def add_foot(self, prog: Program):
         """The foot centre F and its Jacobian dF/dx (forward mode) as steps; returns both."""
         prog.block("foot centre F = O7 + R (0, 0, -leg)")

@@ -110,11 +110,12 @@ typedef struct pmleg_core {
     double c_x, s_x, c_y, s_y, P_z, Q_z;
     double N_z, c_z, s_z, u_x, u_y, u_z;
     double v_x, v_y, v_z, O7x, O7y;
+    /* dpose */
+    double dpsi_z_dpsi_x, dpsi_z_dpsi_y, du_x_dpsi_x, du_x_dpsi_y, du_y_dpsi_x, du_y_dpsi_y;
+    double du_z_dpsi_x, du_z_dpsi_y, dv_x_dpsi_x, dv_x_dpsi_y, dv_y_dpsi_x, dv_y_dpsi_y;
+    double dv_z_dpsi_x, dv_z_dpsi_y, dO7x_dpsi_x, dO7x_dpsi_y, dO7y_dpsi_x, dO7y_dpsi_y;
     /* foot */
-    double F_x, F_y, F_z, dpsi_z_dpsi_x, dc_z_dpsi_x, ds_z_dpsi_x;
-    double dpsi_z_dpsi_y, dc_z_dpsi_y, ds_z_dpsi_y, du_x_dpsi_x, du_x_dpsi_y, du_y_dpsi_x;
-    double du_y_dpsi_y, dv_x_dpsi_x, dv_x_dpsi_y, dv_y_dpsi_x, dv_y_dpsi_y, dO7x_dpsi_x;
-    double dO7x_dpsi_y, dO7y_dpsi_x, dO7y_dpsi_y, dF_x_dpsi_y, dF_y_dpsi_x, dF_y_dpsi_y;
+    double F_x, F_y, F_z, dF_x_dpsi_y, dF_y_dpsi_x, dF_y_dpsi_y;
     double dF_z_dpsi_x, dF_z_dpsi_y;
     /* terms */
     double r_1, z_1, A_1, B_1, C_1, Delta_1;
@@ -126,9 +127,8 @@ typedef struct pmleg_core {
     double st_2, E_2, cp_2, sp_2, ct_3, st_3;
     double E_3, cp_3, sp_3;
     /* jacobian */
-    double f_1, f_2, f_3, du_z_dpsi_x, du_z_dpsi_y, dv_z_dpsi_x;
-    double dv_z_dpsi_y, df_1_dz_held, df_1_dpsi_x_held, df_1_dpsi_y_held, df_2_dz_held, df_2_dpsi_x_held;
-    double df_2_dpsi_y_held, df_3_dz_held, df_3_dpsi_x_held, df_3_dpsi_y_held;
+    double f_1, f_2, f_3, df_1_dz_held, df_1_dpsi_x_held, df_1_dpsi_y_held;
+    double df_2_dz_held, df_2_dpsi_x_held, df_2_dpsi_y_held, df_3_dz_held, df_3_dpsi_x_held, df_3_dpsi_y_held;
     /* rates */
     double psi_z_dot, theta_1_dot, theta_2_dot, theta_3_dot, phi_1_dot, phi_2_dot;
     double phi_3_dot, psi_z_dot_ddt, O7x_dot_ddt, O7y_dot_ddt, theta_1_dot_ddt, theta_2_dot_ddt;
@@ -262,13 +262,85 @@ static PMLEG_NOINLINE int pmleg_core_angles(const pmleg_geometry *g, const doubl
     return PMLEG_OK;
 }
 
-/* The foot centre F and dF/dx (with the pose derivatives they need).
+/* Derivatives of the platform pose (u, v, O7x, O7y) in x.
+ * Finite unless at a type-1 singularity (the callers check); xd, xdd may be NULL
+ * where this level does not read them. */
+static PMLEG_NOINLINE void pmleg_core_dpose(const pmleg_geometry *g, const double x[3], const double xd[3],
+                                            const double xdd[3], pmleg_core *core)
+{
+    const double p = g->p;
+
+    (void)x;
+
+    (void)xd;
+    (void)xdd;
+
+
+    /* pose derivatives d(u, v, O7x, O7y)/dx (forward mode) (93 ops) */
+    const double t0 = core->c_x*core->s_y;
+    const double dP_z_dpsi_x = t0;
+    const double t1 = core->c_y*core->s_x;
+    const double dP_z_dpsi_y = t1;
+    const double t2 = (1.0/core->N_z);
+    const double t3 = core->s_x*core->s_z;
+    const double t4 = -t3;
+    const double dpsi_z_dpsi_x = t2*(-core->c_z*dP_z_dpsi_x - t4);
+    const double dc_z_dpsi_x = -dpsi_z_dpsi_x*core->s_z;
+    const double ds_z_dpsi_x = core->c_z*dpsi_z_dpsi_x;
+    const double t5 = -core->s_y*core->s_z;
+    const double dpsi_z_dpsi_y = t2*(-core->c_z*dP_z_dpsi_y - t5);
+    const double dc_z_dpsi_y = -dpsi_z_dpsi_y*core->s_z;
+    const double ds_z_dpsi_y = core->c_z*dpsi_z_dpsi_y;
+    const double du_x_dpsi_x = core->c_y*dc_z_dpsi_x;
+    const double t6 = core->c_z*core->s_y;
+    const double du_x_dpsi_y = core->c_y*dc_z_dpsi_y - t6;
+    const double t7 = dc_z_dpsi_x*core->s_x;
+    const double du_y_dpsi_x = core->c_x*ds_z_dpsi_x + core->c_z*t0 + core->s_y*t7 + t4;
+    const double t8 = dc_z_dpsi_y*core->s_x;
+    const double du_y_dpsi_y = core->c_x*ds_z_dpsi_y + core->c_z*t1 + core->s_y*t8;
+    const double t9 = ds_z_dpsi_x*core->s_x;
+    const double t10 = core->c_x*core->s_z;
+    const double du_z_dpsi_x = -dc_z_dpsi_x*t0 + core->s_x*t6 + t10 + t9;
+    const double t11 = core->c_x*core->c_z;
+    const double du_z_dpsi_y = -core->c_y*t11 - dc_z_dpsi_y*t0 + ds_z_dpsi_y*core->s_x;
+    const double dv_x_dpsi_x = -core->c_y*ds_z_dpsi_x;
+    const double dv_x_dpsi_y = -core->c_y*ds_z_dpsi_y - t5;
+    const double dv_y_dpsi_x = core->c_x*dc_z_dpsi_x - core->c_z*core->s_x - core->s_y*t9 - core->s_z*t0;
+    const double dv_y_dpsi_y = core->c_x*dc_z_dpsi_y - ds_z_dpsi_y*core->s_x*core->s_y - core->s_z*t1;
+    const double dv_z_dpsi_x = ds_z_dpsi_x*t0 - core->s_y*t3 + t11 + t7;
+    const double dv_z_dpsi_y = core->c_y*t10 + ds_z_dpsi_y*t0 + t8;
+    const double t12 = 0.5*p;
+    const double dO7x_dpsi_x = du_x_dpsi_x*t12 - dv_y_dpsi_x*t12;
+    const double dO7x_dpsi_y = du_x_dpsi_y*t12 - dv_y_dpsi_y*t12;
+    const double dO7y_dpsi_x = -du_y_dpsi_x*t12 - dv_x_dpsi_x*t12;
+    const double dO7y_dpsi_y = -du_y_dpsi_y*t12 - dv_x_dpsi_y*t12;
+
+    core->dpsi_z_dpsi_x = dpsi_z_dpsi_x;
+    core->dpsi_z_dpsi_y = dpsi_z_dpsi_y;
+    core->du_x_dpsi_x = du_x_dpsi_x;
+    core->du_x_dpsi_y = du_x_dpsi_y;
+    core->du_y_dpsi_x = du_y_dpsi_x;
+    core->du_y_dpsi_y = du_y_dpsi_y;
+    core->du_z_dpsi_x = du_z_dpsi_x;
+    core->du_z_dpsi_y = du_z_dpsi_y;
+    core->dv_x_dpsi_x = dv_x_dpsi_x;
+    core->dv_x_dpsi_y = dv_x_dpsi_y;
+    core->dv_y_dpsi_x = dv_y_dpsi_x;
+    core->dv_y_dpsi_y = dv_y_dpsi_y;
+    core->dv_z_dpsi_x = dv_z_dpsi_x;
+    core->dv_z_dpsi_y = dv_z_dpsi_y;
+    core->dO7x_dpsi_x = dO7x_dpsi_x;
+    core->dO7x_dpsi_y = dO7x_dpsi_y;
+    core->dO7y_dpsi_x = dO7y_dpsi_x;
+    core->dO7y_dpsi_y = dO7y_dpsi_y;
+}
+
+/* The foot centre F and dF/dx.
  * Finite unless at a type-1 singularity (the callers check); xd, xdd may be NULL
  * where this level does not read them. */
 static PMLEG_NOINLINE void pmleg_core_foot(const pmleg_geometry *g, const double x[3], const double xd[3],
                                            const double xdd[3], pmleg_core *core)
 {
-    const double p = g->p;
     const double leg = g->leg;
 
     const double z = x[0];
@@ -277,69 +349,24 @@ static PMLEG_NOINLINE void pmleg_core_foot(const pmleg_geometry *g, const double
     (void)xdd;
 
 
-    /* foot centre F = O7 + R (0, 0, -leg) (8 ops) */
+    /* foot centre F = O7 + R (0, 0, -leg) (7 ops) */
     const double t0 = leg*core->s_y;
     const double F_x = core->O7x - t0;
-    const double t1 = core->c_y*core->s_x;
-    const double t2 = leg*t1;
+    const double t1 = core->c_y*leg;
+    const double t2 = core->s_x*t1;
     const double F_y = core->O7y + t2;
-    const double t3 = core->c_y*leg;
-    const double t4 = core->c_x*t3;
-    const double F_z = -t4 + z;
-    /* foot Jacobian dF/dx (forward mode) (73 ops) */
-    const double t5 = core->c_x*core->s_y;
-    const double dP_z_dpsi_x = t5;
-    const double dP_z_dpsi_y = t1;
-    const double t6 = (1.0/core->N_z);
-    const double t7 = -core->s_x*core->s_z;
-    const double dpsi_z_dpsi_x = t6*(-core->c_z*dP_z_dpsi_x - t7);
-    const double dc_z_dpsi_x = -dpsi_z_dpsi_x*core->s_z;
-    const double ds_z_dpsi_x = core->c_z*dpsi_z_dpsi_x;
-    const double t8 = -core->s_y*core->s_z;
-    const double dpsi_z_dpsi_y = t6*(-core->c_z*dP_z_dpsi_y - t8);
-    const double dc_z_dpsi_y = -dpsi_z_dpsi_y*core->s_z;
-    const double ds_z_dpsi_y = core->c_z*dpsi_z_dpsi_y;
-    const double du_x_dpsi_x = core->c_y*dc_z_dpsi_x;
-    const double du_x_dpsi_y = core->c_y*dc_z_dpsi_y - core->c_z*core->s_y;
-    const double t9 = core->s_x*core->s_y;
-    const double du_y_dpsi_x = core->c_x*ds_z_dpsi_x + core->c_z*t5 + dc_z_dpsi_x*t9 + t7;
-    const double du_y_dpsi_y = core->c_x*ds_z_dpsi_y + core->c_z*t1 + dc_z_dpsi_y*t9;
-    const double dv_x_dpsi_x = -core->c_y*ds_z_dpsi_x;
-    const double dv_x_dpsi_y = -core->c_y*ds_z_dpsi_y - t8;
-    const double dv_y_dpsi_x = core->c_x*dc_z_dpsi_x - core->c_z*core->s_x - ds_z_dpsi_x*t9 - core->s_z*t5;
-    const double dv_y_dpsi_y = core->c_x*dc_z_dpsi_y - ds_z_dpsi_y*t9 - core->s_z*t1;
-    const double t10 = 0.5*p;
-    const double dO7x_dpsi_x = du_x_dpsi_x*t10 - dv_y_dpsi_x*t10;
-    const double dO7x_dpsi_y = du_x_dpsi_y*t10 - dv_y_dpsi_y*t10;
-    const double dO7y_dpsi_x = -du_y_dpsi_x*t10 - dv_x_dpsi_x*t10;
-    const double dO7y_dpsi_y = -du_y_dpsi_y*t10 - dv_x_dpsi_y*t10;
-    const double dF_x_dpsi_y = dO7x_dpsi_y - t3;
-    const double dF_y_dpsi_x = dO7y_dpsi_x + t4;
-    const double dF_y_dpsi_y = dO7y_dpsi_y - core->s_x*t0;
+    const double t3 = core->c_x*t1;
+    const double F_z = -t3 + z;
+    /* foot Jacobian dF/dx (forward mode) (5 ops) */
+    const double dF_x_dpsi_y = core->dO7x_dpsi_y - t1;
+    const double dF_y_dpsi_x = core->dO7y_dpsi_x + t3;
+    const double dF_y_dpsi_y = core->dO7y_dpsi_y - core->s_x*t0;
     const double dF_z_dpsi_x = t2;
     const double dF_z_dpsi_y = core->c_x*t0;
 
     core->F_x = F_x;
     core->F_y = F_y;
     core->F_z = F_z;
-    core->dpsi_z_dpsi_x = dpsi_z_dpsi_x;
-    core->dc_z_dpsi_x = dc_z_dpsi_x;
-    core->ds_z_dpsi_x = ds_z_dpsi_x;
-    core->dpsi_z_dpsi_y = dpsi_z_dpsi_y;
-    core->dc_z_dpsi_y = dc_z_dpsi_y;
-    core->ds_z_dpsi_y = ds_z_dpsi_y;
-    core->du_x_dpsi_x = du_x_dpsi_x;
-    core->du_x_dpsi_y = du_x_dpsi_y;
-    core->du_y_dpsi_x = du_y_dpsi_x;
-    core->du_y_dpsi_y = du_y_dpsi_y;
-    core->dv_x_dpsi_x = dv_x_dpsi_x;
-    core->dv_x_dpsi_y = dv_x_dpsi_y;
-    core->dv_y_dpsi_x = dv_y_dpsi_x;
-    core->dv_y_dpsi_y = dv_y_dpsi_y;
-    core->dO7x_dpsi_x = dO7x_dpsi_x;
-    core->dO7x_dpsi_y = dO7x_dpsi_y;
-    core->dO7y_dpsi_x = dO7y_dpsi_x;
-    core->dO7y_dpsi_y = dO7y_dpsi_y;
     core->dF_x_dpsi_y = dF_x_dpsi_y;
     core->dF_y_dpsi_x = dF_y_dpsi_x;
     core->dF_y_dpsi_y = dF_y_dpsi_y;
@@ -442,73 +469,65 @@ static PMLEG_NOINLINE void pmleg_core_jacobian(const pmleg_geometry *g, const do
     const double f_1 = core->A_1*core->ct_1 + core->B_1*core->st_1 + core->C_1;
     const double f_2 = core->A_2*core->ct_2 + core->B_2*core->st_2 + core->C_2;
     const double f_3 = core->A_3*core->ct_3 + core->B_3*core->st_3 + core->C_3;
-    /* J_x = df/dx at fixed theta (forward mode) (169 ops) */
-    const double t0 = core->c_x*core->s_z;
-    const double t1 = core->s_x*core->s_y;
-    const double t2 = core->c_x*core->s_y;
-    const double du_z_dpsi_x = core->c_z*t1 - core->dc_z_dpsi_x*t2 + core->ds_z_dpsi_x*core->s_x + t0;
-    const double t3 = core->c_x*core->c_z;
-    const double du_z_dpsi_y = -core->c_y*t3 - core->dc_z_dpsi_y*t2 + core->ds_z_dpsi_y*core->s_x;
-    const double dv_z_dpsi_x = core->dc_z_dpsi_x*core->s_x + core->ds_z_dpsi_x*t2 - core->s_z*t1 + t3;
-    const double dv_z_dpsi_y = core->c_y*t0 + core->dc_z_dpsi_y*core->s_x + core->ds_z_dpsi_y*t2;
-    const double t4 = core->du_x_dpsi_x*p;
-    const double dr_1_dpsi_x = core->dO7x_dpsi_x + t4;
-    const double t5 = core->du_x_dpsi_y*p;
-    const double dr_1_dpsi_y = core->dO7x_dpsi_y + t5;
-    const double t6 = du_z_dpsi_x*p;
-    const double dz_1_dpsi_x = t6;
-    const double t7 = du_z_dpsi_y*p;
-    const double dz_1_dpsi_y = t7;
-    const double t8 = 2.0*l1;
-    const double dA_1_dpsi_x = -dr_1_dpsi_x*t8;
-    const double dA_1_dpsi_y = -dr_1_dpsi_y*t8;
-    const double dB_1_dz = t8;
-    const double dB_1_dpsi_x = dz_1_dpsi_x*t8;
-    const double dB_1_dpsi_y = dz_1_dpsi_y*t8;
-    const double t9 = 2.0*core->z_1;
-    const double dC_1_dz = t9;
-    const double t10 = 2.0*core->r_1;
-    const double dC_1_dpsi_x = dr_1_dpsi_x*t10 + dz_1_dpsi_x*t9;
-    const double dC_1_dpsi_y = dr_1_dpsi_y*t10 + dz_1_dpsi_y*t9;
-    const double t11 = 0.5*core->dO7x_dpsi_x;
-    const double t12 = 0.4330127018922193*p;
-    const double t13 = -0.8660254037844386*core->dO7y_dpsi_x + core->du_y_dpsi_x*t12 + core->dv_x_dpsi_x*t12;
-    const double dr_2_dpsi_x = 0.25*core->du_x_dpsi_x*p + 0.75*core->dv_y_dpsi_x*p - t11 - t13;
-    const double t14 = 0.5*core->dO7x_dpsi_y;
-    const double t15 = -0.8660254037844386*core->dO7y_dpsi_y + core->du_y_dpsi_y*t12 + core->dv_x_dpsi_y*t12;
-    const double dr_2_dpsi_y = 0.25*core->du_x_dpsi_y*p + 0.75*core->dv_y_dpsi_y*p - t14 - t15;
-    const double t16 = 0.5*t6;
-    const double t17 = 0.8660254037844386*p;
-    const double t18 = dv_z_dpsi_x*t17;
-    const double dz_2_dpsi_x = -t16 + t18;
-    const double t19 = 0.5*t7;
-    const double t20 = dv_z_dpsi_y*t17;
-    const double dz_2_dpsi_y = -t19 + t20;
-    const double dA_2_dpsi_x = -dr_2_dpsi_x*t8;
-    const double dA_2_dpsi_y = -dr_2_dpsi_y*t8;
-    const double dB_2_dz = t8;
-    const double dB_2_dpsi_x = dz_2_dpsi_x*t8;
-    const double dB_2_dpsi_y = dz_2_dpsi_y*t8;
-    const double t21 = 2.0*core->z_2;
-    const double dC_2_dz = t21;
-    const double t22 = 2.0*core->r_2;
-    const double dC_2_dpsi_x = dr_2_dpsi_x*t22 + dz_2_dpsi_x*t21;
-    const double dC_2_dpsi_y = dr_2_dpsi_y*t22 + dz_2_dpsi_y*t21;
-    const double t23 = 0.75*p;
-    const double dr_3_dpsi_x = core->dv_y_dpsi_x*t23 - t11 + t13 + 0.25*t4;
-    const double dr_3_dpsi_y = core->dv_y_dpsi_y*t23 - t14 + t15 + 0.25*t5;
-    const double dz_3_dpsi_x = -t16 - t18;
-    const double dz_3_dpsi_y = -t19 - t20;
-    const double dA_3_dpsi_x = -dr_3_dpsi_x*t8;
-    const double dA_3_dpsi_y = -dr_3_dpsi_y*t8;
-    const double dB_3_dz = t8;
-    const double dB_3_dpsi_x = dz_3_dpsi_x*t8;
-    const double dB_3_dpsi_y = dz_3_dpsi_y*t8;
-    const double t24 = 2.0*core->z_3;
-    const double dC_3_dz = t24;
-    const double t25 = 2.0*core->r_3;
-    const double dC_3_dpsi_x = dr_3_dpsi_x*t25 + dz_3_dpsi_x*t24;
-    const double dC_3_dpsi_y = dr_3_dpsi_y*t25 + dz_3_dpsi_y*t24;
+    /* J_x = df/dx at fixed theta (forward mode) (143 ops) */
+    const double t0 = core->du_x_dpsi_x*p;
+    const double dr_1_dpsi_x = core->dO7x_dpsi_x + t0;
+    const double t1 = core->du_x_dpsi_y*p;
+    const double dr_1_dpsi_y = core->dO7x_dpsi_y + t1;
+    const double t2 = core->du_z_dpsi_x*p;
+    const double dz_1_dpsi_x = t2;
+    const double t3 = core->du_z_dpsi_y*p;
+    const double dz_1_dpsi_y = t3;
+    const double t4 = 2.0*l1;
+    const double dA_1_dpsi_x = -dr_1_dpsi_x*t4;
+    const double dA_1_dpsi_y = -dr_1_dpsi_y*t4;
+    const double dB_1_dz = t4;
+    const double dB_1_dpsi_x = dz_1_dpsi_x*t4;
+    const double dB_1_dpsi_y = dz_1_dpsi_y*t4;
+    const double t5 = 2.0*core->z_1;
+    const double dC_1_dz = t5;
+    const double t6 = 2.0*core->r_1;
+    const double dC_1_dpsi_x = dr_1_dpsi_x*t6 + dz_1_dpsi_x*t5;
+    const double dC_1_dpsi_y = dr_1_dpsi_y*t6 + dz_1_dpsi_y*t5;
+    const double t7 = 0.4330127018922193*p;
+    const double t8 = -0.8660254037844386*core->dO7y_dpsi_x + core->du_y_dpsi_x*t7 + core->dv_x_dpsi_x*t7;
+    const double t9 = 0.5*core->dO7x_dpsi_x;
+    const double dr_2_dpsi_x = 0.25*core->du_x_dpsi_x*p + 0.75*core->dv_y_dpsi_x*p - t8 - t9;
+    const double t10 = 0.5*core->dO7x_dpsi_y;
+    const double t11 = -0.8660254037844386*core->dO7y_dpsi_y + core->du_y_dpsi_y*t7 + core->dv_x_dpsi_y*t7;
+    const double dr_2_dpsi_y = 0.25*core->du_x_dpsi_y*p + 0.75*core->dv_y_dpsi_y*p - t10 - t11;
+    const double t12 = 0.5*t2;
+    const double t13 = 0.8660254037844386*p;
+    const double t14 = core->dv_z_dpsi_x*t13;
+    const double dz_2_dpsi_x = -t12 + t14;
+    const double t15 = 0.5*t3;
+    const double t16 = core->dv_z_dpsi_y*t13;
+    const double dz_2_dpsi_y = -t15 + t16;
+    const double dA_2_dpsi_x = -dr_2_dpsi_x*t4;
+    const double dA_2_dpsi_y = -dr_2_dpsi_y*t4;
+    const double dB_2_dz = t4;
+    const double dB_2_dpsi_x = dz_2_dpsi_x*t4;
+    const double dB_2_dpsi_y = dz_2_dpsi_y*t4;
+    const double t17 = 2.0*core->z_2;
+    const double dC_2_dz = t17;
+    const double t18 = 2.0*core->r_2;
+    const double dC_2_dpsi_x = dr_2_dpsi_x*t18 + dz_2_dpsi_x*t17;
+    const double dC_2_dpsi_y = dr_2_dpsi_y*t18 + dz_2_dpsi_y*t17;
+    const double t19 = 0.75*p;
+    const double dr_3_dpsi_x = core->dv_y_dpsi_x*t19 + 0.25*t0 + t8 - t9;
+    const double dr_3_dpsi_y = core->dv_y_dpsi_y*t19 + 0.25*t1 - t10 + t11;
+    const double dz_3_dpsi_x = -t12 - t14;
+    const double dz_3_dpsi_y = -t15 - t16;
+    const double dA_3_dpsi_x = -dr_3_dpsi_x*t4;
+    const double dA_3_dpsi_y = -dr_3_dpsi_y*t4;
+    const double dB_3_dz = t4;
+    const double dB_3_dpsi_x = dz_3_dpsi_x*t4;
+    const double dB_3_dpsi_y = dz_3_dpsi_y*t4;
+    const double t20 = 2.0*core->z_3;
+    const double dC_3_dz = t20;
+    const double t21 = 2.0*core->r_3;
+    const double dC_3_dpsi_x = dr_3_dpsi_x*t21 + dz_3_dpsi_x*t20;
+    const double dC_3_dpsi_y = dr_3_dpsi_y*t21 + dz_3_dpsi_y*t20;
     const double df_1_dz_held = dB_1_dz*core->st_1 + dC_1_dz;
     const double df_1_dpsi_x_held = core->ct_1*dA_1_dpsi_x + dB_1_dpsi_x*core->st_1 + dC_1_dpsi_x;
     const double df_1_dpsi_y_held = core->ct_1*dA_1_dpsi_y + dB_1_dpsi_y*core->st_1 + dC_1_dpsi_y;
@@ -522,10 +541,6 @@ static PMLEG_NOINLINE void pmleg_core_jacobian(const pmleg_geometry *g, const do
     core->f_1 = f_1;
     core->f_2 = f_2;
     core->f_3 = f_3;
-    core->du_z_dpsi_x = du_z_dpsi_x;
-    core->du_z_dpsi_y = du_z_dpsi_y;
-    core->dv_z_dpsi_x = dv_z_dpsi_x;
-    core->dv_z_dpsi_y = dv_z_dpsi_y;
     core->df_1_dz_held = df_1_dz_held;
     core->df_1_dpsi_x_held = df_1_dpsi_x_held;
     core->df_1_dpsi_y_held = df_1_dpsi_y_held;
@@ -1016,6 +1031,7 @@ int pmleg_foot(const pmleg_geometry *g, const double x[3], double foot[3])
         int status = pmleg_core_pose(g, x, &core);
         if (status != PMLEG_OK)
             return status;
+        pmleg_core_dpose(g, x, NULL, NULL, &core);
         pmleg_core_foot(g, x, NULL, NULL, &core);
         const double F_x = core.F_x;
         const double F_y = core.F_y;
@@ -1077,6 +1093,7 @@ static int pmleg_foot_newton_step(const pmleg_geometry *g, const double x[3], co
     int status = pmleg_core_pose(g, x, &core);
     if (status != PMLEG_OK)
         return -1;
+    pmleg_core_dpose(g, x, NULL, NULL, &core);
     pmleg_core_foot(g, x, NULL, NULL, &core);
     const double F_x = core.F_x;
     const double F_y = core.F_y;
@@ -1107,7 +1124,7 @@ static int pmleg_fk_newton_step(const pmleg_geometry *g, const double x[3], cons
     int status = pmleg_core_pose(g, x, &core);
     if (status != PMLEG_OK)
         return -1;
-    pmleg_core_foot(g, x, NULL, NULL, &core);
+    pmleg_core_dpose(g, x, NULL, NULL, &core);
     pmleg_core_terms(g, x, NULL, NULL, &core);
     core.ct_1 = ct[0];
     core.ct_2 = ct[1];
@@ -1205,8 +1222,7 @@ int pmleg_fk(const pmleg_geometry *g, const double theta[3], const double x0[3],
     if (x0 != NULL && !pmleg_task_ok(x0))
         return PMLEG_E_INPUT;
     {
-        if (!(pmleg_positive(g->b) && pmleg_positive(g->p) && pmleg_positive(g->l1) && pmleg_positive(g->l2) &&
-              pmleg_positive(g->leg)))
+        if (!(pmleg_positive(g->b) && pmleg_positive(g->p) && pmleg_positive(g->l1) && pmleg_positive(g->l2)))
             return PMLEG_E_INPUT;
 
     }
@@ -1245,15 +1261,14 @@ int pmleg_jacobian(const pmleg_geometry *g, const double x[3], double J[9])
     if (g == NULL || x == NULL || J == NULL || !pmleg_task_ok(x))
         return PMLEG_E_INPUT;
     {
-        if (!(pmleg_positive(g->b) && pmleg_positive(g->p) && pmleg_positive(g->l1) && pmleg_positive(g->l2) &&
-              pmleg_positive(g->leg)))
+        if (!(pmleg_positive(g->b) && pmleg_positive(g->p) && pmleg_positive(g->l1) && pmleg_positive(g->l2)))
             return PMLEG_E_INPUT;
 
         pmleg_core core;
         int status = pmleg_core_pose(g, x, &core);
         if (status != PMLEG_OK)
             return status;
-        pmleg_core_foot(g, x, NULL, NULL, &core);
+        pmleg_core_dpose(g, x, NULL, NULL, &core);
         pmleg_core_terms(g, x, NULL, NULL, &core);
         status = pmleg_core_angles(g, x, &core);
         if (status != PMLEG_OK)
@@ -1360,6 +1375,7 @@ int pmleg_foot_jacobian(const pmleg_geometry *g, const double x[3], double Jf[9]
         int status = pmleg_core_pose(g, x, &core);
         if (status != PMLEG_OK)
             return status;
+        pmleg_core_dpose(g, x, NULL, NULL, &core);
         pmleg_core_foot(g, x, NULL, NULL, &core);
         const double dO7x_dpsi_x = core.dO7x_dpsi_x;
         const double dF_x_dpsi_y = core.dF_x_dpsi_y;
@@ -1389,15 +1405,14 @@ int pmleg_singularity(const pmleg_geometry *g, const double x[3], double s[4])
     if (g == NULL || x == NULL || s == NULL || !pmleg_task_ok(x))
         return PMLEG_E_INPUT;
     {
-        if (!(pmleg_positive(g->b) && pmleg_positive(g->p) && pmleg_positive(g->l1) && pmleg_positive(g->l2) &&
-              pmleg_positive(g->leg)))
+        if (!(pmleg_positive(g->b) && pmleg_positive(g->p) && pmleg_positive(g->l1) && pmleg_positive(g->l2)))
             return PMLEG_E_INPUT;
 
         pmleg_core core;
         int status = pmleg_core_pose(g, x, &core);
         if (status != PMLEG_OK)
             return status;
-        pmleg_core_foot(g, x, NULL, NULL, &core);
+        pmleg_core_dpose(g, x, NULL, NULL, &core);
         pmleg_core_terms(g, x, NULL, NULL, &core);
         status = pmleg_core_angles(g, x, &core);
         if (status != PMLEG_OK)
@@ -1640,6 +1655,7 @@ static int pmleg_dynamics_prepare(const pmleg_geometry *g, const double x[3], co
         int status = pmleg_core_pose(g, x, core);
         if (status != PMLEG_OK)
             return status;
+        pmleg_core_dpose(g, x, xd, xdd, core);
         pmleg_core_foot(g, x, xd, xdd, core);
         pmleg_core_terms(g, x, xd, xdd, core);
         status = pmleg_core_angles(g, x, core);

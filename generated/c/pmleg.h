@@ -113,7 +113,7 @@ int pmleg_ik(const pmleg_geometry *g, const double x[3], double theta[3], double
  * foot[3]   out: foot centre (x, y, z) [m]
  *
  * Implements: derive/kinematics.py Kinematics.foot
- * Cost: 119 ops.
+ * Cost: 143 ops.
  */
 int pmleg_foot(const pmleg_geometry *g, const double x[3], double foot[3]);
 
@@ -129,7 +129,7 @@ int pmleg_foot(const pmleg_geometry *g, const double x[3], double foot[3]);
  * cannot close; PMLEG_E_NOCONVERGE if no iteration converges in the domain.
  *
  * Implements: derive/kinematics.py Kinematics.foot_jacobian_program
- * Cost: 119 ops per Newton iteration, at most 40 iterations from each of 2 guesses, plus one pmleg_ik.
+ * Cost: 143 ops per Newton iteration, at most 40 iterations from each of 2 guesses, plus one pmleg_ik.
  */
 int pmleg_foot_ik(const pmleg_geometry *g, const double foot[3], double x[3]);
 
@@ -160,7 +160,7 @@ int pmleg_foot_ik_approx(const pmleg_geometry *g, const double foot[3], double x
  * PMLEG_E_NOCONVERGE if the iteration fails or leaves |psi| < pi/2.
  *
  * Implements: derive/kinematics.py Kinematics.fk_program
- * Cost: 386 ops per Newton iteration, at most 40 iterations.
+ * Cost: 372 ops per Newton iteration, at most 40 iterations.
  */
 int pmleg_fk(const pmleg_geometry *g, const double theta[3], const double x0[3], double x[3]);
 
@@ -175,7 +175,7 @@ int pmleg_fk(const pmleg_geometry *g, const double theta[3], const double x0[3],
  * PMLEG_E_UNREACHABLE where the IK has no solution.
  *
  * Implements: derive/velocity.py jacobian_program
- * Cost: 474 ops.
+ * Cost: 460 ops.
  */
 int pmleg_jacobian(const pmleg_geometry *g, const double x[3], double J[9]);
 
@@ -186,7 +186,7 @@ int pmleg_jacobian(const pmleg_geometry *g, const double x[3], double J[9]);
  * Jf[9]     out: row-major 3x3, Jf[3 i + k] = d F_i / d x_k [m/m, m/rad]
  *
  * Implements: derive/kinematics.py Kinematics.foot_jacobian_program
- * Cost: 119 ops.
+ * Cost: 143 ops.
  */
 int pmleg_foot_jacobian(const pmleg_geometry *g, const double x[3], double Jf[9]);
 
@@ -218,7 +218,7 @@ int pmleg_joint_rates(const pmleg_geometry *g, const double x[3], const double x
  * PMLEG_E_UNREACHABLE where the IK has no solution.
  *
  * Implements: derive/velocity.py jacobian_program
- * Cost: 470 ops.
+ * Cost: 456 ops.
  */
 int pmleg_singularity(const pmleg_geometry *g, const double x[3], double s[4]);
 
@@ -239,7 +239,7 @@ int pmleg_singularity(const pmleg_geometry *g, const double x[3], double s[4]);
  * PMLEG_E_UNREACHABLE where the IK has no solution.
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 1745 ops plus a 3x3 solve.
+ * Cost: 1743 ops plus a 3x3 solve.
  */
 int pmleg_inverse_dynamics(const pmleg_geometry *g, const double x[3], const double xd[3],
                            const double xdd[3], const double f_foot[3], double tau[3]);
@@ -250,7 +250,7 @@ int pmleg_inverse_dynamics(const pmleg_geometry *g, const double x[3], const dou
  * joint S_i, base frame [N] (the joint reaction; the limb pushes back with -lambda_i).
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 1745 ops plus a 3x3 solve.
+ * Cost: 1743 ops plus a 3x3 solve.
  */
 int pmleg_inverse_dynamics_multipliers(const pmleg_geometry *g, const double x[3], const double xd[3],
                                        const double xdd[3], const double f_foot[3], double tau[3],
@@ -269,7 +269,7 @@ int pmleg_inverse_dynamics_multipliers(const pmleg_geometry *g, const double x[3
  * dF/dx is singular (its measure at or below PMLEG_DYN_TOL).
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 1745 ops plus 2 3x3 solves.
+ * Cost: 1743 ops plus 2 3x3 solves.
  */
 int pmleg_foot_force(const pmleg_geometry *g, const double x[3], const double xd[3],
                      const double xdd[3], const double tau[3], double f_foot[3]);

@@ -110,11 +110,12 @@ typedef struct pmlegf_core {
     float c_x, s_x, c_y, s_y, P_z, Q_z;
     float N_z, c_z, s_z, u_x, u_y, u_z;
     float v_x, v_y, v_z, O7x, O7y;
+    /* dpose */
+    float dpsi_z_dpsi_x, dpsi_z_dpsi_y, du_x_dpsi_x, du_x_dpsi_y, du_y_dpsi_x, du_y_dpsi_y;
+    float du_z_dpsi_x, du_z_dpsi_y, dv_x_dpsi_x, dv_x_dpsi_y, dv_y_dpsi_x, dv_y_dpsi_y;
+    float dv_z_dpsi_x, dv_z_dpsi_y, dO7x_dpsi_x, dO7x_dpsi_y, dO7y_dpsi_x, dO7y_dpsi_y;
     /* foot */
-    float F_x, F_y, F_z, dpsi_z_dpsi_x, dc_z_dpsi_x, ds_z_dpsi_x;
-    float dpsi_z_dpsi_y, dc_z_dpsi_y, ds_z_dpsi_y, du_x_dpsi_x, du_x_dpsi_y, du_y_dpsi_x;
-    float du_y_dpsi_y, dv_x_dpsi_x, dv_x_dpsi_y, dv_y_dpsi_x, dv_y_dpsi_y, dO7x_dpsi_x;
-    float dO7x_dpsi_y, dO7y_dpsi_x, dO7y_dpsi_y, dF_x_dpsi_y, dF_y_dpsi_x, dF_y_dpsi_y;
+    float F_x, F_y, F_z, dF_x_dpsi_y, dF_y_dpsi_x, dF_y_dpsi_y;
     float dF_z_dpsi_x, dF_z_dpsi_y;
     /* terms */
     float r_1, z_1, A_1, B_1, C_1, Delta_1;
@@ -126,9 +127,8 @@ typedef struct pmlegf_core {
     float st_2, E_2, cp_2, sp_2, ct_3, st_3;
     float E_3, cp_3, sp_3;
     /* jacobian */
-    float f_1, f_2, f_3, du_z_dpsi_x, du_z_dpsi_y, dv_z_dpsi_x;
-    float dv_z_dpsi_y, df_1_dz_held, df_1_dpsi_x_held, df_1_dpsi_y_held, df_2_dz_held, df_2_dpsi_x_held;
-    float df_2_dpsi_y_held, df_3_dz_held, df_3_dpsi_x_held, df_3_dpsi_y_held;
+    float f_1, f_2, f_3, df_1_dz_held, df_1_dpsi_x_held, df_1_dpsi_y_held;
+    float df_2_dz_held, df_2_dpsi_x_held, df_2_dpsi_y_held, df_3_dz_held, df_3_dpsi_x_held, df_3_dpsi_y_held;
     /* rates */
     float psi_z_dot, theta_1_dot, theta_2_dot, theta_3_dot, phi_1_dot, phi_2_dot;
     float phi_3_dot, psi_z_dot_ddt, O7x_dot_ddt, O7y_dot_ddt, theta_1_dot_ddt, theta_2_dot_ddt;
@@ -262,13 +262,85 @@ static PMLEGF_NOINLINE int pmlegf_core_angles(const pmlegf_geometry *g, const fl
     return PMLEGF_OK;
 }
 
-/* The foot centre F and dF/dx (with the pose derivatives they need).
+/* Derivatives of the platform pose (u, v, O7x, O7y) in x.
+ * Finite unless at a type-1 singularity (the callers check); xd, xdd may be NULL
+ * where this level does not read them. */
+static PMLEGF_NOINLINE void pmlegf_core_dpose(const pmlegf_geometry *g, const float x[3], const float xd[3],
+                                              const float xdd[3], pmlegf_core *core)
+{
+    const float p = g->p;
+
+    (void)x;
+
+    (void)xd;
+    (void)xdd;
+
+
+    /* pose derivatives d(u, v, O7x, O7y)/dx (forward mode) (93 ops) */
+    const float t0 = core->c_x*core->s_y;
+    const float dP_z_dpsi_x = t0;
+    const float t1 = core->c_y*core->s_x;
+    const float dP_z_dpsi_y = t1;
+    const float t2 = (1.0f/core->N_z);
+    const float t3 = core->s_x*core->s_z;
+    const float t4 = -t3;
+    const float dpsi_z_dpsi_x = t2*(-core->c_z*dP_z_dpsi_x - t4);
+    const float dc_z_dpsi_x = -dpsi_z_dpsi_x*core->s_z;
+    const float ds_z_dpsi_x = core->c_z*dpsi_z_dpsi_x;
+    const float t5 = -core->s_y*core->s_z;
+    const float dpsi_z_dpsi_y = t2*(-core->c_z*dP_z_dpsi_y - t5);
+    const float dc_z_dpsi_y = -dpsi_z_dpsi_y*core->s_z;
+    const float ds_z_dpsi_y = core->c_z*dpsi_z_dpsi_y;
+    const float du_x_dpsi_x = core->c_y*dc_z_dpsi_x;
+    const float t6 = core->c_z*core->s_y;
+    const float du_x_dpsi_y = core->c_y*dc_z_dpsi_y - t6;
+    const float t7 = dc_z_dpsi_x*core->s_x;
+    const float du_y_dpsi_x = core->c_x*ds_z_dpsi_x + core->c_z*t0 + core->s_y*t7 + t4;
+    const float t8 = dc_z_dpsi_y*core->s_x;
+    const float du_y_dpsi_y = core->c_x*ds_z_dpsi_y + core->c_z*t1 + core->s_y*t8;
+    const float t9 = ds_z_dpsi_x*core->s_x;
+    const float t10 = core->c_x*core->s_z;
+    const float du_z_dpsi_x = -dc_z_dpsi_x*t0 + core->s_x*t6 + t10 + t9;
+    const float t11 = core->c_x*core->c_z;
+    const float du_z_dpsi_y = -core->c_y*t11 - dc_z_dpsi_y*t0 + ds_z_dpsi_y*core->s_x;
+    const float dv_x_dpsi_x = -core->c_y*ds_z_dpsi_x;
+    const float dv_x_dpsi_y = -core->c_y*ds_z_dpsi_y - t5;
+    const float dv_y_dpsi_x = core->c_x*dc_z_dpsi_x - core->c_z*core->s_x - core->s_y*t9 - core->s_z*t0;
+    const float dv_y_dpsi_y = core->c_x*dc_z_dpsi_y - ds_z_dpsi_y*core->s_x*core->s_y - core->s_z*t1;
+    const float dv_z_dpsi_x = ds_z_dpsi_x*t0 - core->s_y*t3 + t11 + t7;
+    const float dv_z_dpsi_y = core->c_y*t10 + ds_z_dpsi_y*t0 + t8;
+    const float t12 = 0.5f*p;
+    const float dO7x_dpsi_x = du_x_dpsi_x*t12 - dv_y_dpsi_x*t12;
+    const float dO7x_dpsi_y = du_x_dpsi_y*t12 - dv_y_dpsi_y*t12;
+    const float dO7y_dpsi_x = -du_y_dpsi_x*t12 - dv_x_dpsi_x*t12;
+    const float dO7y_dpsi_y = -du_y_dpsi_y*t12 - dv_x_dpsi_y*t12;
+
+    core->dpsi_z_dpsi_x = dpsi_z_dpsi_x;
+    core->dpsi_z_dpsi_y = dpsi_z_dpsi_y;
+    core->du_x_dpsi_x = du_x_dpsi_x;
+    core->du_x_dpsi_y = du_x_dpsi_y;
+    core->du_y_dpsi_x = du_y_dpsi_x;
+    core->du_y_dpsi_y = du_y_dpsi_y;
+    core->du_z_dpsi_x = du_z_dpsi_x;
+    core->du_z_dpsi_y = du_z_dpsi_y;
+    core->dv_x_dpsi_x = dv_x_dpsi_x;
+    core->dv_x_dpsi_y = dv_x_dpsi_y;
+    core->dv_y_dpsi_x = dv_y_dpsi_x;
+    core->dv_y_dpsi_y = dv_y_dpsi_y;
+    core->dv_z_dpsi_x = dv_z_dpsi_x;
+    core->dv_z_dpsi_y = dv_z_dpsi_y;
+    core->dO7x_dpsi_x = dO7x_dpsi_x;
+    core->dO7x_dpsi_y = dO7x_dpsi_y;
+    core->dO7y_dpsi_x = dO7y_dpsi_x;
+    core->dO7y_dpsi_y = dO7y_dpsi_y;
+}
+
+/* The foot centre F and dF/dx.
  * Finite unless at a type-1 singularity (the callers check); xd, xdd may be NULL
  * where this level does not read them. */
 static PMLEGF_NOINLINE void pmlegf_core_foot(const pmlegf_geometry *g, const float x[3], const float xd[3],
                                              const float xdd[3], pmlegf_core *core)
 {
-    const float p = g->p;
     const float leg = g->leg;
 
     const float z = x[0];
@@ -277,69 +349,24 @@ static PMLEGF_NOINLINE void pmlegf_core_foot(const pmlegf_geometry *g, const flo
     (void)xdd;
 
 
-    /* foot centre F = O7 + R (0, 0, -leg) (8 ops) */
+    /* foot centre F = O7 + R (0, 0, -leg) (7 ops) */
     const float t0 = leg*core->s_y;
     const float F_x = core->O7x - t0;
-    const float t1 = core->c_y*core->s_x;
-    const float t2 = leg*t1;
+    const float t1 = core->c_y*leg;
+    const float t2 = core->s_x*t1;
     const float F_y = core->O7y + t2;
-    const float t3 = core->c_y*leg;
-    const float t4 = core->c_x*t3;
-    const float F_z = -t4 + z;
-    /* foot Jacobian dF/dx (forward mode) (73 ops) */
-    const float t5 = core->c_x*core->s_y;
-    const float dP_z_dpsi_x = t5;
-    const float dP_z_dpsi_y = t1;
-    const float t6 = (1.0f/core->N_z);
-    const float t7 = -core->s_x*core->s_z;
-    const float dpsi_z_dpsi_x = t6*(-core->c_z*dP_z_dpsi_x - t7);
-    const float dc_z_dpsi_x = -dpsi_z_dpsi_x*core->s_z;
-    const float ds_z_dpsi_x = core->c_z*dpsi_z_dpsi_x;
-    const float t8 = -core->s_y*core->s_z;
-    const float dpsi_z_dpsi_y = t6*(-core->c_z*dP_z_dpsi_y - t8);
-    const float dc_z_dpsi_y = -dpsi_z_dpsi_y*core->s_z;
-    const float ds_z_dpsi_y = core->c_z*dpsi_z_dpsi_y;
-    const float du_x_dpsi_x = core->c_y*dc_z_dpsi_x;
-    const float du_x_dpsi_y = core->c_y*dc_z_dpsi_y - core->c_z*core->s_y;
-    const float t9 = core->s_x*core->s_y;
-    const float du_y_dpsi_x = core->c_x*ds_z_dpsi_x + core->c_z*t5 + dc_z_dpsi_x*t9 + t7;
-    const float du_y_dpsi_y = core->c_x*ds_z_dpsi_y + core->c_z*t1 + dc_z_dpsi_y*t9;
-    const float dv_x_dpsi_x = -core->c_y*ds_z_dpsi_x;
-    const float dv_x_dpsi_y = -core->c_y*ds_z_dpsi_y - t8;
-    const float dv_y_dpsi_x = core->c_x*dc_z_dpsi_x - core->c_z*core->s_x - ds_z_dpsi_x*t9 - core->s_z*t5;
-    const float dv_y_dpsi_y = core->c_x*dc_z_dpsi_y - ds_z_dpsi_y*t9 - core->s_z*t1;
-    const float t10 = 0.5f*p;
-    const float dO7x_dpsi_x = du_x_dpsi_x*t10 - dv_y_dpsi_x*t10;
-    const float dO7x_dpsi_y = du_x_dpsi_y*t10 - dv_y_dpsi_y*t10;
-    const float dO7y_dpsi_x = -du_y_dpsi_x*t10 - dv_x_dpsi_x*t10;
-    const float dO7y_dpsi_y = -du_y_dpsi_y*t10 - dv_x_dpsi_y*t10;
-    const float dF_x_dpsi_y = dO7x_dpsi_y - t3;
-    const float dF_y_dpsi_x = dO7y_dpsi_x + t4;
-    const float dF_y_dpsi_y = dO7y_dpsi_y - core->s_x*t0;
+    const float t3 = core->c_x*t1;
+    const float F_z = -t3 + z;
+    /* foot Jacobian dF/dx (forward mode) (5 ops) */
+    const float dF_x_dpsi_y = core->dO7x_dpsi_y - t1;
+    const float dF_y_dpsi_x = core->dO7y_dpsi_x + t3;
+    const float dF_y_dpsi_y = core->dO7y_dpsi_y - core->s_x*t0;
     const float dF_z_dpsi_x = t2;
     const float dF_z_dpsi_y = core->c_x*t0;
 
     core->F_x = F_x;
     core->F_y = F_y;
     core->F_z = F_z;
-    core->dpsi_z_dpsi_x = dpsi_z_dpsi_x;
-    core->dc_z_dpsi_x = dc_z_dpsi_x;
-    core->ds_z_dpsi_x = ds_z_dpsi_x;
-    core->dpsi_z_dpsi_y = dpsi_z_dpsi_y;
-    core->dc_z_dpsi_y = dc_z_dpsi_y;
-    core->ds_z_dpsi_y = ds_z_dpsi_y;
-    core->du_x_dpsi_x = du_x_dpsi_x;
-    core->du_x_dpsi_y = du_x_dpsi_y;
-    core->du_y_dpsi_x = du_y_dpsi_x;
-    core->du_y_dpsi_y = du_y_dpsi_y;
-    core->dv_x_dpsi_x = dv_x_dpsi_x;
-    core->dv_x_dpsi_y = dv_x_dpsi_y;
-    core->dv_y_dpsi_x = dv_y_dpsi_x;
-    core->dv_y_dpsi_y = dv_y_dpsi_y;
-    core->dO7x_dpsi_x = dO7x_dpsi_x;
-    core->dO7x_dpsi_y = dO7x_dpsi_y;
-    core->dO7y_dpsi_x = dO7y_dpsi_x;
-    core->dO7y_dpsi_y = dO7y_dpsi_y;
     core->dF_x_dpsi_y = dF_x_dpsi_y;
     core->dF_y_dpsi_x = dF_y_dpsi_x;
     core->dF_y_dpsi_y = dF_y_dpsi_y;
@@ -442,73 +469,65 @@ static PMLEGF_NOINLINE void pmlegf_core_jacobian(const pmlegf_geometry *g, const
     const float f_1 = core->A_1*core->ct_1 + core->B_1*core->st_1 + core->C_1;
     const float f_2 = core->A_2*core->ct_2 + core->B_2*core->st_2 + core->C_2;
     const float f_3 = core->A_3*core->ct_3 + core->B_3*core->st_3 + core->C_3;
-    /* J_x = df/dx at fixed theta (forward mode) (169 ops) */
-    const float t0 = core->c_x*core->s_z;
-    const float t1 = core->s_x*core->s_y;
-    const float t2 = core->c_x*core->s_y;
-    const float du_z_dpsi_x = core->c_z*t1 - core->dc_z_dpsi_x*t2 + core->ds_z_dpsi_x*core->s_x + t0;
-    const float t3 = core->c_x*core->c_z;
-    const float du_z_dpsi_y = -core->c_y*t3 - core->dc_z_dpsi_y*t2 + core->ds_z_dpsi_y*core->s_x;
-    const float dv_z_dpsi_x = core->dc_z_dpsi_x*core->s_x + core->ds_z_dpsi_x*t2 - core->s_z*t1 + t3;
-    const float dv_z_dpsi_y = core->c_y*t0 + core->dc_z_dpsi_y*core->s_x + core->ds_z_dpsi_y*t2;
-    const float t4 = core->du_x_dpsi_x*p;
-    const float dr_1_dpsi_x = core->dO7x_dpsi_x + t4;
-    const float t5 = core->du_x_dpsi_y*p;
-    const float dr_1_dpsi_y = core->dO7x_dpsi_y + t5;
-    const float t6 = du_z_dpsi_x*p;
-    const float dz_1_dpsi_x = t6;
-    const float t7 = du_z_dpsi_y*p;
-    const float dz_1_dpsi_y = t7;
-    const float t8 = 2.0f*l1;
-    const float dA_1_dpsi_x = -dr_1_dpsi_x*t8;
-    const float dA_1_dpsi_y = -dr_1_dpsi_y*t8;
-    const float dB_1_dz = t8;
-    const float dB_1_dpsi_x = dz_1_dpsi_x*t8;
-    const float dB_1_dpsi_y = dz_1_dpsi_y*t8;
-    const float t9 = 2.0f*core->z_1;
-    const float dC_1_dz = t9;
-    const float t10 = 2.0f*core->r_1;
-    const float dC_1_dpsi_x = dr_1_dpsi_x*t10 + dz_1_dpsi_x*t9;
-    const float dC_1_dpsi_y = dr_1_dpsi_y*t10 + dz_1_dpsi_y*t9;
-    const float t11 = 0.5f*core->dO7x_dpsi_x;
-    const float t12 = 0.4330127f*p;
-    const float t13 = -0.8660254f*core->dO7y_dpsi_x + core->du_y_dpsi_x*t12 + core->dv_x_dpsi_x*t12;
-    const float dr_2_dpsi_x = 0.25f*core->du_x_dpsi_x*p + 0.75f*core->dv_y_dpsi_x*p - t11 - t13;
-    const float t14 = 0.5f*core->dO7x_dpsi_y;
-    const float t15 = -0.8660254f*core->dO7y_dpsi_y + core->du_y_dpsi_y*t12 + core->dv_x_dpsi_y*t12;
-    const float dr_2_dpsi_y = 0.25f*core->du_x_dpsi_y*p + 0.75f*core->dv_y_dpsi_y*p - t14 - t15;
-    const float t16 = 0.5f*t6;
-    const float t17 = 0.8660254f*p;
-    const float t18 = dv_z_dpsi_x*t17;
-    const float dz_2_dpsi_x = -t16 + t18;
-    const float t19 = 0.5f*t7;
-    const float t20 = dv_z_dpsi_y*t17;
-    const float dz_2_dpsi_y = -t19 + t20;
-    const float dA_2_dpsi_x = -dr_2_dpsi_x*t8;
-    const float dA_2_dpsi_y = -dr_2_dpsi_y*t8;
-    const float dB_2_dz = t8;
-    const float dB_2_dpsi_x = dz_2_dpsi_x*t8;
-    const float dB_2_dpsi_y = dz_2_dpsi_y*t8;
-    const float t21 = 2.0f*core->z_2;
-    const float dC_2_dz = t21;
-    const float t22 = 2.0f*core->r_2;
-    const float dC_2_dpsi_x = dr_2_dpsi_x*t22 + dz_2_dpsi_x*t21;
-    const float dC_2_dpsi_y = dr_2_dpsi_y*t22 + dz_2_dpsi_y*t21;
-    const float t23 = 0.75f*p;
-    const float dr_3_dpsi_x = core->dv_y_dpsi_x*t23 - t11 + t13 + 0.25f*t4;
-    const float dr_3_dpsi_y = core->dv_y_dpsi_y*t23 - t14 + t15 + 0.25f*t5;
-    const float dz_3_dpsi_x = -t16 - t18;
-    const float dz_3_dpsi_y = -t19 - t20;
-    const float dA_3_dpsi_x = -dr_3_dpsi_x*t8;
-    const float dA_3_dpsi_y = -dr_3_dpsi_y*t8;
-    const float dB_3_dz = t8;
-    const float dB_3_dpsi_x = dz_3_dpsi_x*t8;
-    const float dB_3_dpsi_y = dz_3_dpsi_y*t8;
-    const float t24 = 2.0f*core->z_3;
-    const float dC_3_dz = t24;
-    const float t25 = 2.0f*core->r_3;
-    const float dC_3_dpsi_x = dr_3_dpsi_x*t25 + dz_3_dpsi_x*t24;
-    const float dC_3_dpsi_y = dr_3_dpsi_y*t25 + dz_3_dpsi_y*t24;
+    /* J_x = df/dx at fixed theta (forward mode) (143 ops) */
+    const float t0 = core->du_x_dpsi_x*p;
+    const float dr_1_dpsi_x = core->dO7x_dpsi_x + t0;
+    const float t1 = core->du_x_dpsi_y*p;
+    const float dr_1_dpsi_y = core->dO7x_dpsi_y + t1;
+    const float t2 = core->du_z_dpsi_x*p;
+    const float dz_1_dpsi_x = t2;
+    const float t3 = core->du_z_dpsi_y*p;
+    const float dz_1_dpsi_y = t3;
+    const float t4 = 2.0f*l1;
+    const float dA_1_dpsi_x = -dr_1_dpsi_x*t4;
+    const float dA_1_dpsi_y = -dr_1_dpsi_y*t4;
+    const float dB_1_dz = t4;
+    const float dB_1_dpsi_x = dz_1_dpsi_x*t4;
+    const float dB_1_dpsi_y = dz_1_dpsi_y*t4;
+    const float t5 = 2.0f*core->z_1;
+    const float dC_1_dz = t5;
+    const float t6 = 2.0f*core->r_1;
+    const float dC_1_dpsi_x = dr_1_dpsi_x*t6 + dz_1_dpsi_x*t5;
+    const float dC_1_dpsi_y = dr_1_dpsi_y*t6 + dz_1_dpsi_y*t5;
+    const float t7 = 0.4330127f*p;
+    const float t8 = -0.8660254f*core->dO7y_dpsi_x + core->du_y_dpsi_x*t7 + core->dv_x_dpsi_x*t7;
+    const float t9 = 0.5f*core->dO7x_dpsi_x;
+    const float dr_2_dpsi_x = 0.25f*core->du_x_dpsi_x*p + 0.75f*core->dv_y_dpsi_x*p - t8 - t9;
+    const float t10 = 0.5f*core->dO7x_dpsi_y;
+    const float t11 = -0.8660254f*core->dO7y_dpsi_y + core->du_y_dpsi_y*t7 + core->dv_x_dpsi_y*t7;
+    const float dr_2_dpsi_y = 0.25f*core->du_x_dpsi_y*p + 0.75f*core->dv_y_dpsi_y*p - t10 - t11;
+    const float t12 = 0.5f*t2;
+    const float t13 = 0.8660254f*p;
+    const float t14 = core->dv_z_dpsi_x*t13;
+    const float dz_2_dpsi_x = -t12 + t14;
+    const float t15 = 0.5f*t3;
+    const float t16 = core->dv_z_dpsi_y*t13;
+    const float dz_2_dpsi_y = -t15 + t16;
+    const float dA_2_dpsi_x = -dr_2_dpsi_x*t4;
+    const float dA_2_dpsi_y = -dr_2_dpsi_y*t4;
+    const float dB_2_dz = t4;
+    const float dB_2_dpsi_x = dz_2_dpsi_x*t4;
+    const float dB_2_dpsi_y = dz_2_dpsi_y*t4;
+    const float t17 = 2.0f*core->z_2;
+    const float dC_2_dz = t17;
+    const float t18 = 2.0f*core->r_2;
+    const float dC_2_dpsi_x = dr_2_dpsi_x*t18 + dz_2_dpsi_x*t17;
+    const float dC_2_dpsi_y = dr_2_dpsi_y*t18 + dz_2_dpsi_y*t17;
+    const float t19 = 0.75f*p;
+    const float dr_3_dpsi_x = core->dv_y_dpsi_x*t19 + 0.25f*t0 + t8 - t9;
+    const float dr_3_dpsi_y = core->dv_y_dpsi_y*t19 + 0.25f*t1 - t10 + t11;
+    const float dz_3_dpsi_x = -t12 - t14;
+    const float dz_3_dpsi_y = -t15 - t16;
+    const float dA_3_dpsi_x = -dr_3_dpsi_x*t4;
+    const float dA_3_dpsi_y = -dr_3_dpsi_y*t4;
+    const float dB_3_dz = t4;
+    const float dB_3_dpsi_x = dz_3_dpsi_x*t4;
+    const float dB_3_dpsi_y = dz_3_dpsi_y*t4;
+    const float t20 = 2.0f*core->z_3;
+    const float dC_3_dz = t20;
+    const float t21 = 2.0f*core->r_3;
+    const float dC_3_dpsi_x = dr_3_dpsi_x*t21 + dz_3_dpsi_x*t20;
+    const float dC_3_dpsi_y = dr_3_dpsi_y*t21 + dz_3_dpsi_y*t20;
     const float df_1_dz_held = dB_1_dz*core->st_1 + dC_1_dz;
     const float df_1_dpsi_x_held = core->ct_1*dA_1_dpsi_x + dB_1_dpsi_x*core->st_1 + dC_1_dpsi_x;
     const float df_1_dpsi_y_held = core->ct_1*dA_1_dpsi_y + dB_1_dpsi_y*core->st_1 + dC_1_dpsi_y;
@@ -522,10 +541,6 @@ static PMLEGF_NOINLINE void pmlegf_core_jacobian(const pmlegf_geometry *g, const
     core->f_1 = f_1;
     core->f_2 = f_2;
     core->f_3 = f_3;
-    core->du_z_dpsi_x = du_z_dpsi_x;
-    core->du_z_dpsi_y = du_z_dpsi_y;
-    core->dv_z_dpsi_x = dv_z_dpsi_x;
-    core->dv_z_dpsi_y = dv_z_dpsi_y;
     core->df_1_dz_held = df_1_dz_held;
     core->df_1_dpsi_x_held = df_1_dpsi_x_held;
     core->df_1_dpsi_y_held = df_1_dpsi_y_held;
@@ -1016,6 +1031,7 @@ int pmlegf_foot(const pmlegf_geometry *g, const float x[3], float foot[3])
         int status = pmlegf_core_pose(g, x, &core);
         if (status != PMLEGF_OK)
             return status;
+        pmlegf_core_dpose(g, x, NULL, NULL, &core);
         pmlegf_core_foot(g, x, NULL, NULL, &core);
         const float F_x = core.F_x;
         const float F_y = core.F_y;
@@ -1077,6 +1093,7 @@ static int pmlegf_foot_newton_step(const pmlegf_geometry *g, const float x[3], c
     int status = pmlegf_core_pose(g, x, &core);
     if (status != PMLEGF_OK)
         return -1;
+    pmlegf_core_dpose(g, x, NULL, NULL, &core);
     pmlegf_core_foot(g, x, NULL, NULL, &core);
     const float F_x = core.F_x;
     const float F_y = core.F_y;
@@ -1107,7 +1124,7 @@ static int pmlegf_fk_newton_step(const pmlegf_geometry *g, const float x[3], con
     int status = pmlegf_core_pose(g, x, &core);
     if (status != PMLEGF_OK)
         return -1;
-    pmlegf_core_foot(g, x, NULL, NULL, &core);
+    pmlegf_core_dpose(g, x, NULL, NULL, &core);
     pmlegf_core_terms(g, x, NULL, NULL, &core);
     core.ct_1 = ct[0];
     core.ct_2 = ct[1];
@@ -1205,8 +1222,7 @@ int pmlegf_fk(const pmlegf_geometry *g, const float theta[3], const float x0[3],
     if (x0 != NULL && !pmlegf_task_ok(x0))
         return PMLEGF_E_INPUT;
     {
-        if (!(pmlegf_positive(g->b) && pmlegf_positive(g->p) && pmlegf_positive(g->l1) && pmlegf_positive(g->l2) &&
-              pmlegf_positive(g->leg)))
+        if (!(pmlegf_positive(g->b) && pmlegf_positive(g->p) && pmlegf_positive(g->l1) && pmlegf_positive(g->l2)))
             return PMLEGF_E_INPUT;
 
     }
@@ -1245,15 +1261,14 @@ int pmlegf_jacobian(const pmlegf_geometry *g, const float x[3], float J[9])
     if (g == NULL || x == NULL || J == NULL || !pmlegf_task_ok(x))
         return PMLEGF_E_INPUT;
     {
-        if (!(pmlegf_positive(g->b) && pmlegf_positive(g->p) && pmlegf_positive(g->l1) && pmlegf_positive(g->l2) &&
-              pmlegf_positive(g->leg)))
+        if (!(pmlegf_positive(g->b) && pmlegf_positive(g->p) && pmlegf_positive(g->l1) && pmlegf_positive(g->l2)))
             return PMLEGF_E_INPUT;
 
         pmlegf_core core;
         int status = pmlegf_core_pose(g, x, &core);
         if (status != PMLEGF_OK)
             return status;
-        pmlegf_core_foot(g, x, NULL, NULL, &core);
+        pmlegf_core_dpose(g, x, NULL, NULL, &core);
         pmlegf_core_terms(g, x, NULL, NULL, &core);
         status = pmlegf_core_angles(g, x, &core);
         if (status != PMLEGF_OK)
@@ -1360,6 +1375,7 @@ int pmlegf_foot_jacobian(const pmlegf_geometry *g, const float x[3], float Jf[9]
         int status = pmlegf_core_pose(g, x, &core);
         if (status != PMLEGF_OK)
             return status;
+        pmlegf_core_dpose(g, x, NULL, NULL, &core);
         pmlegf_core_foot(g, x, NULL, NULL, &core);
         const float dO7x_dpsi_x = core.dO7x_dpsi_x;
         const float dF_x_dpsi_y = core.dF_x_dpsi_y;
@@ -1389,15 +1405,14 @@ int pmlegf_singularity(const pmlegf_geometry *g, const float x[3], float s[4])
     if (g == NULL || x == NULL || s == NULL || !pmlegf_task_ok(x))
         return PMLEGF_E_INPUT;
     {
-        if (!(pmlegf_positive(g->b) && pmlegf_positive(g->p) && pmlegf_positive(g->l1) && pmlegf_positive(g->l2) &&
-              pmlegf_positive(g->leg)))
+        if (!(pmlegf_positive(g->b) && pmlegf_positive(g->p) && pmlegf_positive(g->l1) && pmlegf_positive(g->l2)))
             return PMLEGF_E_INPUT;
 
         pmlegf_core core;
         int status = pmlegf_core_pose(g, x, &core);
         if (status != PMLEGF_OK)
             return status;
-        pmlegf_core_foot(g, x, NULL, NULL, &core);
+        pmlegf_core_dpose(g, x, NULL, NULL, &core);
         pmlegf_core_terms(g, x, NULL, NULL, &core);
         status = pmlegf_core_angles(g, x, &core);
         if (status != PMLEGF_OK)
@@ -1640,6 +1655,7 @@ static int pmlegf_dynamics_prepare(const pmlegf_geometry *g, const float x[3], c
         int status = pmlegf_core_pose(g, x, core);
         if (status != PMLEGF_OK)
             return status;
+        pmlegf_core_dpose(g, x, xd, xdd, core);
         pmlegf_core_foot(g, x, xd, xdd, core);
         pmlegf_core_terms(g, x, xd, xdd, core);
         status = pmlegf_core_angles(g, x, core);

@@ -113,7 +113,7 @@ int pmlegf_ik(const pmlegf_geometry *g, const float x[3], float theta[3], float 
  * foot[3]   out: foot centre (x, y, z) [m]
  *
  * Implements: derive/kinematics.py Kinematics.foot
- * Cost: 119 ops.
+ * Cost: 143 ops.
  */
 int pmlegf_foot(const pmlegf_geometry *g, const float x[3], float foot[3]);
 
@@ -129,7 +129,7 @@ int pmlegf_foot(const pmlegf_geometry *g, const float x[3], float foot[3]);
  * cannot close; PMLEGF_E_NOCONVERGE if no iteration converges in the domain.
  *
  * Implements: derive/kinematics.py Kinematics.foot_jacobian_program
- * Cost: 119 ops per Newton iteration, at most 40 iterations from each of 2 guesses, plus one pmleg_ik.
+ * Cost: 143 ops per Newton iteration, at most 40 iterations from each of 2 guesses, plus one pmleg_ik.
  */
 int pmlegf_foot_ik(const pmlegf_geometry *g, const float foot[3], float x[3]);
 
@@ -160,7 +160,7 @@ int pmlegf_foot_ik_approx(const pmlegf_geometry *g, const float foot[3], float x
  * PMLEGF_E_NOCONVERGE if the iteration fails or leaves |psi| < pi/2.
  *
  * Implements: derive/kinematics.py Kinematics.fk_program
- * Cost: 386 ops per Newton iteration, at most 40 iterations.
+ * Cost: 372 ops per Newton iteration, at most 40 iterations.
  */
 int pmlegf_fk(const pmlegf_geometry *g, const float theta[3], const float x0[3], float x[3]);
 
@@ -175,7 +175,7 @@ int pmlegf_fk(const pmlegf_geometry *g, const float theta[3], const float x0[3],
  * PMLEGF_E_UNREACHABLE where the IK has no solution.
  *
  * Implements: derive/velocity.py jacobian_program
- * Cost: 474 ops.
+ * Cost: 460 ops.
  */
 int pmlegf_jacobian(const pmlegf_geometry *g, const float x[3], float J[9]);
 
@@ -186,7 +186,7 @@ int pmlegf_jacobian(const pmlegf_geometry *g, const float x[3], float J[9]);
  * Jf[9]     out: row-major 3x3, Jf[3 i + k] = d F_i / d x_k [m/m, m/rad]
  *
  * Implements: derive/kinematics.py Kinematics.foot_jacobian_program
- * Cost: 119 ops.
+ * Cost: 143 ops.
  */
 int pmlegf_foot_jacobian(const pmlegf_geometry *g, const float x[3], float Jf[9]);
 
@@ -218,7 +218,7 @@ int pmlegf_joint_rates(const pmlegf_geometry *g, const float x[3], const float x
  * PMLEGF_E_UNREACHABLE where the IK has no solution.
  *
  * Implements: derive/velocity.py jacobian_program
- * Cost: 470 ops.
+ * Cost: 456 ops.
  */
 int pmlegf_singularity(const pmlegf_geometry *g, const float x[3], float s[4]);
 
@@ -239,7 +239,7 @@ int pmlegf_singularity(const pmlegf_geometry *g, const float x[3], float s[4]);
  * PMLEGF_E_UNREACHABLE where the IK has no solution.
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 1745 ops plus a 3x3 solve.
+ * Cost: 1743 ops plus a 3x3 solve.
  */
 int pmlegf_inverse_dynamics(const pmlegf_geometry *g, const float x[3], const float xd[3],
                            const float xdd[3], const float f_foot[3], float tau[3]);
@@ -250,7 +250,7 @@ int pmlegf_inverse_dynamics(const pmlegf_geometry *g, const float x[3], const fl
  * joint S_i, base frame [N] (the joint reaction; the limb pushes back with -lambda_i).
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 1745 ops plus a 3x3 solve.
+ * Cost: 1743 ops plus a 3x3 solve.
  */
 int pmlegf_inverse_dynamics_multipliers(const pmlegf_geometry *g, const float x[3], const float xd[3],
                                        const float xdd[3], const float f_foot[3], float tau[3],
@@ -269,7 +269,7 @@ int pmlegf_inverse_dynamics_multipliers(const pmlegf_geometry *g, const float x[
  * dF/dx is singular (its measure at or below PMLEGF_DYN_TOL).
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 1745 ops plus 2 3x3 solves.
+ * Cost: 1743 ops plus 2 3x3 solves.
  */
 int pmlegf_foot_force(const pmlegf_geometry *g, const float x[3], const float xd[3],
                      const float xdd[3], const float tau[3], float f_foot[3]);
