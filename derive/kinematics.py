@@ -205,9 +205,10 @@ class Kinematics:
             for lst, val in zip((self.r, self.zl, self.A, self.B, self.C, self.D), (r, zi, A, B, C, D)):
                 lst.append(val)
 
-    def add_angles(self, prog: Program, branch: int = +1, angles: bool = True):
+    def add_angles(self, prog: Program, branch: int = +1):
         """cos, sin of theta_i (elbow-out for branch=+1) and of the passive angles phi_i,
-        E_i = df_i/dtheta_i; with ``angles`` also theta_i, phi_i themselves (atan2)."""
+        E_i = df_i/dtheta_i, then theta_i and phi_i themselves (atan2, in blocks of their
+        own: only the functions that return angles evaluate them)."""
         prog.block("joint angles (elbow-out)" if branch > 0 else "joint angles (elbow-in)")
         cs = []
         for i in range(3):
@@ -226,13 +227,12 @@ class Kinematics:
             sn = prog.define(f"sp_{k}", (-zi - l1 * st) / l2)
             cs.append((A, B, C, Xc, Ys, ct, st, E, r, zi, cp, sn))
         self.theta, self.phi = [None] * 3, [None] * 3
-        if angles:
-            prog.block("joint angles theta_i by atan2")
-            for i, (A, B, C, Xc, Ys, ct, st, E, r, zi, cp, sn) in enumerate(cs):
-                self.theta[i] = prog.define(f"theta_{i + 1}", sp.atan2(st, ct))
-            prog.block("passive angles phi_i by atan2")
-            for i, (A, B, C, Xc, Ys, ct, st, E, r, zi, cp, sn) in enumerate(cs):
-                self.phi[i] = prog.define(f"phi_{i + 1}", sp.atan2(-zi - l1 * st, r - l1 * ct))
+        prog.block("joint angles theta_i by atan2")
+        for i, (A, B, C, Xc, Ys, ct, st, E, r, zi, cp, sn) in enumerate(cs):
+            self.theta[i] = prog.define(f"theta_{i + 1}", sp.atan2(st, ct))
+        prog.block("passive angles phi_i by atan2")
+        for i, (A, B, C, Xc, Ys, ct, st, E, r, zi, cp, sn) in enumerate(cs):
+            self.phi[i] = prog.define(f"phi_{i + 1}", sp.atan2(-zi - l1 * st, r - l1 * ct))
         for i, (A, B, C, Xc, Ys, ct, st, E, r, zi, cp, sn) in enumerate(cs):
             k = i + 1
             th = sp.Symbol(f"theta_{k}", real=True)        # the rate's name, with or without the atan2 step

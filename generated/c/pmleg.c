@@ -275,7 +275,6 @@ static PMLEG_NOINLINE void pmleg_core_dpose(const pmleg_geometry *g, const doubl
     (void)xd;
     (void)xdd;
 
-
     /* pose derivatives d(u, v, O7x, O7y)/dx (forward mode) (93 ops) */
     const double t0 = core->c_x*core->s_y;
     const double dP_z_dpsi_x = t0;
@@ -348,7 +347,6 @@ static PMLEG_NOINLINE void pmleg_core_foot(const pmleg_geometry *g, const double
     (void)xd;
     (void)xdd;
 
-
     /* foot centre F = O7 + R (0, 0, -leg) (7 ops) */
     const double t0 = leg*core->s_y;
     const double F_x = core->O7x - t0;
@@ -389,7 +387,6 @@ static PMLEG_NOINLINE void pmleg_core_terms(const pmleg_geometry *g, const doubl
 
     (void)xd;
     (void)xdd;
-
 
     /* limb terms: loop equation f_i = A_i cos(theta_i) + B_i sin(theta_i) + C_i (86 ops) */
     const double t0 = -b;
@@ -463,7 +460,6 @@ static PMLEG_NOINLINE void pmleg_core_jacobian(const pmleg_geometry *g, const do
 
     (void)xd;
     (void)xdd;
-
 
     /* loop equations f_i at the joint angles (12 ops) */
     const double f_1 = core->A_1*core->ct_1 + core->B_1*core->st_1 + core->C_1;
@@ -570,7 +566,6 @@ static PMLEG_NOINLINE void pmleg_core_rates(const pmleg_geometry *g, const doubl
     const double xdd_z = xdd[0];
     const double xdd_psi_x = xdd[1];
     const double xdd_psi_y = xdd[2];
-
 
     /* velocities qdot (forward mode along xdot) (210 ops) */
     const double c_x_dot = -core->s_x*xd_psi_x;
@@ -796,7 +791,6 @@ static PMLEG_NOINLINE void pmleg_core_lagrange(const pmleg_geometry *g, const do
     const double xdd_z = xdd[0];
     const double xdd_psi_x = xdd[1];
     const double xdd_psi_y = xdd[2];
-
 
     /* Lagrange terms L_n = d/dt dL/dqdot_n - dL/dq_n (364 ops) */
     const double t0 = (d1*d1)*m1;

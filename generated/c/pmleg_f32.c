@@ -275,7 +275,6 @@ static PMLEGF_NOINLINE void pmlegf_core_dpose(const pmlegf_geometry *g, const fl
     (void)xd;
     (void)xdd;
 
-
     /* pose derivatives d(u, v, O7x, O7y)/dx (forward mode) (93 ops) */
     const float t0 = core->c_x*core->s_y;
     const float dP_z_dpsi_x = t0;
@@ -348,7 +347,6 @@ static PMLEGF_NOINLINE void pmlegf_core_foot(const pmlegf_geometry *g, const flo
     (void)xd;
     (void)xdd;
 
-
     /* foot centre F = O7 + R (0, 0, -leg) (7 ops) */
     const float t0 = leg*core->s_y;
     const float F_x = core->O7x - t0;
@@ -389,7 +387,6 @@ static PMLEGF_NOINLINE void pmlegf_core_terms(const pmlegf_geometry *g, const fl
 
     (void)xd;
     (void)xdd;
-
 
     /* limb terms: loop equation f_i = A_i cos(theta_i) + B_i sin(theta_i) + C_i (86 ops) */
     const float t0 = -b;
@@ -463,7 +460,6 @@ static PMLEGF_NOINLINE void pmlegf_core_jacobian(const pmlegf_geometry *g, const
 
     (void)xd;
     (void)xdd;
-
 
     /* loop equations f_i at the joint angles (12 ops) */
     const float f_1 = core->A_1*core->ct_1 + core->B_1*core->st_1 + core->C_1;
@@ -570,7 +566,6 @@ static PMLEGF_NOINLINE void pmlegf_core_rates(const pmlegf_geometry *g, const fl
     const float xdd_z = xdd[0];
     const float xdd_psi_x = xdd[1];
     const float xdd_psi_y = xdd[2];
-
 
     /* velocities qdot (forward mode along xdot) (210 ops) */
     const float c_x_dot = -core->s_x*xd_psi_x;
@@ -796,7 +791,6 @@ static PMLEGF_NOINLINE void pmlegf_core_lagrange(const pmlegf_geometry *g, const
     const float xdd_z = xdd[0];
     const float xdd_psi_x = xdd[1];
     const float xdd_psi_y = xdd[2];
-
 
     /* Lagrange terms L_n = d/dt dL/dqdot_n - dL/dq_n (364 ops) */
     const float t0 = (d1*d1)*m1;
