@@ -144,12 +144,9 @@ def _trig_map(prog: Program, k: Kinematics):
     return m
 
 
-def _unit_pairs(prog: Program, k: Kinematics) -> list:
-    """The (cos, sin) steps of the angles: c^2 + s^2 = 1 for each."""
-    out = [(k.cx, k.sx), (k.cy, k.sy), (k.cz, k.sz)]
-    for i in range(3):
-        out += [(prog.step(f"ct_{i + 1}"), prog.step(f"st_{i + 1}")), (prog.step(f"cp_{i + 1}"), prog.step(f"sp_{i + 1}"))]
-    return out
+def _unit_pairs(trig: dict) -> list:
+    """The (cos, sin) steps of each angle of the trig map: c^2 + s^2 = 1 for each."""
+    return [(trig[sp.cos(q)], trig[sp.sin(q)]) for q in list(PS) + list(TH) + list(PH)]
 
 
 def _pythagoras(expr, pairs):
@@ -191,8 +188,7 @@ def add_lagrange(k: Kinematics, prog: Program, qd, qdd):
     that rewrites an expression in q, qdot, qddot in terms of the program's steps."""
     trig = _trig_map(prog, k)
     values = dict(zip(QD, qd)) | dict(zip(QDD, qdd)) | {O7[0]: k.O7x, O7[1]: k.O7y, O7[2]: kin.z}
-
-    pairs = _unit_pairs(prog, k)
+    pairs = _unit_pairs(trig)
 
     def mapped(expr):
         expr = sp.expand(sp.expand_trig(expr)).xreplace(trig).xreplace(values)
@@ -238,7 +234,7 @@ def _multiplier_system(k: Kinematics, prog: Program, L, Jx, mapped, q_steps) -> 
         v = sp.sympify(v)
         return v if v.is_number or v.is_Symbol else prog.define(name, v)
 
-    def gcol(i, n, tag):
+    def gcol(i, n):
         return [named(f"G_{3 * i + r + 1}_{n + 1}", mapped(G[3 * i + r, n])) for r in range(3)]
 
     prog.block("multiplier bases: t_i, w_i across and along the upper links, mu_i = lambda_i . t_i")
@@ -270,7 +266,7 @@ def _multiplier_system(k: Kinematics, prog: Program, L, Jx, mapped, q_steps) -> 
     JFq = foot_jacobian_q()
     Wk, Wn, b = [], [], []
     for n in (6, 7, 11):
-        cols = [gcol(i, n, "p") for i in range(3)]
+        cols = [gcol(i, n) for i in range(3)]
         Wk.append([named(f"Wk_{n - 5}_{i + 1}", sum(cols[i][r] * Wv[i][r] for r in range(3))) for i in range(3)])
         Wn.append([named(f"Wn_{n - 5}_{i + 1}", sum(cols[i][r] * Nv[i][r] for r in range(3))) for i in range(3)])
         Qf = sum(FF[a] * mapped(JFq[a, n]) for a in range(3))

@@ -29,7 +29,7 @@ from . import kinematics as kin
 from . import dynamics as dyn
 from . import velocity as vel
 from .geometry import PARAM_NAMES, UNITS, Geometry
-from .program import Program
+from .program import Block, Program
 
 ROOT = Path(__file__).resolve().parent.parent
 TEMPLATES = ROOT / "templates"
@@ -349,7 +349,12 @@ def _params_used(*kernels: CKernel) -> list[Param]:
             for line in blk.lines:
                 for tok in _tokens(line):
                     used.add(tok)
-    return [Param(n, PARAM_FIELDS[n], n in POSITIVE) for n in PARAM_FIELDS if n in used]
+    return _param_list(used)
+
+
+def _param_list(names) -> list[Param]:
+    """The parameters among ``names``, in struct order."""
+    return [Param(n, PARAM_FIELDS[n], n in POSITIVE) for n in PARAM_FIELDS if n in names]
 
 
 def _tokens(line: str):
@@ -398,14 +403,14 @@ TEMPLATE_FIELDS = ["O7x", "O7y"] + [f"{v}_{k}" for v in ("Delta", "L", "f") for 
     [f"F_{a}" for a in "xyz"]
 
 
+def _level_of_block(title: str) -> str | None:
+    """The core level whose blocks have this title, if any."""
+    return next((name for name, titles in CORE_LEVELS if title.startswith(titles)), None)
+
+
 def _level_of_steps(core: Program) -> dict:
     """Core step -> the level that computes it."""
-    out = {}
-    for blk in core.blocks:
-        for name, titles in CORE_LEVELS:
-            if blk.title.startswith(titles):
-                out.update({s: name for s, _ in blk.steps})
-    return out
+    return {s: lv for blk in core.blocks if (lv := _level_of_block(blk.title)) for s, _ in blk.steps}
 
 
 def _split(prog: Program, levels: tuple, core: Program, step_level: dict):
@@ -413,15 +418,13 @@ def _split(prog: Program, levels: tuple, core: Program, step_level: dict):
     levels must hold exactly the shared core's steps (same names, same expressions);
     a step of its own blocks that one of its levels computes too is dropped (read
     from the struct instead)."""
-    titles = tuple(t for name, ts in CORE_LEVELS if name in levels for t in ts)
     mine, rest = [], []
     for blk in prog.blocks:
-        (mine if titles and blk.title.startswith(titles) else rest).append(blk)
+        (mine if _level_of_block(blk.title) in levels else rest).append(blk)
     for blk in mine:
         for sym, expr in blk.steps:
             if core.values.get(sym) != expr:
                 raise ValueError(f"{prog.name}: step {sym} differs from the shared core's")
-    from .program import Block
     own = []
     for blk in rest:
         for s, e in blk.steps:
@@ -566,20 +569,14 @@ def _via_struct(kern: CKernel, names, access: str) -> CKernel:
 
 
 def _merge_params(*lists) -> list[Param]:
-    names = {p.name for lst in lists for p in lst}
-    return [Param(n, PARAM_FIELDS[n], n in POSITIVE) for n in PARAM_FIELDS if n in names]
+    return _param_list({p.name for lst in lists for p in lst})
 
 
 def _build_core(core_prog: Program, kernels: dict, extra=()) -> Core:
     """The static core functions: each level stores the steps that a later level or
     a function's own kernel reads."""
     names = [n for n, _ in CORE_LEVELS]
-    block_level = {}
-    for n, titles in CORE_LEVELS:
-        for blk in core_prog.blocks:
-            if any(blk.title.startswith(t) for t in titles):
-                block_level[blk.title] = n
-    level_steps = {n: [s.name for blk in core_prog.blocks if block_level.get(blk.title) == n for s, _ in blk.steps]
+    level_steps = {n: [s.name for blk in core_prog.blocks if _level_of_block(blk.title) == n for s, _ in blk.steps]
                    for n in names}
     readers = {n: [kern for name, kern in kernels.items() if n in LEVELS_OF.get(name, ())] for n in names}
     needed = set(LIMB_FIELDS) | set(TEMPLATE_FIELDS) | set(extra)
@@ -589,16 +586,11 @@ def _build_core(core_prog: Program, kernels: dict, extra=()) -> Core:
     fields, levels, levels_f32 = {}, {}, {}
     for idx in reversed(range(len(names))):          # a level's needs include what later levels read
         n = names[idx]
-        blocks = [blk for blk in core_prog.blocks if block_level.get(blk.title) == n]
         fields[n] = [s for s in level_steps[n] if s in needed]
         sub = Program(f"core_{n}", core_prog.inputs, kin.PARAMS)
-        sub.blocks = blocks
-        sub.values = {s: e for blk in blocks for s, e in blk.steps}
-        outs = [sp.Symbol(f, real=True) for f in fields[n]]
-        keep = sub.needed(outs)
-        pruned = Program(sub.name, sub.inputs, kin.PARAMS)
-        from .program import Block
-        pruned.blocks = [Block(b.title, [(s, e) for s, e in b.steps if s in keep]) for b in blocks]
+        sub.blocks = [blk for blk in core_prog.blocks if _level_of_block(blk.title) == n]
+        sub.values = {s: e for blk in sub.blocks for s, e in blk.steps}
+        pruned = sub.pruned([sp.Symbol(f, real=True) for f in fields[n]])
         levels[n] = c_kernel(pruned)
         levels_f32[n] = c_kernel(pruned, "float")
         for earlier in names[:idx]:
@@ -822,12 +814,11 @@ def render_c(model: Model) -> dict[str, str]:
     JX = [str(s) for s in model.programs["fk_newton"][1]["J"]]
     JV = [str(s) for s in model.programs["jacobian"][1]["J"]]
     dout = model.programs["dynamics"][1]
+    shared = {f for n in model.level["dynamics"] for f in model.core.fields[n]}
     out = {}
     for scalar in ("double", "float"):
         sc = SCALARS[scalar]
         printer = CPrinter(scalar)
-
-        shared = {f for n in model.level["dynamics"] for f in model.core.fields[n]}
 
         def cval(v):                      # the dynamics' own names, or its struct's
             if sp.sympify(v).is_number:

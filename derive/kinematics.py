@@ -210,7 +210,7 @@ class Kinematics:
         E_i = df_i/dtheta_i, then theta_i and phi_i themselves (atan2, in blocks of their
         own: only the functions that return angles evaluate them)."""
         prog.block("joint angles (elbow-out)" if branch > 0 else "joint angles (elbow-in)")
-        cs = []
+        ct, st, E, cp, sn = [], [], [], [], []
         for i in range(3):
             k = i + 1
             A, B, C = self.A[i], self.B[i], self.C[i]
@@ -218,31 +218,26 @@ class Kinematics:
             Xc = prog.define(f"Xc_{k}", -A * C - branch * B * sq)       # (A^2+B^2) cos(theta_i)
             Ys = prog.define(f"Ys_{k}", branch * A * sq - B * C)        # (A^2+B^2) sin(theta_i)
             R2 = prog.step(f"R2_{k}")
-            ct = prog.define(f"ct_{k}", Xc / R2)
-            st = prog.define(f"st_{k}", Ys / R2)
-            E = prog.define(f"E_{k}", -A * st + B * ct)               # df_i/dtheta_i
+            ct.append(prog.define(f"ct_{k}", Xc / R2))
+            st.append(prog.define(f"st_{k}", Ys / R2))
+            E.append(prog.define(f"E_{k}", -A * st[i] + B * ct[i]))       # df_i/dtheta_i
             # l2 cos(phi) = r - l1 cos(theta), l2 sin(phi) = -z - l1 sin(theta)
-            r, zi = self.r[i], self.zl[i]
-            cp = prog.define(f"cp_{k}", (r - l1 * ct) / l2)
-            sn = prog.define(f"sp_{k}", (-zi - l1 * st) / l2)
-            cs.append((A, B, C, Xc, Ys, ct, st, E, r, zi, cp, sn))
-        self.theta, self.phi = [None] * 3, [None] * 3
+            cp.append(prog.define(f"cp_{k}", (self.r[i] - l1 * ct[i]) / l2))
+            sn.append(prog.define(f"sp_{k}", (-self.zl[i] - l1 * st[i]) / l2))
         prog.block("joint angles theta_i by atan2")
-        for i, (A, B, C, Xc, Ys, ct, st, E, r, zi, cp, sn) in enumerate(cs):
-            self.theta[i] = prog.define(f"theta_{i + 1}", sp.atan2(st, ct))
+        self.theta = [prog.define(f"theta_{i + 1}", sp.atan2(st[i], ct[i])) for i in range(3)]
         prog.block("passive angles phi_i by atan2")
-        for i, (A, B, C, Xc, Ys, ct, st, E, r, zi, cp, sn) in enumerate(cs):
-            self.phi[i] = prog.define(f"phi_{i + 1}", sp.atan2(-zi - l1 * st, r - l1 * ct))
-        for i, (A, B, C, Xc, Ys, ct, st, E, r, zi, cp, sn) in enumerate(cs):
-            k = i + 1
-            th = sp.Symbol(f"theta_{k}", real=True)        # the rate's name, with or without the atan2 step
+        self.phi = [prog.define(f"phi_{i + 1}", sp.atan2(-self.zl[i] - l1 * st[i], self.r[i] - l1 * ct[i]))
+                    for i in range(3)]
+        for i in range(3):
+            A, B, C, r, zi, th = self.A[i], self.B[i], self.C[i], self.r[i], self.zl[i], self.theta[i]
             # f_i = 0 in time: E_i theta_i' = -(A_i' cos + B_i' sin + C_i')
-            prog.angle_rule(f"theta_{k}", self.theta[i], ct, st,
-                            lambda d, A=A, B=B, C=C, ct=ct, st=st, E=E: -(d(A) * ct + d(B) * st + d(C)) / E)
+            prog.angle_rule(th.name, th, ct[i], st[i],
+                            lambda d, A=A, B=B, C=C, c=ct[i], s=st[i], E=E[i]: -(d(A) * c + d(B) * s + d(C)) / E)
             # in time: l2 phi' (-sin, cos) = (r' + l1 sin(theta) theta', -z' - l1 cos(theta) theta')
-            prog.angle_rule(f"phi_{k}", self.phi[i], cp, sn,
-                            lambda d, r=r, zi=zi, ct=ct, st=st, cp=cp, sn=sn, th=th:
-                            (cp * (-d(zi) - l1 * ct * d(th)) - sn * (d(r) + l1 * st * d(th))) / l2)
+            prog.angle_rule(self.phi[i].name, self.phi[i], cp[i], sn[i],
+                            lambda d, r=r, zi=zi, c=ct[i], s=st[i], cq=cp[i], sq=sn[i], th=th:
+                            (cq * (-d(zi) - l1 * c * d(th)) - sq * (d(r) + l1 * s * d(th))) / l2)
 
     def foot(self) -> sp.Matrix:
         """F = O7 + R (0, 0, -leg) = O7 - leg w, w = (s_y, -s_x c_y, c_x c_y)."""

@@ -90,7 +90,7 @@ def joint_rates_program(kin: Kinematics):
     """thetadot = J xdot, thetaddot = J xddot + Jdot xdot."""
     prog = Program("joint_rates", list(X) + list(XD) + list(XDD), PARAMS)
     add_position(kin, prog, need_psi_z=True)
-    E, _, _ = _jacobian_steps(kin, prog)
+    E = [prog.step(f"E_{k}") for k in (1, 2, 3)]
     qd, qdd = add_rates(kin, prog, coordinates(kin, prog))
     prog.block("joint velocities thetadot = J xdot and accelerations thetaddot = J xddot + Jdot xdot")
     thd = [prog.define(f"thetad_{r + 1}", qd[r]) for r in range(3)]
@@ -103,13 +103,11 @@ def passive_rates_program(kin: Kinematics):
     """Passive joint rates phidot (the report's J_xi,phi xdot) and phiddot, as
     forward-mode tangents of the IK's phi_i along (xdot, xddot)."""
     prog = Program("passive_rates", list(X) + list(XD) + list(XDD), PARAMS)
-    kin.add_trig(prog)
-    kin.add_parasitic(prog)
-    kin.add_limbs(prog)
-    kin.add_angles(prog)
-    phid = prog.tangent(kin.phi, dict(zip(X, XD)), "passive rates phidot along xdot", suffix="_dot")
+    add_position(kin, prog)
+    phid, dmap = prog.tangent(kin.phi, dict(zip(X, XD)), "passive rates phidot along xdot", suffix="_dot",
+                              with_map=True)
     phid = [prog.define(f"phid_{k + 1}", e) for k, e in enumerate(phid)]
     phidd = prog.tangent(phid, dict(zip(X, XD)) | dict(zip(XD, XDD)), "passive accelerations along (xdot, xddot)",
-                         suffix="_ddt")
+                         suffix="_ddt", known=dmap)
     phidd = [prog.define(f"phidd_{k + 1}", e) for k, e in enumerate(phidd)]
     return prog, {"phid": phid, "phidd": phidd}
