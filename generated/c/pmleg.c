@@ -44,6 +44,19 @@ static inline int pmleg_finite3(const double v[3])
     return isfinite(v[0]) && isfinite(v[1]) && isfinite(v[2]);
 }
 
+/* Copies n results to dst if all are finite; otherwise returns -1 and leaves dst
+ * as it was (the contract's rule for every output). */
+static int pmleg_put(const double *src, int n, double *dst)
+{
+    int k;
+    for (k = 0; k < n; ++k)
+        if (!isfinite(src[k]))
+            return -1;
+    for (k = 0; k < n; ++k)
+        dst[k] = src[k];
+    return 0;
+}
+
 /* Task coordinates are finite with |psi_x|, |psi_y| < pi/2. */
 static inline int pmleg_task_ok(const double x[3])
 {
@@ -946,12 +959,8 @@ int pmleg_platform(const pmleg_geometry *g, const double x[3], double pose[6])
             const double psi_z = pmleg_atan2(core.s_z, core.c_z);
 
             const double out[6] = {O7x, O7y, x[0], x[1], x[2], pmleg_wrap(psi_z)};
-            int k;
-            for (k = 0; k < 6; ++k)
-                if (!isfinite(out[k]))
-                    return PMLEG_E_SINGULAR;
-            for (k = 0; k < 6; ++k)
-                pose[k] = out[k];
+            if (pmleg_put(out, 6, pose) != 0)
+                return PMLEG_E_SINGULAR;
         }
     }
     return PMLEG_OK;
@@ -1291,12 +1300,8 @@ int pmleg_jacobian(const pmleg_geometry *g, const double x[3], double J[9])
                     const double J_33 = -core.df_3_dpsi_y_held*t2;
 
                     const double out[9] = {J_11, J_12, J_13, J_21, J_22, J_23, J_31, J_32, J_33};
-                    int k;
-                    for (k = 0; k < 9; ++k)
-                        if (!isfinite(out[k]))
-                            return PMLEG_E_SINGULAR;
-                    for (k = 0; k < 9; ++k)
-                        J[k] = out[k];
+                    if (pmleg_put(out, 9, J) != 0)
+                        return PMLEG_E_SINGULAR;
                 }
             }
         }
@@ -1383,12 +1388,8 @@ int pmleg_foot_jacobian(const pmleg_geometry *g, const double x[3], double Jf[9]
         {
 
             const double out[9] = {0, dO7x_dpsi_x, dF_x_dpsi_y, 0, dF_y_dpsi_x, dF_y_dpsi_y, 1, dF_z_dpsi_x, dF_z_dpsi_y};
-            int k;
-            for (k = 0; k < 9; ++k)
-                if (!isfinite(out[k]))
-                    return PMLEG_E_SINGULAR;
-            for (k = 0; k < 9; ++k)
-                Jf[k] = out[k];
+            if (pmleg_put(out, 9, Jf) != 0)
+                return PMLEG_E_SINGULAR;
         }
     }
     return PMLEG_OK;
@@ -1424,12 +1425,8 @@ int pmleg_singularity(const pmleg_geometry *g, const double x[3], double s[4])
                 const double det_Jx = core.df_1_dpsi_x_held*core.df_2_dpsi_y_held*core.df_3_dz_held - core.df_1_dpsi_x_held*core.df_2_dz_held*core.df_3_dpsi_y_held - core.df_1_dpsi_y_held*core.df_2_dpsi_x_held*core.df_3_dz_held + core.df_1_dpsi_y_held*core.df_2_dz_held*core.df_3_dpsi_x_held + core.df_1_dz_held*core.df_2_dpsi_x_held*core.df_3_dpsi_y_held - core.df_1_dz_held*core.df_2_dpsi_y_held*core.df_3_dpsi_x_held;
 
                 const double out[4] = {Delta_1, Delta_2, Delta_3, det_Jx};
-                int k;
-                for (k = 0; k < 4; ++k)
-                    if (!isfinite(out[k]))
-                        return PMLEG_E_SINGULAR;
-                for (k = 0; k < 4; ++k)
-                    s[k] = out[k];
+                if (pmleg_put(out, 4, s) != 0)
+                    return PMLEG_E_SINGULAR;
             }
         }
     }

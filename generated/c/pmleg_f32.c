@@ -44,6 +44,19 @@ static inline int pmlegf_finite3(const float v[3])
     return isfinite(v[0]) && isfinite(v[1]) && isfinite(v[2]);
 }
 
+/* Copies n results to dst if all are finite; otherwise returns -1 and leaves dst
+ * as it was (the contract's rule for every output). */
+static int pmlegf_put(const float *src, int n, float *dst)
+{
+    int k;
+    for (k = 0; k < n; ++k)
+        if (!isfinite(src[k]))
+            return -1;
+    for (k = 0; k < n; ++k)
+        dst[k] = src[k];
+    return 0;
+}
+
 /* Task coordinates are finite with |psi_x|, |psi_y| < pi/2. */
 static inline int pmlegf_task_ok(const float x[3])
 {
@@ -946,12 +959,8 @@ int pmlegf_platform(const pmlegf_geometry *g, const float x[3], float pose[6])
             const float psi_z = pmlegf_atan2(core.s_z, core.c_z);
 
             const float out[6] = {O7x, O7y, x[0], x[1], x[2], pmlegf_wrap(psi_z)};
-            int k;
-            for (k = 0; k < 6; ++k)
-                if (!isfinite(out[k]))
-                    return PMLEGF_E_SINGULAR;
-            for (k = 0; k < 6; ++k)
-                pose[k] = out[k];
+            if (pmlegf_put(out, 6, pose) != 0)
+                return PMLEGF_E_SINGULAR;
         }
     }
     return PMLEGF_OK;
@@ -1291,12 +1300,8 @@ int pmlegf_jacobian(const pmlegf_geometry *g, const float x[3], float J[9])
                     const float J_33 = -core.df_3_dpsi_y_held*t2;
 
                     const float out[9] = {J_11, J_12, J_13, J_21, J_22, J_23, J_31, J_32, J_33};
-                    int k;
-                    for (k = 0; k < 9; ++k)
-                        if (!isfinite(out[k]))
-                            return PMLEGF_E_SINGULAR;
-                    for (k = 0; k < 9; ++k)
-                        J[k] = out[k];
+                    if (pmlegf_put(out, 9, J) != 0)
+                        return PMLEGF_E_SINGULAR;
                 }
             }
         }
@@ -1383,12 +1388,8 @@ int pmlegf_foot_jacobian(const pmlegf_geometry *g, const float x[3], float Jf[9]
         {
 
             const float out[9] = {0, dO7x_dpsi_x, dF_x_dpsi_y, 0, dF_y_dpsi_x, dF_y_dpsi_y, 1, dF_z_dpsi_x, dF_z_dpsi_y};
-            int k;
-            for (k = 0; k < 9; ++k)
-                if (!isfinite(out[k]))
-                    return PMLEGF_E_SINGULAR;
-            for (k = 0; k < 9; ++k)
-                Jf[k] = out[k];
+            if (pmlegf_put(out, 9, Jf) != 0)
+                return PMLEGF_E_SINGULAR;
         }
     }
     return PMLEGF_OK;
@@ -1424,12 +1425,8 @@ int pmlegf_singularity(const pmlegf_geometry *g, const float x[3], float s[4])
                 const float det_Jx = core.df_1_dpsi_x_held*core.df_2_dpsi_y_held*core.df_3_dz_held - core.df_1_dpsi_x_held*core.df_2_dz_held*core.df_3_dpsi_y_held - core.df_1_dpsi_y_held*core.df_2_dpsi_x_held*core.df_3_dz_held + core.df_1_dpsi_y_held*core.df_2_dz_held*core.df_3_dpsi_x_held + core.df_1_dz_held*core.df_2_dpsi_x_held*core.df_3_dpsi_y_held - core.df_1_dz_held*core.df_2_dpsi_y_held*core.df_3_dpsi_x_held;
 
                 const float out[4] = {Delta_1, Delta_2, Delta_3, det_Jx};
-                int k;
-                for (k = 0; k < 4; ++k)
-                    if (!isfinite(out[k]))
-                        return PMLEGF_E_SINGULAR;
-                for (k = 0; k < 4; ++k)
-                    s[k] = out[k];
+                if (pmlegf_put(out, 4, s) != 0)
+                    return PMLEGF_E_SINGULAR;
             }
         }
     }
