@@ -319,14 +319,16 @@ class Kinematics:
 
 def foot_ik_approx_program():
     """The report's foot-to-task mapping, adapted to these frames (an approximation):
-    O7z = F_z + leg; psi_x = atan(F_y / h), psi_y = atan(-F_x / h), h = -(F_z + leg)."""
+    O7z = F_z + leg; psi_x = atan(F_y / h), psi_y = atan(-F_x / h), h = -(F_z + leg).
+    Written as atan2(F_y, h) and atan2(-F_x, h): the same for h > 0 (the caller's guard),
+    and finite where 1/h overflows (h subnormal in float)."""
     Fx, Fy, Fz = foot_sym
     prog = Program("foot_ik_approx", list(foot_sym), PARAMS)
     prog.block("report mapping (approximate)")
     z0 = prog.define("z0", Fz + leg)
     h = prog.define("h", -z0)
-    px = prog.define("psi_x0", sp.atan(Fy / h))
-    py = prog.define("psi_y0", sp.atan(-Fx / h))
+    px = prog.define("psi_x0", sp.atan2(Fy, h))
+    py = prog.define("psi_y0", sp.atan2(-Fx, h))
     return prog, [z0, px, py]
 
 

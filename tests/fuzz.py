@@ -2,7 +2,9 @@
 with AddressSanitizer and UndefinedBehaviorSanitizer) and run each for a bounded
 time (FUZZ_SECONDS, default 30). Installs clang from Debian when missing. Seeds
 come from reachable task points so the fuzzer starts inside the interesting part
-of the input space."""
+of the input space; the saved findings (tests/fuzz_regressions/) are read as seeds
+too. A new finding is written to build/fuzz/crash-*: fix it, then keep it there
+(see its README) so that `make test` replays it."""
 
 from __future__ import annotations
 
@@ -41,7 +43,7 @@ def main() -> int:
             if which in (6, 7):
                 vals[:3] = [0.6, 0.6, 0.6]
             (corpus / f"seed-{which}").write_bytes(bytes([which, 0]) + struct.pack(f"<12{fmt}", *vals))
-        r = subprocess.run([str(exe), str(corpus), f"-max_total_time={seconds}", "-print_final_stats=1",
+        r = subprocess.run([str(exe), str(corpus), str(ROOT / "tests" / "fuzz_regressions"), f"-max_total_time={seconds}", "-print_final_stats=1",
                             f"-artifact_prefix={WORK}/crash-{tag}-"], capture_output=True, text=True)
         tail = [line for line in r.stderr.splitlines() if line.startswith(("stat::number_of_executed_units",
                                                                              "Done", "==", "SUMMARY"))]

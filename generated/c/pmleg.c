@@ -1071,12 +1071,11 @@ int pmleg_foot_ik_approx(const pmleg_geometry *g, const double foot[3], double x
         if (!(F_z + leg < 0.0))
             return PMLEG_E_UNREACHABLE;   /* the mapping needs the platform below the base */
         {
-            /* report mapping (approximate) (8 ops) */
+            /* report mapping (approximate) (5 ops) */
             const double z0 = F_z + leg;
             const double h = -z0;
-            const double t0 = (1.0/h);
-            const double psi_x0 = atan(F_y*t0);
-            const double psi_y0 = -atan(F_x*t0);
+            const double psi_x0 = pmleg_atan2(F_y, h);
+            const double psi_y0 = pmleg_atan2(-F_x, h);
 
             x[0] = z0;
             x[1] = psi_x0;

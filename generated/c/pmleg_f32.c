@@ -1071,12 +1071,11 @@ int pmlegf_foot_ik_approx(const pmlegf_geometry *g, const float foot[3], float x
         if (!(F_z + leg < 0.0f))
             return PMLEGF_E_UNREACHABLE;   /* the mapping needs the platform below the base */
         {
-            /* report mapping (approximate) (8 ops) */
+            /* report mapping (approximate) (5 ops) */
             const float z0 = F_z + leg;
             const float h = -z0;
-            const float t0 = (1.0f/h);
-            const float psi_x0 = atanf(F_y*t0);
-            const float psi_y0 = -atanf(F_x*t0);
+            const float psi_x0 = pmlegf_atan2(F_y, h);
+            const float psi_y0 = pmlegf_atan2(-F_x, h);
 
             x[0] = z0;
             x[1] = psi_x0;
