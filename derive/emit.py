@@ -27,6 +27,7 @@ from sympy.printing.c import C99CodePrinter
 
 from . import kinematics as kin
 from . import dynamics as dyn
+from . import elementary
 from . import velocity as vel
 from .geometry import PARAM_NAMES, UNITS, Geometry
 from .program import Block, Program
@@ -150,7 +151,12 @@ class CPrinter(C99CodePrinter):
     def _print_atan2(self, expr):
         """The library's own atan2 (one atan: the template's {prefix}_atan2)."""
         return f"{self.prefix}_atan2({self._print(expr.args[0])}, {self._print(expr.args[1])})"
-    _print_sin = _print_cos = _print_atan = _print_sqrt = _print_Function
+    def _print_sin(self, expr):
+        """The library's own sine and cosine (the template's {prefix}_sincos, one call
+        for both; c_kernel pairs a block's sin and cos of one angle)."""
+        return f"{self.prefix}_sincos({self._print(expr.args[0])}).{type(expr).__name__}"
+    _print_cos = _print_sin
+    _print_atan = _print_sqrt = _print_Function
 
     def emptyPrinter(self, expr):
         raise UnsupportedError(f"cannot print {type(expr).__name__}: {expr}")
@@ -242,6 +248,22 @@ def _cse_program(blocks):
     return [[(names.get(s, s), e.xreplace(names), named) for s, e, named in blk] for blk in out]
 
 
+def _sincos_pairs(assignments, printer: CPrinter) -> dict:
+    """Where a block takes both sin(a) and cos(a): one call of the own sincos.
+    Returns, for each of the two calls, (statement of the call, struct field)."""
+    args = {}
+    for _, expr, _ in assignments:
+        if isinstance(expr, (sp.sin, sp.cos)):
+            args.setdefault(expr.args[0], set()).add(type(expr))
+    trig = {}
+    for a, kinds in args.items():
+        if kinds == {sp.sin, sp.cos}:
+            name = f"sc_{len(trig) // 2}"
+            call = f"const {printer.prefix}_trig {name} = {printer.prefix}_sincos({printer.doprint(a)});"
+            trig[sp.sin(a)], trig[sp.cos(a)] = (call, f"{name}.sin"), (call, f"{name}.cos")
+    return trig
+
+
 def c_kernel(prog: Program, scalar: str = "double") -> CKernel:
     """C statements for every block of ``prog``: common subexpressions (over the
     whole program) become ``t<k>`` temporaries, each named step a ``const`` of
@@ -252,8 +274,15 @@ def c_kernel(prog: Program, scalar: str = "double") -> CKernel:
     live = [blk for blk in prog.blocks if blk.steps]
     for blk, assignments in zip(live, _cse_program(live)):
         lines, ops = [], 0
+        trig = _sincos_pairs(assignments, printer)
         for sym, expr, named in assignments:
-            lines.append(f"const {scalar} {sym} = {printer.doprint(expr)};")
+            if expr in trig:
+                call, value = trig[expr]
+                if call not in lines:
+                    lines.append(call)
+            else:
+                value = printer.doprint(expr)
+            lines.append(f"const {scalar} {sym} = {value};")
             ops += sp.count_ops(expr)
             if named:
                 names.append(sym.name)
@@ -807,6 +836,24 @@ def _geometry_context(g: Geometry) -> dict:
             "platform_angles": _fmt_angles(g.platform_angles_deg)}
 
 
+def trig_context(printer: CPrinter) -> dict:
+    """The own sin/cos/atan2's constants (derive/elementary.py), printed for one build."""
+    k = elementary.kernels(printer.scalar)
+
+    def lit(v) -> str:
+        text = printer.literal(float(v))
+        return f"({text})" if text.startswith("-") else text
+
+    def horner(var: str, coeffs) -> str:
+        """c0 + var (c1 + var (c2 + ...)), one coefficient per line (the template indents)."""
+        head = [f"({lit(coeffs[0])}"] + [f" + {var} * ({lit(c)}" for c in coeffs[1:]]
+        return "\n".join(head) + ")" * len(coeffs)
+    return {"sin_poly": horner("r2", k.sin), "cos_poly": horner("r2", k.cos), "atan_poly": horner("u2", k.atan),
+            "pio2": [lit(v) for v in k.pio2], "reduce_max": lit(k.reduce_max), "two_over_pi": lit(2 / elementary.mp.pi),
+            "quarter_pi": lit(elementary.mp.pi / 4), "centres": [lit(v) for v in k.centres],
+            "centre_atans": [lit(v) for v in k.centre_atans], "splits": [lit(v) for v in k.splits]}
+
+
 def render_c(model: Model) -> dict[str, str]:
     g = model.geometry
     gctx = _geometry_context(g)
@@ -835,7 +882,7 @@ def render_c(model: Model) -> dict[str, str]:
                    functions=functions, params=PARAM_NAMES, newton=NEWTON if scalar == "double" else NEWTON_F32,
                    type1_tol=TYPE1_TOL + sc["SFX"], dyn_tol=DYN_TOL if scalar == "double" else DYN_TOL_F32,
                    default_init=default_initializer(g, printer), JF=JF, JX=JX, JV=JV, DYN=DYN,
-                   JFS=[n for n in JF if n.isidentifier()], **sc)
+                   JFS=[n for n in JF if n.isidentifier()], trig=trig_context(printer), **sc)
         for name in ("pmleg.h", "pmleg.c"):
             target = sc["header"] if name.endswith(".h") else sc["source"]
             out[f"c/{target}"] = _render(name + ".jinja", **ctx)

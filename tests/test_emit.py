@@ -2,6 +2,7 @@
 derivation says (evaluated line by line in Python), and unsupported input fails."""
 
 import math
+from types import SimpleNamespace
 
 import pytest
 import sympy as sp
@@ -12,7 +13,7 @@ from derive.emit import CPrinter, UnsupportedError
 
 a, b, c = sp.symbols("a b c", positive=True)
 FUNCS = dict(sqrt=math.sqrt, atan2=math.atan2, pmleg_atan2=math.atan2, cos=math.cos, sin=math.sin, fabs=abs, fmax=max, atan=math.atan,
-             pmleg_sq=lambda v: v * v)
+             pmleg_sq=lambda v: v * v, pmleg_sincos=lambda v: SimpleNamespace(sin=math.sin(v), cos=math.cos(v)))
 
 
 def c_eval(text, env):
@@ -35,6 +36,25 @@ def test_no_integer_division_and_literals_are_doubles():
     text = CPrinter().doprint(sp.Rational(1, 2) * a + 3)
     assert "1/2" not in text and "0.5" in text and "3.0" in text
     assert CPrinter("float").doprint(sp.Rational(1, 3) * a).startswith("0.33333334f")
+
+
+def test_sin_and_cos_of_one_angle_are_one_call():
+    """A block's sin(a) and cos(a) share one call of the own sincos; a lone one is a
+    field of its own call; values as math's."""
+    from derive.program import Program
+    prog = Program("t", [a, b], [])
+    prog.block("trig")
+    prog.define("ca", sp.cos(a))
+    prog.define("sa", sp.sin(a))
+    prog.define("sb", sp.sin(b))
+    lines = emit.c_kernel(prog).blocks[0].lines
+    assert sum("pmleg_sincos(a)" in line for line in lines) == 1
+    assert sum("pmleg_sincos(b)" in line for line in lines) == 1
+    env = {"a": 0.7, "b": -2.5}
+    for line in lines:
+        lhs, rhs = line.split(" ", 2)[2].rstrip(";").split(" = ", 1)
+        env[lhs] = c_eval(rhs, env)
+    assert (env["ca"], env["sa"], env["sb"]) == (math.cos(0.7), math.sin(0.7), math.sin(-2.5))
 
 
 @pytest.mark.parametrize("expr", [sp.exp(a), sp.gamma(a), a**sp.Rational(1, 3), sp.Piecewise((a, a > 1), (b, True))])

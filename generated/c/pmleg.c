@@ -63,20 +63,90 @@ static inline int pmleg_task_ok(const double x[3])
     return pmleg_finite3(x) && fabs(x[1]) < PMLEG_HALF_PI && fabs(x[2]) < PMLEG_HALF_PI;
 }
 
-/* atan2 from one atan and a division (libm's atan2 costs about twice its atan), for
- * the finite arguments of this library, not both zero. [-pi, pi], as atan2. */
-static double pmleg_atan2(double y, double x)
+/* Both results of pmleg_sincos. */
+typedef struct pmleg_trig { double sin, cos; } pmleg_trig;
+
+/* sin and cos of a [rad] (derive/elementary.py): r = a - k pi/2 with pi/2 in three parts,
+ * then near-minimax polynomials on |r| <= pi/4; libm beyond |a| = 823549.6645826427. */
+static pmleg_trig pmleg_sincos(double a)
 {
-    if (fabs(x) >= fabs(y)) {
-        const double a = atan(y / x);
-        return x > 0.0 ? a : (y >= 0.0 ? a + PMLEG_PI : a - PMLEG_PI);
-    } else {
-        const double a = atan(x / y);
-        return y > 0.0 ? PMLEG_HALF_PI - a : -PMLEG_HALF_PI - a;
+    pmleg_trig out;
+    double r = a, r2, ps, pc;
+    unsigned q = 0u;
+    if (!(fabs(a) <= 0.7853981633974483)) {
+        if (!(fabs(a) <= 823549.6645826427)) {
+            out.sin = sin(a);
+            out.cos = cos(a);
+            return out;
+        }
+        {
+            const int k = (int)(a * 0.6366197723675814 + (a < 0.0 ? -0.5 : 0.5));
+            const double kr = (double)k;
+            r = ((a - kr * 1.5707963267341256) - kr * 6.077100506303966e-11) - kr * 2.0222662487959506e-21;
+            q = (unsigned)k & 3u;
+        }
     }
+    r2 = r * r;
+    ps = r + r * r2 * ((-0.16666666666666666)
+                       + r2 * (0.008333333333330948
+                       + r2 * ((-0.00019841269836758538)
+                       + r2 * (2.755731610253375e-06
+                       + r2 * ((-2.5051131841108444e-08)
+                       + r2 * (1.5918129014234338e-10))))));
+    pc = 1.0 + r2 * ((-0.5)
+                  + r2 * (0.04166666666666664
+                  + r2 * ((-0.0013888888888880775)
+                  + r2 * (2.4801587293693395e-05
+                  + r2 * ((-2.755731556632e-07)
+                  + r2 * (2.087588673457593e-09
+                  + r2 * ((-1.1367998449407755e-11))))))));
+    switch (q) {
+    case 0u: out.sin = ps; out.cos = pc; break;
+    case 1u: out.sin = pc; out.cos = -ps; break;
+    case 2u: out.sin = -ps; out.cos = -pc; break;
+    default: out.sin = -pc; out.cos = ps; break;
+    }
+    return out;
 }
 
-/* atan2 returns [-pi, pi]; the contract's range is (-pi, pi]. */
+/* atan2(y, x) [rad] in (-pi, pi] (derive/elementary.py): min(|x|,|y|)/max(|x|,|y|) moved
+ * next to a centre tan(j pi/12) in the same division, a near-minimax polynomial on
+ * |u| <= tan(pi/24), then the octant. 0 at the origin, NaN in, NaN out. */
+static double pmleg_atan2(double y, double x)
+{
+    const double ax = fabs(x), ay = fabs(y);
+    const double lo = ax < ay ? ax : ay, hi = ax < ay ? ay : ax;
+    double cj = 0.0, base = 0.0, u, u2, a;
+    if (!(hi > 0.0))
+        return hi == 0.0 ? 0.0 : y + x;
+    if (lo > 0.13165249758739586 * hi) {
+        if (lo > 0.7673269879789604 * hi) {
+            cj = 1.0;
+            base = 0.7853981633974483;
+        } else if (lo > 0.41421356237309503 * hi) {
+            cj = 0.5773502691896257;
+            base = 0.5235987755982988;
+        } else {
+            cj = 0.2679491924311227;
+            base = 0.2617993877991494;
+        }
+    }
+    u = (lo - cj * hi) / (hi + cj * lo);
+    u2 = u * u;
+    a = base + (u + u * u2 * ((-0.3333333333333325)
+                              + u2 * (0.19999999999649656
+                              + u2 * ((-0.14285714049634485)
+                              + u2 * (0.11111052863952445
+                              + u2 * ((-0.09084399750376536)
+                              + u2 * (0.07355371366657219)))))));
+    if (ay > ax)
+        a = PMLEG_HALF_PI - a;
+    if (x < 0.0)
+        a = PMLEG_PI - a;
+    return y < 0.0 ? -a : a;
+}
+
+/* For results that are not atan2's: (-pi, pi] from [-pi, pi]. */
 static inline double pmleg_wrap(double a) { return a <= -PMLEG_PI ? a + 2.0 * PMLEG_PI : a; }
 
 /* Solve J d = f (J row-major 3x3) by Cramer's rule. Returns 0, or -1 when J is
@@ -161,10 +231,12 @@ static PMLEG_NOINLINE int pmleg_core_pose(const pmleg_geometry *g, const double 
     const double psi_y = x[2];
 
     /* task-angle trigonometry (4 ops) */
-    const double c_x = cos(psi_x);
-    const double s_x = sin(psi_x);
-    const double c_y = cos(psi_y);
-    const double s_y = sin(psi_y);
+    const pmleg_trig sc_0 = pmleg_sincos(psi_x);
+    const double c_x = sc_0.cos;
+    const double s_x = sc_0.sin;
+    const pmleg_trig sc_1 = pmleg_sincos(psi_y);
+    const double c_y = sc_1.cos;
+    const double s_y = sc_1.sin;
     /* platform constraints reduced to P_z cos(psi_z) + Q_z sin(psi_z) = 0 (7 ops) */
     const double t0 = s_x*s_y;
     const double P_z = t0;
@@ -958,7 +1030,7 @@ int pmleg_platform(const pmleg_geometry *g, const double x[3], double pose[6])
             /* yaw angle psi_z (1 ops) */
             const double psi_z = pmleg_atan2(core.s_z, core.c_z);
 
-            const double out[6] = {O7x, O7y, x[0], x[1], x[2], pmleg_wrap(psi_z)};
+            const double out[6] = {O7x, O7y, x[0], x[1], x[2], psi_z};
             if (pmleg_put(out, 6, pose) != 0)
                 return PMLEG_E_SINGULAR;
         }
@@ -1007,13 +1079,13 @@ int pmleg_ik(const pmleg_geometry *g, const double x[3], double theta[3], double
                     const double ph[3] = {phi_1, phi_2, phi_3};
                     if (!pmleg_finite3(ph))
                         return PMLEG_E_SINGULAR;
-                    phi[0] = pmleg_wrap(ph[0]);
-                    phi[1] = pmleg_wrap(ph[1]);
-                    phi[2] = pmleg_wrap(ph[2]);
+                    phi[0] = ph[0];
+                    phi[1] = ph[1];
+                    phi[2] = ph[2];
                 }
-                theta[0] = pmleg_wrap(th[0]);
-                theta[1] = pmleg_wrap(th[1]);
-                theta[2] = pmleg_wrap(th[2]);
+                theta[0] = th[0];
+                theta[1] = th[1];
+                theta[2] = th[2];
             }
         }
     }
@@ -1229,8 +1301,9 @@ int pmleg_fk(const pmleg_geometry *g, const double theta[3], const double x0[3],
 
     }
     for (k = 0; k < 3; ++k) {
-        ct[k] = cos(theta[k]);
-        st[k] = sin(theta[k]);
+        const pmleg_trig sc = pmleg_sincos(theta[k]);
+        ct[k] = sc.cos;
+        st[k] = sc.sin;
     }
     if (x0 != NULL) {
         xk[0] = x0[0];

@@ -63,20 +63,81 @@ static inline int pmlegf_task_ok(const float x[3])
     return pmlegf_finite3(x) && fabsf(x[1]) < PMLEGF_HALF_PI && fabsf(x[2]) < PMLEGF_HALF_PI;
 }
 
-/* atan2 from one atan and a division (libm's atan2 costs about twice its atan), for
- * the finite arguments of this library, not both zero. [-pi, pi], as atan2. */
-static float pmlegf_atan2(float y, float x)
+/* Both results of pmlegf_sincos. */
+typedef struct pmlegf_trig { float sin, cos; } pmlegf_trig;
+
+/* sin and cos of a [rad] (derive/elementary.py): r = a - k pi/2 with pi/2 in three parts,
+ * then near-minimax polynomials on |r| <= pi/4; libm beyond |a| = 3216.991f. */
+static pmlegf_trig pmlegf_sincos(float a)
 {
-    if (fabsf(x) >= fabsf(y)) {
-        const float a = atanf(y / x);
-        return x > 0.0f ? a : (y >= 0.0f ? a + PMLEGF_PI : a - PMLEGF_PI);
-    } else {
-        const float a = atanf(x / y);
-        return y > 0.0f ? PMLEGF_HALF_PI - a : -PMLEGF_HALF_PI - a;
+    pmlegf_trig out;
+    float r = a, r2, ps, pc;
+    unsigned q = 0u;
+    if (!(fabsf(a) <= 0.7853982f)) {
+        if (!(fabsf(a) <= 3216.991f)) {
+            out.sin = sinf(a);
+            out.cos = cosf(a);
+            return out;
+        }
+        {
+            const int k = (int)(a * 0.63661975f + (a < 0.0f ? -0.5f : 0.5f));
+            const float kr = (float)k;
+            r = ((a - kr * 1.5703125f) - kr * 0.0004837513f) - kr * 7.54979e-08f;
+            q = (unsigned)k & 3u;
+        }
     }
+    r2 = r * r;
+    ps = r + r * r2 * ((-0.16666664f)
+                       + r2 * (0.008332748f
+                       + r2 * ((-0.0001958789f))));
+    pc = 1.0f + r2 * ((-0.5f)
+                   + r2 * (0.04166665f
+                   + r2 * ((-0.0013887589f)
+                   + r2 * (2.4463787e-05f))));
+    switch (q) {
+    case 0u: out.sin = ps; out.cos = pc; break;
+    case 1u: out.sin = pc; out.cos = -ps; break;
+    case 2u: out.sin = -ps; out.cos = -pc; break;
+    default: out.sin = -pc; out.cos = ps; break;
+    }
+    return out;
 }
 
-/* atan2 returns [-pi, pi]; the contract's range is (-pi, pi]. */
+/* atan2(y, x) [rad] in (-pi, pi] (derive/elementary.py): min(|x|,|y|)/max(|x|,|y|) moved
+ * next to a centre tan(j pi/12) in the same division, a near-minimax polynomial on
+ * |u| <= tan(pi/24), then the octant. 0 at the origin, NaN in, NaN out. */
+static float pmlegf_atan2(float y, float x)
+{
+    const float ax = fabsf(x), ay = fabsf(y);
+    const float lo = ax < ay ? ax : ay, hi = ax < ay ? ay : ax;
+    float cj = 0.0f, base = 0.0f, u, u2, a;
+    if (!(hi > 0.0f))
+        return hi == 0.0f ? 0.0f : y + x;
+    if (lo > 0.1316525f * hi) {
+        if (lo > 0.767327f * hi) {
+            cj = 1.0f;
+            base = 0.7853982f;
+        } else if (lo > 0.41421357f * hi) {
+            cj = 0.57735026f;
+            base = 0.5235988f;
+        } else {
+            cj = 0.2679492f;
+            base = 0.2617994f;
+        }
+    }
+    u = (lo - cj * hi) / (hi + cj * lo);
+    u2 = u * u;
+    a = base + (u + u * u2 * ((-0.3333333f)
+                              + u2 * (0.1999816f
+                              + u2 * ((-0.14001381f)))));
+    if (ay > ax)
+        a = PMLEGF_HALF_PI - a;
+    if (x < 0.0f)
+        a = PMLEGF_PI - a;
+    return y < 0.0f ? -a : a;
+}
+
+/* For results that are not atan2's: (-pi, pi] from [-pi, pi]. */
 static inline float pmlegf_wrap(float a) { return a <= -PMLEGF_PI ? a + 2.0f * PMLEGF_PI : a; }
 
 /* Solve J d = f (J row-major 3x3) by Cramer's rule. Returns 0, or -1 when J is
@@ -161,10 +222,12 @@ static PMLEGF_NOINLINE int pmlegf_core_pose(const pmlegf_geometry *g, const floa
     const float psi_y = x[2];
 
     /* task-angle trigonometry (4 ops) */
-    const float c_x = cosf(psi_x);
-    const float s_x = sinf(psi_x);
-    const float c_y = cosf(psi_y);
-    const float s_y = sinf(psi_y);
+    const pmlegf_trig sc_0 = pmlegf_sincos(psi_x);
+    const float c_x = sc_0.cos;
+    const float s_x = sc_0.sin;
+    const pmlegf_trig sc_1 = pmlegf_sincos(psi_y);
+    const float c_y = sc_1.cos;
+    const float s_y = sc_1.sin;
     /* platform constraints reduced to P_z cos(psi_z) + Q_z sin(psi_z) = 0 (7 ops) */
     const float t0 = s_x*s_y;
     const float P_z = t0;
@@ -958,7 +1021,7 @@ int pmlegf_platform(const pmlegf_geometry *g, const float x[3], float pose[6])
             /* yaw angle psi_z (1 ops) */
             const float psi_z = pmlegf_atan2(core.s_z, core.c_z);
 
-            const float out[6] = {O7x, O7y, x[0], x[1], x[2], pmlegf_wrap(psi_z)};
+            const float out[6] = {O7x, O7y, x[0], x[1], x[2], psi_z};
             if (pmlegf_put(out, 6, pose) != 0)
                 return PMLEGF_E_SINGULAR;
         }
@@ -1007,13 +1070,13 @@ int pmlegf_ik(const pmlegf_geometry *g, const float x[3], float theta[3], float 
                     const float ph[3] = {phi_1, phi_2, phi_3};
                     if (!pmlegf_finite3(ph))
                         return PMLEGF_E_SINGULAR;
-                    phi[0] = pmlegf_wrap(ph[0]);
-                    phi[1] = pmlegf_wrap(ph[1]);
-                    phi[2] = pmlegf_wrap(ph[2]);
+                    phi[0] = ph[0];
+                    phi[1] = ph[1];
+                    phi[2] = ph[2];
                 }
-                theta[0] = pmlegf_wrap(th[0]);
-                theta[1] = pmlegf_wrap(th[1]);
-                theta[2] = pmlegf_wrap(th[2]);
+                theta[0] = th[0];
+                theta[1] = th[1];
+                theta[2] = th[2];
             }
         }
     }
@@ -1229,8 +1292,9 @@ int pmlegf_fk(const pmlegf_geometry *g, const float theta[3], const float x0[3],
 
     }
     for (k = 0; k < 3; ++k) {
-        ct[k] = cosf(theta[k]);
-        st[k] = sinf(theta[k]);
+        const pmlegf_trig sc = pmlegf_sincos(theta[k]);
+        ct[k] = sc.cos;
+        st[k] = sc.sin;
     }
     if (x0 != NULL) {
         xk[0] = x0[0];
