@@ -227,8 +227,7 @@ class Kinematics:
         prog.block("joint angles theta_i by atan2")
         self.theta = [prog.define(f"theta_{i + 1}", sp.atan2(st[i], ct[i])) for i in range(3)]
         prog.block("passive angles phi_i by atan2")
-        self.phi = [prog.define(f"phi_{i + 1}", sp.atan2(-self.zl[i] - l1 * st[i], self.r[i] - l1 * ct[i]))
-                    for i in range(3)]
+        self.phi = [prog.define(f"phi_{i + 1}", sp.atan2(sn[i], cp[i])) for i in range(3)]
         for i in range(3):
             A, B, C, r, zi, th = self.A[i], self.B[i], self.C[i], self.r[i], self.zl[i], self.theta[i]
             # f_i = 0 in time: E_i theta_i' = -(A_i' cos + B_i' sin + C_i')

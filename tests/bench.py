@@ -130,7 +130,28 @@ def numpy_reference_ns(gen: Path, state) -> dict:
             "inverse_dynamics": _best_ns(lambda: rdyn.inverse_dynamics(G, M, x, xd, xdd, f), n)}
 
 
-def write_readme(rows, ref_ns, gen: Path, leg: dict) -> None:
+CASADI_GOAL = 1.5     # issue 5: at least 1.5x fewer instructions than CasADi's code (ik, inverse dynamics)
+LEG_GOAL = 3000       # issue 5: one leg update under 3,000 instructions
+
+
+def goal_lines(rows, leg: dict) -> list[str]:
+    """The benchmark goals of issue 5, measured, each marked met or NOT MET."""
+    res = dict(rows)
+
+    def mark(ok: bool) -> str:
+        return "met" if ok else "NOT MET"
+    worst = max(r["gen"][0] / r["hand"][0] for _, r in rows)
+    out = [f"- every generated function at or below the hand-written C in instructions: worst {worst:.2f}x, "
+           f"{mark(worst <= 1.0)}"]
+    for func in ("ik", "inverse_dynamics"):
+        ratio = res[func]["casadi"][0] / res[func]["gen"][0]
+        out.append(f"- `pmleg_{func}` at least {CASADI_GOAL}x fewer instructions than CasADi's code: "
+                   f"{ratio:.2f}x, {mark(ratio >= CASADI_GOAL)}")
+    out.append(f"- one leg update under {LEG_GOAL:,} instructions: {leg['gen']:,.0f}, {mark(leg['gen'] < LEG_GOAL)}")
+    return out
+
+
+def write_readme(rows, ref_ns, gen: Path, leg: dict, goals: list[str]) -> None:
     """The benchmark table in README.md, between the bench markers."""
     ops = {f["name"]: f["ops"] for f in workspace.manifest(gen)["functions"]}
     lines = ["| function | ops | instr/call | ns/call | f32 instr | f32 ns | hand-written instr | "
@@ -149,7 +170,8 @@ def write_readme(rows, ref_ns, gen: Path, leg: dict) -> None:
         f"(double), {leg['f32']:.0f} (float). `pmleg_ik` above computes theta and phi, as the hand-written "
         "and CasADi versions do. Instructions from callgrind "
         "(repeatable); times best of 5 on a shared machine (noisy); x86-64, gcc -O2; fk warm-started one "
-        f"control tick away, CasADi's fk {FK_UNROLL} unrolled Newton steps. Written by `make bench`.")
+        f"control tick away, CasADi's fk {FK_UNROLL} unrolled Newton steps. Written by `make bench`."
+        "\n\nGoals (issue 5), as measured in this run:\n\n" + "\n".join(goals))
     readme = ROOT / "README.md"
     body = readme.read_text()
     start, end = "<!-- bench:start -->", "<!-- bench:end -->"
@@ -202,15 +224,23 @@ def main() -> int:
         print(f"pmleg_{func:<18}{'numpy reference':<16}{'':>12}{ns:>10.0f}   ({ns / gen_ns:.0f}x the generated C's ns)")
     print(f"one leg's tick (pmleg_ik without phi, pmleg_jacobian, pmleg_inverse_dynamics): "
           f"{leg['gen']:.0f} instructions (double), {leg['f32']:.0f} (float)")
-    write_readme(rows, ref_ns, gen, leg)
-    # goal (issue 5): every generated function at or below the hand-written instructions
+    goals = goal_lines(rows, leg)
+    for line in goals:
+        print("goal: " + line[2:])
+    write_readme(rows, ref_ns, gen, leg, goals)
+    # the goals reached are held: a regression fails the bench
     failed = False
-    for func, res in rows:
-        ratio = res["gen"][0] / res["hand"][0]
+    res = dict(rows)
+    for func, r in rows:
+        ratio = r["gen"][0] / r["hand"][0]
         if ratio > 1.0:
             print(f"bench: FAIL: generated pmleg_{func} uses {ratio:.2f}x the hand-written instructions "
                   "(goal <= 1.0x)")
             failed = True
+    ik = res["ik"]["casadi"][0] / res["ik"]["gen"][0]
+    if ik < CASADI_GOAL:
+        print(f"bench: FAIL: pmleg_ik needs {ik:.2f}x fewer instructions than CasADi's code (goal >= {CASADI_GOAL}x)")
+        failed = True
     return 1 if failed else 0
 
 

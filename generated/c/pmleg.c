@@ -8,18 +8,25 @@
  */
 #include "pmleg.h"
 
+#include <float.h>
 #include <math.h>
 #include <stddef.h>
 
 /* The shared kinematics levels below stay separate functions (one copy in .text, and
  * their frames are not added to their callers'); the small type-2 measure is inlined
- * (its frame would add to the deepest call chain). */
+ * (its frame would add to the deepest call chain). Built for speed (not -Os), the
+ * inverse kinematics, the function called most often, takes its levels inline. */
 #if defined(__GNUC__)
 #define PMLEG_NOINLINE __attribute__((noinline))
 #define PMLEG_INLINE __attribute__((always_inline)) inline
 #else
 #define PMLEG_NOINLINE
 #define PMLEG_INLINE inline
+#endif
+#if defined(__GNUC__) && !defined(__OPTIMIZE_SIZE__)
+#define PMLEG_FLATTEN __attribute__((flatten))
+#else
+#define PMLEG_FLATTEN
 #endif
 
 #define PMLEG_PI 3.141592653589793
@@ -37,7 +44,8 @@ const pmleg_geometry pmleg_default_geometry = {
 
 static inline double pmleg_sq(double a) { return a * a; }
 
-static inline int pmleg_positive(double a) { return isfinite(a) && a > 0.0; }
+/* Finite and > 0 (NaN fails both comparisons). */
+static inline int pmleg_positive(double a) { return a > 0.0 && a <= DBL_MAX; }
 
 static inline int pmleg_finite3(const double v[3])
 {
@@ -57,10 +65,17 @@ static int pmleg_put(const double *src, int n, double *dst)
     return 0;
 }
 
-/* Task coordinates are finite with |psi_x|, |psi_y| < pi/2. */
+/* Task coordinates are finite with |psi_x|, |psi_y| < pi/2 (NaN fails the comparisons). */
 static inline int pmleg_task_ok(const double x[3])
 {
-    return pmleg_finite3(x) && fabs(x[1]) < PMLEG_HALF_PI && fabs(x[2]) < PMLEG_HALF_PI;
+    return isfinite(x[0]) && fabs(x[1]) < PMLEG_HALF_PI && fabs(x[2]) < PMLEG_HALF_PI;
+}
+
+/* Three results of atan2, each NaN or in [-pi, pi]: whether none is NaN. */
+static inline int pmleg_angles_ok(const double a[3])
+{
+    const double sum = a[0] + a[1] + a[2];
+    return sum == sum;
 }
 
 /* Both results of pmleg_sincos. */
@@ -111,14 +126,13 @@ static pmleg_trig pmleg_sincos(double a)
 
 /* atan2(y, x) [rad] in (-pi, pi] (derive/elementary.py): min(|x|,|y|)/max(|x|,|y|) moved
  * next to a centre tan(j pi/12) in the same division, a near-minimax polynomial on
- * |u| <= tan(pi/24), then the octant. 0 at the origin, NaN in, NaN out. */
+ * |u| <= tan(pi/24), then the octant. NaN at the origin (0/0) and for NaN: the
+ * callers' checks turn either into an error status. */
 static double pmleg_atan2(double y, double x)
 {
     const double ax = fabs(x), ay = fabs(y);
     const double lo = ax < ay ? ax : ay, hi = ax < ay ? ay : ax;
     double cj = 0.0, base = 0.0, u, u2, a;
-    if (!(hi > 0.0))
-        return hi == 0.0 ? 0.0 : y + x;
     if (lo > 0.13165249758739586 * hi) {
         if (lo > 0.7673269879789604 * hi) {
             cj = 1.0;
@@ -213,9 +227,9 @@ typedef struct pmleg_core {
     double f_1, f_2, f_3, df_1_dz_held, df_1_dpsi_x_held, df_1_dpsi_y_held;
     double df_2_dz_held, df_2_dpsi_x_held, df_2_dpsi_y_held, df_3_dz_held, df_3_dpsi_x_held, df_3_dpsi_y_held;
     /* rates */
-    double psi_z_dot, theta_1_dot, theta_2_dot, theta_3_dot, phi_1_dot, phi_2_dot;
-    double phi_3_dot, psi_z_dot_ddt, O7x_dot_ddt, O7y_dot_ddt, theta_1_dot_ddt, theta_2_dot_ddt;
-    double theta_3_dot_ddt, phi_1_dot_ddt, phi_2_dot_ddt, phi_3_dot_ddt;
+    double psi_z_dot, theta_1_dot, phi_1_dot, theta_2_dot, phi_2_dot, theta_3_dot;
+    double phi_3_dot, psi_z_dot_ddt, O7x_dot_ddt, O7y_dot_ddt, theta_1_dot_ddt, phi_1_dot_ddt;
+    double theta_2_dot_ddt, phi_2_dot_ddt, theta_3_dot_ddt, phi_3_dot_ddt;
     /* lagrange */
     double L_1, L_2, L_3, L_4, L_5, L_6;
     double L_7, L_8, L_9, L_10, L_11, L_12;
@@ -728,34 +742,34 @@ static PMLEG_NOINLINE void pmleg_core_rates(const pmleg_geometry *g, const doubl
     const double ct_1_dot = -t37;
     const double t38 = core->ct_1*theta_1_dot;
     const double st_1_dot = t38;
-    const double t39 = (1.0/core->E_2);
-    const double t40 = -A_2_dot*core->ct_2 - B_2_dot*core->st_2 - C_2_dot;
-    const double theta_2_dot = t39*t40;
-    const double t41 = core->st_2*theta_2_dot;
-    const double ct_2_dot = -t41;
-    const double t42 = core->ct_2*theta_2_dot;
-    const double st_2_dot = t42;
-    const double t43 = (1.0/core->E_3);
-    const double t44 = -A_3_dot*core->ct_3 - B_3_dot*core->st_3 - C_3_dot;
-    const double theta_3_dot = t43*t44;
-    const double t45 = core->st_3*theta_3_dot;
-    const double ct_3_dot = -t45;
-    const double t46 = core->ct_3*theta_3_dot;
-    const double st_3_dot = t46;
-    const double t47 = (1.0/l2);
-    const double t48 = l1*t37 + r_1_dot;
-    const double t49 = -l1*t38 - z_1_dot;
-    const double phi_1_dot = t47*(core->cp_1*t49 - core->sp_1*t48);
+    const double t39 = (1.0/l2);
+    const double t40 = l1*t37 + r_1_dot;
+    const double t41 = -l1*t38 - z_1_dot;
+    const double phi_1_dot = t39*(core->cp_1*t41 - core->sp_1*t40);
     const double cp_1_dot = -phi_1_dot*core->sp_1;
     const double sp_1_dot = core->cp_1*phi_1_dot;
-    const double t50 = l1*t41 + r_2_dot;
-    const double t51 = -l1*t42 - z_2_dot;
-    const double phi_2_dot = t47*(core->cp_2*t51 - core->sp_2*t50);
+    const double t42 = (1.0/core->E_2);
+    const double t43 = -A_2_dot*core->ct_2 - B_2_dot*core->st_2 - C_2_dot;
+    const double theta_2_dot = t42*t43;
+    const double t44 = core->st_2*theta_2_dot;
+    const double ct_2_dot = -t44;
+    const double t45 = core->ct_2*theta_2_dot;
+    const double st_2_dot = t45;
+    const double t46 = l1*t44 + r_2_dot;
+    const double t47 = -l1*t45 - z_2_dot;
+    const double phi_2_dot = t39*(core->cp_2*t47 - core->sp_2*t46);
     const double cp_2_dot = -phi_2_dot*core->sp_2;
     const double sp_2_dot = core->cp_2*phi_2_dot;
-    const double t52 = l1*t45 + r_3_dot;
-    const double t53 = -l1*t46 - z_3_dot;
-    const double phi_3_dot = t47*(core->cp_3*t53 - core->sp_3*t52);
+    const double t48 = (1.0/core->E_3);
+    const double t49 = -A_3_dot*core->ct_3 - B_3_dot*core->st_3 - C_3_dot;
+    const double theta_3_dot = t48*t49;
+    const double t50 = core->st_3*theta_3_dot;
+    const double ct_3_dot = -t50;
+    const double t51 = core->ct_3*theta_3_dot;
+    const double st_3_dot = t51;
+    const double t52 = l1*t50 + r_3_dot;
+    const double t53 = -l1*t51 - z_3_dot;
+    const double phi_3_dot = t39*(core->cp_3*t53 - core->sp_3*t52);
     const double cp_3_dot = -phi_3_dot*core->sp_3;
     const double sp_3_dot = core->cp_3*phi_3_dot;
     /* accelerations qddot (forward mode along xdot, xddot) (366 ops) */
@@ -816,36 +830,36 @@ static PMLEG_NOINLINE void pmleg_core_rates(const pmleg_geometry *g, const doubl
     const double B_3_dot_ddt = t21*z_3_dot_ddt;
     const double C_3_dot_ddt = 2.0*(r_3_dot*r_3_dot) + r_3_dot_ddt*t33 + t34*z_3_dot_ddt + 2.0*(z_3_dot*z_3_dot);
     const double theta_1_dot_ddt = -A_1_dot*ct_1_dot*t35 - A_1_dot_ddt*core->ct_1*t35 - B_1_dot*st_1_dot*t35 - B_1_dot_ddt*core->st_1*t35 - C_1_dot_ddt*t35 - E_1_ddt*t36/(core->E_1*core->E_1);
-    const double theta_2_dot_ddt = -A_2_dot*ct_2_dot*t39 - A_2_dot_ddt*core->ct_2*t39 - B_2_dot*st_2_dot*t39 - B_2_dot_ddt*core->st_2*t39 - C_2_dot_ddt*t39 - E_2_ddt*t40/(core->E_2*core->E_2);
-    const double theta_3_dot_ddt = -A_3_dot*ct_3_dot*t43 - A_3_dot_ddt*core->ct_3*t43 - B_3_dot*st_3_dot*t43 - B_3_dot_ddt*core->st_3*t43 - C_3_dot_ddt*t43 - E_3_ddt*t44/(core->E_3*core->E_3);
     const double t75 = core->cp_1*l1;
-    const double t76 = t47*theta_1_dot;
+    const double t76 = t39*theta_1_dot;
     const double t77 = l1*core->sp_1;
-    const double phi_1_dot_ddt = -core->cp_1*t47*z_1_dot_ddt + cp_1_dot*t47*t49 - ct_1_dot*t75*t76 - r_1_dot_ddt*core->sp_1*t47 - sp_1_dot*t47*t48 - st_1_dot*t76*t77 + t47*theta_1_dot_ddt*(-core->ct_1*t75 - core->st_1*t77);
+    const double phi_1_dot_ddt = -core->cp_1*t39*z_1_dot_ddt + cp_1_dot*t39*t41 - ct_1_dot*t75*t76 - r_1_dot_ddt*core->sp_1*t39 - sp_1_dot*t39*t40 - st_1_dot*t76*t77 + t39*theta_1_dot_ddt*(-core->ct_1*t75 - core->st_1*t77);
+    const double theta_2_dot_ddt = -A_2_dot*ct_2_dot*t42 - A_2_dot_ddt*core->ct_2*t42 - B_2_dot*st_2_dot*t42 - B_2_dot_ddt*core->st_2*t42 - C_2_dot_ddt*t42 - E_2_ddt*t43/(core->E_2*core->E_2);
     const double t78 = core->cp_2*l1;
-    const double t79 = t47*theta_2_dot;
+    const double t79 = t39*theta_2_dot;
     const double t80 = l1*core->sp_2;
-    const double phi_2_dot_ddt = -core->cp_2*t47*z_2_dot_ddt + cp_2_dot*t47*t51 - ct_2_dot*t78*t79 - r_2_dot_ddt*core->sp_2*t47 - sp_2_dot*t47*t50 - st_2_dot*t79*t80 + t47*theta_2_dot_ddt*(-core->ct_2*t78 - core->st_2*t80);
+    const double phi_2_dot_ddt = -core->cp_2*t39*z_2_dot_ddt + cp_2_dot*t39*t47 - ct_2_dot*t78*t79 - r_2_dot_ddt*core->sp_2*t39 - sp_2_dot*t39*t46 - st_2_dot*t79*t80 + t39*theta_2_dot_ddt*(-core->ct_2*t78 - core->st_2*t80);
+    const double theta_3_dot_ddt = -A_3_dot*ct_3_dot*t48 - A_3_dot_ddt*core->ct_3*t48 - B_3_dot*st_3_dot*t48 - B_3_dot_ddt*core->st_3*t48 - C_3_dot_ddt*t48 - E_3_ddt*t49/(core->E_3*core->E_3);
     const double t81 = core->cp_3*l1;
-    const double t82 = t47*theta_3_dot;
+    const double t82 = t39*theta_3_dot;
     const double t83 = l1*core->sp_3;
-    const double phi_3_dot_ddt = -core->cp_3*t47*z_3_dot_ddt + cp_3_dot*t47*t53 - ct_3_dot*t81*t82 - r_3_dot_ddt*core->sp_3*t47 - sp_3_dot*t47*t52 - st_3_dot*t82*t83 + t47*theta_3_dot_ddt*(-core->ct_3*t81 - core->st_3*t83);
+    const double phi_3_dot_ddt = -core->cp_3*t39*z_3_dot_ddt + cp_3_dot*t39*t53 - ct_3_dot*t81*t82 - r_3_dot_ddt*core->sp_3*t39 - sp_3_dot*t39*t52 - st_3_dot*t82*t83 + t39*theta_3_dot_ddt*(-core->ct_3*t81 - core->st_3*t83);
 
     core->psi_z_dot = psi_z_dot;
     core->theta_1_dot = theta_1_dot;
-    core->theta_2_dot = theta_2_dot;
-    core->theta_3_dot = theta_3_dot;
     core->phi_1_dot = phi_1_dot;
+    core->theta_2_dot = theta_2_dot;
     core->phi_2_dot = phi_2_dot;
+    core->theta_3_dot = theta_3_dot;
     core->phi_3_dot = phi_3_dot;
     core->psi_z_dot_ddt = psi_z_dot_ddt;
     core->O7x_dot_ddt = O7x_dot_ddt;
     core->O7y_dot_ddt = O7y_dot_ddt;
     core->theta_1_dot_ddt = theta_1_dot_ddt;
-    core->theta_2_dot_ddt = theta_2_dot_ddt;
-    core->theta_3_dot_ddt = theta_3_dot_ddt;
     core->phi_1_dot_ddt = phi_1_dot_ddt;
+    core->theta_2_dot_ddt = theta_2_dot_ddt;
     core->phi_2_dot_ddt = phi_2_dot_ddt;
+    core->theta_3_dot_ddt = theta_3_dot_ddt;
     core->phi_3_dot_ddt = phi_3_dot_ddt;
 }
 
@@ -1040,7 +1054,7 @@ int pmleg_platform(const pmleg_geometry *g, const double x[3], double pose[6])
 
 /* ---- pmleg_ik ----------------------------------------------------------------- */
 
-int pmleg_ik(const pmleg_geometry *g, const double x[3], double theta[3], double phi[3])
+PMLEG_FLATTEN int pmleg_ik(const pmleg_geometry *g, const double x[3], double theta[3], double phi[3])
 {
     if (g == NULL || x == NULL || theta == NULL || !pmleg_task_ok(x))
         return PMLEG_E_INPUT;
@@ -1057,7 +1071,6 @@ int pmleg_ik(const pmleg_geometry *g, const double x[3], double theta[3], double
         if (status != PMLEG_OK)
             return status;
 
-        const double l1 = g->l1;
 
 
         {
@@ -1068,16 +1081,16 @@ int pmleg_ik(const pmleg_geometry *g, const double x[3], double theta[3], double
                 const double theta_3 = pmleg_atan2(core.st_3, core.ct_3);
 
                 const double th[3] = {theta_1, theta_2, theta_3};
-                if (!pmleg_finite3(th))
+                if (!pmleg_angles_ok(th))
                     return PMLEG_E_SINGULAR;
                 if (phi != NULL) {   /* only when asked for: three more atan2 */
-                    /* passive angles phi_i by atan2 (18 ops) */
-                    const double phi_1 = pmleg_atan2(-l1*core.st_1 - core.z_1, -core.ct_1*l1 + core.r_1);
-                    const double phi_2 = pmleg_atan2(-l1*core.st_2 - core.z_2, -core.ct_2*l1 + core.r_2);
-                    const double phi_3 = pmleg_atan2(-l1*core.st_3 - core.z_3, -core.ct_3*l1 + core.r_3);
+                    /* passive angles phi_i by atan2 (3 ops) */
+                    const double phi_1 = pmleg_atan2(core.sp_1, core.cp_1);
+                    const double phi_2 = pmleg_atan2(core.sp_2, core.cp_2);
+                    const double phi_3 = pmleg_atan2(core.sp_3, core.cp_3);
 
                     const double ph[3] = {phi_1, phi_2, phi_3};
-                    if (!pmleg_finite3(ph))
+                    if (!pmleg_angles_ok(ph))
                         return PMLEG_E_SINGULAR;
                     phi[0] = ph[0];
                     phi[1] = ph[1];

@@ -102,7 +102,7 @@ int pmleg_platform(const pmleg_geometry *g, const double x[3], double pose[6]);
  * PMLEG_E_SINGULAR if the platform constraints degenerate.
  *
  * Implements: derive/kinematics.py Kinematics.add_limbs, add_angles (loop equations f_i)
- * Cost: 212 ops.
+ * Cost: 197 ops.
  */
 int pmleg_ik(const pmleg_geometry *g, const double x[3], double theta[3], double phi[3]);
 

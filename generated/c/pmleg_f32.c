@@ -8,18 +8,25 @@
  */
 #include "pmleg_f32.h"
 
+#include <float.h>
 #include <math.h>
 #include <stddef.h>
 
 /* The shared kinematics levels below stay separate functions (one copy in .text, and
  * their frames are not added to their callers'); the small type-2 measure is inlined
- * (its frame would add to the deepest call chain). */
+ * (its frame would add to the deepest call chain). Built for speed (not -Os), the
+ * inverse kinematics, the function called most often, takes its levels inline. */
 #if defined(__GNUC__)
 #define PMLEGF_NOINLINE __attribute__((noinline))
 #define PMLEGF_INLINE __attribute__((always_inline)) inline
 #else
 #define PMLEGF_NOINLINE
 #define PMLEGF_INLINE inline
+#endif
+#if defined(__GNUC__) && !defined(__OPTIMIZE_SIZE__)
+#define PMLEGF_FLATTEN __attribute__((flatten))
+#else
+#define PMLEGF_FLATTEN
 #endif
 
 #define PMLEGF_PI 3.141592653589793f
@@ -37,7 +44,8 @@ const pmlegf_geometry pmlegf_default_geometry = {
 
 static inline float pmlegf_sq(float a) { return a * a; }
 
-static inline int pmlegf_positive(float a) { return isfinite(a) && a > 0.0f; }
+/* Finite and > 0 (NaN fails both comparisons). */
+static inline int pmlegf_positive(float a) { return a > 0.0f && a <= FLT_MAX; }
 
 static inline int pmlegf_finite3(const float v[3])
 {
@@ -57,10 +65,17 @@ static int pmlegf_put(const float *src, int n, float *dst)
     return 0;
 }
 
-/* Task coordinates are finite with |psi_x|, |psi_y| < pi/2. */
+/* Task coordinates are finite with |psi_x|, |psi_y| < pi/2 (NaN fails the comparisons). */
 static inline int pmlegf_task_ok(const float x[3])
 {
-    return pmlegf_finite3(x) && fabsf(x[1]) < PMLEGF_HALF_PI && fabsf(x[2]) < PMLEGF_HALF_PI;
+    return isfinite(x[0]) && fabsf(x[1]) < PMLEGF_HALF_PI && fabsf(x[2]) < PMLEGF_HALF_PI;
+}
+
+/* Three results of atan2, each NaN or in [-pi, pi]: whether none is NaN. */
+static inline int pmlegf_angles_ok(const float a[3])
+{
+    const float sum = a[0] + a[1] + a[2];
+    return sum == sum;
 }
 
 /* Both results of pmlegf_sincos. */
@@ -105,14 +120,13 @@ static pmlegf_trig pmlegf_sincos(float a)
 
 /* atan2(y, x) [rad] in (-pi, pi] (derive/elementary.py): min(|x|,|y|)/max(|x|,|y|) moved
  * next to a centre tan(j pi/12) in the same division, a near-minimax polynomial on
- * |u| <= tan(pi/24), then the octant. 0 at the origin, NaN in, NaN out. */
+ * |u| <= tan(pi/24), then the octant. NaN at the origin (0/0) and for NaN: the
+ * callers' checks turn either into an error status. */
 static float pmlegf_atan2(float y, float x)
 {
     const float ax = fabsf(x), ay = fabsf(y);
     const float lo = ax < ay ? ax : ay, hi = ax < ay ? ay : ax;
     float cj = 0.0f, base = 0.0f, u, u2, a;
-    if (!(hi > 0.0f))
-        return hi == 0.0f ? 0.0f : y + x;
     if (lo > 0.1316525f * hi) {
         if (lo > 0.767327f * hi) {
             cj = 1.0f;
@@ -204,9 +218,9 @@ typedef struct pmlegf_core {
     float f_1, f_2, f_3, df_1_dz_held, df_1_dpsi_x_held, df_1_dpsi_y_held;
     float df_2_dz_held, df_2_dpsi_x_held, df_2_dpsi_y_held, df_3_dz_held, df_3_dpsi_x_held, df_3_dpsi_y_held;
     /* rates */
-    float psi_z_dot, theta_1_dot, theta_2_dot, theta_3_dot, phi_1_dot, phi_2_dot;
-    float phi_3_dot, psi_z_dot_ddt, O7x_dot_ddt, O7y_dot_ddt, theta_1_dot_ddt, theta_2_dot_ddt;
-    float theta_3_dot_ddt, phi_1_dot_ddt, phi_2_dot_ddt, phi_3_dot_ddt;
+    float psi_z_dot, theta_1_dot, phi_1_dot, theta_2_dot, phi_2_dot, theta_3_dot;
+    float phi_3_dot, psi_z_dot_ddt, O7x_dot_ddt, O7y_dot_ddt, theta_1_dot_ddt, phi_1_dot_ddt;
+    float theta_2_dot_ddt, phi_2_dot_ddt, theta_3_dot_ddt, phi_3_dot_ddt;
     /* lagrange */
     float L_1, L_2, L_3, L_4, L_5, L_6;
     float L_7, L_8, L_9, L_10, L_11, L_12;
@@ -719,34 +733,34 @@ static PMLEGF_NOINLINE void pmlegf_core_rates(const pmlegf_geometry *g, const fl
     const float ct_1_dot = -t37;
     const float t38 = core->ct_1*theta_1_dot;
     const float st_1_dot = t38;
-    const float t39 = (1.0f/core->E_2);
-    const float t40 = -A_2_dot*core->ct_2 - B_2_dot*core->st_2 - C_2_dot;
-    const float theta_2_dot = t39*t40;
-    const float t41 = core->st_2*theta_2_dot;
-    const float ct_2_dot = -t41;
-    const float t42 = core->ct_2*theta_2_dot;
-    const float st_2_dot = t42;
-    const float t43 = (1.0f/core->E_3);
-    const float t44 = -A_3_dot*core->ct_3 - B_3_dot*core->st_3 - C_3_dot;
-    const float theta_3_dot = t43*t44;
-    const float t45 = core->st_3*theta_3_dot;
-    const float ct_3_dot = -t45;
-    const float t46 = core->ct_3*theta_3_dot;
-    const float st_3_dot = t46;
-    const float t47 = (1.0f/l2);
-    const float t48 = l1*t37 + r_1_dot;
-    const float t49 = -l1*t38 - z_1_dot;
-    const float phi_1_dot = t47*(core->cp_1*t49 - core->sp_1*t48);
+    const float t39 = (1.0f/l2);
+    const float t40 = l1*t37 + r_1_dot;
+    const float t41 = -l1*t38 - z_1_dot;
+    const float phi_1_dot = t39*(core->cp_1*t41 - core->sp_1*t40);
     const float cp_1_dot = -phi_1_dot*core->sp_1;
     const float sp_1_dot = core->cp_1*phi_1_dot;
-    const float t50 = l1*t41 + r_2_dot;
-    const float t51 = -l1*t42 - z_2_dot;
-    const float phi_2_dot = t47*(core->cp_2*t51 - core->sp_2*t50);
+    const float t42 = (1.0f/core->E_2);
+    const float t43 = -A_2_dot*core->ct_2 - B_2_dot*core->st_2 - C_2_dot;
+    const float theta_2_dot = t42*t43;
+    const float t44 = core->st_2*theta_2_dot;
+    const float ct_2_dot = -t44;
+    const float t45 = core->ct_2*theta_2_dot;
+    const float st_2_dot = t45;
+    const float t46 = l1*t44 + r_2_dot;
+    const float t47 = -l1*t45 - z_2_dot;
+    const float phi_2_dot = t39*(core->cp_2*t47 - core->sp_2*t46);
     const float cp_2_dot = -phi_2_dot*core->sp_2;
     const float sp_2_dot = core->cp_2*phi_2_dot;
-    const float t52 = l1*t45 + r_3_dot;
-    const float t53 = -l1*t46 - z_3_dot;
-    const float phi_3_dot = t47*(core->cp_3*t53 - core->sp_3*t52);
+    const float t48 = (1.0f/core->E_3);
+    const float t49 = -A_3_dot*core->ct_3 - B_3_dot*core->st_3 - C_3_dot;
+    const float theta_3_dot = t48*t49;
+    const float t50 = core->st_3*theta_3_dot;
+    const float ct_3_dot = -t50;
+    const float t51 = core->ct_3*theta_3_dot;
+    const float st_3_dot = t51;
+    const float t52 = l1*t50 + r_3_dot;
+    const float t53 = -l1*t51 - z_3_dot;
+    const float phi_3_dot = t39*(core->cp_3*t53 - core->sp_3*t52);
     const float cp_3_dot = -phi_3_dot*core->sp_3;
     const float sp_3_dot = core->cp_3*phi_3_dot;
     /* accelerations qddot (forward mode along xdot, xddot) (366 ops) */
@@ -807,36 +821,36 @@ static PMLEGF_NOINLINE void pmlegf_core_rates(const pmlegf_geometry *g, const fl
     const float B_3_dot_ddt = t21*z_3_dot_ddt;
     const float C_3_dot_ddt = 2.0f*(r_3_dot*r_3_dot) + r_3_dot_ddt*t33 + t34*z_3_dot_ddt + 2.0f*(z_3_dot*z_3_dot);
     const float theta_1_dot_ddt = -A_1_dot*ct_1_dot*t35 - A_1_dot_ddt*core->ct_1*t35 - B_1_dot*st_1_dot*t35 - B_1_dot_ddt*core->st_1*t35 - C_1_dot_ddt*t35 - E_1_ddt*t36/(core->E_1*core->E_1);
-    const float theta_2_dot_ddt = -A_2_dot*ct_2_dot*t39 - A_2_dot_ddt*core->ct_2*t39 - B_2_dot*st_2_dot*t39 - B_2_dot_ddt*core->st_2*t39 - C_2_dot_ddt*t39 - E_2_ddt*t40/(core->E_2*core->E_2);
-    const float theta_3_dot_ddt = -A_3_dot*ct_3_dot*t43 - A_3_dot_ddt*core->ct_3*t43 - B_3_dot*st_3_dot*t43 - B_3_dot_ddt*core->st_3*t43 - C_3_dot_ddt*t43 - E_3_ddt*t44/(core->E_3*core->E_3);
     const float t75 = core->cp_1*l1;
-    const float t76 = t47*theta_1_dot;
+    const float t76 = t39*theta_1_dot;
     const float t77 = l1*core->sp_1;
-    const float phi_1_dot_ddt = -core->cp_1*t47*z_1_dot_ddt + cp_1_dot*t47*t49 - ct_1_dot*t75*t76 - r_1_dot_ddt*core->sp_1*t47 - sp_1_dot*t47*t48 - st_1_dot*t76*t77 + t47*theta_1_dot_ddt*(-core->ct_1*t75 - core->st_1*t77);
+    const float phi_1_dot_ddt = -core->cp_1*t39*z_1_dot_ddt + cp_1_dot*t39*t41 - ct_1_dot*t75*t76 - r_1_dot_ddt*core->sp_1*t39 - sp_1_dot*t39*t40 - st_1_dot*t76*t77 + t39*theta_1_dot_ddt*(-core->ct_1*t75 - core->st_1*t77);
+    const float theta_2_dot_ddt = -A_2_dot*ct_2_dot*t42 - A_2_dot_ddt*core->ct_2*t42 - B_2_dot*st_2_dot*t42 - B_2_dot_ddt*core->st_2*t42 - C_2_dot_ddt*t42 - E_2_ddt*t43/(core->E_2*core->E_2);
     const float t78 = core->cp_2*l1;
-    const float t79 = t47*theta_2_dot;
+    const float t79 = t39*theta_2_dot;
     const float t80 = l1*core->sp_2;
-    const float phi_2_dot_ddt = -core->cp_2*t47*z_2_dot_ddt + cp_2_dot*t47*t51 - ct_2_dot*t78*t79 - r_2_dot_ddt*core->sp_2*t47 - sp_2_dot*t47*t50 - st_2_dot*t79*t80 + t47*theta_2_dot_ddt*(-core->ct_2*t78 - core->st_2*t80);
+    const float phi_2_dot_ddt = -core->cp_2*t39*z_2_dot_ddt + cp_2_dot*t39*t47 - ct_2_dot*t78*t79 - r_2_dot_ddt*core->sp_2*t39 - sp_2_dot*t39*t46 - st_2_dot*t79*t80 + t39*theta_2_dot_ddt*(-core->ct_2*t78 - core->st_2*t80);
+    const float theta_3_dot_ddt = -A_3_dot*ct_3_dot*t48 - A_3_dot_ddt*core->ct_3*t48 - B_3_dot*st_3_dot*t48 - B_3_dot_ddt*core->st_3*t48 - C_3_dot_ddt*t48 - E_3_ddt*t49/(core->E_3*core->E_3);
     const float t81 = core->cp_3*l1;
-    const float t82 = t47*theta_3_dot;
+    const float t82 = t39*theta_3_dot;
     const float t83 = l1*core->sp_3;
-    const float phi_3_dot_ddt = -core->cp_3*t47*z_3_dot_ddt + cp_3_dot*t47*t53 - ct_3_dot*t81*t82 - r_3_dot_ddt*core->sp_3*t47 - sp_3_dot*t47*t52 - st_3_dot*t82*t83 + t47*theta_3_dot_ddt*(-core->ct_3*t81 - core->st_3*t83);
+    const float phi_3_dot_ddt = -core->cp_3*t39*z_3_dot_ddt + cp_3_dot*t39*t53 - ct_3_dot*t81*t82 - r_3_dot_ddt*core->sp_3*t39 - sp_3_dot*t39*t52 - st_3_dot*t82*t83 + t39*theta_3_dot_ddt*(-core->ct_3*t81 - core->st_3*t83);
 
     core->psi_z_dot = psi_z_dot;
     core->theta_1_dot = theta_1_dot;
-    core->theta_2_dot = theta_2_dot;
-    core->theta_3_dot = theta_3_dot;
     core->phi_1_dot = phi_1_dot;
+    core->theta_2_dot = theta_2_dot;
     core->phi_2_dot = phi_2_dot;
+    core->theta_3_dot = theta_3_dot;
     core->phi_3_dot = phi_3_dot;
     core->psi_z_dot_ddt = psi_z_dot_ddt;
     core->O7x_dot_ddt = O7x_dot_ddt;
     core->O7y_dot_ddt = O7y_dot_ddt;
     core->theta_1_dot_ddt = theta_1_dot_ddt;
-    core->theta_2_dot_ddt = theta_2_dot_ddt;
-    core->theta_3_dot_ddt = theta_3_dot_ddt;
     core->phi_1_dot_ddt = phi_1_dot_ddt;
+    core->theta_2_dot_ddt = theta_2_dot_ddt;
     core->phi_2_dot_ddt = phi_2_dot_ddt;
+    core->theta_3_dot_ddt = theta_3_dot_ddt;
     core->phi_3_dot_ddt = phi_3_dot_ddt;
 }
 
@@ -1031,7 +1045,7 @@ int pmlegf_platform(const pmlegf_geometry *g, const float x[3], float pose[6])
 
 /* ---- pmlegf_ik ----------------------------------------------------------------- */
 
-int pmlegf_ik(const pmlegf_geometry *g, const float x[3], float theta[3], float phi[3])
+PMLEGF_FLATTEN int pmlegf_ik(const pmlegf_geometry *g, const float x[3], float theta[3], float phi[3])
 {
     if (g == NULL || x == NULL || theta == NULL || !pmlegf_task_ok(x))
         return PMLEGF_E_INPUT;
@@ -1048,7 +1062,6 @@ int pmlegf_ik(const pmlegf_geometry *g, const float x[3], float theta[3], float 
         if (status != PMLEGF_OK)
             return status;
 
-        const float l1 = g->l1;
 
 
         {
@@ -1059,16 +1072,16 @@ int pmlegf_ik(const pmlegf_geometry *g, const float x[3], float theta[3], float 
                 const float theta_3 = pmlegf_atan2(core.st_3, core.ct_3);
 
                 const float th[3] = {theta_1, theta_2, theta_3};
-                if (!pmlegf_finite3(th))
+                if (!pmlegf_angles_ok(th))
                     return PMLEGF_E_SINGULAR;
                 if (phi != NULL) {   /* only when asked for: three more atan2 */
-                    /* passive angles phi_i by atan2 (18 ops) */
-                    const float phi_1 = pmlegf_atan2(-l1*core.st_1 - core.z_1, -core.ct_1*l1 + core.r_1);
-                    const float phi_2 = pmlegf_atan2(-l1*core.st_2 - core.z_2, -core.ct_2*l1 + core.r_2);
-                    const float phi_3 = pmlegf_atan2(-l1*core.st_3 - core.z_3, -core.ct_3*l1 + core.r_3);
+                    /* passive angles phi_i by atan2 (3 ops) */
+                    const float phi_1 = pmlegf_atan2(core.sp_1, core.cp_1);
+                    const float phi_2 = pmlegf_atan2(core.sp_2, core.cp_2);
+                    const float phi_3 = pmlegf_atan2(core.sp_3, core.cp_3);
 
                     const float ph[3] = {phi_1, phi_2, phi_3};
-                    if (!pmlegf_finite3(ph))
+                    if (!pmlegf_angles_ok(ph))
                         return PMLEGF_E_SINGULAR;
                     phi[0] = ph[0];
                     phi[1] = ph[1];

@@ -102,7 +102,7 @@ int pmlegf_platform(const pmlegf_geometry *g, const float x[3], float pose[6]);
  * PMLEGF_E_SINGULAR if the platform constraints degenerate.
  *
  * Implements: derive/kinematics.py Kinematics.add_limbs, add_angles (loop equations f_i)
- * Cost: 212 ops.
+ * Cost: 197 ops.
  */
 int pmlegf_ik(const pmlegf_geometry *g, const float x[3], float theta[3], float phi[3]);
 

@@ -54,7 +54,7 @@ int main(int argc, char **argv)
             const double a = pmleg_atan2(pts[k][0], pts[k][1]), want = atan2(pts[k][0], pts[k][1]);
             worst[2] = worse(worst[2], fabs(a - (want == -PMLEG_PI ? PMLEG_PI : want)));
         }
-        if (pmleg_atan2(0.0, 0.0) != 0.0 || pmlegf_atan2(0.0f, 0.0f) != 0.0f || !isnan(pmleg_atan2(NAN, 1.0)) ||
+        if (!isnan(pmleg_atan2(0.0, 0.0)) || !isnan(pmlegf_atan2(0.0f, 0.0f)) || !isnan(pmleg_atan2(NAN, 1.0)) ||
             !isnan(pmleg_atan2(1.0, NAN)) || !isnan(pmlegf_atan2(NAN, 1.0f)) || !isnan(pmlegf_sincos(NAN).sin))
             bad = 1, printf("origin or NaN: wrong\n");
     }
