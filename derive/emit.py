@@ -785,6 +785,22 @@ def c_functions(model: Model) -> list[CFunction]:
             "derive/dynamics.py dynamics_program",
             model.ops("dynamics"), f"{model.ops('dynamics')} ops plus a 3x3 solve", "inverse_dynamics.casadi"),
         CFunction(
+            "pmleg_leg_update",
+            "int pmleg_leg_update(const pmleg_geometry *g, const double x[3], const double xd[3],\n"
+            "                     const double xdd[3], const double f_foot[3], double theta[3], double J[9],\n"
+            "                     double tau[3])",
+            ["One leg's control tick in one call: theta of pmleg_ik (without phi), J of",
+             "pmleg_jacobian and tau of pmleg_inverse_dynamics, from the same statements,",
+             "with the kinematics levels they share computed once.", "",
+             "theta[3]  out: actuated joint angles [rad]",
+             "J[9]      out: thetadot = J xdot, row-major [rad/m, 1]",
+             "tau[3]    out: actuator torques [N m]", "",
+             "PMLEG_E_INPUT if any of the three would refuse its inputs; otherwise the status",
+             "of the first of them that fails. On any error none of the outputs is written."],
+            "derive/kinematics.py ik_program, derive/velocity.py jacobian_program, derive/dynamics.py dynamics_program",
+            model.ops("dynamics"), f"{model.ops('dynamics')} ops plus the ik and jacobian tails and a 3x3 solve",
+            None),
+        CFunction(
             "pmleg_foot_force",
             "int pmleg_foot_force(const pmleg_geometry *g, const double x[3], const double xd[3],\n"
             "                     const double xdd[3], const double tau[3], double f_foot[3])",
@@ -822,10 +838,18 @@ def _for_scalar(text: str, scalar: str) -> str:
     return text.replace("pmleg_", "pmlegf_").replace("PMLEG_", "PMLEGF_").replace("double", "float")
 
 
+def _via_pointer(blocks: list[CBlock]) -> list[CBlock]:
+    """Blocks that read the shared steps as ``core.X`` (a local struct), reading them
+    through a pointer ``core`` instead."""
+    pat = re.compile(r"\bcore\.")
+    return [CBlock(b.title, [pat.sub("core->", line) for line in b.lines], b.ops) for b in blocks]
+
+
 def _render(template: str, **ctx) -> str:
     """Render one template (strict: an undefined name is an error); no trailing blanks."""
     env = Environment(loader=FileSystemLoader(str(TEMPLATES)), undefined=StrictUndefined,
                       trim_blocks=True, lstrip_blocks=True, keep_trailing_newline=True)
+    env.filters["via_pointer"] = _via_pointer
     text = env.get_template(template).render(**ctx)
     return "\n".join(line.rstrip() for line in text.split("\n"))
 
@@ -993,7 +1017,7 @@ def manifest(model: Model) -> str:
         "newton": NEWTON,
         "functions": [{"name": f.name, "ops": f.ops, "per": "iteration" if "iteration" in f.cost else "call",
                        "cost": f.cost, "derivation": f.derivation,
-                       "c": "c/pmleg.c", "casadi": f"casadi/{f.casadi}"} for f in c_functions(model)],
+                       "c": "c/pmleg.c", "casadi": f"casadi/{f.casadi}" if f.casadi else None} for f in c_functions(model)],
     }
     return json.dumps(data, indent=2, sort_keys=False) + "\n"
 

@@ -147,7 +147,9 @@ def goal_lines(rows, leg: dict) -> list[str]:
         ratio = res[func]["casadi"][0] / res[func]["gen"][0]
         out.append(f"- `pmleg_{func}` at least {CASADI_GOAL}x fewer instructions than CasADi's code: "
                    f"{ratio:.2f}x, {mark(ratio >= CASADI_GOAL)}")
-    out.append(f"- one leg update under {LEG_GOAL:,} instructions: {leg['gen']:,.0f}, {mark(leg['gen'] < LEG_GOAL)}")
+    best = min(leg["gen"], leg["gen_fused"])
+    out.append(f"- one leg update under {LEG_GOAL:,} instructions: {leg['gen_fused']:,.0f} as `pmleg_leg_update` "
+               f"({leg['gen']:,.0f} as three calls), {mark(best < LEG_GOAL)}")
     return out
 
 
@@ -167,7 +169,8 @@ def write_readme(rows, ref_ns, gen: Path, leg: dict, goals: list[str]) -> None:
         "and the joint rates have none of their own (the tests differentiate the reference IK numerically). "
         "One leg's control tick "
         f"(pmleg_ik without phi, pmleg_jacobian, pmleg_inverse_dynamics): {leg['gen']:.0f} instructions "
-        f"(double), {leg['f32']:.0f} (float). `pmleg_ik` above computes theta and phi, as the hand-written "
+        f"(double), {leg['f32']:.0f} (float); the same as one `pmleg_leg_update`: {leg['gen_fused']:.0f} "
+        f"(double), {leg['f32_fused']:.0f} (float). `pmleg_ik` above computes theta and phi, as the hand-written "
         "and CasADi versions do. Instructions from callgrind "
         "(repeatable); times best of 5 on a shared machine (noisy); x86-64, gcc -O2; fk warm-started one "
         f"control tick away, CasADi's fk {FK_UNROLL} unrolled Newton steps. Written by `make bench`."
@@ -206,9 +209,10 @@ def main() -> int:
             rows.append((func, res))
         leg = {}
         for impl in ("gen", "f32"):
-            i1 = instructions(exe, impl, "leg", pts, 0)
-            i2 = instructions(exe, impl, "leg", pts, 1)
-            leg[impl] = (i2 - i1) / (5 * n)
+            for func, key in (("leg", impl), ("leg_update", impl + "_fused")):
+                i1 = instructions(exe, impl, func, pts, 0)
+                i2 = instructions(exe, impl, func, pts, 1)
+                leg[key] = (i2 - i1) / (5 * n)
         ref_ns = numpy_reference_ns(gen, state)
     print(f"pmleg bench: {n} reachable task points (|psi| <= 0.5), gcc {' '.join(FLAGS[:2])}; "
           f"fk warm-started one control tick away; CasADi fk = {FK_UNROLL} unrolled Newton steps")
@@ -223,7 +227,8 @@ def main() -> int:
         gen_ns = dict(rows)[func]["gen"][1]
         print(f"pmleg_{func:<18}{'numpy reference':<16}{'':>12}{ns:>10.0f}   ({ns / gen_ns:.0f}x the generated C's ns)")
     print(f"one leg's tick (pmleg_ik without phi, pmleg_jacobian, pmleg_inverse_dynamics): "
-          f"{leg['gen']:.0f} instructions (double), {leg['f32']:.0f} (float)")
+          f"{leg['gen']:.0f} instructions (double), {leg['f32']:.0f} (float); as one pmleg_leg_update: "
+          f"{leg['gen_fused']:.0f} (double), {leg['f32_fused']:.0f} (float)")
     goals = goal_lines(rows, leg)
     for line in goals:
         print("goal: " + line[2:])

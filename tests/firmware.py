@@ -28,7 +28,8 @@ FORBIDDEN = re.compile(r"^(__aeabi_d\w+|__aeabi_[fi]2d|__aeabi_d2\w+|sin|cos|tan
 TEXT_LIMIT, STACK_LIMIT = 16 * 1024, 1024
 API = ["pmlegf_platform", "pmlegf_ik", "pmlegf_foot", "pmlegf_foot_ik", "pmlegf_foot_ik_approx", "pmlegf_fk",
        "pmlegf_jacobian", "pmlegf_foot_jacobian", "pmlegf_joint_rates", "pmlegf_singularity",
-       "pmlegf_inverse_dynamics", "pmlegf_inverse_dynamics_multipliers", "pmlegf_foot_force"]
+       "pmlegf_inverse_dynamics", "pmlegf_inverse_dynamics_multipliers", "pmlegf_foot_force",
+       "pmlegf_leg_update"]
 
 
 def run(cmd, **kw):

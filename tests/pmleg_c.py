@@ -83,7 +83,7 @@ class PmlegC:
                             ("pmleg_foot_ik_approx", 2), ("pmleg_fk", 3), ("pmleg_jacobian", 2),
                             ("pmleg_foot_jacobian", 2), ("pmleg_joint_rates", 5), ("pmleg_singularity", 2),
                             ("pmleg_inverse_dynamics", 5), ("pmleg_inverse_dynamics_multipliers", 6),
-                            ("pmleg_foot_force", 5)]:
+                            ("pmleg_foot_force", 5), ("pmleg_leg_update", 7)]:
             fn = getattr(self.lib, name.replace("pmleg_", self.prefix))
             fn.restype = ctypes.c_int
             fn.argtypes = [G] + [self.ptr] * nargs

@@ -257,3 +257,37 @@ def test_statics_against_reference(checker):
     expect = np.einsum("nij,nj->ni", T, f)
     ok = np.all(np.isfinite(expect), axis=1)
     assert np.abs(tau0[ok] - expect[ok]).max() <= 1e-9 * np.abs(expect[ok]).max()
+
+
+@pytest.mark.parametrize("scalar", ["double", "float"])
+def test_leg_update_is_the_three_calls(generated, checker, states, scalar):
+    """pmleg_leg_update gives bit for bit theta of pmleg_ik, J of pmleg_jacobian and
+    tau of pmleg_inverse_dynamics; PMLEG_E_INPUT if any of them refuses its inputs,
+    else the status of the first of them that fails, writing nothing then: on workspace states, past the workspace (unreachable, type
+    1 and 2 singular) and with non-finite inputs."""
+    from tests.pmleg_c import PmlegC
+    c = checker.c if scalar == "double" else PmlegC(generated, "float")
+    g = checker.g if scalar == "double" else c.geometry()
+    x, xd, xdd, f = (a[:3000].copy() for a in states)
+    rng = np.random.default_rng(63)
+    m = len(x)
+    x[: m // 4] += rng.uniform(-1, 1, (m // 4, 3)) * np.array([0.1, 0.6, 0.6])   # out of the workspace too
+    bad = rng.uniform(size=(m, 4)) < 0.03
+    for k, a in enumerate((x, xd, xdd, f)):
+        a[bad[:, k], rng.integers(0, 3)] = np.nan
+    x[:, 1:] = np.clip(x[:, 1:], -1.5, 1.5)
+    from tests.test_properties import special_points      # exactly type-1 singular poses, the domain edge
+    sp = special_points(checker.G)
+    x[-len(sp):], xd[-len(sp):], xdd[-len(sp):], f[-len(sp):] = sp, 0.1, 1.0, 10.0
+    s1, (th, _) = c.run("pmleg_ik", g, [x], [3, 3], fill=SENTINEL)
+    s2, (J,) = c.run("pmleg_jacobian", g, [x], [9], fill=SENTINEL)
+    s3, (tau,) = c.run("pmleg_inverse_dynamics", g, [x, xd, xdd, f], [3], fill=SENTINEL)
+    st, (th_u, J_u, tau_u) = c.run("pmleg_leg_update", g, [x, xd, xdd, f], [3, 9, 3], fill=SENTINEL)
+    first = np.where(s1 != OK, s1, np.where(s2 != OK, s2, s3))
+    first[(s1 == E_INPUT) | (s2 == E_INPUT) | (s3 == E_INPUT)] = E_INPUT
+    assert np.array_equal(st, first)
+    ok = st == OK
+    assert 0.3 < ok.mean() < 0.9, ok.mean()          # both branches are exercised
+    assert {E_INPUT, E_UNREACHABLE, E_SINGULAR} <= set(st[~ok])
+    assert np.array_equal(th_u[ok], th[ok]) and np.array_equal(J_u[ok], J[ok]) and np.array_equal(tau_u[ok], tau[ok])
+    assert np.all(th_u[~ok] == SENTINEL) and np.all(J_u[~ok] == SENTINEL) and np.all(tau_u[~ok] == SENTINEL)

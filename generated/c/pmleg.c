@@ -1763,6 +1763,79 @@ int pmleg_inverse_dynamics_multipliers(const pmleg_geometry *g, const double x[3
     return s != PMLEG_OK ? s : pmleg_dynamics_solve(g, &core, f_foot, tau, lambda, NULL, NULL);
 }
 
+/* ---- pmleg_leg_update ------------------------------------------------------- */
+
+/* theta and J of pmleg_ik and pmleg_jacobian from the core levels (their own
+ * statements), written to theta and J only if both are good. A function of its own:
+ * its frame is not on the stack with the dynamics'. */
+static PMLEG_NOINLINE int pmleg_leg_tails(const pmleg_geometry *g, const double x[3], const pmleg_core *core,
+                                          double theta[3], double J[9])
+{
+    double th[3];
+    (void)g;
+    (void)x;
+    {   /* theta: pmleg_ik's own statements */
+
+        /* joint angles theta_i by atan2 (3 ops) */
+        const double theta_1 = pmleg_atan2(core->st_1, core->ct_1);
+        const double theta_2 = pmleg_atan2(core->st_2, core->ct_2);
+        const double theta_3 = pmleg_atan2(core->st_3, core->ct_3);
+
+        th[0] = theta_1;
+        th[1] = theta_2;
+        th[2] = theta_3;
+        if (!pmleg_angles_ok(th))
+            return PMLEG_E_SINGULAR;
+    }
+    {   /* J: pmleg_jacobian's own statements */
+
+
+        /* task-to-joint Jacobian J = -J_theta^-1 J_x (21 ops) */
+        const double t0 = (1.0/core->E_1);
+        const double J_11 = -core->df_1_dz_held*t0;
+        const double J_12 = -core->df_1_dpsi_x_held*t0;
+        const double J_13 = -core->df_1_dpsi_y_held*t0;
+        const double t1 = (1.0/core->E_2);
+        const double J_21 = -core->df_2_dz_held*t1;
+        const double J_22 = -core->df_2_dpsi_x_held*t1;
+        const double J_23 = -core->df_2_dpsi_y_held*t1;
+        const double t2 = (1.0/core->E_3);
+        const double J_31 = -core->df_3_dz_held*t2;
+        const double J_32 = -core->df_3_dpsi_x_held*t2;
+        const double J_33 = -core->df_3_dpsi_y_held*t2;
+
+        const double out[9] = {J_11, J_12, J_13, J_21, J_22, J_23, J_31, J_32, J_33};
+        if (pmleg_put(out, 9, J) != 0)
+            return PMLEG_E_SINGULAR;
+    }
+    theta[0] = th[0];
+    theta[1] = th[1];
+    theta[2] = th[2];
+    return PMLEG_OK;
+}
+
+/* ik (theta), jacobian and inverse dynamics of one task point, the core levels
+ * computed once: the same statements as the three functions, so the same values. */
+int pmleg_leg_update(const pmleg_geometry *g, const double x[3], const double xd[3],
+                     const double xdd[3], const double f_foot[3], double theta[3], double J[9],
+                     double tau[3])
+{
+    pmleg_core core;
+    double to[3];
+    int s = theta == NULL || J == NULL || tau == NULL ? PMLEG_E_INPUT
+                                                      : pmleg_dynamics_prepare(g, x, xd, xdd, f_foot, &core);
+    if (s == PMLEG_OK)
+        s = pmleg_dynamics_solve(g, &core, f_foot, to, NULL, NULL, NULL);
+    if (s == PMLEG_OK)
+        s = pmleg_leg_tails(g, x, &core, theta, J);   /* writes theta and J only if it succeeds */
+    if (s != PMLEG_OK)
+        return s;
+    tau[0] = to[0];
+    tau[1] = to[1];
+    tau[2] = to[2];
+    return PMLEG_OK;
+}
+
 int pmleg_foot_force(const pmleg_geometry *g, const double x[3], const double xd[3],
                      const double xdd[3], const double tau[3], double f_foot[3])
 {

@@ -257,6 +257,25 @@ int pmleg_inverse_dynamics_multipliers(const pmleg_geometry *g, const double x[3
                                        double lambda[9]);
 
 /*
+ * One leg's control tick in one call: theta of pmleg_ik (without phi), J of
+ * pmleg_jacobian and tau of pmleg_inverse_dynamics, from the same statements,
+ * with the kinematics levels they share computed once.
+ *
+ * theta[3]  out: actuated joint angles [rad]
+ * J[9]      out: thetadot = J xdot, row-major [rad/m, 1]
+ * tau[3]    out: actuator torques [N m]
+ *
+ * PMLEG_E_INPUT if any of the three would refuse its inputs; otherwise the status
+ * of the first of them that fails. On any error none of the outputs is written.
+ *
+ * Implements: derive/kinematics.py ik_program, derive/velocity.py jacobian_program, derive/dynamics.py dynamics_program
+ * Cost: 1743 ops plus the ik and jacobian tails and a 3x3 solve.
+ */
+int pmleg_leg_update(const pmleg_geometry *g, const double x[3], const double xd[3],
+                     const double xdd[3], const double f_foot[3], double theta[3], double J[9],
+                     double tau[3]);
+
+/*
  * Foot force from measured actuator torques at a known state: the exact inverse
  * of pmleg_inverse_dynamics in f_foot, compensating the leg's own dynamics and
  * gravity (the multiplier system run backwards: tau gives the upper-link forces,

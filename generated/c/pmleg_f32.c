@@ -1754,6 +1754,79 @@ int pmlegf_inverse_dynamics_multipliers(const pmlegf_geometry *g, const float x[
     return s != PMLEGF_OK ? s : pmlegf_dynamics_solve(g, &core, f_foot, tau, lambda, NULL, NULL);
 }
 
+/* ---- pmlegf_leg_update ------------------------------------------------------- */
+
+/* theta and J of pmleg_ik and pmleg_jacobian from the core levels (their own
+ * statements), written to theta and J only if both are good. A function of its own:
+ * its frame is not on the stack with the dynamics'. */
+static PMLEGF_NOINLINE int pmlegf_leg_tails(const pmlegf_geometry *g, const float x[3], const pmlegf_core *core,
+                                            float theta[3], float J[9])
+{
+    float th[3];
+    (void)g;
+    (void)x;
+    {   /* theta: pmleg_ik's own statements */
+
+        /* joint angles theta_i by atan2 (3 ops) */
+        const float theta_1 = pmlegf_atan2(core->st_1, core->ct_1);
+        const float theta_2 = pmlegf_atan2(core->st_2, core->ct_2);
+        const float theta_3 = pmlegf_atan2(core->st_3, core->ct_3);
+
+        th[0] = theta_1;
+        th[1] = theta_2;
+        th[2] = theta_3;
+        if (!pmlegf_angles_ok(th))
+            return PMLEGF_E_SINGULAR;
+    }
+    {   /* J: pmleg_jacobian's own statements */
+
+
+        /* task-to-joint Jacobian J = -J_theta^-1 J_x (21 ops) */
+        const float t0 = (1.0f/core->E_1);
+        const float J_11 = -core->df_1_dz_held*t0;
+        const float J_12 = -core->df_1_dpsi_x_held*t0;
+        const float J_13 = -core->df_1_dpsi_y_held*t0;
+        const float t1 = (1.0f/core->E_2);
+        const float J_21 = -core->df_2_dz_held*t1;
+        const float J_22 = -core->df_2_dpsi_x_held*t1;
+        const float J_23 = -core->df_2_dpsi_y_held*t1;
+        const float t2 = (1.0f/core->E_3);
+        const float J_31 = -core->df_3_dz_held*t2;
+        const float J_32 = -core->df_3_dpsi_x_held*t2;
+        const float J_33 = -core->df_3_dpsi_y_held*t2;
+
+        const float out[9] = {J_11, J_12, J_13, J_21, J_22, J_23, J_31, J_32, J_33};
+        if (pmlegf_put(out, 9, J) != 0)
+            return PMLEGF_E_SINGULAR;
+    }
+    theta[0] = th[0];
+    theta[1] = th[1];
+    theta[2] = th[2];
+    return PMLEGF_OK;
+}
+
+/* ik (theta), jacobian and inverse dynamics of one task point, the core levels
+ * computed once: the same statements as the three functions, so the same values. */
+int pmlegf_leg_update(const pmlegf_geometry *g, const float x[3], const float xd[3],
+                     const float xdd[3], const float f_foot[3], float theta[3], float J[9],
+                     float tau[3])
+{
+    pmlegf_core core;
+    float to[3];
+    int s = theta == NULL || J == NULL || tau == NULL ? PMLEGF_E_INPUT
+                                                      : pmlegf_dynamics_prepare(g, x, xd, xdd, f_foot, &core);
+    if (s == PMLEGF_OK)
+        s = pmlegf_dynamics_solve(g, &core, f_foot, to, NULL, NULL, NULL);
+    if (s == PMLEGF_OK)
+        s = pmlegf_leg_tails(g, x, &core, theta, J);   /* writes theta and J only if it succeeds */
+    if (s != PMLEGF_OK)
+        return s;
+    tau[0] = to[0];
+    tau[1] = to[1];
+    tau[2] = to[2];
+    return PMLEGF_OK;
+}
+
 int pmlegf_foot_force(const pmlegf_geometry *g, const float x[3], const float xd[3],
                      const float xdd[3], const float tau[3], float f_foot[3])
 {

@@ -257,6 +257,25 @@ int pmlegf_inverse_dynamics_multipliers(const pmlegf_geometry *g, const float x[
                                        float lambda[9]);
 
 /*
+ * One leg's control tick in one call: theta of pmlegf_ik (without phi), J of
+ * pmlegf_jacobian and tau of pmlegf_inverse_dynamics, from the same statements,
+ * with the kinematics levels they share computed once.
+ *
+ * theta[3]  out: actuated joint angles [rad]
+ * J[9]      out: thetadot = J xdot, row-major [rad/m, 1]
+ * tau[3]    out: actuator torques [N m]
+ *
+ * PMLEGF_E_INPUT if any of the three would refuse its inputs; otherwise the status
+ * of the first of them that fails. On any error none of the outputs is written.
+ *
+ * Implements: derive/kinematics.py ik_program, derive/velocity.py jacobian_program, derive/dynamics.py dynamics_program
+ * Cost: 1743 ops plus the ik and jacobian tails and a 3x3 solve.
+ */
+int pmlegf_leg_update(const pmlegf_geometry *g, const float x[3], const float xd[3],
+                     const float xdd[3], const float f_foot[3], float theta[3], float J[9],
+                     float tau[3]);
+
+/*
  * Foot force from measured actuator torques at a known state: the exact inverse
  * of pmlegf_inverse_dynamics in f_foot, compensating the leg's own dynamics and
  * gravity (the multiplier system run backwards: tau gives the upper-link forces,

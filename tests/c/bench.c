@@ -70,6 +70,20 @@ static int run_f32_leg(int k, double out[9])
     out[0] = (double)(th[0] + J[0] + tau[0]);
     return s;
 }
+static int run_gen_leg_update(int k, double out[9])
+{
+    double th[3], J[9];
+    const int s = pmleg_leg_update(&G, pts[k], pts[k] + 9, pts[k] + 12, pts[k] + 15, th, J, out);
+    out[0] += th[0] + J[0];
+    return s;
+}
+static int run_f32_leg_update(int k, double out[9])
+{
+    float th[3], J[9], tau[3];
+    const int s = pmlegf_leg_update(&GF, ptsf[k], ptsf[k] + 9, ptsf[k] + 12, ptsf[k] + 15, th, J, tau);
+    out[0] = (double)(th[0] + J[0] + tau[0]);
+    return s;
+}
 static int run_hand_id(int k, double out[9]) { return hand_inverse_dynamics(&H, &HM, pts[k], pts[k] + 9, pts[k] + 12, pts[k] + 15, out); }
 
 /* The geometry vector of the CasADi functions (struct order), built once in main
@@ -123,6 +137,7 @@ static runner pick(const char *impl, const char *func)
         {"f32", "joint_rates", run_f32_rates}, {"f32", "inverse_dynamics", run_f32_id},
         {"gen", "inverse_dynamics", run_gen_id}, {"hand", "inverse_dynamics", run_hand_id},
         {"casadi", "inverse_dynamics", run_cas_id}, {"gen", "leg", run_gen_leg}, {"f32", "leg", run_f32_leg},
+        {"gen", "leg_update", run_gen_leg_update}, {"f32", "leg_update", run_f32_leg_update},
     };
     size_t k;
     for (k = 0; k < sizeof table / sizeof table[0]; ++k)

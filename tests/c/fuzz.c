@@ -49,7 +49,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     int which, k, s;
     if (size < 2)
         return 0;
-    which = data[0] % 14;
+    which = data[0] % 15;
     if (data[1] & 1) {           /* hostile geometry: fuzz bytes over the struct's first fields */
         size_t n = size - 2 < sizeof g ? size - 2 : sizeof g;
         memcpy(&g, data + 2, (data[1] >> 1) % 2 ? n : n / 2);
@@ -72,7 +72,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     case 11: s = P(singularity)(&g, in, a); check(s, a, 4); break;
     case 12: s = P(inverse_dynamics_multipliers)(&g, in, in + 3, in + 6, in + 9, a, b + 3); check(s, a, 3);
              check(s, b + 3, 9); break;
-    default: s = P(foot_force)(&g, in, in + 3, in + 6, in + 9, a); check(s, a, 3); break;
+    case 13: s = P(foot_force)(&g, in, in + 3, in + 6, in + 9, a); check(s, a, 3); break;
+    default: s = P(leg_update)(&g, in, in + 3, in + 6, in + 9, a, b, a + 3); check(s, a, 6); check(s, b, 9); break;
     }
     return 0;
 }
