@@ -2,10 +2,9 @@
 reduction constants, derived here and printed by the emitter.
 
 libm's sin/cos/atan are correctly rounded (or nearly) for every double and pay for
-it (about 100 instructions for a sincos, 60 for an atan on x86-64, and newlib's
-float versions pull in large reduction tables). This library needs them on a few
-bounded ranges: the task angles (|psi| < pi/2), the joint angles given to fk, and
-atan2 of finite vectors. So:
+it (about 100 instructions for a sincos, 60 for an atan on x86-64). This library
+needs them on a few bounded ranges: the task angles (|psi| < pi/2), the joint angles
+given to fk, and atan2 of vectors of moderate length. So:
 
 * sin, cos: r = a - k pi/2 with k = round(2a/pi) and pi/2 split in three parts
   (Cody-Waite: k times each of the first two parts is exact for |k| < 2^(BITS - PART)),
@@ -37,10 +36,11 @@ BITS = {"double": 53, "float": 24}
 #: significand bits of the first two parts of pi/2 (k times them is exact for |k| < 2^(BITS - PART))
 PART = {"double": 33, "float": 12}
 
-#: the sin/cos polynomials are used on |r| <= pi/4 (with a margin for the rounding of k)
-R_MAX = mp.pi / 4 * (1 + mp.mpf("1e-6"))
-#: the atan polynomial on |u| <= tan(pi/24) (same margin)
-U_MAX = mp.tan(mp.pi / 24) * (1 + mp.mpf("1e-6"))
+#: the sin/cos polynomials are used on |r| <= pi/4, with a margin for the rounding of
+#: k = round(2a/pi) (float: |r| up to pi/4 (1 + 3.7e-5) measured over every float)
+R_MAX = mp.pi / 4 * (1 + mp.mpf("1e-4"))
+#: the atan polynomial on |u| <= tan(pi/24), with a margin for the rounded split points
+U_MAX = mp.tan(mp.pi / 24) * (1 + mp.mpf("1e-4"))
 
 
 @dataclass(frozen=True)

@@ -248,9 +248,10 @@ def _cse_program(blocks):
     return [[(names.get(s, s), e.xreplace(names), named) for s, e, named in blk] for blk in out]
 
 
-def _sincos_pairs(assignments, printer: CPrinter) -> dict:
-    """Where a block takes both sin(a) and cos(a): one call of the own sincos.
-    Returns, for each of the two calls, (statement of the call, struct field)."""
+def _sincos_pairs(assignments, printer: CPrinter, first: int = 0) -> dict:
+    """Where a block takes both sin(a) and cos(a): one call of the own sincos, its
+    result named sc_<first>, sc_<first + 1>, ... Returns, for each of the two calls,
+    (statement of the call, struct field)."""
     args = {}
     for _, expr, _ in assignments:
         if isinstance(expr, (sp.sin, sp.cos)):
@@ -258,7 +259,7 @@ def _sincos_pairs(assignments, printer: CPrinter) -> dict:
     trig = {}
     for a, kinds in args.items():
         if kinds == {sp.sin, sp.cos}:
-            name = f"sc_{len(trig) // 2}"
+            name = f"sc_{first + len(trig) // 2}"
             call = f"const {printer.prefix}_trig {name} = {printer.prefix}_sincos({printer.doprint(a)});"
             trig[sp.sin(a)], trig[sp.cos(a)] = (call, f"{name}.sin"), (call, f"{name}.cos")
     return trig
@@ -274,7 +275,7 @@ def c_kernel(prog: Program, scalar: str = "double") -> CKernel:
     live = [blk for blk in prog.blocks if blk.steps]
     for blk, assignments in zip(live, _cse_program(live)):
         lines, ops = [], 0
-        trig = _sincos_pairs(assignments, printer)
+        trig = _sincos_pairs(assignments, printer, sum(ln.count("_sincos(") for b in blocks for ln in b.lines))
         for sym, expr, named in assignments:
             if expr in trig:
                 call, value = trig[expr]

@@ -319,15 +319,21 @@ class Kinematics:
 def foot_ik_approx_program():
     """The report's foot-to-task mapping, adapted to these frames (an approximation):
     O7z = F_z + leg; psi_x = atan(F_y / h), psi_y = atan(-F_x / h), h = -(F_z + leg).
-    Written as atan2(F_y, h) and atan2(-F_x, h): the same for h > 0 (the caller's guard),
-    and finite where 1/h overflows (h subnormal in float)."""
+    Written as atan2 of (F_y, h) and (-F_x, h), the same for h > 0 (the caller's
+    guard), each pair scaled by 1/n, n = max(|F_y|, h, 2^-120) (and |F_x| for the
+    second): finite where 1/h would overflow, and within the range where the C's
+    atan2 keeps full precision (largest argument 1, or at least 2^-954 below
+    n = 2^-120; 1/n is finite in float and double)."""
     Fx, Fy, Fz = foot_sym
     prog = Program("foot_ik_approx", list(foot_sym), PARAMS)
     prog.block("report mapping (approximate)")
     z0 = prog.define("z0", Fz + leg)
     h = prog.define("h", -z0)
-    px = prog.define("psi_x0", sp.atan2(Fy, h))
-    py = prog.define("psi_y0", sp.atan2(-Fx, h))
+    n_h = prog.define("n_h", sp.Max(h, sp.Integer(2) ** -120))
+    n_x = prog.define("n_x", sp.Max(sp.Abs(Fy), n_h))
+    n_y = prog.define("n_y", sp.Max(sp.Abs(Fx), n_h))
+    px = prog.define("psi_x0", sp.atan2(Fy / n_x, h / n_x))
+    py = prog.define("psi_y0", sp.atan2(-Fx / n_y, h / n_y))
     return prog, [z0, px, py]
 
 

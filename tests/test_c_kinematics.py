@@ -170,6 +170,27 @@ def test_foot_ik_approx_is_only_approximate(checker):
     assert err.max() > 1e-3          # it is not exact: that is why pmleg_foot_ik exists
 
 
+@pytest.mark.parametrize("scalar", ["double", "float"])
+def test_foot_ik_approx_at_every_scale(checker, generated, scalar):
+    """The report's mapping psi_x = atan(F_y / h), psi_y = atan(-F_x / h) holds for
+    feet from subnormal to huge distances (h subnormal, 1/h overflowing, h + F
+    overflowing in the C's atan2 without its scaling)."""
+    from tests.pmleg_c import PmlegC
+    c = checker.c if scalar == "double" else PmlegC(generated, "float")
+    big, tiny = (1e308, 5e-324) if scalar == "double" else (3e38, 1.4e-45)
+    g = c.geometry(leg=tiny)
+    feet = np.array([[0.0, 0.8, -1.7], [1.5, -1.6, -1.0], [-0.3, 0.2, -2.0]])
+    for scale in (big / 2, 1.0, tiny * 8, tiny * 2):
+        with np.errstate(over="ignore", under="ignore"):
+            f = (feet * scale).astype(c.dtype)
+        st, (x,) = c.run("pmleg_foot_ik_approx", g, [f], [3])
+        h = -(f[:, 2].astype(np.float64) + g.leg)
+        assert np.all(st == OK), scale
+        want = np.column_stack([np.arctan2(f[:, 1], h), np.arctan2(-f[:, 0].astype(np.float64), h)])
+        tol = 1e-15 if scalar == "double" else 4e-7
+        assert np.abs(x[:, 1:] - want).max() <= tol, (scale, x[:, 1:], want)
+
+
 # ---- hostile input --------------------------------------------------------------
 BAD_VALUES = [np.nan, np.inf, -np.inf]
 
@@ -255,9 +276,17 @@ def test_hostile_values_never_nan_under_ok(checker):
         assert set(np.unique(st)) <= {OK, E_INPUT, E_UNREACHABLE, -3, E_NOCONVERGE}
 
 
-def test_angles_in_range(checker):
+def test_angles_in_range(checker, generated):
     _, (th, ph) = checker.c.run("pmleg_ik", checker.g, [checker.x], [3, 3])
     assert np.all(th > -np.pi) and np.all(th <= np.pi) and np.all(ph > -np.pi) and np.all(ph <= np.pi)
+    # an upper link pointing along -r: atan2(-tiny, -1) rounds to -pi, which must come out as +pi
+    from tests.pmleg_c import PmlegC
+    for c, z in ((checker.c, -0.0054763126280373536), (PmlegC(generated, "float"), -0.00547639281)):
+        g = c.geometry(b=0.06, p=0.04, l1=0.15, l2=0.1699)
+        st, (th, ph) = c.run("pmleg_ik", g, [[z, 0.0, 0.0]], [3, 3])
+        assert st[0] == OK
+        pi = np.pi if c is checker.c else float(np.float32(np.pi))
+        assert np.all(np.abs(ph) > 3.1) and np.all(ph > -np.pi) and np.all(ph <= pi), ph
 
 
 def test_home_pose_edge_cases(checker):

@@ -38,7 +38,8 @@ static void calibrate(void)
  * inverse dynamics (torque feed-forward with the expected foot force), in one call
  * that computes the kinematics they share once. The same values as
  * pmlegf_ik(x, theta, NULL), pmlegf_jacobian(x, J) and pmlegf_inverse_dynamics(...)
- * called one after the other, at about 70% of their cost. */
+ * called one after the other (bit for bit without floating-point contraction, as
+ * with -std=c99), at about 70% of their cost. */
 static int update_leg(int leg, unsigned tick)
 {
     const float x[PMLEGF_NX] = {target_z(leg, tick), 0.05f, -0.02f};

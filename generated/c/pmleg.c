@@ -15,7 +15,8 @@
 /* The shared kinematics levels below stay separate functions (one copy in .text, and
  * their frames are not added to their callers'); the small type-2 measure is inlined
  * (its frame would add to the deepest call chain). Built for speed (not -Os), the
- * inverse kinematics, the function called most often, takes its levels inline. */
+ * inverse kinematics, the function called most often, takes its atan2 calls inline
+ * (flatten: every call but those to the noinline levels). */
 #if defined(__GNUC__)
 #define PMLEG_NOINLINE __attribute__((noinline))
 #define PMLEG_INLINE __attribute__((always_inline)) inline
@@ -95,26 +96,26 @@ static pmleg_trig pmleg_sincos(double a)
             return out;
         }
         {
-            const int k = (int)(a * 0.6366197723675814 + (a < 0.0 ? -0.5 : 0.5));
+            const long k = (long)(a * 0.6366197723675814 + (a < 0.0 ? -0.5 : 0.5));
             const double kr = (double)k;
             r = ((a - kr * 1.5707963267341256) - kr * 6.077100506303966e-11) - kr * 2.0222662487959506e-21;
-            q = (unsigned)k & 3u;
+            q = (unsigned)((unsigned long)k & 3ul);
         }
     }
     r2 = r * r;
     ps = r + r * r2 * ((-0.16666666666666666)
-                       + r2 * (0.008333333333330948
-                       + r2 * ((-0.00019841269836758538)
-                       + r2 * (2.755731610253375e-06
-                       + r2 * ((-2.5051131841108444e-08)
-                       + r2 * (1.5918129014234338e-10))))));
+                       + r2 * (0.008333333333330946
+                       + r2 * ((-0.0001984126983675497)
+                       + r2 * (2.755731610068303e-06
+                       + r2 * ((-2.5051131455427946e-08)
+                       + r2 * (1.591810123027412e-10))))));
     pc = 1.0 + r2 * ((-0.5)
                   + r2 * (0.04166666666666664
-                  + r2 * ((-0.0013888888888880775)
-                  + r2 * (2.4801587293693395e-05
-                  + r2 * ((-2.755731556632e-07)
-                  + r2 * (2.087588673457593e-09
-                  + r2 * ((-1.1367998449407755e-11))))))));
+                  + r2 * ((-0.0013888888888880767)
+                  + r2 * (2.480158729368715e-05
+                  + r2 * ((-2.755731556415141e-07)
+                  + r2 * (2.0875886390883725e-09
+                  + r2 * ((-1.1367978191553177e-11))))))));
     switch (q) {
     case 0u: out.sin = ps; out.cos = pc; break;
     case 1u: out.sin = pc; out.cos = -ps; break;
@@ -126,8 +127,11 @@ static pmleg_trig pmleg_sincos(double a)
 
 /* atan2(y, x) [rad] in (-pi, pi] (derive/elementary.py): min(|x|,|y|)/max(|x|,|y|) moved
  * next to a centre tan(j pi/12) in the same division, a near-minimax polynomial on
- * |u| <= tan(pi/24), then the octant. NaN at the origin (0/0) and for NaN: the
- * callers' checks turn either into an error status. */
+ * |u| <= tan(pi/24), then the octant. For max(|x|, |y|) within [2^-960, 2^1020]
+ * (float: [2^-100, 2^125]), where the reduction neither overflows nor loses bits to
+ * subnormals: the callers pass unit or link-length vectors, or scale first. NaN at
+ * the origin and for NaN or infinite arguments; the callers' checks turn that into
+ * an error status. */
 static double pmleg_atan2(double y, double x)
 {
     const double ax = fabs(x), ay = fabs(y);
@@ -148,16 +152,16 @@ static double pmleg_atan2(double y, double x)
     u = (lo - cj * hi) / (hi + cj * lo);
     u2 = u * u;
     a = base + (u + u * u2 * ((-0.3333333333333325)
-                              + u2 * (0.19999999999649656
-                              + u2 * ((-0.14285714049634485)
-                              + u2 * (0.11111052863952445
-                              + u2 * ((-0.09084399750376536)
-                              + u2 * (0.07355371366657219)))))));
+                              + u2 * (0.19999999999649312
+                              + u2 * ((-0.14285714049449505)
+                              + u2 * (0.11111052829826887
+                              + u2 * ((-0.09084397220534453)
+                              + u2 * (0.07355306529209024)))))));
     if (ay > ax)
         a = PMLEG_HALF_PI - a;
     if (x < 0.0)
         a = PMLEG_PI - a;
-    return y < 0.0 ? -a : a;
+    return y < 0.0 && a < PMLEG_PI ? -a : a;   /* -pi (y tiny, x < 0) is +pi */
 }
 
 /* For results that are not atan2's: (-pi, pi] from [-pi, pi]. */
@@ -1156,11 +1160,16 @@ int pmleg_foot_ik_approx(const pmleg_geometry *g, const double foot[3], double x
         if (!(F_z + leg < 0.0))
             return PMLEG_E_UNREACHABLE;   /* the mapping needs the platform below the base */
         {
-            /* report mapping (approximate) (5 ops) */
+            /* report mapping (approximate) (17 ops) */
             const double z0 = F_z + leg;
             const double h = -z0;
-            const double psi_x0 = pmleg_atan2(F_y, h);
-            const double psi_y0 = pmleg_atan2(-F_x, h);
+            const double n_h = fmax(7.52316384526264e-37, h);
+            const double n_x = fmax(n_h, fabs(F_y));
+            const double n_y = fmax(n_h, fabs(F_x));
+            const double t0 = (1.0/n_x);
+            const double psi_x0 = pmleg_atan2(F_y*t0, h*t0);
+            const double t1 = (1.0/n_y);
+            const double psi_y0 = pmleg_atan2(-F_x*t1, h*t1);
 
             x[0] = z0;
             x[1] = psi_x0;

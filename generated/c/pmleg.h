@@ -141,7 +141,7 @@ int pmleg_foot_ik(const pmleg_geometry *g, const double foot[3], double x[3]);
  * PMLEG_E_UNREACHABLE if h <= 0 (platform not below the base).
  *
  * Implements: derive/kinematics.py foot_ik_approx_program
- * Cost: 5 ops.
+ * Cost: 17 ops.
  */
 int pmleg_foot_ik_approx(const pmleg_geometry *g, const double foot[3], double x[3]);
 

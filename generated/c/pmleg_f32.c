@@ -15,7 +15,8 @@
 /* The shared kinematics levels below stay separate functions (one copy in .text, and
  * their frames are not added to their callers'); the small type-2 measure is inlined
  * (its frame would add to the deepest call chain). Built for speed (not -Os), the
- * inverse kinematics, the function called most often, takes its levels inline. */
+ * inverse kinematics, the function called most often, takes its atan2 calls inline
+ * (flatten: every call but those to the noinline levels). */
 #if defined(__GNUC__)
 #define PMLEGF_NOINLINE __attribute__((noinline))
 #define PMLEGF_INLINE __attribute__((always_inline)) inline
@@ -95,20 +96,20 @@ static pmlegf_trig pmlegf_sincos(float a)
             return out;
         }
         {
-            const int k = (int)(a * 0.63661975f + (a < 0.0f ? -0.5f : 0.5f));
+            const long k = (long)(a * 0.63661975f + (a < 0.0f ? -0.5f : 0.5f));
             const float kr = (float)k;
             r = ((a - kr * 1.5703125f) - kr * 0.0004837513f) - kr * 7.54979e-08f;
-            q = (unsigned)k & 3u;
+            q = (unsigned)((unsigned long)k & 3ul);
         }
     }
     r2 = r * r;
     ps = r + r * r2 * ((-0.16666664f)
                        + r2 * (0.008332748f
-                       + r2 * ((-0.0001958789f))));
+                       + r2 * ((-0.00019587841f))));
     pc = 1.0f + r2 * ((-0.5f)
                    + r2 * (0.04166665f
                    + r2 * ((-0.0013887589f)
-                   + r2 * (2.4463787e-05f))));
+                   + r2 * (2.4463721e-05f))));
     switch (q) {
     case 0u: out.sin = ps; out.cos = pc; break;
     case 1u: out.sin = pc; out.cos = -ps; break;
@@ -120,8 +121,11 @@ static pmlegf_trig pmlegf_sincos(float a)
 
 /* atan2(y, x) [rad] in (-pi, pi] (derive/elementary.py): min(|x|,|y|)/max(|x|,|y|) moved
  * next to a centre tan(j pi/12) in the same division, a near-minimax polynomial on
- * |u| <= tan(pi/24), then the octant. NaN at the origin (0/0) and for NaN: the
- * callers' checks turn either into an error status. */
+ * |u| <= tan(pi/24), then the octant. For max(|x|, |y|) within [2^-960, 2^1020]
+ * (float: [2^-100, 2^125]), where the reduction neither overflows nor loses bits to
+ * subnormals: the callers pass unit or link-length vectors, or scale first. NaN at
+ * the origin and for NaN or infinite arguments; the callers' checks turn that into
+ * an error status. */
 static float pmlegf_atan2(float y, float x)
 {
     const float ax = fabsf(x), ay = fabsf(y);
@@ -143,12 +147,12 @@ static float pmlegf_atan2(float y, float x)
     u2 = u * u;
     a = base + (u + u * u2 * ((-0.3333333f)
                               + u2 * (0.1999816f
-                              + u2 * ((-0.14001381f)))));
+                              + u2 * ((-0.14001326f)))));
     if (ay > ax)
         a = PMLEGF_HALF_PI - a;
     if (x < 0.0f)
         a = PMLEGF_PI - a;
-    return y < 0.0f ? -a : a;
+    return y < 0.0f && a < PMLEGF_PI ? -a : a;   /* -pi (y tiny, x < 0) is +pi */
 }
 
 /* For results that are not atan2's: (-pi, pi] from [-pi, pi]. */
@@ -1147,11 +1151,16 @@ int pmlegf_foot_ik_approx(const pmlegf_geometry *g, const float foot[3], float x
         if (!(F_z + leg < 0.0f))
             return PMLEGF_E_UNREACHABLE;   /* the mapping needs the platform below the base */
         {
-            /* report mapping (approximate) (5 ops) */
+            /* report mapping (approximate) (17 ops) */
             const float z0 = F_z + leg;
             const float h = -z0;
-            const float psi_x0 = pmlegf_atan2(F_y, h);
-            const float psi_y0 = pmlegf_atan2(-F_x, h);
+            const float n_h = fmaxf(7.523164e-37f, h);
+            const float n_x = fmaxf(n_h, fabsf(F_y));
+            const float n_y = fmaxf(n_h, fabsf(F_x));
+            const float t0 = (1.0f/n_x);
+            const float psi_x0 = pmlegf_atan2(F_y*t0, h*t0);
+            const float t1 = (1.0f/n_y);
+            const float psi_y0 = pmlegf_atan2(-F_x*t1, h*t1);
 
             x[0] = z0;
             x[1] = psi_x0;

@@ -141,7 +141,7 @@ int pmlegf_foot_ik(const pmlegf_geometry *g, const float foot[3], float x[3]);
  * PMLEGF_E_UNREACHABLE if h <= 0 (platform not below the base).
  *
  * Implements: derive/kinematics.py foot_ik_approx_program
- * Cost: 5 ops.
+ * Cost: 17 ops.
  */
 int pmlegf_foot_ik_approx(const pmlegf_geometry *g, const float foot[3], float x[3]);
 

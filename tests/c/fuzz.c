@@ -3,7 +3,8 @@
  * float with -DFUZZ_FLOAT). The first byte picks the function, the second whether
  * to overwrite geometry fields with fuzz data; the rest are the real inputs.
  * Aborts (a fuzzer finding) when a status is not one of the contract's, when an
- * output is NaN or infinite under OK, or when an error changed an output.
+ * output is NaN or infinite under OK, when an angle under OK is outside (-pi, pi],
+ * or when an error changed an output.
  *
  *   clang -fsanitize=fuzzer,address,undefined -I generated/c tests/c/fuzz.c generated/c/pmleg.c -lm
  */
@@ -42,6 +43,16 @@ static void check(int status, const real *out, int n)
     }
 }
 
+/* Angles under OK are in (-pi, pi], pi rounded to the scalar type (the contract). */
+static void check_angles(int status, const real *a, int n)
+{
+    const real pi = (real)3.14159265358979323846;
+    int k;
+    for (k = 0; status == 0 && k < n; ++k)
+        if (!(a[k] > -pi && a[k] <= pi))
+            abort();
+}
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     real in[NIN] = {0}, a[NOUT], b[NOUT];
@@ -58,9 +69,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     for (k = 0; k < NOUT; ++k)
         a[k] = b[k] = SENTINEL;
     switch (which) {
-    case 0: s = P(platform)(&g, in, a); check(s, a, 6); break;
-    case 1: s = P(ik)(&g, in, a, b); check(s, a, 3); check(s, b, 3); break;
-    case 2: s = P(ik)(&g, in, a, NULL); check(s, a, 3); break;
+    case 0: s = P(platform)(&g, in, a); check(s, a, 6); check_angles(s, a + 5, 1); break;
+    case 1: s = P(ik)(&g, in, a, b); check(s, a, 3); check(s, b, 3); check_angles(s, a, 3); check_angles(s, b, 3); break;
+    case 2: s = P(ik)(&g, in, a, NULL); check(s, a, 3); check_angles(s, a, 3); break;
     case 3: s = P(foot)(&g, in, a); check(s, a, 3); break;
     case 4: s = P(foot_ik)(&g, in, a); check(s, a, 3); break;
     case 5: s = P(foot_ik_approx)(&g, in, a); check(s, a, 3); break;
@@ -73,7 +84,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     case 12: s = P(inverse_dynamics_multipliers)(&g, in, in + 3, in + 6, in + 9, a, b + 3); check(s, a, 3);
              check(s, b + 3, 9); break;
     case 13: s = P(foot_force)(&g, in, in + 3, in + 6, in + 9, a); check(s, a, 3); break;
-    default: s = P(leg_update)(&g, in, in + 3, in + 6, in + 9, a, b, a + 3); check(s, a, 6); check(s, b, 9); break;
+    default: s = P(leg_update)(&g, in, in + 3, in + 6, in + 9, a, b, a + 3); check(s, a, 6); check(s, b, 9);
+             check_angles(s, a, 3); break;
     }
     return 0;
 }

@@ -43,16 +43,25 @@ int main(int argc, char **argv)
             const double rho = r == 0 ? 1.0 : (r == 1 ? 1e-3 : 250.0);
             const double y = rho * sin(t), x = rho * cos(t);
             const float yf = (float)y, xf = (float)x;
-            worst[2] = worse(worst[2], fabs(pmleg_atan2(y, x) - atan2(y, x)));
-            worst[3] = worse(worst[3], fabs((double)pmlegf_atan2(yf, xf) - atan2((double)yf, (double)xf)));
+            const double a = pmleg_atan2(y, x), af = (double)pmlegf_atan2(yf, xf);
+            const double want = atan2(y, x), wantf = atan2((double)yf, (double)xf);
+            /* as angles (modulo 2 pi): at the cut, where libm's result rounds to -pi, the
+             * library returns +pi, its range being (-pi, pi] in the scalar's pi */
+            worst[2] = worse(worst[2], fabs(remainder(a - want, 2.0 * PMLEG_PI)));
+            worst[3] = worse(worst[3], fabs(remainder(af - wantf, 2.0 * PMLEG_PI)));
+            if (!(a > -PMLEG_PI) || !(af > -(double)PMLEGF_PI))
+                bad = 1, printf("atan2(%g, %g) = %.17g (float %.9g): not in (-pi, pi]\n", y, x, a, af);
         }
     }
     {   /* the axes and signed zeros: atan2's values, except -pi (the contract's range is (-pi, pi]) */
         static const double pts[][2] = {{0.0, 1.0}, {1.0, 0.0}, {0.0, -1.0}, {-1.0, 0.0}, {-0.0, 1.0}, {1.0, 1.0},
-                                        {-1.0, -1.0}, {1.0, -1.0}, {-1.0, 1.0}, {-0.0, -1.0}};
+                                        {-1.0, -1.0}, {1.0, -1.0}, {-1.0, 1.0}, {-0.0, -1.0}, {-1e-17, -1.0},
+                                        {-5e-324, -1e-300}};
         for (k = 0; k < (int)(sizeof pts / sizeof pts[0]); ++k) {
             const double a = pmleg_atan2(pts[k][0], pts[k][1]), want = atan2(pts[k][0], pts[k][1]);
-            worst[2] = worse(worst[2], fabs(a - (want == -PMLEG_PI ? PMLEG_PI : want)));
+            worst[2] = worse(worst[2], fabs(a - (want <= -PMLEG_PI ? PMLEG_PI : want)));
+            if (!(a > -PMLEG_PI))
+                bad = 1, printf("atan2(%g, %g) = %.17g: not in (-pi, pi]\n", pts[k][0], pts[k][1], a);
         }
         if (!isnan(pmleg_atan2(0.0, 0.0)) || !isnan(pmlegf_atan2(0.0f, 0.0f)) || !isnan(pmleg_atan2(NAN, 1.0)) ||
             !isnan(pmleg_atan2(1.0, NAN)) || !isnan(pmlegf_atan2(NAN, 1.0f)) || !isnan(pmlegf_sincos(NAN).sin))
