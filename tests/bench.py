@@ -174,7 +174,13 @@ def write_readme(rows, ref_ns, gen: Path, leg: dict, goals: list[str]) -> None:
         "and CasADi versions do. Instructions from callgrind "
         "(repeatable); times best of 5 on a shared machine (noisy); x86-64, gcc -O2; fk warm-started one "
         f"control tick away, CasADi's fk {FK_UNROLL} unrolled Newton steps. Written by `make bench`."
-        "\n\nGoals (issue 5), as measured in this run:\n\n" + "\n".join(goals))
+        "\n\nGoals (issue 5), as measured in this run:\n\n" + "\n".join(goals) +
+        "\n\nCasADi's code here is generated from pmleg's own CasADi export, which evaluates the same derived "
+        "expressions as the C (one source for each equation): every improvement of the derivation reaches both. "
+        "The ratio therefore measures emission alone (CSE, the shared levels, the own sin/cos/atan2 against "
+        "libm's). For `pmleg_ik`, where trigonometry is half the work, that is worth 1.5x; the inverse dynamics "
+        "is arithmetic, and CasADi's straight-line code of the same expressions needs fewer instructions than "
+        "the C with its input checks and levels shared through a struct.")
     readme = ROOT / "README.md"
     body = readme.read_text()
     start, end = "<!-- bench:start -->", "<!-- bench:end -->"
