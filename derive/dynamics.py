@@ -8,7 +8,8 @@ Pure: SymPy expressions and programs out. The formulation (docs/dynamics.md):
   link (m2, d2, i2) and the platform body (mp, COM at dp along w, principal inertia
   ip in the body axes u, v, w) with the BODY-frame angular velocity w_b
   (R^T Rdot = [w_b]x); potential energy m g z_G of each;
-* L_n = d/dt dL/dqdot_n - dL/dq_n, n = 1..12;
+* L_n = d/dt dL/dqdot_n - dL/dq_n, n = 1..12 (lagrange_terms), evaluated by the code in
+  the equal projected Newton-Euler form (newton_euler_terms);
 * generalised forces: actuator torques tau_i at n = 1..3 and the foot force f (the
   force the environment exerts on the foot centre F = O7 + R (0, 0, -leg)) by virtual
   work, Q_n = f . dF/dq_n (a force and a moment on the platform);
@@ -132,6 +133,66 @@ def lagrange_terms(e: Energies) -> list:
     return out
 
 
+def _time_derivative_vec(v: sp.Matrix) -> sp.Matrix:
+    return v.applyfunc(_time_derivative)
+
+
+def newton_euler_terms(k: Kinematics, name=None) -> list:
+    """The same L_n as lagrange_terms, in the projected Newton-Euler form
+
+        L_n = sum_b m_b (dr_b/dq_n) . (a_b + g z) + (dw_b/dqdot_n) . (I_b alpha_b + w_b x I_b w_b)
+
+    (Lagrange's equations of each body: T_b = 1/2 m_b v_b.v_b + 1/2 w_b.I_b w_b, with v_b
+    and w_b linear in qdot). The bodies' accelerations and the platform's angular
+    velocity, acceleration and moment are pieces of their own: ``name(label, expr)``,
+    if given, turns each into a named quantity (a program step) and returns what
+    stands for it, so that the 12 terms share them instead of expanding them; without
+    it the terms are plain expressions in Q, QD, QDD (for checking)."""
+    name = name or (lambda label, e: e)
+    zhat = sp.Matrix([0, 0, 1])
+    L = [sp.Integer(0)] * 12
+
+    def vec(label, v):
+        return sp.Matrix([name(f"{label}_{a}", v[j]) for j, a in enumerate("xyz")])
+
+    def add_body(label, r, m, named=True):
+        J = r.jacobian(Q)
+        a = _time_derivative_vec(J * sp.Matrix(QD))
+        a = vec(f"a_{label}", a) if named else a
+        F = m * (a + kin.grav * zhat)
+        for n in range(12):
+            if any(J[:, n]):
+                L[n] += (J[:, n].T * F)[0]
+
+    def add_planar_body(label, rho, zeta, m):
+        """A link moving in its limb plane, at rho e + zeta z (e the plane's unit radial
+        vector, constant and normal to z): a . J = a_rho J_rho + a_zeta J_zeta."""
+        Jr, Jz = [sp.Matrix([c]).jacobian(Q) for c in (rho, zeta)]
+        a_r = _time_derivative((Jr * sp.Matrix(QD))[0])
+        a_z = _time_derivative((Jz * sp.Matrix(QD))[0])
+        for n in range(12):
+            if Jr[0, n] != 0 or Jz[0, n] != 0:
+                L[n] += m * (Jr[0, n] * a_r + Jz[0, n] * (a_z + kin.grav))
+
+    for i in range(3):
+        c_th, s_th, c_ph, s_ph = sp.cos(TH[i]), sp.sin(TH[i]), sp.cos(PH[i]), sp.sin(PH[i])
+        add_planar_body(f"lower{i + 1}", kin.b + kin.d1 * c_th, -kin.d1 * s_th, kin.m1)
+        L[i] += kin.i1 * QDD[i]
+        add_planar_body(f"upper{i + 1}", kin.b + kin.l1 * c_th + kin.d2 * c_ph, -kin.l1 * s_th - kin.d2 * s_ph, kin.m2)
+        L[3 + i] += kin.i2 * QDD[3 + i]
+    add_body("G", sp.Matrix(O7) + platform_rotation() * sp.Matrix([0, 0, kin.dp]), kin.mp)
+    wb = body_angular_velocity()
+    E = wb.jacobian(QD)
+    w = vec("omega_b", wb)                                   # body frame
+    al = vec("alpha_b", _time_derivative_vec(wb))
+    I = sp.diag(kin.ip_xx, kin.ip_yy, kin.ip_zz)
+    M = vec("M_b", I * al + w.cross(I * w))                  # Euler's equations: the moment needed
+    for n in range(12):
+        if any(E[:, n]):
+            L[n] += (E[:, n].T * M)[0]
+    return L
+
+
 def _trig_map(prog: Program, k: Kinematics):
     """Generic-coordinate trig functions -> the program's named steps."""
     m = {sp.cos(PS[0]): k.cx, sp.sin(PS[0]): k.sx, sp.cos(PS[1]): k.cy, sp.sin(PS[1]): k.sy,
@@ -184,8 +245,10 @@ def dynamics_program(k: Kinematics):
 
 
 def add_lagrange(k: Kinematics, prog: Program, qd, qdd):
-    """The Lagrange terms L_n as steps of ``prog`` (after the rates), and the map
-    that rewrites an expression in q, qdot, qddot in terms of the program's steps."""
+    """The Lagrange terms L_n as steps of ``prog`` (after the rates), in the projected
+    Newton-Euler form with the platform's a_G, w_b, alpha_b, M_b as steps of their own,
+    and the map that rewrites an expression in q, qdot, qddot in terms of the
+    program's steps."""
     trig = _trig_map(prog, k)
     values = dict(zip(QD, qd)) | dict(zip(QDD, qdd)) | {O7[0]: k.O7x, O7[1]: k.O7y, O7[2]: kin.z}
     pairs = _unit_pairs(trig)
@@ -197,11 +260,12 @@ def add_lagrange(k: Kinematics, prog: Program, qd, qdd):
             raise ValueError(f"coordinates left outside trig functions: {sorted(map(str, left))}")
         return _pythagoras(expr, pairs)
 
-    cache = k.__dict__.setdefault("_lagrange_terms", {})
-    if "L" not in cache:                   # the same symbolic terms for every program of k
-        cache["L"] = [mapped(e) for e in lagrange_terms(energies(k))]
-    prog.block("Lagrange terms L_n = d/dt dL/dqdot_n - dL/dq_n")
-    L = [prog.define(f"L_{n + 1}", e) for n, e in enumerate(cache["L"])]
+    prog.block("Lagrange terms L_n = d/dt dL/dqdot_n - dL/dq_n (projected Newton-Euler)")
+
+    def name(label, expr):
+        value = mapped(expr)
+        return value if (value.is_Symbol or value.is_Number) else prog.define(label, value)
+    L = [prog.define(f"L_{n + 1}", mapped(e)) for n, e in enumerate(newton_euler_terms(k, name))]
     return L, mapped
 
 

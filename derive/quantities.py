@@ -126,7 +126,15 @@ def quantities(model) -> list[Quantity]:
         add(f"V_{key}", "energies", f"potential energy, {name}", V, "pmleg_inverse_dynamics", "energy")
     add("Lagrangian", "lagrangian", "L = sum T - sum V", sum(en.kinetic) - sum(en.potential), "pmleg_inverse_dynamics")
     for n, Ln in enumerate(dyn.lagrange_terms(en), start=1):
-        add(f"L_{n}", "lagrangian", f"Lagrange term of q_{n} = {dyn.Q[n - 1].name[2:]}", Ln, "pmleg_inverse_dynamics",
+        add(f"L_{n}", "lagrangian", f"Lagrange term of q_{n} = {dyn.Q[n - 1].name[2:]} (evaluated in the projected "
+            "Newton-Euler form, from the pieces below; equal, tests/test_dynamics_derivation.py)", Ln,
+            "pmleg_inverse_dynamics", "inverse_dynamics")
+    pieces = {}
+    dyn.newton_euler_terms(k, name=lambda label, e: pieces.setdefault(label, e))
+    for label, title in (("a_G", "platform COM acceleration a_G"), ("omega_b", "platform angular velocity, body frame"),
+                         ("alpha_b", "platform angular acceleration, body frame"),
+                         ("M_b", "platform moment I alpha_b + omega_b x I omega_b, body frame")):
+        add(label, "lagrangian", title, sp.Matrix([pieces[f"{label}_{a}"] for a in "xyz"]), "pmleg_inverse_dynamics",
             "inverse_dynamics")
     G = dyn.constraints(k)
     add("Gamma", "multipliers", "constraints Gamma = S_i(limb) - S_i(platform), 9 components", G,

@@ -73,3 +73,24 @@ def test_report_rotational_energy(I, layout, tilted, same):
         assert worst < 1e-12
     else:
         assert worst > 1e-3
+
+
+@pytest.mark.parametrize("layout", [DEFAULT, TWISTED])
+def test_newton_euler_form_is_lagrange(layout):
+    """The projected Newton-Euler form the code evaluates (newton_euler_terms) is
+    the same L_n as d/dt dL/dqdot_n - dL/dq_n (lagrange_terms), at random
+    coordinates, rates, accelerations and inertias (relative 1e-12)."""
+    k = kin.Kinematics(kin.Layout(*layout))
+    ne = dyn.newton_euler_terms(k)
+    lg = dyn.lagrange_terms(dyn.energies(k))
+    syms = sorted(set().union(*[e.free_symbols for e in ne + lg]), key=lambda s: s.name)
+    f_ne, f_lg = sp.lambdify(syms, ne), sp.lambdify(syms, lg)
+    rng = np.random.default_rng(73)
+    for _ in range(20):
+        v = rng.normal(size=len(syms))
+        a, b = np.array(f_ne(*v)), np.array(f_lg(*v))
+        assert np.abs(a - b).max() <= 1e-12 * np.abs(b).max()
+    # and the check can fail: without the platform's moment I alpha + w x I w
+    wrong = dyn.newton_euler_terms(k, name=lambda label, e: 0 * e if label.startswith("M_b") else e)
+    v = rng.normal(size=len(syms))
+    assert np.abs(np.array(sp.lambdify(syms, wrong)(*v)) - np.array(f_lg(*v))).max() > 1e-6
