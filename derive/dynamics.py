@@ -265,7 +265,14 @@ def add_lagrange(k: Kinematics, prog: Program, qd, qdd):
     def name(label, expr):
         value = mapped(expr)
         return value if (value.is_Symbol or value.is_Number) else prog.define(label, value)
-    L = [prog.define(f"L_{n + 1}", mapped(e)) for n, e in enumerate(newton_euler_terms(k, name))]
+    rates = [r for r in list(qd) + list(qdd) if isinstance(r, sp.Symbol)] + [kin.grav]
+
+    def grouped(expr):
+        """By the rates and gravity, each coefficient factored: the limbs' cos(phi - theta)
+        and sin(phi - theta) then appear as such, shared by L_theta and L_phi."""
+        terms = sp.collect(sp.expand(expr), rates, evaluate=False)
+        return sp.Add(*[sp.factor(c) * m for m, c in terms.items()])
+    L = [prog.define(f"L_{n + 1}", grouped(mapped(e))) for n, e in enumerate(newton_euler_terms(k, name))]
     return L, mapped
 
 
