@@ -182,6 +182,12 @@ class Kinematics:
         # P cos + Q sin = 0 in time: psi_z' (Q c_z - P s_z) = -(P' c_z + Q' s_z), Q c_z - P s_z = sigma N_z
         cz, sz, sigma = self.cz, self.sz, self.sigma
         prog.angle_rule("psi_z", psz, cz, sz, lambda d: -sigma * (d(Ps) * cz + d(Qs) * sz) / norm)
+        # R = Rx Ry Rz: R' = [w]x R with w = e_x psi_x' + Rx e_y psi_y' + Rx Ry e_z psi_z'
+        pz_rate = sp.Symbol("psi_z", real=True)       # the psi_z rule's key: its rate
+        cx, sx, cy, sy = self.cx, self.sx, self.cy, self.sy
+        prog.frame_rule("omega_s", [self.u, self.v],
+                        lambda d: [d(psi_x) + sy * d(pz_rate), cx * d(psi_y) - sx * cy * d(pz_rate),
+                                   sx * d(psi_y) + cx * cy * d(pz_rate)])
 
     def platform_joint(self, i: int) -> sp.Matrix:
         """S_i = O7 + R p c_i with R c_i = cos(beta_i) u + sin(beta_i) v."""

@@ -53,6 +53,21 @@ class AngleRule:
         return sp.Symbol(self.name, real=True)
 
 
+@dataclass
+class FrameRule:
+    """Steps ``cols`` (vectors of 3 steps: columns of a rotation matrix R) whose time
+    derivative is w x col, ``omega(dot)`` giving the spatial angular velocity w
+    (R' = [w]x R) from the tangents of earlier steps. Used by tangents only."""
+
+    name: str
+    cols: list
+    omega: object
+
+    @property
+    def members(self):
+        return [m for col in self.cols for m in col]
+
+
 class Program:
     def __init__(self, name: str, inputs: list[sp.Symbol], params=()):
         self.name = name
@@ -61,6 +76,7 @@ class Program:
         self.blocks: list[Block] = []
         self.values: dict[sp.Symbol, sp.Expr] = {}
         self.rules: dict[sp.Symbol, AngleRule] = {}
+        self.frame_rules: dict[sp.Symbol, FrameRule] = {}
 
     # -- building ---------------------------------------------------------------
     def block(self, title: str) -> Block:
@@ -96,6 +112,27 @@ class Program:
             if m not in self.values:
                 raise KeyError(f"{self.name}: angle rule on undefined step {m}")
             self.rules[m] = rule
+
+    def frame_rule(self, name: str, cols, omega) -> None:
+        """Differentiate the rotation columns ``cols`` in time as col' = w x col,
+        w = omega(dot), instead of the chain rule through each entry's trigonometry
+        (its second derivative then is alpha x col + w x col')."""
+        rule = FrameRule(name, [list(c) for c in cols], omega)
+        for m in rule.members:
+            if m not in self.values:
+                raise KeyError(f"{self.name}: frame rule on undefined step {m}")
+            self.frame_rules[m] = rule
+
+    def _apply_frame_rule(self, rule: FrameRule, dot, store, name_of) -> None:
+        """Tangents of a rotation's columns into ``store``: w x col, w named once."""
+        reuse = self._reuse_map()
+        w = [reuse(sp.sympify(e)) for e in rule.omega(dot)]
+        w = [e if _trivial(e) else self.define(name_of(f"{rule.name}_{a}"), e) for e, a in zip(w, "xyz")]
+        for col in rule.cols:
+            x, y, z_ = col
+            for m, e in zip(col, (w[1] * z_ - w[2] * y, w[2] * x - w[0] * z_, w[0] * y - w[1] * x)):
+                e = sp.expand(e)
+                store[m] = e if (e == 0 or _trivial(e)) else self.define(name_of(m.name), e)
 
     def _apply_rule(self, rule: AngleRule, dot, store, name_of) -> None:
         """Tangents of one angle's steps into ``store`` (step -> tangent)."""
@@ -146,6 +183,7 @@ class Program:
             out.blocks.append(new)
             out.values.update(dict(new.steps))
         out.rules = {k: r for k, r in self.rules.items() if all(m in keep for m in r.members)}
+        out.frame_rules = {k: r for k, r in self.frame_rules.items() if all(m in keep for m in r.members)}
         return out
 
     # -- forward-mode differentiation --------------------------------------------
@@ -228,6 +266,10 @@ class Program:
 
         for sym, expr in order:
             if sym in dot:
+                continue
+            if sym in self.frame_rules:
+                self._apply_frame_rule(self.frame_rules[sym], lambda u: direction.get(u, dot.get(u, 0)), dot,
+                                       lambda n: f"{n}{suffix}")
                 continue
             if sym in self.rules:
                 self._apply_rule(self.rules[sym], lambda u: direction.get(u, dot.get(u, 0)), dot,

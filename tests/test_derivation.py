@@ -135,3 +135,29 @@ def test_report_chain_equals_forward_mode_jacobian():
         vals |= dict(zip(Ssym[i], [float(e.subs(vals)) for e in S[i]]))
     J_chain = np.array(chain.subs(vals).evalf(), dtype=float)
     assert np.abs(J_chain - J_fwd).max() <= 1e-12 * np.abs(J_fwd).max()
+
+
+def test_frame_rule_tangents_equal_the_chain_rule():
+    """The rotation columns' tangents by u' = w x u (Program.frame_rule) give the same
+    rates and accelerations of the platform's u, v and O7 as the plain chain rule
+    through every entry's trigonometry, at a random state (relative 1e-12), for a
+    layout with psi_z != 0 untilted (the default one is in every other test)."""
+    from derive import velocity as vel
+    layout = Layout((0.0, 120.0, 240.0), (20.0, 140.0, 260.0))
+    rng = np.random.default_rng(81)
+    vals = {kin.z: -0.31, psi_x: 0.21, psi_y: -0.13, kin.b: 0.06, p: 0.04, kin.l1: 0.15, kin.l2: 0.25}
+    vals |= dict(zip(vel.XD, rng.normal(size=3))) | dict(zip(vel.XDD, rng.normal(size=3)))
+    got = []
+    for with_rule in (True, False):
+        k = Kinematics(layout)
+        prog = kin.Program("t", list(kin.X) + list(vel.XD) + list(vel.XDD), kin.PARAMS)
+        vel.add_position(k, prog, need_psi_z=True)
+        assert len(prog.frame_rules) == 6
+        if not with_rule:
+            prog.frame_rules = {}
+        q = list(k.u) + list(k.v) + [k.O7x, k.O7y]
+        qd, qdd = vel.add_rates(k, prog, q)
+        got.append([float(prog.expand(e).subs(vals)) for e in qd + qdd])
+    a, b = np.array(got[0]), np.array(got[1])
+    assert np.abs(a - b).max() <= 1e-12 * np.abs(b).max()
+    assert np.abs(b).max() > 0.1                       # the state moves the platform
