@@ -64,6 +64,24 @@ def spatial_angular_velocity():
     return platform_rotation() * body_angular_velocity()
 
 
+def link_centres(i: int):
+    """Centres of mass of limb i's lower and upper links in their limb plane, each as
+    (rho, zeta): the point rho e_i + zeta z (e_i the plane's unit radial vector)."""
+    ct, st, cp, sp_ = sp.cos(TH[i]), sp.sin(TH[i]), sp.cos(PH[i]), sp.sin(PH[i])
+    return ((kin.b + kin.d1 * ct, -kin.d1 * st),
+            (kin.b + kin.l1 * ct + kin.d2 * cp, -kin.l1 * st - kin.d2 * sp_))
+
+
+def platform_centre() -> sp.Matrix:
+    """Centre of mass of the platform body: G = O7 + R (0, 0, dp)."""
+    return sp.Matrix(O7) + platform_rotation() * sp.Matrix([0, 0, kin.dp])
+
+
+def platform_inertia() -> sp.Matrix:
+    """The platform body's principal inertia in its body axes u, v, w."""
+    return sp.diag(kin.ip_xx, kin.ip_yy, kin.ip_zz)
+
+
 @dataclass
 class Energies:
     kinetic: list          # per body, expressions in Q, QD
@@ -80,24 +98,17 @@ def energies(k: Kinematics) -> Energies:
         return p.jacobian(Q) * sp.Matrix(QD)
 
     for i in range(3):
-        e = k.e[i]
-        O0 = kin.b * e
-        lower = O0 + kin.d1 * (sp.cos(TH[i]) * e - sp.sin(TH[i]) * zhat)
-        v = vel(lower)
-        T.append(sp.Rational(1, 2) * kin.m1 * (v.T * v)[0] + sp.Rational(1, 2) * kin.i1 * QD[i] ** 2)
-        V.append(kin.m1 * kin.grav * lower[2])
-        names.append(f"lower link {i + 1}")
-        elbow = O0 + kin.l1 * (sp.cos(TH[i]) * e - sp.sin(TH[i]) * zhat)
-        upper = elbow + kin.d2 * (sp.cos(PH[i]) * e - sp.sin(PH[i]) * zhat)
-        v = vel(upper)
-        T.append(sp.Rational(1, 2) * kin.m2 * (v.T * v)[0] + sp.Rational(1, 2) * kin.i2 * QD[3 + i] ** 2)
-        V.append(kin.m2 * kin.grav * upper[2])
-        names.append(f"upper link {i + 1}")
-    R = platform_rotation()
-    G = sp.Matrix(O7) + R * sp.Matrix([0, 0, kin.dp])
+        for (rho, zeta), m, inertia, rate, name in zip(link_centres(i), (kin.m1, kin.m2), (kin.i1, kin.i2),
+                                                       (QD[i], QD[3 + i]), ("lower", "upper")):
+            pos = rho * k.e[i] + zeta * zhat
+            v = vel(pos)
+            T.append(sp.Rational(1, 2) * m * (v.T * v)[0] + sp.Rational(1, 2) * inertia * rate ** 2)
+            V.append(m * kin.grav * pos[2])
+            names.append(f"{name} link {i + 1}")
+    G = platform_centre()
     v = vel(G)
     wb = body_angular_velocity()
-    I = sp.diag(kin.ip_xx, kin.ip_yy, kin.ip_zz)
+    I = platform_inertia()
     T.append(sp.Rational(1, 2) * kin.mp * (v.T * v)[0] + sp.Rational(1, 2) * (wb.T * I * wb)[0])
     V.append(kin.mp * kin.grav * G[2])
     names.append("platform body")
@@ -155,16 +166,15 @@ def newton_euler_terms(k: Kinematics, name=None) -> list:
     def vec(label, v):
         return sp.Matrix([name(f"{label}_{a}", v[j]) for j, a in enumerate("xyz")])
 
-    def add_body(label, r, m, named=True):
+    def add_body(label, r, m):
         J = r.jacobian(Q)
-        a = _time_derivative_vec(J * sp.Matrix(QD))
-        a = vec(f"a_{label}", a) if named else a
+        a = vec(f"a_{label}", _time_derivative_vec(J * sp.Matrix(QD)))
         F = m * (a + kin.grav * zhat)
         for n in range(12):
             if any(J[:, n]):
                 L[n] += (J[:, n].T * F)[0]
 
-    def add_planar_body(label, rho, zeta, m):
+    def add_planar_body(rho, zeta, m):
         """A link moving in its limb plane, at rho e + zeta z (e the plane's unit radial
         vector, constant and normal to z): a . J = a_rho J_rho + a_zeta J_zeta."""
         Jr, Jz = [sp.Matrix([c]).jacobian(Q) for c in (rho, zeta)]
@@ -175,17 +185,17 @@ def newton_euler_terms(k: Kinematics, name=None) -> list:
                 L[n] += m * (Jr[0, n] * a_r + Jz[0, n] * (a_z + kin.grav))
 
     for i in range(3):
-        c_th, s_th, c_ph, s_ph = sp.cos(TH[i]), sp.sin(TH[i]), sp.cos(PH[i]), sp.sin(PH[i])
-        add_planar_body(f"lower{i + 1}", kin.b + kin.d1 * c_th, -kin.d1 * s_th, kin.m1)
+        (lower, upper) = link_centres(i)
+        add_planar_body(*lower, kin.m1)
         L[i] += kin.i1 * QDD[i]
-        add_planar_body(f"upper{i + 1}", kin.b + kin.l1 * c_th + kin.d2 * c_ph, -kin.l1 * s_th - kin.d2 * s_ph, kin.m2)
+        add_planar_body(*upper, kin.m2)
         L[3 + i] += kin.i2 * QDD[3 + i]
-    add_body("G", sp.Matrix(O7) + platform_rotation() * sp.Matrix([0, 0, kin.dp]), kin.mp)
+    add_body("G", platform_centre(), kin.mp)
     wb = body_angular_velocity()
     E = wb.jacobian(QD)
     w = vec("omega_b", wb)                                   # body frame
     al = vec("alpha_b", _time_derivative_vec(wb))
-    I = sp.diag(kin.ip_xx, kin.ip_yy, kin.ip_zz)
+    I = platform_inertia()
     M = vec("M_b", I * al + w.cross(I * w))                  # Euler's equations: the moment needed
     for n in range(12):
         if any(E[:, n]):
@@ -263,8 +273,7 @@ def add_lagrange(k: Kinematics, prog: Program, qd, qdd):
     prog.block("Lagrange terms L_n = d/dt dL/dqdot_n - dL/dq_n (projected Newton-Euler)")
 
     def name(label, expr):
-        value = mapped(expr)
-        return value if (value.is_Symbol or value.is_Number) else prog.define(label, value)
+        return prog.named(label, mapped(expr))
     rates = [r for r in list(qd) + list(qdd) if isinstance(r, sp.Symbol)] + [kin.grav]
 
     def grouped(expr):
@@ -301,9 +310,7 @@ def _multiplier_system(k: Kinematics, prog: Program, L, Jx, mapped, q_steps) -> 
       (gw_i != 0 away from type 1), then (dF/dx)^T f = c(f = 0) - K kappa."""
     G = constraints(k).jacobian(Q)
 
-    def named(name, v):
-        v = sp.sympify(v)
-        return v if v.is_number or v.is_Symbol else prog.define(name, v)
+    named = prog.named
 
     def gcol(i, n):
         return [named(f"G_{3 * i + r + 1}_{n + 1}", mapped(G[3 * i + r, n])) for r in range(3)]

@@ -149,7 +149,7 @@ class CPrinter(C99CodePrinter):
     _print_Abs = _print_Function
 
     def _print_atan2(self, expr):
-        """The library's own atan2 (one atan: the template's {prefix}_atan2)."""
+        """The library's own atan2 (the template's {prefix}_atan2, derive/elementary.py)."""
         return f"{self.prefix}_atan2({self._print(expr.args[0])}, {self._print(expr.args[1])})"
     def _print_sin(self, expr):
         """The library's own sine and cosine (the template's {prefix}_sincos, one call
@@ -273,9 +273,11 @@ def c_kernel(prog: Program, scalar: str = "double") -> CKernel:
     blocks = []
     names = []
     live = [blk for blk in prog.blocks if blk.steps]
+    n_sincos = 0
     for blk, assignments in zip(live, _cse_program(live)):
         lines, ops = [], 0
-        trig = _sincos_pairs(assignments, printer, sum(ln.count("_sincos(") for b in blocks for ln in b.lines))
+        trig = _sincos_pairs(assignments, printer, n_sincos)
+        n_sincos += len(trig) // 2
         for sym, expr, named in assignments:
             if expr in trig:
                 call, value = trig[expr]

@@ -101,6 +101,11 @@ class Program:
         self.values[sym] = expr
         return sym
 
+    def named(self, name: str, expr) -> sp.Expr:
+        """``expr`` itself if it is a symbol or a constant, else a new step ``name``."""
+        expr = sp.sympify(expr)
+        return expr if expr.is_Symbol or expr.is_number else self.define(name, expr)
+
     def angle_rule(self, name: str, angle, c, s, rate) -> None:
         """Differentiate the steps ``angle``, ``c`` = cos(angle), ``s`` = sin(angle)
         by ``rate`` instead of the chain rule through their formulas: angle' = rate,
@@ -132,7 +137,7 @@ class Program:
             x, y, z_ = col
             for m, e in zip(col, (w[1] * z_ - w[2] * y, w[2] * x - w[0] * z_, w[0] * y - w[1] * x)):
                 e = sp.expand(e)
-                store[m] = e if (e == 0 or _trivial(e)) else self.define(name_of(m.name), e)
+                store[m] = e if _trivial(e) else self.define(name_of(m.name), e)
 
     def _apply_rule(self, rule: AngleRule, dot, store, name_of) -> None:
         """Tangents of one angle's steps into ``store`` (step -> tangent)."""

@@ -51,10 +51,10 @@ def add_rates(kin: Kinematics, prog: Program, q: list):
     forward-mode tangents along xdot, then (xdot, xddot) reusing the first; the
     angles through their defining equations (Program.angle_rule). Returns (qdot, qddot)."""
     qd, dmap = prog.tangent(q, dict(zip(X, XD)), "velocities qdot (forward mode along xdot)", with_map=True)
-    qd = [prog.define(f"qd_{n + 1}", v) if not (v.is_Symbol or v.is_Number) else v for n, v in enumerate(qd)]
+    qd = [prog.named(f"qd_{n + 1}", v) for n, v in enumerate(qd)]
     qdd = prog.tangent(qd, dict(zip(X, XD)) | dict(zip(XD, XDD)),
                        "accelerations qddot (forward mode along xdot, xddot)", suffix="_ddt", known=dmap)
-    qdd = [prog.define(f"qdd_{n + 1}", v) if not (v.is_Symbol or v.is_Number) else v for n, v in enumerate(qdd)]
+    qdd = [prog.named(f"qdd_{n + 1}", v) for n, v in enumerate(qdd)]
     return qd, qdd
 
 

@@ -276,8 +276,7 @@ def test_leg_update_is_the_three_calls(generated, checker, states, scalar):
     for k, a in enumerate((x, xd, xdd, f)):
         a[bad[:, k], rng.integers(0, 3)] = np.nan
     x[:, 1:] = np.clip(x[:, 1:], -1.5, 1.5)
-    from tests.test_properties import special_points      # exactly type-1 singular poses, the domain edge
-    sp = special_points(checker.G)
+    sp = workspace.special_points(checker.G)             # exactly type-1 singular poses, the domain edge
     x[-len(sp):], xd[-len(sp):], xdd[-len(sp):], f[-len(sp):] = sp, 0.1, 1.0, 10.0
     s1, (th, _) = c.run("pmleg_ik", g, [x], [3, 3], fill=SENTINEL)
     s2, (J,) = c.run("pmleg_jacobian", g, [x], [9], fill=SENTINEL)

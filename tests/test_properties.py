@@ -23,28 +23,11 @@ FUNCS = [("pmleg_platform", 1, [6]), ("pmleg_ik", 1, [3, 3]), ("pmleg_foot", 1, 
          ("pmleg_foot_force", 4, [3]), ("pmleg_leg_update", 4, [3, 9, 3])]
 
 
-def special_points(G):
-    """Exactly singular poses: the type-1 boundary found by bisection to the last
-    bit at 60 tilts, the task-domain edge |psi| -> pi/2, the untilted stroke ends."""
-    rng = np.random.default_rng(111)
-    pts = []
-    for _ in range(60):
-        px, py = rng.uniform(-0.8, 0.8, 2)
-        lo, hi = ref.home(G)[0], -(G.l1 + G.l2 + abs(G.b - G.p))
-        for _ in range(80):
-            mid = 0.5 * (lo + hi)
-            lo, hi = (mid, hi) if ref.ik(G, np.array([mid, px, py]))[2][0] else (lo, mid)
-        pts += [[lo, px, py], [hi, px, py]]
-    edge = np.nextafter(np.pi / 2, 0)
-    pts += [[-0.25, edge, 0.0], [-0.25, -edge, edge], [-0.25, np.pi / 2, 0.0], [-0.3995, 0, 0], [-0.09798, 0, 0]]
-    return np.array(pts)
-
-
 @pytest.fixture(scope="module")
 def lib(generated):
     c = PmlegC(generated)
     G = workspace.reference_geometry(generated)
-    return c, workspace.reachable(G, 2000, seed=112), special_points(G)
+    return c, workspace.reachable(G, 2000, seed=112), workspace.special_points(G)
 
 
 ODD = [0.0, -0.0, 5e-324, -5e-324, 2.2250738585072014e-308, 1e-300, 1e300, -1e300, 1.7976931348623157e308,

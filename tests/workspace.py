@@ -75,3 +75,20 @@ def type2_measure(G: ref.Geometry, x, h: float = 1e-6):
         J[:, :, k] = (ref.loop_equations(G, th, x + d) - ref.loop_equations(G, th, x - d)) / (2 * h)
     J[:, :, 0] *= G.l1 + G.l2          # z in units of the link span, like the tilts
     return np.abs(np.linalg.det(J)) / np.prod(np.linalg.norm(J, axis=2), axis=1)
+
+
+def special_points(G):
+    """Exactly singular poses: the type-1 boundary found by bisection to the last
+    bit at 60 tilts, the task-domain edge |psi| -> pi/2, the untilted stroke ends."""
+    rng = np.random.default_rng(111)
+    pts = []
+    for _ in range(60):
+        px, py = rng.uniform(-0.8, 0.8, 2)
+        lo, hi = ref.home(G)[0], -(G.l1 + G.l2 + abs(G.b - G.p))
+        for _ in range(80):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if ref.ik(G, np.array([mid, px, py]))[2][0] else (lo, mid)
+        pts += [[lo, px, py], [hi, px, py]]
+    edge = np.nextafter(np.pi / 2, 0)
+    pts += [[-0.25, edge, 0.0], [-0.25, -edge, edge], [-0.25, np.pi / 2, 0.0], [-0.3995, 0, 0], [-0.09798, 0, 0]]
+    return np.array(pts)
