@@ -215,6 +215,18 @@ def _trig_map(prog: Program, k: Kinematics):
     return m
 
 
+def _difference_map(k: Kinematics) -> dict:
+    """cos(theta_i) cos(phi_i) + sin(theta_i) sin(phi_i) -> cd_i and likewise sin(theta_i -
+    phi_i) -> sd_i (either sign): the angle between limb i's links, a step of its own."""
+    m = {}
+    for i in range(3):
+        ct, st, cp, sp_ = (sp.Symbol(f"{n}_{i + 1}", real=True) for n in ("ct", "st", "cp", "sp"))
+        m[ct * cp + st * sp_] = k.cd[i]
+        m[st * cp - ct * sp_] = k.sd[i]
+        m[ct * sp_ - st * cp] = -k.sd[i]
+    return m
+
+
 def _unit_pairs(trig: dict) -> list:
     """The (cos, sin) steps of each angle of the trig map: c^2 + s^2 = 1 for each."""
     return [(trig[sp.cos(q)], trig[sp.sin(q)]) for q in list(PS) + list(TH) + list(PH)]
@@ -276,11 +288,13 @@ def add_lagrange(k: Kinematics, prog: Program, qd, qdd):
         return prog.named(label, mapped(expr))
     rates = [r for r in list(qd) + list(qdd) if isinstance(r, sp.Symbol)] + [kin.grav]
 
+    diffs = _difference_map(k)
+
     def grouped(expr):
-        """By the rates and gravity, each coefficient factored: the limbs' cos(phi - theta)
-        and sin(phi - theta) then appear as such, shared by L_theta and L_phi."""
+        """By the rates and gravity, each coefficient factored: the limbs' cos(theta - phi)
+        and sin(theta - phi) then appear as such, and are the steps cd_i, sd_i."""
         terms = sp.collect(sp.expand(expr), rates, evaluate=False)
-        return sp.Add(*[sp.factor(c) * m for m, c in terms.items()])
+        return sp.Add(*[sp.factor(c) * m for m, c in terms.items()]).xreplace(diffs)
     L = [prog.define(f"L_{n + 1}", grouped(mapped(e))) for n, e in enumerate(newton_euler_terms(k, name))]
     return L, mapped
 
@@ -316,44 +330,56 @@ def _multiplier_system(k: Kinematics, prog: Program, L, Jx, mapped, q_steps) -> 
         return [named(f"G_{3 * i + r + 1}_{n + 1}", mapped(G[3 * i + r, n])) for r in range(3)]
 
     prog.block("multiplier bases: t_i, w_i across and along the upper links, mu_i = lambda_i . t_i")
-    T, Wv, Nv, mu, gt, gw = [], [], [], [], [], []
+    zhat = sp.Matrix([0, 0, 1])
+    diffs = _difference_map(k)
+
+    def planar(i, v):
+        """In-plane coordinates (along e_i, along z) of a vector v of limb plane i."""
+        return sp.expand((k.e[i].T * v)[0]), sp.expand(v[2])
+
+    T, Wv, mu, gt, gw = [], [], [], [], []
     for i in range(3):
-        t = [sp.expand(mapped(G[3 * i + r, 3 + i]) / kin.l2) for r in range(3)]
-        T.append([named(f"tl_{i + 1}_{a}", v) for v, a in zip(t, "xyz")])
-        w = sp.Matrix(T[i]).cross(k.n[i])
-        Wv.append([named(f"wl_{i + 1}_{a}", v) for v, a in zip(w, "xyz")])
-        Nv.append(list(k.n[i]))
+        t = sp.Matrix([mapped(G[3 * i + r, 3 + i]) for r in range(3)]) / kin.l2
+        T.append(planar(i, t))
+        Wv.append(planar(i, t.cross(k.n[i])))
         mu.append(prog.define(f"mu_{i + 1}", L[3 + i] / kin.l2))
-        ga = [mapped(G[3 * i + r, i]) for r in range(3)]
-        gt.append(named(f"gt_{i + 1}", sp.expand(sum(ga[r] * T[i][r] for r in range(3)))))
-        gw.append(named(f"gw_{i + 1}", sp.expand(sum(ga[r] * Wv[i][r] for r in range(3)))))
+        ga = planar(i, sp.Matrix([mapped(G[3 * i + r, i]) for r in range(3)]))
+        dot = [sp.factor(ga[0] * b[0] + ga[1] * b[1]).xreplace(diffs) for b in (T[i], Wv[i])]
+        gt.append(named(f"gt_{i + 1}", dot[0]))
+        gw.append(named(f"gw_{i + 1}", dot[1]))
     pose = q_steps[6:]
     Gp = prog.derivative(pose, list(X), "task motions of the platform Gp = d(pose)/dx (forward mode)")
-    S = [k.platform_joint(i) for i in range(3)]
-    dS = [prog.derivative(list(S[i]), list(X), f"motion of spherical joint {i + 1} dS_{i + 1}/dx (forward mode)")
-          for i in range(3)]
+    # dS_i/dx . t_i = t_e dr_i/dx + t_z dz_i/dx (t_i in limb plane i); dr_i/dx, dz_i/dx are J_x's
+    dRZ = prog.derivative([v for i in range(3) for v in (k.r[i], k.zl[i])], list(X),
+                          "motion of the spherical joints in their planes dr_i/dx, dz_i/dx")
     F = k.foot()
     dF = prog.derivative(list(F), list(X), "foot motion dF/dx (forward mode)")
     prog.block("platform rows on the task motions: K kappa = c")
     K = [[named(f"K_{j + 1}_{i + 1}", -Jx[i][j] / (2 * kin.l2)) for i in range(3)] for j in range(3)]
     dFT = [[named(f"dF_{a + 1}_{j + 1}", dF[a, j]) for a in range(3)] for j in range(3)]
     c = [named(f"c_{j + 1}", sum(Gp[n, j] * L[6 + n] for n in range(6))
-               + sum(mu[i] * sum(dS[i][r, j] * T[i][r] for r in range(3)) for i in range(3))
+               + sum(mu[i] * (T[i][0] * dRZ[2 * i, j] + T[i][1] * dRZ[2 * i + 1, j]) for i in range(3))
                - sum(dFT[j][a] * FF[a] for a in range(3))) for j in range(3)]
-    prog.block("multipliers only: platform rows O7x, O7y, psi_z of W_k, W_n, b")
+    prog.block("multipliers only: the bases in base coordinates; platform rows O7x, O7y, psi_z of W_k, W_n, b")
+    T3, W3, Nv = [], [], []
+    for i in range(3):
+        for store, (ve, vz), label in ((T3, T[i], "tl"), (W3, Wv[i], "wl")):
+            v = ve * k.e[i] + vz * zhat
+            store.append([named(f"{label}_{i + 1}_{a}", sp.expand(v[r])) for r, a in enumerate("xyz")])
+        Nv.append(list(k.n[i]))
     JFq = foot_jacobian_q()
     Wk, Wn, b = [], [], []
     for n in (6, 7, 11):
         cols = [gcol(i, n) for i in range(3)]
-        Wk.append([named(f"Wk_{n - 5}_{i + 1}", sum(cols[i][r] * Wv[i][r] for r in range(3))) for i in range(3)])
+        Wk.append([named(f"Wk_{n - 5}_{i + 1}", sum(cols[i][r] * W3[i][r] for r in range(3))) for i in range(3)])
         Wn.append([named(f"Wn_{n - 5}_{i + 1}", sum(cols[i][r] * Nv[i][r] for r in range(3))) for i in range(3)])
         Qf = sum(FF[a] * mapped(JFq[a, n]) for a in range(3))
-        b.append(named(f"b_{n - 5}", L[n] - Qf - sum(mu[i] * sum(cols[i][r] * T[i][r] for r in range(3))
+        b.append(named(f"b_{n - 5}", L[n] - Qf - sum(mu[i] * sum(cols[i][r] * T3[i][r] for r in range(3))
                                                       for i in range(3))))
     for a in range(3):
         if any(not JFq[a, m].is_zero for m in range(6)):
             raise ValueError("the foot moves with theta or phi: the limb rows need the foot force too")
-    return {"K": K, "c": c, "dFT": dFT, "b": b, "Wk": Wk, "Wn": Wn, "tl": T, "wl": Wv, "nl": Nv,
+    return {"K": K, "c": c, "dFT": dFT, "b": b, "Wk": Wk, "Wn": Wn, "tl": T3, "wl": W3, "nl": Nv,
             "mu": mu, "gt": gt, "gw": gw}
 
 

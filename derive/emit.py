@@ -265,16 +265,20 @@ def _sincos_pairs(assignments, printer: CPrinter, first: int = 0) -> dict:
     return trig
 
 
-def c_kernel(prog: Program, scalar: str = "double") -> CKernel:
+def c_kernel(prog: Program, scalar: str = "double", breaks=()) -> CKernel:
     """C statements for every block of ``prog``: common subexpressions (over the
     whole program) become ``t<k>`` temporaries, each named step a ``const`` of
-    the same name."""
+    the same name. A block whose title starts with one of ``breaks`` starts a new
+    CSE segment (it shares no temporary with the blocks before it: a C function
+    of its own can evaluate it)."""
     printer = CPrinter(scalar)
     blocks = []
     names = []
     live = [blk for blk in prog.blocks if blk.steps]
+    cuts = [k for k, blk in enumerate(live) if k and blk.title.startswith(tuple(breaks))] if breaks else []
+    segments = [live[a:b] for a, b in zip([0] + cuts, cuts + [len(live)])]
     n_sincos = 0
-    for blk, assignments in zip(live, _cse_program(live)):
+    for blk, assignments in zip(live, [a for seg in segments for a in _cse_program(seg)]):
         lines, ops = [], 0
         trig = _sincos_pairs(assignments, printer, n_sincos)
         n_sincos += len(trig) // 2
@@ -354,6 +358,7 @@ DYN_TOL_F32 = "1e-5f"          # float: the measure carries ~1e-7 rounding
 PARAM_FIELDS = {str(sym): (f"ip[{'xyz'.index(name[-1])}]" if name.startswith("ip_") else name)
                 for sym, name in zip(kin.PARAMS, PARAM_NAMES)}
 POSITIVE = {"b", "p", "l1", "l2", "leg"}
+NONNEGATIVE = {"m1", "m2", "mp", "i1", "i2", "ip_xx", "ip_yy", "ip_zz"}
 
 
 @dataclass
@@ -361,6 +366,7 @@ class Param:
     name: str
     field: str
     positive: bool
+    nonneg: bool = False
 
 
 @dataclass
@@ -386,7 +392,7 @@ def _params_used(*kernels: CKernel) -> list[Param]:
 
 def _param_list(names) -> list[Param]:
     """The parameters among ``names``, in struct order."""
-    return [Param(n, PARAM_FIELDS[n], n in POSITIVE) for n in PARAM_FIELDS if n in names]
+    return [Param(n, PARAM_FIELDS[n], n in POSITIVE, n in NONNEGATIVE) for n in PARAM_FIELDS if n in names]
 
 
 def _tokens(line: str):
@@ -411,8 +417,8 @@ CORE_LEVELS = (("pose", ("task-angle trigonometry", "platform constraints", "par
                ("terms", ("limb terms",)),
                ("angles", ("joint angles (elbow-out)",)),
                ("jacobian", ("loop equations f_i at the joint angles", "J_x = df/dx")),
-               ("rates", ("velocities qdot", "accelerations qddot")),
-               ("lagrange", ("Lagrange terms",)))
+               ("rates", ("angles between the links: cos", "velocities qdot", "accelerations qddot")),
+               ("lagrange", ("angles between the links: sin", "Lagrange terms")))
 #: The core levels each C function calls, in order (the others compute everything
 #: themselves). A level reads only the levels before it in CORE_LEVELS.
 LEVELS_OF = {"platform": ("pose",), "foot": ("pose", "dpose", "foot"), "foot_newton": ("pose", "dpose", "foot"),
@@ -428,6 +434,10 @@ PROVIDES = {"fk_newton": tuple(f"{c}_{k}" for c in ("ct", "st") for k in (1, 2, 
 #: Functions whose own kernel runs in a helper that gets the struct by pointer (its
 #: frame then does not add to the core levels' frames: the stack bound).
 BY_POINTER = {"dynamics"}
+#: Kernels evaluated by more than one C function: the blocks from each title on
+#: (a prefix) are CSE'd apart from the ones before (the multipliers are a function
+#: of their own, so that the torques' frame does not hold their temporaries).
+SEGMENTS = {"dynamics": ("multipliers only",)}
 #: Fields every caller of ``angles`` reads directly (the type-1 check).
 LIMB_FIELDS = [f"{v}_{k}" for v in ("E", "R2") for k in (1, 2, 3)]
 #: Fields the templates read besides the kernels (platform, singularity, dynamics, fk, foot).
@@ -496,9 +506,12 @@ class Model:
     level: dict = field(default_factory=dict)          # name -> the core levels it calls
     tail_params: dict = field(default_factory=dict)    # name -> list[Param] its own kernel reads
 
-    def ops(self, name: str) -> int:
-        """Operations of a function: its core levels and its own kernel."""
-        return self.kernels[name].ops + self.core.ops(self.level.get(name, ()))
+    def ops(self, name: str, until: str | None = None) -> int:
+        """Operations of a function: its core levels and its own kernel (up to the
+        block whose title starts with ``until``, if given)."""
+        kern = self.kernels[name]
+        own = kern.ops if until is None else kern.ops_of(kern.until(until))
+        return own + self.core.ops(self.level.get(name, ()))
 
     def blocks(self, name: str, scalar: str = "double") -> list:
         """All C blocks a function runs, core levels first (for tests and docs)."""
@@ -560,12 +573,17 @@ def build_model(geometry: Geometry) -> Model:
     for name, blocks in own.items():
         tail = Program(name, programs[name][0].inputs, kin.PARAMS)
         tail.blocks = blocks
-        kernels[name] = c_kernel(tail)
-        kernels_f32[name] = c_kernel(tail, "float")
+        kernels[name] = c_kernel(tail, breaks=SEGMENTS.get(name, ()))
+        kernels_f32[name] = c_kernel(tail, "float", breaks=SEGMENTS.get(name, ()))
     jf = [str(s) for key in ("foot_newton", "fk_newton") for s in programs[key][1]["J"] if isinstance(s, sp.Symbol)]
     core = _build_core(core_prog, kernels, jf)
     level = {name: LEVELS_OF.get(name, ()) for name in kernels}
     tail_params = {name: _params_used(kern) for name, kern in kernels.items()}
+    for name, breaks in SEGMENTS.items():     # each segment is a C function of its own
+        kern = kernels[name]
+        for title in breaks:
+            tail_params[f"{name}_{title.replace(' ', '_')}"] = _params_used(CKernel(name, kern.since(title)))
+        tail_params[name] = _params_used(CKernel(name, kern.until(breaks[0])))
     params = {}
     for name, kern in kernels.items():
         params[name] = _params_used(kern, *(core.levels[n] for n in level[name]))
@@ -647,6 +665,7 @@ def _flat(v):
 def c_functions(model: Model) -> list[CFunction]:
     maxit = NEWTON["maxit"]
     fk_ops, foot_ops = model.ops("fk_newton"), model.ops("foot_newton")
+    tau_ops, lambda_ops = model.ops("dynamics", until="multipliers only"), model.ops("dynamics")
     x_doc = "x[3]      task coordinates (z [m], psi_x [rad], psi_y [rad]), |psi| < pi/2"
     return [
         CFunction(
@@ -776,7 +795,7 @@ def c_functions(model: Model) -> list[CFunction]:
              "multiplier system is singular (type 2: the platform cannot be held);",
              "PMLEG_E_UNREACHABLE where the IK has no solution."],
             "derive/dynamics.py dynamics_program",
-            model.ops("dynamics"), f"{model.ops('dynamics')} ops plus a 3x3 solve", "inverse_dynamics.casadi"),
+            tau_ops, f"{tau_ops} ops plus a 3x3 solve", "inverse_dynamics.casadi"),
         CFunction(
             "pmleg_inverse_dynamics_multipliers",
             "int pmleg_inverse_dynamics_multipliers(const pmleg_geometry *g, const double x[3], const double xd[3],\n"
@@ -786,7 +805,7 @@ def c_functions(model: Model) -> list[CFunction]:
              "lambda[3 i .. 3 i + 2] = force the platform exerts on limb i at its spherical",
              "joint S_i, base frame [N] (the joint reaction; the limb pushes back with -lambda_i)."],
             "derive/dynamics.py dynamics_program",
-            model.ops("dynamics"), f"{model.ops('dynamics')} ops plus a 3x3 solve", "inverse_dynamics.casadi"),
+            lambda_ops, f"{lambda_ops} ops plus 2 3x3 solves", "inverse_dynamics.casadi"),
         CFunction(
             "pmleg_leg_update",
             "int pmleg_leg_update(const pmleg_geometry *g, const double x[3], const double xd[3],\n"
@@ -801,7 +820,7 @@ def c_functions(model: Model) -> list[CFunction]:
              "PMLEG_E_INPUT if any of the three would refuse its inputs; otherwise the status",
              "of the first of them that fails. On any error none of the outputs is written."],
             "derive/kinematics.py ik_program, derive/velocity.py jacobian_program, derive/dynamics.py dynamics_program",
-            model.ops("dynamics"), f"{model.ops('dynamics')} ops plus the ik and jacobian tails and a 3x3 solve",
+            tau_ops, f"{tau_ops} ops plus the ik and jacobian tails and a 3x3 solve",
             None),
         CFunction(
             "pmleg_foot_force",
@@ -816,7 +835,7 @@ def c_functions(model: Model) -> list[CFunction]:
              "PMLEG_E_SINGULAR as pmleg_inverse_dynamics, or where the foot Jacobian",
              "dF/dx is singular (its measure at or below PMLEG_DYN_TOL)."],
             "derive/dynamics.py dynamics_program",
-            model.ops("dynamics"), f"{model.ops('dynamics')} ops plus 2 3x3 solves",
+            tau_ops, f"{tau_ops} ops plus 2 3x3 solves",
             "foot_force.casadi"),
     ]
 
@@ -900,6 +919,9 @@ def render_c(model: Model) -> dict[str, str]:
             return f"core->{v}" if str(v) in shared else str(v)
         DYN = {key: [cval(v) for row in dout[key] for v in row] for key in ("K", "dFT", "Wk", "Wn", "tl", "wl", "nl")}
         DYN |= {key: [cval(v) for v in dout[key]] for key in ("L", "c", "b", "mu", "gt", "gw")}
+        lam = CKernel("dynamics_lambda", model.kernels["dynamics"].since("multipliers only"))
+        LAMBDA_IN = [(n, f"f[{i}]") for i, n in enumerate(("f_x", "f_y", "f_z")) if lam.uses(n)] + \
+            [(str(m), f"mu[{i}]") for i, m in enumerate(dout["mu"])]
         functions = [CFunction(f.name.replace("pmleg_", sc["pfx"] + "_"), _for_scalar(f.prototype, scalar),
                                [_for_scalar(line, scalar) for line in f.doc], f.derivation, f.ops, f.cost, f.casadi)
                      for f in c_functions(model)]
@@ -909,7 +931,7 @@ def render_c(model: Model) -> dict[str, str]:
                    functions=functions, params=PARAM_NAMES, newton=NEWTON if scalar == "double" else NEWTON_F32,
                    type1_tol=TYPE1_TOL + sc["SFX"], dyn_tol=DYN_TOL if scalar == "double" else DYN_TOL_F32,
                    default_init=default_initializer(g, printer), JF=JF, JX=JX, JV=JV, DYN=DYN,
-                   JFS=[n for n in JF if n.isidentifier()], trig=trig_context(printer), **sc)
+                   JFS=[n for n in JF if n.isidentifier()], trig=trig_context(printer), LAMBDA_IN=LAMBDA_IN, **sc)
         for name in ("pmleg.h", "pmleg.c"):
             target = sc["header"] if name.endswith(".h") else sc["source"]
             out[f"c/{target}"] = _render(name + ".jinja", **ctx)

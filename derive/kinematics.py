@@ -179,9 +179,16 @@ class Kinematics:
         if need_psi_z:
             prog.block("yaw angle psi_z")
             psz = prog.define("psi_z", sp.atan2(self.sz, self.cz))
-        # P cos + Q sin = 0 in time: psi_z' (Q c_z - P s_z) = -(P' c_z + Q' s_z), Q c_z - P s_z = sigma N_z
+        # P cos + Q sin = 0 in time: psi_z' (Q c_z - P s_z) = -(P' c_z + Q' s_z), Q c_z - P s_z = sigma N_z;
+        # again: psi_z'' sigma N_z = -(P'' c_z + Q'' s_z + 2 psi_z' (Q' c_z - P' s_z)) (the psi_z'^2 term is
+        # -psi_z'^2 (P c_z + Q s_z) = 0)
         cz, sz, sigma = self.cz, self.sz, self.sigma
-        prog.angle_rule("psi_z", psz, cz, sz, lambda d: -sigma * (d(Ps) * cz + d(Qs) * sz) / norm)
+        key = sp.Symbol("psi_z", real=True)
+
+        def accel(d1, d2):
+            Pd, Qd = d1(Ps), d1(Qs)
+            return -sigma * (d2(Pd) * cz + d2(Qd) * sz + 2 * d1(key) * (Qd * cz - Pd * sz)) / norm
+        prog.angle_rule("psi_z", psz, cz, sz, lambda d: -sigma * (d(Ps) * cz + d(Qs) * sz) / norm, accel)
         # R = Rx Ry Rz: R' = [w]x R with w = e_x psi_x' + Rx e_y psi_y' + Rx Ry e_z psi_z'
         pz_rate = sp.Symbol("psi_z", real=True)       # the psi_z rule's key: its rate
         cx, sx, cy, sy = self.cx, self.sx, self.cy, self.sy
@@ -234,15 +241,39 @@ class Kinematics:
         self.theta = [prog.define(f"theta_{i + 1}", sp.atan2(st[i], ct[i])) for i in range(3)]
         prog.block("passive angles phi_i by atan2")
         self.phi = [prog.define(f"phi_{i + 1}", sp.atan2(sn[i], cp[i])) for i in range(3)]
+        prog.block("angles between the links: cos(theta_i - phi_i)")
+        self.cd = [prog.define(f"cd_{k}", ct[k - 1] * cp[k - 1] + st[k - 1] * sn[k - 1]) for k in (1, 2, 3)]
+        prog.block("angles between the links: sin(theta_i - phi_i)")
+        self.sd = [prog.define(f"sd_{k}", st[k - 1] * cp[k - 1] - ct[k - 1] * sn[k - 1]) for k in (1, 2, 3)]
         for i in range(3):
-            A, B, C, r, zi, th = self.A[i], self.B[i], self.C[i], self.r[i], self.zl[i], self.theta[i]
-            # f_i = 0 in time: E_i theta_i' = -(A_i' cos + B_i' sin + C_i')
-            prog.angle_rule(th.name, th, ct[i], st[i],
-                            lambda d, A=A, B=B, C=C, c=ct[i], s=st[i], E=E[i]: -(d(A) * c + d(B) * s + d(C)) / E)
-            # in time: l2 phi' (-sin, cos) = (r' + l1 sin(theta) theta', -z' - l1 cos(theta) theta')
-            prog.angle_rule(self.phi[i].name, self.phi[i], cp[i], sn[i],
-                            lambda d, r=r, zi=zi, c=ct[i], s=st[i], cq=cp[i], sq=sn[i], th=th:
-                            (cq * (-d(zi) - l1 * c * d(th)) - sq * (d(r) + l1 * s * d(th))) / l2)
+            self._limb_rules(prog, i, (ct[i], st[i], cp[i], sn[i]), E[i])
+
+    def _limb_rules(self, prog: Program, i: int, trig, E):
+        """Rates of theta_i and phi_i from the limb's closure in its plane,
+        (r_i, z_i) = l1 (cos theta, -sin theta) + l2 (cos phi, -sin phi):
+
+            r' = -l1 sin(theta) theta' - l2 sin(phi) phi',  z' = -l1 cos(theta) theta' - l2 cos(phi) phi',
+
+        a 2 x 2 system of determinant l1 l2 sin(theta - phi) = E_i / 2 (E_i = df_i/dtheta_i
+        at the solution: singular exactly at type 1). Differentiated again, the same
+        system with r'', z'' less the centripetal terms gives theta'', phi''."""
+        r, zi, th, ph = self.r[i], self.zl[i], self.theta[i], self.phi[i]
+        c, s, cq, sq = trig
+        cd = self.cd[i]
+
+        def theta_rate(d):
+            return 2 * l2 * (sq * d(zi) - cq * d(r)) / E
+
+        def phi_rate(d):
+            return 2 * l1 * (c * d(r) - s * d(zi)) / E
+
+        def theta_accel(d1, d2):
+            return 2 * l2 * (sq * d2(d1(zi)) - cq * d2(d1(r)) - l1 * cd * d1(th) ** 2 - l2 * d1(ph) ** 2) / E
+
+        def phi_accel(d1, d2):
+            return 2 * l1 * (c * d2(d1(r)) - s * d2(d1(zi)) + l1 * d1(th) ** 2 + l2 * cd * d1(ph) ** 2) / E
+        prog.angle_rule(th.name, th, c, s, theta_rate, theta_accel)
+        prog.angle_rule(ph.name, ph, cq, sq, phi_rate, phi_accel)
 
     def foot(self) -> sp.Matrix:
         """F = O7 + R (0, 0, -leg) = O7 - leg w, w = (s_y, -s_x c_y, c_x c_y)."""
@@ -311,7 +342,20 @@ class Kinematics:
         prog.block("loop equations f_i at the joint angles")
         f = [prog.define(f"f_{k}", self.A[k - 1] * ct[k - 1] + self.B[k - 1] * st[k - 1] + self.C[k - 1])
              for k in (1, 2, 3)]
-        J = prog.derivative(f, list(X), "J_x = df/dx at fixed theta (forward mode)", hold=list(ct) + list(st))
+        # f_i = |S_i - O_ij|^2 - l2^2 (for cos^2 + sin^2 = 1), so at fixed theta
+        # df_i/dx = 2 (S_i - O_ij) . dS_i/dx, and S_i - O_ij lies in limb plane i:
+        # (r_i - l1 cos theta_i) e_i + (z_i + l1 sin theta_i) z, against dr_i/dx and dz_i/dx
+        rz = [v for i in range(3) for v in (self.r[i], self.zl[i])]
+        d = prog.derivative(rz, list(X), "J_x = df/dx at fixed theta: the spherical joints in their planes "
+                                         "dr_i/dx, dz_i/dx (forward mode)")
+        prog.block("J_x = df/dx at fixed theta = 2 (S_i - O_ij) . dS_i/dx")
+        J = sp.zeros(3, 3)
+        for i in range(3):
+            k = i + 1
+            hr = prog.named(f"hr_{k}", 2 * (self.r[i] - l1 * ct[i]))
+            hz = prog.named(f"hz_{k}", 2 * (self.zl[i] + l1 * st[i]))
+            for j in range(3):
+                J[i, j] = hr * d[2 * i, j] + hz * d[2 * i + 1, j]
         return f, self._named(prog, J, "Jx")
 
     @staticmethod

@@ -34,13 +34,21 @@ class AngleRule:
     """Steps (angle, c, s) = (an angle, its cosine, its sine), defined as the root of
     an equation, with the angle's rate in closed form: ``rate(dot)`` gives it from
     the tangents ``dot(u)`` of earlier steps (implicit differentiation of the
-    defining equation). ``angle`` may be None when only c and s are steps."""
+    defining equation). ``angle`` may be None when only c and s are steps.
+
+    ``accel``, if given, is the angle's second derivative in closed form as well:
+    ``accel(d1, d2)`` with ``d1(u)`` the first tangent of a step (or of a rule's
+    key: its rate) and ``d2(e)`` the tangent of a first-tangent expression ``e``
+    along the second direction (so ``d2(d1(r))`` is r''). It is used when the rate
+    step is differentiated again along the time derivative of the first direction
+    (x -> xdot, xdot -> xddot), instead of the chain rule through the rate formula."""
 
     name: str
     angle: sp.Symbol | None
     c: sp.Symbol
     s: sp.Symbol
     rate: object
+    accel: object = None
 
     @property
     def members(self):
@@ -68,6 +76,21 @@ class FrameRule:
         return [m for col in self.cols for m in col]
 
 
+@dataclass
+class AccelRule:
+    """The second derivative of a rate step (an angle rule's rate, built by a first
+    tangent along ``first_dir``, whose other tangents ``first`` gives)."""
+
+    rule: AngleRule
+    first: object
+    first_dir: dict
+
+    def applies(self, direction: dict) -> bool:
+        """Along ``direction`` the rate's tangent is the angle's second derivative:
+        every input moves with the rate the first direction gave it."""
+        return all(direction.get(u) == r for u, r in self.first_dir.items())
+
+
 class Program:
     def __init__(self, name: str, inputs: list[sp.Symbol], params=()):
         self.name = name
@@ -77,6 +100,7 @@ class Program:
         self.values: dict[sp.Symbol, sp.Expr] = {}
         self.rules: dict[sp.Symbol, AngleRule] = {}
         self.frame_rules: dict[sp.Symbol, FrameRule] = {}
+        self.accel_rules: dict[sp.Symbol, AccelRule] = {}
 
     # -- building ---------------------------------------------------------------
     def block(self, title: str) -> Block:
@@ -106,13 +130,14 @@ class Program:
         expr = sp.sympify(expr)
         return expr if expr.is_Symbol or expr.is_number else self.define(name, expr)
 
-    def angle_rule(self, name: str, angle, c, s, rate) -> None:
+    def angle_rule(self, name: str, angle, c, s, rate, accel=None) -> None:
         """Differentiate the steps ``angle``, ``c`` = cos(angle), ``s`` = sin(angle)
         by ``rate`` instead of the chain rule through their formulas: angle' = rate,
         c' = -s rate, s' = c rate. The formulas (a square root, an atan2, a division
         by a norm) cost several times more to differentiate than the defining
-        equation does; both give the same derivative where the equation holds."""
-        rule = AngleRule(name, angle, c, s, rate)
+        equation does; both give the same derivative where the equation holds.
+        ``accel`` likewise gives angle'' (see AngleRule)."""
+        rule = AngleRule(name, angle, c, s, rate, accel)
         for m in rule.members:
             if m not in self.values:
                 raise KeyError(f"{self.name}: angle rule on undefined step {m}")
@@ -139,8 +164,10 @@ class Program:
                 e = sp.expand(e)
                 store[m] = e if _trivial(e) else self.define(name_of(m.name), e)
 
-    def _apply_rule(self, rule: AngleRule, dot, store, name_of) -> None:
-        """Tangents of one angle's steps into ``store`` (step -> tangent)."""
+    def _apply_rule(self, rule: AngleRule, dot, store, name_of, direction=None) -> None:
+        """Tangents of one angle's steps into ``store`` (step -> tangent). With
+        ``direction`` (a tangent, not a derivative) the rate step gets the rule's
+        closed-form second derivative (AccelRule)."""
         rate = self._reuse_map()(sp.sympify(rule.rate(dot)))
         if rate == 0:
             for m in rule.members + [rule.key]:
@@ -148,6 +175,8 @@ class Program:
             return
         if not _trivial(rate):
             rate = self.define(name_of(rule.name), rate)
+            if rule.accel is not None and direction is not None:
+                self.accel_rules[rate] = AccelRule(rule, store, dict(direction))
         store[rule.key] = rate
         store[rule.c] = self.define(name_of(rule.c.name), -rule.s * rate)
         store[rule.s] = self.define(name_of(rule.s.name), rule.c * rate)
@@ -189,6 +218,7 @@ class Program:
             out.values.update(dict(new.steps))
         out.rules = {k: r for k, r in self.rules.items() if all(m in keep for m in r.members)}
         out.frame_rules = {k: r for k, r in self.frame_rules.items() if all(m in keep for m in r.members)}
+        out.accel_rules = {k: r for k, r in self.accel_rules.items() if k in keep}
         return out
 
     # -- forward-mode differentiation --------------------------------------------
@@ -269,8 +299,16 @@ class Program:
         def d_of(expr):
             return self._chain(expr, lambda u: direction.get(u, dot.get(u, 0)), reuse)
 
+        def first(rule):
+            return lambda u: rule.first_dir.get(u, rule.first.get(u, 0))
+
         for sym, expr in order:
             if sym in dot:
+                continue
+            acc = self.accel_rules.get(sym)
+            if acc is not None and acc.applies(direction):
+                e = reuse(sp.sympify(acc.rule.accel(first(acc), lambda e: d_of(sp.sympify(e)))))
+                dot[sym] = e if _trivial(e) else self.define(f"{sym.name}{suffix}", e)
                 continue
             if sym in self.frame_rules:
                 self._apply_frame_rule(self.frame_rules[sym], lambda u: direction.get(u, dot.get(u, 0)), dot,
@@ -278,7 +316,7 @@ class Program:
                 continue
             if sym in self.rules:
                 self._apply_rule(self.rules[sym], lambda u: direction.get(u, dot.get(u, 0)), dot,
-                                 lambda n: f"{n}{suffix}")
+                                 lambda n: f"{n}{suffix}", direction)
                 continue
             d = d_of(expr)
             if d == 0:

@@ -161,3 +161,39 @@ def test_frame_rule_tangents_equal_the_chain_rule():
     a, b = np.array(got[0]), np.array(got[1])
     assert np.abs(a - b).max() <= 1e-12 * np.abs(b).max()
     assert np.abs(b).max() > 0.1                       # the state moves the platform
+
+
+@pytest.mark.parametrize("flip", [False, True])
+def test_accel_rules_equal_the_chain_rule(flip):
+    """The closed-form second derivatives of theta_i, phi_i (the limb's 2 x 2 closure
+    system with the centripetal terms) and psi_z (AngleRule.accel) equal the chain
+    rule through their rate formulas, at random reachable states of a twisted layout
+    (relative 1e-10); a sign flipped in the rule (``flip``) makes them differ."""
+    from derive import velocity as vel
+    layout = Layout((0.0, 120.0, 240.0), (20.0, 140.0, 260.0))
+    geo = [0.06, 0.04, 0.15, 0.25, 0.3, 0.2, 0.3, 1.0, 0.07, 0.12, -0.05, 1e-4, 2e-4, 1e-3, 1e-3, 2e-3, 9.81]
+    rng = np.random.default_rng(82)
+    n = 40
+    inputs = [np.full(n, -0.31) + rng.uniform(-0.02, 0.02, n), rng.uniform(-0.2, 0.2, n),
+              rng.uniform(-0.2, 0.2, n)] + [rng.normal(size=n) for _ in range(6)]
+    got = []
+    for with_rule in (True, False):
+        k = Kinematics(layout)
+        prog = kin.Program("t", list(kin.X) + list(vel.XD) + list(vel.XDD), kin.PARAMS)
+        vel.add_position(k, prog, need_psi_z=True)
+        rules = {r.name: r for r in prog.rules.values()}
+        assert {"theta_1", "phi_2", "psi_z"} <= set(rules) and all(r.accel for r in rules.values())
+        if not with_rule:
+            for r in rules.values():
+                r.accel = None
+        elif flip:
+            acc = rules["phi_2"].accel
+            rules["phi_2"].accel = lambda d1, d2, acc=acc: -acc(d1, d2)
+        q = vel.coordinates(k, prog)
+        qd, qdd = vel.add_rates(k, prog, q)
+        assert (len(prog.accel_rules) > 0) == with_rule
+        got.append(np.array(kin.numeric(prog, qd + qdd)(geo, *inputs)))
+    a, b = got
+    assert np.all(np.isfinite(b)) and np.abs(b[12:]).max() > 0.1
+    err = np.abs(a - b).max() / np.abs(b).max()
+    assert (err > 1e-3) if flip else (err <= 1e-10)

@@ -45,12 +45,14 @@ const pmleg_geometry pmleg_default_geometry = {
 
 static inline double pmleg_sq(double a) { return a * a; }
 
-/* Finite and > 0 (NaN fails both comparisons). */
-static inline int pmleg_positive(double a) { return a > 0.0 && a <= DBL_MAX; }
+/* The smaller of two numbers (not NaN: the callers have checked). */
+static inline double pmleg_min(double a, double b) { return a < b ? a : b; }
 
+/* All three finite: v - v is 0 exactly for a finite v and NaN for an infinite or
+ * NaN one (no branch per element). */
 static inline int pmleg_finite3(const double v[3])
 {
-    return isfinite(v[0]) && isfinite(v[1]) && isfinite(v[2]);
+    return (v[0] - v[0]) + (v[1] - v[1]) + (v[2] - v[2]) == 0.0;
 }
 
 /* Copies n results to dst if all are finite; otherwise returns -1 and leaves dst
@@ -208,9 +210,9 @@ static PMLEG_INLINE double pmleg_type2_measure(const double K[9], double span)
  * call by the level functions below (derive/emit.py CORE_LEVELS). */
 typedef struct pmleg_core {
     /* pose */
-    double c_x, s_x, c_y, s_y, P_z, Q_z;
-    double N_z, c_z, s_z, u_x, u_y, u_z;
-    double v_x, v_y, v_z, O7x, O7y;
+    double c_x, s_x, c_y, s_y, N_z, c_z;
+    double s_z, u_x, u_y, u_z, v_x, v_y;
+    double v_z, O7x, O7y;
     /* dpose */
     double dpsi_z_dpsi_x, dpsi_z_dpsi_y, du_x_dpsi_x, du_x_dpsi_y, du_y_dpsi_x, du_y_dpsi_y;
     double du_z_dpsi_x, du_z_dpsi_y, dv_x_dpsi_x, dv_x_dpsi_y, dv_y_dpsi_x, dv_y_dpsi_y;
@@ -228,15 +230,19 @@ typedef struct pmleg_core {
     double st_2, E_2, cp_2, sp_2, ct_3, st_3;
     double E_3, cp_3, sp_3;
     /* jacobian */
-    double f_1, f_2, f_3, df_1_dz_held, df_1_dpsi_x_held, df_1_dpsi_y_held;
-    double df_2_dz_held, df_2_dpsi_x_held, df_2_dpsi_y_held, df_3_dz_held, df_3_dpsi_x_held, df_3_dpsi_y_held;
+    double f_1, f_2, f_3, dr_1_dpsi_x, dr_1_dpsi_y, dz_1_dpsi_x;
+    double dz_1_dpsi_y, dr_2_dpsi_x, dr_2_dpsi_y, dz_2_dpsi_x, dz_2_dpsi_y, dr_3_dpsi_x;
+    double dr_3_dpsi_y, dz_3_dpsi_x, dz_3_dpsi_y, hz_1, hz_2, hz_3;
+    double Jx_12, Jx_13, Jx_22, Jx_23, Jx_32, Jx_33;
     /* rates */
-    double psi_z_dot, theta_1_dot, phi_1_dot, theta_2_dot, phi_2_dot, theta_3_dot;
-    double phi_3_dot, psi_z_dot_ddt, O7x_dot_ddt, O7y_dot_ddt, theta_1_dot_ddt, phi_1_dot_ddt;
-    double theta_2_dot_ddt, phi_2_dot_ddt, theta_3_dot_ddt, phi_3_dot_ddt;
+    double cd_1, cd_2, cd_3, psi_z_dot, theta_1_dot, phi_1_dot;
+    double theta_2_dot, phi_2_dot, theta_3_dot, phi_3_dot, psi_z_dot_ddt, O7x_dot_ddt;
+    double O7y_dot_ddt, theta_1_dot_ddt, phi_1_dot_ddt, theta_2_dot_ddt, phi_2_dot_ddt, theta_3_dot_ddt;
+    double phi_3_dot_ddt;
     /* lagrange */
-    double L_1, L_2, L_3, L_4, L_5, L_6;
-    double L_7, L_8, L_9, L_10, L_11, L_12;
+    double sd_1, sd_2, sd_3, L_1, L_2, L_3;
+    double L_4, L_5, L_6, L_7, L_8, L_9;
+    double L_10, L_11, L_12;
 } pmleg_core;
 
 /* Platform pose from the task coordinates: the plane constraints solved for psi_z,
@@ -284,8 +290,6 @@ static PMLEG_NOINLINE int pmleg_core_pose(const pmleg_geometry *g, const double 
         core->s_x = s_x;
         core->c_y = c_y;
         core->s_y = s_y;
-        core->P_z = P_z;
-        core->Q_z = Q_z;
         core->N_z = N_z;
         core->c_z = c_z;
         core->s_z = s_z;
@@ -568,7 +572,7 @@ static PMLEG_NOINLINE void pmleg_core_jacobian(const pmleg_geometry *g, const do
     const double f_1 = core->A_1*core->ct_1 + core->B_1*core->st_1 + core->C_1;
     const double f_2 = core->A_2*core->ct_2 + core->B_2*core->st_2 + core->C_2;
     const double f_3 = core->A_3*core->ct_3 + core->B_3*core->st_3 + core->C_3;
-    /* J_x = df/dx at fixed theta (forward mode) (143 ops) */
+    /* J_x = df/dx at fixed theta: the spherical joints in their planes dr_i/dx, dz_i/dx (forward mode) (70 ops) */
     const double t0 = core->du_x_dpsi_x*p;
     const double dr_1_dpsi_x = core->dO7x_dpsi_x + t0;
     const double t1 = core->du_x_dpsi_y*p;
@@ -577,78 +581,64 @@ static PMLEG_NOINLINE void pmleg_core_jacobian(const pmleg_geometry *g, const do
     const double dz_1_dpsi_x = t2;
     const double t3 = core->du_z_dpsi_y*p;
     const double dz_1_dpsi_y = t3;
-    const double t4 = 2.0*l1;
-    const double dA_1_dpsi_x = -dr_1_dpsi_x*t4;
-    const double dA_1_dpsi_y = -dr_1_dpsi_y*t4;
-    const double dB_1_dz = t4;
-    const double dB_1_dpsi_x = dz_1_dpsi_x*t4;
-    const double dB_1_dpsi_y = dz_1_dpsi_y*t4;
-    const double t5 = 2.0*core->z_1;
-    const double dC_1_dz = t5;
-    const double t6 = 2.0*core->r_1;
-    const double dC_1_dpsi_x = dr_1_dpsi_x*t6 + dz_1_dpsi_x*t5;
-    const double dC_1_dpsi_y = dr_1_dpsi_y*t6 + dz_1_dpsi_y*t5;
-    const double t7 = 0.4330127018922193*p;
-    const double t8 = -0.8660254037844386*core->dO7y_dpsi_x + core->du_y_dpsi_x*t7 + core->dv_x_dpsi_x*t7;
-    const double t9 = 0.5*core->dO7x_dpsi_x;
-    const double dr_2_dpsi_x = 0.25*core->du_x_dpsi_x*p + 0.75*core->dv_y_dpsi_x*p - t8 - t9;
-    const double t10 = 0.5*core->dO7x_dpsi_y;
-    const double t11 = -0.8660254037844386*core->dO7y_dpsi_y + core->du_y_dpsi_y*t7 + core->dv_x_dpsi_y*t7;
-    const double dr_2_dpsi_y = 0.25*core->du_x_dpsi_y*p + 0.75*core->dv_y_dpsi_y*p - t10 - t11;
-    const double t12 = 0.5*t2;
-    const double t13 = 0.8660254037844386*p;
-    const double t14 = core->dv_z_dpsi_x*t13;
-    const double dz_2_dpsi_x = -t12 + t14;
-    const double t15 = 0.5*t3;
-    const double t16 = core->dv_z_dpsi_y*t13;
-    const double dz_2_dpsi_y = -t15 + t16;
-    const double dA_2_dpsi_x = -dr_2_dpsi_x*t4;
-    const double dA_2_dpsi_y = -dr_2_dpsi_y*t4;
-    const double dB_2_dz = t4;
-    const double dB_2_dpsi_x = dz_2_dpsi_x*t4;
-    const double dB_2_dpsi_y = dz_2_dpsi_y*t4;
-    const double t17 = 2.0*core->z_2;
-    const double dC_2_dz = t17;
-    const double t18 = 2.0*core->r_2;
-    const double dC_2_dpsi_x = dr_2_dpsi_x*t18 + dz_2_dpsi_x*t17;
-    const double dC_2_dpsi_y = dr_2_dpsi_y*t18 + dz_2_dpsi_y*t17;
-    const double t19 = 0.75*p;
-    const double dr_3_dpsi_x = core->dv_y_dpsi_x*t19 + 0.25*t0 + t8 - t9;
-    const double dr_3_dpsi_y = core->dv_y_dpsi_y*t19 + 0.25*t1 - t10 + t11;
-    const double dz_3_dpsi_x = -t12 - t14;
-    const double dz_3_dpsi_y = -t15 - t16;
-    const double dA_3_dpsi_x = -dr_3_dpsi_x*t4;
-    const double dA_3_dpsi_y = -dr_3_dpsi_y*t4;
-    const double dB_3_dz = t4;
-    const double dB_3_dpsi_x = dz_3_dpsi_x*t4;
-    const double dB_3_dpsi_y = dz_3_dpsi_y*t4;
-    const double t20 = 2.0*core->z_3;
-    const double dC_3_dz = t20;
-    const double t21 = 2.0*core->r_3;
-    const double dC_3_dpsi_x = dr_3_dpsi_x*t21 + dz_3_dpsi_x*t20;
-    const double dC_3_dpsi_y = dr_3_dpsi_y*t21 + dz_3_dpsi_y*t20;
-    const double df_1_dz_held = dB_1_dz*core->st_1 + dC_1_dz;
-    const double df_1_dpsi_x_held = core->ct_1*dA_1_dpsi_x + dB_1_dpsi_x*core->st_1 + dC_1_dpsi_x;
-    const double df_1_dpsi_y_held = core->ct_1*dA_1_dpsi_y + dB_1_dpsi_y*core->st_1 + dC_1_dpsi_y;
-    const double df_2_dz_held = dB_2_dz*core->st_2 + dC_2_dz;
-    const double df_2_dpsi_x_held = core->ct_2*dA_2_dpsi_x + dB_2_dpsi_x*core->st_2 + dC_2_dpsi_x;
-    const double df_2_dpsi_y_held = core->ct_2*dA_2_dpsi_y + dB_2_dpsi_y*core->st_2 + dC_2_dpsi_y;
-    const double df_3_dz_held = dB_3_dz*core->st_3 + dC_3_dz;
-    const double df_3_dpsi_x_held = core->ct_3*dA_3_dpsi_x + dB_3_dpsi_x*core->st_3 + dC_3_dpsi_x;
-    const double df_3_dpsi_y_held = core->ct_3*dA_3_dpsi_y + dB_3_dpsi_y*core->st_3 + dC_3_dpsi_y;
+    const double t4 = 0.5*core->dO7x_dpsi_x;
+    const double t5 = 0.4330127018922193*p;
+    const double t6 = -0.8660254037844386*core->dO7y_dpsi_x + core->du_y_dpsi_x*t5 + core->dv_x_dpsi_x*t5;
+    const double dr_2_dpsi_x = 0.25*core->du_x_dpsi_x*p + 0.75*core->dv_y_dpsi_x*p - t4 - t6;
+    const double t7 = -0.8660254037844386*core->dO7y_dpsi_y + core->du_y_dpsi_y*t5 + core->dv_x_dpsi_y*t5;
+    const double t8 = 0.5*core->dO7x_dpsi_y;
+    const double dr_2_dpsi_y = 0.25*core->du_x_dpsi_y*p + 0.75*core->dv_y_dpsi_y*p - t7 - t8;
+    const double t9 = 0.5*t2;
+    const double t10 = 0.8660254037844386*p;
+    const double t11 = core->dv_z_dpsi_x*t10;
+    const double dz_2_dpsi_x = t11 - t9;
+    const double t12 = 0.5*t3;
+    const double t13 = core->dv_z_dpsi_y*t10;
+    const double dz_2_dpsi_y = -t12 + t13;
+    const double t14 = 0.75*p;
+    const double dr_3_dpsi_x = core->dv_y_dpsi_x*t14 + 0.25*t0 - t4 + t6;
+    const double dr_3_dpsi_y = core->dv_y_dpsi_y*t14 + 0.25*t1 + t7 - t8;
+    const double dz_3_dpsi_x = -t11 - t9;
+    const double dz_3_dpsi_y = -t12 - t13;
+    /* J_x = df/dx at fixed theta = 2 (S_i - O_ij) . dS_i/dx (37 ops) */
+    const double t15 = 2.0*l1;
+    const double hr_1 = -core->ct_1*t15 + 2.0*core->r_1;
+    const double hz_1 = core->st_1*t15 + 2.0*core->z_1;
+    const double hr_2 = -core->ct_2*t15 + 2.0*core->r_2;
+    const double hz_2 = core->st_2*t15 + 2.0*core->z_2;
+    const double hr_3 = -core->ct_3*t15 + 2.0*core->r_3;
+    const double hz_3 = core->st_3*t15 + 2.0*core->z_3;
+    const double Jx_12 = dr_1_dpsi_x*hr_1 + dz_1_dpsi_x*hz_1;
+    const double Jx_13 = dr_1_dpsi_y*hr_1 + dz_1_dpsi_y*hz_1;
+    const double Jx_22 = dr_2_dpsi_x*hr_2 + dz_2_dpsi_x*hz_2;
+    const double Jx_23 = dr_2_dpsi_y*hr_2 + dz_2_dpsi_y*hz_2;
+    const double Jx_32 = dr_3_dpsi_x*hr_3 + dz_3_dpsi_x*hz_3;
+    const double Jx_33 = dr_3_dpsi_y*hr_3 + dz_3_dpsi_y*hz_3;
 
     core->f_1 = f_1;
     core->f_2 = f_2;
     core->f_3 = f_3;
-    core->df_1_dz_held = df_1_dz_held;
-    core->df_1_dpsi_x_held = df_1_dpsi_x_held;
-    core->df_1_dpsi_y_held = df_1_dpsi_y_held;
-    core->df_2_dz_held = df_2_dz_held;
-    core->df_2_dpsi_x_held = df_2_dpsi_x_held;
-    core->df_2_dpsi_y_held = df_2_dpsi_y_held;
-    core->df_3_dz_held = df_3_dz_held;
-    core->df_3_dpsi_x_held = df_3_dpsi_x_held;
-    core->df_3_dpsi_y_held = df_3_dpsi_y_held;
+    core->dr_1_dpsi_x = dr_1_dpsi_x;
+    core->dr_1_dpsi_y = dr_1_dpsi_y;
+    core->dz_1_dpsi_x = dz_1_dpsi_x;
+    core->dz_1_dpsi_y = dz_1_dpsi_y;
+    core->dr_2_dpsi_x = dr_2_dpsi_x;
+    core->dr_2_dpsi_y = dr_2_dpsi_y;
+    core->dz_2_dpsi_x = dz_2_dpsi_x;
+    core->dz_2_dpsi_y = dz_2_dpsi_y;
+    core->dr_3_dpsi_x = dr_3_dpsi_x;
+    core->dr_3_dpsi_y = dr_3_dpsi_y;
+    core->dz_3_dpsi_x = dz_3_dpsi_x;
+    core->dz_3_dpsi_y = dz_3_dpsi_y;
+    core->hz_1 = hz_1;
+    core->hz_2 = hz_2;
+    core->hz_3 = hz_3;
+    core->Jx_12 = Jx_12;
+    core->Jx_13 = Jx_13;
+    core->Jx_22 = Jx_22;
+    core->Jx_23 = Jx_23;
+    core->Jx_32 = Jx_32;
+    core->Jx_33 = Jx_33;
 }
 
 /* Rates and accelerations of the generalised coordinates along (xd, xdd).
@@ -670,7 +660,11 @@ static PMLEG_NOINLINE void pmleg_core_rates(const pmleg_geometry *g, const doubl
     const double xdd_psi_x = xdd[1];
     const double xdd_psi_y = xdd[2];
 
-    /* velocities qdot (forward mode along xdot) (192 ops) */
+    /* angles between the links: cos(theta_i - phi_i) (9 ops) */
+    const double cd_1 = core->cp_1*core->ct_1 + core->sp_1*core->st_1;
+    const double cd_2 = core->cp_2*core->ct_2 + core->sp_2*core->st_2;
+    const double cd_3 = core->cp_3*core->ct_3 + core->sp_3*core->st_3;
+    /* velocities qdot (forward mode along xdot) (125 ops) */
     const double c_x_dot = -core->s_x*xd_psi_x;
     const double s_x_dot = core->c_x*xd_psi_x;
     const double c_y_dot = -core->s_y*xd_psi_y;
@@ -678,155 +672,99 @@ static PMLEG_NOINLINE void pmleg_core_rates(const pmleg_geometry *g, const doubl
     const double P_z_dot = core->s_x*s_y_dot + s_x_dot*core->s_y;
     const double Q_z_dot = c_x_dot + c_y_dot;
     const double t0 = (1.0/core->N_z);
-    const double t1 = P_z_dot*t0;
-    const double t2 = Q_z_dot*t0;
-    const double N_z_dot = core->P_z*t1 + core->Q_z*t2;
-    const double t3 = -P_z_dot*core->c_z - Q_z_dot*core->s_z;
-    const double psi_z_dot = t0*t3;
-    const double c_z_dot = -psi_z_dot*core->s_z;
-    const double s_z_dot = core->c_z*psi_z_dot;
+    const double psi_z_dot = t0*(-P_z_dot*core->c_z - Q_z_dot*core->s_z);
     const double omega_s_x_dot = psi_z_dot*core->s_y + xd_psi_x;
-    const double t4 = core->c_y*psi_z_dot;
-    const double omega_s_y_dot = core->c_x*xd_psi_y - core->s_x*t4;
-    const double omega_s_z_dot = core->c_x*t4 + core->s_x*xd_psi_y;
+    const double t1 = core->c_y*psi_z_dot;
+    const double omega_s_y_dot = core->c_x*xd_psi_y - core->s_x*t1;
+    const double omega_s_z_dot = core->c_x*t1 + core->s_x*xd_psi_y;
     const double u_x_dot = omega_s_y_dot*core->u_z - omega_s_z_dot*core->u_y;
     const double u_y_dot = -omega_s_x_dot*core->u_z + omega_s_z_dot*core->u_x;
     const double u_z_dot = omega_s_x_dot*core->u_y - omega_s_y_dot*core->u_x;
     const double v_x_dot = omega_s_y_dot*core->v_z - omega_s_z_dot*core->v_y;
     const double v_y_dot = -omega_s_x_dot*core->v_z + omega_s_z_dot*core->v_x;
     const double v_z_dot = omega_s_x_dot*core->v_y - omega_s_y_dot*core->v_x;
-    const double t5 = p*u_x_dot;
-    const double t6 = 0.5*p;
-    const double O7x_dot = 0.5*t5 - t6*v_y_dot;
-    const double O7y_dot = -t6*u_y_dot - t6*v_x_dot;
-    const double r_1_dot = O7x_dot + t5;
-    const double t7 = p*u_z_dot;
-    const double z_1_dot = t7 + xd_z;
-    const double t8 = 2.0*l1;
-    const double A_1_dot = -r_1_dot*t8;
-    const double B_1_dot = t8*z_1_dot;
-    const double t9 = 2.0*core->z_1;
-    const double t10 = 2.0*core->r_1;
-    const double C_1_dot = r_1_dot*t10 + t9*z_1_dot;
-    const double t11 = 0.5*O7x_dot;
-    const double t12 = 0.4330127018922193*p;
-    const double t13 = -0.8660254037844386*O7y_dot + t12*u_y_dot + t12*v_x_dot;
-    const double r_2_dot = 0.25*p*u_x_dot + 0.75*p*v_y_dot - t11 - t13;
-    const double t14 = 0.5*t7;
-    const double t15 = 1.7320508075688772*t6;
-    const double t16 = t15*v_z_dot;
-    const double z_2_dot = -t14 + t16 + xd_z;
-    const double A_2_dot = -r_2_dot*t8;
-    const double B_2_dot = t8*z_2_dot;
-    const double t17 = 2.0*core->r_2;
-    const double t18 = 2.0*core->z_2;
-    const double C_2_dot = r_2_dot*t17 + t18*z_2_dot;
-    const double t19 = 0.75*p;
-    const double r_3_dot = -t11 + t13 + t19*v_y_dot + 0.25*t5;
-    const double z_3_dot = -t14 - t16 + xd_z;
-    const double A_3_dot = -r_3_dot*t8;
-    const double B_3_dot = t8*z_3_dot;
-    const double t20 = 2.0*core->r_3;
-    const double t21 = 2.0*core->z_3;
-    const double C_3_dot = r_3_dot*t20 + t21*z_3_dot;
-    const double t22 = (1.0/core->E_1);
-    const double t23 = -A_1_dot*core->ct_1 - B_1_dot*core->st_1 - C_1_dot;
-    const double theta_1_dot = t22*t23;
-    const double t24 = core->st_1*theta_1_dot;
-    const double ct_1_dot = -t24;
-    const double t25 = core->ct_1*theta_1_dot;
-    const double st_1_dot = t25;
-    const double t26 = (1.0/l2);
-    const double t27 = l1*t24 + r_1_dot;
-    const double t28 = -l1*t25 - z_1_dot;
-    const double phi_1_dot = t26*(core->cp_1*t28 - core->sp_1*t27);
-    const double cp_1_dot = -phi_1_dot*core->sp_1;
-    const double sp_1_dot = core->cp_1*phi_1_dot;
-    const double t29 = (1.0/core->E_2);
-    const double t30 = -A_2_dot*core->ct_2 - B_2_dot*core->st_2 - C_2_dot;
-    const double theta_2_dot = t29*t30;
-    const double t31 = core->st_2*theta_2_dot;
-    const double ct_2_dot = -t31;
-    const double t32 = core->ct_2*theta_2_dot;
-    const double st_2_dot = t32;
-    const double t33 = l1*t31 + r_2_dot;
-    const double t34 = -l1*t32 - z_2_dot;
-    const double phi_2_dot = t26*(core->cp_2*t34 - core->sp_2*t33);
-    const double cp_2_dot = -phi_2_dot*core->sp_2;
-    const double sp_2_dot = core->cp_2*phi_2_dot;
-    const double t35 = (1.0/core->E_3);
-    const double t36 = -A_3_dot*core->ct_3 - B_3_dot*core->st_3 - C_3_dot;
-    const double theta_3_dot = t35*t36;
-    const double t37 = core->st_3*theta_3_dot;
-    const double ct_3_dot = -t37;
-    const double t38 = core->ct_3*theta_3_dot;
-    const double st_3_dot = t38;
-    const double t39 = l1*t37 + r_3_dot;
-    const double t40 = -l1*t38 - z_3_dot;
-    const double phi_3_dot = t26*(core->cp_3*t40 - core->sp_3*t39);
-    const double cp_3_dot = -phi_3_dot*core->sp_3;
-    const double sp_3_dot = core->cp_3*phi_3_dot;
-    /* accelerations qddot (forward mode along xdot, xddot) (332 ops) */
-    const double E_1_ddt = -core->A_1*st_1_dot - A_1_dot*core->st_1 + core->B_1*ct_1_dot + B_1_dot*core->ct_1;
-    const double E_2_ddt = -core->A_2*st_2_dot - A_2_dot*core->st_2 + core->B_2*ct_2_dot + B_2_dot*core->ct_2;
-    const double E_3_ddt = -core->A_3*st_3_dot - A_3_dot*core->st_3 + core->B_3*ct_3_dot + B_3_dot*core->ct_3;
+    const double t2 = p*u_x_dot;
+    const double t3 = 0.5*p;
+    const double O7x_dot = 0.5*t2 - t3*v_y_dot;
+    const double O7y_dot = -t3*u_y_dot - t3*v_x_dot;
+    const double r_1_dot = O7x_dot + t2;
+    const double t4 = p*u_z_dot;
+    const double z_1_dot = t4 + xd_z;
+    const double t5 = 0.5*O7x_dot;
+    const double t6 = 0.4330127018922193*p;
+    const double t7 = -0.8660254037844386*O7y_dot + t6*u_y_dot + t6*v_x_dot;
+    const double r_2_dot = 0.25*p*u_x_dot + 0.75*p*v_y_dot - t5 - t7;
+    const double t8 = 0.5*t4;
+    const double t9 = 1.7320508075688772*t3;
+    const double t10 = t9*v_z_dot;
+    const double z_2_dot = t10 - t8 + xd_z;
+    const double t11 = 0.75*p;
+    const double r_3_dot = t11*v_y_dot + 0.25*t2 - t5 + t7;
+    const double z_3_dot = -t10 - t8 + xd_z;
+    const double t12 = 2.0/core->E_1;
+    const double t13 = l2*t12;
+    const double theta_1_dot = t13*(-core->cp_1*r_1_dot + core->sp_1*z_1_dot);
+    const double t14 = l1*t12;
+    const double phi_1_dot = t14*(core->ct_1*r_1_dot - core->st_1*z_1_dot);
+    const double t15 = 2.0/core->E_2;
+    const double t16 = l2*t15;
+    const double theta_2_dot = t16*(-core->cp_2*r_2_dot + core->sp_2*z_2_dot);
+    const double t17 = l1*t15;
+    const double phi_2_dot = t17*(core->ct_2*r_2_dot - core->st_2*z_2_dot);
+    const double t18 = 2.0/core->E_3;
+    const double t19 = l2*t18;
+    const double theta_3_dot = t19*(-core->cp_3*r_3_dot + core->sp_3*z_3_dot);
+    const double t20 = l1*t18;
+    const double phi_3_dot = t20*(core->ct_3*r_3_dot - core->st_3*z_3_dot);
+    /* accelerations qddot (forward mode along xdot, xddot) (191 ops) */
     const double c_x_dot_ddt = -core->s_x*xdd_psi_x - s_x_dot*xd_psi_x;
     const double s_x_dot_ddt = core->c_x*xdd_psi_x + c_x_dot*xd_psi_x;
     const double c_y_dot_ddt = -core->s_y*xdd_psi_y - s_y_dot*xd_psi_y;
     const double s_y_dot_ddt = core->c_y*xdd_psi_y + c_y_dot*xd_psi_y;
     const double P_z_dot_ddt = core->s_x*s_y_dot_ddt + 2.0*s_x_dot*s_y_dot + s_x_dot_ddt*core->s_y;
     const double Q_z_dot_ddt = c_x_dot_ddt + c_y_dot_ddt;
-    const double psi_z_dot_ddt = -P_z_dot_ddt*core->c_z*t0 - Q_z_dot_ddt*core->s_z*t0 - c_z_dot*t1 - s_z_dot*t2 - N_z_dot*t3/(core->N_z*core->N_z);
+    const double psi_z_dot_ddt = t0*(-P_z_dot_ddt*core->c_z - Q_z_dot_ddt*core->s_z - 2.0*psi_z_dot*(-P_z_dot*core->s_z + Q_z_dot*core->c_z));
     const double omega_s_x_dot_ddt = psi_z_dot*s_y_dot + psi_z_dot_ddt*core->s_y + xdd_psi_x;
-    const double t41 = core->c_y*psi_z_dot_ddt;
-    const double t42 = c_y_dot*psi_z_dot;
-    const double omega_s_y_dot_ddt = core->c_x*xdd_psi_y + c_x_dot*xd_psi_y - core->s_x*t41 - core->s_x*t42 - s_x_dot*t4;
-    const double omega_s_z_dot_ddt = core->c_x*t41 + core->c_x*t42 + c_x_dot*t4 + core->s_x*xdd_psi_y + s_x_dot*xd_psi_y;
+    const double t21 = core->c_y*psi_z_dot_ddt;
+    const double t22 = c_y_dot*psi_z_dot;
+    const double omega_s_y_dot_ddt = core->c_x*xdd_psi_y + c_x_dot*xd_psi_y - core->s_x*t21 - core->s_x*t22 - s_x_dot*t1;
+    const double omega_s_z_dot_ddt = core->c_x*t21 + core->c_x*t22 + c_x_dot*t1 + core->s_x*xdd_psi_y + s_x_dot*xd_psi_y;
     const double u_x_dot_ddt = omega_s_y_dot*u_z_dot + omega_s_y_dot_ddt*core->u_z - omega_s_z_dot*u_y_dot - omega_s_z_dot_ddt*core->u_y;
     const double u_y_dot_ddt = -omega_s_x_dot*u_z_dot - omega_s_x_dot_ddt*core->u_z + omega_s_z_dot*u_x_dot + omega_s_z_dot_ddt*core->u_x;
     const double u_z_dot_ddt = omega_s_x_dot*u_y_dot + omega_s_x_dot_ddt*core->u_y - omega_s_y_dot*u_x_dot - omega_s_y_dot_ddt*core->u_x;
     const double v_x_dot_ddt = omega_s_y_dot*v_z_dot + omega_s_y_dot_ddt*core->v_z - omega_s_z_dot*v_y_dot - omega_s_z_dot_ddt*core->v_y;
     const double v_y_dot_ddt = -omega_s_x_dot*v_z_dot - omega_s_x_dot_ddt*core->v_z + omega_s_z_dot*v_x_dot + omega_s_z_dot_ddt*core->v_x;
     const double v_z_dot_ddt = omega_s_x_dot*v_y_dot + omega_s_x_dot_ddt*core->v_y - omega_s_y_dot*v_x_dot - omega_s_y_dot_ddt*core->v_x;
-    const double t43 = p*u_x_dot_ddt;
-    const double O7x_dot_ddt = 0.5*t43 - t6*v_y_dot_ddt;
-    const double O7y_dot_ddt = -t6*u_y_dot_ddt - t6*v_x_dot_ddt;
-    const double r_1_dot_ddt = O7x_dot_ddt + t43;
-    const double t44 = p*u_z_dot_ddt;
-    const double z_1_dot_ddt = t44 + xdd_z;
-    const double A_1_dot_ddt = -r_1_dot_ddt*t8;
-    const double B_1_dot_ddt = t8*z_1_dot_ddt;
-    const double C_1_dot_ddt = 2.0*(r_1_dot*r_1_dot) + r_1_dot_ddt*t10 + t9*z_1_dot_ddt + 2.0*(z_1_dot*z_1_dot);
-    const double t45 = 0.5*O7x_dot_ddt;
-    const double t46 = -0.8660254037844386*O7y_dot_ddt + t12*u_y_dot_ddt + t12*v_x_dot_ddt;
-    const double r_2_dot_ddt = 0.25*p*u_x_dot_ddt + 0.75*p*v_y_dot_ddt - t45 - t46;
-    const double t47 = 0.5*t44;
-    const double t48 = t15*v_z_dot_ddt;
-    const double z_2_dot_ddt = -t47 + t48 + xdd_z;
-    const double A_2_dot_ddt = -r_2_dot_ddt*t8;
-    const double B_2_dot_ddt = t8*z_2_dot_ddt;
-    const double C_2_dot_ddt = 2.0*(r_2_dot*r_2_dot) + r_2_dot_ddt*t17 + t18*z_2_dot_ddt + 2.0*(z_2_dot*z_2_dot);
-    const double r_3_dot_ddt = t19*v_y_dot_ddt + 0.25*t43 - t45 + t46;
-    const double z_3_dot_ddt = -t47 - t48 + xdd_z;
-    const double A_3_dot_ddt = -r_3_dot_ddt*t8;
-    const double B_3_dot_ddt = t8*z_3_dot_ddt;
-    const double C_3_dot_ddt = 2.0*(r_3_dot*r_3_dot) + r_3_dot_ddt*t20 + t21*z_3_dot_ddt + 2.0*(z_3_dot*z_3_dot);
-    const double theta_1_dot_ddt = -A_1_dot*ct_1_dot*t22 - A_1_dot_ddt*core->ct_1*t22 - B_1_dot*st_1_dot*t22 - B_1_dot_ddt*core->st_1*t22 - C_1_dot_ddt*t22 - E_1_ddt*t23/(core->E_1*core->E_1);
-    const double t49 = core->cp_1*l1;
-    const double t50 = t26*theta_1_dot;
-    const double t51 = l1*core->sp_1;
-    const double phi_1_dot_ddt = -core->cp_1*t26*z_1_dot_ddt + cp_1_dot*t26*t28 - ct_1_dot*t49*t50 - r_1_dot_ddt*core->sp_1*t26 - sp_1_dot*t26*t27 - st_1_dot*t50*t51 + t26*theta_1_dot_ddt*(-core->ct_1*t49 - core->st_1*t51);
-    const double theta_2_dot_ddt = -A_2_dot*ct_2_dot*t29 - A_2_dot_ddt*core->ct_2*t29 - B_2_dot*st_2_dot*t29 - B_2_dot_ddt*core->st_2*t29 - C_2_dot_ddt*t29 - E_2_ddt*t30/(core->E_2*core->E_2);
-    const double t52 = core->cp_2*l1;
-    const double t53 = t26*theta_2_dot;
-    const double t54 = l1*core->sp_2;
-    const double phi_2_dot_ddt = -core->cp_2*t26*z_2_dot_ddt + cp_2_dot*t26*t34 - ct_2_dot*t52*t53 - r_2_dot_ddt*core->sp_2*t26 - sp_2_dot*t26*t33 - st_2_dot*t53*t54 + t26*theta_2_dot_ddt*(-core->ct_2*t52 - core->st_2*t54);
-    const double theta_3_dot_ddt = -A_3_dot*ct_3_dot*t35 - A_3_dot_ddt*core->ct_3*t35 - B_3_dot*st_3_dot*t35 - B_3_dot_ddt*core->st_3*t35 - C_3_dot_ddt*t35 - E_3_ddt*t36/(core->E_3*core->E_3);
-    const double t55 = core->cp_3*l1;
-    const double t56 = t26*theta_3_dot;
-    const double t57 = l1*core->sp_3;
-    const double phi_3_dot_ddt = -core->cp_3*t26*z_3_dot_ddt + cp_3_dot*t26*t40 - ct_3_dot*t55*t56 - r_3_dot_ddt*core->sp_3*t26 - sp_3_dot*t26*t39 - st_3_dot*t56*t57 + t26*theta_3_dot_ddt*(-core->ct_3*t55 - core->st_3*t57);
+    const double t23 = p*u_x_dot_ddt;
+    const double O7x_dot_ddt = 0.5*t23 - t3*v_y_dot_ddt;
+    const double O7y_dot_ddt = -t3*u_y_dot_ddt - t3*v_x_dot_ddt;
+    const double r_1_dot_ddt = O7x_dot_ddt + t23;
+    const double t24 = p*u_z_dot_ddt;
+    const double z_1_dot_ddt = t24 + xdd_z;
+    const double t25 = 0.5*O7x_dot_ddt;
+    const double t26 = -0.8660254037844386*O7y_dot_ddt + t6*u_y_dot_ddt + t6*v_x_dot_ddt;
+    const double r_2_dot_ddt = 0.25*p*u_x_dot_ddt + 0.75*p*v_y_dot_ddt - t25 - t26;
+    const double t27 = 0.5*t24;
+    const double t28 = t9*v_z_dot_ddt;
+    const double z_2_dot_ddt = -t27 + t28 + xdd_z;
+    const double r_3_dot_ddt = t11*v_y_dot_ddt + 0.25*t23 - t25 + t26;
+    const double z_3_dot_ddt = -t27 - t28 + xdd_z;
+    const double t29 = l2*(phi_1_dot*phi_1_dot);
+    const double t30 = l1*(theta_1_dot*theta_1_dot);
+    const double theta_1_dot_ddt = t13*(-cd_1*t30 - core->cp_1*r_1_dot_ddt + core->sp_1*z_1_dot_ddt - t29);
+    const double phi_1_dot_ddt = t14*(cd_1*t29 + core->ct_1*r_1_dot_ddt - core->st_1*z_1_dot_ddt + t30);
+    const double t31 = l2*(phi_2_dot*phi_2_dot);
+    const double t32 = l1*(theta_2_dot*theta_2_dot);
+    const double theta_2_dot_ddt = t16*(-cd_2*t32 - core->cp_2*r_2_dot_ddt + core->sp_2*z_2_dot_ddt - t31);
+    const double phi_2_dot_ddt = t17*(cd_2*t31 + core->ct_2*r_2_dot_ddt - core->st_2*z_2_dot_ddt + t32);
+    const double t33 = l2*(phi_3_dot*phi_3_dot);
+    const double t34 = l1*(theta_3_dot*theta_3_dot);
+    const double theta_3_dot_ddt = t19*(-cd_3*t34 - core->cp_3*r_3_dot_ddt + core->sp_3*z_3_dot_ddt - t33);
+    const double phi_3_dot_ddt = t20*(cd_3*t33 + core->ct_3*r_3_dot_ddt - core->st_3*z_3_dot_ddt + t34);
 
+    core->cd_1 = cd_1;
+    core->cd_2 = cd_2;
+    core->cd_3 = cd_3;
     core->psi_z_dot = psi_z_dot;
     core->theta_1_dot = theta_1_dot;
     core->phi_1_dot = phi_1_dot;
@@ -873,7 +811,11 @@ static PMLEG_NOINLINE void pmleg_core_lagrange(const pmleg_geometry *g, const do
     const double xdd_psi_x = xdd[1];
     const double xdd_psi_y = xdd[2];
 
-    /* Lagrange terms L_n = d/dt dL/dqdot_n - dL/dq_n (projected Newton-Euler) (219 ops) */
+    /* angles between the links: sin(theta_i - phi_i) (9 ops) */
+    const double sd_1 = core->cp_1*core->st_1 - core->ct_1*core->sp_1;
+    const double sd_2 = core->cp_2*core->st_2 - core->ct_2*core->sp_2;
+    const double sd_3 = core->cp_3*core->st_3 - core->ct_3*core->sp_3;
+    /* Lagrange terms L_n = d/dt dL/dqdot_n - dL/dq_n (projected Newton-Euler) (192 ops) */
     const double t0 = core->c_y*dp;
     const double t1 = (xd_psi_y*xd_psi_y);
     const double t2 = dp*core->s_y;
@@ -904,23 +846,23 @@ static PMLEG_NOINLINE void pmleg_core_lagrange(const pmleg_geometry *g, const do
     const double t16 = omega_b_x*omega_b_y;
     const double M_b_z = alpha_b_z*ip_zz - ip_xx*t16 + ip_yy*t16;
     const double t17 = l1*m2;
-    const double t18 = gravity*(d1*m1 + t17);
-    const double t19 = core->cp_1*core->ct_1 + core->sp_1*core->st_1;
-    const double t20 = d2*t17;
-    const double t21 = (d1*d1)*m1 + i1 + (l1*l1)*m2;
-    const double t22 = t20*(core->cp_1*core->st_1 - core->ct_1*core->sp_1);
-    const double L_1 = -core->ct_1*t18 + (core->phi_1_dot*core->phi_1_dot)*t22 + core->phi_1_dot_ddt*t19*t20 + t21*core->theta_1_dot_ddt;
-    const double t23 = core->cp_2*core->ct_2 + core->sp_2*core->st_2;
-    const double t24 = t20*(core->cp_2*core->st_2 - core->ct_2*core->sp_2);
-    const double L_2 = -core->ct_2*t18 + (core->phi_2_dot*core->phi_2_dot)*t24 + core->phi_2_dot_ddt*t20*t23 + t21*core->theta_2_dot_ddt;
-    const double t25 = core->cp_3*core->ct_3 + core->sp_3*core->st_3;
-    const double t26 = t20*(core->cp_3*core->st_3 - core->ct_3*core->sp_3);
-    const double L_3 = -core->ct_3*t18 + (core->phi_3_dot*core->phi_3_dot)*t26 + core->phi_3_dot_ddt*t20*t25 + t21*core->theta_3_dot_ddt;
+    const double t18 = d2*t17;
+    const double t19 = core->cd_1*t18;
+    const double t20 = sd_1*t18;
+    const double t21 = gravity*(d1*m1 + t17);
+    const double t22 = (d1*d1)*m1 + i1 + (l1*l1)*m2;
+    const double L_1 = -core->ct_1*t21 + (core->phi_1_dot*core->phi_1_dot)*t20 + core->phi_1_dot_ddt*t19 + t22*core->theta_1_dot_ddt;
+    const double t23 = core->cd_2*t18;
+    const double t24 = sd_2*t18;
+    const double L_2 = -core->ct_2*t21 + (core->phi_2_dot*core->phi_2_dot)*t24 + core->phi_2_dot_ddt*t23 + t22*core->theta_2_dot_ddt;
+    const double t25 = core->cd_3*t18;
+    const double t26 = sd_3*t18;
+    const double L_3 = -core->ct_3*t21 + (core->phi_3_dot*core->phi_3_dot)*t26 + core->phi_3_dot_ddt*t25 + t22*core->theta_3_dot_ddt;
     const double t27 = d2*gravity*m2;
     const double t28 = (d2*d2)*m2 + i2;
-    const double L_4 = -core->cp_1*t27 + d2*l1*m2*t19*core->theta_1_dot_ddt + core->phi_1_dot_ddt*t28 - t22*(core->theta_1_dot*core->theta_1_dot);
-    const double L_5 = -core->cp_2*t27 + d2*l1*m2*t23*core->theta_2_dot_ddt + core->phi_2_dot_ddt*t28 - t24*(core->theta_2_dot*core->theta_2_dot);
-    const double L_6 = -core->cp_3*t27 + d2*l1*m2*t25*core->theta_3_dot_ddt + core->phi_3_dot_ddt*t28 - t26*(core->theta_3_dot*core->theta_3_dot);
+    const double L_4 = -core->cp_1*t27 + core->phi_1_dot_ddt*t28 + t19*core->theta_1_dot_ddt - t20*(core->theta_1_dot*core->theta_1_dot);
+    const double L_5 = -core->cp_2*t27 + core->phi_2_dot_ddt*t28 + t23*core->theta_2_dot_ddt - t24*(core->theta_2_dot*core->theta_2_dot);
+    const double L_6 = -core->cp_3*t27 + core->phi_3_dot_ddt*t28 + t25*core->theta_3_dot_ddt - t26*(core->theta_3_dot*core->theta_3_dot);
     const double t29 = a_G_x*mp;
     const double L_7 = t29;
     const double t30 = a_G_y*mp;
@@ -933,6 +875,9 @@ static PMLEG_NOINLINE void pmleg_core_lagrange(const pmleg_geometry *g, const do
     const double L_11 = M_b_x*core->s_z + M_b_y*core->c_z + core->s_x*t2*t30 + t0*t29 - t31*t33 - t32*t33;
     const double L_12 = M_b_z;
 
+    core->sd_1 = sd_1;
+    core->sd_2 = sd_2;
+    core->sd_3 = sd_3;
     core->L_1 = L_1;
     core->L_2 = L_2;
     core->L_3 = L_3;
@@ -971,8 +916,12 @@ int pmleg_platform(const pmleg_geometry *g, const double x[3], double pose[6])
     if (g == NULL || x == NULL || pose == NULL || !pmleg_task_ok(x))
         return PMLEG_E_INPUT;
     {
-        if (!(pmleg_positive(g->p)))
-            return PMLEG_E_INPUT;
+        {   /* geometry: finite, lengths > 0 */
+            const double zero = (g->p - g->p);
+            const double len = g->p;
+            if (!(zero == 0.0 && len > 0.0))
+                return PMLEG_E_INPUT;
+        }
 
         pmleg_core core;
         int status = pmleg_core_pose(g, x, &core);
@@ -1002,8 +951,12 @@ PMLEG_FLATTEN int pmleg_ik(const pmleg_geometry *g, const double x[3], double th
     if (g == NULL || x == NULL || theta == NULL || !pmleg_task_ok(x))
         return PMLEG_E_INPUT;
     {
-        if (!(pmleg_positive(g->b) && pmleg_positive(g->p) && pmleg_positive(g->l1) && pmleg_positive(g->l2)))
-            return PMLEG_E_INPUT;
+        {   /* geometry: finite, lengths > 0 */
+            const double zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2);
+            const double len = pmleg_min(g->b, pmleg_min(g->p, pmleg_min(g->l1, g->l2)));
+            if (!(zero == 0.0 && len > 0.0))
+                return PMLEG_E_INPUT;
+        }
 
         pmleg_core core;
         int status = pmleg_core_pose(g, x, &core);
@@ -1055,8 +1008,12 @@ int pmleg_foot(const pmleg_geometry *g, const double x[3], double foot[3])
     if (g == NULL || x == NULL || foot == NULL || !pmleg_task_ok(x))
         return PMLEG_E_INPUT;
     {
-        if (!(pmleg_positive(g->p) && pmleg_positive(g->leg)))
-            return PMLEG_E_INPUT;
+        {   /* geometry: finite, lengths > 0 */
+            const double zero = (g->p - g->p) + (g->leg - g->leg);
+            const double len = pmleg_min(g->p, g->leg);
+            if (!(zero == 0.0 && len > 0.0))
+                return PMLEG_E_INPUT;
+        }
 
         pmleg_core core;
         int status = pmleg_core_pose(g, x, &core);
@@ -1093,8 +1050,12 @@ int pmleg_foot_ik_approx(const pmleg_geometry *g, const double foot[3], double x
         const double leg = g->leg;
 
         const double F_x = foot[0], F_y = foot[1], F_z = foot[2];
-        if (!(pmleg_positive(g->leg)))
-            return PMLEG_E_INPUT;
+        {   /* geometry: finite, lengths > 0 */
+            const double zero = (g->leg - g->leg);
+            const double len = g->leg;
+            if (!(zero == 0.0 && len > 0.0))
+                return PMLEG_E_INPUT;
+        }
 
         if (!(F_z + leg < 0.0))
             return PMLEG_E_UNREACHABLE;   /* the mapping needs the platform below the base */
@@ -1172,7 +1133,7 @@ static int pmleg_fk_newton_step(const pmleg_geometry *g, const double x[3], cons
     {
         /* the loop equations and J_x at the given theta (the jacobian level with theta held) */
         const double f[3] = {core.f_1, core.f_2, core.f_3};
-        const double J[9] = {core.df_1_dz_held, core.df_1_dpsi_x_held, core.df_1_dpsi_y_held, core.df_2_dz_held, core.df_2_dpsi_x_held, core.df_2_dpsi_y_held, core.df_3_dz_held, core.df_3_dpsi_x_held, core.df_3_dpsi_y_held};
+        const double J[9] = {core.hz_1, core.Jx_12, core.Jx_13, core.hz_2, core.Jx_22, core.Jx_23, core.hz_3, core.Jx_32, core.Jx_33};
         return pmleg_solve3(J, f, step);
     }
 }
@@ -1218,9 +1179,13 @@ int pmleg_foot_ik(const pmleg_geometry *g, const double foot[3], double x[3])
     if (g == NULL || foot == NULL || x == NULL || !pmleg_finite3(foot))
         return PMLEG_E_INPUT;
     {
-        if (!(pmleg_positive(g->b) && pmleg_positive(g->p) && pmleg_positive(g->l1) && pmleg_positive(g->l2) &&
-              pmleg_positive(g->leg)))
-            return PMLEG_E_INPUT;
+        {   /* geometry: finite, lengths > 0 */
+            const double zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2) +
+                                (g->leg - g->leg);
+            const double len = pmleg_min(g->b, pmleg_min(g->p, pmleg_min(g->l1, pmleg_min(g->l2, g->leg))));
+            if (!(zero == 0.0 && len > 0.0))
+                return PMLEG_E_INPUT;
+        }
 
     }
     /* First guess: the report's mapping; second: the home pose. */
@@ -1257,8 +1222,12 @@ int pmleg_fk(const pmleg_geometry *g, const double theta[3], const double x0[3],
     if (x0 != NULL && !pmleg_task_ok(x0))
         return PMLEG_E_INPUT;
     {
-        if (!(pmleg_positive(g->b) && pmleg_positive(g->p) && pmleg_positive(g->l1) && pmleg_positive(g->l2)))
-            return PMLEG_E_INPUT;
+        {   /* geometry: finite, lengths > 0 */
+            const double zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2);
+            const double len = pmleg_min(g->b, pmleg_min(g->p, pmleg_min(g->l1, g->l2)));
+            if (!(zero == 0.0 && len > 0.0))
+                return PMLEG_E_INPUT;
+        }
 
     }
     for (k = 0; k < 3; ++k) {
@@ -1297,8 +1266,12 @@ int pmleg_jacobian(const pmleg_geometry *g, const double x[3], double J[9])
     if (g == NULL || x == NULL || J == NULL || !pmleg_task_ok(x))
         return PMLEG_E_INPUT;
     {
-        if (!(pmleg_positive(g->b) && pmleg_positive(g->p) && pmleg_positive(g->l1) && pmleg_positive(g->l2)))
-            return PMLEG_E_INPUT;
+        {   /* geometry: finite, lengths > 0 */
+            const double zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2);
+            const double len = pmleg_min(g->b, pmleg_min(g->p, pmleg_min(g->l1, g->l2)));
+            if (!(zero == 0.0 && len > 0.0))
+                return PMLEG_E_INPUT;
+        }
 
         pmleg_core core;
         int status = pmleg_core_pose(g, x, &core);
@@ -1320,17 +1293,17 @@ int pmleg_jacobian(const pmleg_geometry *g, const double x[3], double J[9])
                 {
                     /* task-to-joint Jacobian J = -J_theta^-1 J_x (21 ops) */
                     const double t0 = (1.0/core.E_1);
-                    const double J_11 = -core.df_1_dz_held*t0;
-                    const double J_12 = -core.df_1_dpsi_x_held*t0;
-                    const double J_13 = -core.df_1_dpsi_y_held*t0;
+                    const double J_11 = -core.hz_1*t0;
+                    const double J_12 = -core.Jx_12*t0;
+                    const double J_13 = -core.Jx_13*t0;
                     const double t1 = (1.0/core.E_2);
-                    const double J_21 = -core.df_2_dz_held*t1;
-                    const double J_22 = -core.df_2_dpsi_x_held*t1;
-                    const double J_23 = -core.df_2_dpsi_y_held*t1;
+                    const double J_21 = -core.hz_2*t1;
+                    const double J_22 = -core.Jx_22*t1;
+                    const double J_23 = -core.Jx_23*t1;
                     const double t2 = (1.0/core.E_3);
-                    const double J_31 = -core.df_3_dz_held*t2;
-                    const double J_32 = -core.df_3_dpsi_x_held*t2;
-                    const double J_33 = -core.df_3_dpsi_y_held*t2;
+                    const double J_31 = -core.hz_3*t2;
+                    const double J_32 = -core.Jx_32*t2;
+                    const double J_33 = -core.Jx_33*t2;
 
                     const double out[9] = {J_11, J_12, J_13, J_21, J_22, J_23, J_31, J_32, J_33};
                     if (pmleg_put(out, 9, J) != 0)
@@ -1349,8 +1322,12 @@ int pmleg_joint_rates(const pmleg_geometry *g, const double x[3], const double x
         !pmleg_task_ok(x) || !pmleg_finite3(xd) || !pmleg_finite3(xdd))
         return PMLEG_E_INPUT;
     {
-        if (!(pmleg_positive(g->b) && pmleg_positive(g->p) && pmleg_positive(g->l1) && pmleg_positive(g->l2)))
-            return PMLEG_E_INPUT;
+        {   /* geometry: finite, lengths > 0 */
+            const double zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2);
+            const double len = pmleg_min(g->b, pmleg_min(g->p, pmleg_min(g->l1, g->l2)));
+            if (!(zero == 0.0 && len > 0.0))
+                return PMLEG_E_INPUT;
+        }
 
         pmleg_core core;
         int status = pmleg_core_pose(g, x, &core);
@@ -1400,8 +1377,12 @@ int pmleg_foot_jacobian(const pmleg_geometry *g, const double x[3], double Jf[9]
     if (g == NULL || x == NULL || Jf == NULL || !pmleg_task_ok(x))
         return PMLEG_E_INPUT;
     {
-        if (!(pmleg_positive(g->p) && pmleg_positive(g->leg)))
-            return PMLEG_E_INPUT;
+        {   /* geometry: finite, lengths > 0 */
+            const double zero = (g->p - g->p) + (g->leg - g->leg);
+            const double len = pmleg_min(g->p, g->leg);
+            if (!(zero == 0.0 && len > 0.0))
+                return PMLEG_E_INPUT;
+        }
 
         pmleg_core core;
         int status = pmleg_core_pose(g, x, &core);
@@ -1433,8 +1414,12 @@ int pmleg_singularity(const pmleg_geometry *g, const double x[3], double s[4])
     if (g == NULL || x == NULL || s == NULL || !pmleg_task_ok(x))
         return PMLEG_E_INPUT;
     {
-        if (!(pmleg_positive(g->b) && pmleg_positive(g->p) && pmleg_positive(g->l1) && pmleg_positive(g->l2)))
-            return PMLEG_E_INPUT;
+        {   /* geometry: finite, lengths > 0 */
+            const double zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2);
+            const double len = pmleg_min(g->b, pmleg_min(g->p, pmleg_min(g->l1, g->l2)));
+            if (!(zero == 0.0 && len > 0.0))
+                return PMLEG_E_INPUT;
+        }
 
         pmleg_core core;
         int status = pmleg_core_pose(g, x, &core);
@@ -1455,7 +1440,7 @@ int pmleg_singularity(const pmleg_geometry *g, const double x[3], double s[4])
         {
             {
                 /* type-2 measure det(J_x) (17 ops) */
-                const double det_Jx = core.df_1_dpsi_x_held*core.df_2_dpsi_y_held*core.df_3_dz_held - core.df_1_dpsi_x_held*core.df_2_dz_held*core.df_3_dpsi_y_held - core.df_1_dpsi_y_held*core.df_2_dpsi_x_held*core.df_3_dz_held + core.df_1_dpsi_y_held*core.df_2_dz_held*core.df_3_dpsi_x_held + core.df_1_dz_held*core.df_2_dpsi_x_held*core.df_3_dpsi_y_held - core.df_1_dz_held*core.df_2_dpsi_y_held*core.df_3_dpsi_x_held;
+                const double det_Jx = core.Jx_12*core.Jx_23*core.hz_3 - core.Jx_12*core.Jx_33*core.hz_2 - core.Jx_13*core.Jx_22*core.hz_3 + core.Jx_13*core.Jx_32*core.hz_2 + core.Jx_22*core.Jx_33*core.hz_1 - core.Jx_23*core.Jx_32*core.hz_1;
 
                 const double out[4] = {Delta_1, Delta_2, Delta_3, det_Jx};
                 if (pmleg_put(out, 4, s) != 0)
@@ -1468,96 +1453,153 @@ int pmleg_singularity(const pmleg_geometry *g, const double x[3], double s[4])
 
 /* ---- inverse dynamics ----------------------------------------------------------- */
 
-/* The inverse dynamics after the core levels: the multiplier system in closed form
- * (derive/dynamics.py _multiplier_system). A function of its own so that its frame
- * and the core levels' frames are not on the stack at the same time. */
-static PMLEG_NOINLINE int pmleg_dynamics_solve(const pmleg_geometry *g, const pmleg_core *core,
-                                                  const double f[3], double tau[3], double lambda[9],
-                                                  const double tau_meas[3], double f_out[3])
+/* The Lagrange multipliers lambda_i = mu_i t_i + kappa_i w_i + nu_i n_i, given mu and
+ * kappa (pmleg_inverse_dynamics_multipliers only): nu_i, the force normal to limb
+ * plane i, from the rows O7x, O7y, psi_z of W_n nu = b - W_k kappa. A function of
+ * its own, so that the torques' frame does not hold its temporaries. Writes lambda
+ * only on success. */
+static PMLEG_NOINLINE int pmleg_dynamics_lambda(const pmleg_geometry *g, const pmleg_core *core,
+                                                   const double f[3], const double mu[3], const double kap[3],
+                                                   double lambda[9])
 {
     const double p = g->p;
+
+    const double f_x = f[0];
+    const double f_y = f[1];
+    const double mu_1 = mu[0];
+    const double mu_2 = mu[1];
+    const double mu_3 = mu[2];
+    /* multipliers only: the bases in base coordinates; platform rows O7x, O7y, psi_z of W_k, W_n, b (139 ops) */
+    const double t0 = -core->sp_1;
+    const double tl_1_x = t0;
+    const double t1 = -core->cp_1;
+    const double tl_1_z = t1;
+    const double wl_1_z = t0;
+    const double t2 = 0.5*core->sp_2;
+    const double tl_2_x = t2;
+    const double tl_2_y = -1.7320508075688772*t2;
+    const double tl_2_z = -core->cp_2;
+    const double t3 = 0.5*core->cp_2;
+    const double wl_2_x = -t3;
+    const double wl_2_y = 1.7320508075688772*t3;
+    const double wl_2_z = -core->sp_2;
+    const double t4 = 0.5*core->sp_3;
+    const double tl_3_x = t4;
+    const double tl_3_y = 1.7320508075688772*t4;
+    const double tl_3_z = -core->cp_3;
+    const double t5 = 0.5*core->cp_3;
+    const double wl_3_x = -t5;
+    const double wl_3_y = -1.7320508075688772*t5;
+    const double wl_3_z = -core->sp_3;
+    const double Wk_1_1 = t1;
+    const double Wk_1_2 = -wl_2_x;
+    const double Wk_1_3 = -wl_3_x;
+    const double b_1 = core->L_7 - f_x + mu_1*tl_1_x + mu_2*tl_2_x + mu_3*tl_3_x;
+    const double Wk_2_2 = -wl_2_y;
+    const double Wk_2_3 = -wl_3_y;
+    const double b_2 = core->L_8 - f_y + mu_2*tl_2_y + mu_3*tl_3_y;
+    const double t6 = p*core->s_z;
+    const double t7 = core->c_y*t6;
+    const double G_1_12 = t7;
+    const double t8 = core->c_z*p;
+    const double t9 = core->c_x*t8;
+    const double G_2_12 = p*core->s_x*core->s_y*core->s_z - t9;
+    const double t10 = core->s_x*t8;
+    const double t11 = core->s_y*t6;
+    const double t12 = core->c_x*t11;
+    const double G_3_12 = -t10 - t12;
+    const double t13 = 0.5*t7;
+    const double t14 = 0.8660254037844386*core->c_y*t8;
+    const double G_4_12 = -t13 + t14;
+    const double t15 = 0.5*core->s_x*t11;
+    const double t16 = 0.8660254037844386*t6;
+    const double t17 = 0.8660254037844386*core->s_y;
+    const double t18 = core->c_x*t16 + t10*t17;
+    const double G_5_12 = -t15 + t18 + 0.5*t9;
+    const double t19 = core->s_x*t16;
+    const double t20 = t17*t9;
+    const double t21 = 0.5*t10 + 0.5*t12;
+    const double G_6_12 = t19 - t20 + t21;
+    const double G_7_12 = -t13 - t14;
+    const double G_8_12 = 0.5*core->c_x*core->c_z*p - t15 - t18;
+    const double G_9_12 = -t19 + t20 + t21;
+    const double Wk_6_1 = G_1_12*core->cp_1 + G_3_12*wl_1_z;
+    const double Wk_6_2 = G_4_12*wl_2_x + G_5_12*wl_2_y + G_6_12*wl_2_z;
+    const double Wk_6_3 = G_7_12*wl_3_x + G_8_12*wl_3_y + G_9_12*wl_3_z;
+    const double Wn_6_2 = -0.8660254037844386*G_4_12 - 0.5*G_5_12;
+    const double Wn_6_3 = 0.8660254037844386*G_7_12 - 0.5*G_8_12;
+    const double b_6 = core->L_12 - mu_1*(G_1_12*tl_1_x + G_3_12*tl_1_z) - mu_2*(G_4_12*tl_2_x + G_5_12*tl_2_y + G_6_12*tl_2_z) - mu_3*(G_7_12*tl_3_x + G_8_12*tl_3_y + G_9_12*tl_3_z);
+
+    const double Wn[9] = {0.0, 0.8660254037844386, -0.8660254037844386, -1.0, 0.5, 0.5, G_2_12, Wn_6_2, Wn_6_3};
+    double res[3], nu[3], lam[9];
+    int i;
+    res[0] = b_1 - Wk_1_1 * kap[0] - Wk_1_2 * kap[1] - Wk_1_3 * kap[2];
+    res[1] = b_2 - 0.0 * kap[0] - Wk_2_2 * kap[1] - Wk_2_3 * kap[2];
+    res[2] = b_6 - Wk_6_1 * kap[0] - Wk_6_2 * kap[1] - Wk_6_3 * kap[2];
+    if (pmleg_solve3(Wn, res, nu) != 0)
+        return PMLEG_E_SINGULAR;
+    lam[0] = mu_1 * tl_1_x + kap[0] * core->cp_1 + nu[0] * 0.0;
+    lam[1] = mu_1 * 0.0 + kap[0] * 0.0 + nu[0] * 1.0;
+    lam[2] = mu_1 * tl_1_z + kap[0] * wl_1_z + nu[0] * 0.0;
+    lam[3] = mu_2 * tl_2_x + kap[1] * wl_2_x + nu[1] * -0.8660254037844386;
+    lam[4] = mu_2 * tl_2_y + kap[1] * wl_2_y + nu[1] * -0.5;
+    lam[5] = mu_2 * tl_2_z + kap[1] * wl_2_z + nu[1] * 0.0;
+    lam[6] = mu_3 * tl_3_x + kap[2] * wl_3_x + nu[2] * 0.8660254037844386;
+    lam[7] = mu_3 * tl_3_y + kap[2] * wl_3_y + nu[2] * -0.5;
+    lam[8] = mu_3 * tl_3_z + kap[2] * wl_3_z + nu[2] * 0.0;
+    if (!pmleg_finite3(lam) || !pmleg_finite3(lam + 3) || !pmleg_finite3(lam + 6))
+        return PMLEG_E_SINGULAR;
+    for (i = 0; i < 9; ++i)
+        lambda[i] = lam[i];
+    return PMLEG_OK;
+}
+
+/* The inverse dynamics after the core levels: the multiplier system in closed form
+ * (derive/dynamics.py _multiplier_system). A function of its own so that its frame
+ * and the core levels' frames are not on the stack at the same time. Writes tau,
+ * mu and kappa (the multipliers' components along t_i and w_i, for
+ * pmleg_dynamics_lambda) and f_out, those not NULL, only on success. */
+static PMLEG_NOINLINE int pmleg_dynamics_solve(const pmleg_geometry *g, const pmleg_core *core,
+                                                  const double f[3], double tau[3], double mu_out[3], double kap_out[3],
+                                                  const double tau_meas[3], double f_out[3])
+{
     const double l1 = g->l1;
     const double l2 = g->l2;
     const double leg = g->leg;
 
     const double f_x = f[0], f_y = f[1], f_z = f[2];
-    /* multiplier bases: t_i, w_i across and along the upper links, mu_i = lambda_i . t_i (91 ops) */
-    const double tl_1_x = -core->sp_1;
-    const double tl_1_z = -core->cp_1;
-    const double wl_1_x = -tl_1_z;
+    /* multiplier bases: t_i, w_i across and along the upper links, mu_i = lambda_i . t_i (13 ops) */
     const double t0 = (1.0/l2);
     const double mu_1 = core->L_4*t0;
-    const double t1 = core->ct_1*l1;
-    const double t2 = l1*core->st_1;
-    const double gt_1 = -t1*tl_1_z - t2*tl_1_x;
-    const double gw_1 = -t1*tl_1_x - t2*wl_1_x;
-    const double t3 = 0.5*core->sp_2;
-    const double tl_2_x = t3;
-    const double tl_2_y = -1.7320508075688772*t3;
-    const double tl_2_z = -core->cp_2;
-    const double t4 = 0.5*tl_2_z;
-    const double wl_2_x = t4;
-    const double wl_2_y = -1.7320508075688772*t4;
-    const double wl_2_z = -0.5*tl_2_x + 0.8660254037844386*tl_2_y;
+    const double gt_1 = core->cd_1*l1;
+    const double gw_1 = -l1*core->sd_1;
     const double mu_2 = core->L_5*t0;
-    const double t5 = core->ct_2*l1;
-    const double t6 = l1*core->st_2;
-    const double gt_2 = 0.5*l1*core->st_2*tl_2_x - t5*tl_2_z - 0.8660254037844386*t6*tl_2_y;
-    const double gw_2 = 0.5*l1*core->st_2*wl_2_x - t5*wl_2_z - 0.8660254037844386*t6*wl_2_y;
-    const double t7 = 0.5*core->sp_3;
-    const double tl_3_x = t7;
-    const double tl_3_y = 1.7320508075688772*t7;
-    const double tl_3_z = -core->cp_3;
-    const double t8 = 0.5*tl_3_z;
-    const double wl_3_x = t8;
-    const double wl_3_y = 1.7320508075688772*t8;
-    const double t9 = 0.5*tl_3_x;
-    const double t10 = 0.8660254037844386*tl_3_y;
-    const double wl_3_z = -t10 - t9;
+    const double gt_2 = core->cd_2*l1;
+    const double gw_2 = -l1*core->sd_2;
     const double mu_3 = core->L_6*t0;
-    const double t11 = core->ct_3*l1;
-    const double t12 = l1*core->st_3;
-    const double gt_3 = t10*t12 - t11*tl_3_z + t12*t9;
-    const double gw_3 = -t11*wl_3_z + 0.5*t12*wl_3_x + 0.8660254037844386*t12*wl_3_y;
-    /* platform rows on the task motions: K kappa = c (145 ops) */
-    const double t13 = 0.5*t0;
-    const double K_1_1 = -core->df_1_dz_held*t13;
-    const double K_1_2 = -core->df_2_dz_held*t13;
-    const double K_1_3 = -core->df_3_dz_held*t13;
-    const double K_2_1 = -core->df_1_dpsi_x_held*t13;
-    const double K_2_2 = -core->df_2_dpsi_x_held*t13;
-    const double K_2_3 = -core->df_3_dpsi_x_held*t13;
-    const double K_3_1 = -core->df_1_dpsi_y_held*t13;
-    const double K_3_2 = -core->df_2_dpsi_y_held*t13;
-    const double K_3_3 = -core->df_3_dpsi_y_held*t13;
-    const double t14 = core->c_y*leg;
-    const double dF_2_2 = core->c_x*t14 + core->dO7y_dpsi_x;
-    const double dF_3_2 = core->s_x*t14;
-    const double t15 = -core->dO7x_dpsi_y;
-    const double dF_1_3 = -t14 - t15;
-    const double t16 = leg*core->s_y;
-    const double dF_2_3 = core->dO7y_dpsi_y - core->s_x*t16;
-    const double dF_3_3 = core->c_x*t16;
-    const double c_1 = core->L_9 - f_z + mu_1*tl_1_z + mu_2*tl_2_z + mu_3*tl_3_z;
-    const double t17 = core->du_z_dpsi_x*p;
-    const double t18 = core->du_x_dpsi_x*p;
-    const double t19 = 0.5*t17;
-    const double t20 = 0.8660254037844386*p;
-    const double t21 = core->dv_z_dpsi_x*t20;
-    const double t22 = 0.5*t18;
-    const double t23 = core->dv_x_dpsi_x*t20;
-    const double t24 = 0.5*p;
-    const double t25 = core->du_y_dpsi_x*t24;
-    const double t26 = core->dv_y_dpsi_x*t20;
-    const double c_2 = core->L_10 + core->L_12*core->dpsi_z_dpsi_x + core->L_7*core->dO7x_dpsi_x + core->L_8*core->dO7y_dpsi_x - dF_2_2*f_y - dF_3_2*f_z - core->dO7x_dpsi_x*f_x + mu_1*(t17*tl_1_z + tl_1_x*(core->dO7x_dpsi_x + t18)) + mu_2*(tl_2_x*(core->dO7x_dpsi_x - t22 + t23) + tl_2_y*(core->dO7y_dpsi_x - t25 + t26) + tl_2_z*(-t19 + t21)) + mu_3*(tl_3_x*(core->dO7x_dpsi_x - t22 - t23) + tl_3_y*(core->dO7y_dpsi_x - t25 - t26) + tl_3_z*(-t19 - t21));
-    const double t27 = core->du_x_dpsi_y*p;
-    const double t28 = core->du_z_dpsi_y*t24;
-    const double t29 = core->dv_z_dpsi_y*t20;
-    const double t30 = 0.5*t27;
-    const double t31 = core->dv_x_dpsi_y*t20;
-    const double t32 = core->du_y_dpsi_y*t24;
-    const double t33 = core->dv_y_dpsi_y*t20;
-    const double c_3 = core->L_11 + core->L_12*core->dpsi_z_dpsi_y + core->L_7*core->dO7x_dpsi_y + core->L_8*core->dO7y_dpsi_y - dF_1_3*f_x - dF_2_3*f_y - dF_3_3*f_z + mu_1*(core->du_z_dpsi_y*p*tl_1_z + tl_1_x*(core->dO7x_dpsi_y + t27)) + mu_2*(tl_2_x*(core->dO7x_dpsi_y - t30 + t31) + tl_2_y*(core->dO7y_dpsi_y - t32 + t33) + tl_2_z*(-t28 + t29)) + mu_3*(tl_3_x*(-t15 - t30 - t31) + tl_3_y*(core->dO7y_dpsi_y - t32 - t33) + tl_3_z*(-t28 - t29));
+    const double gt_3 = core->cd_3*l1;
+    const double gw_3 = -l1*core->sd_3;
+    /* platform rows on the task motions: K kappa = c (95 ops) */
+    const double t1 = 0.5*t0;
+    const double K_1_1 = -core->hz_1*t1;
+    const double K_1_2 = -core->hz_2*t1;
+    const double K_1_3 = -core->hz_3*t1;
+    const double K_2_1 = -core->Jx_12*t1;
+    const double K_2_2 = -core->Jx_22*t1;
+    const double K_2_3 = -core->Jx_32*t1;
+    const double K_3_1 = -core->Jx_13*t1;
+    const double K_3_2 = -core->Jx_23*t1;
+    const double K_3_3 = -core->Jx_33*t1;
+    const double t2 = core->c_y*leg;
+    const double dF_2_2 = core->c_x*t2 + core->dO7y_dpsi_x;
+    const double dF_3_2 = core->s_x*t2;
+    const double dF_1_3 = core->dO7x_dpsi_y - t2;
+    const double t3 = leg*core->s_y;
+    const double dF_2_3 = core->dO7y_dpsi_y - core->s_x*t3;
+    const double dF_3_3 = core->c_x*t3;
+    const double c_1 = core->L_9 - core->cp_1*mu_1 - core->cp_2*mu_2 - core->cp_3*mu_3 - f_z;
+    const double c_2 = core->L_10 + core->L_12*core->dpsi_z_dpsi_x + core->L_7*core->dO7x_dpsi_x + core->L_8*core->dO7y_dpsi_x - dF_2_2*f_y - dF_3_2*f_z - core->dO7x_dpsi_x*f_x + mu_1*(-core->cp_1*core->dz_1_dpsi_x - core->dr_1_dpsi_x*core->sp_1) + mu_2*(-core->cp_2*core->dz_2_dpsi_x - core->dr_2_dpsi_x*core->sp_2) + mu_3*(-core->cp_3*core->dz_3_dpsi_x - core->dr_3_dpsi_x*core->sp_3);
+    const double c_3 = core->L_11 + core->L_12*core->dpsi_z_dpsi_y + core->L_7*core->dO7x_dpsi_y + core->L_8*core->dO7y_dpsi_y - dF_1_3*f_x - dF_2_3*f_y - dF_3_3*f_z + mu_1*(-core->cp_1*core->dz_1_dpsi_y - core->dr_1_dpsi_y*core->sp_1) + mu_2*(-core->cp_2*core->dz_2_dpsi_y - core->dr_2_dpsi_y*core->sp_2) + mu_3*(-core->cp_3*core->dz_3_dpsi_y - core->dr_3_dpsi_y*core->sp_3);
 
     /* kappa_i (force along upper link i) from the platform rows on the task motions;
      * tau_i = L_theta_i - gt_i mu_i - gw_i kappa_i */
@@ -1585,69 +1627,14 @@ static PMLEG_NOINLINE int pmleg_dynamics_solve(const pmleg_geometry *g, const pm
     }
     if (!pmleg_finite3(out))
         return PMLEG_E_SINGULAR;
-    if (lambda != NULL) {
-        /* nu_i (force normal to limb plane i): rows O7x, O7y, psi_z of W_n nu = b - W_k kappa */
-        /* multipliers only: platform rows O7x, O7y, psi_z of W_k, W_n, b (116 ops) */
-        const double Wk_1_1 = -wl_1_x;
-        const double Wk_1_2 = -wl_2_x;
-        const double Wk_1_3 = -wl_3_x;
-        const double b_1 = core->L_7 - f_x + mu_1*tl_1_x + mu_2*tl_2_x + mu_3*tl_3_x;
-        const double Wk_2_2 = -wl_2_y;
-        const double Wk_2_3 = -wl_3_y;
-        const double b_2 = core->L_8 - f_y + mu_2*tl_2_y + mu_3*tl_3_y;
-        const double t34 = p*core->s_z;
-        const double G_1_12 = core->c_y*t34;
-        const double t35 = core->c_z*p;
-        const double t36 = core->c_x*t35;
-        const double G_2_12 = p*core->s_x*core->s_y*core->s_z - t36;
-        const double t37 = core->s_x*t35;
-        const double G_3_12 = -core->c_x*core->s_y*t34 - t37;
-        const double t38 = core->s_z*t24;
-        const double t39 = core->c_y*t38;
-        const double t40 = 0.8660254037844386*core->c_y*t35;
-        const double G_4_12 = -t39 + t40;
-        const double t41 = core->c_z*t24;
-        const double t42 = core->s_y*t38;
-        const double t43 = core->s_x*t42;
-        const double t44 = 0.8660254037844386*t34;
-        const double t45 = 0.8660254037844386*core->s_y;
-        const double t46 = core->c_x*t44 + t37*t45;
-        const double G_5_12 = core->c_x*t41 - t43 + t46;
-        const double t47 = core->s_x*t44;
-        const double t48 = t36*t45;
-        const double t49 = core->c_x*t42 + core->s_x*t41;
-        const double G_6_12 = t47 - t48 + t49;
-        const double G_7_12 = -t39 - t40;
-        const double G_8_12 = 0.5*core->c_x*core->c_z*p - t43 - t46;
-        const double G_9_12 = -t47 + t48 + t49;
-        const double Wk_6_1 = G_1_12*wl_1_x + G_3_12*tl_1_x;
-        const double Wk_6_2 = G_4_12*wl_2_x + G_5_12*wl_2_y + G_6_12*wl_2_z;
-        const double Wk_6_3 = G_7_12*wl_3_x + G_8_12*wl_3_y + G_9_12*wl_3_z;
-        const double Wn_6_2 = -0.8660254037844386*G_4_12 - 0.5*G_5_12;
-        const double Wn_6_3 = 0.8660254037844386*G_7_12 - 0.5*G_8_12;
-        const double b_6 = core->L_12 - mu_1*(G_1_12*tl_1_x + G_3_12*tl_1_z) - mu_2*(G_4_12*tl_2_x + G_5_12*tl_2_y + G_6_12*tl_2_z) - mu_3*(G_7_12*tl_3_x + G_8_12*tl_3_y + G_9_12*tl_3_z);
-
-        const double Wn[9] = {0.0, 0.8660254037844386, -0.8660254037844386, -1.0, 0.5, 0.5, G_2_12, Wn_6_2, Wn_6_3};
-        double res[3], nu[3], lam[9];
-        res[0] = b_1 - Wk_1_1 * kap[0] - Wk_1_2 * kap[1] - Wk_1_3 * kap[2];
-        res[1] = b_2 - 0.0 * kap[0] - Wk_2_2 * kap[1] - Wk_2_3 * kap[2];
-        res[2] = b_6 - Wk_6_1 * kap[0] - Wk_6_2 * kap[1] - Wk_6_3 * kap[2];
-        if (pmleg_solve3(Wn, res, nu) != 0)
-            return PMLEG_E_SINGULAR;
-        lam[0] = mu_1 * tl_1_x + kap[0] * wl_1_x + nu[0] * 0.0;
-        lam[1] = mu_1 * 0.0 + kap[0] * 0.0 + nu[0] * 1.0;
-        lam[2] = mu_1 * tl_1_z + kap[0] * tl_1_x + nu[0] * 0.0;
-        lam[3] = mu_2 * tl_2_x + kap[1] * wl_2_x + nu[1] * -0.8660254037844386;
-        lam[4] = mu_2 * tl_2_y + kap[1] * wl_2_y + nu[1] * -0.5;
-        lam[5] = mu_2 * tl_2_z + kap[1] * wl_2_z + nu[1] * 0.0;
-        lam[6] = mu_3 * tl_3_x + kap[2] * wl_3_x + nu[2] * 0.8660254037844386;
-        lam[7] = mu_3 * tl_3_y + kap[2] * wl_3_y + nu[2] * -0.5;
-        lam[8] = mu_3 * tl_3_z + kap[2] * wl_3_z + nu[2] * 0.0;
-        if (!pmleg_finite3(lam) || !pmleg_finite3(lam + 3) || !pmleg_finite3(lam + 6))
-            return PMLEG_E_SINGULAR;
-        for (i = 0; i < 9; ++i)
-            lambda[i] = lam[i];   /* nothing fails after this */
+    if (mu_out != NULL) {
+        mu_out[0] = mu_1;
+        mu_out[1] = mu_2;
+        mu_out[2] = mu_3;
     }
+    if (kap_out != NULL)
+        for (i = 0; i < 3; ++i)
+            kap_out[i] = kap[i];
     if (tau != NULL)
         for (i = 0; i < 3; ++i)
             tau[i] = out[i];
@@ -1665,16 +1652,18 @@ static int pmleg_dynamics_prepare(const pmleg_geometry *g, const double x[3], co
     if (g == NULL || x == NULL || xd == NULL || xdd == NULL || f == NULL ||
         !pmleg_task_ok(x) || !pmleg_finite3(xd) || !pmleg_finite3(xdd) || !pmleg_finite3(f))
         return PMLEG_E_INPUT;
-    if (!(g->m1 >= 0.0 && g->m2 >= 0.0 && g->mp >= 0.0 && g->i1 >= 0.0 && g->i2 >= 0.0 &&
-          g->ip[0] >= 0.0 && g->ip[1] >= 0.0 && g->ip[2] >= 0.0))
-        return PMLEG_E_INPUT;
     {
-        if (!(pmleg_positive(g->b) && pmleg_positive(g->p) && pmleg_positive(g->l1) && pmleg_positive(g->l2) &&
-              pmleg_positive(g->leg) && isfinite(g->m1) && isfinite(g->m2) && isfinite(g->mp) &&
-              isfinite(g->d1) && isfinite(g->d2) && isfinite(g->dp) && isfinite(g->i1) &&
-              isfinite(g->i2) && isfinite(g->ip[0]) && isfinite(g->ip[1]) && isfinite(g->ip[2]) &&
-              isfinite(g->g)))
-            return PMLEG_E_INPUT;
+        {   /* geometry: finite, lengths > 0, masses and inertias >= 0 */
+            const double zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2) +
+                                (g->leg - g->leg) + (g->m1 - g->m1) + (g->m2 - g->m2) + (g->mp - g->mp) +
+                                (g->d1 - g->d1) + (g->d2 - g->d2) + (g->dp - g->dp) + (g->i1 - g->i1) +
+                                (g->i2 - g->i2) + (g->ip[0] - g->ip[0]) + (g->ip[1] - g->ip[1]) + (g->ip[2] - g->ip[2]) +
+                                (g->g - g->g);
+            const double len = pmleg_min(g->b, pmleg_min(g->p, pmleg_min(g->l1, pmleg_min(g->l2, g->leg))));
+            const double mass = pmleg_min(g->m1, pmleg_min(g->m2, pmleg_min(g->mp, pmleg_min(g->i1, pmleg_min(g->i2, pmleg_min(g->ip[0], pmleg_min(g->ip[1], g->ip[2])))))));
+            if (!(zero == 0.0 && len > 0.0 && mass >= 0.0))
+                return PMLEG_E_INPUT;
+        }
 
         int status = pmleg_core_pose(g, x, core);
         if (status != PMLEG_OK)
@@ -1698,7 +1687,7 @@ int pmleg_inverse_dynamics(const pmleg_geometry *g, const double x[3], const dou
 {
     pmleg_core core;
     const int s = tau == NULL ? PMLEG_E_INPUT : pmleg_dynamics_prepare(g, x, xd, xdd, f_foot, &core);
-    return s != PMLEG_OK ? s : pmleg_dynamics_solve(g, &core, f_foot, tau, NULL, NULL, NULL);
+    return s != PMLEG_OK ? s : pmleg_dynamics_solve(g, &core, f_foot, tau, NULL, NULL, NULL, NULL);
 }
 
 int pmleg_inverse_dynamics_multipliers(const pmleg_geometry *g, const double x[3], const double xd[3],
@@ -1706,9 +1695,17 @@ int pmleg_inverse_dynamics_multipliers(const pmleg_geometry *g, const double x[3
                                        double lambda[9])
 {
     pmleg_core core;
-    const int s = tau == NULL || lambda == NULL ? PMLEG_E_INPUT
-                                                : pmleg_dynamics_prepare(g, x, xd, xdd, f_foot, &core);
-    return s != PMLEG_OK ? s : pmleg_dynamics_solve(g, &core, f_foot, tau, lambda, NULL, NULL);
+    double to[3], mu[3], kap[3];
+    int i;
+    int s = tau == NULL || lambda == NULL ? PMLEG_E_INPUT
+                                          : pmleg_dynamics_prepare(g, x, xd, xdd, f_foot, &core);
+    s = s != PMLEG_OK ? s : pmleg_dynamics_solve(g, &core, f_foot, to, mu, kap, NULL, NULL);
+    s = s != PMLEG_OK ? s : pmleg_dynamics_lambda(g, &core, f_foot, mu, kap, lambda);
+    if (s != PMLEG_OK)
+        return s;
+    for (i = 0; i < 3; ++i)
+        tau[i] = to[i];   /* nothing fails after lambda is written */
+    return PMLEG_OK;
 }
 
 /* ---- pmleg_leg_update ------------------------------------------------------- */
@@ -1740,17 +1737,17 @@ static PMLEG_NOINLINE int pmleg_leg_tails(const pmleg_geometry *g, const double 
 
         /* task-to-joint Jacobian J = -J_theta^-1 J_x (21 ops) */
         const double t0 = (1.0/core->E_1);
-        const double J_11 = -core->df_1_dz_held*t0;
-        const double J_12 = -core->df_1_dpsi_x_held*t0;
-        const double J_13 = -core->df_1_dpsi_y_held*t0;
+        const double J_11 = -core->hz_1*t0;
+        const double J_12 = -core->Jx_12*t0;
+        const double J_13 = -core->Jx_13*t0;
         const double t1 = (1.0/core->E_2);
-        const double J_21 = -core->df_2_dz_held*t1;
-        const double J_22 = -core->df_2_dpsi_x_held*t1;
-        const double J_23 = -core->df_2_dpsi_y_held*t1;
+        const double J_21 = -core->hz_2*t1;
+        const double J_22 = -core->Jx_22*t1;
+        const double J_23 = -core->Jx_23*t1;
         const double t2 = (1.0/core->E_3);
-        const double J_31 = -core->df_3_dz_held*t2;
-        const double J_32 = -core->df_3_dpsi_x_held*t2;
-        const double J_33 = -core->df_3_dpsi_y_held*t2;
+        const double J_31 = -core->hz_3*t2;
+        const double J_32 = -core->Jx_32*t2;
+        const double J_33 = -core->Jx_33*t2;
 
         const double out[9] = {J_11, J_12, J_13, J_21, J_22, J_23, J_31, J_32, J_33};
         if (pmleg_put(out, 9, J) != 0)
@@ -1773,7 +1770,7 @@ int pmleg_leg_update(const pmleg_geometry *g, const double x[3], const double xd
     int s = theta == NULL || J == NULL || tau == NULL ? PMLEG_E_INPUT
                                                       : pmleg_dynamics_prepare(g, x, xd, xdd, f_foot, &core);
     if (s == PMLEG_OK)
-        s = pmleg_dynamics_solve(g, &core, f_foot, to, NULL, NULL, NULL);
+        s = pmleg_dynamics_solve(g, &core, f_foot, to, NULL, NULL, NULL, NULL);
     if (s == PMLEG_OK)
         s = pmleg_leg_tails(g, x, &core, theta, J);   /* writes theta and J only if it succeeds */
     if (s != PMLEG_OK)
@@ -1791,5 +1788,5 @@ int pmleg_foot_force(const pmleg_geometry *g, const double x[3], const double xd
     pmleg_core core;
     const int s = tau == NULL || f_foot == NULL || !pmleg_finite3(tau) ? PMLEG_E_INPUT
                                                                       : pmleg_dynamics_prepare(g, x, xd, xdd, zero, &core);
-    return s != PMLEG_OK ? s : pmleg_dynamics_solve(g, &core, zero, NULL, NULL, tau, f_foot);
+    return s != PMLEG_OK ? s : pmleg_dynamics_solve(g, &core, zero, NULL, NULL, NULL, tau, f_foot);
 }

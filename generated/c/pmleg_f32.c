@@ -45,12 +45,14 @@ const pmlegf_geometry pmlegf_default_geometry = {
 
 static inline float pmlegf_sq(float a) { return a * a; }
 
-/* Finite and > 0 (NaN fails both comparisons). */
-static inline int pmlegf_positive(float a) { return a > 0.0f && a <= FLT_MAX; }
+/* The smaller of two numbers (not NaN: the callers have checked). */
+static inline float pmlegf_min(float a, float b) { return a < b ? a : b; }
 
+/* All three finite: v - v is 0 exactly for a finite v and NaN for an infinite or
+ * NaN one (no branch per element). */
 static inline int pmlegf_finite3(const float v[3])
 {
-    return isfinite(v[0]) && isfinite(v[1]) && isfinite(v[2]);
+    return (v[0] - v[0]) + (v[1] - v[1]) + (v[2] - v[2]) == 0.0f;
 }
 
 /* Copies n results to dst if all are finite; otherwise returns -1 and leaves dst
@@ -199,9 +201,9 @@ static PMLEGF_INLINE float pmlegf_type2_measure(const float K[9], float span)
  * call by the level functions below (derive/emit.py CORE_LEVELS). */
 typedef struct pmlegf_core {
     /* pose */
-    float c_x, s_x, c_y, s_y, P_z, Q_z;
-    float N_z, c_z, s_z, u_x, u_y, u_z;
-    float v_x, v_y, v_z, O7x, O7y;
+    float c_x, s_x, c_y, s_y, N_z, c_z;
+    float s_z, u_x, u_y, u_z, v_x, v_y;
+    float v_z, O7x, O7y;
     /* dpose */
     float dpsi_z_dpsi_x, dpsi_z_dpsi_y, du_x_dpsi_x, du_x_dpsi_y, du_y_dpsi_x, du_y_dpsi_y;
     float du_z_dpsi_x, du_z_dpsi_y, dv_x_dpsi_x, dv_x_dpsi_y, dv_y_dpsi_x, dv_y_dpsi_y;
@@ -219,15 +221,19 @@ typedef struct pmlegf_core {
     float st_2, E_2, cp_2, sp_2, ct_3, st_3;
     float E_3, cp_3, sp_3;
     /* jacobian */
-    float f_1, f_2, f_3, df_1_dz_held, df_1_dpsi_x_held, df_1_dpsi_y_held;
-    float df_2_dz_held, df_2_dpsi_x_held, df_2_dpsi_y_held, df_3_dz_held, df_3_dpsi_x_held, df_3_dpsi_y_held;
+    float f_1, f_2, f_3, dr_1_dpsi_x, dr_1_dpsi_y, dz_1_dpsi_x;
+    float dz_1_dpsi_y, dr_2_dpsi_x, dr_2_dpsi_y, dz_2_dpsi_x, dz_2_dpsi_y, dr_3_dpsi_x;
+    float dr_3_dpsi_y, dz_3_dpsi_x, dz_3_dpsi_y, hz_1, hz_2, hz_3;
+    float Jx_12, Jx_13, Jx_22, Jx_23, Jx_32, Jx_33;
     /* rates */
-    float psi_z_dot, theta_1_dot, phi_1_dot, theta_2_dot, phi_2_dot, theta_3_dot;
-    float phi_3_dot, psi_z_dot_ddt, O7x_dot_ddt, O7y_dot_ddt, theta_1_dot_ddt, phi_1_dot_ddt;
-    float theta_2_dot_ddt, phi_2_dot_ddt, theta_3_dot_ddt, phi_3_dot_ddt;
+    float cd_1, cd_2, cd_3, psi_z_dot, theta_1_dot, phi_1_dot;
+    float theta_2_dot, phi_2_dot, theta_3_dot, phi_3_dot, psi_z_dot_ddt, O7x_dot_ddt;
+    float O7y_dot_ddt, theta_1_dot_ddt, phi_1_dot_ddt, theta_2_dot_ddt, phi_2_dot_ddt, theta_3_dot_ddt;
+    float phi_3_dot_ddt;
     /* lagrange */
-    float L_1, L_2, L_3, L_4, L_5, L_6;
-    float L_7, L_8, L_9, L_10, L_11, L_12;
+    float sd_1, sd_2, sd_3, L_1, L_2, L_3;
+    float L_4, L_5, L_6, L_7, L_8, L_9;
+    float L_10, L_11, L_12;
 } pmlegf_core;
 
 /* Platform pose from the task coordinates: the plane constraints solved for psi_z,
@@ -275,8 +281,6 @@ static PMLEGF_NOINLINE int pmlegf_core_pose(const pmlegf_geometry *g, const floa
         core->s_x = s_x;
         core->c_y = c_y;
         core->s_y = s_y;
-        core->P_z = P_z;
-        core->Q_z = Q_z;
         core->N_z = N_z;
         core->c_z = c_z;
         core->s_z = s_z;
@@ -559,7 +563,7 @@ static PMLEGF_NOINLINE void pmlegf_core_jacobian(const pmlegf_geometry *g, const
     const float f_1 = core->A_1*core->ct_1 + core->B_1*core->st_1 + core->C_1;
     const float f_2 = core->A_2*core->ct_2 + core->B_2*core->st_2 + core->C_2;
     const float f_3 = core->A_3*core->ct_3 + core->B_3*core->st_3 + core->C_3;
-    /* J_x = df/dx at fixed theta (forward mode) (143 ops) */
+    /* J_x = df/dx at fixed theta: the spherical joints in their planes dr_i/dx, dz_i/dx (forward mode) (70 ops) */
     const float t0 = core->du_x_dpsi_x*p;
     const float dr_1_dpsi_x = core->dO7x_dpsi_x + t0;
     const float t1 = core->du_x_dpsi_y*p;
@@ -568,78 +572,64 @@ static PMLEGF_NOINLINE void pmlegf_core_jacobian(const pmlegf_geometry *g, const
     const float dz_1_dpsi_x = t2;
     const float t3 = core->du_z_dpsi_y*p;
     const float dz_1_dpsi_y = t3;
-    const float t4 = 2.0f*l1;
-    const float dA_1_dpsi_x = -dr_1_dpsi_x*t4;
-    const float dA_1_dpsi_y = -dr_1_dpsi_y*t4;
-    const float dB_1_dz = t4;
-    const float dB_1_dpsi_x = dz_1_dpsi_x*t4;
-    const float dB_1_dpsi_y = dz_1_dpsi_y*t4;
-    const float t5 = 2.0f*core->z_1;
-    const float dC_1_dz = t5;
-    const float t6 = 2.0f*core->r_1;
-    const float dC_1_dpsi_x = dr_1_dpsi_x*t6 + dz_1_dpsi_x*t5;
-    const float dC_1_dpsi_y = dr_1_dpsi_y*t6 + dz_1_dpsi_y*t5;
-    const float t7 = 0.4330127f*p;
-    const float t8 = -0.8660254f*core->dO7y_dpsi_x + core->du_y_dpsi_x*t7 + core->dv_x_dpsi_x*t7;
-    const float t9 = 0.5f*core->dO7x_dpsi_x;
-    const float dr_2_dpsi_x = 0.25f*core->du_x_dpsi_x*p + 0.75f*core->dv_y_dpsi_x*p - t8 - t9;
-    const float t10 = 0.5f*core->dO7x_dpsi_y;
-    const float t11 = -0.8660254f*core->dO7y_dpsi_y + core->du_y_dpsi_y*t7 + core->dv_x_dpsi_y*t7;
-    const float dr_2_dpsi_y = 0.25f*core->du_x_dpsi_y*p + 0.75f*core->dv_y_dpsi_y*p - t10 - t11;
-    const float t12 = 0.5f*t2;
-    const float t13 = 0.8660254f*p;
-    const float t14 = core->dv_z_dpsi_x*t13;
-    const float dz_2_dpsi_x = -t12 + t14;
-    const float t15 = 0.5f*t3;
-    const float t16 = core->dv_z_dpsi_y*t13;
-    const float dz_2_dpsi_y = -t15 + t16;
-    const float dA_2_dpsi_x = -dr_2_dpsi_x*t4;
-    const float dA_2_dpsi_y = -dr_2_dpsi_y*t4;
-    const float dB_2_dz = t4;
-    const float dB_2_dpsi_x = dz_2_dpsi_x*t4;
-    const float dB_2_dpsi_y = dz_2_dpsi_y*t4;
-    const float t17 = 2.0f*core->z_2;
-    const float dC_2_dz = t17;
-    const float t18 = 2.0f*core->r_2;
-    const float dC_2_dpsi_x = dr_2_dpsi_x*t18 + dz_2_dpsi_x*t17;
-    const float dC_2_dpsi_y = dr_2_dpsi_y*t18 + dz_2_dpsi_y*t17;
-    const float t19 = 0.75f*p;
-    const float dr_3_dpsi_x = core->dv_y_dpsi_x*t19 + 0.25f*t0 + t8 - t9;
-    const float dr_3_dpsi_y = core->dv_y_dpsi_y*t19 + 0.25f*t1 - t10 + t11;
-    const float dz_3_dpsi_x = -t12 - t14;
-    const float dz_3_dpsi_y = -t15 - t16;
-    const float dA_3_dpsi_x = -dr_3_dpsi_x*t4;
-    const float dA_3_dpsi_y = -dr_3_dpsi_y*t4;
-    const float dB_3_dz = t4;
-    const float dB_3_dpsi_x = dz_3_dpsi_x*t4;
-    const float dB_3_dpsi_y = dz_3_dpsi_y*t4;
-    const float t20 = 2.0f*core->z_3;
-    const float dC_3_dz = t20;
-    const float t21 = 2.0f*core->r_3;
-    const float dC_3_dpsi_x = dr_3_dpsi_x*t21 + dz_3_dpsi_x*t20;
-    const float dC_3_dpsi_y = dr_3_dpsi_y*t21 + dz_3_dpsi_y*t20;
-    const float df_1_dz_held = dB_1_dz*core->st_1 + dC_1_dz;
-    const float df_1_dpsi_x_held = core->ct_1*dA_1_dpsi_x + dB_1_dpsi_x*core->st_1 + dC_1_dpsi_x;
-    const float df_1_dpsi_y_held = core->ct_1*dA_1_dpsi_y + dB_1_dpsi_y*core->st_1 + dC_1_dpsi_y;
-    const float df_2_dz_held = dB_2_dz*core->st_2 + dC_2_dz;
-    const float df_2_dpsi_x_held = core->ct_2*dA_2_dpsi_x + dB_2_dpsi_x*core->st_2 + dC_2_dpsi_x;
-    const float df_2_dpsi_y_held = core->ct_2*dA_2_dpsi_y + dB_2_dpsi_y*core->st_2 + dC_2_dpsi_y;
-    const float df_3_dz_held = dB_3_dz*core->st_3 + dC_3_dz;
-    const float df_3_dpsi_x_held = core->ct_3*dA_3_dpsi_x + dB_3_dpsi_x*core->st_3 + dC_3_dpsi_x;
-    const float df_3_dpsi_y_held = core->ct_3*dA_3_dpsi_y + dB_3_dpsi_y*core->st_3 + dC_3_dpsi_y;
+    const float t4 = 0.5f*core->dO7x_dpsi_x;
+    const float t5 = 0.4330127f*p;
+    const float t6 = -0.8660254f*core->dO7y_dpsi_x + core->du_y_dpsi_x*t5 + core->dv_x_dpsi_x*t5;
+    const float dr_2_dpsi_x = 0.25f*core->du_x_dpsi_x*p + 0.75f*core->dv_y_dpsi_x*p - t4 - t6;
+    const float t7 = -0.8660254f*core->dO7y_dpsi_y + core->du_y_dpsi_y*t5 + core->dv_x_dpsi_y*t5;
+    const float t8 = 0.5f*core->dO7x_dpsi_y;
+    const float dr_2_dpsi_y = 0.25f*core->du_x_dpsi_y*p + 0.75f*core->dv_y_dpsi_y*p - t7 - t8;
+    const float t9 = 0.5f*t2;
+    const float t10 = 0.8660254f*p;
+    const float t11 = core->dv_z_dpsi_x*t10;
+    const float dz_2_dpsi_x = t11 - t9;
+    const float t12 = 0.5f*t3;
+    const float t13 = core->dv_z_dpsi_y*t10;
+    const float dz_2_dpsi_y = -t12 + t13;
+    const float t14 = 0.75f*p;
+    const float dr_3_dpsi_x = core->dv_y_dpsi_x*t14 + 0.25f*t0 - t4 + t6;
+    const float dr_3_dpsi_y = core->dv_y_dpsi_y*t14 + 0.25f*t1 + t7 - t8;
+    const float dz_3_dpsi_x = -t11 - t9;
+    const float dz_3_dpsi_y = -t12 - t13;
+    /* J_x = df/dx at fixed theta = 2 (S_i - O_ij) . dS_i/dx (37 ops) */
+    const float t15 = 2.0f*l1;
+    const float hr_1 = -core->ct_1*t15 + 2.0f*core->r_1;
+    const float hz_1 = core->st_1*t15 + 2.0f*core->z_1;
+    const float hr_2 = -core->ct_2*t15 + 2.0f*core->r_2;
+    const float hz_2 = core->st_2*t15 + 2.0f*core->z_2;
+    const float hr_3 = -core->ct_3*t15 + 2.0f*core->r_3;
+    const float hz_3 = core->st_3*t15 + 2.0f*core->z_3;
+    const float Jx_12 = dr_1_dpsi_x*hr_1 + dz_1_dpsi_x*hz_1;
+    const float Jx_13 = dr_1_dpsi_y*hr_1 + dz_1_dpsi_y*hz_1;
+    const float Jx_22 = dr_2_dpsi_x*hr_2 + dz_2_dpsi_x*hz_2;
+    const float Jx_23 = dr_2_dpsi_y*hr_2 + dz_2_dpsi_y*hz_2;
+    const float Jx_32 = dr_3_dpsi_x*hr_3 + dz_3_dpsi_x*hz_3;
+    const float Jx_33 = dr_3_dpsi_y*hr_3 + dz_3_dpsi_y*hz_3;
 
     core->f_1 = f_1;
     core->f_2 = f_2;
     core->f_3 = f_3;
-    core->df_1_dz_held = df_1_dz_held;
-    core->df_1_dpsi_x_held = df_1_dpsi_x_held;
-    core->df_1_dpsi_y_held = df_1_dpsi_y_held;
-    core->df_2_dz_held = df_2_dz_held;
-    core->df_2_dpsi_x_held = df_2_dpsi_x_held;
-    core->df_2_dpsi_y_held = df_2_dpsi_y_held;
-    core->df_3_dz_held = df_3_dz_held;
-    core->df_3_dpsi_x_held = df_3_dpsi_x_held;
-    core->df_3_dpsi_y_held = df_3_dpsi_y_held;
+    core->dr_1_dpsi_x = dr_1_dpsi_x;
+    core->dr_1_dpsi_y = dr_1_dpsi_y;
+    core->dz_1_dpsi_x = dz_1_dpsi_x;
+    core->dz_1_dpsi_y = dz_1_dpsi_y;
+    core->dr_2_dpsi_x = dr_2_dpsi_x;
+    core->dr_2_dpsi_y = dr_2_dpsi_y;
+    core->dz_2_dpsi_x = dz_2_dpsi_x;
+    core->dz_2_dpsi_y = dz_2_dpsi_y;
+    core->dr_3_dpsi_x = dr_3_dpsi_x;
+    core->dr_3_dpsi_y = dr_3_dpsi_y;
+    core->dz_3_dpsi_x = dz_3_dpsi_x;
+    core->dz_3_dpsi_y = dz_3_dpsi_y;
+    core->hz_1 = hz_1;
+    core->hz_2 = hz_2;
+    core->hz_3 = hz_3;
+    core->Jx_12 = Jx_12;
+    core->Jx_13 = Jx_13;
+    core->Jx_22 = Jx_22;
+    core->Jx_23 = Jx_23;
+    core->Jx_32 = Jx_32;
+    core->Jx_33 = Jx_33;
 }
 
 /* Rates and accelerations of the generalised coordinates along (xd, xdd).
@@ -661,7 +651,11 @@ static PMLEGF_NOINLINE void pmlegf_core_rates(const pmlegf_geometry *g, const fl
     const float xdd_psi_x = xdd[1];
     const float xdd_psi_y = xdd[2];
 
-    /* velocities qdot (forward mode along xdot) (192 ops) */
+    /* angles between the links: cos(theta_i - phi_i) (9 ops) */
+    const float cd_1 = core->cp_1*core->ct_1 + core->sp_1*core->st_1;
+    const float cd_2 = core->cp_2*core->ct_2 + core->sp_2*core->st_2;
+    const float cd_3 = core->cp_3*core->ct_3 + core->sp_3*core->st_3;
+    /* velocities qdot (forward mode along xdot) (125 ops) */
     const float c_x_dot = -core->s_x*xd_psi_x;
     const float s_x_dot = core->c_x*xd_psi_x;
     const float c_y_dot = -core->s_y*xd_psi_y;
@@ -669,155 +663,99 @@ static PMLEGF_NOINLINE void pmlegf_core_rates(const pmlegf_geometry *g, const fl
     const float P_z_dot = core->s_x*s_y_dot + s_x_dot*core->s_y;
     const float Q_z_dot = c_x_dot + c_y_dot;
     const float t0 = (1.0f/core->N_z);
-    const float t1 = P_z_dot*t0;
-    const float t2 = Q_z_dot*t0;
-    const float N_z_dot = core->P_z*t1 + core->Q_z*t2;
-    const float t3 = -P_z_dot*core->c_z - Q_z_dot*core->s_z;
-    const float psi_z_dot = t0*t3;
-    const float c_z_dot = -psi_z_dot*core->s_z;
-    const float s_z_dot = core->c_z*psi_z_dot;
+    const float psi_z_dot = t0*(-P_z_dot*core->c_z - Q_z_dot*core->s_z);
     const float omega_s_x_dot = psi_z_dot*core->s_y + xd_psi_x;
-    const float t4 = core->c_y*psi_z_dot;
-    const float omega_s_y_dot = core->c_x*xd_psi_y - core->s_x*t4;
-    const float omega_s_z_dot = core->c_x*t4 + core->s_x*xd_psi_y;
+    const float t1 = core->c_y*psi_z_dot;
+    const float omega_s_y_dot = core->c_x*xd_psi_y - core->s_x*t1;
+    const float omega_s_z_dot = core->c_x*t1 + core->s_x*xd_psi_y;
     const float u_x_dot = omega_s_y_dot*core->u_z - omega_s_z_dot*core->u_y;
     const float u_y_dot = -omega_s_x_dot*core->u_z + omega_s_z_dot*core->u_x;
     const float u_z_dot = omega_s_x_dot*core->u_y - omega_s_y_dot*core->u_x;
     const float v_x_dot = omega_s_y_dot*core->v_z - omega_s_z_dot*core->v_y;
     const float v_y_dot = -omega_s_x_dot*core->v_z + omega_s_z_dot*core->v_x;
     const float v_z_dot = omega_s_x_dot*core->v_y - omega_s_y_dot*core->v_x;
-    const float t5 = p*u_x_dot;
-    const float t6 = 0.5f*p;
-    const float O7x_dot = 0.5f*t5 - t6*v_y_dot;
-    const float O7y_dot = -t6*u_y_dot - t6*v_x_dot;
-    const float r_1_dot = O7x_dot + t5;
-    const float t7 = p*u_z_dot;
-    const float z_1_dot = t7 + xd_z;
-    const float t8 = 2.0f*l1;
-    const float A_1_dot = -r_1_dot*t8;
-    const float B_1_dot = t8*z_1_dot;
-    const float t9 = 2.0f*core->z_1;
-    const float t10 = 2.0f*core->r_1;
-    const float C_1_dot = r_1_dot*t10 + t9*z_1_dot;
-    const float t11 = 0.5f*O7x_dot;
-    const float t12 = 0.4330127f*p;
-    const float t13 = -0.8660254f*O7y_dot + t12*u_y_dot + t12*v_x_dot;
-    const float r_2_dot = 0.25f*p*u_x_dot + 0.75f*p*v_y_dot - t11 - t13;
-    const float t14 = 0.5f*t7;
-    const float t15 = 1.7320508f*t6;
-    const float t16 = t15*v_z_dot;
-    const float z_2_dot = -t14 + t16 + xd_z;
-    const float A_2_dot = -r_2_dot*t8;
-    const float B_2_dot = t8*z_2_dot;
-    const float t17 = 2.0f*core->r_2;
-    const float t18 = 2.0f*core->z_2;
-    const float C_2_dot = r_2_dot*t17 + t18*z_2_dot;
-    const float t19 = 0.75f*p;
-    const float r_3_dot = -t11 + t13 + t19*v_y_dot + 0.25f*t5;
-    const float z_3_dot = -t14 - t16 + xd_z;
-    const float A_3_dot = -r_3_dot*t8;
-    const float B_3_dot = t8*z_3_dot;
-    const float t20 = 2.0f*core->r_3;
-    const float t21 = 2.0f*core->z_3;
-    const float C_3_dot = r_3_dot*t20 + t21*z_3_dot;
-    const float t22 = (1.0f/core->E_1);
-    const float t23 = -A_1_dot*core->ct_1 - B_1_dot*core->st_1 - C_1_dot;
-    const float theta_1_dot = t22*t23;
-    const float t24 = core->st_1*theta_1_dot;
-    const float ct_1_dot = -t24;
-    const float t25 = core->ct_1*theta_1_dot;
-    const float st_1_dot = t25;
-    const float t26 = (1.0f/l2);
-    const float t27 = l1*t24 + r_1_dot;
-    const float t28 = -l1*t25 - z_1_dot;
-    const float phi_1_dot = t26*(core->cp_1*t28 - core->sp_1*t27);
-    const float cp_1_dot = -phi_1_dot*core->sp_1;
-    const float sp_1_dot = core->cp_1*phi_1_dot;
-    const float t29 = (1.0f/core->E_2);
-    const float t30 = -A_2_dot*core->ct_2 - B_2_dot*core->st_2 - C_2_dot;
-    const float theta_2_dot = t29*t30;
-    const float t31 = core->st_2*theta_2_dot;
-    const float ct_2_dot = -t31;
-    const float t32 = core->ct_2*theta_2_dot;
-    const float st_2_dot = t32;
-    const float t33 = l1*t31 + r_2_dot;
-    const float t34 = -l1*t32 - z_2_dot;
-    const float phi_2_dot = t26*(core->cp_2*t34 - core->sp_2*t33);
-    const float cp_2_dot = -phi_2_dot*core->sp_2;
-    const float sp_2_dot = core->cp_2*phi_2_dot;
-    const float t35 = (1.0f/core->E_3);
-    const float t36 = -A_3_dot*core->ct_3 - B_3_dot*core->st_3 - C_3_dot;
-    const float theta_3_dot = t35*t36;
-    const float t37 = core->st_3*theta_3_dot;
-    const float ct_3_dot = -t37;
-    const float t38 = core->ct_3*theta_3_dot;
-    const float st_3_dot = t38;
-    const float t39 = l1*t37 + r_3_dot;
-    const float t40 = -l1*t38 - z_3_dot;
-    const float phi_3_dot = t26*(core->cp_3*t40 - core->sp_3*t39);
-    const float cp_3_dot = -phi_3_dot*core->sp_3;
-    const float sp_3_dot = core->cp_3*phi_3_dot;
-    /* accelerations qddot (forward mode along xdot, xddot) (332 ops) */
-    const float E_1_ddt = -core->A_1*st_1_dot - A_1_dot*core->st_1 + core->B_1*ct_1_dot + B_1_dot*core->ct_1;
-    const float E_2_ddt = -core->A_2*st_2_dot - A_2_dot*core->st_2 + core->B_2*ct_2_dot + B_2_dot*core->ct_2;
-    const float E_3_ddt = -core->A_3*st_3_dot - A_3_dot*core->st_3 + core->B_3*ct_3_dot + B_3_dot*core->ct_3;
+    const float t2 = p*u_x_dot;
+    const float t3 = 0.5f*p;
+    const float O7x_dot = 0.5f*t2 - t3*v_y_dot;
+    const float O7y_dot = -t3*u_y_dot - t3*v_x_dot;
+    const float r_1_dot = O7x_dot + t2;
+    const float t4 = p*u_z_dot;
+    const float z_1_dot = t4 + xd_z;
+    const float t5 = 0.5f*O7x_dot;
+    const float t6 = 0.4330127f*p;
+    const float t7 = -0.8660254f*O7y_dot + t6*u_y_dot + t6*v_x_dot;
+    const float r_2_dot = 0.25f*p*u_x_dot + 0.75f*p*v_y_dot - t5 - t7;
+    const float t8 = 0.5f*t4;
+    const float t9 = 1.7320508f*t3;
+    const float t10 = t9*v_z_dot;
+    const float z_2_dot = t10 - t8 + xd_z;
+    const float t11 = 0.75f*p;
+    const float r_3_dot = t11*v_y_dot + 0.25f*t2 - t5 + t7;
+    const float z_3_dot = -t10 - t8 + xd_z;
+    const float t12 = 2.0f/core->E_1;
+    const float t13 = l2*t12;
+    const float theta_1_dot = t13*(-core->cp_1*r_1_dot + core->sp_1*z_1_dot);
+    const float t14 = l1*t12;
+    const float phi_1_dot = t14*(core->ct_1*r_1_dot - core->st_1*z_1_dot);
+    const float t15 = 2.0f/core->E_2;
+    const float t16 = l2*t15;
+    const float theta_2_dot = t16*(-core->cp_2*r_2_dot + core->sp_2*z_2_dot);
+    const float t17 = l1*t15;
+    const float phi_2_dot = t17*(core->ct_2*r_2_dot - core->st_2*z_2_dot);
+    const float t18 = 2.0f/core->E_3;
+    const float t19 = l2*t18;
+    const float theta_3_dot = t19*(-core->cp_3*r_3_dot + core->sp_3*z_3_dot);
+    const float t20 = l1*t18;
+    const float phi_3_dot = t20*(core->ct_3*r_3_dot - core->st_3*z_3_dot);
+    /* accelerations qddot (forward mode along xdot, xddot) (191 ops) */
     const float c_x_dot_ddt = -core->s_x*xdd_psi_x - s_x_dot*xd_psi_x;
     const float s_x_dot_ddt = core->c_x*xdd_psi_x + c_x_dot*xd_psi_x;
     const float c_y_dot_ddt = -core->s_y*xdd_psi_y - s_y_dot*xd_psi_y;
     const float s_y_dot_ddt = core->c_y*xdd_psi_y + c_y_dot*xd_psi_y;
     const float P_z_dot_ddt = core->s_x*s_y_dot_ddt + 2.0f*s_x_dot*s_y_dot + s_x_dot_ddt*core->s_y;
     const float Q_z_dot_ddt = c_x_dot_ddt + c_y_dot_ddt;
-    const float psi_z_dot_ddt = -P_z_dot_ddt*core->c_z*t0 - Q_z_dot_ddt*core->s_z*t0 - c_z_dot*t1 - s_z_dot*t2 - N_z_dot*t3/(core->N_z*core->N_z);
+    const float psi_z_dot_ddt = t0*(-P_z_dot_ddt*core->c_z - Q_z_dot_ddt*core->s_z - 2.0f*psi_z_dot*(-P_z_dot*core->s_z + Q_z_dot*core->c_z));
     const float omega_s_x_dot_ddt = psi_z_dot*s_y_dot + psi_z_dot_ddt*core->s_y + xdd_psi_x;
-    const float t41 = core->c_y*psi_z_dot_ddt;
-    const float t42 = c_y_dot*psi_z_dot;
-    const float omega_s_y_dot_ddt = core->c_x*xdd_psi_y + c_x_dot*xd_psi_y - core->s_x*t41 - core->s_x*t42 - s_x_dot*t4;
-    const float omega_s_z_dot_ddt = core->c_x*t41 + core->c_x*t42 + c_x_dot*t4 + core->s_x*xdd_psi_y + s_x_dot*xd_psi_y;
+    const float t21 = core->c_y*psi_z_dot_ddt;
+    const float t22 = c_y_dot*psi_z_dot;
+    const float omega_s_y_dot_ddt = core->c_x*xdd_psi_y + c_x_dot*xd_psi_y - core->s_x*t21 - core->s_x*t22 - s_x_dot*t1;
+    const float omega_s_z_dot_ddt = core->c_x*t21 + core->c_x*t22 + c_x_dot*t1 + core->s_x*xdd_psi_y + s_x_dot*xd_psi_y;
     const float u_x_dot_ddt = omega_s_y_dot*u_z_dot + omega_s_y_dot_ddt*core->u_z - omega_s_z_dot*u_y_dot - omega_s_z_dot_ddt*core->u_y;
     const float u_y_dot_ddt = -omega_s_x_dot*u_z_dot - omega_s_x_dot_ddt*core->u_z + omega_s_z_dot*u_x_dot + omega_s_z_dot_ddt*core->u_x;
     const float u_z_dot_ddt = omega_s_x_dot*u_y_dot + omega_s_x_dot_ddt*core->u_y - omega_s_y_dot*u_x_dot - omega_s_y_dot_ddt*core->u_x;
     const float v_x_dot_ddt = omega_s_y_dot*v_z_dot + omega_s_y_dot_ddt*core->v_z - omega_s_z_dot*v_y_dot - omega_s_z_dot_ddt*core->v_y;
     const float v_y_dot_ddt = -omega_s_x_dot*v_z_dot - omega_s_x_dot_ddt*core->v_z + omega_s_z_dot*v_x_dot + omega_s_z_dot_ddt*core->v_x;
     const float v_z_dot_ddt = omega_s_x_dot*v_y_dot + omega_s_x_dot_ddt*core->v_y - omega_s_y_dot*v_x_dot - omega_s_y_dot_ddt*core->v_x;
-    const float t43 = p*u_x_dot_ddt;
-    const float O7x_dot_ddt = 0.5f*t43 - t6*v_y_dot_ddt;
-    const float O7y_dot_ddt = -t6*u_y_dot_ddt - t6*v_x_dot_ddt;
-    const float r_1_dot_ddt = O7x_dot_ddt + t43;
-    const float t44 = p*u_z_dot_ddt;
-    const float z_1_dot_ddt = t44 + xdd_z;
-    const float A_1_dot_ddt = -r_1_dot_ddt*t8;
-    const float B_1_dot_ddt = t8*z_1_dot_ddt;
-    const float C_1_dot_ddt = 2.0f*(r_1_dot*r_1_dot) + r_1_dot_ddt*t10 + t9*z_1_dot_ddt + 2.0f*(z_1_dot*z_1_dot);
-    const float t45 = 0.5f*O7x_dot_ddt;
-    const float t46 = -0.8660254f*O7y_dot_ddt + t12*u_y_dot_ddt + t12*v_x_dot_ddt;
-    const float r_2_dot_ddt = 0.25f*p*u_x_dot_ddt + 0.75f*p*v_y_dot_ddt - t45 - t46;
-    const float t47 = 0.5f*t44;
-    const float t48 = t15*v_z_dot_ddt;
-    const float z_2_dot_ddt = -t47 + t48 + xdd_z;
-    const float A_2_dot_ddt = -r_2_dot_ddt*t8;
-    const float B_2_dot_ddt = t8*z_2_dot_ddt;
-    const float C_2_dot_ddt = 2.0f*(r_2_dot*r_2_dot) + r_2_dot_ddt*t17 + t18*z_2_dot_ddt + 2.0f*(z_2_dot*z_2_dot);
-    const float r_3_dot_ddt = t19*v_y_dot_ddt + 0.25f*t43 - t45 + t46;
-    const float z_3_dot_ddt = -t47 - t48 + xdd_z;
-    const float A_3_dot_ddt = -r_3_dot_ddt*t8;
-    const float B_3_dot_ddt = t8*z_3_dot_ddt;
-    const float C_3_dot_ddt = 2.0f*(r_3_dot*r_3_dot) + r_3_dot_ddt*t20 + t21*z_3_dot_ddt + 2.0f*(z_3_dot*z_3_dot);
-    const float theta_1_dot_ddt = -A_1_dot*ct_1_dot*t22 - A_1_dot_ddt*core->ct_1*t22 - B_1_dot*st_1_dot*t22 - B_1_dot_ddt*core->st_1*t22 - C_1_dot_ddt*t22 - E_1_ddt*t23/(core->E_1*core->E_1);
-    const float t49 = core->cp_1*l1;
-    const float t50 = t26*theta_1_dot;
-    const float t51 = l1*core->sp_1;
-    const float phi_1_dot_ddt = -core->cp_1*t26*z_1_dot_ddt + cp_1_dot*t26*t28 - ct_1_dot*t49*t50 - r_1_dot_ddt*core->sp_1*t26 - sp_1_dot*t26*t27 - st_1_dot*t50*t51 + t26*theta_1_dot_ddt*(-core->ct_1*t49 - core->st_1*t51);
-    const float theta_2_dot_ddt = -A_2_dot*ct_2_dot*t29 - A_2_dot_ddt*core->ct_2*t29 - B_2_dot*st_2_dot*t29 - B_2_dot_ddt*core->st_2*t29 - C_2_dot_ddt*t29 - E_2_ddt*t30/(core->E_2*core->E_2);
-    const float t52 = core->cp_2*l1;
-    const float t53 = t26*theta_2_dot;
-    const float t54 = l1*core->sp_2;
-    const float phi_2_dot_ddt = -core->cp_2*t26*z_2_dot_ddt + cp_2_dot*t26*t34 - ct_2_dot*t52*t53 - r_2_dot_ddt*core->sp_2*t26 - sp_2_dot*t26*t33 - st_2_dot*t53*t54 + t26*theta_2_dot_ddt*(-core->ct_2*t52 - core->st_2*t54);
-    const float theta_3_dot_ddt = -A_3_dot*ct_3_dot*t35 - A_3_dot_ddt*core->ct_3*t35 - B_3_dot*st_3_dot*t35 - B_3_dot_ddt*core->st_3*t35 - C_3_dot_ddt*t35 - E_3_ddt*t36/(core->E_3*core->E_3);
-    const float t55 = core->cp_3*l1;
-    const float t56 = t26*theta_3_dot;
-    const float t57 = l1*core->sp_3;
-    const float phi_3_dot_ddt = -core->cp_3*t26*z_3_dot_ddt + cp_3_dot*t26*t40 - ct_3_dot*t55*t56 - r_3_dot_ddt*core->sp_3*t26 - sp_3_dot*t26*t39 - st_3_dot*t56*t57 + t26*theta_3_dot_ddt*(-core->ct_3*t55 - core->st_3*t57);
+    const float t23 = p*u_x_dot_ddt;
+    const float O7x_dot_ddt = 0.5f*t23 - t3*v_y_dot_ddt;
+    const float O7y_dot_ddt = -t3*u_y_dot_ddt - t3*v_x_dot_ddt;
+    const float r_1_dot_ddt = O7x_dot_ddt + t23;
+    const float t24 = p*u_z_dot_ddt;
+    const float z_1_dot_ddt = t24 + xdd_z;
+    const float t25 = 0.5f*O7x_dot_ddt;
+    const float t26 = -0.8660254f*O7y_dot_ddt + t6*u_y_dot_ddt + t6*v_x_dot_ddt;
+    const float r_2_dot_ddt = 0.25f*p*u_x_dot_ddt + 0.75f*p*v_y_dot_ddt - t25 - t26;
+    const float t27 = 0.5f*t24;
+    const float t28 = t9*v_z_dot_ddt;
+    const float z_2_dot_ddt = -t27 + t28 + xdd_z;
+    const float r_3_dot_ddt = t11*v_y_dot_ddt + 0.25f*t23 - t25 + t26;
+    const float z_3_dot_ddt = -t27 - t28 + xdd_z;
+    const float t29 = l2*(phi_1_dot*phi_1_dot);
+    const float t30 = l1*(theta_1_dot*theta_1_dot);
+    const float theta_1_dot_ddt = t13*(-cd_1*t30 - core->cp_1*r_1_dot_ddt + core->sp_1*z_1_dot_ddt - t29);
+    const float phi_1_dot_ddt = t14*(cd_1*t29 + core->ct_1*r_1_dot_ddt - core->st_1*z_1_dot_ddt + t30);
+    const float t31 = l2*(phi_2_dot*phi_2_dot);
+    const float t32 = l1*(theta_2_dot*theta_2_dot);
+    const float theta_2_dot_ddt = t16*(-cd_2*t32 - core->cp_2*r_2_dot_ddt + core->sp_2*z_2_dot_ddt - t31);
+    const float phi_2_dot_ddt = t17*(cd_2*t31 + core->ct_2*r_2_dot_ddt - core->st_2*z_2_dot_ddt + t32);
+    const float t33 = l2*(phi_3_dot*phi_3_dot);
+    const float t34 = l1*(theta_3_dot*theta_3_dot);
+    const float theta_3_dot_ddt = t19*(-cd_3*t34 - core->cp_3*r_3_dot_ddt + core->sp_3*z_3_dot_ddt - t33);
+    const float phi_3_dot_ddt = t20*(cd_3*t33 + core->ct_3*r_3_dot_ddt - core->st_3*z_3_dot_ddt + t34);
 
+    core->cd_1 = cd_1;
+    core->cd_2 = cd_2;
+    core->cd_3 = cd_3;
     core->psi_z_dot = psi_z_dot;
     core->theta_1_dot = theta_1_dot;
     core->phi_1_dot = phi_1_dot;
@@ -864,7 +802,11 @@ static PMLEGF_NOINLINE void pmlegf_core_lagrange(const pmlegf_geometry *g, const
     const float xdd_psi_x = xdd[1];
     const float xdd_psi_y = xdd[2];
 
-    /* Lagrange terms L_n = d/dt dL/dqdot_n - dL/dq_n (projected Newton-Euler) (219 ops) */
+    /* angles between the links: sin(theta_i - phi_i) (9 ops) */
+    const float sd_1 = core->cp_1*core->st_1 - core->ct_1*core->sp_1;
+    const float sd_2 = core->cp_2*core->st_2 - core->ct_2*core->sp_2;
+    const float sd_3 = core->cp_3*core->st_3 - core->ct_3*core->sp_3;
+    /* Lagrange terms L_n = d/dt dL/dqdot_n - dL/dq_n (projected Newton-Euler) (192 ops) */
     const float t0 = core->c_y*dp;
     const float t1 = (xd_psi_y*xd_psi_y);
     const float t2 = dp*core->s_y;
@@ -895,23 +837,23 @@ static PMLEGF_NOINLINE void pmlegf_core_lagrange(const pmlegf_geometry *g, const
     const float t16 = omega_b_x*omega_b_y;
     const float M_b_z = alpha_b_z*ip_zz - ip_xx*t16 + ip_yy*t16;
     const float t17 = l1*m2;
-    const float t18 = gravity*(d1*m1 + t17);
-    const float t19 = core->cp_1*core->ct_1 + core->sp_1*core->st_1;
-    const float t20 = d2*t17;
-    const float t21 = (d1*d1)*m1 + i1 + (l1*l1)*m2;
-    const float t22 = t20*(core->cp_1*core->st_1 - core->ct_1*core->sp_1);
-    const float L_1 = -core->ct_1*t18 + (core->phi_1_dot*core->phi_1_dot)*t22 + core->phi_1_dot_ddt*t19*t20 + t21*core->theta_1_dot_ddt;
-    const float t23 = core->cp_2*core->ct_2 + core->sp_2*core->st_2;
-    const float t24 = t20*(core->cp_2*core->st_2 - core->ct_2*core->sp_2);
-    const float L_2 = -core->ct_2*t18 + (core->phi_2_dot*core->phi_2_dot)*t24 + core->phi_2_dot_ddt*t20*t23 + t21*core->theta_2_dot_ddt;
-    const float t25 = core->cp_3*core->ct_3 + core->sp_3*core->st_3;
-    const float t26 = t20*(core->cp_3*core->st_3 - core->ct_3*core->sp_3);
-    const float L_3 = -core->ct_3*t18 + (core->phi_3_dot*core->phi_3_dot)*t26 + core->phi_3_dot_ddt*t20*t25 + t21*core->theta_3_dot_ddt;
+    const float t18 = d2*t17;
+    const float t19 = core->cd_1*t18;
+    const float t20 = sd_1*t18;
+    const float t21 = gravity*(d1*m1 + t17);
+    const float t22 = (d1*d1)*m1 + i1 + (l1*l1)*m2;
+    const float L_1 = -core->ct_1*t21 + (core->phi_1_dot*core->phi_1_dot)*t20 + core->phi_1_dot_ddt*t19 + t22*core->theta_1_dot_ddt;
+    const float t23 = core->cd_2*t18;
+    const float t24 = sd_2*t18;
+    const float L_2 = -core->ct_2*t21 + (core->phi_2_dot*core->phi_2_dot)*t24 + core->phi_2_dot_ddt*t23 + t22*core->theta_2_dot_ddt;
+    const float t25 = core->cd_3*t18;
+    const float t26 = sd_3*t18;
+    const float L_3 = -core->ct_3*t21 + (core->phi_3_dot*core->phi_3_dot)*t26 + core->phi_3_dot_ddt*t25 + t22*core->theta_3_dot_ddt;
     const float t27 = d2*gravity*m2;
     const float t28 = (d2*d2)*m2 + i2;
-    const float L_4 = -core->cp_1*t27 + d2*l1*m2*t19*core->theta_1_dot_ddt + core->phi_1_dot_ddt*t28 - t22*(core->theta_1_dot*core->theta_1_dot);
-    const float L_5 = -core->cp_2*t27 + d2*l1*m2*t23*core->theta_2_dot_ddt + core->phi_2_dot_ddt*t28 - t24*(core->theta_2_dot*core->theta_2_dot);
-    const float L_6 = -core->cp_3*t27 + d2*l1*m2*t25*core->theta_3_dot_ddt + core->phi_3_dot_ddt*t28 - t26*(core->theta_3_dot*core->theta_3_dot);
+    const float L_4 = -core->cp_1*t27 + core->phi_1_dot_ddt*t28 + t19*core->theta_1_dot_ddt - t20*(core->theta_1_dot*core->theta_1_dot);
+    const float L_5 = -core->cp_2*t27 + core->phi_2_dot_ddt*t28 + t23*core->theta_2_dot_ddt - t24*(core->theta_2_dot*core->theta_2_dot);
+    const float L_6 = -core->cp_3*t27 + core->phi_3_dot_ddt*t28 + t25*core->theta_3_dot_ddt - t26*(core->theta_3_dot*core->theta_3_dot);
     const float t29 = a_G_x*mp;
     const float L_7 = t29;
     const float t30 = a_G_y*mp;
@@ -924,6 +866,9 @@ static PMLEGF_NOINLINE void pmlegf_core_lagrange(const pmlegf_geometry *g, const
     const float L_11 = M_b_x*core->s_z + M_b_y*core->c_z + core->s_x*t2*t30 + t0*t29 - t31*t33 - t32*t33;
     const float L_12 = M_b_z;
 
+    core->sd_1 = sd_1;
+    core->sd_2 = sd_2;
+    core->sd_3 = sd_3;
     core->L_1 = L_1;
     core->L_2 = L_2;
     core->L_3 = L_3;
@@ -962,8 +907,12 @@ int pmlegf_platform(const pmlegf_geometry *g, const float x[3], float pose[6])
     if (g == NULL || x == NULL || pose == NULL || !pmlegf_task_ok(x))
         return PMLEGF_E_INPUT;
     {
-        if (!(pmlegf_positive(g->p)))
-            return PMLEGF_E_INPUT;
+        {   /* geometry: finite, lengths > 0 */
+            const float zero = (g->p - g->p);
+            const float len = g->p;
+            if (!(zero == 0.0f && len > 0.0f))
+                return PMLEGF_E_INPUT;
+        }
 
         pmlegf_core core;
         int status = pmlegf_core_pose(g, x, &core);
@@ -993,8 +942,12 @@ PMLEGF_FLATTEN int pmlegf_ik(const pmlegf_geometry *g, const float x[3], float t
     if (g == NULL || x == NULL || theta == NULL || !pmlegf_task_ok(x))
         return PMLEGF_E_INPUT;
     {
-        if (!(pmlegf_positive(g->b) && pmlegf_positive(g->p) && pmlegf_positive(g->l1) && pmlegf_positive(g->l2)))
-            return PMLEGF_E_INPUT;
+        {   /* geometry: finite, lengths > 0 */
+            const float zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2);
+            const float len = pmlegf_min(g->b, pmlegf_min(g->p, pmlegf_min(g->l1, g->l2)));
+            if (!(zero == 0.0f && len > 0.0f))
+                return PMLEGF_E_INPUT;
+        }
 
         pmlegf_core core;
         int status = pmlegf_core_pose(g, x, &core);
@@ -1046,8 +999,12 @@ int pmlegf_foot(const pmlegf_geometry *g, const float x[3], float foot[3])
     if (g == NULL || x == NULL || foot == NULL || !pmlegf_task_ok(x))
         return PMLEGF_E_INPUT;
     {
-        if (!(pmlegf_positive(g->p) && pmlegf_positive(g->leg)))
-            return PMLEGF_E_INPUT;
+        {   /* geometry: finite, lengths > 0 */
+            const float zero = (g->p - g->p) + (g->leg - g->leg);
+            const float len = pmlegf_min(g->p, g->leg);
+            if (!(zero == 0.0f && len > 0.0f))
+                return PMLEGF_E_INPUT;
+        }
 
         pmlegf_core core;
         int status = pmlegf_core_pose(g, x, &core);
@@ -1084,8 +1041,12 @@ int pmlegf_foot_ik_approx(const pmlegf_geometry *g, const float foot[3], float x
         const float leg = g->leg;
 
         const float F_x = foot[0], F_y = foot[1], F_z = foot[2];
-        if (!(pmlegf_positive(g->leg)))
-            return PMLEGF_E_INPUT;
+        {   /* geometry: finite, lengths > 0 */
+            const float zero = (g->leg - g->leg);
+            const float len = g->leg;
+            if (!(zero == 0.0f && len > 0.0f))
+                return PMLEGF_E_INPUT;
+        }
 
         if (!(F_z + leg < 0.0f))
             return PMLEGF_E_UNREACHABLE;   /* the mapping needs the platform below the base */
@@ -1163,7 +1124,7 @@ static int pmlegf_fk_newton_step(const pmlegf_geometry *g, const float x[3], con
     {
         /* the loop equations and J_x at the given theta (the jacobian level with theta held) */
         const float f[3] = {core.f_1, core.f_2, core.f_3};
-        const float J[9] = {core.df_1_dz_held, core.df_1_dpsi_x_held, core.df_1_dpsi_y_held, core.df_2_dz_held, core.df_2_dpsi_x_held, core.df_2_dpsi_y_held, core.df_3_dz_held, core.df_3_dpsi_x_held, core.df_3_dpsi_y_held};
+        const float J[9] = {core.hz_1, core.Jx_12, core.Jx_13, core.hz_2, core.Jx_22, core.Jx_23, core.hz_3, core.Jx_32, core.Jx_33};
         return pmlegf_solve3(J, f, step);
     }
 }
@@ -1209,9 +1170,13 @@ int pmlegf_foot_ik(const pmlegf_geometry *g, const float foot[3], float x[3])
     if (g == NULL || foot == NULL || x == NULL || !pmlegf_finite3(foot))
         return PMLEGF_E_INPUT;
     {
-        if (!(pmlegf_positive(g->b) && pmlegf_positive(g->p) && pmlegf_positive(g->l1) && pmlegf_positive(g->l2) &&
-              pmlegf_positive(g->leg)))
-            return PMLEGF_E_INPUT;
+        {   /* geometry: finite, lengths > 0 */
+            const float zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2) +
+                               (g->leg - g->leg);
+            const float len = pmlegf_min(g->b, pmlegf_min(g->p, pmlegf_min(g->l1, pmlegf_min(g->l2, g->leg))));
+            if (!(zero == 0.0f && len > 0.0f))
+                return PMLEGF_E_INPUT;
+        }
 
     }
     /* First guess: the report's mapping; second: the home pose. */
@@ -1248,8 +1213,12 @@ int pmlegf_fk(const pmlegf_geometry *g, const float theta[3], const float x0[3],
     if (x0 != NULL && !pmlegf_task_ok(x0))
         return PMLEGF_E_INPUT;
     {
-        if (!(pmlegf_positive(g->b) && pmlegf_positive(g->p) && pmlegf_positive(g->l1) && pmlegf_positive(g->l2)))
-            return PMLEGF_E_INPUT;
+        {   /* geometry: finite, lengths > 0 */
+            const float zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2);
+            const float len = pmlegf_min(g->b, pmlegf_min(g->p, pmlegf_min(g->l1, g->l2)));
+            if (!(zero == 0.0f && len > 0.0f))
+                return PMLEGF_E_INPUT;
+        }
 
     }
     for (k = 0; k < 3; ++k) {
@@ -1288,8 +1257,12 @@ int pmlegf_jacobian(const pmlegf_geometry *g, const float x[3], float J[9])
     if (g == NULL || x == NULL || J == NULL || !pmlegf_task_ok(x))
         return PMLEGF_E_INPUT;
     {
-        if (!(pmlegf_positive(g->b) && pmlegf_positive(g->p) && pmlegf_positive(g->l1) && pmlegf_positive(g->l2)))
-            return PMLEGF_E_INPUT;
+        {   /* geometry: finite, lengths > 0 */
+            const float zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2);
+            const float len = pmlegf_min(g->b, pmlegf_min(g->p, pmlegf_min(g->l1, g->l2)));
+            if (!(zero == 0.0f && len > 0.0f))
+                return PMLEGF_E_INPUT;
+        }
 
         pmlegf_core core;
         int status = pmlegf_core_pose(g, x, &core);
@@ -1311,17 +1284,17 @@ int pmlegf_jacobian(const pmlegf_geometry *g, const float x[3], float J[9])
                 {
                     /* task-to-joint Jacobian J = -J_theta^-1 J_x (21 ops) */
                     const float t0 = (1.0f/core.E_1);
-                    const float J_11 = -core.df_1_dz_held*t0;
-                    const float J_12 = -core.df_1_dpsi_x_held*t0;
-                    const float J_13 = -core.df_1_dpsi_y_held*t0;
+                    const float J_11 = -core.hz_1*t0;
+                    const float J_12 = -core.Jx_12*t0;
+                    const float J_13 = -core.Jx_13*t0;
                     const float t1 = (1.0f/core.E_2);
-                    const float J_21 = -core.df_2_dz_held*t1;
-                    const float J_22 = -core.df_2_dpsi_x_held*t1;
-                    const float J_23 = -core.df_2_dpsi_y_held*t1;
+                    const float J_21 = -core.hz_2*t1;
+                    const float J_22 = -core.Jx_22*t1;
+                    const float J_23 = -core.Jx_23*t1;
                     const float t2 = (1.0f/core.E_3);
-                    const float J_31 = -core.df_3_dz_held*t2;
-                    const float J_32 = -core.df_3_dpsi_x_held*t2;
-                    const float J_33 = -core.df_3_dpsi_y_held*t2;
+                    const float J_31 = -core.hz_3*t2;
+                    const float J_32 = -core.Jx_32*t2;
+                    const float J_33 = -core.Jx_33*t2;
 
                     const float out[9] = {J_11, J_12, J_13, J_21, J_22, J_23, J_31, J_32, J_33};
                     if (pmlegf_put(out, 9, J) != 0)
@@ -1340,8 +1313,12 @@ int pmlegf_joint_rates(const pmlegf_geometry *g, const float x[3], const float x
         !pmlegf_task_ok(x) || !pmlegf_finite3(xd) || !pmlegf_finite3(xdd))
         return PMLEGF_E_INPUT;
     {
-        if (!(pmlegf_positive(g->b) && pmlegf_positive(g->p) && pmlegf_positive(g->l1) && pmlegf_positive(g->l2)))
-            return PMLEGF_E_INPUT;
+        {   /* geometry: finite, lengths > 0 */
+            const float zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2);
+            const float len = pmlegf_min(g->b, pmlegf_min(g->p, pmlegf_min(g->l1, g->l2)));
+            if (!(zero == 0.0f && len > 0.0f))
+                return PMLEGF_E_INPUT;
+        }
 
         pmlegf_core core;
         int status = pmlegf_core_pose(g, x, &core);
@@ -1391,8 +1368,12 @@ int pmlegf_foot_jacobian(const pmlegf_geometry *g, const float x[3], float Jf[9]
     if (g == NULL || x == NULL || Jf == NULL || !pmlegf_task_ok(x))
         return PMLEGF_E_INPUT;
     {
-        if (!(pmlegf_positive(g->p) && pmlegf_positive(g->leg)))
-            return PMLEGF_E_INPUT;
+        {   /* geometry: finite, lengths > 0 */
+            const float zero = (g->p - g->p) + (g->leg - g->leg);
+            const float len = pmlegf_min(g->p, g->leg);
+            if (!(zero == 0.0f && len > 0.0f))
+                return PMLEGF_E_INPUT;
+        }
 
         pmlegf_core core;
         int status = pmlegf_core_pose(g, x, &core);
@@ -1424,8 +1405,12 @@ int pmlegf_singularity(const pmlegf_geometry *g, const float x[3], float s[4])
     if (g == NULL || x == NULL || s == NULL || !pmlegf_task_ok(x))
         return PMLEGF_E_INPUT;
     {
-        if (!(pmlegf_positive(g->b) && pmlegf_positive(g->p) && pmlegf_positive(g->l1) && pmlegf_positive(g->l2)))
-            return PMLEGF_E_INPUT;
+        {   /* geometry: finite, lengths > 0 */
+            const float zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2);
+            const float len = pmlegf_min(g->b, pmlegf_min(g->p, pmlegf_min(g->l1, g->l2)));
+            if (!(zero == 0.0f && len > 0.0f))
+                return PMLEGF_E_INPUT;
+        }
 
         pmlegf_core core;
         int status = pmlegf_core_pose(g, x, &core);
@@ -1446,7 +1431,7 @@ int pmlegf_singularity(const pmlegf_geometry *g, const float x[3], float s[4])
         {
             {
                 /* type-2 measure det(J_x) (17 ops) */
-                const float det_Jx = core.df_1_dpsi_x_held*core.df_2_dpsi_y_held*core.df_3_dz_held - core.df_1_dpsi_x_held*core.df_2_dz_held*core.df_3_dpsi_y_held - core.df_1_dpsi_y_held*core.df_2_dpsi_x_held*core.df_3_dz_held + core.df_1_dpsi_y_held*core.df_2_dz_held*core.df_3_dpsi_x_held + core.df_1_dz_held*core.df_2_dpsi_x_held*core.df_3_dpsi_y_held - core.df_1_dz_held*core.df_2_dpsi_y_held*core.df_3_dpsi_x_held;
+                const float det_Jx = core.Jx_12*core.Jx_23*core.hz_3 - core.Jx_12*core.Jx_33*core.hz_2 - core.Jx_13*core.Jx_22*core.hz_3 + core.Jx_13*core.Jx_32*core.hz_2 + core.Jx_22*core.Jx_33*core.hz_1 - core.Jx_23*core.Jx_32*core.hz_1;
 
                 const float out[4] = {Delta_1, Delta_2, Delta_3, det_Jx};
                 if (pmlegf_put(out, 4, s) != 0)
@@ -1459,96 +1444,153 @@ int pmlegf_singularity(const pmlegf_geometry *g, const float x[3], float s[4])
 
 /* ---- inverse dynamics ----------------------------------------------------------- */
 
-/* The inverse dynamics after the core levels: the multiplier system in closed form
- * (derive/dynamics.py _multiplier_system). A function of its own so that its frame
- * and the core levels' frames are not on the stack at the same time. */
-static PMLEGF_NOINLINE int pmlegf_dynamics_solve(const pmlegf_geometry *g, const pmlegf_core *core,
-                                                    const float f[3], float tau[3], float lambda[9],
-                                                    const float tau_meas[3], float f_out[3])
+/* The Lagrange multipliers lambda_i = mu_i t_i + kappa_i w_i + nu_i n_i, given mu and
+ * kappa (pmleg_inverse_dynamics_multipliers only): nu_i, the force normal to limb
+ * plane i, from the rows O7x, O7y, psi_z of W_n nu = b - W_k kappa. A function of
+ * its own, so that the torques' frame does not hold its temporaries. Writes lambda
+ * only on success. */
+static PMLEGF_NOINLINE int pmlegf_dynamics_lambda(const pmlegf_geometry *g, const pmlegf_core *core,
+                                                     const float f[3], const float mu[3], const float kap[3],
+                                                     float lambda[9])
 {
     const float p = g->p;
+
+    const float f_x = f[0];
+    const float f_y = f[1];
+    const float mu_1 = mu[0];
+    const float mu_2 = mu[1];
+    const float mu_3 = mu[2];
+    /* multipliers only: the bases in base coordinates; platform rows O7x, O7y, psi_z of W_k, W_n, b (139 ops) */
+    const float t0 = -core->sp_1;
+    const float tl_1_x = t0;
+    const float t1 = -core->cp_1;
+    const float tl_1_z = t1;
+    const float wl_1_z = t0;
+    const float t2 = 0.5f*core->sp_2;
+    const float tl_2_x = t2;
+    const float tl_2_y = -1.7320508f*t2;
+    const float tl_2_z = -core->cp_2;
+    const float t3 = 0.5f*core->cp_2;
+    const float wl_2_x = -t3;
+    const float wl_2_y = 1.7320508f*t3;
+    const float wl_2_z = -core->sp_2;
+    const float t4 = 0.5f*core->sp_3;
+    const float tl_3_x = t4;
+    const float tl_3_y = 1.7320508f*t4;
+    const float tl_3_z = -core->cp_3;
+    const float t5 = 0.5f*core->cp_3;
+    const float wl_3_x = -t5;
+    const float wl_3_y = -1.7320508f*t5;
+    const float wl_3_z = -core->sp_3;
+    const float Wk_1_1 = t1;
+    const float Wk_1_2 = -wl_2_x;
+    const float Wk_1_3 = -wl_3_x;
+    const float b_1 = core->L_7 - f_x + mu_1*tl_1_x + mu_2*tl_2_x + mu_3*tl_3_x;
+    const float Wk_2_2 = -wl_2_y;
+    const float Wk_2_3 = -wl_3_y;
+    const float b_2 = core->L_8 - f_y + mu_2*tl_2_y + mu_3*tl_3_y;
+    const float t6 = p*core->s_z;
+    const float t7 = core->c_y*t6;
+    const float G_1_12 = t7;
+    const float t8 = core->c_z*p;
+    const float t9 = core->c_x*t8;
+    const float G_2_12 = p*core->s_x*core->s_y*core->s_z - t9;
+    const float t10 = core->s_x*t8;
+    const float t11 = core->s_y*t6;
+    const float t12 = core->c_x*t11;
+    const float G_3_12 = -t10 - t12;
+    const float t13 = 0.5f*t7;
+    const float t14 = 0.8660254f*core->c_y*t8;
+    const float G_4_12 = -t13 + t14;
+    const float t15 = 0.5f*core->s_x*t11;
+    const float t16 = 0.8660254f*t6;
+    const float t17 = 0.8660254f*core->s_y;
+    const float t18 = core->c_x*t16 + t10*t17;
+    const float G_5_12 = -t15 + t18 + 0.5f*t9;
+    const float t19 = core->s_x*t16;
+    const float t20 = t17*t9;
+    const float t21 = 0.5f*t10 + 0.5f*t12;
+    const float G_6_12 = t19 - t20 + t21;
+    const float G_7_12 = -t13 - t14;
+    const float G_8_12 = 0.5f*core->c_x*core->c_z*p - t15 - t18;
+    const float G_9_12 = -t19 + t20 + t21;
+    const float Wk_6_1 = G_1_12*core->cp_1 + G_3_12*wl_1_z;
+    const float Wk_6_2 = G_4_12*wl_2_x + G_5_12*wl_2_y + G_6_12*wl_2_z;
+    const float Wk_6_3 = G_7_12*wl_3_x + G_8_12*wl_3_y + G_9_12*wl_3_z;
+    const float Wn_6_2 = -0.8660254f*G_4_12 - 0.5f*G_5_12;
+    const float Wn_6_3 = 0.8660254f*G_7_12 - 0.5f*G_8_12;
+    const float b_6 = core->L_12 - mu_1*(G_1_12*tl_1_x + G_3_12*tl_1_z) - mu_2*(G_4_12*tl_2_x + G_5_12*tl_2_y + G_6_12*tl_2_z) - mu_3*(G_7_12*tl_3_x + G_8_12*tl_3_y + G_9_12*tl_3_z);
+
+    const float Wn[9] = {0.0f, 0.8660254f, -0.8660254f, -1.0f, 0.5f, 0.5f, G_2_12, Wn_6_2, Wn_6_3};
+    float res[3], nu[3], lam[9];
+    int i;
+    res[0] = b_1 - Wk_1_1 * kap[0] - Wk_1_2 * kap[1] - Wk_1_3 * kap[2];
+    res[1] = b_2 - 0.0f * kap[0] - Wk_2_2 * kap[1] - Wk_2_3 * kap[2];
+    res[2] = b_6 - Wk_6_1 * kap[0] - Wk_6_2 * kap[1] - Wk_6_3 * kap[2];
+    if (pmlegf_solve3(Wn, res, nu) != 0)
+        return PMLEGF_E_SINGULAR;
+    lam[0] = mu_1 * tl_1_x + kap[0] * core->cp_1 + nu[0] * 0.0f;
+    lam[1] = mu_1 * 0.0f + kap[0] * 0.0f + nu[0] * 1.0f;
+    lam[2] = mu_1 * tl_1_z + kap[0] * wl_1_z + nu[0] * 0.0f;
+    lam[3] = mu_2 * tl_2_x + kap[1] * wl_2_x + nu[1] * -0.8660254f;
+    lam[4] = mu_2 * tl_2_y + kap[1] * wl_2_y + nu[1] * -0.5f;
+    lam[5] = mu_2 * tl_2_z + kap[1] * wl_2_z + nu[1] * 0.0f;
+    lam[6] = mu_3 * tl_3_x + kap[2] * wl_3_x + nu[2] * 0.8660254f;
+    lam[7] = mu_3 * tl_3_y + kap[2] * wl_3_y + nu[2] * -0.5f;
+    lam[8] = mu_3 * tl_3_z + kap[2] * wl_3_z + nu[2] * 0.0f;
+    if (!pmlegf_finite3(lam) || !pmlegf_finite3(lam + 3) || !pmlegf_finite3(lam + 6))
+        return PMLEGF_E_SINGULAR;
+    for (i = 0; i < 9; ++i)
+        lambda[i] = lam[i];
+    return PMLEGF_OK;
+}
+
+/* The inverse dynamics after the core levels: the multiplier system in closed form
+ * (derive/dynamics.py _multiplier_system). A function of its own so that its frame
+ * and the core levels' frames are not on the stack at the same time. Writes tau,
+ * mu and kappa (the multipliers' components along t_i and w_i, for
+ * pmlegf_dynamics_lambda) and f_out, those not NULL, only on success. */
+static PMLEGF_NOINLINE int pmlegf_dynamics_solve(const pmlegf_geometry *g, const pmlegf_core *core,
+                                                    const float f[3], float tau[3], float mu_out[3], float kap_out[3],
+                                                    const float tau_meas[3], float f_out[3])
+{
     const float l1 = g->l1;
     const float l2 = g->l2;
     const float leg = g->leg;
 
     const float f_x = f[0], f_y = f[1], f_z = f[2];
-    /* multiplier bases: t_i, w_i across and along the upper links, mu_i = lambda_i . t_i (91 ops) */
-    const float tl_1_x = -core->sp_1;
-    const float tl_1_z = -core->cp_1;
-    const float wl_1_x = -tl_1_z;
+    /* multiplier bases: t_i, w_i across and along the upper links, mu_i = lambda_i . t_i (13 ops) */
     const float t0 = (1.0f/l2);
     const float mu_1 = core->L_4*t0;
-    const float t1 = core->ct_1*l1;
-    const float t2 = l1*core->st_1;
-    const float gt_1 = -t1*tl_1_z - t2*tl_1_x;
-    const float gw_1 = -t1*tl_1_x - t2*wl_1_x;
-    const float t3 = 0.5f*core->sp_2;
-    const float tl_2_x = t3;
-    const float tl_2_y = -1.7320508f*t3;
-    const float tl_2_z = -core->cp_2;
-    const float t4 = 0.5f*tl_2_z;
-    const float wl_2_x = t4;
-    const float wl_2_y = -1.7320508f*t4;
-    const float wl_2_z = -0.5f*tl_2_x + 0.8660254f*tl_2_y;
+    const float gt_1 = core->cd_1*l1;
+    const float gw_1 = -l1*core->sd_1;
     const float mu_2 = core->L_5*t0;
-    const float t5 = core->ct_2*l1;
-    const float t6 = l1*core->st_2;
-    const float gt_2 = 0.5f*l1*core->st_2*tl_2_x - t5*tl_2_z - 0.8660254f*t6*tl_2_y;
-    const float gw_2 = 0.5f*l1*core->st_2*wl_2_x - t5*wl_2_z - 0.8660254f*t6*wl_2_y;
-    const float t7 = 0.5f*core->sp_3;
-    const float tl_3_x = t7;
-    const float tl_3_y = 1.7320508f*t7;
-    const float tl_3_z = -core->cp_3;
-    const float t8 = 0.5f*tl_3_z;
-    const float wl_3_x = t8;
-    const float wl_3_y = 1.7320508f*t8;
-    const float t9 = 0.5f*tl_3_x;
-    const float t10 = 0.8660254f*tl_3_y;
-    const float wl_3_z = -t10 - t9;
+    const float gt_2 = core->cd_2*l1;
+    const float gw_2 = -l1*core->sd_2;
     const float mu_3 = core->L_6*t0;
-    const float t11 = core->ct_3*l1;
-    const float t12 = l1*core->st_3;
-    const float gt_3 = t10*t12 - t11*tl_3_z + t12*t9;
-    const float gw_3 = -t11*wl_3_z + 0.5f*t12*wl_3_x + 0.8660254f*t12*wl_3_y;
-    /* platform rows on the task motions: K kappa = c (145 ops) */
-    const float t13 = 0.5f*t0;
-    const float K_1_1 = -core->df_1_dz_held*t13;
-    const float K_1_2 = -core->df_2_dz_held*t13;
-    const float K_1_3 = -core->df_3_dz_held*t13;
-    const float K_2_1 = -core->df_1_dpsi_x_held*t13;
-    const float K_2_2 = -core->df_2_dpsi_x_held*t13;
-    const float K_2_3 = -core->df_3_dpsi_x_held*t13;
-    const float K_3_1 = -core->df_1_dpsi_y_held*t13;
-    const float K_3_2 = -core->df_2_dpsi_y_held*t13;
-    const float K_3_3 = -core->df_3_dpsi_y_held*t13;
-    const float t14 = core->c_y*leg;
-    const float dF_2_2 = core->c_x*t14 + core->dO7y_dpsi_x;
-    const float dF_3_2 = core->s_x*t14;
-    const float t15 = -core->dO7x_dpsi_y;
-    const float dF_1_3 = -t14 - t15;
-    const float t16 = leg*core->s_y;
-    const float dF_2_3 = core->dO7y_dpsi_y - core->s_x*t16;
-    const float dF_3_3 = core->c_x*t16;
-    const float c_1 = core->L_9 - f_z + mu_1*tl_1_z + mu_2*tl_2_z + mu_3*tl_3_z;
-    const float t17 = core->du_z_dpsi_x*p;
-    const float t18 = core->du_x_dpsi_x*p;
-    const float t19 = 0.5f*t17;
-    const float t20 = 0.8660254f*p;
-    const float t21 = core->dv_z_dpsi_x*t20;
-    const float t22 = 0.5f*t18;
-    const float t23 = core->dv_x_dpsi_x*t20;
-    const float t24 = 0.5f*p;
-    const float t25 = core->du_y_dpsi_x*t24;
-    const float t26 = core->dv_y_dpsi_x*t20;
-    const float c_2 = core->L_10 + core->L_12*core->dpsi_z_dpsi_x + core->L_7*core->dO7x_dpsi_x + core->L_8*core->dO7y_dpsi_x - dF_2_2*f_y - dF_3_2*f_z - core->dO7x_dpsi_x*f_x + mu_1*(t17*tl_1_z + tl_1_x*(core->dO7x_dpsi_x + t18)) + mu_2*(tl_2_x*(core->dO7x_dpsi_x - t22 + t23) + tl_2_y*(core->dO7y_dpsi_x - t25 + t26) + tl_2_z*(-t19 + t21)) + mu_3*(tl_3_x*(core->dO7x_dpsi_x - t22 - t23) + tl_3_y*(core->dO7y_dpsi_x - t25 - t26) + tl_3_z*(-t19 - t21));
-    const float t27 = core->du_x_dpsi_y*p;
-    const float t28 = core->du_z_dpsi_y*t24;
-    const float t29 = core->dv_z_dpsi_y*t20;
-    const float t30 = 0.5f*t27;
-    const float t31 = core->dv_x_dpsi_y*t20;
-    const float t32 = core->du_y_dpsi_y*t24;
-    const float t33 = core->dv_y_dpsi_y*t20;
-    const float c_3 = core->L_11 + core->L_12*core->dpsi_z_dpsi_y + core->L_7*core->dO7x_dpsi_y + core->L_8*core->dO7y_dpsi_y - dF_1_3*f_x - dF_2_3*f_y - dF_3_3*f_z + mu_1*(core->du_z_dpsi_y*p*tl_1_z + tl_1_x*(core->dO7x_dpsi_y + t27)) + mu_2*(tl_2_x*(core->dO7x_dpsi_y - t30 + t31) + tl_2_y*(core->dO7y_dpsi_y - t32 + t33) + tl_2_z*(-t28 + t29)) + mu_3*(tl_3_x*(-t15 - t30 - t31) + tl_3_y*(core->dO7y_dpsi_y - t32 - t33) + tl_3_z*(-t28 - t29));
+    const float gt_3 = core->cd_3*l1;
+    const float gw_3 = -l1*core->sd_3;
+    /* platform rows on the task motions: K kappa = c (95 ops) */
+    const float t1 = 0.5f*t0;
+    const float K_1_1 = -core->hz_1*t1;
+    const float K_1_2 = -core->hz_2*t1;
+    const float K_1_3 = -core->hz_3*t1;
+    const float K_2_1 = -core->Jx_12*t1;
+    const float K_2_2 = -core->Jx_22*t1;
+    const float K_2_3 = -core->Jx_32*t1;
+    const float K_3_1 = -core->Jx_13*t1;
+    const float K_3_2 = -core->Jx_23*t1;
+    const float K_3_3 = -core->Jx_33*t1;
+    const float t2 = core->c_y*leg;
+    const float dF_2_2 = core->c_x*t2 + core->dO7y_dpsi_x;
+    const float dF_3_2 = core->s_x*t2;
+    const float dF_1_3 = core->dO7x_dpsi_y - t2;
+    const float t3 = leg*core->s_y;
+    const float dF_2_3 = core->dO7y_dpsi_y - core->s_x*t3;
+    const float dF_3_3 = core->c_x*t3;
+    const float c_1 = core->L_9 - core->cp_1*mu_1 - core->cp_2*mu_2 - core->cp_3*mu_3 - f_z;
+    const float c_2 = core->L_10 + core->L_12*core->dpsi_z_dpsi_x + core->L_7*core->dO7x_dpsi_x + core->L_8*core->dO7y_dpsi_x - dF_2_2*f_y - dF_3_2*f_z - core->dO7x_dpsi_x*f_x + mu_1*(-core->cp_1*core->dz_1_dpsi_x - core->dr_1_dpsi_x*core->sp_1) + mu_2*(-core->cp_2*core->dz_2_dpsi_x - core->dr_2_dpsi_x*core->sp_2) + mu_3*(-core->cp_3*core->dz_3_dpsi_x - core->dr_3_dpsi_x*core->sp_3);
+    const float c_3 = core->L_11 + core->L_12*core->dpsi_z_dpsi_y + core->L_7*core->dO7x_dpsi_y + core->L_8*core->dO7y_dpsi_y - dF_1_3*f_x - dF_2_3*f_y - dF_3_3*f_z + mu_1*(-core->cp_1*core->dz_1_dpsi_y - core->dr_1_dpsi_y*core->sp_1) + mu_2*(-core->cp_2*core->dz_2_dpsi_y - core->dr_2_dpsi_y*core->sp_2) + mu_3*(-core->cp_3*core->dz_3_dpsi_y - core->dr_3_dpsi_y*core->sp_3);
 
     /* kappa_i (force along upper link i) from the platform rows on the task motions;
      * tau_i = L_theta_i - gt_i mu_i - gw_i kappa_i */
@@ -1576,69 +1618,14 @@ static PMLEGF_NOINLINE int pmlegf_dynamics_solve(const pmlegf_geometry *g, const
     }
     if (!pmlegf_finite3(out))
         return PMLEGF_E_SINGULAR;
-    if (lambda != NULL) {
-        /* nu_i (force normal to limb plane i): rows O7x, O7y, psi_z of W_n nu = b - W_k kappa */
-        /* multipliers only: platform rows O7x, O7y, psi_z of W_k, W_n, b (116 ops) */
-        const float Wk_1_1 = -wl_1_x;
-        const float Wk_1_2 = -wl_2_x;
-        const float Wk_1_3 = -wl_3_x;
-        const float b_1 = core->L_7 - f_x + mu_1*tl_1_x + mu_2*tl_2_x + mu_3*tl_3_x;
-        const float Wk_2_2 = -wl_2_y;
-        const float Wk_2_3 = -wl_3_y;
-        const float b_2 = core->L_8 - f_y + mu_2*tl_2_y + mu_3*tl_3_y;
-        const float t34 = p*core->s_z;
-        const float G_1_12 = core->c_y*t34;
-        const float t35 = core->c_z*p;
-        const float t36 = core->c_x*t35;
-        const float G_2_12 = p*core->s_x*core->s_y*core->s_z - t36;
-        const float t37 = core->s_x*t35;
-        const float G_3_12 = -core->c_x*core->s_y*t34 - t37;
-        const float t38 = core->s_z*t24;
-        const float t39 = core->c_y*t38;
-        const float t40 = 0.8660254f*core->c_y*t35;
-        const float G_4_12 = -t39 + t40;
-        const float t41 = core->c_z*t24;
-        const float t42 = core->s_y*t38;
-        const float t43 = core->s_x*t42;
-        const float t44 = 0.8660254f*t34;
-        const float t45 = 0.8660254f*core->s_y;
-        const float t46 = core->c_x*t44 + t37*t45;
-        const float G_5_12 = core->c_x*t41 - t43 + t46;
-        const float t47 = core->s_x*t44;
-        const float t48 = t36*t45;
-        const float t49 = core->c_x*t42 + core->s_x*t41;
-        const float G_6_12 = t47 - t48 + t49;
-        const float G_7_12 = -t39 - t40;
-        const float G_8_12 = 0.5f*core->c_x*core->c_z*p - t43 - t46;
-        const float G_9_12 = -t47 + t48 + t49;
-        const float Wk_6_1 = G_1_12*wl_1_x + G_3_12*tl_1_x;
-        const float Wk_6_2 = G_4_12*wl_2_x + G_5_12*wl_2_y + G_6_12*wl_2_z;
-        const float Wk_6_3 = G_7_12*wl_3_x + G_8_12*wl_3_y + G_9_12*wl_3_z;
-        const float Wn_6_2 = -0.8660254f*G_4_12 - 0.5f*G_5_12;
-        const float Wn_6_3 = 0.8660254f*G_7_12 - 0.5f*G_8_12;
-        const float b_6 = core->L_12 - mu_1*(G_1_12*tl_1_x + G_3_12*tl_1_z) - mu_2*(G_4_12*tl_2_x + G_5_12*tl_2_y + G_6_12*tl_2_z) - mu_3*(G_7_12*tl_3_x + G_8_12*tl_3_y + G_9_12*tl_3_z);
-
-        const float Wn[9] = {0.0f, 0.8660254f, -0.8660254f, -1.0f, 0.5f, 0.5f, G_2_12, Wn_6_2, Wn_6_3};
-        float res[3], nu[3], lam[9];
-        res[0] = b_1 - Wk_1_1 * kap[0] - Wk_1_2 * kap[1] - Wk_1_3 * kap[2];
-        res[1] = b_2 - 0.0f * kap[0] - Wk_2_2 * kap[1] - Wk_2_3 * kap[2];
-        res[2] = b_6 - Wk_6_1 * kap[0] - Wk_6_2 * kap[1] - Wk_6_3 * kap[2];
-        if (pmlegf_solve3(Wn, res, nu) != 0)
-            return PMLEGF_E_SINGULAR;
-        lam[0] = mu_1 * tl_1_x + kap[0] * wl_1_x + nu[0] * 0.0f;
-        lam[1] = mu_1 * 0.0f + kap[0] * 0.0f + nu[0] * 1.0f;
-        lam[2] = mu_1 * tl_1_z + kap[0] * tl_1_x + nu[0] * 0.0f;
-        lam[3] = mu_2 * tl_2_x + kap[1] * wl_2_x + nu[1] * -0.8660254f;
-        lam[4] = mu_2 * tl_2_y + kap[1] * wl_2_y + nu[1] * -0.5f;
-        lam[5] = mu_2 * tl_2_z + kap[1] * wl_2_z + nu[1] * 0.0f;
-        lam[6] = mu_3 * tl_3_x + kap[2] * wl_3_x + nu[2] * 0.8660254f;
-        lam[7] = mu_3 * tl_3_y + kap[2] * wl_3_y + nu[2] * -0.5f;
-        lam[8] = mu_3 * tl_3_z + kap[2] * wl_3_z + nu[2] * 0.0f;
-        if (!pmlegf_finite3(lam) || !pmlegf_finite3(lam + 3) || !pmlegf_finite3(lam + 6))
-            return PMLEGF_E_SINGULAR;
-        for (i = 0; i < 9; ++i)
-            lambda[i] = lam[i];   /* nothing fails after this */
+    if (mu_out != NULL) {
+        mu_out[0] = mu_1;
+        mu_out[1] = mu_2;
+        mu_out[2] = mu_3;
     }
+    if (kap_out != NULL)
+        for (i = 0; i < 3; ++i)
+            kap_out[i] = kap[i];
     if (tau != NULL)
         for (i = 0; i < 3; ++i)
             tau[i] = out[i];
@@ -1656,16 +1643,18 @@ static int pmlegf_dynamics_prepare(const pmlegf_geometry *g, const float x[3], c
     if (g == NULL || x == NULL || xd == NULL || xdd == NULL || f == NULL ||
         !pmlegf_task_ok(x) || !pmlegf_finite3(xd) || !pmlegf_finite3(xdd) || !pmlegf_finite3(f))
         return PMLEGF_E_INPUT;
-    if (!(g->m1 >= 0.0f && g->m2 >= 0.0f && g->mp >= 0.0f && g->i1 >= 0.0f && g->i2 >= 0.0f &&
-          g->ip[0] >= 0.0f && g->ip[1] >= 0.0f && g->ip[2] >= 0.0f))
-        return PMLEGF_E_INPUT;
     {
-        if (!(pmlegf_positive(g->b) && pmlegf_positive(g->p) && pmlegf_positive(g->l1) && pmlegf_positive(g->l2) &&
-              pmlegf_positive(g->leg) && isfinite(g->m1) && isfinite(g->m2) && isfinite(g->mp) &&
-              isfinite(g->d1) && isfinite(g->d2) && isfinite(g->dp) && isfinite(g->i1) &&
-              isfinite(g->i2) && isfinite(g->ip[0]) && isfinite(g->ip[1]) && isfinite(g->ip[2]) &&
-              isfinite(g->g)))
-            return PMLEGF_E_INPUT;
+        {   /* geometry: finite, lengths > 0, masses and inertias >= 0 */
+            const float zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2) +
+                               (g->leg - g->leg) + (g->m1 - g->m1) + (g->m2 - g->m2) + (g->mp - g->mp) +
+                               (g->d1 - g->d1) + (g->d2 - g->d2) + (g->dp - g->dp) + (g->i1 - g->i1) +
+                               (g->i2 - g->i2) + (g->ip[0] - g->ip[0]) + (g->ip[1] - g->ip[1]) + (g->ip[2] - g->ip[2]) +
+                               (g->g - g->g);
+            const float len = pmlegf_min(g->b, pmlegf_min(g->p, pmlegf_min(g->l1, pmlegf_min(g->l2, g->leg))));
+            const float mass = pmlegf_min(g->m1, pmlegf_min(g->m2, pmlegf_min(g->mp, pmlegf_min(g->i1, pmlegf_min(g->i2, pmlegf_min(g->ip[0], pmlegf_min(g->ip[1], g->ip[2])))))));
+            if (!(zero == 0.0f && len > 0.0f && mass >= 0.0f))
+                return PMLEGF_E_INPUT;
+        }
 
         int status = pmlegf_core_pose(g, x, core);
         if (status != PMLEGF_OK)
@@ -1689,7 +1678,7 @@ int pmlegf_inverse_dynamics(const pmlegf_geometry *g, const float x[3], const fl
 {
     pmlegf_core core;
     const int s = tau == NULL ? PMLEGF_E_INPUT : pmlegf_dynamics_prepare(g, x, xd, xdd, f_foot, &core);
-    return s != PMLEGF_OK ? s : pmlegf_dynamics_solve(g, &core, f_foot, tau, NULL, NULL, NULL);
+    return s != PMLEGF_OK ? s : pmlegf_dynamics_solve(g, &core, f_foot, tau, NULL, NULL, NULL, NULL);
 }
 
 int pmlegf_inverse_dynamics_multipliers(const pmlegf_geometry *g, const float x[3], const float xd[3],
@@ -1697,9 +1686,17 @@ int pmlegf_inverse_dynamics_multipliers(const pmlegf_geometry *g, const float x[
                                        float lambda[9])
 {
     pmlegf_core core;
-    const int s = tau == NULL || lambda == NULL ? PMLEGF_E_INPUT
-                                                : pmlegf_dynamics_prepare(g, x, xd, xdd, f_foot, &core);
-    return s != PMLEGF_OK ? s : pmlegf_dynamics_solve(g, &core, f_foot, tau, lambda, NULL, NULL);
+    float to[3], mu[3], kap[3];
+    int i;
+    int s = tau == NULL || lambda == NULL ? PMLEGF_E_INPUT
+                                          : pmlegf_dynamics_prepare(g, x, xd, xdd, f_foot, &core);
+    s = s != PMLEGF_OK ? s : pmlegf_dynamics_solve(g, &core, f_foot, to, mu, kap, NULL, NULL);
+    s = s != PMLEGF_OK ? s : pmlegf_dynamics_lambda(g, &core, f_foot, mu, kap, lambda);
+    if (s != PMLEGF_OK)
+        return s;
+    for (i = 0; i < 3; ++i)
+        tau[i] = to[i];   /* nothing fails after lambda is written */
+    return PMLEGF_OK;
 }
 
 /* ---- pmlegf_leg_update ------------------------------------------------------- */
@@ -1731,17 +1728,17 @@ static PMLEGF_NOINLINE int pmlegf_leg_tails(const pmlegf_geometry *g, const floa
 
         /* task-to-joint Jacobian J = -J_theta^-1 J_x (21 ops) */
         const float t0 = (1.0f/core->E_1);
-        const float J_11 = -core->df_1_dz_held*t0;
-        const float J_12 = -core->df_1_dpsi_x_held*t0;
-        const float J_13 = -core->df_1_dpsi_y_held*t0;
+        const float J_11 = -core->hz_1*t0;
+        const float J_12 = -core->Jx_12*t0;
+        const float J_13 = -core->Jx_13*t0;
         const float t1 = (1.0f/core->E_2);
-        const float J_21 = -core->df_2_dz_held*t1;
-        const float J_22 = -core->df_2_dpsi_x_held*t1;
-        const float J_23 = -core->df_2_dpsi_y_held*t1;
+        const float J_21 = -core->hz_2*t1;
+        const float J_22 = -core->Jx_22*t1;
+        const float J_23 = -core->Jx_23*t1;
         const float t2 = (1.0f/core->E_3);
-        const float J_31 = -core->df_3_dz_held*t2;
-        const float J_32 = -core->df_3_dpsi_x_held*t2;
-        const float J_33 = -core->df_3_dpsi_y_held*t2;
+        const float J_31 = -core->hz_3*t2;
+        const float J_32 = -core->Jx_32*t2;
+        const float J_33 = -core->Jx_33*t2;
 
         const float out[9] = {J_11, J_12, J_13, J_21, J_22, J_23, J_31, J_32, J_33};
         if (pmlegf_put(out, 9, J) != 0)
@@ -1764,7 +1761,7 @@ int pmlegf_leg_update(const pmlegf_geometry *g, const float x[3], const float xd
     int s = theta == NULL || J == NULL || tau == NULL ? PMLEGF_E_INPUT
                                                       : pmlegf_dynamics_prepare(g, x, xd, xdd, f_foot, &core);
     if (s == PMLEGF_OK)
-        s = pmlegf_dynamics_solve(g, &core, f_foot, to, NULL, NULL, NULL);
+        s = pmlegf_dynamics_solve(g, &core, f_foot, to, NULL, NULL, NULL, NULL);
     if (s == PMLEGF_OK)
         s = pmlegf_leg_tails(g, x, &core, theta, J);   /* writes theta and J only if it succeeds */
     if (s != PMLEGF_OK)
@@ -1782,5 +1779,5 @@ int pmlegf_foot_force(const pmlegf_geometry *g, const float x[3], const float xd
     pmlegf_core core;
     const int s = tau == NULL || f_foot == NULL || !pmlegf_finite3(tau) ? PMLEGF_E_INPUT
                                                                       : pmlegf_dynamics_prepare(g, x, xd, xdd, zero, &core);
-    return s != PMLEGF_OK ? s : pmlegf_dynamics_solve(g, &core, zero, NULL, NULL, tau, f_foot);
+    return s != PMLEGF_OK ? s : pmlegf_dynamics_solve(g, &core, zero, NULL, NULL, NULL, tau, f_foot);
 }
