@@ -416,7 +416,7 @@ CORE_LEVELS = (("pose", ("task-angle trigonometry", "platform constraints", "par
                ("foot", ("foot centre", "foot Jacobian")),
                ("terms", ("limb terms",)),
                ("angles", ("joint angles (elbow-out)",)),
-               ("jacobian", ("loop equations f_i at the joint angles", "J_x = df/dx")),
+               ("jacobian", ("J_x = df/dx",)),
                ("rates", ("angles between the links: cos", "velocities qdot", "accelerations qddot")),
                ("lagrange", ("angles between the links: sin", "Lagrange terms")))
 #: The core levels each C function calls, in order (the others compute everything
@@ -438,10 +438,16 @@ BY_POINTER = {"dynamics"}
 #: (a prefix) are CSE'd apart from the ones before (the multipliers are a function
 #: of their own, so that the torques' frame does not hold their temporaries).
 SEGMENTS = {"dynamics": ("multipliers only",)}
+#: Levels that store each field right after its statement instead of at the end.
+#: Measured (callgrind, gcc -O2, x86-64): in these the fields are computed among
+#: many intermediates, and storing them at once frees their registers (per call:
+#: rates -20, dpose -22, terms -16 instructions); in pose, angles and lagrange the
+#: stores at the end, which the compiler pairs, were cheaper (+10, +5, +18).
+STORE_EARLY = {"dpose", "terms", "rates"}
 #: Fields every caller of ``angles`` reads directly (the type-1 check).
 LIMB_FIELDS = [f"{v}_{k}" for v in ("E", "R2") for k in (1, 2, 3)]
 #: Fields the templates read besides the kernels (platform, singularity, dynamics, fk, foot).
-TEMPLATE_FIELDS = ["O7x", "O7y"] + [f"{v}_{k}" for v in ("Delta", "L", "f") for k in (1, 2, 3)] + \
+TEMPLATE_FIELDS = ["O7x", "O7y"] + [f"{v}_{k}" for v in ("Delta", "L") for k in (1, 2, 3)] + \
     [f"F_{a}" for a in "xyz"]
 
 
@@ -488,6 +494,11 @@ class Core:
     levels_f32: dict          # level -> CKernel (float)
     fields: dict              # level -> step names it stores
     params: dict              # level -> list[Param]
+
+    @property
+    def early(self) -> dict:
+        """level -> the fields it stores right after their statements (STORE_EARLY)."""
+        return {n: (f if n in STORE_EARLY else []) for n, f in self.fields.items()}
 
     def ops(self, levels) -> int:
         return sum(self.levels[n].ops for n in levels)
@@ -651,6 +662,11 @@ def _build_core(core_prog: Program, kernels: dict, extra=()) -> Core:
             reads = {m for m in names if m != n and any(levels[n].uses(f) for f in fields[m] if f not in given)}
             if not reads <= set(lvls):
                 raise ValueError(f"core level {n} reads {sorted(reads - set(lvls))}, which {fn} does not call")
+    for n in names:         # the template stores each field right after its statement
+        defined = set(levels[n].steps)
+        missing = [f for f in fields[n] if f not in defined]
+        if missing:
+            raise ValueError(f"core level {n}: fields {missing} are not statements of the level")
     params = {n: _params_used(levels[n]) for n in names}
     return Core(levels, levels_f32, {n: fields[n] for n in names}, params)
 

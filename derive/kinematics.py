@@ -339,7 +339,7 @@ class Kinematics:
     def add_loop_jacobian(self, prog: Program, ct, st):
         """The loop equations f_i = A_i cos(theta_i) + B_i sin(theta_i) + C_i at the given
         cosines and sines (steps or inputs) and J_x = df/dx with them held."""
-        prog.block("loop equations f_i at the joint angles")
+        prog.block("loop equations f_i at the given joint angles")
         f = [prog.define(f"f_{k}", self.A[k - 1] * ct[k - 1] + self.B[k - 1] * st[k - 1] + self.C[k - 1])
              for k in (1, 2, 3)]
         # f_i = |S_i - O_ij|^2 - l2^2 (for cos^2 + sin^2 = 1), so at fixed theta

@@ -52,7 +52,8 @@ def casadi_sources(gen: Path, work: Path) -> None:
     cas_rates = ca.Function("cas_joint_rates", [geo, x, xd, xdd], list(rates(geo, x, xd, xdd)))
     idyn = ca.Function.load(str(gen / "casadi" / "inverse_dynamics.casadi"))
     ff = ca.SX.sym("f", 3)
-    cas_id = ca.Function("cas_inverse_dynamics", [geo, x, xd, xdd, ff], list(idyn(geo, x, xd, xdd, ff)))
+    # tau only, as pmleg_inverse_dynamics: CasADi then drops the multipliers' operations
+    cas_id = ca.Function("cas_inverse_dynamics", [geo, x, xd, xdd, ff], [idyn(geo, x, xd, xdd, ff)[0]])
     funcs = (cas_ik, cas_fk, cas_jac, cas_rates, cas_id)
     cg = ca.CodeGenerator("casadi_gen.c", {"with_header": True})
     for f in funcs:
@@ -252,6 +253,11 @@ def main() -> int:
     if ik < CASADI_GOAL:
         print(f"bench: FAIL: pmleg_ik needs {ik:.2f}x fewer instructions than CasADi's code (goal >= {CASADI_GOAL}x)")
         failed = True
+    for key in ("gen_fused", "f32_fused"):
+        if leg[key] >= LEG_GOAL:
+            print(f"bench: FAIL: pmleg{'f' if key.startswith('f32') else ''}_leg_update takes {leg[key]:,.0f} "
+                  f"instructions (goal < {LEG_GOAL:,})")
+            failed = True
     return 1 if failed else 0
 
 

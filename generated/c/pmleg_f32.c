@@ -221,10 +221,10 @@ typedef struct pmlegf_core {
     float st_2, E_2, cp_2, sp_2, ct_3, st_3;
     float E_3, cp_3, sp_3;
     /* jacobian */
-    float f_1, f_2, f_3, dr_1_dpsi_x, dr_1_dpsi_y, dz_1_dpsi_x;
-    float dz_1_dpsi_y, dr_2_dpsi_x, dr_2_dpsi_y, dz_2_dpsi_x, dz_2_dpsi_y, dr_3_dpsi_x;
-    float dr_3_dpsi_y, dz_3_dpsi_x, dz_3_dpsi_y, hz_1, hz_2, hz_3;
-    float Jx_12, Jx_13, Jx_22, Jx_23, Jx_32, Jx_33;
+    float dr_1_dpsi_x, dr_1_dpsi_y, dz_1_dpsi_x, dz_1_dpsi_y, dr_2_dpsi_x, dr_2_dpsi_y;
+    float dz_2_dpsi_x, dz_2_dpsi_y, dr_3_dpsi_x, dr_3_dpsi_y, dz_3_dpsi_x, dz_3_dpsi_y;
+    float hz_1, hz_2, hz_3, Jx_12, Jx_13, Jx_22;
+    float Jx_23, Jx_32, Jx_33;
     /* rates */
     float cd_1, cd_2, cd_3, psi_z_dot, theta_1_dot, phi_1_dot;
     float theta_2_dot, phi_2_dot, theta_3_dot, phi_3_dot, psi_z_dot_ddt, O7x_dot_ddt;
@@ -292,6 +292,7 @@ static PMLEGF_NOINLINE int pmlegf_core_pose(const pmlegf_geometry *g, const floa
         core->v_z = v_z;
         core->O7x = O7x;
         core->O7y = O7y;
+
     }
     return PMLEGF_OK;
 }
@@ -356,6 +357,7 @@ static PMLEGF_NOINLINE int pmlegf_core_angles(const pmlegf_geometry *g, const fl
         core->E_3 = E_3;
         core->cp_3 = cp_3;
         core->sp_3 = sp_3;
+
     }
     return PMLEGF_OK;
 }
@@ -382,54 +384,55 @@ static PMLEGF_NOINLINE void pmlegf_core_dpose(const pmlegf_geometry *g, const fl
     const float t3 = core->s_x*core->s_z;
     const float t4 = -t3;
     const float dpsi_z_dpsi_x = t2*(-core->c_z*dP_z_dpsi_x - t4);
+    core->dpsi_z_dpsi_x = dpsi_z_dpsi_x;
     const float dc_z_dpsi_x = -dpsi_z_dpsi_x*core->s_z;
     const float ds_z_dpsi_x = core->c_z*dpsi_z_dpsi_x;
     const float t5 = -core->s_y*core->s_z;
     const float dpsi_z_dpsi_y = t2*(-core->c_z*dP_z_dpsi_y - t5);
+    core->dpsi_z_dpsi_y = dpsi_z_dpsi_y;
     const float dc_z_dpsi_y = -dpsi_z_dpsi_y*core->s_z;
     const float ds_z_dpsi_y = core->c_z*dpsi_z_dpsi_y;
     const float du_x_dpsi_x = core->c_y*dc_z_dpsi_x;
+    core->du_x_dpsi_x = du_x_dpsi_x;
     const float t6 = core->c_z*core->s_y;
     const float du_x_dpsi_y = core->c_y*dc_z_dpsi_y - t6;
+    core->du_x_dpsi_y = du_x_dpsi_y;
     const float t7 = dc_z_dpsi_x*core->s_x;
     const float du_y_dpsi_x = core->c_x*ds_z_dpsi_x + core->c_z*t0 + core->s_y*t7 + t4;
+    core->du_y_dpsi_x = du_y_dpsi_x;
     const float t8 = dc_z_dpsi_y*core->s_x;
     const float du_y_dpsi_y = core->c_x*ds_z_dpsi_y + core->c_z*t1 + core->s_y*t8;
+    core->du_y_dpsi_y = du_y_dpsi_y;
     const float t9 = ds_z_dpsi_x*core->s_x;
     const float t10 = core->c_x*core->s_z;
     const float du_z_dpsi_x = -dc_z_dpsi_x*t0 + core->s_x*t6 + t10 + t9;
+    core->du_z_dpsi_x = du_z_dpsi_x;
     const float t11 = core->c_x*core->c_z;
     const float du_z_dpsi_y = -core->c_y*t11 - dc_z_dpsi_y*t0 + ds_z_dpsi_y*core->s_x;
+    core->du_z_dpsi_y = du_z_dpsi_y;
     const float dv_x_dpsi_x = -core->c_y*ds_z_dpsi_x;
+    core->dv_x_dpsi_x = dv_x_dpsi_x;
     const float dv_x_dpsi_y = -core->c_y*ds_z_dpsi_y - t5;
+    core->dv_x_dpsi_y = dv_x_dpsi_y;
     const float dv_y_dpsi_x = core->c_x*dc_z_dpsi_x - core->c_z*core->s_x - core->s_y*t9 - core->s_z*t0;
+    core->dv_y_dpsi_x = dv_y_dpsi_x;
     const float dv_y_dpsi_y = core->c_x*dc_z_dpsi_y - ds_z_dpsi_y*core->s_x*core->s_y - core->s_z*t1;
+    core->dv_y_dpsi_y = dv_y_dpsi_y;
     const float dv_z_dpsi_x = ds_z_dpsi_x*t0 - core->s_y*t3 + t11 + t7;
+    core->dv_z_dpsi_x = dv_z_dpsi_x;
     const float dv_z_dpsi_y = core->c_y*t10 + ds_z_dpsi_y*t0 + t8;
+    core->dv_z_dpsi_y = dv_z_dpsi_y;
     const float t12 = 0.5f*p;
     const float dO7x_dpsi_x = du_x_dpsi_x*t12 - dv_y_dpsi_x*t12;
-    const float dO7x_dpsi_y = du_x_dpsi_y*t12 - dv_y_dpsi_y*t12;
-    const float dO7y_dpsi_x = -du_y_dpsi_x*t12 - dv_x_dpsi_x*t12;
-    const float dO7y_dpsi_y = -du_y_dpsi_y*t12 - dv_x_dpsi_y*t12;
-
-    core->dpsi_z_dpsi_x = dpsi_z_dpsi_x;
-    core->dpsi_z_dpsi_y = dpsi_z_dpsi_y;
-    core->du_x_dpsi_x = du_x_dpsi_x;
-    core->du_x_dpsi_y = du_x_dpsi_y;
-    core->du_y_dpsi_x = du_y_dpsi_x;
-    core->du_y_dpsi_y = du_y_dpsi_y;
-    core->du_z_dpsi_x = du_z_dpsi_x;
-    core->du_z_dpsi_y = du_z_dpsi_y;
-    core->dv_x_dpsi_x = dv_x_dpsi_x;
-    core->dv_x_dpsi_y = dv_x_dpsi_y;
-    core->dv_y_dpsi_x = dv_y_dpsi_x;
-    core->dv_y_dpsi_y = dv_y_dpsi_y;
-    core->dv_z_dpsi_x = dv_z_dpsi_x;
-    core->dv_z_dpsi_y = dv_z_dpsi_y;
     core->dO7x_dpsi_x = dO7x_dpsi_x;
+    const float dO7x_dpsi_y = du_x_dpsi_y*t12 - dv_y_dpsi_y*t12;
     core->dO7x_dpsi_y = dO7x_dpsi_y;
+    const float dO7y_dpsi_x = -du_y_dpsi_x*t12 - dv_x_dpsi_x*t12;
     core->dO7y_dpsi_x = dO7y_dpsi_x;
+    const float dO7y_dpsi_y = -du_y_dpsi_y*t12 - dv_x_dpsi_y*t12;
     core->dO7y_dpsi_y = dO7y_dpsi_y;
+
+
 }
 
 /* The foot centre F and dF/dx.
@@ -468,6 +471,7 @@ static PMLEGF_NOINLINE void pmlegf_core_foot(const pmlegf_geometry *g, const flo
     core->dF_y_dpsi_y = dF_y_dpsi_y;
     core->dF_z_dpsi_x = dF_z_dpsi_x;
     core->dF_z_dpsi_y = dF_z_dpsi_y;
+
 }
 
 /* Limb terms at the pose: the loop equation coefficients A_i, B_i, C_i and Delta_i.
@@ -490,62 +494,63 @@ static PMLEGF_NOINLINE void pmlegf_core_terms(const pmlegf_geometry *g, const fl
     const float t0 = -b;
     const float t1 = p*core->u_x;
     const float r_1 = core->O7x + t0 + t1;
+    core->r_1 = r_1;
     const float t2 = p*core->u_z;
     const float z_1 = t2 + z;
+    core->z_1 = z_1;
     const float t3 = 2.0f*l1;
     const float A_1 = -r_1*t3;
+    core->A_1 = A_1;
     const float B_1 = t3*z_1;
+    core->B_1 = B_1;
     const float t4 = (l1*l1) - (l2*l2);
     const float C_1 = (r_1*r_1) + t4 + (z_1*z_1);
+    core->C_1 = C_1;
     const float t5 = (A_1*A_1) + (B_1*B_1);
     const float Delta_1 = -(C_1*C_1) + t5;
+    core->Delta_1 = Delta_1;
     const float R2_1 = t5;
+    core->R2_1 = R2_1;
     const float t6 = 0.4330127f*p;
     const float t7 = -0.8660254f*core->O7y + t6*core->u_y + t6*core->v_x;
     const float t8 = 0.5f*core->O7x;
     const float r_2 = -b + 0.25f*p*core->u_x + 0.75f*p*core->v_y - t7 - t8;
+    core->r_2 = r_2;
     const float t9 = 0.5f*t2;
     const float t10 = 0.8660254f*p*core->v_z;
     const float z_2 = t10 - t9 + z;
+    core->z_2 = z_2;
     const float A_2 = -r_2*t3;
+    core->A_2 = A_2;
     const float B_2 = t3*z_2;
+    core->B_2 = B_2;
     const float C_2 = (r_2*r_2) + t4 + (z_2*z_2);
+    core->C_2 = C_2;
     const float t11 = (A_2*A_2) + (B_2*B_2);
     const float Delta_2 = -(C_2*C_2) + t11;
+    core->Delta_2 = Delta_2;
     const float R2_2 = t11;
+    core->R2_2 = R2_2;
     const float r_3 = 0.75f*p*core->v_y + t0 + 0.25f*t1 + t7 - t8;
+    core->r_3 = r_3;
     const float z_3 = -t10 - t9 + z;
+    core->z_3 = z_3;
     const float A_3 = -r_3*t3;
+    core->A_3 = A_3;
     const float B_3 = t3*z_3;
+    core->B_3 = B_3;
     const float C_3 = (r_3*r_3) + t4 + (z_3*z_3);
+    core->C_3 = C_3;
     const float t12 = (A_3*A_3) + (B_3*B_3);
     const float Delta_3 = -(C_3*C_3) + t12;
-    const float R2_3 = t12;
-
-    core->r_1 = r_1;
-    core->z_1 = z_1;
-    core->A_1 = A_1;
-    core->B_1 = B_1;
-    core->C_1 = C_1;
-    core->Delta_1 = Delta_1;
-    core->R2_1 = R2_1;
-    core->r_2 = r_2;
-    core->z_2 = z_2;
-    core->A_2 = A_2;
-    core->B_2 = B_2;
-    core->C_2 = C_2;
-    core->Delta_2 = Delta_2;
-    core->R2_2 = R2_2;
-    core->r_3 = r_3;
-    core->z_3 = z_3;
-    core->A_3 = A_3;
-    core->B_3 = B_3;
-    core->C_3 = C_3;
     core->Delta_3 = Delta_3;
+    const float R2_3 = t12;
     core->R2_3 = R2_3;
+
+
 }
 
-/* f and J_x = df/dx at the angles in the struct (theta held), after the terms level.
+/* J_x = df/dx at the angles in the struct (theta held), after the terms level.
  * Finite unless at a type-1 singularity (the callers check); xd, xdd may be NULL
  * where this level does not read them. */
 static PMLEGF_NOINLINE void pmlegf_core_jacobian(const pmlegf_geometry *g, const float x[3], const float xd[3],
@@ -559,10 +564,6 @@ static PMLEGF_NOINLINE void pmlegf_core_jacobian(const pmlegf_geometry *g, const
     (void)xd;
     (void)xdd;
 
-    /* loop equations f_i at the joint angles (12 ops) */
-    const float f_1 = core->A_1*core->ct_1 + core->B_1*core->st_1 + core->C_1;
-    const float f_2 = core->A_2*core->ct_2 + core->B_2*core->st_2 + core->C_2;
-    const float f_3 = core->A_3*core->ct_3 + core->B_3*core->st_3 + core->C_3;
     /* J_x = df/dx at fixed theta: the spherical joints in their planes dr_i/dx, dz_i/dx (forward mode) (70 ops) */
     const float t0 = core->du_x_dpsi_x*p;
     const float dr_1_dpsi_x = core->dO7x_dpsi_x + t0;
@@ -606,9 +607,6 @@ static PMLEGF_NOINLINE void pmlegf_core_jacobian(const pmlegf_geometry *g, const
     const float Jx_32 = dr_3_dpsi_x*hr_3 + dz_3_dpsi_x*hz_3;
     const float Jx_33 = dr_3_dpsi_y*hr_3 + dz_3_dpsi_y*hz_3;
 
-    core->f_1 = f_1;
-    core->f_2 = f_2;
-    core->f_3 = f_3;
     core->dr_1_dpsi_x = dr_1_dpsi_x;
     core->dr_1_dpsi_y = dr_1_dpsi_y;
     core->dz_1_dpsi_x = dz_1_dpsi_x;
@@ -630,6 +628,7 @@ static PMLEGF_NOINLINE void pmlegf_core_jacobian(const pmlegf_geometry *g, const
     core->Jx_23 = Jx_23;
     core->Jx_32 = Jx_32;
     core->Jx_33 = Jx_33;
+
 }
 
 /* Rates and accelerations of the generalised coordinates along (xd, xdd).
@@ -653,8 +652,11 @@ static PMLEGF_NOINLINE void pmlegf_core_rates(const pmlegf_geometry *g, const fl
 
     /* angles between the links: cos(theta_i - phi_i) (9 ops) */
     const float cd_1 = core->cp_1*core->ct_1 + core->sp_1*core->st_1;
+    core->cd_1 = cd_1;
     const float cd_2 = core->cp_2*core->ct_2 + core->sp_2*core->st_2;
+    core->cd_2 = cd_2;
     const float cd_3 = core->cp_3*core->ct_3 + core->sp_3*core->st_3;
+    core->cd_3 = cd_3;
     /* velocities qdot (forward mode along xdot) (125 ops) */
     const float c_x_dot = -core->s_x*xd_psi_x;
     const float s_x_dot = core->c_x*xd_psi_x;
@@ -664,6 +666,7 @@ static PMLEGF_NOINLINE void pmlegf_core_rates(const pmlegf_geometry *g, const fl
     const float Q_z_dot = c_x_dot + c_y_dot;
     const float t0 = (1.0f/core->N_z);
     const float psi_z_dot = t0*(-P_z_dot*core->c_z - Q_z_dot*core->s_z);
+    core->psi_z_dot = psi_z_dot;
     const float omega_s_x_dot = psi_z_dot*core->s_y + xd_psi_x;
     const float t1 = core->c_y*psi_z_dot;
     const float omega_s_y_dot = core->c_x*xd_psi_y - core->s_x*t1;
@@ -695,18 +698,24 @@ static PMLEGF_NOINLINE void pmlegf_core_rates(const pmlegf_geometry *g, const fl
     const float t12 = 2.0f/core->E_1;
     const float t13 = l2*t12;
     const float theta_1_dot = t13*(-core->cp_1*r_1_dot + core->sp_1*z_1_dot);
+    core->theta_1_dot = theta_1_dot;
     const float t14 = l1*t12;
     const float phi_1_dot = t14*(core->ct_1*r_1_dot - core->st_1*z_1_dot);
+    core->phi_1_dot = phi_1_dot;
     const float t15 = 2.0f/core->E_2;
     const float t16 = l2*t15;
     const float theta_2_dot = t16*(-core->cp_2*r_2_dot + core->sp_2*z_2_dot);
+    core->theta_2_dot = theta_2_dot;
     const float t17 = l1*t15;
     const float phi_2_dot = t17*(core->ct_2*r_2_dot - core->st_2*z_2_dot);
+    core->phi_2_dot = phi_2_dot;
     const float t18 = 2.0f/core->E_3;
     const float t19 = l2*t18;
     const float theta_3_dot = t19*(-core->cp_3*r_3_dot + core->sp_3*z_3_dot);
+    core->theta_3_dot = theta_3_dot;
     const float t20 = l1*t18;
     const float phi_3_dot = t20*(core->ct_3*r_3_dot - core->st_3*z_3_dot);
+    core->phi_3_dot = phi_3_dot;
     /* accelerations qddot (forward mode along xdot, xddot) (191 ops) */
     const float c_x_dot_ddt = -core->s_x*xdd_psi_x - s_x_dot*xd_psi_x;
     const float s_x_dot_ddt = core->c_x*xdd_psi_x + c_x_dot*xd_psi_x;
@@ -715,6 +724,7 @@ static PMLEGF_NOINLINE void pmlegf_core_rates(const pmlegf_geometry *g, const fl
     const float P_z_dot_ddt = core->s_x*s_y_dot_ddt + 2.0f*s_x_dot*s_y_dot + s_x_dot_ddt*core->s_y;
     const float Q_z_dot_ddt = c_x_dot_ddt + c_y_dot_ddt;
     const float psi_z_dot_ddt = t0*(-P_z_dot_ddt*core->c_z - Q_z_dot_ddt*core->s_z - 2.0f*psi_z_dot*(-P_z_dot*core->s_z + Q_z_dot*core->c_z));
+    core->psi_z_dot_ddt = psi_z_dot_ddt;
     const float omega_s_x_dot_ddt = psi_z_dot*s_y_dot + psi_z_dot_ddt*core->s_y + xdd_psi_x;
     const float t21 = core->c_y*psi_z_dot_ddt;
     const float t22 = c_y_dot*psi_z_dot;
@@ -728,7 +738,9 @@ static PMLEGF_NOINLINE void pmlegf_core_rates(const pmlegf_geometry *g, const fl
     const float v_z_dot_ddt = omega_s_x_dot*v_y_dot + omega_s_x_dot_ddt*core->v_y - omega_s_y_dot*v_x_dot - omega_s_y_dot_ddt*core->v_x;
     const float t23 = p*u_x_dot_ddt;
     const float O7x_dot_ddt = 0.5f*t23 - t3*v_y_dot_ddt;
+    core->O7x_dot_ddt = O7x_dot_ddt;
     const float O7y_dot_ddt = -t3*u_y_dot_ddt - t3*v_x_dot_ddt;
+    core->O7y_dot_ddt = O7y_dot_ddt;
     const float r_1_dot_ddt = O7x_dot_ddt + t23;
     const float t24 = p*u_z_dot_ddt;
     const float z_1_dot_ddt = t24 + xdd_z;
@@ -743,35 +755,23 @@ static PMLEGF_NOINLINE void pmlegf_core_rates(const pmlegf_geometry *g, const fl
     const float t29 = l2*(phi_1_dot*phi_1_dot);
     const float t30 = l1*(theta_1_dot*theta_1_dot);
     const float theta_1_dot_ddt = t13*(-cd_1*t30 - core->cp_1*r_1_dot_ddt + core->sp_1*z_1_dot_ddt - t29);
+    core->theta_1_dot_ddt = theta_1_dot_ddt;
     const float phi_1_dot_ddt = t14*(cd_1*t29 + core->ct_1*r_1_dot_ddt - core->st_1*z_1_dot_ddt + t30);
+    core->phi_1_dot_ddt = phi_1_dot_ddt;
     const float t31 = l2*(phi_2_dot*phi_2_dot);
     const float t32 = l1*(theta_2_dot*theta_2_dot);
     const float theta_2_dot_ddt = t16*(-cd_2*t32 - core->cp_2*r_2_dot_ddt + core->sp_2*z_2_dot_ddt - t31);
+    core->theta_2_dot_ddt = theta_2_dot_ddt;
     const float phi_2_dot_ddt = t17*(cd_2*t31 + core->ct_2*r_2_dot_ddt - core->st_2*z_2_dot_ddt + t32);
+    core->phi_2_dot_ddt = phi_2_dot_ddt;
     const float t33 = l2*(phi_3_dot*phi_3_dot);
     const float t34 = l1*(theta_3_dot*theta_3_dot);
     const float theta_3_dot_ddt = t19*(-cd_3*t34 - core->cp_3*r_3_dot_ddt + core->sp_3*z_3_dot_ddt - t33);
-    const float phi_3_dot_ddt = t20*(cd_3*t33 + core->ct_3*r_3_dot_ddt - core->st_3*z_3_dot_ddt + t34);
-
-    core->cd_1 = cd_1;
-    core->cd_2 = cd_2;
-    core->cd_3 = cd_3;
-    core->psi_z_dot = psi_z_dot;
-    core->theta_1_dot = theta_1_dot;
-    core->phi_1_dot = phi_1_dot;
-    core->theta_2_dot = theta_2_dot;
-    core->phi_2_dot = phi_2_dot;
-    core->theta_3_dot = theta_3_dot;
-    core->phi_3_dot = phi_3_dot;
-    core->psi_z_dot_ddt = psi_z_dot_ddt;
-    core->O7x_dot_ddt = O7x_dot_ddt;
-    core->O7y_dot_ddt = O7y_dot_ddt;
-    core->theta_1_dot_ddt = theta_1_dot_ddt;
-    core->phi_1_dot_ddt = phi_1_dot_ddt;
-    core->theta_2_dot_ddt = theta_2_dot_ddt;
-    core->phi_2_dot_ddt = phi_2_dot_ddt;
     core->theta_3_dot_ddt = theta_3_dot_ddt;
+    const float phi_3_dot_ddt = t20*(cd_3*t33 + core->ct_3*r_3_dot_ddt - core->st_3*z_3_dot_ddt + t34);
     core->phi_3_dot_ddt = phi_3_dot_ddt;
+
+
 }
 
 /* The Lagrange terms L_n at (q, qdot, qddot).
@@ -881,6 +881,7 @@ static PMLEGF_NOINLINE void pmlegf_core_lagrange(const pmlegf_geometry *g, const
     core->L_10 = L_10;
     core->L_11 = L_11;
     core->L_12 = L_12;
+
 }
 
 /* Home pose x = (z_home, 0, 0): mid-stroke of the untilted platform. */
@@ -1123,7 +1124,13 @@ static int pmlegf_fk_newton_step(const pmlegf_geometry *g, const float x[3], con
 
     {
         /* the loop equations and J_x at the given theta (the jacobian level with theta held) */
-        const float f[3] = {core.f_1, core.f_2, core.f_3};
+        const float ct_1 = ct[0], ct_2 = ct[1], ct_3 = ct[2], st_1 = st[0], st_2 = st[1], st_3 = st[2];
+        /* loop equations f_i at the given joint angles (12 ops) */
+        const float f_1 = core.A_1*ct_1 + core.B_1*st_1 + core.C_1;
+        const float f_2 = core.A_2*ct_2 + core.B_2*st_2 + core.C_2;
+        const float f_3 = core.A_3*ct_3 + core.B_3*st_3 + core.C_3;
+
+        const float f[3] = {f_1, f_2, f_3};
         const float J[9] = {core.hz_1, core.Jx_12, core.Jx_13, core.hz_2, core.Jx_22, core.Jx_23, core.hz_3, core.Jx_32, core.Jx_33};
         return pmlegf_solve3(J, f, step);
     }
