@@ -43,7 +43,9 @@ check: $(VENV)/.stamp
 test: $(VENV)/.stamp check
 	$(PY) -m pytest -q -n 2 tests
 
-# Instructions (callgrind) and ns per call against hand-written C and CasADi codegen.
+# Instructions (callgrind) and ns per call against hand-written C and CasADi codegen;
+# writes the README's table and fails when a goal reached regresses (installs
+# valgrind when missing).
 bench: $(VENV)/.stamp
 	$(PY) -m tests.bench
 

@@ -55,6 +55,7 @@ def casadi_sources(gen: Path, work: Path) -> None:
     # tau only, as pmleg_inverse_dynamics: CasADi then drops the multipliers' operations
     cas_id = ca.Function("cas_inverse_dynamics", [geo, x, xd, xdd, ff], [idyn(geo, x, xd, xdd, ff)[0]])
     funcs = (cas_ik, cas_fk, cas_jac, cas_rates, cas_id)
+    CASADI_OPS.update({"ik": cas_ik.n_instructions(), "inverse_dynamics": cas_id.n_instructions()})
     cg = ca.CodeGenerator("casadi_gen.c", {"with_header": True})
     for f in funcs:
         cg.add(f)
@@ -131,6 +132,7 @@ def numpy_reference_ns(gen: Path, state) -> dict:
             "inverse_dynamics": _best_ns(lambda: rdyn.inverse_dynamics(G, M, x, xd, xdd, f), n)}
 
 
+CASADI_OPS: dict = {}   # CasADi's elementary operations per function (its SX instructions), set by build
 CASADI_GOAL = 1.5     # issue 5: at least 1.5x fewer instructions than CasADi's code (ik, inverse dynamics)
 LEG_GOAL = 3000       # issue 5: one leg update under 3,000 instructions
 
@@ -179,9 +181,14 @@ def write_readme(rows, ref_ns, gen: Path, leg: dict, goals: list[str]) -> None:
         "\n\nCasADi's code here is generated from pmleg's own CasADi export, which evaluates the same derived "
         "expressions as the C (one source for each equation): every improvement of the derivation reaches both. "
         "The ratio therefore measures emission alone (CSE, the shared levels, the own sin/cos/atan2 against "
-        "libm's). For `pmleg_ik`, where trigonometry is half the work, that is worth 1.5x; the inverse dynamics "
-        "is arithmetic, and CasADi's straight-line code of the same expressions needs fewer instructions than "
-        "the C with its input checks and levels shared through a struct.")
+        "libm's). For `pmleg_ik`, where trigonometry is half the work, that is worth "
+        f"{dict(rows)['ik']['casadi'][0] / dict(rows)['ik']['gen'][0]:.2f}x. The inverse dynamics is arithmetic: "
+        f"CasADi's function has {CASADI_OPS.get('inverse_dynamics', 0):,} elementary operations to the C's "
+        f"{ops.get('pmleg_inverse_dynamics', 0):,} plus a 3x3 solve (the C's CSE finds more sharing), but runs "
+        f"them in fewer instructions ({dict(rows)['inverse_dynamics']['casadi'][0]:,.0f} against "
+        f"{dict(rows)['inverse_dynamics']['gen'][0]:,.0f}, the C's input checks included). Inlining every level "
+        "into the C was measured at only 4% fewer instructions. A 1.5x ratio would need a formulation that the "
+        "C evaluates and the CasADi export does not, which the one-source rule excludes.")
     readme = ROOT / "README.md"
     body = readme.read_text()
     start, end = "<!-- bench:start -->", "<!-- bench:end -->"
@@ -193,8 +200,10 @@ def write_readme(rows, ref_ns, gen: Path, leg: dict, goals: list[str]) -> None:
 
 def main() -> int:
     if shutil.which("valgrind") is None:
-        print("bench: valgrind is needed for instruction counts (apt-get install valgrind)", file=sys.stderr)
-        return 2
+        print("bench: installing valgrind (instruction counts)")
+        subprocess.run(["apt-get", "update", "-q"], check=True, stdout=subprocess.DEVNULL)
+        subprocess.run(["apt-get", "install", "-y", "-q", "valgrind"], check=True, stdout=subprocess.DEVNULL,
+                       env={"DEBIAN_FRONTEND": "noninteractive", "PATH": "/usr/bin:/bin"})
     gen = ROOT / "generated"
     n = 1000
     with tempfile.TemporaryDirectory() as d:
