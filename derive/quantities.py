@@ -112,11 +112,21 @@ def quantities(model) -> list[Quantity]:
                                                                     else s for s in nout["J"]]),
         "pmleg_foot_jacobian", "foot_jacobian")
     rprog, rout = model.programs["joint_rates"]
+
+    def resolved(e):
+        """The expression behind a step that only renames another step."""
+        while isinstance(e, sp.Symbol) and e in rprog.values:
+            e = rprog.values[e]
+        return e
     for i in (1, 2, 3):
-        add(f"thetad_{i}", "accelerations", f"joint velocity thetadot_{i} = J xdot", rprog.values[rout["thetad"][i - 1]],
-            "pmleg_joint_rates", "joint_rates", "joint_rates")
-        add(f"thetadd_{i}", "accelerations", f"joint acceleration d/dt (J xdot)_{i}",
-            rprog.values[rout["thetadd"][i - 1]], "pmleg_joint_rates", "joint_rates", "joint_rates")
+        add(f"thetad_{i}", "accelerations", f"joint velocity thetadot_{i} = (J xdot)_{i}, from limb {i}'s "
+            "closure in its plane", resolved(rout["thetad"][i - 1]), "pmleg_joint_rates", "joint_rates", "joint_rates")
+        add(f"thetadd_{i}", "accelerations", f"joint acceleration d/dt (J xdot)_{i}, from the same closure",
+            resolved(rout["thetadd"][i - 1]), "pmleg_joint_rates", "joint_rates", "joint_rates")
+    for i in (1, 2, 3):
+        for name, title in ((f"phi_{i}_dot", f"passive joint velocity phidot_{i}"),
+                            (f"phi_{i}_dot_ddt", f"passive joint acceleration phiddot_{i}")):
+            add(name, "accelerations", title, rprog.values[rprog.step(name)], "", "passive_rates", "joint_rates")
     add("det_Jx", "singularities", "det(J_x), type 2 where 0", jprog.values[jout["det_Jx"][0]], "pmleg_singularity",
         "singularity", "jacobian")
     en = dyn.energies(k)
