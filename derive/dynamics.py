@@ -39,6 +39,8 @@ Q = list(TH) + list(PH) + list(O7) + list(PS)
 QD = [sp.Symbol(f"{s.name}_d", real=True) for s in Q]
 QDD = [sp.Symbol(f"{s.name}_dd", real=True) for s in Q]
 FF = sp.symbols("f_x f_y f_z", real=True)          # foot force [N], base frame
+#: Title prefix of the blocks only the multipliers need (not the torques).
+MULTIPLIERS_ONLY = "multipliers only"
 
 
 def _time_derivative(expr):
@@ -215,18 +217,6 @@ def _trig_map(prog: Program, k: Kinematics):
     return m
 
 
-def _difference_map(k: Kinematics) -> dict:
-    """cos(theta_i) cos(phi_i) + sin(theta_i) sin(phi_i) -> cd_i and likewise sin(theta_i -
-    phi_i) -> sd_i (either sign): the angle between limb i's links, a step of its own."""
-    m = {}
-    for i in range(3):
-        ct, st, cp, sp_ = (sp.Symbol(f"{n}_{i + 1}", real=True) for n in ("ct", "st", "cp", "sp"))
-        m[ct * cp + st * sp_] = k.cd[i]
-        m[st * cp - ct * sp_] = k.sd[i]
-        m[ct * sp_ - st * cp] = -k.sd[i]
-    return m
-
-
 def _unit_pairs(trig: dict) -> list:
     """The (cos, sin) steps of each angle of the trig map: c^2 + s^2 = 1 for each."""
     return [(trig[sp.cos(q)], trig[sp.sin(q)]) for q in list(PS) + list(TH) + list(PH)]
@@ -288,13 +278,11 @@ def add_lagrange(k: Kinematics, prog: Program, qd, qdd):
         return prog.named(label, mapped(expr))
     rates = [r for r in list(qd) + list(qdd) if isinstance(r, sp.Symbol)] + [kin.grav]
 
-    diffs = _difference_map(k)
-
     def grouped(expr):
         """By the rates and gravity, each coefficient factored: the limbs' cos(theta - phi)
-        and sin(theta - phi) then appear as such, and are the steps cd_i, sd_i."""
+        and sin(theta - phi) then appear as such, and become cd_i and E_i / (2 l1 l2)."""
         terms = sp.collect(sp.expand(expr), rates, evaluate=False)
-        return sp.Add(*[sp.factor(c) * m for m, c in terms.items()]).xreplace(diffs)
+        return sp.Add(*[sp.factor(c) * m for m, c in terms.items()]).xreplace(k.differences)
     L = [prog.define(f"L_{n + 1}", grouped(mapped(e))) for n, e in enumerate(newton_euler_terms(k, name))]
     return L, mapped
 
@@ -329,9 +317,8 @@ def _multiplier_system(k: Kinematics, prog: Program, L, Jx, mapped, q_steps) -> 
     def gcol(i, n):
         return [named(f"G_{3 * i + r + 1}_{n + 1}", mapped(G[3 * i + r, n])) for r in range(3)]
 
-    prog.block("multiplier bases: t_i, w_i across and along the upper links, mu_i = lambda_i . t_i")
+    prog.block("upper-link forces mu_i = lambda_i . t_i and the actuated rows' gt_i, gw_i (in the limb planes)")
     zhat = sp.Matrix([0, 0, 1])
-    diffs = _difference_map(k)
 
     def planar(i, v):
         """In-plane coordinates (along e_i, along z) of a vector v of limb plane i."""
@@ -344,7 +331,7 @@ def _multiplier_system(k: Kinematics, prog: Program, L, Jx, mapped, q_steps) -> 
         Wv.append(planar(i, t.cross(k.n[i])))
         mu.append(prog.define(f"mu_{i + 1}", L[3 + i] / kin.l2))
         ga = planar(i, sp.Matrix([mapped(G[3 * i + r, i]) for r in range(3)]))
-        dot = [sp.factor(ga[0] * b[0] + ga[1] * b[1]).xreplace(diffs) for b in (T[i], Wv[i])]
+        dot = [sp.factor(ga[0] * b[0] + ga[1] * b[1]).xreplace(k.differences) for b in (T[i], Wv[i])]
         gt.append(named(f"gt_{i + 1}", dot[0]))
         gw.append(named(f"gw_{i + 1}", dot[1]))
     pose = q_steps[6:]
@@ -360,7 +347,7 @@ def _multiplier_system(k: Kinematics, prog: Program, L, Jx, mapped, q_steps) -> 
     c = [named(f"c_{j + 1}", sum(Gp[n, j] * L[6 + n] for n in range(6))
                + sum(mu[i] * (T[i][0] * dRZ[2 * i, j] + T[i][1] * dRZ[2 * i + 1, j]) for i in range(3))
                - sum(dFT[j][a] * FF[a] for a in range(3))) for j in range(3)]
-    prog.block("multipliers only: the bases in base coordinates; platform rows O7x, O7y, psi_z of W_k, W_n, b")
+    prog.block(f"{MULTIPLIERS_ONLY}: the bases in base coordinates; platform rows O7x, O7y, psi_z of W_k, W_n, b")
     T3, W3, Nv = [], [], []
     for i in range(3):
         for store, (ve, vz), label in ((T3, T[i], "tl"), (W3, Wv[i], "wl")):

@@ -177,6 +177,12 @@ class CBlock:
     title: str
     lines: list[str]
     ops: int
+    defines: list[str] = field(default_factory=list)   # the variable each line defines
+
+    @property
+    def statements(self) -> list[tuple[str, str]]:
+        """(line, the variable it defines) for each line."""
+        return list(zip(self.lines, self.defines or [""] * len(self.lines)))
 
 
 @dataclass
@@ -279,7 +285,7 @@ def c_kernel(prog: Program, scalar: str = "double", breaks=()) -> CKernel:
     segments = [live[a:b] for a, b in zip([0] + cuts, cuts + [len(live)])]
     n_sincos = 0
     for blk, assignments in zip(live, [a for seg in segments for a in _cse_program(seg)]):
-        lines, ops = [], 0
+        lines, defines, ops = [], [], 0
         trig = _sincos_pairs(assignments, printer, n_sincos)
         n_sincos += len(trig) // 2
         for sym, expr, named in assignments:
@@ -287,13 +293,15 @@ def c_kernel(prog: Program, scalar: str = "double", breaks=()) -> CKernel:
                 call, value = trig[expr]
                 if call not in lines:
                     lines.append(call)
+                    defines.append(value.split(".")[0])
             else:
                 value = printer.doprint(expr)
             lines.append(f"const {scalar} {sym} = {value};")
+            defines.append(sym.name)
             ops += sp.count_ops(expr)
             if named:
                 names.append(sym.name)
-        blocks.append(CBlock(blk.title, lines, int(ops)))
+        blocks.append(CBlock(blk.title, lines, int(ops), defines))
     return CKernel(prog.name, blocks, names)
 
 
@@ -410,7 +418,8 @@ def _tokens(line: str):
 #: in the order they run. ``pose``: the platform pose from x; ``dpose``: its
 #: derivatives in x; ``foot``: F and dF/dx; ``terms``: loop-equation coefficients; ``angles``: cosines and
 #: sines of the joint angles, E_i (the angles themselves, atan2, are not shared);
-#: ``jacobian``: f and J_x at given angles; ``rates``: qdot, qddot; ``lagrange``: L_n.
+#: ``jacobian``: J_x at given angles; ``rates``: cos(theta_i - phi_i), qdot, qddot;
+#: ``lagrange``: L_n.
 CORE_LEVELS = (("pose", ("task-angle trigonometry", "platform constraints", "parasitic motion")),
                ("dpose", ("pose derivatives",)),
                ("foot", ("foot centre", "foot Jacobian")),
@@ -418,7 +427,7 @@ CORE_LEVELS = (("pose", ("task-angle trigonometry", "platform constraints", "par
                ("angles", ("joint angles (elbow-out)",)),
                ("jacobian", ("J_x = df/dx",)),
                ("rates", ("angles between the links: cos", "velocities qdot", "accelerations qddot")),
-               ("lagrange", ("angles between the links: sin", "Lagrange terms")))
+               ("lagrange", ("Lagrange terms",)))
 #: The core levels each C function calls, in order (the others compute everything
 #: themselves). A level reads only the levels before it in CORE_LEVELS.
 LEVELS_OF = {"platform": ("pose",), "foot": ("pose", "dpose", "foot"), "foot_newton": ("pose", "dpose", "foot"),
@@ -437,7 +446,7 @@ BY_POINTER = {"dynamics"}
 #: Kernels evaluated by more than one C function: the blocks from each title on
 #: (a prefix) are CSE'd apart from the ones before (the multipliers are a function
 #: of their own, so that the torques' frame does not hold their temporaries).
-SEGMENTS = {"dynamics": ("multipliers only",)}
+SEGMENTS = {"dynamics": (("dynamics_lambda", dyn.MULTIPLIERS_ONLY),)}
 #: Levels that store each field right after its statement instead of at the end.
 #: Measured (callgrind, gcc -O2, x86-64): in these the fields are computed among
 #: many intermediates, and storing them at once frees their registers (per call:
@@ -584,17 +593,18 @@ def build_model(geometry: Geometry) -> Model:
     for name, blocks in own.items():
         tail = Program(name, programs[name][0].inputs, kin.PARAMS)
         tail.blocks = blocks
-        kernels[name] = c_kernel(tail, breaks=SEGMENTS.get(name, ()))
-        kernels_f32[name] = c_kernel(tail, "float", breaks=SEGMENTS.get(name, ()))
+        breaks = [title for _, title in SEGMENTS.get(name, ())]
+        kernels[name] = c_kernel(tail, breaks=breaks)
+        kernels_f32[name] = c_kernel(tail, "float", breaks=breaks)
     jf = [str(s) for key in ("foot_newton", "fk_newton") for s in programs[key][1]["J"] if isinstance(s, sp.Symbol)]
     core = _build_core(core_prog, kernels, jf)
     level = {name: LEVELS_OF.get(name, ()) for name in kernels}
     tail_params = {name: _params_used(kern) for name, kern in kernels.items()}
-    for name, breaks in SEGMENTS.items():     # each segment is a C function of its own
+    for name, segments in SEGMENTS.items():     # each segment is a C function of its own
         kern = kernels[name]
-        for title in breaks:
-            tail_params[f"{name}_{title.replace(' ', '_')}"] = _params_used(CKernel(name, kern.since(title)))
-        tail_params[name] = _params_used(CKernel(name, kern.until(breaks[0])))
+        for seg, title in segments:
+            tail_params[seg] = _params_used(CKernel(seg, kern.since(title)))
+        tail_params[name] = _params_used(CKernel(name, kern.until(segments[0][1])))
     params = {}
     for name, kern in kernels.items():
         params[name] = _params_used(kern, *(core.levels[n] for n in level[name]))
@@ -625,7 +635,7 @@ def _via_struct(kern: CKernel, names, access: str) -> CKernel:
         for line in b.lines:
             lhs, rhs = line.split(" = ", 1)
             lines.append(lhs + " = " + pat.sub(lambda m: access + m.group(1), rhs))
-        blocks.append(CBlock(b.title, lines, b.ops))
+        blocks.append(CBlock(b.title, lines, b.ops, b.defines))
     return CKernel(kern.name, blocks, kern.steps)
 
 
@@ -681,7 +691,7 @@ def _flat(v):
 def c_functions(model: Model) -> list[CFunction]:
     maxit = NEWTON["maxit"]
     fk_ops, foot_ops = model.ops("fk_newton"), model.ops("foot_newton")
-    tau_ops, lambda_ops = model.ops("dynamics", until="multipliers only"), model.ops("dynamics")
+    tau_ops, lambda_ops = model.ops("dynamics", until=dyn.MULTIPLIERS_ONLY), model.ops("dynamics")
     x_doc = "x[3]      task coordinates (z [m], psi_x [rad], psi_y [rad]), |psi| < pi/2"
     return [
         CFunction(
@@ -880,7 +890,7 @@ def _via_pointer(blocks: list[CBlock]) -> list[CBlock]:
     """Blocks that read the shared steps as ``core.X`` (a local struct), reading them
     through a pointer ``core`` instead."""
     pat = re.compile(r"\bcore\.")
-    return [CBlock(b.title, [pat.sub("core->", line) for line in b.lines], b.ops) for b in blocks]
+    return [CBlock(b.title, [pat.sub("core->", line) for line in b.lines], b.ops, b.defines) for b in blocks]
 
 
 def _render(template: str, **ctx) -> str:
@@ -916,6 +926,23 @@ def trig_context(printer: CPrinter) -> dict:
             "centre_atans": [lit(v) for v in k.centre_atans], "splits": [lit(v) for v in k.splits]}
 
 
+def _lambda_inputs(model: Model, dout: dict) -> list:
+    """(name, source) of what pmleg_dynamics_lambda reads from its arguments: the foot
+    force components it uses and mu. Its blocks are a CSE segment of their own; any
+    other step of the torques' segment they read would be undefined there."""
+    kern = model.kernels["dynamics"]
+    lam = CKernel("dynamics_lambda", kern.since(dyn.MULTIPLIERS_ONLY))
+    inputs = [(n, f"f[{i}]") for i, n in enumerate(("f_x", "f_y", "f_z")) if lam.uses(n)] + \
+        [(str(m), f"mu[{i}]") for i, m in enumerate(dout["mu"])]
+    own = {n for blk in lam.blocks for n in blk.defines}
+    torques = {n for blk in kern.until(dyn.MULTIPLIERS_ONLY) for n in blk.defines}
+    stray = sorted(n for n in torques - own - {n for n, _ in inputs} if lam.uses(n))
+    if stray:
+        raise ValueError(f"the multipliers' blocks read {stray} of the torques' blocks: pass them to "
+                         "pmleg_dynamics_lambda")
+    return inputs
+
+
 def render_c(model: Model) -> dict[str, str]:
     g = model.geometry
     gctx = _geometry_context(g)
@@ -935,9 +962,7 @@ def render_c(model: Model) -> dict[str, str]:
             return f"core->{v}" if str(v) in shared else str(v)
         DYN = {key: [cval(v) for row in dout[key] for v in row] for key in ("K", "dFT", "Wk", "Wn", "tl", "wl", "nl")}
         DYN |= {key: [cval(v) for v in dout[key]] for key in ("L", "c", "b", "mu", "gt", "gw")}
-        lam = CKernel("dynamics_lambda", model.kernels["dynamics"].since("multipliers only"))
-        LAMBDA_IN = [(n, f"f[{i}]") for i, n in enumerate(("f_x", "f_y", "f_z")) if lam.uses(n)] + \
-            [(str(m), f"mu[{i}]") for i, m in enumerate(dout["mu"])]
+        LAMBDA_IN = _lambda_inputs(model, dout)
         functions = [CFunction(f.name.replace("pmleg_", sc["pfx"] + "_"), _for_scalar(f.prototype, scalar),
                                [_for_scalar(line, scalar) for line in f.doc], f.derivation, f.ops, f.cost, f.casadi)
                      for f in c_functions(model)]
@@ -947,7 +972,8 @@ def render_c(model: Model) -> dict[str, str]:
                    functions=functions, params=PARAM_NAMES, newton=NEWTON if scalar == "double" else NEWTON_F32,
                    type1_tol=TYPE1_TOL + sc["SFX"], dyn_tol=DYN_TOL if scalar == "double" else DYN_TOL_F32,
                    default_init=default_initializer(g, printer), JF=JF, JX=JX, JV=JV, DYN=DYN,
-                   JFS=[n for n in JF if n.isidentifier()], trig=trig_context(printer), LAMBDA_IN=LAMBDA_IN, **sc)
+                   JFS=[n for n in JF if n.isidentifier()], trig=trig_context(printer), LAMBDA_IN=LAMBDA_IN,
+                   MULTIPLIERS_ONLY=dyn.MULTIPLIERS_ONLY, **sc)
         for name in ("pmleg.h", "pmleg.c"):
             target = sc["header"] if name.endswith(".h") else sc["source"]
             out[f"c/{target}"] = _render(name + ".jinja", **ctx)

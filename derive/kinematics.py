@@ -183,14 +183,13 @@ class Kinematics:
         # again: psi_z'' sigma N_z = -(P'' c_z + Q'' s_z + 2 psi_z' (Q' c_z - P' s_z)) (the psi_z'^2 term is
         # -psi_z'^2 (P c_z + Q s_z) = 0)
         cz, sz, sigma = self.cz, self.sz, self.sigma
-        key = sp.Symbol("psi_z", real=True)
+        pz_rate = sp.Symbol("psi_z", real=True)       # the psi_z rule's key: d1 of it is its rate
 
         def accel(d1, d2):
             Pd, Qd = d1(Ps), d1(Qs)
-            return -sigma * (d2(Pd) * cz + d2(Qd) * sz + 2 * d1(key) * (Qd * cz - Pd * sz)) / norm
+            return -sigma * (d2(Pd) * cz + d2(Qd) * sz + 2 * d1(pz_rate) * (Qd * cz - Pd * sz)) / norm
         prog.angle_rule("psi_z", psz, cz, sz, lambda d: -sigma * (d(Ps) * cz + d(Qs) * sz) / norm, accel)
         # R = Rx Ry Rz: R' = [w]x R with w = e_x psi_x' + Rx e_y psi_y' + Rx Ry e_z psi_z'
-        pz_rate = sp.Symbol("psi_z", real=True)       # the psi_z rule's key: its rate
         cx, sx, cy, sy = self.cx, self.sx, self.cy, self.sy
         prog.frame_rule("omega_s", [self.u, self.v],
                         lambda d: [d(psi_x) + sy * d(pz_rate), cx * d(psi_y) - sx * cy * d(pz_rate),
@@ -241,10 +240,16 @@ class Kinematics:
         self.theta = [prog.define(f"theta_{i + 1}", sp.atan2(st[i], ct[i])) for i in range(3)]
         prog.block("passive angles phi_i by atan2")
         self.phi = [prog.define(f"phi_{i + 1}", sp.atan2(sn[i], cp[i])) for i in range(3)]
+        # sin(theta_i - phi_i) is E_i / (2 l1 l2) at the solution (docs/velocity.md)
         prog.block("angles between the links: cos(theta_i - phi_i)")
         self.cd = [prog.define(f"cd_{k}", ct[k - 1] * cp[k - 1] + st[k - 1] * sn[k - 1]) for k in (1, 2, 3)]
-        prog.block("angles between the links: sin(theta_i - phi_i)")
-        self.sd = [prog.define(f"sd_{k}", st[k - 1] * cp[k - 1] - ct[k - 1] * sn[k - 1]) for k in (1, 2, 3)]
+        # products of the links' cosines and sines -> the angle between the links
+        # (rewrites the dynamics' expressions in terms of these steps)
+        self.differences = {}
+        for i in range(3):
+            sd = E[i] / (2 * l1 * l2)
+            self.differences |= {ct[i] * cp[i] + st[i] * sn[i]: self.cd[i],
+                                 st[i] * cp[i] - ct[i] * sn[i]: sd, ct[i] * sn[i] - st[i] * cp[i]: -sd}
         for i in range(3):
             self._limb_rules(prog, i, (ct[i], st[i], cp[i], sn[i]), E[i])
 

@@ -8,10 +8,14 @@ time gives  E_i thetadot_i + (df_i/dx) xdot = 0  with
     J   = -J_theta^-1 J_x,     thetadot = J xdot.
 
 At the IK solution E_i^2 = A_i^2 + B_i^2 - C_i^2 = Delta_i: J_theta is singular
-exactly on the type-1 boundary. Rates and accelerations: forward-mode tangents
-along xdot, then (xdot, xddot), with theta_i differentiated through f_i = 0
-(Program.angle_rule): thetadot_i = -(A_i' cos + B_i' sin + C_i') / E_i = (J xdot)_i,
-thetaddot = J xddot + Jdot xdot.
+exactly on the type-1 boundary. J_x = 2 (S_i - O_ij) . dS_i/dx uses only the
+spherical joints' motion in their limb planes (Kinematics.add_loop_jacobian).
+Rates and accelerations: forward-mode tangents along xdot, then (xdot, xddot);
+theta_i and phi_i through the limb's planar closure, a 2 x 2 system of determinant
+E_i / 2 (Program.angle_rule with AngleRule.accel, Kinematics._limb_rules):
+thetadot_i = 2 l2 (sin(phi_i) zdot_i - cos(phi_i) rdot_i) / E_i = (J xdot)_i, and
+thetaddot_i = d/dt (J xdot)_i = (J xddot + Jdot xdot)_i from the same system with
+the centripetal terms (docs/velocity.md).
 """
 
 from __future__ import annotations

@@ -11,6 +11,7 @@ best-of-5 and noisy on a shared machine: read the ratios.
 
 from __future__ import annotations
 
+import os
 import re
 import shutil
 import subprocess
@@ -55,7 +56,7 @@ def casadi_sources(gen: Path, work: Path) -> None:
     # tau only, as pmleg_inverse_dynamics: CasADi then drops the multipliers' operations
     cas_id = ca.Function("cas_inverse_dynamics", [geo, x, xd, xdd, ff], [idyn(geo, x, xd, xdd, ff)[0]])
     funcs = (cas_ik, cas_fk, cas_jac, cas_rates, cas_id)
-    CASADI_OPS.update({"ik": cas_ik.n_instructions(), "inverse_dynamics": cas_id.n_instructions()})
+    CASADI_OPS.update({"ik": _elementary_ops(cas_ik), "inverse_dynamics": _elementary_ops(cas_id)})
     cg = ca.CodeGenerator("casadi_gen.c", {"with_header": True})
     for f in funcs:
         cg.add(f)
@@ -66,6 +67,13 @@ def casadi_sources(gen: Path, work: Path) -> None:
         '#include "casadi_gen.h"\n'
         f"#define CAS_ARG {max(sizes[0])}\n#define CAS_RES {max(sizes[1])}\n"
         f"#define CAS_IW {max(max(sizes[2]), 1)}\n#define CAS_W {max(sizes[3])}\n")
+
+
+def _elementary_ops(f) -> int:
+    """A CasADi function's arithmetic operations: its SX instructions less the reads
+    of inputs, the writes of outputs and the constants."""
+    skip = {ca.OP_INPUT, ca.OP_OUTPUT, ca.OP_CONST}
+    return sum(1 for k in range(f.n_instructions()) if f.instruction_id(k) not in skip)
 
 
 def build(gen: Path, work: Path) -> Path:
@@ -150,9 +158,9 @@ def goal_lines(rows, leg: dict) -> list[str]:
         ratio = res[func]["casadi"][0] / res[func]["gen"][0]
         out.append(f"- `pmleg_{func}` at least {CASADI_GOAL}x fewer instructions than CasADi's code: "
                    f"{ratio:.2f}x, {mark(ratio >= CASADI_GOAL)}")
-    best = min(leg["gen"], leg["gen_fused"])
+    worst_leg = max(leg["gen_fused"], leg["f32_fused"])
     out.append(f"- one leg update under {LEG_GOAL:,} instructions: {leg['gen_fused']:,.0f} as `pmleg_leg_update` "
-               f"({leg['gen']:,.0f} as three calls), {mark(best < LEG_GOAL)}")
+               f"(float {leg['f32_fused']:,.0f}; {leg['gen']:,.0f} as three calls), {mark(worst_leg < LEG_GOAL)}")
     return out
 
 
@@ -167,6 +175,8 @@ def write_readme(rows, ref_ns, gen: Path, leg: dict, goals: list[str]) -> None:
         npy = (f"{ref_ns[func]:.0f} | {ref_ns[func] / g[1]:.0f}x") if func in ref_ns else "- | -"
         lines.append(f"| `pmleg_{func}` | {ops.get('pmleg_' + func, '')} | {g[0]:.0f} | {g[1]:.0f} | {f[0]:.0f} | "
                      f"{f[1]:.0f} | {h[0]:.0f} | {g[0] / h[0]:.2f}x | {c[0]:.0f} | {c[0] / g[0]:.2f}x | {npy} |")
+    def ratio(func):
+        return dict(rows)[func]["casadi"][0] / dict(rows)[func]["gen"][0]
     text = "\n".join(lines) + (
         "\n\nnumpy ns: the references of tests/reference/, vectorised over all points, per point; the jacobian "
         "and the joint rates have none of their own (the tests differentiate the reference IK numerically). "
@@ -182,13 +192,13 @@ def write_readme(rows, ref_ns, gen: Path, leg: dict, goals: list[str]) -> None:
         "expressions as the C (one source for each equation): every improvement of the derivation reaches both. "
         "The ratio therefore measures emission alone (CSE, the shared levels, the own sin/cos/atan2 against "
         "libm's). For `pmleg_ik`, where trigonometry is half the work, that is worth "
-        f"{dict(rows)['ik']['casadi'][0] / dict(rows)['ik']['gen'][0]:.2f}x. The inverse dynamics is arithmetic: "
-        f"CasADi's function has {CASADI_OPS.get('inverse_dynamics', 0):,} elementary operations to the C's "
-        f"{ops.get('pmleg_inverse_dynamics', 0):,} plus a 3x3 solve (the C's CSE finds more sharing), but runs "
-        f"them in fewer instructions ({dict(rows)['inverse_dynamics']['casadi'][0]:,.0f} against "
-        f"{dict(rows)['inverse_dynamics']['gen'][0]:,.0f}, the C's input checks included). Inlining every level "
-        "into the C was measured at only 4% fewer instructions. A 1.5x ratio would need a formulation that the "
-        "C evaluates and the CasADi export does not, which the one-source rule excludes.")
+        f"{ratio('ik'):.2f}x. The inverse dynamics is arithmetic: CasADi's function has "
+        f"{CASADI_OPS.get('inverse_dynamics', 0):,} elementary operations to the C's "
+        f"{ops.get('pmleg_inverse_dynamics', 0):,} plus a 3x3 solve, and needs "
+        f"{dict(rows)['inverse_dynamics']['casadi'][0]:,.0f} instructions to the C's "
+        f"{dict(rows)['inverse_dynamics']['gen'][0]:,.0f} (input checks included): {ratio('inverse_dynamics'):.2f}x. "
+        + ("A 1.5x ratio would need a formulation that the C evaluates and the CasADi export does not, which the "
+           "one-source rule excludes." if ratio("inverse_dynamics") < CASADI_GOAL else ""))
     readme = ROOT / "README.md"
     body = readme.read_text()
     start, end = "<!-- bench:start -->", "<!-- bench:end -->"
@@ -201,9 +211,15 @@ def write_readme(rows, ref_ns, gen: Path, leg: dict, goals: list[str]) -> None:
 def main() -> int:
     if shutil.which("valgrind") is None:
         print("bench: installing valgrind (instruction counts)")
-        subprocess.run(["apt-get", "update", "-q"], check=True, stdout=subprocess.DEVNULL)
-        subprocess.run(["apt-get", "install", "-y", "-q", "valgrind"], check=True, stdout=subprocess.DEVNULL,
-                       env={"DEBIAN_FRONTEND": "noninteractive", "PATH": "/usr/bin:/bin"})
+        env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
+        try:
+            subprocess.run(["apt-get", "update", "-q"], check=True, stdout=subprocess.DEVNULL, env=env)
+            subprocess.run(["apt-get", "install", "-y", "-q", "valgrind"], check=True, stdout=subprocess.DEVNULL,
+                           env=env)
+        except (OSError, subprocess.CalledProcessError) as e:
+            print(f"bench: valgrind is needed for instruction counts and could not be installed ({e}); "
+                  "install it (Debian: apt-get install valgrind)", file=sys.stderr)
+            return 2
     gen = ROOT / "generated"
     n = 1000
     with tempfile.TemporaryDirectory() as d:

@@ -290,3 +290,30 @@ def test_leg_update_is_the_three_calls(generated, checker, states, scalar):
     assert {E_INPUT, E_UNREACHABLE, E_SINGULAR} <= set(st[~ok])
     assert np.array_equal(th_u[ok], th[ok]) and np.array_equal(J_u[ok], J[ok]) and np.array_equal(tau_u[ok], tau[ok])
     assert np.all(th_u[~ok] == SENTINEL) and np.all(J_u[~ok] == SENTINEL) and np.all(tau_u[~ok] == SENTINEL)
+
+
+@pytest.mark.parametrize("scalar", ["double", "float"])
+def test_every_bad_geometry_field_is_refused(generated, scalar):
+    """Every field of the geometry struct NaN or infinite, every length zero (either
+    sign) or negative, every mass and inertia negative: PMLEG_E_INPUT from the
+    inverse dynamics, the foot force and the leg update, outputs untouched; a
+    subnormal length or a zero mass is a valid (if odd) leg."""
+    from tests.pmleg_c import PmlegC, STRUCT_FIELDS
+    c = PmlegC(generated, scalar)
+    x, xd, xdd, f = np.array([[-0.3, 0.1, -0.05]]), np.array([[0.1, 0.2, -0.3]]), np.array([[1.0, 2.0, 3.0]]), \
+        np.array([[5.0, -4.0, 60.0]])
+    lengths, masses = ["b", "p", "l1", "l2", "leg"], ["m1", "m2", "mp", "i1", "i2"]
+    bad = [(k, v) for k in STRUCT_FIELDS + ["g"] for v in (np.nan, np.inf, -np.inf)]
+    bad += [("ip", [v, 1e-3, 1e-3]) for v in (np.nan, np.inf, -1e-3)] + [("ip", [1e-3, 1e-3, -np.inf])]
+    bad += [(k, v) for k in lengths for v in (0.0, -0.0, -1e-3)] + [(k, -1e-6) for k in masses]
+    for key, v in bad:
+        g = c.geometry(**{key: v})
+        st, (tau,) = c.run("pmleg_inverse_dynamics", g, [x, xd, xdd, f], [3], fill=SENTINEL)
+        assert st[0] == E_INPUT and np.all(tau == SENTINEL), (key, v)
+        st, (ff,) = c.run("pmleg_foot_force", g, [x, xd, xdd, np.zeros((1, 3))], [3], fill=SENTINEL)
+        assert st[0] == E_INPUT and np.all(ff == SENTINEL), (key, v)
+        st, outs = c.run("pmleg_leg_update", g, [x, xd, xdd, f], [3, 9, 3], fill=SENTINEL)
+        assert st[0] == E_INPUT and all(np.all(o == SENTINEL) for o in outs), (key, v)
+    for key, v in [("m1", 0.0), ("i2", -0.0), ("b", np.finfo(c.dtype).tiny / 4)]:
+        st, _ = c.run("pmleg_inverse_dynamics", c.geometry(**{key: v}), [x, xd, xdd, f], [3])
+        assert st[0] != E_INPUT, (key, v)

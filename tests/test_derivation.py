@@ -163,12 +163,16 @@ def test_frame_rule_tangents_equal_the_chain_rule():
     assert np.abs(b).max() > 0.1                       # the state moves the platform
 
 
-@pytest.mark.parametrize("flip", [False, True])
+ACCEL_RULES = ["theta_1", "theta_2", "theta_3", "phi_1", "phi_2", "phi_3", "psi_z"]
+
+
+@pytest.mark.parametrize("flip", [None] + ACCEL_RULES)
 def test_accel_rules_equal_the_chain_rule(flip):
     """The closed-form second derivatives of theta_i, phi_i (the limb's 2 x 2 closure
     system with the centripetal terms) and psi_z (AngleRule.accel) equal the chain
     rule through their rate formulas, at random reachable states of a twisted layout
-    (relative 1e-10); a sign flipped in the rule (``flip``) makes them differ."""
+    (each coordinate's q, qdot, qddot to 1e-10 of its own size); all seven rules are
+    used, and a sign flipped in any one of them (``flip``) makes them differ."""
     from derive import velocity as vel
     layout = Layout((0.0, 120.0, 240.0), (20.0, 140.0, 260.0))
     geo = [0.06, 0.04, 0.15, 0.25, 0.3, 0.2, 0.3, 1.0, 0.07, 0.12, -0.05, 1e-4, 2e-4, 1e-3, 1e-3, 2e-3, 9.81]
@@ -182,18 +186,21 @@ def test_accel_rules_equal_the_chain_rule(flip):
         prog = kin.Program("t", list(kin.X) + list(vel.XD) + list(vel.XDD), kin.PARAMS)
         vel.add_position(k, prog, need_psi_z=True)
         rules = {r.name: r for r in prog.rules.values()}
-        assert {"theta_1", "phi_2", "psi_z"} <= set(rules) and all(r.accel for r in rules.values())
+        assert sorted(rules) == sorted(ACCEL_RULES) and all(r.accel for r in rules.values())
         if not with_rule:
             for r in rules.values():
                 r.accel = None
         elif flip:
-            acc = rules["phi_2"].accel
-            rules["phi_2"].accel = lambda d1, d2, acc=acc: -acc(d1, d2)
+            acc = rules[flip].accel
+            rules[flip].accel = lambda d1, d2, acc=acc: -acc(d1, d2)
         q = vel.coordinates(k, prog)
         qd, qdd = vel.add_rates(k, prog, q)
-        assert (len(prog.accel_rules) > 0) == with_rule
+        used = sorted(r.rule.name for r in prog.accel_rules.values())
+        assert used == (sorted(ACCEL_RULES) if with_rule else [])
         got.append(np.array(kin.numeric(prog, qd + qdd)(geo, *inputs)))
     a, b = got
-    assert np.all(np.isfinite(b)) and np.abs(b[12:]).max() > 0.1
-    err = np.abs(a - b).max() / np.abs(b).max()
+    assert np.all(np.isfinite(b))
+    scale = np.abs(b).max(axis=1)
+    assert np.all(scale[12:] > 1e-3)                     # every coordinate accelerates
+    err = (np.abs(a - b).max(axis=1) / scale).max()
     assert (err > 1e-3) if flip else (err <= 1e-10)

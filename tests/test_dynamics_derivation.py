@@ -94,3 +94,19 @@ def test_newton_euler_form_is_lagrange(layout):
     wrong = dyn.newton_euler_terms(k, name=lambda label, e: 0 * e if label.startswith("M_b") else e)
     v = rng.normal(size=len(syms))
     assert np.abs(np.array(sp.lambdify(syms, wrong)(*v)) - np.array(f_lg(*v))).max() > 1e-6
+
+
+def test_limb_terms_use_the_angle_between_the_links():
+    """In the program the code is emitted from, the limbs' Lagrange terms, gt_i and
+    gw_i read cos(theta_i - phi_i) as the step cd_i and sin(theta_i - phi_i) through
+    E_i, not as products of the links' cosines and sines (the rewrite matched)."""
+    k = kin.Kinematics(kin.Layout((0.0, 120.0, 240.0), (0.0, 120.0, 240.0)))
+    prog, out = dyn.dynamics_program(k)
+    for i in range(3):
+        ct, st, cp, sp_, cd, E = (prog.step(f"{n}_{i + 1}") for n in ("ct", "st", "cp", "sp", "cd", "E"))
+        for e in (prog.values[out["L"][i]], prog.values[out["L"][3 + i]], out["gt"][i], out["gw"][i]):
+            e = prog.values.get(e, e)
+            assert {cd, E} & e.free_symbols
+            products = [m for m in sp.preorder_traversal(e) if m.is_Mul and
+                        ({ct, cp} <= m.free_symbols or {st, sp_} <= m.free_symbols)]
+            assert not products, (i, products)

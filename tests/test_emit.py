@@ -115,3 +115,45 @@ def test_shared_steps_must_be_the_levels_own():
         emit._split(other, ("pose",), core, levels)
     _, own = emit._split(other, (), core, levels)          # not calling the level: its own step
     assert [s.name for blk in own for s, _ in blk.steps] == ["c_x"]
+
+
+def _functions(text: str) -> dict:
+    """C function name -> body, for the static functions of a generated source."""
+    import re
+    out = {}
+    for m in re.finditer(r"^static [^\n(]*?(\w+)\((?:[^)]|\n)*\)\n\{\n(.*?)\n\}\n", text, re.S | re.M):
+        out[m.group(1)] = m.group(2)
+    return out
+
+
+@pytest.mark.parametrize("source", ["pmleg.c", "pmleg_f32.c"])
+def test_core_levels_store_each_field_once(source):
+    """Every field of the core struct is written by exactly one level function, once
+    (right after its statement in the levels that store early, else at the end)."""
+    import re
+    text = (emit.ROOT / "generated" / "c" / source).read_text()
+    pfx = "pmlegf" if "f32" in source else "pmleg"
+    struct = re.search(r"typedef struct %s_core \{(.*?)\} %s_core;" % (pfx, pfx), text, re.S).group(1)
+    fields = re.findall(r"\b(\w+)\b(?=[,;])", struct)
+    writes = {}
+    for name, body in _functions(text).items():
+        if name.startswith(pfx + "_core_"):
+            for f in re.findall(r"^\s*core->(\w+) = \1;$", body, re.M):
+                writes.setdefault(f, []).append(name)
+    assert sorted(writes) == sorted(fields)
+    assert all(len(w) == 1 for w in writes.values()), {f: w for f, w in writes.items() if len(w) > 1}
+    early = [f for f in fields if any(f"{pfx}_core_{lv}" in writes[f] for lv in emit.STORE_EARLY)]
+    assert early and len(early) < len(fields)            # both kinds are in use
+
+
+@pytest.mark.parametrize("flag", ["-ffast-math", "-ffinite-math-only"])
+def test_sources_refuse_non_ieee_builds(flag):
+    """The input checks need NaN and infinity: a build that assumes them away fails
+    with a message naming the flag, and the plain build passes."""
+    import subprocess
+    for source in ("pmleg.c", "pmleg_f32.c"):
+        path = emit.ROOT / "generated" / "c" / source
+        bad = subprocess.run(["gcc", "-std=c99", flag, "-fsyntax-only", str(path)], capture_output=True, text=True)
+        assert bad.returncode != 0 and "needs IEEE arithmetic" in bad.stderr
+        good = subprocess.run(["gcc", "-std=c99", "-fsyntax-only", str(path)], capture_output=True, text=True)
+        assert good.returncode == 0, good.stderr

@@ -12,6 +12,12 @@
 #include <math.h>
 #include <stddef.h>
 
+/* The input checks and the own trigonometry rely on IEEE infinities and NaN, which
+ * -ffast-math and -ffinite-math-only assume away. */
+#if defined(__FAST_MATH__) || (defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__)
+#error "pmleg.c needs IEEE arithmetic: build it without -ffast-math / -ffinite-math-only"
+#endif
+
 /* The shared kinematics levels below stay separate functions (one copy in .text, and
  * their frames are not added to their callers'); the small type-2 measure is inlined
  * (its frame would add to the deepest call chain). Built for speed (not -Os), the
@@ -45,7 +51,8 @@ const pmleg_geometry pmleg_default_geometry = {
 
 static inline double pmleg_sq(double a) { return a * a; }
 
-/* The smaller of two numbers (not NaN: the callers have checked). */
+/* The smaller of two numbers; with a NaN, either (the geometry check rejects a NaN
+ * by its finiteness test, whatever this returns). */
 static inline double pmleg_min(double a, double b) { return a < b ? a : b; }
 
 /* All three finite: v - v is 0 exactly for a finite v and NaN for an infinite or
@@ -55,14 +62,17 @@ static inline int pmleg_finite3(const double v[3])
     return (v[0] - v[0]) + (v[1] - v[1]) + (v[2] - v[2]) == 0.0;
 }
 
-/* Copies n results to dst if all are finite; otherwise returns -1 and leaves dst
- * as it was (the contract's rule for every output). */
+/* Copies n results to dst if all are finite (their sum of v - v is 0, as in
+ * pmleg_finite3); otherwise returns -1 and leaves dst as it was (the contract's
+ * rule for every output). */
 static int pmleg_put(const double *src, int n, double *dst)
 {
+    double zero = 0.0;
     int k;
     for (k = 0; k < n; ++k)
-        if (!isfinite(src[k]))
-            return -1;
+        zero += src[k] - src[k];
+    if (!(zero == 0.0))
+        return -1;
     for (k = 0; k < n; ++k)
         dst[k] = src[k];
     return 0;
@@ -240,9 +250,8 @@ typedef struct pmleg_core {
     double O7y_dot_ddt, theta_1_dot_ddt, phi_1_dot_ddt, theta_2_dot_ddt, phi_2_dot_ddt, theta_3_dot_ddt;
     double phi_3_dot_ddt;
     /* lagrange */
-    double sd_1, sd_2, sd_3, L_1, L_2, L_3;
-    double L_4, L_5, L_6, L_7, L_8, L_9;
-    double L_10, L_11, L_12;
+    double L_1, L_2, L_3, L_4, L_5, L_6;
+    double L_7, L_8, L_9, L_10, L_11, L_12;
 } pmleg_core;
 
 /* Platform pose from the task coordinates: the plane constraints solved for psi_z,
@@ -640,7 +649,7 @@ static PMLEG_NOINLINE void pmleg_core_jacobian(const pmleg_geometry *g, const do
 
 }
 
-/* Rates and accelerations of the generalised coordinates along (xd, xdd).
+/* cos(theta_i - phi_i), then the rates and accelerations of the generalised coordinates along (xd, xdd).
  * Finite unless at a type-1 singularity (the callers check); xd, xdd may be NULL
  * where this level does not read them. */
 static PMLEG_NOINLINE void pmleg_core_rates(const pmleg_geometry *g, const double x[3], const double xd[3],
@@ -790,6 +799,7 @@ static PMLEG_NOINLINE void pmleg_core_lagrange(const pmleg_geometry *g, const do
                                                const double xdd[3], pmleg_core *core)
 {
     const double l1 = g->l1;
+    const double l2 = g->l2;
     const double m1 = g->m1;
     const double m2 = g->m2;
     const double mp = g->mp;
@@ -811,11 +821,7 @@ static PMLEG_NOINLINE void pmleg_core_lagrange(const pmleg_geometry *g, const do
     const double xdd_psi_x = xdd[1];
     const double xdd_psi_y = xdd[2];
 
-    /* angles between the links: sin(theta_i - phi_i) (9 ops) */
-    const double sd_1 = core->cp_1*core->st_1 - core->ct_1*core->sp_1;
-    const double sd_2 = core->cp_2*core->st_2 - core->ct_2*core->sp_2;
-    const double sd_3 = core->cp_3*core->st_3 - core->ct_3*core->sp_3;
-    /* Lagrange terms L_n = d/dt dL/dqdot_n - dL/dq_n (projected Newton-Euler) (192 ops) */
+    /* Lagrange terms L_n = d/dt dL/dqdot_n - dL/dq_n (projected Newton-Euler) (203 ops) */
     const double t0 = core->c_y*dp;
     const double t1 = (xd_psi_y*xd_psi_y);
     const double t2 = dp*core->s_y;
@@ -847,37 +853,33 @@ static PMLEG_NOINLINE void pmleg_core_lagrange(const pmleg_geometry *g, const do
     const double M_b_z = alpha_b_z*ip_zz - ip_xx*t16 + ip_yy*t16;
     const double t17 = l1*m2;
     const double t18 = d2*t17;
-    const double t19 = core->cd_1*t18;
-    const double t20 = sd_1*t18;
-    const double t21 = gravity*(d1*m1 + t17);
-    const double t22 = (d1*d1)*m1 + i1 + (l1*l1)*m2;
-    const double L_1 = -core->ct_1*t21 + (core->phi_1_dot*core->phi_1_dot)*t20 + core->phi_1_dot_ddt*t19 + t22*core->theta_1_dot_ddt;
-    const double t23 = core->cd_2*t18;
-    const double t24 = sd_2*t18;
-    const double L_2 = -core->ct_2*t21 + (core->phi_2_dot*core->phi_2_dot)*t24 + core->phi_2_dot_ddt*t23 + t22*core->theta_2_dot_ddt;
-    const double t25 = core->cd_3*t18;
-    const double t26 = sd_3*t18;
-    const double L_3 = -core->ct_3*t21 + (core->phi_3_dot*core->phi_3_dot)*t26 + core->phi_3_dot_ddt*t25 + t22*core->theta_3_dot_ddt;
-    const double t27 = d2*gravity*m2;
-    const double t28 = (d2*d2)*m2 + i2;
-    const double L_4 = -core->cp_1*t27 + core->phi_1_dot_ddt*t28 + t19*core->theta_1_dot_ddt - t20*(core->theta_1_dot*core->theta_1_dot);
-    const double L_5 = -core->cp_2*t27 + core->phi_2_dot_ddt*t28 + t23*core->theta_2_dot_ddt - t24*(core->theta_2_dot*core->theta_2_dot);
-    const double L_6 = -core->cp_3*t27 + core->phi_3_dot_ddt*t28 + t25*core->theta_3_dot_ddt - t26*(core->theta_3_dot*core->theta_3_dot);
-    const double t29 = a_G_x*mp;
-    const double L_7 = t29;
-    const double t30 = a_G_y*mp;
-    const double L_8 = t30;
-    const double t31 = a_G_z*mp;
-    const double t32 = gravity*mp;
-    const double L_9 = t31 + t32;
-    const double L_10 = M_b_x*core->c_y*core->c_z - M_b_y*core->c_y*core->s_z + M_b_z*core->s_y - t30*t4 - t31*t6 - t32*t6;
-    const double t33 = core->c_x*t2;
-    const double L_11 = M_b_x*core->s_z + M_b_y*core->c_z + core->s_x*t2*t30 + t0*t29 - t31*t33 - t32*t33;
+    const double t19 = gravity*(d1*m1 + t17);
+    const double t20 = d2*m2;
+    const double t21 = 0.5*t20/l2;
+    const double t22 = core->E_1*t21;
+    const double t23 = (d1*d1)*m1 + i1 + (l1*l1)*m2;
+    const double L_1 = core->cd_1*core->phi_1_dot_ddt*t18 - core->ct_1*t19 + (core->phi_1_dot*core->phi_1_dot)*t22 + t23*core->theta_1_dot_ddt;
+    const double t24 = core->E_2*t21;
+    const double L_2 = core->cd_2*core->phi_2_dot_ddt*t18 - core->ct_2*t19 + (core->phi_2_dot*core->phi_2_dot)*t24 + t23*core->theta_2_dot_ddt;
+    const double t25 = core->E_3*t21;
+    const double L_3 = core->cd_3*core->phi_3_dot_ddt*t18 - core->ct_3*t19 + (core->phi_3_dot*core->phi_3_dot)*t25 + t23*core->theta_3_dot_ddt;
+    const double t26 = gravity*t20;
+    const double t27 = (d2*d2)*m2 + i2;
+    const double L_4 = core->cd_1*d2*l1*m2*core->theta_1_dot_ddt - core->cp_1*t26 + core->phi_1_dot_ddt*t27 - t22*(core->theta_1_dot*core->theta_1_dot);
+    const double L_5 = core->cd_2*d2*l1*m2*core->theta_2_dot_ddt - core->cp_2*t26 + core->phi_2_dot_ddt*t27 - t24*(core->theta_2_dot*core->theta_2_dot);
+    const double L_6 = core->cd_3*d2*l1*m2*core->theta_3_dot_ddt - core->cp_3*t26 + core->phi_3_dot_ddt*t27 - t25*(core->theta_3_dot*core->theta_3_dot);
+    const double t28 = a_G_x*mp;
+    const double L_7 = t28;
+    const double t29 = a_G_y*mp;
+    const double L_8 = t29;
+    const double t30 = a_G_z*mp;
+    const double t31 = gravity*mp;
+    const double L_9 = t30 + t31;
+    const double L_10 = M_b_x*core->c_y*core->c_z - M_b_y*core->c_y*core->s_z + M_b_z*core->s_y - t29*t4 - t30*t6 - t31*t6;
+    const double t32 = core->c_x*t2;
+    const double L_11 = M_b_x*core->s_z + M_b_y*core->c_z + core->s_x*t2*t29 + t0*t28 - t30*t32 - t31*t32;
     const double L_12 = M_b_z;
 
-    core->sd_1 = sd_1;
-    core->sd_2 = sd_2;
-    core->sd_3 = sd_3;
     core->L_1 = L_1;
     core->L_2 = L_2;
     core->L_3 = L_3;
@@ -918,9 +920,9 @@ int pmleg_platform(const pmleg_geometry *g, const double x[3], double pose[6])
         return PMLEG_E_INPUT;
     {
         {   /* geometry: finite, lengths > 0 */
-            const double zero = (g->p - g->p);
-            const double len = g->p;
-            if (!(zero == 0.0 && len > 0.0))
+            const double g_zero = (g->p - g->p);
+            const double g_len = g->p;
+            if (!(g_zero == 0.0 && g_len > 0.0))
                 return PMLEG_E_INPUT;
         }
 
@@ -953,9 +955,9 @@ PMLEG_FLATTEN int pmleg_ik(const pmleg_geometry *g, const double x[3], double th
         return PMLEG_E_INPUT;
     {
         {   /* geometry: finite, lengths > 0 */
-            const double zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2);
-            const double len = pmleg_min(g->b, pmleg_min(g->p, pmleg_min(g->l1, g->l2)));
-            if (!(zero == 0.0 && len > 0.0))
+            const double g_zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2);
+            const double g_len = pmleg_min(g->b, pmleg_min(g->p, pmleg_min(g->l1, g->l2)));
+            if (!(g_zero == 0.0 && g_len > 0.0))
                 return PMLEG_E_INPUT;
         }
 
@@ -1010,9 +1012,9 @@ int pmleg_foot(const pmleg_geometry *g, const double x[3], double foot[3])
         return PMLEG_E_INPUT;
     {
         {   /* geometry: finite, lengths > 0 */
-            const double zero = (g->p - g->p) + (g->leg - g->leg);
-            const double len = pmleg_min(g->p, g->leg);
-            if (!(zero == 0.0 && len > 0.0))
+            const double g_zero = (g->p - g->p) + (g->leg - g->leg);
+            const double g_len = pmleg_min(g->p, g->leg);
+            if (!(g_zero == 0.0 && g_len > 0.0))
                 return PMLEG_E_INPUT;
         }
 
@@ -1052,9 +1054,9 @@ int pmleg_foot_ik_approx(const pmleg_geometry *g, const double foot[3], double x
 
         const double F_x = foot[0], F_y = foot[1], F_z = foot[2];
         {   /* geometry: finite, lengths > 0 */
-            const double zero = (g->leg - g->leg);
-            const double len = g->leg;
-            if (!(zero == 0.0 && len > 0.0))
+            const double g_zero = (g->leg - g->leg);
+            const double g_len = g->leg;
+            if (!(g_zero == 0.0 && g_len > 0.0))
                 return PMLEG_E_INPUT;
         }
 
@@ -1187,10 +1189,10 @@ int pmleg_foot_ik(const pmleg_geometry *g, const double foot[3], double x[3])
         return PMLEG_E_INPUT;
     {
         {   /* geometry: finite, lengths > 0 */
-            const double zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2) +
-                                (g->leg - g->leg);
-            const double len = pmleg_min(g->b, pmleg_min(g->p, pmleg_min(g->l1, pmleg_min(g->l2, g->leg))));
-            if (!(zero == 0.0 && len > 0.0))
+            const double g_zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2) +
+                                  (g->leg - g->leg);
+            const double g_len = pmleg_min(g->b, pmleg_min(g->p, pmleg_min(g->l1, pmleg_min(g->l2, g->leg))));
+            if (!(g_zero == 0.0 && g_len > 0.0))
                 return PMLEG_E_INPUT;
         }
 
@@ -1230,9 +1232,9 @@ int pmleg_fk(const pmleg_geometry *g, const double theta[3], const double x0[3],
         return PMLEG_E_INPUT;
     {
         {   /* geometry: finite, lengths > 0 */
-            const double zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2);
-            const double len = pmleg_min(g->b, pmleg_min(g->p, pmleg_min(g->l1, g->l2)));
-            if (!(zero == 0.0 && len > 0.0))
+            const double g_zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2);
+            const double g_len = pmleg_min(g->b, pmleg_min(g->p, pmleg_min(g->l1, g->l2)));
+            if (!(g_zero == 0.0 && g_len > 0.0))
                 return PMLEG_E_INPUT;
         }
 
@@ -1274,9 +1276,9 @@ int pmleg_jacobian(const pmleg_geometry *g, const double x[3], double J[9])
         return PMLEG_E_INPUT;
     {
         {   /* geometry: finite, lengths > 0 */
-            const double zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2);
-            const double len = pmleg_min(g->b, pmleg_min(g->p, pmleg_min(g->l1, g->l2)));
-            if (!(zero == 0.0 && len > 0.0))
+            const double g_zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2);
+            const double g_len = pmleg_min(g->b, pmleg_min(g->p, pmleg_min(g->l1, g->l2)));
+            if (!(g_zero == 0.0 && g_len > 0.0))
                 return PMLEG_E_INPUT;
         }
 
@@ -1330,9 +1332,9 @@ int pmleg_joint_rates(const pmleg_geometry *g, const double x[3], const double x
         return PMLEG_E_INPUT;
     {
         {   /* geometry: finite, lengths > 0 */
-            const double zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2);
-            const double len = pmleg_min(g->b, pmleg_min(g->p, pmleg_min(g->l1, g->l2)));
-            if (!(zero == 0.0 && len > 0.0))
+            const double g_zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2);
+            const double g_len = pmleg_min(g->b, pmleg_min(g->p, pmleg_min(g->l1, g->l2)));
+            if (!(g_zero == 0.0 && g_len > 0.0))
                 return PMLEG_E_INPUT;
         }
 
@@ -1385,9 +1387,9 @@ int pmleg_foot_jacobian(const pmleg_geometry *g, const double x[3], double Jf[9]
         return PMLEG_E_INPUT;
     {
         {   /* geometry: finite, lengths > 0 */
-            const double zero = (g->p - g->p) + (g->leg - g->leg);
-            const double len = pmleg_min(g->p, g->leg);
-            if (!(zero == 0.0 && len > 0.0))
+            const double g_zero = (g->p - g->p) + (g->leg - g->leg);
+            const double g_len = pmleg_min(g->p, g->leg);
+            if (!(g_zero == 0.0 && g_len > 0.0))
                 return PMLEG_E_INPUT;
         }
 
@@ -1422,9 +1424,9 @@ int pmleg_singularity(const pmleg_geometry *g, const double x[3], double s[4])
         return PMLEG_E_INPUT;
     {
         {   /* geometry: finite, lengths > 0 */
-            const double zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2);
-            const double len = pmleg_min(g->b, pmleg_min(g->p, pmleg_min(g->l1, g->l2)));
-            if (!(zero == 0.0 && len > 0.0))
+            const double g_zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2);
+            const double g_len = pmleg_min(g->b, pmleg_min(g->p, pmleg_min(g->l1, g->l2)));
+            if (!(g_zero == 0.0 && g_len > 0.0))
                 return PMLEG_E_INPUT;
         }
 
@@ -1575,19 +1577,19 @@ static PMLEG_NOINLINE int pmleg_dynamics_solve(const pmleg_geometry *g, const pm
     const double leg = g->leg;
 
     const double f_x = f[0], f_y = f[1], f_z = f[2];
-    /* multiplier bases: t_i, w_i across and along the upper links, mu_i = lambda_i . t_i (13 ops) */
+    /* upper-link forces mu_i = lambda_i . t_i and the actuated rows' gt_i, gw_i (in the limb planes) (14 ops) */
     const double t0 = (1.0/l2);
     const double mu_1 = core->L_4*t0;
     const double gt_1 = core->cd_1*l1;
-    const double gw_1 = -l1*core->sd_1;
+    const double t1 = 0.5*t0;
+    const double gw_1 = -core->E_1*t1;
     const double mu_2 = core->L_5*t0;
     const double gt_2 = core->cd_2*l1;
-    const double gw_2 = -l1*core->sd_2;
+    const double gw_2 = -core->E_2*t1;
     const double mu_3 = core->L_6*t0;
     const double gt_3 = core->cd_3*l1;
-    const double gw_3 = -l1*core->sd_3;
-    /* platform rows on the task motions: K kappa = c (95 ops) */
-    const double t1 = 0.5*t0;
+    const double gw_3 = -core->E_3*t1;
+    /* platform rows on the task motions: K kappa = c (94 ops) */
     const double K_1_1 = -core->hz_1*t1;
     const double K_1_2 = -core->hz_2*t1;
     const double K_1_3 = -core->hz_3*t1;
@@ -1661,14 +1663,14 @@ static int pmleg_dynamics_prepare(const pmleg_geometry *g, const double x[3], co
         return PMLEG_E_INPUT;
     {
         {   /* geometry: finite, lengths > 0, masses and inertias >= 0 */
-            const double zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2) +
-                                (g->leg - g->leg) + (g->m1 - g->m1) + (g->m2 - g->m2) + (g->mp - g->mp) +
-                                (g->d1 - g->d1) + (g->d2 - g->d2) + (g->dp - g->dp) + (g->i1 - g->i1) +
-                                (g->i2 - g->i2) + (g->ip[0] - g->ip[0]) + (g->ip[1] - g->ip[1]) + (g->ip[2] - g->ip[2]) +
-                                (g->g - g->g);
-            const double len = pmleg_min(g->b, pmleg_min(g->p, pmleg_min(g->l1, pmleg_min(g->l2, g->leg))));
-            const double mass = pmleg_min(g->m1, pmleg_min(g->m2, pmleg_min(g->mp, pmleg_min(g->i1, pmleg_min(g->i2, pmleg_min(g->ip[0], pmleg_min(g->ip[1], g->ip[2])))))));
-            if (!(zero == 0.0 && len > 0.0 && mass >= 0.0))
+            const double g_zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2) +
+                                  (g->leg - g->leg) + (g->m1 - g->m1) + (g->m2 - g->m2) + (g->mp - g->mp) +
+                                  (g->d1 - g->d1) + (g->d2 - g->d2) + (g->dp - g->dp) + (g->i1 - g->i1) +
+                                  (g->i2 - g->i2) + (g->ip[0] - g->ip[0]) + (g->ip[1] - g->ip[1]) + (g->ip[2] - g->ip[2]) +
+                                  (g->g - g->g);
+            const double g_len = pmleg_min(g->b, pmleg_min(g->p, pmleg_min(g->l1, pmleg_min(g->l2, g->leg))));
+            const double g_mass = pmleg_min(g->m1, pmleg_min(g->m2, pmleg_min(g->mp, pmleg_min(g->i1, pmleg_min(g->i2, pmleg_min(g->ip[0], pmleg_min(g->ip[1], g->ip[2])))))));
+            if (!(g_zero == 0.0 && g_len > 0.0 && g_mass >= 0.0))
                 return PMLEG_E_INPUT;
         }
 

@@ -239,7 +239,7 @@ int pmleg_singularity(const pmleg_geometry *g, const double x[3], double s[4]);
  * PMLEG_E_UNREACHABLE where the IK has no solution.
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 1037 ops plus a 3x3 solve.
+ * Cost: 1039 ops plus a 3x3 solve.
  */
 int pmleg_inverse_dynamics(const pmleg_geometry *g, const double x[3], const double xd[3],
                            const double xdd[3], const double f_foot[3], double tau[3]);
@@ -250,7 +250,7 @@ int pmleg_inverse_dynamics(const pmleg_geometry *g, const double x[3], const dou
  * joint S_i, base frame [N] (the joint reaction; the limb pushes back with -lambda_i).
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 1176 ops plus 2 3x3 solves.
+ * Cost: 1178 ops plus 2 3x3 solves.
  */
 int pmleg_inverse_dynamics_multipliers(const pmleg_geometry *g, const double x[3], const double xd[3],
                                        const double xdd[3], const double f_foot[3], double tau[3],
@@ -269,7 +269,7 @@ int pmleg_inverse_dynamics_multipliers(const pmleg_geometry *g, const double x[3
  * of the first of them that fails. On any error none of the outputs is written.
  *
  * Implements: derive/kinematics.py ik_program, derive/velocity.py jacobian_program, derive/dynamics.py dynamics_program
- * Cost: 1037 ops plus the ik and jacobian tails and a 3x3 solve.
+ * Cost: 1039 ops plus the ik and jacobian tails and a 3x3 solve.
  */
 int pmleg_leg_update(const pmleg_geometry *g, const double x[3], const double xd[3],
                      const double xdd[3], const double f_foot[3], double theta[3], double J[9],
@@ -288,7 +288,7 @@ int pmleg_leg_update(const pmleg_geometry *g, const double x[3], const double xd
  * dF/dx is singular (its measure at or below PMLEG_DYN_TOL).
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 1037 ops plus 2 3x3 solves.
+ * Cost: 1039 ops plus 2 3x3 solves.
  */
 int pmleg_foot_force(const pmleg_geometry *g, const double x[3], const double xd[3],
                      const double xdd[3], const double tau[3], double f_foot[3]);

@@ -12,6 +12,12 @@
 #include <math.h>
 #include <stddef.h>
 
+/* The input checks and the own trigonometry rely on IEEE infinities and NaN, which
+ * -ffast-math and -ffinite-math-only assume away. */
+#if defined(__FAST_MATH__) || (defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__)
+#error "pmleg_f32.c needs IEEE arithmetic: build it without -ffast-math / -ffinite-math-only"
+#endif
+
 /* The shared kinematics levels below stay separate functions (one copy in .text, and
  * their frames are not added to their callers'); the small type-2 measure is inlined
  * (its frame would add to the deepest call chain). Built for speed (not -Os), the
@@ -45,7 +51,8 @@ const pmlegf_geometry pmlegf_default_geometry = {
 
 static inline float pmlegf_sq(float a) { return a * a; }
 
-/* The smaller of two numbers (not NaN: the callers have checked). */
+/* The smaller of two numbers; with a NaN, either (the geometry check rejects a NaN
+ * by its finiteness test, whatever this returns). */
 static inline float pmlegf_min(float a, float b) { return a < b ? a : b; }
 
 /* All three finite: v - v is 0 exactly for a finite v and NaN for an infinite or
@@ -55,14 +62,17 @@ static inline int pmlegf_finite3(const float v[3])
     return (v[0] - v[0]) + (v[1] - v[1]) + (v[2] - v[2]) == 0.0f;
 }
 
-/* Copies n results to dst if all are finite; otherwise returns -1 and leaves dst
- * as it was (the contract's rule for every output). */
+/* Copies n results to dst if all are finite (their sum of v - v is 0, as in
+ * pmlegf_finite3); otherwise returns -1 and leaves dst as it was (the contract's
+ * rule for every output). */
 static int pmlegf_put(const float *src, int n, float *dst)
 {
+    float zero = 0.0f;
     int k;
     for (k = 0; k < n; ++k)
-        if (!isfinite(src[k]))
-            return -1;
+        zero += src[k] - src[k];
+    if (!(zero == 0.0f))
+        return -1;
     for (k = 0; k < n; ++k)
         dst[k] = src[k];
     return 0;
@@ -231,9 +241,8 @@ typedef struct pmlegf_core {
     float O7y_dot_ddt, theta_1_dot_ddt, phi_1_dot_ddt, theta_2_dot_ddt, phi_2_dot_ddt, theta_3_dot_ddt;
     float phi_3_dot_ddt;
     /* lagrange */
-    float sd_1, sd_2, sd_3, L_1, L_2, L_3;
-    float L_4, L_5, L_6, L_7, L_8, L_9;
-    float L_10, L_11, L_12;
+    float L_1, L_2, L_3, L_4, L_5, L_6;
+    float L_7, L_8, L_9, L_10, L_11, L_12;
 } pmlegf_core;
 
 /* Platform pose from the task coordinates: the plane constraints solved for psi_z,
@@ -631,7 +640,7 @@ static PMLEGF_NOINLINE void pmlegf_core_jacobian(const pmlegf_geometry *g, const
 
 }
 
-/* Rates and accelerations of the generalised coordinates along (xd, xdd).
+/* cos(theta_i - phi_i), then the rates and accelerations of the generalised coordinates along (xd, xdd).
  * Finite unless at a type-1 singularity (the callers check); xd, xdd may be NULL
  * where this level does not read them. */
 static PMLEGF_NOINLINE void pmlegf_core_rates(const pmlegf_geometry *g, const float x[3], const float xd[3],
@@ -781,6 +790,7 @@ static PMLEGF_NOINLINE void pmlegf_core_lagrange(const pmlegf_geometry *g, const
                                                  const float xdd[3], pmlegf_core *core)
 {
     const float l1 = g->l1;
+    const float l2 = g->l2;
     const float m1 = g->m1;
     const float m2 = g->m2;
     const float mp = g->mp;
@@ -802,11 +812,7 @@ static PMLEGF_NOINLINE void pmlegf_core_lagrange(const pmlegf_geometry *g, const
     const float xdd_psi_x = xdd[1];
     const float xdd_psi_y = xdd[2];
 
-    /* angles between the links: sin(theta_i - phi_i) (9 ops) */
-    const float sd_1 = core->cp_1*core->st_1 - core->ct_1*core->sp_1;
-    const float sd_2 = core->cp_2*core->st_2 - core->ct_2*core->sp_2;
-    const float sd_3 = core->cp_3*core->st_3 - core->ct_3*core->sp_3;
-    /* Lagrange terms L_n = d/dt dL/dqdot_n - dL/dq_n (projected Newton-Euler) (192 ops) */
+    /* Lagrange terms L_n = d/dt dL/dqdot_n - dL/dq_n (projected Newton-Euler) (203 ops) */
     const float t0 = core->c_y*dp;
     const float t1 = (xd_psi_y*xd_psi_y);
     const float t2 = dp*core->s_y;
@@ -838,37 +844,33 @@ static PMLEGF_NOINLINE void pmlegf_core_lagrange(const pmlegf_geometry *g, const
     const float M_b_z = alpha_b_z*ip_zz - ip_xx*t16 + ip_yy*t16;
     const float t17 = l1*m2;
     const float t18 = d2*t17;
-    const float t19 = core->cd_1*t18;
-    const float t20 = sd_1*t18;
-    const float t21 = gravity*(d1*m1 + t17);
-    const float t22 = (d1*d1)*m1 + i1 + (l1*l1)*m2;
-    const float L_1 = -core->ct_1*t21 + (core->phi_1_dot*core->phi_1_dot)*t20 + core->phi_1_dot_ddt*t19 + t22*core->theta_1_dot_ddt;
-    const float t23 = core->cd_2*t18;
-    const float t24 = sd_2*t18;
-    const float L_2 = -core->ct_2*t21 + (core->phi_2_dot*core->phi_2_dot)*t24 + core->phi_2_dot_ddt*t23 + t22*core->theta_2_dot_ddt;
-    const float t25 = core->cd_3*t18;
-    const float t26 = sd_3*t18;
-    const float L_3 = -core->ct_3*t21 + (core->phi_3_dot*core->phi_3_dot)*t26 + core->phi_3_dot_ddt*t25 + t22*core->theta_3_dot_ddt;
-    const float t27 = d2*gravity*m2;
-    const float t28 = (d2*d2)*m2 + i2;
-    const float L_4 = -core->cp_1*t27 + core->phi_1_dot_ddt*t28 + t19*core->theta_1_dot_ddt - t20*(core->theta_1_dot*core->theta_1_dot);
-    const float L_5 = -core->cp_2*t27 + core->phi_2_dot_ddt*t28 + t23*core->theta_2_dot_ddt - t24*(core->theta_2_dot*core->theta_2_dot);
-    const float L_6 = -core->cp_3*t27 + core->phi_3_dot_ddt*t28 + t25*core->theta_3_dot_ddt - t26*(core->theta_3_dot*core->theta_3_dot);
-    const float t29 = a_G_x*mp;
-    const float L_7 = t29;
-    const float t30 = a_G_y*mp;
-    const float L_8 = t30;
-    const float t31 = a_G_z*mp;
-    const float t32 = gravity*mp;
-    const float L_9 = t31 + t32;
-    const float L_10 = M_b_x*core->c_y*core->c_z - M_b_y*core->c_y*core->s_z + M_b_z*core->s_y - t30*t4 - t31*t6 - t32*t6;
-    const float t33 = core->c_x*t2;
-    const float L_11 = M_b_x*core->s_z + M_b_y*core->c_z + core->s_x*t2*t30 + t0*t29 - t31*t33 - t32*t33;
+    const float t19 = gravity*(d1*m1 + t17);
+    const float t20 = d2*m2;
+    const float t21 = 0.5f*t20/l2;
+    const float t22 = core->E_1*t21;
+    const float t23 = (d1*d1)*m1 + i1 + (l1*l1)*m2;
+    const float L_1 = core->cd_1*core->phi_1_dot_ddt*t18 - core->ct_1*t19 + (core->phi_1_dot*core->phi_1_dot)*t22 + t23*core->theta_1_dot_ddt;
+    const float t24 = core->E_2*t21;
+    const float L_2 = core->cd_2*core->phi_2_dot_ddt*t18 - core->ct_2*t19 + (core->phi_2_dot*core->phi_2_dot)*t24 + t23*core->theta_2_dot_ddt;
+    const float t25 = core->E_3*t21;
+    const float L_3 = core->cd_3*core->phi_3_dot_ddt*t18 - core->ct_3*t19 + (core->phi_3_dot*core->phi_3_dot)*t25 + t23*core->theta_3_dot_ddt;
+    const float t26 = gravity*t20;
+    const float t27 = (d2*d2)*m2 + i2;
+    const float L_4 = core->cd_1*d2*l1*m2*core->theta_1_dot_ddt - core->cp_1*t26 + core->phi_1_dot_ddt*t27 - t22*(core->theta_1_dot*core->theta_1_dot);
+    const float L_5 = core->cd_2*d2*l1*m2*core->theta_2_dot_ddt - core->cp_2*t26 + core->phi_2_dot_ddt*t27 - t24*(core->theta_2_dot*core->theta_2_dot);
+    const float L_6 = core->cd_3*d2*l1*m2*core->theta_3_dot_ddt - core->cp_3*t26 + core->phi_3_dot_ddt*t27 - t25*(core->theta_3_dot*core->theta_3_dot);
+    const float t28 = a_G_x*mp;
+    const float L_7 = t28;
+    const float t29 = a_G_y*mp;
+    const float L_8 = t29;
+    const float t30 = a_G_z*mp;
+    const float t31 = gravity*mp;
+    const float L_9 = t30 + t31;
+    const float L_10 = M_b_x*core->c_y*core->c_z - M_b_y*core->c_y*core->s_z + M_b_z*core->s_y - t29*t4 - t30*t6 - t31*t6;
+    const float t32 = core->c_x*t2;
+    const float L_11 = M_b_x*core->s_z + M_b_y*core->c_z + core->s_x*t2*t29 + t0*t28 - t30*t32 - t31*t32;
     const float L_12 = M_b_z;
 
-    core->sd_1 = sd_1;
-    core->sd_2 = sd_2;
-    core->sd_3 = sd_3;
     core->L_1 = L_1;
     core->L_2 = L_2;
     core->L_3 = L_3;
@@ -909,9 +911,9 @@ int pmlegf_platform(const pmlegf_geometry *g, const float x[3], float pose[6])
         return PMLEGF_E_INPUT;
     {
         {   /* geometry: finite, lengths > 0 */
-            const float zero = (g->p - g->p);
-            const float len = g->p;
-            if (!(zero == 0.0f && len > 0.0f))
+            const float g_zero = (g->p - g->p);
+            const float g_len = g->p;
+            if (!(g_zero == 0.0f && g_len > 0.0f))
                 return PMLEGF_E_INPUT;
         }
 
@@ -944,9 +946,9 @@ PMLEGF_FLATTEN int pmlegf_ik(const pmlegf_geometry *g, const float x[3], float t
         return PMLEGF_E_INPUT;
     {
         {   /* geometry: finite, lengths > 0 */
-            const float zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2);
-            const float len = pmlegf_min(g->b, pmlegf_min(g->p, pmlegf_min(g->l1, g->l2)));
-            if (!(zero == 0.0f && len > 0.0f))
+            const float g_zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2);
+            const float g_len = pmlegf_min(g->b, pmlegf_min(g->p, pmlegf_min(g->l1, g->l2)));
+            if (!(g_zero == 0.0f && g_len > 0.0f))
                 return PMLEGF_E_INPUT;
         }
 
@@ -1001,9 +1003,9 @@ int pmlegf_foot(const pmlegf_geometry *g, const float x[3], float foot[3])
         return PMLEGF_E_INPUT;
     {
         {   /* geometry: finite, lengths > 0 */
-            const float zero = (g->p - g->p) + (g->leg - g->leg);
-            const float len = pmlegf_min(g->p, g->leg);
-            if (!(zero == 0.0f && len > 0.0f))
+            const float g_zero = (g->p - g->p) + (g->leg - g->leg);
+            const float g_len = pmlegf_min(g->p, g->leg);
+            if (!(g_zero == 0.0f && g_len > 0.0f))
                 return PMLEGF_E_INPUT;
         }
 
@@ -1043,9 +1045,9 @@ int pmlegf_foot_ik_approx(const pmlegf_geometry *g, const float foot[3], float x
 
         const float F_x = foot[0], F_y = foot[1], F_z = foot[2];
         {   /* geometry: finite, lengths > 0 */
-            const float zero = (g->leg - g->leg);
-            const float len = g->leg;
-            if (!(zero == 0.0f && len > 0.0f))
+            const float g_zero = (g->leg - g->leg);
+            const float g_len = g->leg;
+            if (!(g_zero == 0.0f && g_len > 0.0f))
                 return PMLEGF_E_INPUT;
         }
 
@@ -1178,10 +1180,10 @@ int pmlegf_foot_ik(const pmlegf_geometry *g, const float foot[3], float x[3])
         return PMLEGF_E_INPUT;
     {
         {   /* geometry: finite, lengths > 0 */
-            const float zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2) +
-                               (g->leg - g->leg);
-            const float len = pmlegf_min(g->b, pmlegf_min(g->p, pmlegf_min(g->l1, pmlegf_min(g->l2, g->leg))));
-            if (!(zero == 0.0f && len > 0.0f))
+            const float g_zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2) +
+                                 (g->leg - g->leg);
+            const float g_len = pmlegf_min(g->b, pmlegf_min(g->p, pmlegf_min(g->l1, pmlegf_min(g->l2, g->leg))));
+            if (!(g_zero == 0.0f && g_len > 0.0f))
                 return PMLEGF_E_INPUT;
         }
 
@@ -1221,9 +1223,9 @@ int pmlegf_fk(const pmlegf_geometry *g, const float theta[3], const float x0[3],
         return PMLEGF_E_INPUT;
     {
         {   /* geometry: finite, lengths > 0 */
-            const float zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2);
-            const float len = pmlegf_min(g->b, pmlegf_min(g->p, pmlegf_min(g->l1, g->l2)));
-            if (!(zero == 0.0f && len > 0.0f))
+            const float g_zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2);
+            const float g_len = pmlegf_min(g->b, pmlegf_min(g->p, pmlegf_min(g->l1, g->l2)));
+            if (!(g_zero == 0.0f && g_len > 0.0f))
                 return PMLEGF_E_INPUT;
         }
 
@@ -1265,9 +1267,9 @@ int pmlegf_jacobian(const pmlegf_geometry *g, const float x[3], float J[9])
         return PMLEGF_E_INPUT;
     {
         {   /* geometry: finite, lengths > 0 */
-            const float zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2);
-            const float len = pmlegf_min(g->b, pmlegf_min(g->p, pmlegf_min(g->l1, g->l2)));
-            if (!(zero == 0.0f && len > 0.0f))
+            const float g_zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2);
+            const float g_len = pmlegf_min(g->b, pmlegf_min(g->p, pmlegf_min(g->l1, g->l2)));
+            if (!(g_zero == 0.0f && g_len > 0.0f))
                 return PMLEGF_E_INPUT;
         }
 
@@ -1321,9 +1323,9 @@ int pmlegf_joint_rates(const pmlegf_geometry *g, const float x[3], const float x
         return PMLEGF_E_INPUT;
     {
         {   /* geometry: finite, lengths > 0 */
-            const float zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2);
-            const float len = pmlegf_min(g->b, pmlegf_min(g->p, pmlegf_min(g->l1, g->l2)));
-            if (!(zero == 0.0f && len > 0.0f))
+            const float g_zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2);
+            const float g_len = pmlegf_min(g->b, pmlegf_min(g->p, pmlegf_min(g->l1, g->l2)));
+            if (!(g_zero == 0.0f && g_len > 0.0f))
                 return PMLEGF_E_INPUT;
         }
 
@@ -1376,9 +1378,9 @@ int pmlegf_foot_jacobian(const pmlegf_geometry *g, const float x[3], float Jf[9]
         return PMLEGF_E_INPUT;
     {
         {   /* geometry: finite, lengths > 0 */
-            const float zero = (g->p - g->p) + (g->leg - g->leg);
-            const float len = pmlegf_min(g->p, g->leg);
-            if (!(zero == 0.0f && len > 0.0f))
+            const float g_zero = (g->p - g->p) + (g->leg - g->leg);
+            const float g_len = pmlegf_min(g->p, g->leg);
+            if (!(g_zero == 0.0f && g_len > 0.0f))
                 return PMLEGF_E_INPUT;
         }
 
@@ -1413,9 +1415,9 @@ int pmlegf_singularity(const pmlegf_geometry *g, const float x[3], float s[4])
         return PMLEGF_E_INPUT;
     {
         {   /* geometry: finite, lengths > 0 */
-            const float zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2);
-            const float len = pmlegf_min(g->b, pmlegf_min(g->p, pmlegf_min(g->l1, g->l2)));
-            if (!(zero == 0.0f && len > 0.0f))
+            const float g_zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2);
+            const float g_len = pmlegf_min(g->b, pmlegf_min(g->p, pmlegf_min(g->l1, g->l2)));
+            if (!(g_zero == 0.0f && g_len > 0.0f))
                 return PMLEGF_E_INPUT;
         }
 
@@ -1566,19 +1568,19 @@ static PMLEGF_NOINLINE int pmlegf_dynamics_solve(const pmlegf_geometry *g, const
     const float leg = g->leg;
 
     const float f_x = f[0], f_y = f[1], f_z = f[2];
-    /* multiplier bases: t_i, w_i across and along the upper links, mu_i = lambda_i . t_i (13 ops) */
+    /* upper-link forces mu_i = lambda_i . t_i and the actuated rows' gt_i, gw_i (in the limb planes) (14 ops) */
     const float t0 = (1.0f/l2);
     const float mu_1 = core->L_4*t0;
     const float gt_1 = core->cd_1*l1;
-    const float gw_1 = -l1*core->sd_1;
+    const float t1 = 0.5f*t0;
+    const float gw_1 = -core->E_1*t1;
     const float mu_2 = core->L_5*t0;
     const float gt_2 = core->cd_2*l1;
-    const float gw_2 = -l1*core->sd_2;
+    const float gw_2 = -core->E_2*t1;
     const float mu_3 = core->L_6*t0;
     const float gt_3 = core->cd_3*l1;
-    const float gw_3 = -l1*core->sd_3;
-    /* platform rows on the task motions: K kappa = c (95 ops) */
-    const float t1 = 0.5f*t0;
+    const float gw_3 = -core->E_3*t1;
+    /* platform rows on the task motions: K kappa = c (94 ops) */
     const float K_1_1 = -core->hz_1*t1;
     const float K_1_2 = -core->hz_2*t1;
     const float K_1_3 = -core->hz_3*t1;
@@ -1652,14 +1654,14 @@ static int pmlegf_dynamics_prepare(const pmlegf_geometry *g, const float x[3], c
         return PMLEGF_E_INPUT;
     {
         {   /* geometry: finite, lengths > 0, masses and inertias >= 0 */
-            const float zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2) +
-                               (g->leg - g->leg) + (g->m1 - g->m1) + (g->m2 - g->m2) + (g->mp - g->mp) +
-                               (g->d1 - g->d1) + (g->d2 - g->d2) + (g->dp - g->dp) + (g->i1 - g->i1) +
-                               (g->i2 - g->i2) + (g->ip[0] - g->ip[0]) + (g->ip[1] - g->ip[1]) + (g->ip[2] - g->ip[2]) +
-                               (g->g - g->g);
-            const float len = pmlegf_min(g->b, pmlegf_min(g->p, pmlegf_min(g->l1, pmlegf_min(g->l2, g->leg))));
-            const float mass = pmlegf_min(g->m1, pmlegf_min(g->m2, pmlegf_min(g->mp, pmlegf_min(g->i1, pmlegf_min(g->i2, pmlegf_min(g->ip[0], pmlegf_min(g->ip[1], g->ip[2])))))));
-            if (!(zero == 0.0f && len > 0.0f && mass >= 0.0f))
+            const float g_zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2) +
+                                 (g->leg - g->leg) + (g->m1 - g->m1) + (g->m2 - g->m2) + (g->mp - g->mp) +
+                                 (g->d1 - g->d1) + (g->d2 - g->d2) + (g->dp - g->dp) + (g->i1 - g->i1) +
+                                 (g->i2 - g->i2) + (g->ip[0] - g->ip[0]) + (g->ip[1] - g->ip[1]) + (g->ip[2] - g->ip[2]) +
+                                 (g->g - g->g);
+            const float g_len = pmlegf_min(g->b, pmlegf_min(g->p, pmlegf_min(g->l1, pmlegf_min(g->l2, g->leg))));
+            const float g_mass = pmlegf_min(g->m1, pmlegf_min(g->m2, pmlegf_min(g->mp, pmlegf_min(g->i1, pmlegf_min(g->i2, pmlegf_min(g->ip[0], pmlegf_min(g->ip[1], g->ip[2])))))));
+            if (!(g_zero == 0.0f && g_len > 0.0f && g_mass >= 0.0f))
                 return PMLEGF_E_INPUT;
         }
 

@@ -239,7 +239,7 @@ int pmlegf_singularity(const pmlegf_geometry *g, const float x[3], float s[4]);
  * PMLEGF_E_UNREACHABLE where the IK has no solution.
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 1037 ops plus a 3x3 solve.
+ * Cost: 1039 ops plus a 3x3 solve.
  */
 int pmlegf_inverse_dynamics(const pmlegf_geometry *g, const float x[3], const float xd[3],
                            const float xdd[3], const float f_foot[3], float tau[3]);
@@ -250,7 +250,7 @@ int pmlegf_inverse_dynamics(const pmlegf_geometry *g, const float x[3], const fl
  * joint S_i, base frame [N] (the joint reaction; the limb pushes back with -lambda_i).
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 1176 ops plus 2 3x3 solves.
+ * Cost: 1178 ops plus 2 3x3 solves.
  */
 int pmlegf_inverse_dynamics_multipliers(const pmlegf_geometry *g, const float x[3], const float xd[3],
                                        const float xdd[3], const float f_foot[3], float tau[3],
@@ -269,7 +269,7 @@ int pmlegf_inverse_dynamics_multipliers(const pmlegf_geometry *g, const float x[
  * of the first of them that fails. On any error none of the outputs is written.
  *
  * Implements: derive/kinematics.py ik_program, derive/velocity.py jacobian_program, derive/dynamics.py dynamics_program
- * Cost: 1037 ops plus the ik and jacobian tails and a 3x3 solve.
+ * Cost: 1039 ops plus the ik and jacobian tails and a 3x3 solve.
  */
 int pmlegf_leg_update(const pmlegf_geometry *g, const float x[3], const float xd[3],
                      const float xdd[3], const float f_foot[3], float theta[3], float J[9],
@@ -288,7 +288,7 @@ int pmlegf_leg_update(const pmlegf_geometry *g, const float x[3], const float xd
  * dF/dx is singular (its measure at or below PMLEGF_DYN_TOL).
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 1037 ops plus 2 3x3 solves.
+ * Cost: 1039 ops plus 2 3x3 solves.
  */
 int pmlegf_foot_force(const pmlegf_geometry *g, const float x[3], const float xd[3],
                      const float xdd[3], const float tau[3], float f_foot[3]);
