@@ -608,8 +608,8 @@ def build_model(geometry: Geometry) -> Model:
     params = {}
     for name, kern in kernels.items():
         params[name] = _params_used(kern, *(core.levels[n] for n in level[name]))
-    for name in kernels:          # the shared steps are read from the struct where used
-        names = [f for n in level[name] for f in core.fields[n]]
+    for name in kernels:          # the shared steps (and those the function sets) are read from the struct
+        names = [f for n in level[name] for f in core.fields[n]] + list(PROVIDES.get(name, ()))
         access = "core->" if name in BY_POINTER else "core."
         kernels[name] = _via_struct(kernels[name], names, access)
         kernels_f32[name] = _via_struct(kernels_f32[name], names, access)
@@ -951,6 +951,7 @@ def render_c(model: Model) -> dict[str, str]:
     JV = [str(s) for s in model.programs["jacobian"][1]["J"]]
     dout = model.programs["dynamics"][1]
     shared = {f for n in model.level["dynamics"] for f in model.core.fields[n]}
+    lambda_in = _lambda_inputs(model, dout)
     out = {}
     for scalar in ("double", "float"):
         sc = SCALARS[scalar]
@@ -962,7 +963,6 @@ def render_c(model: Model) -> dict[str, str]:
             return f"core->{v}" if str(v) in shared else str(v)
         DYN = {key: [cval(v) for row in dout[key] for v in row] for key in ("K", "dFT", "Wk", "Wn", "tl", "wl", "nl")}
         DYN |= {key: [cval(v) for v in dout[key]] for key in ("L", "c", "b", "mu", "gt", "gw")}
-        LAMBDA_IN = _lambda_inputs(model, dout)
         functions = [CFunction(f.name.replace("pmleg_", sc["pfx"] + "_"), _for_scalar(f.prototype, scalar),
                                [_for_scalar(line, scalar) for line in f.doc], f.derivation, f.ops, f.cost, f.casadi)
                      for f in c_functions(model)]
@@ -972,7 +972,7 @@ def render_c(model: Model) -> dict[str, str]:
                    functions=functions, params=PARAM_NAMES, newton=NEWTON if scalar == "double" else NEWTON_F32,
                    type1_tol=TYPE1_TOL + sc["SFX"], dyn_tol=DYN_TOL if scalar == "double" else DYN_TOL_F32,
                    default_init=default_initializer(g, printer), JF=JF, JX=JX, JV=JV, DYN=DYN,
-                   JFS=[n for n in JF if n.isidentifier()], trig=trig_context(printer), LAMBDA_IN=LAMBDA_IN,
+                   JFS=[n for n in JF if n.isidentifier()], trig=trig_context(printer), LAMBDA_IN=lambda_in,
                    MULTIPLIERS_ONLY=dyn.MULTIPLIERS_ONLY, **sc)
         for name in ("pmleg.h", "pmleg.c"):
             target = sc["header"] if name.endswith(".h") else sc["source"]

@@ -296,8 +296,11 @@ class Program:
         dot: dict[sp.Symbol, sp.Expr] = dict(known or {})
         reuse = self._reuse_map()
 
+        def rate(u):
+            return direction.get(u, dot.get(u, 0))
+
         def d_of(expr):
-            return self._chain(expr, lambda u: direction.get(u, dot.get(u, 0)), reuse)
+            return self._chain(expr, rate, reuse)
 
         def first(rule):
             return lambda u: rule.first_dir.get(u, rule.first.get(u, 0))
@@ -311,12 +314,10 @@ class Program:
                 dot[sym] = e if _trivial(e) else self.define(f"{sym.name}{suffix}", e)
                 continue
             if sym in self.frame_rules:
-                self._apply_frame_rule(self.frame_rules[sym], lambda u: direction.get(u, dot.get(u, 0)), dot,
-                                       lambda n: f"{n}{suffix}")
+                self._apply_frame_rule(self.frame_rules[sym], rate, dot, lambda n: f"{n}{suffix}")
                 continue
             if sym in self.rules:
-                self._apply_rule(self.rules[sym], lambda u: direction.get(u, dot.get(u, 0)), dot,
-                                 lambda n: f"{n}{suffix}", direction)
+                self._apply_rule(self.rules[sym], rate, dot, lambda n: f"{n}{suffix}", direction)
                 continue
             d = d_of(expr)
             if d == 0:

@@ -1135,11 +1135,10 @@ static int pmleg_fk_newton_step(const pmleg_geometry *g, const double x[3], cons
 
     {
         /* the loop equations and J_x at the given theta (the jacobian level with theta held) */
-        const double ct_1 = ct[0], ct_2 = ct[1], ct_3 = ct[2], st_1 = st[0], st_2 = st[1], st_3 = st[2];
         /* loop equations f_i at the given joint angles (12 ops) */
-        const double f_1 = core.A_1*ct_1 + core.B_1*st_1 + core.C_1;
-        const double f_2 = core.A_2*ct_2 + core.B_2*st_2 + core.C_2;
-        const double f_3 = core.A_3*ct_3 + core.B_3*st_3 + core.C_3;
+        const double f_1 = core.A_1*core.ct_1 + core.B_1*core.st_1 + core.C_1;
+        const double f_2 = core.A_2*core.ct_2 + core.B_2*core.st_2 + core.C_2;
+        const double f_3 = core.A_3*core.ct_3 + core.B_3*core.st_3 + core.C_3;
 
         const double f[3] = {f_1, f_2, f_3};
         const double J[9] = {core.hz_1, core.Jx_12, core.Jx_13, core.hz_2, core.Jx_22, core.Jx_23, core.hz_3, core.Jx_32, core.Jx_33};
@@ -1541,7 +1540,6 @@ static PMLEG_NOINLINE int pmleg_dynamics_lambda(const pmleg_geometry *g, const p
 
     const double Wn[9] = {0.0, 0.8660254037844386, -0.8660254037844386, -1.0, 0.5, 0.5, G_2_12, Wn_6_2, Wn_6_3};
     double res[3], nu[3], lam[9];
-    int i;
     res[0] = b_1 - Wk_1_1 * kap[0] - Wk_1_2 * kap[1] - Wk_1_3 * kap[2];
     res[1] = b_2 - 0.0 * kap[0] - Wk_2_2 * kap[1] - Wk_2_3 * kap[2];
     res[2] = b_6 - Wk_6_1 * kap[0] - Wk_6_2 * kap[1] - Wk_6_3 * kap[2];
@@ -1556,10 +1554,8 @@ static PMLEG_NOINLINE int pmleg_dynamics_lambda(const pmleg_geometry *g, const p
     lam[6] = mu_3 * tl_3_x + kap[2] * wl_3_x + nu[2] * 0.8660254037844386;
     lam[7] = mu_3 * tl_3_y + kap[2] * wl_3_y + nu[2] * -0.5;
     lam[8] = mu_3 * tl_3_z + kap[2] * wl_3_z + nu[2] * 0.0;
-    if (!pmleg_finite3(lam) || !pmleg_finite3(lam + 3) || !pmleg_finite3(lam + 6))
+    if (pmleg_put(lam, 9, lambda) != 0)
         return PMLEG_E_SINGULAR;
-    for (i = 0; i < 9; ++i)
-        lambda[i] = lam[i];
     return PMLEG_OK;
 }
 

@@ -1126,11 +1126,10 @@ static int pmlegf_fk_newton_step(const pmlegf_geometry *g, const float x[3], con
 
     {
         /* the loop equations and J_x at the given theta (the jacobian level with theta held) */
-        const float ct_1 = ct[0], ct_2 = ct[1], ct_3 = ct[2], st_1 = st[0], st_2 = st[1], st_3 = st[2];
         /* loop equations f_i at the given joint angles (12 ops) */
-        const float f_1 = core.A_1*ct_1 + core.B_1*st_1 + core.C_1;
-        const float f_2 = core.A_2*ct_2 + core.B_2*st_2 + core.C_2;
-        const float f_3 = core.A_3*ct_3 + core.B_3*st_3 + core.C_3;
+        const float f_1 = core.A_1*core.ct_1 + core.B_1*core.st_1 + core.C_1;
+        const float f_2 = core.A_2*core.ct_2 + core.B_2*core.st_2 + core.C_2;
+        const float f_3 = core.A_3*core.ct_3 + core.B_3*core.st_3 + core.C_3;
 
         const float f[3] = {f_1, f_2, f_3};
         const float J[9] = {core.hz_1, core.Jx_12, core.Jx_13, core.hz_2, core.Jx_22, core.Jx_23, core.hz_3, core.Jx_32, core.Jx_33};
@@ -1532,7 +1531,6 @@ static PMLEGF_NOINLINE int pmlegf_dynamics_lambda(const pmlegf_geometry *g, cons
 
     const float Wn[9] = {0.0f, 0.8660254f, -0.8660254f, -1.0f, 0.5f, 0.5f, G_2_12, Wn_6_2, Wn_6_3};
     float res[3], nu[3], lam[9];
-    int i;
     res[0] = b_1 - Wk_1_1 * kap[0] - Wk_1_2 * kap[1] - Wk_1_3 * kap[2];
     res[1] = b_2 - 0.0f * kap[0] - Wk_2_2 * kap[1] - Wk_2_3 * kap[2];
     res[2] = b_6 - Wk_6_1 * kap[0] - Wk_6_2 * kap[1] - Wk_6_3 * kap[2];
@@ -1547,10 +1545,8 @@ static PMLEGF_NOINLINE int pmlegf_dynamics_lambda(const pmlegf_geometry *g, cons
     lam[6] = mu_3 * tl_3_x + kap[2] * wl_3_x + nu[2] * 0.8660254f;
     lam[7] = mu_3 * tl_3_y + kap[2] * wl_3_y + nu[2] * -0.5f;
     lam[8] = mu_3 * tl_3_z + kap[2] * wl_3_z + nu[2] * 0.0f;
-    if (!pmlegf_finite3(lam) || !pmlegf_finite3(lam + 3) || !pmlegf_finite3(lam + 6))
+    if (pmlegf_put(lam, 9, lambda) != 0)
         return PMLEGF_E_SINGULAR;
-    for (i = 0; i < 9; ++i)
-        lambda[i] = lam[i];
     return PMLEGF_OK;
 }
 
