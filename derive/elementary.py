@@ -19,7 +19,8 @@ its leading terms, e.g. sin r = r + r^3 S(w); their degrees are the smallest who
 approximation error, relative to the function's value anywhere on the interval, is
 below a quarter of the scalar's unit roundoff. The rounding of the evaluation
 itself is measured against libm by tests/test_trig.py.
-Everything is computed with mpmath at 50 digits; nothing here writes files.
+Everything is computed with mpmath at DPS = 50 digits, a local working precision;
+nothing here writes files or changes mpmath's global precision.
 """
 
 from __future__ import annotations
@@ -28,7 +29,9 @@ from dataclasses import dataclass
 
 import mpmath as mp
 
-mp.mp.dps = 50
+#: working precision (decimal digits) of everything here, set locally (mpmath's
+#: global precision is left as it is)
+DPS = 50
 
 #: unit roundoff and significand bits of the two builds
 UNIT = {"double": mp.mpf(2) ** -53, "float": mp.mpf(2) ** -24}
@@ -36,11 +39,11 @@ BITS = {"double": 53, "float": 24}
 #: significand bits of the first two parts of pi/2 (k times them is exact for |k| < 2^(BITS - PART))
 PART = {"double": 33, "float": 12}
 
-#: the sin/cos polynomials are used on |r| <= pi/4, with a margin for the rounding of
-#: k = round(2a/pi) (float: |r| up to pi/4 (1 + 3.7e-5) measured over every float)
-R_MAX = mp.pi / 4 * (1 + mp.mpf("1e-4"))
-#: the atan polynomial on |u| <= tan(pi/24), with a margin for the rounded split points
-U_MAX = mp.tan(mp.pi / 24) * (1 + mp.mpf("1e-4"))
+#: the sin/cos polynomials are used on |r| <= pi/4 (1 + R_MARGIN), the margin for the
+#: rounding of k = round(2a/pi) (float: |r| up to pi/4 (1 + 3.7e-5) measured over every
+#: float); the atan polynomial on |u| <= tan(pi/24) (1 + U_MARGIN), for the rounded
+#: split points
+R_MARGIN = U_MARGIN = "1e-4"
 
 
 @dataclass(frozen=True)
@@ -54,6 +57,8 @@ class Kernels:
     centres: tuple     # tan(pi/12), tan(pi/6) rounded to the scalar (the centre 1 is exact)
     centre_atans: tuple  # atan of those rounded centres, exactly
     splits: tuple      # tan(pi/24), tan(pi/8), tan(5 pi/24): where the centre changes
+    two_over_pi: object
+    quarter_pi: object
 
 
 def round_to(x, bits: int):
@@ -85,9 +90,15 @@ def _fit(g, w_max, scale, target):
 
 
 def kernels(scalar: str) -> Kernels:
+    with mp.workdps(DPS):
+        return _kernels(scalar)
+
+
+def _kernels(scalar: str) -> Kernels:
     eps, bits = UNIT[scalar], BITS[scalar]
     target = eps / 4
-    R, U = R_MAX, U_MAX
+    R = mp.pi / 4 * (1 + mp.mpf(R_MARGIN))
+    U = mp.tan(mp.pi / 24) * (1 + mp.mpf(U_MARGIN))
 
     # In w = r^2: sin r = r + r^3 S(w), cos r = 1 + r^2 C(w), atan u = u + u^3 A(w).
     # The polynomial's error e in S (C, A) moves the result by r^3 e (r^2 e, u^3 e);
@@ -112,4 +123,5 @@ def kernels(scalar: str) -> Kernels:
     centres = tuple(round_to(mp.tan(j * mp.pi / 12), bits) for j in (1, 2))
     return Kernels(sin=sin, cos=cos, atan=atan, pio2=(p1, p2, p3), reduce_max=k_max / 2 * half_pi,
                    centres=centres, centre_atans=tuple(mp.atan(c) for c in centres),
-                   splits=tuple(mp.tan(j * mp.pi / 24) for j in (1, 3, 5)))
+                   splits=tuple(mp.tan(j * mp.pi / 24) for j in (1, 3, 5)),
+                   two_over_pi=2 / mp.pi, quarter_pi=mp.pi / 4)

@@ -921,8 +921,8 @@ def trig_context(printer: CPrinter) -> dict:
         head = [f"({lit(coeffs[0])}"] + [f" + {var} * ({lit(c)}" for c in coeffs[1:]]
         return "\n".join(head) + ")" * len(coeffs)
     return {"sin_poly": horner("r2", k.sin), "cos_poly": horner("r2", k.cos), "atan_poly": horner("u2", k.atan),
-            "pio2": [lit(v) for v in k.pio2], "reduce_max": lit(k.reduce_max), "two_over_pi": lit(2 / elementary.mp.pi),
-            "quarter_pi": lit(elementary.mp.pi / 4), "centres": [lit(v) for v in k.centres],
+            "pio2": [lit(v) for v in k.pio2], "reduce_max": lit(k.reduce_max), "two_over_pi": lit(k.two_over_pi),
+            "quarter_pi": lit(k.quarter_pi), "centres": [lit(v) for v in k.centres],
             "centre_atans": [lit(v) for v in k.centre_atans], "splits": [lit(v) for v in k.splits]}
 
 
