@@ -21,9 +21,10 @@ $(VENV)/.stamp: requirements.lock
 
 venv: $(VENV)/.stamp
 
+# Derive, write and verify (tests/verification.py) into a staging folder; only a
+# verified result replaces $(OUT).
 generate: $(VENV)/.stamp
 	$(PY) -m derive generate --geometry $(GEOMETRY) --out $(OUT)
-	$(PY) -m tests.verify $(OUT)
 
 # The workspace and singularity maps (generated/figures) and the derivation report
 # (generated/DERIVATION.md) are part of generate.
@@ -33,12 +34,13 @@ report: generate
 # Regenerate into a temporary folder and fail with a diff if generated/ is stale.
 check: $(VENV)/.stamp
 	@tmp=$$(mktemp -d) && trap 'rm -rf "$$tmp"' EXIT && \
-	$(PY) -m derive generate --geometry geometry/default.toml --out "$$tmp/generated" --quiet && \
+	$(PY) -m derive generate --geometry geometry/default.toml --out "$$tmp/generated" --quiet --no-verify && \
 	if diff -r -x firmware-report.md generated "$$tmp/generated" > "$$tmp/diff"; then \
 	  echo "check: generated/ is up to date"; \
 	else \
 	  echo "check: generated/ is stale; run 'make generate' and commit:"; head -n 60 "$$tmp/diff"; exit 1; \
 	fi
+	@$(PY) -m derive docs --check
 
 test: $(VENV)/.stamp check
 	$(PY) -m pytest -q -n 2 tests

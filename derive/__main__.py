@@ -25,6 +25,10 @@ def main(argv=None) -> int:
     gen.add_argument("--quiet", action="store_true")
     gen.add_argument("--no-figures", action="store_true",
                      help="skip generated/figures (workspace and singularity maps, figures of merit)")
+    gen.add_argument("--no-verify", action="store_true",
+                     help="skip the verification of what is written (tests/verification.py)")
+    doc = sub.add_parser("docs", help="rewrite the tables of docs/ that come from the declarations")
+    doc.add_argument("--check", action="store_true", help="only check that they are current (exit 1 if not)")
     lst = sub.add_parser("list", help="list every named quantity of the derivation")
     lst.add_argument("--geometry", default="geometry/default.toml")
     show = sub.add_parser("show", help="show one named quantity")
@@ -36,16 +40,25 @@ def main(argv=None) -> int:
     fmt.add_argument("--pretty", action="store_true")
     args = parser.parse_args(argv)
 
-    from .emit import generate
+    from .emit import VerificationError, generate
     from .geometry import GeometryError, load
 
     if args.command in ("list", "show"):
         return inspect(args)
+    if args.command == "docs":
+        return docs(args.check)
 
     start = time.perf_counter()
+    verify = None
+    if not args.no_verify:
+        from tests.verification import verify as check
+
+        def check_staged(folder):
+            return check(folder, quiet=args.quiet, label=args.out)
+        verify = check_staged
     try:
         geometry = load(args.geometry)
-        result = generate(geometry, args.out, figures=not args.no_figures)
+        result = generate(geometry, args.out, figures=not args.no_figures, verify=verify)
     except GeometryError as exc:
         print(f"error: {exc}", file=sys.stderr)
         print("nothing was written", file=sys.stderr)
@@ -53,6 +66,10 @@ def main(argv=None) -> int:
     except FileExistsError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except VerificationError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        print(f"nothing was written: {args.out} is as it was", file=sys.stderr)
+        return 1
     if not args.quiet:
         print(f"generated {args.out} from {geometry.source} in {time.perf_counter() - start:.1f} s")
         for f in result["functions"]:
@@ -69,6 +86,37 @@ def main(argv=None) -> int:
             for k, v in t3.items():
                 print(f"  type-3 search, |psi|<={k.split('_')[3]}  min type-2 measure on the type-1 surface "
                       f"{v['min_type2_on_type1']:.2e}")
+    return 0
+
+
+#: docs/ files with a section written from the declarations: (file, marker, text of the section)
+def _doc_sections():
+    from .geometry import parameter_table
+    return [("docs/geometry.md", "parameters", parameter_table())]
+
+
+def docs(check: bool) -> int:
+    """Rewrite (or, with check, compare) the marked sections of docs/."""
+    import re
+    from pathlib import Path
+    root = Path(__file__).resolve().parent.parent
+    stale = []
+    for rel, marker, text in _doc_sections():
+        path = root / rel
+        old = path.read_text()
+        pat = re.compile(rf"(<!-- {marker}:start[^\n]*-->\n).*?(\n<!-- {marker}:end -->)", re.S)
+        if not pat.search(old):
+            print(f"error: {rel} has no {marker} section", file=sys.stderr)
+            return 2
+        new = pat.sub(lambda m: m.group(1) + text + m.group(2), old)
+        if new != old:
+            stale.append(rel)
+            if not check:
+                path.write_text(new)
+    if check and stale:
+        print(f"docs: {', '.join(stale)} stale; run python -m derive docs", file=sys.stderr)
+        return 1
+    print("docs: " + (f"rewrote {', '.join(stale)}" if stale and not check else "up to date"))
     return 0
 
 

@@ -25,11 +25,12 @@ import sympy as sp
 from jinja2 import Environment, FileSystemLoader, StrictUndefined
 from sympy.printing.c import C99CodePrinter
 
+from . import api
 from . import kinematics as kin
 from . import dynamics as dyn
 from . import elementary
 from . import velocity as vel
-from .geometry import PARAM_NAMES, UNITS, Geometry
+from .geometry import PARAM_NAMES, PARAMETERS, UNITS, Geometry
 from .program import Block, Program
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -363,10 +364,11 @@ TYPE1_TOL = "1e-4"
 # |det(J_x D)| / prod_i |row_i(J_x D)| (docs/velocity.md) at or below DYN_TOL.
 DYN_TOL = "1e-10"
 DYN_TOL_F32 = "1e-5f"          # float: the measure carries ~1e-7 rounding
-PARAM_FIELDS = {str(sym): (f"ip[{'xyz'.index(name[-1])}]" if name.startswith("ip_") else name)
-                for sym, name in zip(kin.PARAMS, PARAM_NAMES)}
-POSITIVE = {"b", "p", "l1", "l2", "leg"}
-NONNEGATIVE = {"m1", "m2", "mp", "i1", "i2", "ip_xx", "ip_yy", "ip_zz"}
+#: SymPy symbol name -> C struct field (geometry.PARAMETERS), and the C check of each.
+PARAM_FIELDS = {sym: fld for prm in PARAMETERS for sym, fld in zip(prm.symbol_names, prm.fields)}
+RUNTIME_RULE = {sym: prm.rule.runtime for prm in PARAMETERS for sym in prm.symbol_names}
+POSITIVE = {n for n, rule in RUNTIME_RULE.items() if rule == "positive"}
+NONNEGATIVE = {n for n, rule in RUNTIME_RULE.items() if rule == "nonnegative"}
 
 
 @dataclass
@@ -379,13 +381,21 @@ class Param:
 
 @dataclass
 class CFunction:
-    name: str
-    prototype: str
-    doc: list[str]
-    derivation: str
+    """A declared C function (derive/api.py) with its measured cost."""
+
+    decl: api.Function
     ops: int
     cost: str
-    casadi: str
+
+    @property
+    def name(self) -> str:
+        return api.c_name(self.decl)
+
+    def for_build(self, sc: dict) -> dict:
+        """What the header prints of it, for one build (double or float)."""
+        return {"doc": api.doc_lines(self.decl, sc["PFX"], sc["pfx"]),
+                "prototype": api.prototype(self.decl, sc["S"], sc["pfx"]),
+                "implements": self.decl.implements, "cost": self.cost}
 
 
 def _params_used(*kernels: CKernel) -> list[Param]:
@@ -689,201 +699,37 @@ def _flat(v):
 
 
 def c_functions(model: Model) -> list[CFunction]:
+    """The declared C functions (derive/api.py, in order) with their op counts."""
     maxit = NEWTON["maxit"]
-    fk_ops, foot_ops = model.ops("fk_newton"), model.ops("foot_newton")
     tau_ops, lambda_ops = model.ops("dynamics", until=dyn.MULTIPLIERS_ONLY), model.ops("dynamics")
-    x_doc = "x[3]      task coordinates (z [m], psi_x [rad], psi_y [rad]), |psi| < pi/2"
-    return [
-        CFunction(
-            "pmleg_platform",
-            "int pmleg_platform(const pmleg_geometry *g, const double x[3], double pose[6])",
-            ["Platform pose from the task coordinates (closed form, any layout).", "",
-             x_doc,
-             "pose[6]   out: (O7x, O7y, O7z [m], psi_x, psi_y, psi_z [rad])", "",
-             "O7x, O7y, psi_z are the parasitic motion fixed by the three limb planes.",
-             "PMLEG_E_SINGULAR if the plane constraints degenerate (P_z = Q_z = 0)."],
-            "derive/kinematics.py Kinematics.add_parasitic (platform constraints n_i . S_i = 0)",
-            model.ops("platform"), f"{model.ops('platform')} ops", "platform.casadi"),
-        CFunction(
-            "pmleg_ik",
-            "int pmleg_ik(const pmleg_geometry *g, const double x[3], double theta[3], double phi[3])",
-            ["Inverse kinematics: actuated and passive joint angles, elbow-out branch.", "",
-             x_doc,
-             "theta[3]  out: actuated joint angles [rad]",
-             "phi[3]    out: passive (upper link) angles [rad]; may be NULL", "",
-             "theta_i = atan2(B_i, A_i) + atan2(sqrt(Delta_i), -C_i), finite where C_i = A_i.",
-             "PMLEG_E_UNREACHABLE if any Delta_i < 0 (a limb cannot close);",
-             "PMLEG_E_SINGULAR if the platform constraints degenerate."],
-            "derive/kinematics.py Kinematics.add_limbs, add_angles (loop equations f_i)",
-            model.ops("ik"), f"{model.ops('ik')} ops", "ik.casadi"),
-        CFunction(
-            "pmleg_foot",
-            "int pmleg_foot(const pmleg_geometry *g, const double x[3], double foot[3])",
-            ["Foot centre F = O7 + R (0, 0, -leg) in base coordinates.", "",
-             x_doc,
-             "foot[3]   out: foot centre (x, y, z) [m]"],
-            "derive/kinematics.py Kinematics.foot",
-            model.ops("foot"), f"{model.ops('foot')} ops", "foot.casadi"),
-        CFunction(
-            "pmleg_foot_ik",
-            "int pmleg_foot_ik(const pmleg_geometry *g, const double foot[3], double x[3])",
-            ["Exact inverse of pmleg_foot: the task coordinates that put the foot centre",
-             "at foot[3] [m]. Newton's method with the analytic dF/dx, from the report's",
-             "approximate mapping (pmleg_foot_ik_approx), then from the home pose.", "",
-             "foot[3]   foot centre (x, y, z) [m]",
-             "x[3]      out: task coordinates", "",
-             "PMLEG_E_UNREACHABLE if the foot point maps to a task point where a limb",
-             "cannot close; PMLEG_E_NOCONVERGE if no iteration converges in the domain."],
-            "derive/kinematics.py Kinematics.foot_jacobian_program",
-            foot_ops, f"{foot_ops} ops per Newton iteration, at most {maxit} iterations "
-            f"from each of 2 guesses, plus one pmleg_ik", "foot_ik.casadi"),
-        CFunction(
-            "pmleg_foot_ik_approx",
-            "int pmleg_foot_ik_approx(const pmleg_geometry *g, const double foot[3], double x[3])",
-            ["The report's approximate foot-to-task mapping, in these frames:",
-             "z = F_z + leg, psi_x = atan(F_y / h), psi_y = atan(-F_x / h), h = -(F_z + leg).",
-             "Not exact (see docs/kinematics.md for its error); pmleg_foot_ik uses it as a guess.", "",
-             "PMLEG_E_UNREACHABLE if h <= 0 (platform not below the base)."],
-            "derive/kinematics.py foot_ik_approx_program",
-            model.ops("foot_ik_approx"), f"{model.ops('foot_ik_approx')} ops", "foot_ik_approx.casadi"),
-        CFunction(
-            "pmleg_fk",
-            "int pmleg_fk(const pmleg_geometry *g, const double theta[3], const double x0[3], double x[3])",
-            ["Forward kinematics: task coordinates from the actuated joint angles.",
-             "Newton's method on the loop equations f_i(theta, x) = 0 with the analytic",
-             "Jacobian df/dx, from x0 (typically the previous tick's solution) or, if x0",
-             "is NULL, from the home pose (z_home, 0, 0), z_home = mid-stroke of the",
-             "untilted platform. The forward kinematics has several assembly modes: the",
-             "one returned is the one Newton reaches from the guess.", "",
-             "theta[3]  actuated joint angles [rad]",
-             "x0[3]     initial guess (task coordinates) or NULL",
-             "x[3]      out: task coordinates", "",
-             "PMLEG_E_NOCONVERGE if the iteration fails or leaves |psi| < pi/2."],
-            "derive/kinematics.py Kinematics.fk_program",
-            fk_ops, f"{fk_ops} ops per Newton iteration, at most {maxit} iterations", "fk.casadi"),
-        CFunction(
-            "pmleg_jacobian",
-            "int pmleg_jacobian(const pmleg_geometry *g, const double x[3], double J[9])",
-            ["Task-to-joint Jacobian J = -J_theta^-1 J_x: thetadot = J xdot.", "",
-             x_doc,
-             "J[9]      out: row-major 3x3, J[3 i + k] = d theta_i / d x_k [rad/m, rad/rad]", "",
-             "J_theta = diag(E_i), E_i = df_i/dtheta_i; J_x = df/dx at fixed theta.",
-             "PMLEG_E_SINGULAR near a type-1 singularity: |E_i| <= PMLEG_TYPE1_TOL sqrt(A_i^2 + B_i^2);",
-             "PMLEG_E_UNREACHABLE where the IK has no solution."],
-            "derive/velocity.py jacobian_program",
-            model.ops("jacobian"), f"{model.ops('jacobian')} ops", "jacobian.casadi"),
-        CFunction(
-            "pmleg_foot_jacobian",
-            "int pmleg_foot_jacobian(const pmleg_geometry *g, const double x[3], double Jf[9])",
-            ["Foot Jacobian: footdot = Jf xdot.", "",
-             x_doc,
-             "Jf[9]     out: row-major 3x3, Jf[3 i + k] = d F_i / d x_k [m/m, m/rad]"],
-            "derive/kinematics.py Kinematics.foot_jacobian_program",
-            model.ops("foot_jacobian"), f"{model.ops('foot_jacobian')} ops", "foot_jacobian.casadi"),
-        CFunction(
-            "pmleg_joint_rates",
-            "int pmleg_joint_rates(const pmleg_geometry *g, const double x[3], const double xd[3],\n"
-            "                      const double xdd[3], double thetad[3], double thetadd[3])",
-            ["Joint velocities and accelerations from task velocities and accelerations:",
-             "thetad = J xd, thetadd = J xdd + Jdot xd.", "",
-             x_doc,
-             "xd[3]     task velocity (m/s, rad/s, rad/s)",
-             "xdd[3]    task acceleration (m/s^2, rad/s^2, rad/s^2)",
-             "thetad[3] out: joint velocities [rad/s]",
-             "thetadd[3] out: joint accelerations [rad/s^2]", "",
-             "Statuses as pmleg_jacobian."],
-            "derive/velocity.py joint_rates_program",
-            model.ops("joint_rates"), f"{model.ops('joint_rates')} ops", "joint_rates.casadi"),
-        CFunction(
-            "pmleg_singularity",
-            "int pmleg_singularity(const pmleg_geometry *g, const double x[3], double s[4])",
-            ["Singularity measures at a reachable task point.", "",
-             x_doc,
-             "s[4]      out: Delta_1, Delta_2, Delta_3 [m^4] (type 1 where 0) and",
-             "          det(df/dx) at fixed theta [m^6/rad^2] (type 2 where 0)", "",
-             "PMLEG_E_UNREACHABLE where the IK has no solution."],
-            "derive/velocity.py jacobian_program",
-            model.ops("singularity"), f"{model.ops('singularity')} ops", "singularity.casadi"),
-        CFunction(
-            "pmleg_inverse_dynamics",
-            "int pmleg_inverse_dynamics(const pmleg_geometry *g, const double x[3], const double xd[3],\n"
-            "                           const double xdd[3], const double f_foot[3], double tau[3])",
-            ["Inverse dynamics: actuator torques for a task trajectory point and a foot force.", "",
-             x_doc,
-             "xd[3], xdd[3]  task velocity and acceleration (m/s, rad/s; m/s^2, rad/s^2)",
-             "f_foot[3] force the environment exerts on the foot centre, base frame [N]",
-             "tau[3]    out: actuator torques about the joint axes, positive increasing theta [N m]", "",
-             "Lagrange's equations with multipliers over q = (theta, phi, O7, psi): the 9",
-             "passive rows give the multipliers (the 3 upper-link rows directly, the 6",
-             "platform rows, projected on the task motions, as a 3x3 system), the 3",
-             "actuated rows the torques.",
-             "PMLEG_E_SINGULAR at type-1 singularities (as pmleg_jacobian) and where the",
-             "multiplier system is singular (type 2: the platform cannot be held);",
-             "PMLEG_E_UNREACHABLE where the IK has no solution."],
-            "derive/dynamics.py dynamics_program",
-            tau_ops, f"{tau_ops} ops plus a 3x3 solve", "inverse_dynamics.casadi"),
-        CFunction(
-            "pmleg_inverse_dynamics_multipliers",
-            "int pmleg_inverse_dynamics_multipliers(const pmleg_geometry *g, const double x[3], const double xd[3],\n"
-            "                                       const double xdd[3], const double f_foot[3], double tau[3],\n"
-            "                                       double lambda[9])",
-            ["pmleg_inverse_dynamics, also returning the Lagrange multipliers:",
-             "lambda[3 i .. 3 i + 2] = force the platform exerts on limb i at its spherical",
-             "joint S_i, base frame [N] (the joint reaction; the limb pushes back with -lambda_i)."],
-            "derive/dynamics.py dynamics_program",
-            lambda_ops, f"{lambda_ops} ops plus 2 3x3 solves", "inverse_dynamics.casadi"),
-        CFunction(
-            "pmleg_leg_update",
-            "int pmleg_leg_update(const pmleg_geometry *g, const double x[3], const double xd[3],\n"
-            "                     const double xdd[3], const double f_foot[3], double theta[3], double J[9],\n"
-            "                     double tau[3])",
-            ["One leg's control tick in one call: theta of pmleg_ik (without phi), J of",
-             "pmleg_jacobian and tau of pmleg_inverse_dynamics, from the same statements,",
-             "with the kinematics levels they share computed once.", "",
-             "theta[3]  out: actuated joint angles [rad]",
-             "J[9]      out: thetadot = J xdot, row-major [rad/m, 1]",
-             "tau[3]    out: actuator torques [N m]", "",
-             "PMLEG_E_INPUT if any of the three would refuse its inputs; otherwise the status",
-             "of the first of them that fails. On any error none of the outputs is written."],
-            "derive/kinematics.py ik_program, derive/velocity.py jacobian_program, derive/dynamics.py dynamics_program",
-            tau_ops, f"{tau_ops} ops plus the ik and jacobian tails and a 3x3 solve",
-            None),
-        CFunction(
-            "pmleg_foot_force",
-            "int pmleg_foot_force(const pmleg_geometry *g, const double x[3], const double xd[3],\n"
-            "                     const double xdd[3], const double tau[3], double f_foot[3])",
-            ["Foot force from measured actuator torques at a known state: the exact inverse",
-             "of pmleg_inverse_dynamics in f_foot, compensating the leg's own dynamics and",
-             "gravity (the multiplier system run backwards: tau gives the upper-link forces,",
-             "then (dF/dx)^T f).", "",
-             "tau[3]    measured actuator torques [N m]",
-             "f_foot[3] out: force the environment exerts on the foot centre [N]", "",
-             "PMLEG_E_SINGULAR as pmleg_inverse_dynamics, or where the foot Jacobian",
-             "dF/dx is singular (its measure at or below PMLEG_DYN_TOL)."],
-            "derive/dynamics.py dynamics_program",
-            tau_ops, f"{tau_ops} ops plus 2 3x3 solves",
-            "foot_force.casadi"),
-    ]
+    cost = {"foot_ik": (model.ops("foot_newton"), "{} ops per Newton iteration, at most %d iterations from each "
+                        "of 2 guesses, plus one pmleg_ik" % maxit),
+            "fk": (model.ops("fk_newton"), "{} ops per Newton iteration, at most %d iterations" % maxit),
+            "inverse_dynamics": (tau_ops, "{} ops plus a 3x3 solve"),
+            "inverse_dynamics_multipliers": (lambda_ops, "{} ops plus 2 3x3 solves"),
+            "leg_update": (tau_ops, "{} ops plus the ik and jacobian tails and a 3x3 solve"),
+            "foot_force": (tau_ops, "{} ops plus 2 3x3 solves")}
+    out = []
+    for decl in api.FUNCTIONS:
+        if decl.c:
+            ops, text = cost.get(decl.name) or (model.ops(decl.name), "{} ops")
+            out.append(CFunction(decl, ops, text.format(ops)))
+    return out
 
 
 def default_initializer(g: Geometry, printer: "CPrinter") -> list[str]:
-    r = printer.literal
-    return [f"{r(g.b)}, {r(g.p)}, {r(g.l1)}, {r(g.l2)}, {r(g.leg)},   /* b, p, l1, l2, leg [m] */",
-            f"{r(g.m1)}, {r(g.m2)}, {r(g.mp)},   /* m1, m2, mp [kg] */",
-            f"{r(g.d1)}, {r(g.d2)}, {r(g.dp)},   /* d1, d2, dp [m] */",
-            f"{r(g.i1)}, {r(g.i2)}, {{{r(g.ip[0])}, {r(g.ip[1])}, {r(g.ip[2])}}},   /* i1, i2, ip [kg m^2] */",
-            f"{r(g.g)}   /* g [m/s^2] */"]
+    """The lines of the default geometry's initializer: one designated initializer per
+    parameter, with its unit (geometry.PARAMETERS)."""
+    lines = []
+    for prm in PARAMETERS:
+        value = getattr(g, prm.key)
+        text = "{" + ", ".join(printer.literal(v) for v in value) + "}" if prm.size > 1 else printer.literal(value)
+        lines.append(f"{'.' + prm.key + ' = ' + text + ',':<30} /* [{prm.unit}] */")
+    return lines
 
 
 def _fmt_angles(a) -> str:
     return ", ".join(repr(float(v)).removesuffix(".0") if float(v).is_integer() else repr(float(v)) for v in a)
-
-
-def _for_scalar(text: str, scalar: str) -> str:
-    """Our own doc and prototype strings (c_functions) for the float build."""
-    if scalar == "double":
-        return text
-    return text.replace("pmleg_", "pmlegf_").replace("PMLEG_", "PMLEGF_").replace("double", "float")
 
 
 def _via_pointer(blocks: list[CBlock]) -> list[CBlock]:
@@ -963,13 +809,11 @@ def render_c(model: Model) -> dict[str, str]:
             return f"core->{v}" if str(v) in shared else str(v)
         DYN = {key: [cval(v) for row in dout[key] for v in row] for key in ("K", "dFT", "Wk", "Wn", "tl", "wl", "nl")}
         DYN |= {key: [cval(v) for v in dout[key]] for key in ("L", "c", "b", "mu", "gt", "gw")}
-        functions = [CFunction(f.name.replace("pmleg_", sc["pfx"] + "_"), _for_scalar(f.prototype, scalar),
-                               [_for_scalar(line, scalar) for line in f.doc], f.derivation, f.ops, f.cost, f.casadi)
-                     for f in c_functions(model)]
+        functions = [f.for_build(sc) for f in c_functions(model)]
         ctx = dict(geometry=gctx, K=model.kernels if scalar == "double" else model.kernels_f32, P=model.params,
                    PT=model.tail_params, core=model.core, level=model.level, provides=PROVIDES,
                    CK=model.core.levels if scalar == "double" else model.core.levels_f32,
-                   functions=functions, params=PARAM_NAMES, newton=NEWTON if scalar == "double" else NEWTON_F32,
+                   functions=functions, params=PARAM_NAMES, parameters=PARAMETERS, newton=NEWTON if scalar == "double" else NEWTON_F32,
                    type1_tol=TYPE1_TOL + sc["SFX"], dyn_tol=DYN_TOL if scalar == "double" else DYN_TOL_F32,
                    default_init=default_initializer(g, printer), JF=JF, JX=JX, JV=JV, DYN=DYN,
                    JFS=[n for n in JF if n.isidentifier()], trig=trig_context(printer), LAMBDA_IN=lambda_in,
@@ -982,36 +826,28 @@ def render_c(model: Model) -> dict[str, str]:
 
 # --- CasADi export --------------------------------------------------------------------------
 def casadi_functions(model: Model) -> dict:
+    """The declared CasADi functions (derive/api.py): inputs ``geometry`` (the runtime
+    vector) and the declared arguments, evaluating the same program steps as the C."""
     import casadi as ca
     geo = ca.SX.sym("geometry", len(kin.PARAMS))
     penv = {s: geo[k] for k, s in enumerate(kin.PARAMS)}
 
-    def fn(name, prog_name, in_syms, in_names, outs, out_names):
-        prog, _ = model.programs[prog_name]
-        args = [ca.SX.sym(n, len(s)) for n, s in zip(in_names, in_syms)]
-        env = dict(penv)
-        for a, syms in zip(args, in_syms):
-            for k, s in enumerate(syms):
-                env[s] = a[k]
+    def fn(decl: api.Function):
+        """A straight-line function: the declared inputs are the program's inputs in
+        order, the outputs its declared output steps."""
+        prog, outs = model.programs[decl.program]
+        args = [ca.SX.sym(a.name, a.size) for a in decl.inputs]
+        if sum(a.size for a in decl.inputs) != len(prog.inputs):
+            raise ValueError(f"{decl.name}: the declared inputs do not match program {decl.program}'s")
+        env = dict(penv) | dict(zip(prog.inputs, [a[k] for a in args for k in range(a.size1())]))
         env = casadi_eval(prog, env)
-        res = [ca.vertcat(*[env[o] if o in env else _to_sx(o, env) for o in group]) for group in outs]
-        return ca.Function(name, [geo] + args, res, ["geometry"] + list(in_names), list(out_names))
+        res = [ca.vertcat(*[env[o] if o in env else _to_sx(sp.sympify(o), env) for key in a.keys for o in outs[key]])
+               for a in decl.outputs]
+        return ca.Function(decl.casadi, [geo] + args, res, ["geometry"] + [a.name for a in decl.inputs],
+                           [a.name for a in decl.outputs])
 
-    P = model.programs
-    out = {}
-    out["platform"] = fn("platform", "platform", [kin.X], ["x"], [P["platform"][1]["pose"]], ["pose"])
-    out["ik"] = fn("ik", "ik", [kin.X], ["x"], [P["ik"][1]["theta"], P["ik"][1]["phi"]], ["theta", "phi"])
-    out["foot"] = fn("foot", "foot", [kin.X], ["x"], [P["foot"][1]["foot"]], ["foot"])
-    out["jacobian"] = fn("jacobian", "jacobian", [kin.X], ["x"], [P["jacobian"][1]["J"]], ["J"])
-    out["foot_jacobian"] = fn("foot_jacobian", "foot_jacobian", [kin.X], ["x"], [P["foot_jacobian"][1]["J"]], ["Jf"])
-    out["singularity"] = fn("singularity", "jacobian", [kin.X], ["x"],
-                            [P["jacobian"][1]["Delta"] + P["jacobian"][1]["det_Jx"]], ["s"])
-    out["passive_rates"] = fn("passive_rates", "passive_rates", [kin.X, vel.XD, vel.XDD], ["x", "xd", "xdd"],
-                              [P["passive_rates"][1]["phid"], P["passive_rates"][1]["phidd"]], ["phid", "phidd"])
-    out["joint_rates"] = fn("joint_rates", "joint_rates", [kin.X, vel.XD, vel.XDD], ["x", "xd", "xdd"],
-                            [P["joint_rates"][1]["thetad"], P["joint_rates"][1]["thetadd"]], ["thetad", "thetadd"])
-    approx = fn("foot_ik_approx", "foot_ik_approx", [kin.foot_sym], ["foot"], [P["foot_ik_approx"][1]["x"]], ["x"])
-    out["foot_ik_approx"] = approx
+    out = {decl.casadi: fn(decl) for decl in api.FUNCTIONS if decl.casadi and decl.kind == "kernel"}
+    approx = out["foot_ik_approx"]
     # inverse dynamics: the same steps and the same 3 x 3 systems, solved by CasADi
     dprog, dout = model.programs["dynamics"]
     xs_, xds, xdds, ffs = (ca.SX.sym(n, 3) for n in ("x", "xd", "xdd", "f_foot"))
@@ -1035,44 +871,76 @@ def casadi_functions(model: Model) -> dict:
                        nu[i] * ca.vertcat(*[sx(v) for v in dout["nl"][i]]) for i in range(3)])
     tau = ca.vertcat(*[sx(dout["L"][i]) - sx(dout["gt"][i]) * sx(dout["mu"][i]) - sx(dout["gw"][i]) * kap[i]
                        for i in range(3)])
-    out["inverse_dynamics"] = ca.Function("inverse_dynamics", [geo, xs_, xds, xdds, ffs], [tau, lam],
-                                          ["geometry", "x", "xd", "xdd", "f_foot"], ["tau", "lambda"])
+    out["inverse_dynamics"] = ca.Function("inverse_dynamics", [geo, xs_, xds, xdds, ffs], [tau],
+                                          ["geometry", "x", "xd", "xdd", "f_foot"], ["tau"])
+    out["inverse_dynamics_multipliers"] = ca.Function("inverse_dynamics_multipliers", [geo, xs_, xds, xdds, ffs],
+                                                      [tau, lam], ["geometry", "x", "xd", "xdd", "f_foot"],
+                                                      ["tau", "lambda"])
     taus = ca.SX.sym("tau", 3)
     tau0 = ca.substitute(tau, ffs, ca.DM.zeros(3))
     Tmap = ca.jacobian(tau, ffs)
     out["foot_force"] = ca.Function("foot_force", [geo, xs_, xds, xdds, taus], [ca.solve(Tmap, taus - tau0)],
                                     ["geometry", "x", "xd", "xdd", "tau"], ["f_foot"])
-    out["energy"] = fn("energy", "energy", [kin.X, vel.XD], ["x", "xd"],
-                       [P["energy"][1]["T"], P["energy"][1]["V"]], ["kinetic", "potential"])
-    fk_inputs = model.programs["fk_newton"][0].inputs          # x, cos(theta), sin(theta)
-    ct, st = fk_inputs[3:6], fk_inputs[6:9]
-    loop = fn("loop_equations", "fk_newton", [kin.X, ct, st], ["x", "cos_theta", "sin_theta"],
-              [P["fk_newton"][1]["f"]], ["f"])
-    out["loop_equations"] = loop
-    opts = {"abstol": 1e-13, "max_iter": NEWTON["maxit"], "error_on_fail": True}
+    loop = out["loop_equations"]
+    # CasADi's functions mark a failure by NaN outputs (they have no statuses)
+    # (steps and residuals to the rounding of the pose, so that the result is as tight as the C's)
+    opts = {"abstol": 1e-15, "abstolStep": 1e-15, "max_iter": NEWTON["maxit"]}
     xs = ca.SX.sym("x", 3)
     # fk: solve loop_equations(geometry, x, cos theta, sin theta) = 0 for x.
     th, x0 = ca.SX.sym("theta", 3), ca.SX.sym("x0", 3)
     pth = ca.SX.sym("p", len(kin.PARAMS) + 3)
     resid = ca.Function("fk_residual", [xs, pth], [loop(pth[:len(kin.PARAMS)], xs, ca.cos(pth[len(kin.PARAMS):]),
                                                          ca.sin(pth[len(kin.PARAMS):]))])
-    solver = ca.rootfinder("fk_newton", "newton", resid, opts)
-    out["fk"] = ca.Function("fk", [geo, th, x0], [solver(x0, ca.vertcat(geo, th))],
-                            ["geometry", "theta", "x0"], ["x"])
+    solver = ca.rootfinder("fk_newton", "newton", resid, opts | {"error_on_fail": False})
+    pt = ca.vertcat(geo, th)
+    xf = solver(x0, pt)
+    # converged: the loop equations [m^2] far below any real gap (1e-10 of (l1 + l2)^2), in the domain
+    ok = ca.logic_and(ca.norm_inf(resid(xf, pt)) <= 1e-10 * (geo[2] + geo[3]) ** 2,
+                      ca.logic_and(ca.fabs(xf[1]) < np.pi / 2, ca.fabs(xf[2]) < np.pi / 2))
+    out["fk"] = ca.Function("fk", [geo, th, x0], [ca.if_else(ok, xf, ca.DM.nan(3))], ["geometry", "theta", "x0"],
+                            ["x"])
     footf = out["foot"]
     target = ca.SX.sym("foot", 3)
     pf = ca.SX.sym("p", len(kin.PARAMS) + 3)
     fresid = ca.Function("foot_residual", [xs, pf], [footf(pf[:len(kin.PARAMS)], xs) - pf[len(kin.PARAMS):]])
-    fsolver = ca.rootfinder("foot_newton", "newton", fresid, opts)
-    out["foot_ik"] = ca.Function("foot_ik", [geo, target], [fsolver(approx(geo, target), ca.vertcat(geo, target))],
+    # as the C: Newton from the report's mapping, and where that fails, from the home pose
+    fsolver = ca.rootfinder("foot_newton", "newton", fresid, opts | {"error_on_fail": False})
+    pv = ca.vertcat(geo, target)
+    first = fsolver(approx(geo, target), pv)
+    home = model.programs["home"]
+    zh = casadi_eval(home[0], dict(penv))[home[1]["z_home"][0]]
+    second = fsolver(ca.vertcat(zh, 0, 0), pv)
+
+    def converged(v):
+        return ca.logic_and(ca.norm_inf(fresid(v, pv)) <= 1e-10 * (geo[2] + geo[3]),
+                            ca.logic_and(ca.fabs(v[1]) < np.pi / 2, ca.fabs(v[2]) < np.pi / 2))
+    nan = ca.DM.nan(3)
+    out["foot_ik"] = ca.Function("foot_ik", [geo, target],
+                                 [ca.if_else(converged(first), first, ca.if_else(converged(second), second, nan))],
                                  ["geometry", "foot"], ["x"])
     return out
 
 
 # --- writing ------------------------------------------------------------------------------------
 def manifest(model: Model) -> str:
+    """manifest.json: the geometry, the struct's declaration (geometry.PARAMETERS) and
+    every function's signature (derive/api.py) with its cost, so that a consumer (the
+    tests' bindings, the firmware checks, the benchmark) needs nothing else."""
     import casadi
     g = model.geometry
+    costs = {f.decl.name: f for f in c_functions(model)}
+
+    def arg(a: api.Arg) -> dict:
+        return {"name": a.name, "size": a.size, "optional": a.optional, "doc": a.doc}
+
+    def function(decl: api.Function) -> dict:
+        f = costs.get(decl.name)
+        return {"name": decl.name, "c": api.c_name(decl) if decl.c else None,
+                "casadi": f"casadi/{decl.casadi}.casadi" if decl.casadi else None, "kind": decl.kind,
+                "inputs": [arg(a) for a in decl.inputs], "outputs": [arg(a) for a in decl.outputs],
+                "ops": f.ops if f else None, "per": ("iteration" if "iteration" in f.cost else "call") if f else None,
+                "cost": f.cost if f else None, "derivation": decl.implements}
+
     data = {
         "generator": "pmleg",
         "geometry": {"source": g.source, "sha256": g.sha256,
@@ -1080,11 +948,12 @@ def manifest(model: Model) -> str:
                      "platform_angles_deg": list(g.platform_angles_deg),
                      "params": dict(zip(PARAM_NAMES, g.params())),
                      "units": UNITS},
+        "struct": [{"field": prm.key, "size": prm.size, "entries": list(prm.names), "unit": prm.unit,
+                    "runtime_rule": prm.rule.runtime} for prm in PARAMETERS],
+        "statuses": {name: value for name, value, _ in api.STATUSES},
         "versions": {"sympy": sp.__version__, "casadi": casadi.__version__},
         "newton": NEWTON,
-        "functions": [{"name": f.name, "ops": f.ops, "per": "iteration" if "iteration" in f.cost else "call",
-                       "cost": f.cost, "derivation": f.derivation,
-                       "c": "c/pmleg.c", "casadi": f"casadi/{f.casadi}" if f.casadi else None} for f in c_functions(model)],
+        "functions": [function(decl) for decl in api.FUNCTIONS],
     }
     return json.dumps(data, indent=2, sort_keys=False) + "\n"
 
@@ -1108,13 +977,19 @@ def render_report(model: Model, figures: bool = True) -> str:
                    g_nonzero=sum(1 for v in G if not v.is_number))
 
 
-def generate(geometry: Geometry, out_dir: str | Path, figures: bool = True) -> dict:
+class VerificationError(RuntimeError):
+    """The written files failed their verification; nothing was moved into place."""
+
+
+def generate(geometry: Geometry, out_dir: str | Path, figures: bool = True, verify=None) -> dict:
     """Derive, render and write everything for ``geometry`` into ``out_dir``.
 
-    All files are first written to a fresh folder beside ``out_dir``; only when
-    everything succeeded is it moved into place, so a failed generation leaves
-    ``out_dir`` exactly as it was. An existing ``out_dir`` must be empty or a
-    previous output (it holds manifest.json): nothing else is ever replaced.
+    All files are first written to a fresh folder beside ``out_dir`` and, if
+    ``verify`` is given, checked there (``verify(folder)`` returns whether every
+    check passed); only when everything succeeded is the folder moved into place,
+    so a failed generation or verification leaves ``out_dir`` exactly as it was.
+    An existing ``out_dir`` must be empty or a previous output (it holds
+    manifest.json): nothing else is ever replaced.
     """
     out_dir = Path(out_dir)
     if out_dir.exists() and any(out_dir.iterdir()) and not (out_dir / MARKER).is_file():
@@ -1142,6 +1017,8 @@ def generate(geometry: Geometry, out_dir: str | Path, figures: bool = True) -> d
         if figures:
             from . import plots
             plots.write_all(model, tmp / "figures")
+        if verify is not None and not verify(tmp):
+            raise VerificationError("the generated code failed its verification (the FAILED lines above)")
         for name in PRESERVED:
             if (out_dir / name).is_file():
                 shutil.copy2(out_dir / name, tmp / name)

@@ -1,5 +1,10 @@
 """Load and validate a leg geometry file (TOML, see docs/geometry.md).
 
+The geometry's parameters are declared once, in :data:`PARAMETERS` (TOML key,
+struct field, unit, default, rule, meaning); the validation below, the C struct
+and its default initializer, the CasADi argument order, the tests' ctypes struct
+(through the manifest) and the table of docs/geometry.md all come from it.
+
 One validated, immutable object comes out: :class:`Geometry`. Every rejected file
 raises :class:`GeometryError` whose message names the offending key and the rule it
 breaks. Nothing here touches SymPy: the checks that need the kinematics (an empty
@@ -12,26 +17,129 @@ from __future__ import annotations
 import hashlib
 import math
 import tomllib
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields, make_dataclass
 from pathlib import Path
+
+
+@dataclass(frozen=True)
+class Rule:
+    """What a parameter's value must satisfy: in the geometry file (``check``, which
+    raises with the message), and at run time in the generated C (``runtime``:
+    ``positive``, ``nonnegative`` or ``finite``; a massless link is a valid leg at
+    run time, though not in a file). ``text`` is the rule as docs/geometry.md says it."""
+
+    name: str
+    text: str
+    runtime: str
+    minimum: float | None = None      # the file's bound
+    strict: bool = False              # value > minimum (else >= minimum)
+    message: str = ""                 # "{value!r}" is the offending value
+    also: object = None               # a further check(key, value, source), or None
+
+    def check(self, key: str, value, source: str) -> None:
+        low = min(value) if isinstance(value, tuple) else value
+        if self.minimum is not None and (low < self.minimum or (self.strict and low == self.minimum)):
+            raise GeometryError(key, self.message.format(value=value), source)
+        if self.also is not None:
+            self.also(key, value, source)
+
+
+def _triangle(key: str, value, source: str) -> None:
+    """Principal moments of a rigid body: each at most the sum of the other two."""
+    for k in range(3):
+        if value[k] > value[(k + 1) % 3] + value[(k + 2) % 3] * (1 + 1e-12):
+            raise GeometryError(key, f"principal moments must satisfy the triangle inequality "
+                                f"(each at most the sum of the other two), got {value!r}", source)
+
+
+LENGTH = Rule("length", "finite, > 0", "positive", 0.0, True, "length must be positive, got {value!r} m")
+MASS = Rule("mass", "finite, > 0", "nonnegative", 0.0, True, "mass must be positive, got {value!r} kg")
+OFFSET = Rule("offset", "finite", "finite")
+INERTIA = Rule("inertia", "finite, >= 0", "nonnegative", 0.0, False,
+               "moment of inertia must not be negative, got {value!r}")
+PRINCIPAL = Rule("principal inertia", "3 finite numbers >= 0, triangle inequality", "nonnegative", 0.0, False,
+                 "principal moments of inertia must not be negative, got {value!r}", _triangle)
+GRAVITY = Rule("gravity", "finite, >= 0", "finite", 0.0, False,
+               "gravity must not be negative (it acts along -z), got {value!r}")
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One runtime parameter of the leg: TOML key and C struct field ``key``,
+    ``size`` numbers (1, or 3 for a C array), the names of its entries in the
+    runtime vector (the CasADi ``geometry`` input, and the SymPy symbols, ``symbols``)."""
+
+    key: str
+    meaning: str
+    unit: str
+    rule: Rule
+    default: float | tuple
+    entries: tuple[str, ...] = ()     # runtime-vector names (default: the key)
+    symbols: tuple[str, ...] = ()     # SymPy symbol names (default: the entries)
+
+    @property
+    def size(self) -> int:
+        return len(self.names)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return self.entries or (self.key,)
+
+    @property
+    def symbol_names(self) -> tuple[str, ...]:
+        return self.symbols or self.names
+
+    @property
+    def fields(self) -> tuple[str, ...]:
+        """C expressions of its entries, relative to the struct (``b``, ``ip[0]``)."""
+        return (self.key,) if self.size == 1 else tuple(f"{self.key}[{k}]" for k in range(self.size))
+
+
+#: The runtime parameters, in the order of the C struct and of the runtime vector.
+PARAMETERS = (
+    Parameter("b", "radius of the actuator circle: O_0i = b e_i", "m", LENGTH, 0.06),
+    Parameter("p", "radius of the platform's spherical-joint circle", "m", LENGTH, 0.04),
+    Parameter("l1", "lower link (servo arm), O_0i to O_ij", "m", LENGTH, 0.15),
+    Parameter("l2", "upper link, O_ij to S_i", "m", LENGTH, 0.25),
+    Parameter("leg", "rigid leg link, platform centre O7 to foot centre", "m", LENGTH, 0.20),
+    Parameter("m1", "lower link mass", "kg", MASS, 0.10),
+    Parameter("m2", "upper link mass", "kg", MASS, 0.12),
+    Parameter("mp", "platform body mass (platform + leg link + foot)", "kg", MASS, 0.35),
+    Parameter("d1", "lower-link COM along the link from O_0i", "m", OFFSET, 0.075),
+    Parameter("d2", "upper-link COM along the link from O_ij", "m", OFFSET, 0.125),
+    Parameter("dp", "platform-body COM along w from O7 (negative below)", "m", OFFSET, -0.08),
+    Parameter("i1", "lower-link inertia about its COM, axis parallel to the joint axes", "kg m^2", INERTIA,
+              1.875e-4),
+    Parameter("i2", "upper-link inertia about its COM, axis parallel to the joint axes", "kg m^2", INERTIA,
+              6.25e-4),
+    Parameter("ip", "platform-body principal inertia about its COM in the body axes (u, v, w)", "kg m^2",
+              PRINCIPAL, (2.2e-3, 2.2e-3, 3.0e-4), entries=("ip_xx", "ip_yy", "ip_zz")),
+    # the SymPy symbol is `gravity`: `g` is the struct pointer in the C
+    Parameter("g", "gravity, acting along -z", "m/s^2", GRAVITY, 9.81, symbols=("gravity",)),
+)
 
 #: Keys of the geometry file, in the order of the C struct ``pmleg_geometry``
 #: (the two structural angle lists come first in the file but are not in the struct).
-STRUCT_KEYS = ("b", "p", "l1", "l2", "leg", "m1", "m2", "mp", "d1", "d2", "dp",
-               "i1", "i2", "ip", "g")
+STRUCT_KEYS = tuple(prm.key for prm in PARAMETERS)
 ANGLE_KEYS = ("limb_angles_deg", "platform_angles_deg")
-LENGTH_KEYS = ("b", "p", "l1", "l2", "leg")
-MASS_KEYS = ("m1", "m2", "mp")
-OFFSET_KEYS = ("d1", "d2", "dp")
-INERTIA_KEYS = ("i1", "i2")
-
-UNITS = {"b": "m", "p": "m", "l1": "m", "l2": "m", "leg": "m", "m1": "kg", "m2": "kg",
-         "mp": "kg", "d1": "m", "d2": "m", "dp": "m", "i1": "kg m^2", "i2": "kg m^2",
-         "ip": "kg m^2", "g": "m/s^2"}
-
+UNITS = {prm.key: prm.unit for prm in PARAMETERS}
 #: Names of the runtime parameter vector (CasADi "geometry" input), struct order.
-PARAM_NAMES = ("b", "p", "l1", "l2", "leg", "m1", "m2", "mp", "d1", "d2", "dp",
-               "i1", "i2", "ip_xx", "ip_yy", "ip_zz", "g")
+PARAM_NAMES = tuple(name for prm in PARAMETERS for name in prm.names)
+
+#: The structural keys: baked into the generated code (regenerate to change them).
+STRUCTURAL = (("limb_angles_deg", "limb plane angles alpha_i", (0.0, 120.0, 240.0)),
+              ("platform_angles_deg", "platform joint angles beta_i", (0.0, 120.0, 240.0)))
+
+def parameter_table() -> str:
+    """The table of docs/geometry.md: every key of the file, from the declarations."""
+    def fmt(v):
+        return ", ".join(f"{x:g}" for x in v) if isinstance(v, tuple) else f"{v:g}"
+    rows = ["| key | meaning | unit | rule | default |", "|---|---|---|---|---|"]
+    rows += [f"| `{key}` | {meaning} | deg | 3 distinct numbers (mod 360); **structural** | {fmt(default)} |"
+             for key, meaning, default in STRUCTURAL]
+    rows += [f"| `{p.key}` | {p.meaning} | {p.unit} | {p.rule.text} | {fmt(p.default)} |" for p in PARAMETERS]
+    return "\n".join(rows)
+
 
 # Two structural angles closer than this (degrees, modulo 360) count as equal.
 _ANGLE_TOL_DEG = 1e-9
@@ -48,44 +156,31 @@ class GeometryError(ValueError):
         super().__init__(f"{source}: {key}: {rule}")
 
 
-@dataclass(frozen=True)
-class Geometry:
-    """A validated leg geometry: structural angles (degrees) and metric values (SI)."""
+def _params(self) -> tuple[float, ...]:
+    """Runtime parameter vector in struct order (see PARAM_NAMES)."""
+    out: list[float] = []
+    for prm in PARAMETERS:
+        value = getattr(self, prm.key)
+        out.extend(value if isinstance(value, tuple) else (value,))
+    return tuple(out)
 
-    limb_angles_deg: tuple[float, float, float]
-    platform_angles_deg: tuple[float, float, float]
-    b: float
-    p: float
-    l1: float
-    l2: float
-    leg: float
-    m1: float
-    m2: float
-    mp: float
-    d1: float
-    d2: float
-    dp: float
-    i1: float
-    i2: float
-    ip: tuple[float, float, float]
-    g: float
-    source: str = "<memory>"      # how the file was named, for banners and messages
-    sha256: str = ""              # of the file's bytes, for banners
 
-    def params(self) -> tuple[float, ...]:
-        """Runtime parameter vector in struct order (see PARAM_NAMES)."""
-        out: list[float] = []
-        for key in STRUCT_KEYS:
-            value = getattr(self, key)
-            out.extend(value if isinstance(value, tuple) else (value,))
-        return tuple(out)
+def _replace(self, **changes):
+    """A copy with some values changed, validated again."""
+    data = {f.name: getattr(self, f.name) for f in fields(self)}
+    data.update(changes)
+    source, sha = data.pop("source"), data.pop("sha256")
+    return from_mapping(data, source=source, sha256=sha)
 
-    def replace(self, **changes) -> "Geometry":
-        """A copy with some values changed, validated again."""
-        data = {f.name: getattr(self, f.name) for f in fields(self)}
-        data.update(changes)
-        source, sha = data.pop("source"), data.pop("sha256")
-        return from_mapping(data, source=source, sha256=sha)
+
+#: A validated leg geometry: structural angles (degrees) and metric values (SI),
+#: one field per key of the file (STRUCTURAL, then PARAMETERS), plus where it came from.
+Geometry = make_dataclass(
+    "Geometry",
+    [(key, tuple) for key, _, _ in STRUCTURAL] + [(prm.key, tuple if prm.size > 1 else float) for prm in PARAMETERS]
+    + [("source", str, field(default="<memory>")),     # how the file was named, for banners and messages
+       ("sha256", str, field(default=""))],            # of the file's bytes, for banners
+    frozen=True, namespace={"params": _params, "replace": _replace, "__module__": __name__})
 
 
 def _number(key: str, value, source: str) -> float:
@@ -134,13 +229,13 @@ def _check_layout(limb: tuple[float, ...], plat: tuple[float, ...], source: str)
             "three limb planes leave the platform free to rotate about z", source)
 
 
-def from_mapping(data: dict, source: str = "<memory>", sha256: str = "") -> Geometry:
+def from_mapping(data: dict, source: str = "<memory>", sha256: str = ""):
     """Validate a parsed geometry mapping; raise GeometryError naming key and rule."""
-    known = set(ANGLE_KEYS) | set(STRUCT_KEYS)
+    keys = ANGLE_KEYS + STRUCT_KEYS
     for key in data:
-        if key not in known:
-            raise GeometryError(key, "unknown key (known keys: " + ", ".join(ANGLE_KEYS + STRUCT_KEYS) + ")", source)
-    for key in ANGLE_KEYS + STRUCT_KEYS:
+        if key not in keys:
+            raise GeometryError(key, "unknown key (known keys: " + ", ".join(keys) + ")", source)
+    for key in keys:
         if key not in data:
             raise GeometryError(key, "missing key", source)
 
@@ -148,27 +243,11 @@ def from_mapping(data: dict, source: str = "<memory>", sha256: str = "") -> Geom
     for key in ANGLE_KEYS:
         values[key] = _triple(key, data[key], source)
         _check_angles(key, values[key], source)
-    for key in STRUCT_KEYS:
-        values[key] = _triple(key, data[key], source) if key == "ip" else _number(key, data[key], source)
-
-    for key in LENGTH_KEYS:
-        if values[key] <= 0.0:
-            raise GeometryError(key, f"length must be positive, got {values[key]!r} m", source)
-    for key in MASS_KEYS:
-        if values[key] <= 0.0:
-            raise GeometryError(key, f"mass must be positive, got {values[key]!r} kg", source)
-    for key in INERTIA_KEYS:
-        if values[key] < 0.0:
-            raise GeometryError(key, f"moment of inertia must not be negative, got {values[key]!r}", source)
-    ip = values["ip"]
-    if min(ip) < 0.0:
-        raise GeometryError("ip", f"principal moments of inertia must not be negative, got {ip!r}", source)
-    for k in range(3):
-        if ip[k] > ip[(k + 1) % 3] + ip[(k + 2) % 3] * (1 + 1e-12):
-            raise GeometryError("ip", f"principal moments must satisfy the triangle inequality "
-                                f"(each at most the sum of the other two), got {ip!r}", source)
-    if values["g"] < 0.0:
-        raise GeometryError("g", f"gravity must not be negative (it acts along -z), got {values['g']!r}", source)
+    for prm in PARAMETERS:
+        values[prm.key] = _triple(prm.key, data[prm.key], source) if prm.size == 3 \
+            else _number(prm.key, data[prm.key], source)
+    for prm in PARAMETERS:
+        prm.rule.check(prm.key, values[prm.key], source)
     _check_layout(values["limb_angles_deg"], values["platform_angles_deg"], source)
     return Geometry(source=source, sha256=sha256, **values)
 

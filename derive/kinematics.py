@@ -31,17 +31,17 @@ from fractions import Fraction
 import numpy as np
 import sympy as sp
 
-from .geometry import Geometry, GeometryError
+from .geometry import PARAMETERS, Geometry, GeometryError
 from .program import Program
 
 # --- symbols ------------------------------------------------------------------
-b, p, l1, l2, leg = sp.symbols("b p l1 l2 leg", positive=True)
-m1, m2, mp = sp.symbols("m1 m2 mp", positive=True)
-d1, d2, dp = sp.symbols("d1 d2 dp", real=True)
-i1, i2, ip_xx, ip_yy, ip_zz = sp.symbols("i1 i2 ip_xx ip_yy ip_zz", nonnegative=True)
-grav = sp.Symbol("gravity", nonnegative=True)       # the struct field g (g is the struct pointer in C)
-#: The runtime parameters in struct order (matches geometry.PARAM_NAMES).
-PARAMS = (b, p, l1, l2, leg, m1, m2, mp, d1, d2, dp, i1, i2, ip_xx, ip_yy, ip_zz, grav)
+# The SymPy assumptions of each rule of geometry.PARAMETERS (a length is positive).
+_ASSUME = {"length": {"positive": True}, "mass": {"positive": True}, "offset": {"real": True},
+           "inertia": {"nonnegative": True}, "principal inertia": {"nonnegative": True},
+           "gravity": {"nonnegative": True}}
+#: The runtime parameters in struct order (geometry.PARAMETERS, the runtime vector).
+PARAMS = tuple(sp.Symbol(name, **_ASSUME[prm.rule.name]) for prm in PARAMETERS for name in prm.symbol_names)
+b, p, l1, l2, leg, m1, m2, mp, d1, d2, dp, i1, i2, ip_xx, ip_yy, ip_zz, grav = PARAMS
 
 z, psi_x, psi_y = sp.symbols("z psi_x psi_y", real=True)
 X = (z, psi_x, psi_y)                                    # task coordinates

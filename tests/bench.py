@@ -53,8 +53,8 @@ def casadi_sources(gen: Path, work: Path) -> None:
     cas_rates = ca.Function("cas_joint_rates", [geo, x, xd, xdd], list(rates(geo, x, xd, xdd)))
     idyn = ca.Function.load(str(gen / "casadi" / "inverse_dynamics.casadi"))
     ff = ca.SX.sym("f", 3)
-    # tau only, as pmleg_inverse_dynamics: CasADi then drops the multipliers' operations
-    cas_id = ca.Function("cas_inverse_dynamics", [geo, x, xd, xdd, ff], [idyn(geo, x, xd, xdd, ff)[0]])
+    # tau only, as pmleg_inverse_dynamics
+    cas_id = ca.Function("cas_inverse_dynamics", [geo, x, xd, xdd, ff], [idyn(geo, x, xd, xdd, ff)])
     funcs = (cas_ik, cas_fk, cas_jac, cas_rates, cas_id)
     CASADI_OPS.update({"ik": _elementary_ops(cas_ik), "inverse_dynamics": _elementary_ops(cas_id)})
     cg = ca.CodeGenerator("casadi_gen.c", {"with_header": True})
@@ -166,7 +166,7 @@ def goal_lines(rows, leg: dict) -> list[str]:
 
 def write_readme(rows, ref_ns, gen: Path, leg: dict, goals: list[str]) -> None:
     """The benchmark table in README.md, between the bench markers."""
-    ops = {f["name"]: f["ops"] for f in workspace.manifest(gen)["functions"]}
+    ops = {f["c"]: f["ops"] for f in workspace.manifest(gen)["functions"] if f["c"]}
     lines = ["| function | ops | instr/call | ns/call | f32 instr | f32 ns | hand-written instr | "
              "generated / hand | CasADi codegen instr | CasADi / generated | numpy ns | numpy / generated (ns) |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]

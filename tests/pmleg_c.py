@@ -1,12 +1,18 @@
 """Build generated C with the strict flags and call it through ctypes.
 
-Used by the tests, the verification summary of `make generate` and the benchmark.
+Used by the tests, the verification of `make generate` and the benchmark. The
+bindings come from the output folder's manifest.json (the declarations of
+derive/api.py and geometry.PARAMETERS): the struct's fields, every function's
+arguments. Each function is also called over whole arrays through a batch shim
+written from the same declarations and compiled with the library, so that
+checking 10,000 points costs milliseconds, not a Python loop.
 """
 
 from __future__ import annotations
 
 import ctypes
 import hashlib
+import json
 import os
 import subprocess
 from pathlib import Path
@@ -16,35 +22,42 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 BUILD = ROOT / "build"
 STRICT = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Wshadow", "-Wconversion", "-Werror"]
-STRUCT_FIELDS = ["b", "p", "l1", "l2", "leg", "m1", "m2", "mp", "d1", "d2", "dp", "i1", "i2"]
+F32_EXTRA = ["-Wdouble-promotion", "-Wfloat-conversion", "-Wvla"]
 
 OK, E_INPUT, E_UNREACHABLE, E_SINGULAR, E_NOCONVERGE = 0, -1, -2, -3, -4
 
 
-class Geometry(ctypes.Structure):
-    _fields_ = [(n, ctypes.c_double) for n in STRUCT_FIELDS] + [("ip", ctypes.c_double * 3), ("g", ctypes.c_double)]
+def manifest(gen_dir) -> dict:
+    return json.loads((Path(gen_dir) / "manifest.json").read_text())
 
 
-class GeometryF32(ctypes.Structure):
-    _fields_ = [(n, ctypes.c_float) for n in STRUCT_FIELDS] + [("ip", ctypes.c_float * 3), ("g", ctypes.c_float)]
-
-
-def compile_shared(sources, name: str, extra=()) -> Path:
-    """Compile C sources into a shared library (cached by content and flags)."""
+def compile_shared(sources, name: str, extra=(), texts=None) -> Path:
+    """Compile C sources (and generated ``texts``: file name -> text, written beside
+    the library) into a shared library, cached by content and flags."""
     sources = [Path(s) for s in sources]
+    texts = texts or {}
     h = hashlib.sha256()
     for s in sources:
         h.update(s.read_bytes())
         for hdr in s.parent.glob("*.h"):
             h.update(hdr.read_bytes())
+    for n, t in sorted(texts.items()):
+        h.update(n.encode() + t.encode())
     flags = STRICT + ["-fPIC", "-shared"] + list(extra)
     h.update(" ".join(flags).encode())
     BUILD.mkdir(exist_ok=True)
     out = BUILD / f"{name}-{h.hexdigest()[:16]}.so"
     if not out.exists():
+        srcs = [str(s) for s in sources]
+        incs = sorted({f"-I{s.parent}" for s in sources})
+        for n, t in texts.items():
+            path = BUILD / f"{out.stem}-{n}"
+            path.write_text(t)
+            srcs.append(str(path))
         tmp = out.with_suffix(f".{os.getpid()}.tmp")
-        subprocess.run(["gcc", *flags, "-o", str(tmp), *map(str, sources), "-lm"], check=True,
-                       capture_output=True, text=True)
+        r = subprocess.run(["gcc", *flags, *incs, "-o", str(tmp), *srcs, "-lm"], capture_output=True, text=True)
+        if r.returncode != 0:
+            raise RuntimeError(f"gcc failed for {name}:\n{r.stderr[-4000:]}")
         tmp.replace(out)
     return out
 
@@ -53,41 +66,67 @@ D3 = ctypes.POINTER(ctypes.c_double)
 F3 = ctypes.POINTER(ctypes.c_float)
 
 
-def _arr(a, dtype=np.float64):
-    return np.ascontiguousarray(a, dtype=dtype)
+def struct_class(fields: list, ctype) -> type:
+    """The ctypes twin of the geometry struct, from the manifest's declaration."""
+    return type("Geometry", (ctypes.Structure,),
+                {"_fields_": [(f["field"], ctype * f["size"] if f["size"] > 1 else ctype) for f in fields]})
 
 
-def _ptr(a):
-    return None if a is None else a.ctypes.data_as(D3)
+def batch_source(man: dict, scalar: str) -> str:
+    """C of one batch function per declared C function: calls it on row k of each
+    argument array for k < n (a NULL array is passed as NULL), statuses in st."""
+    S, pfx = ("float", "pmlegf") if scalar == "float" else ("double", "pmleg")
+    lines = [f'#include "{"pmleg_f32.h" if scalar == "float" else "pmleg.h"}"', "#include <stddef.h>", ""]
+    for f in man["functions"]:
+        if not f["c"]:
+            continue
+        args = f["inputs"] + f["outputs"]
+        name = f"{pfx}_{f['name']}"
+        lines.append(f"void {name}_batch(const {pfx}_geometry *g, long n, {S} *const *a, int *st);")
+        lines.append(f"void {name}_batch(const {pfx}_geometry *g, long n, {S} *const *a, int *st)")
+        lines.append("{")
+        lines.append("    long k;")
+        lines.append("    for (k = 0; k < n; ++k)")
+        call = ", ".join(f"a[{j}] ? a[{j}] + {a['size']} * k : NULL" for j, a in enumerate(args))
+        lines.append(f"        st[k] = {name}(g, {call});")
+        lines.append("}")
+        lines.append("")
+    return "\n".join(lines)
 
 
 class PmlegC:
     """The generated API of one output folder; ``scalar="float"`` loads the
     single-precision build (pmlegf_ names; names given as pmleg_... are mapped)."""
 
-    def __init__(self, gen_dir: Path, scalar: str = "double"):
+    def __init__(self, gen_dir: Path, scalar: str = "double", source: Path | None = None):
         gen_dir = Path(gen_dir)
         self.scalar = scalar
         f32 = scalar == "float"
-        src = gen_dir / "c" / ("pmleg_f32.c" if f32 else "pmleg.c")
-        extra = ["-Wdouble-promotion", "-Wfloat-conversion", "-Wvla"] if f32 else []
-        self.path = compile_shared([src], f"pmleg{'f' if f32 else ''}-{gen_dir.name}", extra)
+        self.manifest = manifest(gen_dir)
+        src = source or gen_dir / "c" / ("pmleg_f32.c" if f32 else "pmleg.c")
+        self.path = compile_shared([src], f"pmleg{'f' if f32 else ''}-{gen_dir.name}", F32_EXTRA if f32 else [],
+                                   {"batch.c": batch_source(self.manifest, scalar)})
         self.lib = ctypes.CDLL(str(self.path))
         self.dtype = np.float32 if f32 else np.float64
+        self.ctype = ctypes.c_float if f32 else ctypes.c_double
         self.ptr = F3 if f32 else D3
         self.prefix = "pmlegf_" if f32 else "pmleg_"
-        Struct = GeometryF32 if f32 else Geometry
-        self.Struct = Struct
-        G = ctypes.POINTER(Struct)
-        for name, nargs in [("pmleg_platform", 2), ("pmleg_ik", 3), ("pmleg_foot", 2), ("pmleg_foot_ik", 2),
-                            ("pmleg_foot_ik_approx", 2), ("pmleg_fk", 3), ("pmleg_jacobian", 2),
-                            ("pmleg_foot_jacobian", 2), ("pmleg_joint_rates", 5), ("pmleg_singularity", 2),
-                            ("pmleg_inverse_dynamics", 5), ("pmleg_inverse_dynamics_multipliers", 6),
-                            ("pmleg_foot_force", 5), ("pmleg_leg_update", 7)]:
-            fn = getattr(self.lib, name.replace("pmleg_", self.prefix))
+        self.Struct = struct_class(self.manifest["struct"], self.ctype)
+        G = ctypes.POINTER(self.Struct)
+        #: declared C functions by their double-precision name (pmleg_ik ...)
+        self.functions = {f["c"]: f for f in self.manifest["functions"] if f["c"]}
+        for name, f in self.functions.items():
+            fn = self.fn(name)
             fn.restype = ctypes.c_int
-            fn.argtypes = [G] + [self.ptr] * nargs
-        self.default = Struct.in_dll(self.lib, self.prefix + "default_geometry")
+            fn.argtypes = [G] + [self.ptr] * (len(f["inputs"]) + len(f["outputs"]))
+            b = getattr(self.lib, name.replace("pmleg_", self.prefix) + "_batch")
+            b.restype = None
+            b.argtypes = [G, ctypes.c_long, ctypes.POINTER(self.ptr), ctypes.POINTER(ctypes.c_int)]
+        self.default = self.Struct.in_dll(self.lib, self.prefix + "default_geometry")
+
+    @property
+    def scalar_fields(self) -> list[str]:
+        return [f["field"] for f in self.manifest["struct"] if f["size"] == 1]
 
     def fn(self, name):
         return getattr(self.lib, name.replace("pmleg_", self.prefix))
@@ -96,27 +135,44 @@ class PmlegC:
         g = self.Struct()
         ctypes.pointer(g)[0] = self.default
         for k, v in values.items():
-            if k == "ip":
-                g.ip[:] = v
+            if isinstance(getattr(g, k), ctypes.Array):
+                getattr(g, k)[:] = v
             else:
                 setattr(g, k, v)
         return g
 
     def call(self, name, g, *arrays):
         """Call ``name`` on each row; arrays are (N, k) inputs followed by (N, k) outputs
-        (pre-filled by the caller, so untouched rows can be checked). Returns statuses."""
-        fn = self.fn(name)
-        gp = ctypes.byref(g) if g is not None else None
-        n = arrays[0].shape[0]
-        status = np.empty(n, dtype=int)
-        for k in range(n):
-            status[k] = fn(gp, *[None if a is None else a[k].ctypes.data_as(self.ptr) for a in arrays])
-        return status
+        (pre-filled by the caller, so untouched rows can be checked), or None for a
+        NULL argument. Returns the statuses. Arrays of another dtype or layout are
+        converted and the outputs copied back."""
+        f = self.functions[name]
+        sizes = [a["size"] for a in f["inputs"] + f["outputs"]]
+        if len(arrays) != len(sizes):
+            raise TypeError(f"{name} takes {len(sizes)} arrays, got {len(arrays)}")
+        n = next(a.shape[0] for a in arrays if a is not None)
+        work = []
+        for a, size in zip(arrays, sizes):
+            if a is None:
+                work.append(None)
+                continue
+            if a.shape != (n, size):
+                raise ValueError(f"{name}: expected ({n}, {size}), got {a.shape}")
+            work.append(a if a.dtype == self.dtype and a.flags.c_contiguous else np.ascontiguousarray(a, self.dtype))
+        status = np.empty(n, dtype=np.int32)
+        ptrs = (self.ptr * len(work))(*[None if a is None else a.ctypes.data_as(self.ptr) for a in work])
+        batch = getattr(self.lib, name.replace("pmleg_", self.prefix) + "_batch")
+        batch(ctypes.byref(g) if g is not None else None, n, ptrs, status.ctypes.data_as(ctypes.POINTER(ctypes.c_int)))
+        for a, w in zip(arrays, work):
+            if a is not None and w is not a:
+                a[...] = w
+        return status.astype(int)
 
-    # convenience wrappers returning fresh arrays (outputs NaN-filled)
     def run(self, name, g, inputs, out_widths, fill=np.nan):
-        inputs = [None if a is None else _arr(np.atleast_2d(a), self.dtype) for a in inputs]
-        n = inputs[0].shape[0]
+        """Fresh outputs (filled with ``fill``) for (N, k) inputs; returns statuses and
+        the outputs as float64."""
+        inputs = [None if a is None else np.ascontiguousarray(np.atleast_2d(a), self.dtype) for a in inputs]
+        n = next(a.shape[0] for a in inputs if a is not None)
         outs = [np.full((n, w), fill, dtype=self.dtype) for w in out_widths]
         status = self.call(name, g, *inputs, *outs)
         return status, [o.astype(np.float64) for o in outs]

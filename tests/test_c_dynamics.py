@@ -298,12 +298,13 @@ def test_every_bad_geometry_field_is_refused(generated, scalar):
     sign) or negative, every mass and inertia negative: PMLEG_E_INPUT from the
     inverse dynamics, the foot force and the leg update, outputs untouched; a
     subnormal length or a zero mass is a valid (if odd) leg."""
-    from tests.pmleg_c import PmlegC, STRUCT_FIELDS
+    from tests.pmleg_c import PmlegC
     c = PmlegC(generated, scalar)
     x, xd, xdd, f = np.array([[-0.3, 0.1, -0.05]]), np.array([[0.1, 0.2, -0.3]]), np.array([[1.0, 2.0, 3.0]]), \
         np.array([[5.0, -4.0, 60.0]])
     lengths, masses = ["b", "p", "l1", "l2", "leg"], ["m1", "m2", "mp", "i1", "i2"]
-    bad = [(k, v) for k in STRUCT_FIELDS + ["g"] for v in (np.nan, np.inf, -np.inf)]
+    assert c.scalar_fields == ["b", "p", "l1", "l2", "leg", "m1", "m2", "mp", "d1", "d2", "dp", "i1", "i2", "g"]
+    bad = [(k, v) for k in c.scalar_fields for v in (np.nan, np.inf, -np.inf)]
     bad += [("ip", [v, 1e-3, 1e-3]) for v in (np.nan, np.inf, -1e-3)] + [("ip", [1e-3, 1e-3, -np.inf])]
     bad += [(k, v) for k in lengths for v in (0.0, -0.0, -1e-3)] + [(k, -1e-6) for k in masses]
     for key, v in bad:

@@ -1,16 +1,13 @@
-"""Generation: byte-identical, atomic, refuses to clobber, any layout verified."""
+"""Generation: byte-identical, atomic, refuses to clobber (the verification of
+other layouts: tests/test_verification.py)."""
 
 import filecmp
 import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 
-from tests import workspace
-from tests.pmleg_c import OK, PmlegC
-from tests.reference import kinematics as ref
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT = (ROOT / "geometry" / "default.toml").read_text()
@@ -77,44 +74,3 @@ def test_failed_generation_leaves_folder_as_it_was(tmp_path, monkeypatch):
     after = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
     assert after == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]      # no temporary left behind
-
-
-LAYOUTS = {
-    "right-angle": ("[0.0, 90.0, 180.0]", "[0.0, 90.0, 180.0]"),
-    "asymmetric": ("[0.0, 100.0, 230.0]", "[10.0, 125.0, 250.0]"),
-}
-
-
-@pytest.mark.parametrize("name", sorted(LAYOUTS))
-def test_other_layout_verified(tmp_path, name):
-    """Regenerate for a non-default structural layout and verify that code
-    against the reference for that layout (10,000 points)."""
-    limb, plat = LAYOUTS[name]
-    text = DEFAULT.replace("limb_angles_deg     = [0.0, 120.0, 240.0]", f"limb_angles_deg     = {limb}")
-    text = text.replace("platform_angles_deg = [0.0, 120.0, 240.0]", f"platform_angles_deg = {plat}")
-    geo = tmp_path / f"{name}.toml"
-    geo.write_text(text)
-    out = tmp_path / name
-    r = generate(geo, out, figures=False)
-    assert r.returncode == 0, r.stderr
-    c = PmlegC(out)
-    G = workspace.reference_geometry(out)
-    assert list(G.alpha) == list(np.radians(eval(limb)))
-    x = workspace.reachable(G, 10_000, seed=7)
-    st, (th, ph) = c.run("pmleg_ik", c.default, [x], [3, 3])
-    th_r, ph_r, ok = ref.ik(G, x)
-    assert np.all(st == OK) and np.all(ok)
-    assert np.abs(th - th_r).max() <= 1e-12
-    assert ref.loop_residual(G, x, th, ph).max() <= 1e-12
-    st, (pose,) = c.run("pmleg_platform", c.default, [x], [6])
-    assert np.abs(pose - ref.platform(G, x)).max() <= 1e-12
-    F = ref.foot(G, x)
-    st, (xi,) = c.run("pmleg_foot_ik", c.default, [F], [3])
-    assert np.all(st == OK) and np.abs(xi - x).max() <= 1e-12
-    xs = workspace.reachable(G, 2_000, seed=8, tilt=0.5)
-    th_s, _, _ = ref.ik(G, xs)
-    st, (xf,) = c.run("pmleg_fk", c.default, [th_s, None], [3])
-    assert np.all(st == OK) and np.abs(xf - xs).max() <= 1e-10
-    far = workspace.unreachable(G, 500, seed=9)
-    st, _ = c.run("pmleg_ik", c.default, [far], [3, 3])
-    assert np.all(st == -2)

@@ -139,3 +139,17 @@ def test_report_foot_map_error_as_documented(checker):
     assert abs(1e3 * err.max() - 229) < 1.0
     assert abs(1e3 * np.median(err) - 50) < 1.0
     assert "229 mm" in (ROOT / "docs" / "kinematics.md").read_text()
+
+
+def test_declared_defaults_are_the_default_file():
+    """geometry.PARAMETERS' defaults (the docs' table) are geometry/default.toml's values."""
+    g = geo.load(ROOT / "geometry" / "default.toml")
+    for prm in geo.PARAMETERS:
+        assert getattr(g, prm.key) == prm.default, prm.key
+    for key, _, default in geo.STRUCTURAL:
+        assert getattr(g, key) == default, key
+
+
+def test_docs_table_is_current():
+    r = subprocess.run([sys.executable, "-m", "derive", "docs", "--check"], cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr

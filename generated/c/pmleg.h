@@ -63,11 +63,23 @@ extern "C" {
  * PMLEG_DYN_TOL. In [0, 1] and free of units. */
 #define PMLEG_DYN_TOL 1e-10
 
+/* The leg's metric values (docs/geometry.md), in the order of the runtime vector. */
 typedef struct pmleg_geometry {
-    double b, p, l1, l2, leg;     /* base radius, platform radius, lower link, upper link, leg link [m] */
-    double m1, m2, mp, d1, d2, dp; /* masses [kg]; COM offsets along lower link, upper link, platform w [m] */
-    double i1, i2, ip[3];         /* link inertias about COM [kg m^2]; platform principal inertia (u, v, w) */
-    double g;                     /* gravity [m/s^2], acting along -z */
+    double b;      /* radius of the actuator circle: O_0i = b e_i [m] */
+    double p;      /* radius of the platform's spherical-joint circle [m] */
+    double l1;     /* lower link (servo arm), O_0i to O_ij [m] */
+    double l2;     /* upper link, O_ij to S_i [m] */
+    double leg;    /* rigid leg link, platform centre O7 to foot centre [m] */
+    double m1;     /* lower link mass [kg] */
+    double m2;     /* upper link mass [kg] */
+    double mp;     /* platform body mass (platform + leg link + foot) [kg] */
+    double d1;     /* lower-link COM along the link from O_0i [m] */
+    double d2;     /* upper-link COM along the link from O_ij [m] */
+    double dp;     /* platform-body COM along w from O7 (negative below) [m] */
+    double i1;     /* lower-link inertia about its COM, axis parallel to the joint axes [kg m^2] */
+    double i2;     /* upper-link inertia about its COM, axis parallel to the joint axes [kg m^2] */
+    double ip[3];  /* platform-body principal inertia about its COM in the body axes (u, v, w) [kg m^2] */
+    double g;      /* gravity, acting along -z [m/s^2] */
 } pmleg_geometry;
 
 /* The values of geometry/default.toml. */
@@ -125,8 +137,9 @@ int pmleg_foot(const pmleg_geometry *g, const double x[3], double foot[3]);
  * foot[3]   foot centre (x, y, z) [m]
  * x[3]      out: task coordinates
  *
- * PMLEG_E_UNREACHABLE if the foot point maps to a task point where a limb
- * cannot close; PMLEG_E_NOCONVERGE if no iteration converges in the domain.
+ * PMLEG_E_UNREACHABLE if the foot point maps to a task point where a limb cannot
+ * close;
+ * PMLEG_E_NOCONVERGE if no iteration converges in the domain.
  *
  * Implements: derive/kinematics.py Kinematics.foot_jacobian_program
  * Cost: 143 ops per Newton iteration, at most 40 iterations from each of 2 guesses, plus one pmleg_ik.
@@ -137,6 +150,9 @@ int pmleg_foot_ik(const pmleg_geometry *g, const double foot[3], double x[3]);
  * The report's approximate foot-to-task mapping, in these frames:
  * z = F_z + leg, psi_x = atan(F_y / h), psi_y = atan(-F_x / h), h = -(F_z + leg).
  * Not exact (see docs/kinematics.md for its error); pmleg_foot_ik uses it as a guess.
+ *
+ * foot[3]   foot centre (x, y, z) [m]
+ * x[3]      out: task coordinates of the mapping
  *
  * PMLEG_E_UNREACHABLE if h <= 0 (platform not below the base).
  *
@@ -154,7 +170,7 @@ int pmleg_foot_ik_approx(const pmleg_geometry *g, const double foot[3], double x
  * one returned is the one Newton reaches from the guess.
  *
  * theta[3]  actuated joint angles [rad]
- * x0[3]     initial guess (task coordinates) or NULL
+ * x0[3]     initial guess (task coordinates); may be NULL
  * x[3]      out: task coordinates
  *
  * PMLEG_E_NOCONVERGE if the iteration fails or leaves |psi| < pi/2.
@@ -171,7 +187,8 @@ int pmleg_fk(const pmleg_geometry *g, const double theta[3], const double x0[3],
  * J[9]      out: row-major 3x3, J[3 i + k] = d theta_i / d x_k [rad/m, rad/rad]
  *
  * J_theta = diag(E_i), E_i = df_i/dtheta_i; J_x = df/dx at fixed theta.
- * PMLEG_E_SINGULAR near a type-1 singularity: |E_i| <= PMLEG_TYPE1_TOL sqrt(A_i^2 + B_i^2);
+ * PMLEG_E_SINGULAR near a type-1 singularity: |E_i| <= PMLEG_TYPE1_TOL sqrt(A_i^2 +
+ * B_i^2);
  * PMLEG_E_UNREACHABLE where the IK has no solution.
  *
  * Implements: derive/velocity.py jacobian_program
@@ -194,10 +211,10 @@ int pmleg_foot_jacobian(const pmleg_geometry *g, const double x[3], double Jf[9]
  * Joint velocities and accelerations from task velocities and accelerations:
  * thetad = J xd, thetadd = J xdd + Jdot xd.
  *
- * x[3]      task coordinates (z [m], psi_x [rad], psi_y [rad]), |psi| < pi/2
- * xd[3]     task velocity (m/s, rad/s, rad/s)
- * xdd[3]    task acceleration (m/s^2, rad/s^2, rad/s^2)
- * thetad[3] out: joint velocities [rad/s]
+ * x[3]       task coordinates (z [m], psi_x [rad], psi_y [rad]), |psi| < pi/2
+ * xd[3]      task velocity (m/s, rad/s, rad/s)
+ * xdd[3]     task acceleration (m/s^2, rad/s^2, rad/s^2)
+ * thetad[3]  out: joint velocities [rad/s]
  * thetadd[3] out: joint accelerations [rad/s^2]
  *
  * Statuses as pmleg_jacobian.
@@ -205,15 +222,15 @@ int pmleg_foot_jacobian(const pmleg_geometry *g, const double x[3], double Jf[9]
  * Implements: derive/velocity.py joint_rates_program
  * Cost: 516 ops.
  */
-int pmleg_joint_rates(const pmleg_geometry *g, const double x[3], const double xd[3],
-                      const double xdd[3], double thetad[3], double thetadd[3]);
+int pmleg_joint_rates(const pmleg_geometry *g, const double x[3], const double xd[3], const double xdd[3],
+                      double thetad[3], double thetadd[3]);
 
 /*
  * Singularity measures at a reachable task point.
  *
  * x[3]      task coordinates (z [m], psi_x [rad], psi_y [rad]), |psi| < pi/2
- * s[4]      out: Delta_1, Delta_2, Delta_3 [m^4] (type 1 where 0) and
- *           det(df/dx) at fixed theta [m^6/rad^2] (type 2 where 0)
+ * s[4]      out: Delta_1, Delta_2, Delta_3 [m^4] (type 1 where 0) and det(df/dx) at
+ *           fixed theta [m^6/rad^2] (type 2 where 0)
  *
  * PMLEG_E_UNREACHABLE where the IK has no solution.
  *
@@ -226,9 +243,11 @@ int pmleg_singularity(const pmleg_geometry *g, const double x[3], double s[4]);
  * Inverse dynamics: actuator torques for a task trajectory point and a foot force.
  *
  * x[3]      task coordinates (z [m], psi_x [rad], psi_y [rad]), |psi| < pi/2
- * xd[3], xdd[3]  task velocity and acceleration (m/s, rad/s; m/s^2, rad/s^2)
+ * xd[3]     task velocity (m/s, rad/s, rad/s)
+ * xdd[3]    task acceleration (m/s^2, rad/s^2, rad/s^2)
  * f_foot[3] force the environment exerts on the foot centre, base frame [N]
- * tau[3]    out: actuator torques about the joint axes, positive increasing theta [N m]
+ * tau[3]    out: actuator torques about the joint axes, positive increasing theta
+ *           [N m]
  *
  * Lagrange's equations with multipliers over q = (theta, phi, O7, psi): the 9
  * passive rows give the multipliers (the 3 upper-link rows directly, the 6
@@ -245,9 +264,19 @@ int pmleg_inverse_dynamics(const pmleg_geometry *g, const double x[3], const dou
                            const double xdd[3], const double f_foot[3], double tau[3]);
 
 /*
- * pmleg_inverse_dynamics, also returning the Lagrange multipliers:
- * lambda[3 i .. 3 i + 2] = force the platform exerts on limb i at its spherical
- * joint S_i, base frame [N] (the joint reaction; the limb pushes back with -lambda_i).
+ * pmleg_inverse_dynamics, also returning the Lagrange multipliers.
+ *
+ * x[3]      task coordinates (z [m], psi_x [rad], psi_y [rad]), |psi| < pi/2
+ * xd[3]     task velocity (m/s, rad/s, rad/s)
+ * xdd[3]    task acceleration (m/s^2, rad/s^2, rad/s^2)
+ * f_foot[3] force the environment exerts on the foot centre, base frame [N]
+ * tau[3]    out: actuator torques about the joint axes, positive increasing theta
+ *           [N m]
+ * lambda[9] out: lambda[3 i .. 3 i + 2] = force the platform exerts on limb i at its
+ *           spherical joint S_i, base frame [N] (the joint reaction; the limb pushes
+ *           back with -lambda_i)
+ *
+ * Statuses as pmleg_inverse_dynamics.
  *
  * Implements: derive/dynamics.py dynamics_program
  * Cost: 1178 ops plus 2 3x3 solves.
@@ -261,19 +290,24 @@ int pmleg_inverse_dynamics_multipliers(const pmleg_geometry *g, const double x[3
  * pmleg_jacobian and tau of pmleg_inverse_dynamics, from the same statements,
  * with the kinematics levels they share computed once.
  *
+ * x[3]      task coordinates (z [m], psi_x [rad], psi_y [rad]), |psi| < pi/2
+ * xd[3]     task velocity (m/s, rad/s, rad/s)
+ * xdd[3]    task acceleration (m/s^2, rad/s^2, rad/s^2)
+ * f_foot[3] force the environment exerts on the foot centre, base frame [N]
  * theta[3]  out: actuated joint angles [rad]
  * J[9]      out: thetadot = J xdot, row-major [rad/m, 1]
- * tau[3]    out: actuator torques [N m]
+ * tau[3]    out: actuator torques about the joint axes, positive increasing theta
+ *           [N m]
  *
  * PMLEG_E_INPUT if any of the three would refuse its inputs; otherwise the status
  * of the first of them that fails. On any error none of the outputs is written.
+ * Statuses as pmleg_inverse_dynamics.
  *
  * Implements: derive/kinematics.py ik_program, derive/velocity.py jacobian_program, derive/dynamics.py dynamics_program
  * Cost: 1039 ops plus the ik and jacobian tails and a 3x3 solve.
  */
-int pmleg_leg_update(const pmleg_geometry *g, const double x[3], const double xd[3],
-                     const double xdd[3], const double f_foot[3], double theta[3], double J[9],
-                     double tau[3]);
+int pmleg_leg_update(const pmleg_geometry *g, const double x[3], const double xd[3], const double xdd[3],
+                     const double f_foot[3], double theta[3], double J[9], double tau[3]);
 
 /*
  * Foot force from measured actuator torques at a known state: the exact inverse
@@ -281,17 +315,21 @@ int pmleg_leg_update(const pmleg_geometry *g, const double x[3], const double xd
  * gravity (the multiplier system run backwards: tau gives the upper-link forces,
  * then (dF/dx)^T f).
  *
+ * x[3]      task coordinates (z [m], psi_x [rad], psi_y [rad]), |psi| < pi/2
+ * xd[3]     task velocity (m/s, rad/s, rad/s)
+ * xdd[3]    task acceleration (m/s^2, rad/s^2, rad/s^2)
  * tau[3]    measured actuator torques [N m]
- * f_foot[3] out: force the environment exerts on the foot centre [N]
+ * f_foot[3] out: force the environment exerts on the foot centre, base frame [N]
  *
- * PMLEG_E_SINGULAR as pmleg_inverse_dynamics, or where the foot Jacobian
- * dF/dx is singular (its measure at or below PMLEG_DYN_TOL).
+ * PMLEG_E_SINGULAR as pmleg_inverse_dynamics, or where the foot Jacobian dF/dx is
+ * singular (its measure at or below PMLEG_DYN_TOL);
+ * PMLEG_E_UNREACHABLE where the IK has no solution.
  *
  * Implements: derive/dynamics.py dynamics_program
  * Cost: 1039 ops plus 2 3x3 solves.
  */
-int pmleg_foot_force(const pmleg_geometry *g, const double x[3], const double xd[3],
-                     const double xdd[3], const double tau[3], double f_foot[3]);
+int pmleg_foot_force(const pmleg_geometry *g, const double x[3], const double xd[3], const double xdd[3],
+                     const double tau[3], double f_foot[3]);
 
 #ifdef __cplusplus
 }

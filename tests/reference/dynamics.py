@@ -40,6 +40,10 @@ series):
     d2q/dt2      along x(t) = x + xd t + xdd t^2/2, step H_T (default 3e-4 s,
                  divided by the speed of the motion, see _temporal;
                  L = 3); gives a_G, thetaddot, phiddot and Rddot.
+    Both steps shrink per point near the type-1 boundary (_scale): there the IK
+    goes like the square root of the distance d, its k-th derivative like
+    d^(1/2 - k), and a fixed step loses accuracy (1e-6 relative on the torques at
+    sin^2(delta) ~ 1e-3 with the fixed steps, 1e-10 with the scaled ones).
     W[:, k]      = vee(R^T dR/dx_k),  w_b = W xd,
     alpha_b      = vee(skew part of R^T Rddot)   ([alpha] = R^T Rdd + [w]^2).
 
@@ -72,6 +76,7 @@ LD = np.longdouble
 # Finite-difference settings (see the module docstring).
 H_X, LEVELS_X = 1e-5, 2          # spatial partials dq/dx (1e-4 loses ~1e-5 near the stroke ends)
 H_T, LEVELS_T = 3e-4, 3          # second time derivative along x(t) [s], scaled down for fast motion
+SCALE_AT, SCALE_MIN = 0.01, 1e-3  # steps shrink near the type-1 boundary (_scale)
 
 # Layout of the configuration vector q (39 entries).
 _LOW = slice(0, 9)               # lower-link COMs, limb-major (i, xyz)
@@ -176,18 +181,30 @@ def _eval_stencil(G, M, Xs):
     return _config(G, M, Xs.reshape(N * S, 3)).reshape(N, S, _NQ)
 
 
+def _scale(G, x):
+    """Per point, the factor on the difference steps: 1 in the middle of the
+    workspace, falling linearly with the distance to the type-1 boundary (where the
+    IK behaves like the square root of that distance and its higher derivatives
+    grow without bound) once sin^2(delta_i) = Delta_i / (A_i^2 + B_i^2) < SCALE_AT."""
+    A, B, C, D = kin.limb_terms(G, np.asarray(x, dtype=float))
+    s2 = np.min(D / (A * A + B * B), axis=1)
+    return np.clip(s2 / SCALE_AT, SCALE_MIN, 1.0)
+
+
 def _spatial(G, M, x, h=H_X, levels=LEVELS_X):
-    """(q (N, 39), dq/dx (N, 39, 3)) by central differences + Richardson."""
+    """(q (N, 39), dq/dx (N, 39, 3)) by central differences + Richardson, the base
+    step h scaled per point (_scale)."""
     N = x.shape[0]
-    steps = [LD(h) / LD(2.0) ** j for j in range(levels + 1)]
-    offs = [np.zeros(3, dtype=LD)]
+    base = LD(h) * _scale(G, x).astype(LD)                         # (N,)
+    steps = [base / LD(2.0) ** j for j in range(levels + 1)]
+    offs = [np.zeros((N, 3), dtype=LD)]
     for s in steps:
         for k in range(3):
             for sgn in (1, -1):
-                d = np.zeros(3, dtype=LD)
-                d[k] = sgn * s
+                d = np.zeros((N, 3), dtype=LD)
+                d[:, k] = sgn * s
                 offs.append(d)
-    Xs = x[:, None, :] + np.stack(offs)[None]
+    Xs = x[:, None, :] + np.stack(offs, axis=1)
     q = _eval_stencil(G, M, Xs)
     q0 = q[:, 0]
     Jq = np.empty((N, _NQ, 3), dtype=LD)
@@ -211,7 +228,7 @@ def _temporal(G, M, x, xd, xdd, h=H_T, levels=LEVELS_T):
     radians) however fast the motion; a fixed step would sample fast motions
     far from t = 0, where the kinematics near the stroke ends curve strongly."""
     speed = np.maximum(1.0, np.maximum(4.0 * np.abs(xd).max(axis=1), np.sqrt(np.abs(xdd).max(axis=1))))
-    hs = LD(h) / speed.astype(LD)                                  # (N,)
+    hs = LD(h) * (_scale(G, x) / speed).astype(LD)                # (N,)
     steps = [hs / LD(2.0) ** j for j in range(levels + 1)]
     ts = [np.zeros_like(hs)]
     for st in steps:

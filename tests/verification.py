@@ -1,0 +1,690 @@
+"""The verification of a generated folder, for its own geometry: every declared
+function (manifest.json) in C double, C float and CasADi, against the hand-written
+references of tests/reference/ and against physics.
+
+`make generate` runs it on the folder it is about to write (and writes nothing if
+it fails); the test suite runs it for several layouts and leg proportions, and
+checks that it fails on wrong code. Each check returns the largest error it saw,
+its bound and the gates that must also hold (statuses, outputs untouched on
+error). A check is built so that it fails only wrong code:
+
+* derivatives are compared with differences of the reference in long double
+  (eps 1e-19), with a step chosen per point from its distance to the type-1
+  boundary (the IK behaves like the square root of that distance) and one
+  Richardson step, so they stay exact where J is badly conditioned;
+* the forward kinematics is judged within its assembly mode: from a guess near
+  the true pose it must return that pose; from the home pose any result that
+  closes the loops at the given theta is right (home may reach another mode,
+  which is counted and printed, not failed);
+* the float build gets the float-rounded inputs, and the reference is evaluated
+  at those same inputs, so only its own arithmetic is measured; its bounds apply
+  where J is well conditioned (cond < 1e3, the documented accuracy goals).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from tests import workspace
+from tests.pmleg_c import E_INPUT, E_SINGULAR, E_UNREACHABLE, OK, PmlegC, manifest
+from tests.reference import dynamics as rdyn
+from tests.reference import kinematics as ref
+
+BACKENDS = ("double", "float", "casadi")
+HEAD = {"double": "C double", "float": "C float", "casadi": "CasADi"}
+EPS_F = float(np.finfo(np.float32).eps)
+WELL_CONDITIONED = 1e3         # float bounds hold where cond(J) is below this (docs/accuracy.md)
+SENTINEL = -12345.0
+
+
+# --- derivatives of the reference ------------------------------------------------------------
+def type1_distance(G, x) -> np.ndarray:
+    """min_i Delta_i / (A_i^2 + B_i^2) = sin^2(delta_i): 0 on the type-1 boundary."""
+    A, B, C, D = ref.limb_terms(G, x)
+    return np.min(D / (A * A + B * B), axis=1)
+
+
+def adaptive(estimate, h0, levels: int = 8) -> np.ndarray:
+    """A difference quotient with its step chosen per point: Richardson-extrapolated
+    estimates R_j = (4 E(h_j / 2) - E(h_j)) / 3 for h_j = h0 / 2^j, j = 0 .. levels,
+    and of each point the R_j where two successive ones agree best (large steps
+    lose to truncation, small ones to rounding; the best step lies between, and
+    shrinks near a singularity). ``estimate(h)``: (N, m) for steps h (N,)."""
+    h0 = np.asarray(h0, dtype=np.longdouble)
+    E = [estimate(h0 / 2 ** j) for j in range(levels + 2)]
+    R = np.stack([(4 * E[j + 1] - E[j]) / 3 for j in range(levels + 1)])
+    with np.errstate(invalid="ignore"):
+        diff = np.abs(np.diff(R, axis=0)).reshape(levels, R.shape[1], -1).max(axis=2)
+    best = np.argmin(np.where(np.isfinite(diff), diff, np.inf), axis=0)
+    return R[best + 1, np.arange(R.shape[1])].astype(float)
+
+
+def jacobian_ld(fun, x, h0: float = 1e-5, levels: int = 7) -> np.ndarray:
+    """d fun / dx, (N, m, 3): central differences of fun in long double (eps 1e-19),
+    the step chosen per point (adaptive)."""
+    X = np.asarray(x, dtype=np.longdouble)
+    cols = []
+    for k in range(3):
+        d = np.zeros(3, dtype=np.longdouble)
+        d[k] = 1
+
+        def central(s, d=d):
+            s = s[:, None]
+            return (np.asarray(fun(X + s * d), dtype=np.longdouble) - np.asarray(fun(X - s * d), dtype=np.longdouble)) \
+                / (2 * s)
+        cols.append(adaptive(central, np.full(len(X), h0), levels))
+    return np.stack(cols, axis=2)
+
+
+def trajectory_ld(fun, x, xd, xdd, h0: float = 1e-3, levels: int = 8) -> tuple[np.ndarray, np.ndarray]:
+    """First and second time derivatives at t = 0 of fun(x + xd t + xdd t^2/2): central
+    differences in long double, the step chosen per point (adaptive), starting from
+    h0 over the speed of the motion."""
+    X0, V, A = (np.asarray(a, dtype=np.longdouble) for a in (x, xd, xdd))
+
+    def f(t):
+        t = np.asarray(t, dtype=np.longdouble)[:, None]
+        return np.asarray(fun(X0 + V * t + A * t * t / 2), dtype=np.longdouble)
+    f0 = f(np.zeros(len(X0)))
+    speed = np.maximum(1.0, np.abs(xd).max(axis=1) + np.sqrt(np.abs(xdd).max(axis=1)))
+    h = h0 / speed
+    v = adaptive(lambda s: (f(s) - f(-s)) / (2 * s[:, None]), h, levels)
+    a = adaptive(lambda s: (f(s) - 2 * f0 + f(-s)) / (s * s)[:, None], h, levels)
+    return v, a
+
+
+def rel(a, b) -> np.ndarray:
+    """Per point: the largest entry error over the largest reference entry."""
+    a, b = (np.asarray(v, dtype=float).reshape(len(v), -1) for v in (a, b))
+    return np.abs(a - b).max(axis=1) / np.maximum(np.abs(b).max(axis=1), 1e-300)
+
+
+def wrapped(a, b) -> np.ndarray:
+    """Angle differences wrapped to (-pi, pi]."""
+    return np.abs(np.angle(np.exp(1j * (np.asarray(a) - np.asarray(b)))))
+
+
+# --- backends ----------------------------------------------------------------------------------
+class CBackend:
+    """The C library of one build, called over arrays (tests.pmleg_c)."""
+
+    def __init__(self, gen_dir: Path, scalar: str, source: Path | None = None):
+        self.kind = scalar
+        self.lib = PmlegC(gen_dir, scalar, source)
+        self.g = self.lib.default
+
+    def seen(self, a):
+        """An input as this build sees it (rounded to float for the float build)."""
+        return None if a is None else np.asarray(a, dtype=self.lib.dtype).astype(np.float64)
+
+    def has(self, name: str) -> bool:
+        return f"pmleg_{name}" in self.lib.functions
+
+    def call(self, name: str, *inputs, g=None, fill=np.nan):
+        """(statuses, outputs) of pmleg_<name> over the rows of the inputs."""
+        f = self.lib.functions[f"pmleg_{name}"]
+        return self.lib.run(f"pmleg_{name}", self.g if g is None else g, list(inputs),
+                            [a["size"] for a in f["outputs"]], fill=fill)
+
+
+class CasadiBackend:
+    """The CasADi functions, mapped over the rows; a row whose outputs are not all
+    finite has status E_SINGULAR (CasADi's functions have no statuses: they mark a
+    failure by NaN)."""
+
+    kind = "casadi"
+
+    def __init__(self, gen_dir: Path, man: dict):
+        import casadi as ca
+        self.ca = ca
+        self.params = np.array(list(man["geometry"]["params"].values()))
+        self.functions = {f["name"]: f for f in man["functions"] if f["casadi"]}
+        self.gen_dir = Path(gen_dir)
+        self.loaded = {}
+
+    def seen(self, a):
+        return None if a is None else np.asarray(a, dtype=float)
+
+    def has(self, name: str) -> bool:
+        return name in self.functions
+
+    def function(self, name):
+        if name not in self.loaded:
+            self.loaded[name] = self.ca.Function.load(str(self.gen_dir / self.functions[name]["casadi"]))
+        return self.loaded[name]
+
+    def call(self, name: str, *inputs, params=None, fill=np.nan):
+        f = self.function(name)
+        params = self.params if params is None else np.asarray(params, dtype=float)
+        inputs = [np.atleast_2d(np.asarray(a, dtype=float)) for a in inputs]
+        n = inputs[0].shape[0]
+        res = f.map(n)(np.tile(params[:, None], (1, n)), *[a.T for a in inputs])
+        res = [np.array(r).T for r in (res if isinstance(res, tuple) else (res,))]
+        good = np.all([np.all(np.isfinite(r), axis=1) for r in res], axis=0)
+        status = np.where(good, OK, E_SINGULAR)
+        return status, [np.where(good[:, None], r, fill) for r in res]
+
+
+# --- results -----------------------------------------------------------------------------------
+@dataclass
+class Cell:
+    value: float
+    bound: float
+    gates: list = field(default_factory=list)      # (what, ok, detail)
+    unit: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return bool(np.isfinite(self.value) and self.value <= self.bound and all(g[1] for g in self.gates))
+
+    def text(self) -> str:
+        return f"{self.value:.1e} <= {self.bound:.0e}" if self.bound else f"{self.value:.1e} == 0"
+
+
+@dataclass
+class Row:
+    function: str
+    check: str
+    cells: dict
+    info: list = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return all(c.ok for c in self.cells.values())
+
+
+class Context:
+    """The points, references and backends of one generated folder."""
+
+    def __init__(self, gen_dir, n: int = 10_000, n_dyn: int = 600, seed: int = 20261213,
+                 backends: dict | None = None):
+        self.gen_dir = Path(gen_dir)
+        self.manifest = manifest(gen_dir)
+        self.G = workspace.reference_geometry(gen_dir)
+        prm = self.manifest["geometry"]["params"]
+        self.M = rdyn.Masses.from_values(prm["m1"], prm["m2"], prm["mp"], prm["d1"], prm["d2"], prm["dp"],
+                                         prm["i1"], prm["i2"], [prm["ip_xx"], prm["ip_yy"], prm["ip_zz"]], prm["g"])
+        self.span = self.G.l1 + self.G.l2
+        self.x = workspace.reachable(self.G, n, seed)
+        self.x_far = workspace.unreachable(self.G, max(n // 10, 100), seed + 1)
+        self.x_fk = workspace.reachable(self.G, n // 5, seed + 2, tilt=0.5)
+        # derivatives and dynamics: points with sin(delta_i) > 0.02 (4e-4 in Delta / (A^2 + B^2))
+        self.x_d = workspace.reachable(self.G, n // 10, seed + 3, margin=4e-4)
+        rng = np.random.default_rng(seed + 4)
+        m = n_dyn
+        xs = workspace.reachable(self.G, m, seed + 5, margin=4e-4)
+        self.state = (xs, rng.uniform(-1, 1, (m, 3)) * np.array([1.0, 4.0, 4.0]),
+                      rng.uniform(-1, 1, (m, 3)) * np.array([30.0, 100.0, 100.0]),
+                      rng.uniform(-1, 1, (m, 3)) * np.array([50.0, 50.0, 300.0]))
+        self.backends = backends if backends is not None else {
+            "double": CBackend(self.gen_dir, "double"), "float": CBackend(self.gen_dir, "float"),
+            "casadi": CasadiBackend(self.gen_dir, self.manifest)}
+        self.cache: dict = {}
+
+    def cached(self, key, make):
+        if key not in self.cache:
+            self.cache[key] = make()
+        return self.cache[key]
+
+    def cond(self, x) -> np.ndarray:
+        """cond(J D^-1), D = diag(l1 + l2, 1, 1), of the double build's J (verified
+        against the reference in the same run); inf where it refuses."""
+        st, (J,) = self.backends["double"].call("jacobian", x)
+        J = np.where(np.isfinite(J), J, 0.0).reshape(-1, 3, 3)
+        J[:, :, 0] /= self.span
+        s = np.linalg.svd(J, compute_uv=False)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(st == OK, s[:, 0] / s[:, -1], np.inf)
+
+    def jac_ref(self, x):
+        """dtheta/dx of the reference at the points x (cached by their values)."""
+        key = ("J", x.tobytes())
+        return self.cached(key, lambda: jacobian_ld(lambda v: ref.ik(self.G, v)[0], x))
+
+
+# --- the checks, one per declared function ------------------------------------------------------
+def _statuses(st, expect=OK, allowed=None) -> tuple:
+    """All statuses ``expect``, except where ``allowed`` (a mask) permits a refusal."""
+    bad = int(np.sum((st != expect) & (True if allowed is None else ~allowed)))
+    return bad == 0, f"{bad} of {len(st)} points not {_NAMES[expect]}" if bad else ""
+
+
+_NAMES = {OK: "PMLEG_OK", E_INPUT: "PMLEG_E_INPUT", E_UNREACHABLE: "PMLEG_E_UNREACHABLE", E_SINGULAR: "PMLEG_E_SINGULAR"}
+BOUND = {"pose": (1e-12, 1e-5), "angle": (1e-12, 2e-5), "foot": (1e-12, 1e-5), "residual": (1e-12, 1e-6),
+         "derivative": (1e-9, 1e-3), "rates": (1e-8, 1e-3), "dynamics": (1e-7, 1e-3), "round trip": (1e-9, 1e-3)}
+
+
+def bound(kind: str, backend) -> float:
+    b, bf = BOUND[kind]
+    return bf if backend.kind == "float" else b
+
+
+def check_platform(ctx, be):
+    x = be.seen(ctx.x)
+    st, (pose,) = be.call("platform", x)
+    ok, why = _statuses(st)
+    err = np.abs(pose - ref.platform(ctx.G, x)).max()
+    return Cell(err, bound("pose", be), [("statuses", ok, why)])
+
+
+def check_ik(ctx, be):
+    x = be.seen(ctx.x)
+    st, (th, ph) = be.call("ik", x)
+    th_r, ph_r, ok_r = ref.ik(ctx.G, x)
+    ok, why = _statuses(st)
+    err = max(wrapped(th, th_r).max(), wrapped(ph, ph_r).max())
+    res = ref.loop_residual(ctx.G, x, th, ph).max()
+    far = be.seen(ctx.x_far)
+    stf, (thf, phf) = be.call("ik", far, fill=SENTINEL)
+    _, _, okf = ref.ik(ctx.G, far)
+    expect = E_UNREACHABLE if be.kind != "casadi" else E_SINGULAR
+    untouched = bool(np.all(thf[~okf] == SENTINEL) and np.all(phf[~okf] == SENTINEL))
+    okfar = bool(np.all(stf[~okf] == expect)) and untouched
+    return Cell(err, bound("angle", be), [("statuses", ok and bool(np.all(ok_r)), why),
+                                          (f"loop residual {res:.1e} m", res <= bound("residual", be), ""),
+                                          ("unreachable points refused, outputs untouched", okfar,
+                                           f"{int(np.sum(stf[~okf] != expect))} of {int(np.sum(~okf))} not refused")])
+
+
+def check_foot(ctx, be):
+    x = be.seen(ctx.x)
+    st, (F,) = be.call("foot", x)
+    ok, why = _statuses(st)
+    return Cell(np.abs(F - ref.foot(ctx.G, x)).max(), bound("foot", be), [("statuses", ok, why)])
+
+
+def check_foot_ik(ctx, be):
+    x = ctx.x
+    F = be.seen(ref.foot(ctx.G, x))
+    st, (xi,) = be.call("foot_ik", F)
+    ok, why = _statuses(st)
+    good = st == OK
+    res = np.abs(ref.foot(ctx.G, xi[good]) - F[good]).max() if good.any() else np.inf
+    other = int(np.sum(np.abs(xi[good] - x[good]).max(axis=1) > 1e-6))
+    cell = Cell(res, bound("foot", be), [("statuses", ok, why)])
+    cell.info = f"{other} of {len(x)} returned another preimage of the foot point" if other else ""
+    return cell
+
+
+def check_foot_ik_approx(ctx, be):
+    """The report's mapping where it is defined (platform below the base, h > 0);
+    PMLEG_E_UNREACHABLE where it is not."""
+    F = be.seen(ref.foot(ctx.G, ctx.x))
+    st, (xa,) = be.call("foot_ik_approx", F)
+    below = F[:, 2] + ctx.G.leg < 0
+    expect_st = np.where(below, OK, E_UNREACHABLE)
+    gates = []
+    if be.kind != "casadi":
+        bad = int(np.sum(st != expect_st))
+        gates.append(("PMLEG_OK where h > 0, else PMLEG_E_UNREACHABLE", bad == 0, f"{bad} of {len(st)} points"))
+    expect = ref.foot_ik_report(ctx.G, F[below])
+    cell = Cell(np.abs(xa[below] - expect).max(), bound("angle", be), gates)
+    if be.kind == "double":
+        err = np.linalg.norm(ref.foot(ctx.G, xa[below]) - F[below], axis=1)
+        cell.info = f"the report's mapping misses the foot by up to {1e3 * err.max():.1f} mm (as documented)"
+    return cell
+
+
+def _loop_gap(ctx, th, x) -> np.ndarray:
+    """Loop-closure gap [m] of each limb at the given theta: f_i = |S_i - O_ij|^2 - l2^2,
+    so the distance error is about |f_i| / (2 l2)."""
+    return np.abs(ref.loop_equations(ctx.G, th, x)).max(axis=1) / (2 * ctx.G.l2)
+
+
+def check_fk(ctx, be):
+    x = ctx.x_fk
+    th = be.seen(ref.ik(ctx.G, x)[0])
+    keep = workspace.type2_measure(ctx.G, x) > 1e-3           # a near guess is unambiguous
+    rng = np.random.default_rng(5)
+    x0 = be.seen(x + rng.uniform(-1, 1, x.shape) * np.array([1e-3, 5e-3, 5e-3]))
+    st, (xn,) = be.call("fk", th, x0)
+    ok_near, why = _statuses(st[keep])
+    same = np.abs(xn[keep] - x[keep]).max() if keep.any() else 0.0
+    near_bound = 1e-4 if be.kind == "float" else 1e-10
+    home = None if be.kind != "casadi" else np.tile(ref.home(ctx.G), (len(x), 1))
+    sh, (xh,) = be.call("fk", th, home, fill=SENTINEL)
+    conv = sh == OK
+    gap = max(_loop_gap(ctx, th[conv], xh[conv]).max() if conv.any() else 0.0,
+              _loop_gap(ctx, th[st == OK], xn[st == OK]).max())
+    untouched = bool(np.all(xh[~conv] == SENTINEL))
+    other = int(np.sum(np.abs(xh[conv] - x[conv]).max(axis=1) > 1e-6))
+    cell = Cell(gap, bound("residual", be) * (1e2 if be.kind == "float" else 1.0),
+                [("near guess: statuses", ok_near, why),
+                 (f"near guess: the same pose to {same:.1e}", same <= near_bound, ""),
+                 ("home: most points converge", conv.mean() > 0.5, f"{int(np.sum(~conv))} of {len(x)} did not"),
+                 ("home: outputs untouched on error", untouched, "")])
+    cell.info = (f"from home, {other} of {len(x)} points reached another assembly mode and "
+                 f"{int(np.sum(~conv))} did not converge (both allowed)")
+    return cell
+
+
+def against_double(ctx, be, name, inputs, kind, gates, outputs=None):
+    """The float build against the double build at the same (float-rounded) inputs,
+    where J is well conditioned: the float build's own rounding, nothing else (the
+    double build is checked against the reference in the same run)."""
+    st, outs = be.call(name, *inputs)
+    sd, outs_d = ctx.backends["double"].call(name, *inputs)
+    pick = outputs if outputs is not None else range(len(outs))
+    e = np.max([rel(outs[k], outs_d[k]) for k in pick], axis=0)
+    # float refuses by its own thresholds (PMLEGF_DYN_TOL is 1e-5): allowed within 100 times of them
+    ok, why = _statuses(st, allowed=workspace.type2_measure(ctx.G, inputs[0]) < 1e-3)
+    ok &= bool(np.all(sd == OK))
+    well = (ctx.cond(inputs[0]) < WELL_CONDITIONED) & (st == OK)
+    gates = gates + [("statuses", ok, why), ("enough well-conditioned points", well.mean() > 0.1, f"{well.mean():.0%}")]
+    return Cell(e[well].max() if well.any() else np.inf, bound(kind, be), gates)
+
+
+def check_jacobian(ctx, be):
+    x = be.seen(ctx.x_d)
+    if be.kind == "float":
+        return against_double(ctx, be, "jacobian", [x], "derivative", [])
+    st, (J,) = be.call("jacobian", x)
+    ok, why = _statuses(st)
+    return Cell(rel(J.reshape(-1, 3, 3), ctx.jac_ref(x)).max(), bound("derivative", be), [("statuses", ok, why)])
+
+
+def check_foot_jacobian(ctx, be):
+    x = be.seen(ctx.x_d)
+    if be.kind == "float":
+        return against_double(ctx, be, "foot_jacobian", [x], "derivative", [])
+    st, (Jf,) = be.call("foot_jacobian", x)
+    ok, why = _statuses(st)
+    Jr = ctx.cached(("Jf", x.tobytes()), lambda: jacobian_ld(lambda v: ref.foot(ctx.G, v), x, 1e-4, 3))
+    return Cell(rel(Jf.reshape(-1, 3, 3), Jr).max(), bound("derivative", be), [("statuses", ok, why)])
+
+
+def _motion(ctx, x, seed):
+    rng = np.random.default_rng(seed)
+    return (rng.uniform(-1, 1, x.shape) * np.array([0.2, 0.5, 0.5]),
+            rng.uniform(-1, 1, x.shape) * np.array([2.0, 5.0, 5.0]))
+
+
+def check_joint_rates(ctx, be):
+    x = be.seen(ctx.x_d)
+    xd, xdd = (be.seen(a) for a in _motion(ctx, x, 32))
+    if be.kind == "float":
+        return against_double(ctx, be, "joint_rates", [x, xd, xdd], "rates", [])
+    st, (v, a) = be.call("joint_rates", x, xd, xdd)
+    ok, why = _statuses(st)
+    vr, ar = _angle_rates(ctx, x, xd, xdd)
+    return Cell(np.maximum(rel(v, vr[:, :3]), rel(a, ar[:, :3])).max(), bound("rates", be), [("statuses", ok, why)])
+
+
+def _angle_rates(ctx, x, xd, xdd):
+    """d/dt and d2/dt2 of the reference's (theta, phi) along the motion (cached)."""
+    return ctx.cached(("rates", x.tobytes(), xd.tobytes()),
+                      lambda: trajectory_ld(lambda q: np.concatenate(ref.ik(ctx.G, q)[:2], axis=1), x, xd, xdd))
+
+
+def check_passive_rates(ctx, be):
+    x = be.seen(ctx.x_d)
+    xd, xdd = _motion(ctx, x, 32)
+    st, (v, a) = be.call("passive_rates", x, xd, xdd)
+    ok, why = _statuses(st)
+    vr, ar = _angle_rates(ctx, x, xd, xdd)
+    return Cell(np.maximum(rel(v, vr[:, 3:]), rel(a, ar[:, 3:])).max(), bound("rates", be), [("statuses", ok, why)])
+
+
+def check_singularity(ctx, be):
+    x = be.seen(ctx.x_d)
+    if be.kind == "float":
+        return against_double(ctx, be, "singularity", [x], "derivative", [])
+    st, (s,) = be.call("singularity", x)
+    ok, why = _statuses(st)
+    A, B, C, D = ref.limb_terms(ctx.G, x)
+    e_delta = (np.abs(s[:, :3] - D) / (A * A + B * B)).max()
+
+    def det_ref():
+        th = ref.ik(ctx.G, x)[0]
+        Jx = jacobian_ld(lambda v: ref.loop_equations(ctx.G, th, v), x, 1e-4, 3)
+        return np.linalg.det(Jx), np.prod(np.linalg.norm(Jx, axis=2), axis=1)
+    det, scale = ctx.cached(("det", x.tobytes()), det_ref)
+    e_det = np.abs(s[:, 3] - det) / scale
+    return Cell(max(e_det.max(), e_delta), bound("derivative", be), [("statuses", ok, why)])
+
+
+def check_loop_equations(ctx, be):
+    x = ctx.x[:2000]
+    th = ref.ik(ctx.G, x)[0] + np.random.default_rng(9).uniform(-0.1, 0.1, x.shape)
+    st, (f,) = be.call("loop_equations", x, np.cos(th), np.sin(th))
+    ok, why = _statuses(st)
+    fr = ref.loop_equations(ctx.G, th, x)
+    return Cell(np.abs(f - fr).max() / ctx.span ** 2, 1e-15, [("statuses", ok, why)])
+
+
+def _dyn_state(ctx, be):
+    return tuple(be.seen(a) for a in ctx.state)
+
+
+def _tau_ref(ctx, x, xd, xdd, f):
+    return ctx.cached(("tau", x.tobytes()), lambda: rdyn.inverse_dynamics(ctx.G, ctx.M, x, xd, xdd, f))
+
+
+def check_inverse_dynamics(ctx, be):
+    x, xd, xdd, f = _dyn_state(ctx, be)
+    if be.kind == "float":
+        return against_double(ctx, be, "inverse_dynamics", [x, xd, xdd, f], "dynamics", [])
+    st, (tau,) = be.call("inverse_dynamics", x, xd, xdd, f)
+    ok, why = _statuses(st)
+    tau_r = _tau_ref(ctx, *ctx.state)
+    fin = np.all(np.isfinite(tau_r), axis=1)
+    return Cell(rel(tau[fin], tau_r[fin]).max(), bound("dynamics", be),
+                [("statuses", ok, why), ("reference finite", fin.mean() > 0.95, f"{fin.mean():.1%}")])
+
+
+def check_power(ctx, be):
+    """sum tau_i thetadot_i + f . footdot = d/dt (T + V), the energies of the reference
+    differenced in time along the motion (step chosen per point)."""
+    x, xd, xdd, f = (a[:200] for a in ctx.state)
+    st, (tau,) = be.call("inverse_dynamics", x, xd, xdd, f)
+
+    def reference():
+        def energy(t):
+            t = np.asarray(t, dtype=float)[:, None]
+            T, V = rdyn.energy(ctx.G, ctx.M, x + xd * t + xdd * t * t / 2, xd + xdd * t)
+            return (T + V)[:, None]
+        speed = np.maximum(1.0, np.abs(xd).max(axis=1) + np.sqrt(np.abs(xdd).max(axis=1)))
+        dE = adaptive(lambda h: (energy(h) - energy(-h)) / (2 * h[:, None]), 1e-3 / speed, 6)[:, 0]
+        return rdyn.velocities(ctx.G, x, xd), dE
+    (thd, Fd), dE = ctx.cached("power", reference)
+    p = np.sum(tau * thd, axis=1) + np.sum(f * Fd, axis=1)
+    scale = np.abs(tau * thd).sum(axis=1) + np.abs(f * Fd).sum(axis=1) + np.abs(dE)
+    ok, why = _statuses(st)
+    return Cell((np.abs(p - dE) / scale).max(), 1e-7, [("statuses", ok, why)])
+
+
+def check_statics(ctx, be):
+    """At rest: the reference's gravity torques; a massless leg: its static foot map."""
+    x = ctx.state[0][:300]
+    z = np.zeros_like(x)
+    st, (tau,) = be.call("inverse_dynamics", x, z, z, z)
+    tr, T = ctx.cached("statics", lambda: (rdyn.gravity_torques(ctx.G, ctx.M, x), rdyn.static_foot_map(ctx.G, x)))
+    f = np.tile([3.0, -7.0, 120.0], (len(x), 1))
+    massless = dict(m1=0.0, m2=0.0, mp=0.0, i1=0.0, i2=0.0, ip=[0.0, 0.0, 0.0])
+    if be.kind == "casadi":
+        prm = dict(ctx.manifest["geometry"]["params"]) | {k: 0.0 for k in ("m1", "m2", "mp", "i1", "i2", "ip_xx",
+                                                                          "ip_yy", "ip_zz")}
+        st0, (tau0,) = be.call("inverse_dynamics", x, z, z, f, params=list(prm.values()))
+    else:
+        st0, (tau0,) = be.call("inverse_dynamics", x, z, z, f, g=be.lib.geometry(**massless))
+    expect = np.einsum("nij,nj->ni", T, f)
+    fin = np.all(np.isfinite(tr), axis=1) & np.all(np.isfinite(expect), axis=1)
+    e = max(rel(tau[fin], tr[fin]).max(), rel(tau0[fin], expect[fin]).max())
+    ok, why = _statuses(np.concatenate([st, st0]))
+    return Cell(e, 1e-9, [("statuses", ok, why)])
+
+
+def check_multipliers(ctx, be):
+    """tau as pmleg_inverse_dynamics; lambda: the platform body obeys Newton and Euler
+    under the foot force, gravity and the limbs' reactions -lambda_i at S_i."""
+    x, xd, xdd, f = (a[:300] for a in _dyn_state(ctx, be))
+    if be.kind == "float":
+        return against_double(ctx, be, "inverse_dynamics_multipliers", [x, xd, xdd, f], "dynamics", [])
+    st, (tau, lam) = be.call("inverse_dynamics_multipliers", x, xd, xdd, f)
+    st1, (tau1,) = be.call("inverse_dynamics", x, xd, xdd, f)
+    ok, why = _statuses(st)
+    same = float(np.abs(tau - tau1).max())
+    G, M = ctx.G, ctx.M
+
+    def body(v):
+        pose = ref.platform(G, v)
+        R = ref.rotation(pose[:, 3], pose[:, 4], pose[:, 5])
+        return np.concatenate([(pose[:, :3] + M.dp * R[:, :, 2]), R.reshape(-1, 9)], axis=1)
+    q = body(x)
+    v, a = trajectory_ld(body, x, xd, xdd)
+    Gc, R = q[:, :3], q[:, 3:].reshape(-1, 3, 3)
+    Rd, Rdd = v[:, 3:].reshape(-1, 3, 3), a[:, 3:].reshape(-1, 3, 3)
+    w = _vee(np.einsum("nba,nbc->nac", R, Rd))
+    alpha = _vee(np.einsum("nba,nbc->nac", R, Rdd))
+    L = lam.reshape(-1, 3, 3)
+    force = f - L.sum(axis=1) - M.mp * np.array([0.0, 0.0, M.g])
+    S = ref.spherical_joints(G, ref.platform(G, x))
+    F = ref.foot(G, x)
+    moment = np.cross(F - Gc, f) - np.cross(S - Gc[:, None, :], L).sum(axis=1)
+    Ip = M.ip
+    euler = np.einsum("nab,nb->na", R, Ip * alpha + np.cross(w, Ip * w))
+    e_f = np.abs(force - M.mp * a[:, :3]).max(axis=1) / np.abs(force).max(axis=1).clip(1e-300)
+    e_m = np.abs(moment - euler).max(axis=1) / (np.abs(L).max(axis=(1, 2)) * ctx.span)
+    return Cell(max(e_f.max(), e_m.max()), bound("dynamics", be), [("statuses", ok, why), (f"tau as inverse_dynamics ({same:.0e})",
+                                                                       same == 0.0 or be.kind == "casadi"
+                                                                       and same <= 1e-12, "")])
+
+
+def _vee(S):
+    A = 0.5 * (S - np.swapaxes(S, -1, -2))
+    return np.stack([A[..., 2, 1], A[..., 0, 2], A[..., 1, 0]], axis=-1)
+
+
+def check_foot_force(ctx, be):
+    """foot_force(x, xd, xdd, inverse_dynamics(f)) = f, away from type 2 (measure > 1e-4)."""
+    x, xd, xdd, f = _dyn_state(ctx, be)
+    keep = workspace.type2_measure(ctx.G, x) > 1e-4
+    x, xd, xdd, f = x[keep], xd[keep], xdd[keep], f[keep]
+    _, (tau,) = be.call("inverse_dynamics", x, xd, xdd, f)
+    st, (fr,) = be.call("foot_force", x, xd, xdd, tau)
+    ok, why = _statuses(st)
+    e = rel(fr, f)
+    gates = [("statuses", ok, why)]
+    if be.kind == "float":
+        well = ctx.cond(x) < WELL_CONDITIONED
+        gates.append(("enough well-conditioned points", well.mean() > 0.1, f"{well.mean():.0%}"))
+        e = e[well]
+    return Cell(e.max() if len(e) else np.inf, bound("round trip", be), gates)
+
+
+def check_leg_update(ctx, be):
+    """Bit for bit theta of ik, J of jacobian and tau of inverse_dynamics, and the
+    first failing status of the three (on states in and out of the workspace)."""
+    x, xd, xdd, f = (a.copy() for a in _dyn_state(ctx, be))
+    x[: len(x) // 4, 0] -= ctx.span          # out of the workspace
+    s1, (th, _) = be.call("ik", x)
+    s2, (J,) = be.call("jacobian", x)
+    s3, (tau,) = be.call("inverse_dynamics", x, xd, xdd, f)
+    st, (th_u, J_u, tau_u) = be.call("leg_update", x, xd, xdd, f, fill=SENTINEL)
+    first = np.where(s1 != OK, s1, np.where(s2 != OK, s2, s3))
+    good = st == OK
+    diff = max(np.abs(th_u[good] - th[good]).max(), np.abs(J_u[good] - J[good]).max(),
+               np.abs(tau_u[good] - tau[good]).max()) if good.any() else 0.0
+    untouched = bool(np.all(th_u[~good] == SENTINEL) and np.all(tau_u[~good] == SENTINEL))
+    return Cell(diff, 0.0, [("statuses of the three calls", bool(np.array_equal(st, first)), ""),
+                            ("outputs untouched on error", untouched, "")])
+
+
+def check_energy(ctx, be):
+    x, xd = ctx.state[0][:300], ctx.state[1][:300]
+    st, (T, V) = be.call("energy", x, xd)
+    Tr, Vr = rdyn.energy(ctx.G, ctx.M, x, xd)
+    ok, why = _statuses(st)
+    e = max((np.abs(T[:, 0] - Tr) / np.abs(Tr)).max(), (np.abs(V[:, 0] - Vr) / np.abs(Vr).max()).max())
+    return Cell(e, 1e-9, [("statuses", ok, why)])
+
+
+#: function -> [(what the check compares, check)]; every declared function has at least one.
+CHECKS = {
+    "platform": [("pose vs reference [m, rad]", check_platform)],
+    "ik": [("theta, phi vs reference [rad]; unreachable refused", check_ik)],
+    "foot": [("foot centre vs reference [m]", check_foot)],
+    "foot_ik": [("foot(x) of the result vs the foot point [m]", check_foot_ik)],
+    "foot_ik_approx": [("x vs the report's mapping (reference)", check_foot_ik_approx)],
+    "fk": [("loop gap at theta [m]; near guess: same pose", check_fk)],
+    "jacobian": [("J vs reference derivative (rel.)", check_jacobian)],
+    "foot_jacobian": [("Jf vs reference derivative (rel.)", check_foot_jacobian)],
+    "joint_rates": [("thetad, thetadd vs reference (rel.)", check_joint_rates)],
+    "singularity": [("Delta, det(J_x) vs reference (rel.)", check_singularity)],
+    "inverse_dynamics": [("tau vs reference (Kane, rel.)", check_inverse_dynamics),
+                         ("power balance vs reference energy (rel.)", check_power),
+                         ("statics: gravity, massless foot map (rel.)", check_statics)],
+    "inverse_dynamics_multipliers": [("lambda: platform Newton-Euler (rel.)", check_multipliers)],
+    "leg_update": [("the same as ik, jacobian, inverse_dynamics", check_leg_update)],
+    "foot_force": [("foot_force(inverse_dynamics(f)) vs f (rel.)", check_foot_force)],
+    "loop_equations": [("f vs reference [m^2 / (l1 + l2)^2]", check_loop_equations)],
+    "passive_rates": [("phid, phidd vs reference (rel.)", check_passive_rates)],
+    "energy": [("T, V vs reference (rel.)", check_energy)],
+}
+#: checks of physics that need the reference's precision: double and CasADi only
+DOUBLE_ONLY = {check_power, check_statics}
+
+
+def run(ctx: Context) -> list[Row]:
+    rows = []
+    for f in ctx.manifest["functions"]:
+        for what, check in CHECKS[f["name"]]:
+            cells, info = {}, []
+            for kind, be in ctx.backends.items():
+                if not be.has(f["name"]) or (check in DOUBLE_ONLY and kind == "float"):
+                    continue
+                cell = check(ctx, be)
+                cells[kind] = cell
+                if getattr(cell, "info", ""):
+                    info.append(f"{HEAD[kind]}: {cell.info}")
+                for gate, ok, detail in cell.gates:
+                    if not ok:
+                        info.append(f"{HEAD[kind]}: FAILED {gate}" + (f" ({detail})" if detail else ""))
+            rows.append(Row(f["c"] or f["name"], what, cells, info))
+    return rows
+
+
+def table(rows: list[Row]) -> list[str]:
+    head = ["function", "check"] + [HEAD[k] for k in BACKENDS] + ["result"]
+    body = []
+    last = None
+    for r in rows:
+        cells = [r.cells[k].text() if k in r.cells else "-" for k in BACKENDS]
+        body.append([r.function if r.function != last else "", r.check] + cells + ["PASS" if r.ok else "FAIL"])
+        last = r.function
+        body += [["", "  " + line, "", "", "", ""] for line in r.info]
+    widths = [max(len(line[k]) for line in [head] + body if not line[1].startswith("  ") or k != 1)
+              for k in range(len(head))]
+    out = []
+    for line in [head] + body:
+        if line[1].startswith("  "):
+            out.append("  " + " " * (widths[0] + 2) + line[1].strip())
+        else:
+            out.append("  " + "  ".join(v.ljust(w) for v, w in zip(line, widths)).rstrip())
+    return out
+
+
+def verify(gen_dir, quiet: bool = False, label: str | None = None) -> bool:
+    """Run every check on ``gen_dir`` and print the table (with ``quiet``, only when a
+    check fails); True if all pass. A failure names the function, the check, the
+    backend and the figure against its bound."""
+    t = time.perf_counter()
+    ctx = Context(gen_dir)
+    rows = run(ctx)
+    good = all(r.ok for r in rows)
+    if not quiet or not good:
+        src = ctx.manifest["geometry"]["source"]
+        print(f"verification of {label or gen_dir} for {src} against tests/reference ({len(ctx.x)} reachable task "
+              f"points, {len(ctx.state[0])} dynamic states), in {time.perf_counter() - t:.1f} s:")
+        print("\n".join(table(rows)))
+        print("all checks passed" if good else "SOME CHECKS FAILED")
+        for r in rows:
+            for k, c in r.cells.items():
+                if not c.ok:
+                    gates = "; ".join(g for g, ok, _ in c.gates if not ok)
+                    print(f"FAILED: {r.function}, {r.check}, {HEAD[k]}: {c.text()}" + (f" ({gates})" if gates else ""))
+    return good
