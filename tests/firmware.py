@@ -10,13 +10,14 @@ double libm function, uses the heap, exceeds 16 KB of .text for the whole API at
 from __future__ import annotations
 
 import re
-import shutil
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
 import numpy as np
+
+from tests import debian
 
 ROOT = Path(__file__).resolve().parent.parent
 GEN = ROOT / "generated" / "c"
@@ -37,16 +38,10 @@ def run(cmd, **kw):
 
 
 def ensure_packages() -> None:
-    need = [pkg for tool, pkg in [("arm-none-eabi-gcc", "gcc-arm-none-eabi"),
-                                  ("arm-linux-gnueabihf-gcc", "gcc-arm-linux-gnueabihf"), ("qemu-arm", "qemu-user")]
-            if shutil.which(tool) is None]
-    if not Path("/usr/lib/arm-none-eabi/newlib").exists() and not Path("/usr/lib/arm-none-eabi/lib").exists():
-        need.append("libnewlib-arm-none-eabi")
-    if need:
-        print(f"firmware: installing {' '.join(need)}")
-        subprocess.run(["apt-get", "update", "-q"], check=True, stdout=subprocess.DEVNULL)
-        subprocess.run(["apt-get", "install", "-y", "-q", *need, "libnewlib-arm-none-eabi"], check=True,
-                       stdout=subprocess.DEVNULL, env={"DEBIAN_FRONTEND": "noninteractive", "PATH": "/usr/bin:/bin"})
+    debian.ensure({"arm-none-eabi-gcc": ("gcc-arm-none-eabi", "libnewlib-arm-none-eabi"),
+                   "arm-linux-gnueabihf-gcc": "gcc-arm-linux-gnueabihf", "qemu-arm": "qemu-user",
+                   ("/usr/lib/arm-none-eabi/newlib", "/usr/lib/arm-none-eabi/lib"): "libnewlib-arm-none-eabi"},
+                  "firmware")
 
 
 def build(opt: str, work: Path) -> dict:

@@ -9,11 +9,12 @@ too. A new finding is written to build/fuzz/crash-*: fix it, then keep it there
 from __future__ import annotations
 
 import os
-import shutil
 import struct
 import subprocess
 import sys
 from pathlib import Path
+
+from tests import debian
 
 ROOT = Path(__file__).resolve().parent.parent
 GEN = ROOT / "generated" / "c"
@@ -22,11 +23,7 @@ WORK = ROOT / "build" / "fuzz"
 
 def main() -> int:
     seconds = int(os.environ.get("FUZZ_SECONDS", "30"))
-    if shutil.which("clang") is None:
-        print("fuzz: installing clang")
-        subprocess.run(["apt-get", "update", "-q"], check=True, stdout=subprocess.DEVNULL)
-        subprocess.run(["apt-get", "install", "-y", "-q", "clang", "libclang-rt-14-dev"], check=True,
-                       stdout=subprocess.DEVNULL, env={"DEBIAN_FRONTEND": "noninteractive", "PATH": "/usr/bin:/bin"})
+    debian.ensure({"clang": ("clang", "libclang-rt-14-dev")}, "fuzz")
     WORK.mkdir(parents=True, exist_ok=True)
     failed = False
     for tag, src, flags, fmt in [("double", GEN / "pmleg.c", [], "d"), ("float", GEN / "pmleg_f32.c", ["-DFUZZ_FLOAT"], "f")]:

@@ -9,11 +9,12 @@
 from __future__ import annotations
 
 import re
-import shutil
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
+
+from tests import debian
 
 ROOT = Path(__file__).resolve().parent.parent
 GEN = ROOT / "generated" / "c"
@@ -48,11 +49,7 @@ def cycles(edges: dict) -> list:
 
 def main() -> int:
     failures = []
-    if shutil.which("cppcheck") is None:
-        print("static: installing cppcheck")
-        subprocess.run(["apt-get", "update", "-q"], check=True, stdout=subprocess.DEVNULL)
-        subprocess.run(["apt-get", "install", "-y", "-q", "cppcheck"], check=True, stdout=subprocess.DEVNULL,
-                       env={"DEBIAN_FRONTEND": "noninteractive", "PATH": "/usr/bin:/bin"})
+    debian.ensure({"cppcheck": "cppcheck"}, "static")
     for src in SOURCES:
         r = subprocess.run(["cppcheck", "--enable=warning,style,performance,portability", "--std=c99",
                             "--error-exitcode=1", "--quiet", "-I", str(GEN), str(src)], capture_output=True, text=True)
