@@ -1121,6 +1121,8 @@ def generate(geometry: Geometry, out_dir: str | Path, figures: bool = True) -> d
         raise FileExistsError(f"{out_dir} is not empty and holds no {MARKER}: refusing to replace it")
     model = build_model(geometry)
     files = render_c(model)
+    from . import package
+    files |= package.render(geometry)          # c/CMakeLists.txt, c/library.json
     files[MARKER] = manifest(model)
     files["DERIVATION.md"] = render_report(model, figures)
     cas = casadi_functions(model)
