@@ -43,10 +43,21 @@ check: $(VENV)/.stamp
 test: $(VENV)/.stamp check
 	$(PY) -m pytest -q -n 2 tests
 
-# Instructions (callgrind) and ns per call against hand-written C and CasADi codegen;
-# writes the README's table and fails when a goal reached regresses (installs
-# valgrind when missing).
-bench: $(VENV)/.stamp
+# The bench-only environment: SymForce (a baseline of make bench) and its pinned
+# dependencies, made anew when missing or older than its lock; never in .venv.
+BENCH_VENV := build/bench-venv
+BENCH_LOCK := tests/bench-requirements.lock
+$(BENCH_VENV)/.stamp: $(BENCH_LOCK)
+	rm -rf $(BENCH_VENV) && $(PYTHON3) -m venv $(BENCH_VENV)
+	$(BENCH_VENV)/bin/python -m pip install --disable-pip-version-check -q --no-deps -r $(BENCH_LOCK)
+	$(BENCH_VENV)/bin/python -m pip check --disable-pip-version-check -q
+	@touch $@
+
+# Instructions (callgrind) and ns per call against the hand-written C, CasADi's
+# code of the leg written in CasADi and SymForce's of the IK; writes the README's
+# table and fails when a goal reached regresses or the generated C exceeds its
+# instruction ceilings (installs valgrind and Eigen's headers when missing).
+bench: $(VENV)/.stamp $(BENCH_VENV)/.stamp
 	$(PY) -m tests.bench
 
 # Single vs double precision across the workspace: writes docs/accuracy.md.
