@@ -1,12 +1,25 @@
-"""`make bench`: ns and instructions per call of the generated functions.
+"""`make bench`: instructions and ns per call of the generated functions against what
+a user would pick instead.
 
-Three implementations of each, built with the same flags and measured in the
-same run: the generated C, the hand-written C (tests/c/hand_kinematics.c) and
-CasADi's own C code generation of the same function (for fk: Newton unrolled
-for a fixed number of iterations, since CasADi cannot generate code for its
-rootfinder). Instructions per call come from callgrind, as the difference between
+Implementations, all built with gcc/g++ -O2 and measured in the same run:
+
+- generated: pmleg's C (generated/c), double and float;
+- hand-written: tests/c/hand_*.c, written from the report's equations;
+- CasADi (own formulation): CasADi's C code generation of the leg written directly
+  in CasADi (tests/reference/casadi_kinematics.py, casadi_dynamics.py): the closed-form
+  kinematics, every derivative by CasADi's AD, the inverse dynamics by Lagrange's
+  equations of the reduced-coordinate Lagrangian, fk as Newton unrolled for a fixed
+  number of steps (CasADi generates no code for its rootfinder). Nothing of derive/
+  or generated/ goes into it;
+- SymForce (ik): SymForce's C++ code generation of the same closed form
+  (tests/symforce_ik.py, run in the bench-only environment build/bench-venv made by
+  `make bench` from tests/bench-requirements.lock; its output goes to build/bench/,
+  compiled with g++ -O2 behind tests/c/symforce_shim.cc).
+
+Before timing, every implementation's outputs are checked against the generated C's
+on every point. Instructions per call come from callgrind, as the difference between
 two repetition counts so that start-up cancels; they are repeatable. Times are
-best-of-5 and noisy on a shared machine: read the ratios.
+best-of-5 and noisy on a shared machine: read the instruction ratios.
 """
 
 from __future__ import annotations
@@ -18,45 +31,80 @@ import subprocess
 import sys
 import tempfile
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
 from tests import workspace
+from tests.reference import casadi_dynamics as cdyn
+from tests.reference import casadi_kinematics as ckin
 from tests.reference import kinematics as ref
 
 ROOT = Path(__file__).resolve().parent.parent
+WORK = ROOT / "build" / "bench"                       # build products of the bench, rewritten each run
+BENCH_VENV = ROOT / "build" / "bench-venv"            # SymForce's environment (Makefile: make bench)
+EIGEN = Path("/usr/include/eigen3")                   # SymForce's C++ includes <Eigen/Core>
 FLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Wshadow", "-Wconversion", "-Werror"]
-FK_UNROLL = 4        # CasADi fk: Newton iterations unrolled (warm start: 3-4 suffice)
+FK_UNROLL = ckin.FK_UNROLL
+FUNCS = ("ik", "fk", "jacobian", "joint_rates", "inverse_dynamics")
+IMPLS = {f: ("gen", "f32", "hand", "casadi") + (("symforce",) if f == "ik" else ()) for f in FUNCS}
+WIDTH = {"ik": 6, "fk": 3, "jacobian": 9, "joint_rates": 6, "inverse_dynamics": 3}   # output slots
+
+# Goals of issues 5 and 11 (section 5). Never loosened; HELD lists those met when this was
+# committed: a held goal that regresses fails the bench; one not held is reported.
+HAND_GOAL = 1.0       # every generated function at or below the hand-written C (instructions)
+IK_GOAL = 1.3         # pmleg_ik: at least 1.3x fewer instructions than the better of CasADi's and SymForce's
+ID_GOAL = 5.0         # pmleg_inverse_dynamics: at least 5x fewer than CasADi's Lagrangian by AD
+LEG_GOAL = 3000       # one leg update under 3,000 instructions, double and float
+HELD = {"hand", "ik", "inverse_dynamics", "leg"}
+# Ceilings: the generated C's instructions per call as committed; more fails the bench.
+CEILINGS = {"ik": 957, "jacobian": 1065, "joint_rates": 1287, "inverse_dynamics": 2524, "leg_update": 2874}
+
+TOL = {"double": 1e-9, "float": 1e-3}   # agreement with the generated C, relative to the point's largest output
+
+CASADI_OPS: dict = {}   # CasADi's elementary operations per function (its SX instructions), set by build
+LABEL = {"gen": "generated", "f32": "generated f32", "hand": "hand-written", "casadi": "casadi (own)",
+         "symforce": "symforce"}
 
 
-def casadi_sources(gen: Path, work: Path) -> None:
-    """CasADi codegen of ik and of an unrolled-Newton fk, with a small header."""
-    ik = ca.Function.load(str(gen / "casadi" / "ik.casadi"))
-    loop = ca.Function.load(str(gen / "casadi" / "loop_equations.casadi"))
-    geo, x = ca.SX.sym("geometry", 17), ca.SX.sym("x", 3)
-    th, ph = ik(geo, x)
-    cas_ik = ca.Function("cas_ik", [geo, x], [th, ph])
-    theta, x0 = ca.SX.sym("theta", 3), ca.SX.sym("x0", 3)
-    cth, sth = ca.SX.sym("c", 3), ca.SX.sym("s", 3)
-    fx = loop(geo, x, cth, sth)
-    step = ca.Function("step", [geo, x, cth, sth], [ca.solve(ca.jacobian(fx, x), fx)])
-    xk = x0
-    for _ in range(FK_UNROLL):
-        xk = xk - step(geo, xk, ca.cos(theta), ca.sin(theta))
-    cas_fk = ca.Function("cas_fk", [geo, theta, x0], [xk])
-    jac = ca.Function.load(str(gen / "casadi" / "jacobian.casadi"))
-    rates = ca.Function.load(str(gen / "casadi" / "joint_rates.casadi"))
-    xd, xdd = ca.SX.sym("xd", 3), ca.SX.sym("xdd", 3)
-    cas_jac = ca.Function("cas_jacobian", [geo, x], [jac(geo, x)])
-    cas_rates = ca.Function("cas_joint_rates", [geo, x, xd, xdd], list(rates(geo, x, xd, xdd)))
-    idyn = ca.Function.load(str(gen / "casadi" / "inverse_dynamics.casadi"))
-    ff = ca.SX.sym("f", 3)
-    # tau only, as pmleg_inverse_dynamics: CasADi then drops the multipliers' operations
-    cas_id = ca.Function("cas_inverse_dynamics", [geo, x, xd, xdd, ff], [idyn(geo, x, xd, xdd, ff)[0]])
-    funcs = (cas_ik, cas_fk, cas_jac, cas_rates, cas_id)
-    CASADI_OPS.update({"ik": _elementary_ops(cas_ik), "inverse_dynamics": _elementary_ops(cas_id)})
+def _install_debian(packages: list[str]) -> None:
+    env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
+    print(f"bench: installing {' '.join(packages)}")
+    subprocess.run(["apt-get", "update", "-q"], check=True, stdout=subprocess.DEVNULL, env=env)
+    subprocess.run(["apt-get", "install", "-y", "-q", *packages], check=True, stdout=subprocess.DEVNULL, env=env)
+
+
+def tools() -> str | None:
+    """valgrind (instruction counts) and Eigen's headers (SymForce's C++), installed when missing;
+    the bench environment must exist. Returns an error message or None."""
+    need = ([] if shutil.which("valgrind") else ["valgrind"]) + \
+        ([] if (EIGEN / "Eigen" / "Core").exists() else ["libeigen3-dev"])
+    if need:
+        try:
+            _install_debian(need)
+        except (OSError, subprocess.CalledProcessError) as e:
+            return (f"{' '.join(need)} needed and could not be installed ({e}); "
+                    f"install it (Debian: apt-get install {' '.join(need)})")
+    if shutil.which("g++") is None:
+        return "g++ is needed for SymForce's C++ (Debian: apt-get install g++)"
+    if not (BENCH_VENV / "bin" / "python").exists():
+        return f"the bench environment {BENCH_VENV} is missing: run `make bench`, which makes it"
+    return None
+
+
+def layout(gen: Path) -> ckin.Layout:
+    m = workspace.manifest(gen)["geometry"]
+    return ckin.Layout(m["limb_angles_deg"], m["platform_angles_deg"])
+
+
+def casadi_sources(lay: ckin.Layout, work: Path) -> None:
+    """CasADi's C code of the own formulation, with a small header of workspace sizes."""
+    funcs = (ckin.ik_function(lay, "cas_ik"), ckin.fk_function(lay, "cas_fk"),
+             ckin.jacobian_function(lay, "cas_jacobian"), ckin.joint_rates_function(lay, "cas_joint_rates"),
+             cdyn.inverse_dynamics_function(lay, "cas_inverse_dynamics"))
+    CASADI_OPS.update({f.name()[4:]: _elementary_ops(f) for f in funcs})
     cg = ca.CodeGenerator("casadi_gen.c", {"with_header": True})
     for f in funcs:
         cg.add(f)
@@ -65,8 +113,20 @@ def casadi_sources(gen: Path, work: Path) -> None:
         [f.sz_iw() for f in funcs], [f.sz_w() for f in funcs]
     (work / "casadi_bench.h").write_text(
         '#include "casadi_gen.h"\n'
-        f"#define CAS_ARG {max(sizes[0])}\n#define CAS_RES {max(sizes[1])}\n"
+        f"#define CAS_ARG {max(sizes[0])}\n#define CAS_RES {max(max(sizes[1]), 2)}\n"
         f"#define CAS_IW {max(max(sizes[2]), 1)}\n#define CAS_W {max(sizes[3])}\n")
+
+
+def symforce_sources(gen: Path, work: Path) -> float:
+    """SymForce's C++ of the IK, by tests/symforce_ik.py in the bench environment; seconds taken."""
+    m = workspace.manifest(gen)["geometry"]
+    t = time.perf_counter()
+    r = subprocess.run([str(BENCH_VENV / "bin" / "python"), "-I", str(ROOT / "tests" / "symforce_ik.py"),
+                        str(work / "symforce"), *map(str, m["limb_angles_deg"]), *map(str, m["platform_angles_deg"])],
+                       capture_output=True, text=True, cwd=str(work))
+    if r.returncode != 0:
+        raise RuntimeError(f"tests/symforce_ik.py failed:\n{r.stderr[-3000:]}")
+    return time.perf_counter() - t
 
 
 def _elementary_ops(f) -> int:
@@ -77,22 +137,30 @@ def _elementary_ops(f) -> int:
 
 
 def build(gen: Path, work: Path) -> Path:
-    casadi_sources(gen, work)
+    t = time.perf_counter()
+    casadi_sources(layout(gen), work)
+    t_cas = time.perf_counter() - t
+    t_sf = symforce_sources(gen, work)
     c = ROOT / "tests" / "c"
-    objs = []
-    for src, flags in [(gen / "c" / "pmleg.c", FLAGS), (gen / "c" / "pmleg_f32.c", FLAGS), (c / "hand_kinematics.c", FLAGS),
-                       (c / "hand_velocity.c", FLAGS), (c / "hand_dynamics.c", FLAGS),
-                       (work / "casadi_gen.c", ["-std=c99", "-O2"]), (c / "bench.c", ["-std=c99", "-O2"])]:
-        obj = work / (src.stem + ".o")
-        subprocess.run(["gcc", *flags, "-I", str(gen / "c"), "-I", str(c), "-I", str(work), "-c", str(src),
-                        "-o", str(obj)], check=True)
-        objs.append(str(obj))
+    inc = ["-I", str(gen / "c"), "-I", str(c), "-I", str(work)]
+    jobs = [["gcc", *f, *inc, "-c", str(src), "-o", str(work / (src.stem + ".o"))] for src, f in
+            [(gen / "c" / "pmleg.c", FLAGS), (gen / "c" / "pmleg_f32.c", FLAGS), (c / "hand_kinematics.c", FLAGS),
+             (c / "hand_velocity.c", FLAGS), (c / "hand_dynamics.c", FLAGS),
+             (work / "casadi_gen.c", ["-std=c99", "-O2"]), (c / "bench.c", ["-std=c99", "-O2"])]]
+    jobs.append(["g++", "-std=c++17", "-O2", "-Wall", "-Wextra", "-Werror", "-isystem", str(EIGEN), *inc,
+                 "-I", str(work / "symforce"), "-c", str(c / "symforce_shim.cc"), "-o", str(work / "symforce_shim.o")])
+    with ThreadPoolExecutor(2) as pool:
+        for r in pool.map(lambda cmd: subprocess.run(cmd, capture_output=True, text=True), jobs):
+            if r.returncode != 0:
+                raise RuntimeError(f"{' '.join(r.args)}\n{r.stderr[-3000:]}")
     exe = work / "bench"
-    subprocess.run(["gcc", "-o", str(exe), *objs, "-lm"], check=True)
+    subprocess.run(["g++", "-o", str(exe), *(cmd[-1] for cmd in jobs), "-lm"], check=True)
+    print(f"bench: built in {time.perf_counter() - t:.0f} s (CasADi's functions and code {t_cas:.1f} s, "
+          f"SymForce's code generation {t_sf:.1f} s)")
     return exe
 
 
-def points(gen: Path, path: Path, n: int = 1000) -> None:
+def points(gen: Path, path: Path, n: int = 1000):
     G = workspace.reference_geometry(gen)
     x = workspace.reachable(G, n, seed=99, tilt=0.5)
     th, _, _ = ref.ik(G, x)
@@ -105,16 +173,78 @@ def points(gen: Path, path: Path, n: int = 1000) -> None:
     return x, xd, xdd, f, th, x0
 
 
-def instructions(exe: Path, impl: str, func: str, pts: Path, reps: int) -> int:
+def dump(exe: Path, impl: str, func: str, pts: Path, work: Path) -> np.ndarray:
+    """(status, outputs) of every point, (n, 10)."""
+    out = work / f"out_{impl}_{func}.bin"
+    subprocess.run([str(exe), impl, func, str(pts), "dump", str(out)], check=True)
+    return np.fromfile(out, dtype=np.float64).reshape(-1, 10)
+
+
+def agreement(exe: Path, pts: Path, work: Path) -> tuple[dict, list[str]]:
+    """Worst disagreement of each implementation with the generated C (relative to the
+    point's largest output), and the failures: a non-OK status or an error over TOL."""
+    worst, bad = {}, []
+    for func in FUNCS:
+        ref_rows = dump(exe, "gen", func, pts, work)
+        w = WIDTH[func]
+        scale = np.maximum(1.0, np.abs(ref_rows[:, 1:1 + w]).max(axis=1))
+        for impl in IMPLS[func]:
+            rows = ref_rows if impl == "gen" else dump(exe, impl, func, pts, work)
+            if np.any(rows[:, 0] != 0):
+                bad.append(f"{impl} {func}: status {int(rows[rows[:, 0] != 0][0, 0])} "
+                           f"at {np.count_nonzero(rows[:, 0])} points")
+                continue
+            err = np.abs(rows[:, 1:1 + w] - ref_rows[:, 1:1 + w]).max(axis=1) / scale
+            worst[(impl, func)] = float(err.max()) if np.all(np.isfinite(err)) else float("inf")
+            tol = TOL["float" if impl == "f32" else "double"]
+            if not worst[(impl, func)] <= tol:
+                bad.append(f"{impl} {func}: differs from the generated C by {worst[(impl, func)]:.2e} "
+                           f"(relative; tolerance {tol:g})")
+    return worst, bad
+
+
+def _callgrind_split(text: str) -> tuple[int, int]:
+    """(all instructions, those in libm) of a callgrind output: the self costs, each in the
+    object (ob=) it was spent in; the line after calls= is a call's inclusive cost, skipped."""
+    names, ob, total, libm, skip = {}, "", 0, 0, False
+    for line in text.splitlines():
+        if skip:
+            skip = False
+            continue
+        m = re.match(r"(c?)ob=\((\d+)\)(?: (.*))?$", line)
+        if m:
+            if m.group(3):
+                names[m.group(2)] = m.group(3)
+            if not m.group(1):
+                ob = names[m.group(2)]
+        elif line.startswith("calls="):
+            skip = True
+        elif line and (line[0].isdigit() or line[0] in "+-*"):
+            cost = int(line.split()[-1])
+            total += cost
+            libm += cost if "/libm" in ob else 0
+    summary = re.search(r"^(?:summary|totals):\s*(\d+)", text, re.M)
+    if summary is None or int(summary.group(1)) != total:
+        raise RuntimeError("callgrind output not understood: its self costs do not add up to its summary")
+    return total, libm
+
+
+def instructions(exe: Path, impl: str, func: str, pts: Path, reps: int) -> tuple[int, int]:
+    """(instructions, of which in libm) of one run under callgrind."""
     with tempfile.TemporaryDirectory() as d:
         out = Path(d) / "cg.out"
         r = subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", str(exe), impl, func,
                             str(pts), str(reps)], capture_output=True, text=True)
         if r.returncode != 0:
             raise RuntimeError(r.stderr[-2000:])
-        text = out.read_text()
-        m = re.search(r"^summary:\s*(\d+)", text, re.M) or re.search(r"^totals:\s*(\d+)", text, re.M)
-        return int(m.group(1))
+        return _callgrind_split(out.read_text())
+
+
+def per_call(exe: Path, impl: str, func: str, pts: Path, n: int) -> tuple[float, float]:
+    """(instructions, of which in libm) per call: reps=1 runs the loop 5 times (best-of-5
+    timing), reps=0 not at all."""
+    (a1, m1), (a0, m0) = instructions(exe, impl, func, pts, 1), instructions(exe, impl, func, pts, 0)
+    return (a1 - a0) / (5 * n), (m1 - m0) / (5 * n)
 
 
 def _best_ns(fn, n: int) -> float:
@@ -140,65 +270,151 @@ def numpy_reference_ns(gen: Path, state) -> dict:
             "inverse_dynamics": _best_ns(lambda: rdyn.inverse_dynamics(G, M, x, xd, xdd, f), n)}
 
 
-CASADI_OPS: dict = {}   # CasADi's elementary operations per function (its SX instructions), set by build
-CASADI_GOAL = 1.5     # issue 5: at least 1.5x fewer instructions than CasADi's code (ik, inverse dynamics)
-LEG_GOAL = 3000       # issue 5: one leg update under 3,000 instructions
+# --------------------------------------------------------------------------
+# goals
+
+def measures(rows, leg: dict) -> dict:
+    """The goals' figures and whether each is met."""
+    res = dict(rows)
+    hand = max(r["gen"][0] / r["hand"][0] for _, r in rows)
+    best_ik = min(("casadi", "symforce"), key=lambda k: res["ik"][k][0])
+    ik = res["ik"][best_ik][0] / res["ik"]["gen"][0]
+    idyn = res["inverse_dynamics"]["casadi"][0] / res["inverse_dynamics"]["gen"][0]
+    worst_leg = max(leg["gen_fused"], leg["f32_fused"])
+    return {"hand": (hand, hand <= HAND_GOAL), "ik": (ik, ik >= IK_GOAL, best_ik),
+            "inverse_dynamics": (idyn, idyn >= ID_GOAL), "leg": (worst_leg, worst_leg < LEG_GOAL)}
 
 
 def goal_lines(rows, leg: dict) -> list[str]:
-    """The benchmark goals of issue 5, measured, each marked met or NOT MET."""
+    """The benchmark goals, measured, each marked met or NOT MET."""
+    m = measures(rows, leg)
     res = dict(rows)
 
     def mark(ok: bool) -> str:
         return "met" if ok else "NOT MET"
-    worst = max(r["gen"][0] / r["hand"][0] for _, r in rows)
-    out = [f"- every generated function at or below the hand-written C in instructions: worst {worst:.2f}x, "
-           f"{mark(worst <= 1.0)}"]
-    for func in ("ik", "inverse_dynamics"):
-        ratio = res[func]["casadi"][0] / res[func]["gen"][0]
-        out.append(f"- `pmleg_{func}` at least {CASADI_GOAL}x fewer instructions than CasADi's code: "
-                   f"{ratio:.2f}x, {mark(ratio >= CASADI_GOAL)}")
-    worst_leg = max(leg["gen_fused"], leg["f32_fused"])
-    out.append(f"- one leg update under {LEG_GOAL:,} instructions: {leg['gen_fused']:,.0f} as `pmleg_leg_update` "
-               f"(float {leg['f32_fused']:,.0f}; {leg['gen']:,.0f} as three calls), {mark(worst_leg < LEG_GOAL)}")
-    return out
+    ik, idyn = res["ik"], res["inverse_dynamics"]
+    name = {"casadi": "CasADi's", "symforce": "SymForce's"}
+    return [
+        f"- every generated function at or below the hand-written C in instructions: worst {m['hand'][0]:.2f}x, "
+        f"{mark(m['hand'][1])}",
+        f"- `pmleg_ik` at least {IK_GOAL}x fewer instructions than the better of CasADi's ({ik['casadi'][0]:,.0f}) "
+        f"and SymForce's ({ik['symforce'][0]:,.0f}) code, here {name[m['ik'][2]]}: {m['ik'][0]:.2f}x, "
+        f"{mark(m['ik'][1])}",
+        f"- `pmleg_inverse_dynamics` at least {ID_GOAL:g}x fewer instructions than CasADi's code of the "
+        f"Lagrangian by AD ({idyn['casadi'][0]:,.0f}): {m['inverse_dynamics'][0]:.2f}x, "
+        f"{mark(m['inverse_dynamics'][1])}",
+        f"- one leg update under {LEG_GOAL:,} instructions: {leg['gen_fused']:,.0f} as `pmleg_leg_update` "
+        f"(float {leg['f32_fused']:,.0f}; {leg['gen']:,.0f} as three calls), {mark(m['leg'][1])}",
+        "- the generated C at or below its instruction counts as committed (ik "
+        + ", ".join(f"{k.replace('_', ' ')} {v:,}" if k != "ik" else f"{v:,}" for k, v in CEILINGS.items())
+        + f"): {mark(not ceiling_failures(rows, leg))}",
+    ]
 
 
-def write_readme(rows, ref_ns, gen: Path, leg: dict, goals: list[str]) -> None:
+def ceiling_failures(rows, leg: dict) -> list[str]:
+    res = dict(rows)
+    got = {f: res[f]["gen"][0] for f in CEILINGS if f in res}
+    got["leg_update"] = leg["gen_fused"]
+    return [f"generated pmleg_{f} takes {got[f]:,.1f} instructions (ceiling {c:,})"
+            for f, c in CEILINGS.items() if round(got[f]) > c]
+
+
+def failures(rows, leg: dict) -> list[str]:
+    """Held goals that regressed and exceeded ceilings."""
+    m = measures(rows, leg)
+    out = []
+    if "hand" in HELD and not m["hand"][1]:
+        out += [f"generated pmleg_{f} uses {r['gen'][0] / r['hand'][0]:.2f}x the hand-written instructions "
+                f"(goal <= {HAND_GOAL}x)" for f, r in rows if r["gen"][0] / r["hand"][0] > HAND_GOAL]
+    if "ik" in HELD and not m["ik"][1]:
+        out.append(f"pmleg_ik needs {m['ik'][0]:.2f}x fewer instructions than {m['ik'][2]}'s code "
+                   f"(goal >= {IK_GOAL}x)")
+    if "inverse_dynamics" in HELD and not m["inverse_dynamics"][1]:
+        out.append(f"pmleg_inverse_dynamics needs {m['inverse_dynamics'][0]:.2f}x fewer instructions than "
+                   f"CasADi's code (goal >= {ID_GOAL:g}x)")
+    if "leg" in HELD:
+        out += [f"pmleg{'f' if k.startswith('f32') else ''}_leg_update takes {leg[k]:,.0f} instructions "
+                f"(goal < {LEG_GOAL:,})" for k in ("gen_fused", "f32_fused") if leg[k] >= LEG_GOAL]
+    for goal in sorted({"hand", "ik", "inverse_dynamics", "leg"} - HELD):
+        if m[goal][1]:
+            print(f"bench: goal '{goal}' is now met: add it to HELD in tests/bench.py to hold it")
+    return out + ceiling_failures(rows, leg)
+
+
+# --------------------------------------------------------------------------
+# README
+
+def write_readme(rows, ref_ns, gen: Path, leg: dict, goals: list[str], worst: dict) -> None:
     """The benchmark table in README.md, between the bench markers."""
     ops = {f["name"]: f["ops"] for f in workspace.manifest(gen)["functions"]}
+    res = dict(rows)
     lines = ["| function | ops | instr/call | ns/call | f32 instr | f32 ns | hand-written instr | "
-             "generated / hand | CasADi codegen instr | CasADi / generated | numpy ns | numpy / generated (ns) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for func, res in rows:
-        g, f, h, c = res["gen"], res["f32"], res["hand"], res["casadi"]
+             "generated / hand | CasADi (own formulation) instr | CasADi / generated | SymForce instr | "
+             "SymForce / generated | numpy ns | numpy / generated (ns) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for func, r in rows:
+        g, f, h, c = r["gen"], r["f32"], r["hand"], r["casadi"]
+        sf = f"{r['symforce'][0]:.0f} | {r['symforce'][0] / g[0]:.2f}x" if "symforce" in r else "- | -"
         npy = (f"{ref_ns[func]:.0f} | {ref_ns[func] / g[1]:.0f}x") if func in ref_ns else "- | -"
         lines.append(f"| `pmleg_{func}` | {ops.get('pmleg_' + func, '')} | {g[0]:.0f} | {g[1]:.0f} | {f[0]:.0f} | "
-                     f"{f[1]:.0f} | {h[0]:.0f} | {g[0] / h[0]:.2f}x | {c[0]:.0f} | {c[0] / g[0]:.2f}x | {npy} |")
-    def ratio(func):
-        return dict(rows)[func]["casadi"][0] / dict(rows)[func]["gen"][0]
+                     f"{f[1]:.0f} | {h[0]:.0f} | {g[0] / h[0]:.2f}x | {c[0]:.0f} | {c[0] / g[0]:.2f}x | {sf} | "
+                     f"{npy} |")
+    def ins(func, impl, less_libm=False):
+        return f"{res[func][impl][0] - (res[func][impl][2] if less_libm else 0):,.0f}"
+
+    def lm(func, impl):
+        return f"{res[func][impl][2]:,.0f}"
+    dbl = max(v for (impl, _), v in worst.items() if impl != "f32")
+    flt = max(v for (impl, _), v in worst.items() if impl == "f32")
     text = "\n".join(lines) + (
-        "\n\nnumpy ns: the references of tests/reference/, vectorised over all points, per point; the jacobian "
-        "and the joint rates have none of their own (the tests differentiate the reference IK numerically). "
-        "One leg's control tick "
-        f"(pmleg_ik without phi, pmleg_jacobian, pmleg_inverse_dynamics): {leg['gen']:.0f} instructions "
-        f"(double), {leg['f32']:.0f} (float); the same as one `pmleg_leg_update`: {leg['gen_fused']:.0f} "
-        f"(double), {leg['f32_fused']:.0f} (float). `pmleg_ik` above computes theta and phi, as the hand-written "
-        "and CasADi versions do. Instructions from callgrind "
-        "(repeatable); times best of 5 on a shared machine (noisy); x86-64, gcc -O2; fk warm-started one "
-        f"control tick away, CasADi's fk {FK_UNROLL} unrolled Newton steps. Written by `make bench`."
-        "\n\nGoals (issue 5), as measured in this run:\n\n" + "\n".join(goals) +
-        "\n\nCasADi's code here is generated from pmleg's own CasADi export, which evaluates the same derived "
-        "expressions as the C (one source for each equation): every improvement of the derivation reaches both. "
-        "The ratio therefore measures emission alone (CSE, the shared levels, the own sin/cos/atan2 against "
-        "libm's). For `pmleg_ik`, where trigonometry is half the work, that is worth "
-        f"{ratio('ik'):.2f}x. The inverse dynamics is arithmetic: CasADi's function has "
-        f"{CASADI_OPS.get('inverse_dynamics', 0):,} elementary operations to the C's "
-        f"{ops.get('pmleg_inverse_dynamics', 0):,} plus a 3x3 solve, and needs "
-        f"{dict(rows)['inverse_dynamics']['casadi'][0]:,.0f} instructions to the C's "
-        f"{dict(rows)['inverse_dynamics']['gen'][0]:,.0f} (input checks included): {ratio('inverse_dynamics'):.2f}x. "
-        + ("A 1.5x ratio would need a formulation that the C evaluates and the CasADi export does not, which the "
-           "one-source rule excludes." if ratio("inverse_dynamics") < CASADI_GOAL else ""))
+        "\n\nOne leg's control tick (pmleg_ik without phi, pmleg_jacobian, pmleg_inverse_dynamics): "
+        f"{leg['gen']:.0f} instructions (double), {leg['f32']:.0f} (float); the same as one `pmleg_leg_update`: "
+        f"{leg['gen_fused']:.0f} (double), {leg['f32_fused']:.0f} (float). `pmleg_ik` above computes theta and "
+        "phi, as every other implementation does. Instructions from callgrind (repeatable); times best of 5 on a "
+        "shared machine (noisy); x86-64, gcc/g++ -O2, 1,000 reachable task points (|psi| <= 0.5); fk "
+        f"warm-started one control tick away, CasADi's fk {FK_UNROLL} unrolled Newton steps. Before timing, the "
+        f"bench checks every implementation against the generated C on every point: worst {dbl:.0e} relative "
+        f"(double), {flt:.0e} (float). numpy ns: the references of tests/reference/, vectorised over all points, "
+        "per point. Written by `make bench`."
+        "\n\nGoals (issues 5 and 11), as measured in this run:\n\n" + "\n".join(goals) +
+        "\n\nThe baselines are what a user would pick instead of pmleg, each formulated without pmleg's "
+        "derivation:\n\n"
+        "- **CasADi (own formulation)**: the leg written directly in CasADi SX "
+        "(`tests/reference/casadi_kinematics.py`, `casadi_dynamics.py`, casadi and numpy only, typed from "
+        "docs/conventions.md), CasADi's C code generation with its common-subexpression elimination on. The "
+        "kinematics is the documented closed form (psi_z and O7 from the plane constraints, theta_i = "
+        "atan2(B_i, A_i) + atan2(sqrt(Delta_i), -C_i), phi_i from the limb closure); the Jacobian and the joint "
+        "rates are CasADi's AD of theta(x); fk is Newton on the loop equations with the Jacobian by AD, unrolled; "
+        "the inverse dynamics is Lagrange's equations of the reduced-coordinate Lagrangian L(x, xd) = T - V, every "
+        "derivative by AD (body velocities by the Jacobians of the positions, the platform's body angular "
+        "velocity vee(R^T Rdot), d/dt dL/dxd by forward-mode directional derivatives: of the forms tried the "
+        "one with the fewest operations), tau = J^-T (d/dt dL/dxd - dL/dx - Jf^T f) by `ca.solve`. CasADi's "
+        f"functions have {CASADI_OPS.get('ik', 0):,} (ik), {CASADI_OPS.get('jacobian', 0):,} (jacobian), "
+        f"{CASADI_OPS.get('joint_rates', 0):,} (joint rates) and {CASADI_OPS.get('inverse_dynamics', 0):,} "
+        "(inverse dynamics) elementary operations (SX instructions less inputs, outputs and constants) to the "
+        "ops column's figures for the C.\n"
+        "- **SymForce** 0.12.0 (ik): the same closed form in SymForce's symbolic API (`tests/symforce_ik.py`), "
+        "its C++ code generation with its default CSE, the lengths as arguments and the structural angles as "
+        "numbers, as in pmleg. It is installed into `build/bench-venv` from `tests/bench-requirements.lock` by "
+        "`make bench`, never into the pinned `.venv`, and its output is written to `build/bench/`, never "
+        "committed.\n"
+        "- **hand-written C** (`tests/c/hand_*.c`): the kinematics, rates and inverse dynamics (Kane's method in "
+        "task coordinates) coded by hand in C99 from docs/conventions.md, default layout only, with input checks "
+        "and statuses as pmleg's.\n\n"
+        "Why this is fair: every baseline computes the same outputs from the same inputs (checked above, point "
+        "by point), in double precision, with the same compiler and -O2, one call per point, and gets the "
+        "structural angles baked in as pmleg does. CasADi's and SymForce's code check no inputs and return no "
+        "status; pmleg's counts include its input checks and statuses. What differs is the formulation, which is what the "
+        "comparison is for, and where the instructions go says how: "
+        f"`pmleg_ik` spends {lm('ik', 'gen')} of its {ins('ik', 'gen')} instructions in libm (it has its own "
+        f"sin/cos/atan2, and takes theta_i with one atan2 from its sine and cosine); CasADi's ik {lm('ik', 'casadi')} "
+        f"of {ins('ik', 'casadi')} and SymForce's {lm('ik', 'symforce')} of {ins('ik', 'symforce')} (the closed "
+        "form's nine atan2, the sines and cosines of the tilts and of theta_i, libm's), so the ik ratio is mostly "
+        f"trigonometry: without libm CasADi's ik takes {ins('ik', 'casadi', True)} instructions. The inverse "
+        f"dynamics' ratio is arithmetic: CasADi's spends {lm('inverse_dynamics', 'casadi')} of its "
+        f"{ins('inverse_dynamics', 'casadi')} in libm, and its {CASADI_OPS.get('inverse_dynamics', 0):,} "
+        f"elementary operations stand against the C's {ops.get('pmleg_inverse_dynamics', 0):,} in the projected "
+        "Newton-Euler form of docs/dynamics.md.")
     readme = ROOT / "README.md"
     body = readme.read_text()
     start, end = "<!-- bench:start -->", "<!-- bench:end -->"
@@ -209,81 +425,65 @@ def write_readme(rows, ref_ns, gen: Path, leg: dict, goals: list[str]) -> None:
 
 
 def main() -> int:
-    if shutil.which("valgrind") is None:
-        print("bench: installing valgrind (instruction counts)")
-        env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
-        try:
-            subprocess.run(["apt-get", "update", "-q"], check=True, stdout=subprocess.DEVNULL, env=env)
-            subprocess.run(["apt-get", "install", "-y", "-q", "valgrind"], check=True, stdout=subprocess.DEVNULL,
-                           env=env)
-        except (OSError, subprocess.CalledProcessError) as e:
-            print(f"bench: valgrind is needed for instruction counts and could not be installed ({e}); "
-                  "install it (Debian: apt-get install valgrind)", file=sys.stderr)
-            return 2
+    t_start = time.perf_counter()
+    err = tools()
+    if err:
+        print(f"bench: {err}", file=sys.stderr)
+        return 2
     gen = ROOT / "generated"
     n = 1000
-    with tempfile.TemporaryDirectory() as d:
-        work = Path(d)
-        exe = build(gen, work)
-        pts = work / "points.bin"
-        state = points(gen, pts, n)
-        rows = []
-        for func in ("ik", "fk", "jacobian", "joint_rates", "inverse_dynamics"):
-            res = {}
-            for impl in ("gen", "f32", "hand", "casadi"):
-                i1 = instructions(exe, impl, func, pts, 0)
-                i2 = instructions(exe, impl, func, pts, 1)
-                # reps=1 runs the loop 5 times (best-of-5 timing)
-                ipc = (i2 - i1) / (5 * n)
-                ns = float(subprocess.run([str(exe), impl, func, str(pts), "50" if func == "fk" else "200"],
-                                          capture_output=True, text=True, check=True).stdout)
-                res[impl] = (ipc, ns)
-            rows.append((func, res))
-        leg = {}
-        for impl in ("gen", "f32"):
-            for func, key in (("leg", impl), ("leg_update", impl + "_fused")):
-                i1 = instructions(exe, impl, func, pts, 0)
-                i2 = instructions(exe, impl, func, pts, 1)
-                leg[key] = (i2 - i1) / (5 * n)
-        ref_ns = numpy_reference_ns(gen, state)
+    shutil.rmtree(WORK, ignore_errors=True)
+    WORK.mkdir(parents=True)
+    exe = build(gen, WORK)
+    pts = WORK / "points.bin"
+    state = points(gen, pts, n)
+    worst, bad = agreement(exe, pts, WORK)
+    if bad:
+        for line in bad:
+            print(f"bench: FAIL: {line}")
+        return 1
+
+    jobs = [(impl, func) for func in FUNCS for impl in IMPLS[func]] + \
+        [(impl, func) for impl in ("gen", "f32") for func in ("leg", "leg_update")]
+    with ThreadPoolExecutor(2) as pool:      # callgrind counts do not depend on the load
+        ipc = dict(zip(jobs, pool.map(lambda j: per_call(exe, *j, pts, n), jobs)))
+    rows = []
+    for func in FUNCS:
+        res = {}
+        for impl in IMPLS[func]:
+            ns = float(subprocess.run([str(exe), impl, func, str(pts), "50" if func == "fk" else "200"],
+                                      capture_output=True, text=True, check=True).stdout)
+            res[impl] = (ipc[(impl, func)][0], ns, ipc[(impl, func)][1])   # (instr, ns, instr in libm)
+        rows.append((func, res))
+    leg = {key: ipc[(impl, func)][0] for impl in ("gen", "f32")
+           for func, key in (("leg", impl), ("leg_update", impl + "_fused"))}
+    ref_ns = numpy_reference_ns(gen, state)
+
     print(f"pmleg bench: {n} reachable task points (|psi| <= 0.5), gcc {' '.join(FLAGS[:2])}; "
           f"fk warm-started one control tick away; CasADi fk = {FK_UNROLL} unrolled Newton steps")
-    print(f"{'function':<24}{'implementation':<16}{'instr/call':>12}{'ns/call':>10}{'instr vs hand':>15}{'ns vs hand':>12}")
+    print(f"{'function':<24}{'implementation':<16}{'instr/call':>12}{'in libm':>9}{'ns/call':>10}{'instr / gen':>13}"
+          f"{'instr vs hand':>15}{'agrees to':>11}")
     for func, res in rows:
-        hi, hn = res["hand"]
-        for impl, label in (("gen", "generated"), ("f32", "generated f32"), ("hand", "hand-written"),
-                            ("casadi", "casadi codegen")):
-            ipc, ns = res[impl]
-            print(f"pmleg_{func:<18}{label:<16}{ipc:>12.0f}{ns:>10.1f}{ipc / hi:>14.2f}x{ns / hn:>11.2f}x")
+        hi, gi = res["hand"][0], res["gen"][0]
+        for impl in IMPLS[func]:
+            i, ns, lm = res[impl]
+            print(f"pmleg_{func:<18}{LABEL[impl]:<16}{i:>12.0f}{lm:>9.0f}{ns:>10.1f}{i / gi:>12.2f}x{i / hi:>14.2f}x"
+                  f"{worst[(impl, func)]:>11.0e}")
     for func, ns in ref_ns.items():
         gen_ns = dict(rows)[func]["gen"][1]
-        print(f"pmleg_{func:<18}{'numpy reference':<16}{'':>12}{ns:>10.0f}   ({ns / gen_ns:.0f}x the generated C's ns)")
+        print(f"pmleg_{func:<18}{'numpy reference':<16}{'':>21}{ns:>10.0f}   ({ns / gen_ns:.0f}x the generated C's ns)")
     print(f"one leg's tick (pmleg_ik without phi, pmleg_jacobian, pmleg_inverse_dynamics): "
           f"{leg['gen']:.0f} instructions (double), {leg['f32']:.0f} (float); as one pmleg_leg_update: "
           f"{leg['gen_fused']:.0f} (double), {leg['f32_fused']:.0f} (float)")
     goals = goal_lines(rows, leg)
     for line in goals:
         print("goal: " + line[2:])
-    write_readme(rows, ref_ns, gen, leg, goals)
-    # the goals reached are held: a regression fails the bench
-    failed = False
-    res = dict(rows)
-    for func, r in rows:
-        ratio = r["gen"][0] / r["hand"][0]
-        if ratio > 1.0:
-            print(f"bench: FAIL: generated pmleg_{func} uses {ratio:.2f}x the hand-written instructions "
-                  "(goal <= 1.0x)")
-            failed = True
-    ik = res["ik"]["casadi"][0] / res["ik"]["gen"][0]
-    if ik < CASADI_GOAL:
-        print(f"bench: FAIL: pmleg_ik needs {ik:.2f}x fewer instructions than CasADi's code (goal >= {CASADI_GOAL}x)")
-        failed = True
-    for key in ("gen_fused", "f32_fused"):
-        if leg[key] >= LEG_GOAL:
-            print(f"bench: FAIL: pmleg{'f' if key.startswith('f32') else ''}_leg_update takes {leg[key]:,.0f} "
-                  f"instructions (goal < {LEG_GOAL:,})")
-            failed = True
-    return 1 if failed else 0
+    write_readme(rows, ref_ns, gen, leg, goals, worst)
+    fails = failures(rows, leg)
+    for line in fails:
+        print(f"bench: FAIL: {line}")
+    print(f"bench: {time.perf_counter() - t_start:.0f} s")
+    return 1 if fails else 0
 
 
 if __name__ == "__main__":

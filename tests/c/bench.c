@@ -1,14 +1,25 @@
 /*
- * Benchmark harness: calls one implementation of ik or fk over the points in a
+ * Benchmark harness: calls one implementation of a function over the points in a
  * binary input file, `reps` times, and prints ns per call (best of 5 runs).
  * Instructions per call are measured from outside with callgrind, as the
  * difference between two repetition counts (start-up cancels).
  *
  *   bench IMPL FUNC POINTS_FILE REPS
- *     IMPL: gen | f32 | hand | casadi   FUNC: ik | fk | jacobian | joint_rates | inverse_dynamics
- *     (and gen | f32 with FUNC leg: ik without phi, jacobian and inverse dynamics in one tick)
+ *   bench IMPL FUNC POINTS_FILE dump OUT_FILE
+ *     IMPL: gen | f32 | hand | casadi | symforce (ik only)
+ *     FUNC: ik | fk | jacobian | joint_rates | inverse_dynamics
+ *     (and gen | f32 with FUNC leg: ik without phi, jacobian and inverse dynamics in one
+ *     tick, or leg_update: the same as one call)
+ *   dump writes, per point, the status and the 9 output slots as doubles (ik: theta,
+ *   phi; fk: x; jacobian: J row-major; joint_rates: thetad, thetadd; inverse dynamics:
+ *   tau; unused slots 0), so that the bench can check that every implementation it
+ *   times computes the same numbers.
  *
- * The points file holds n rows of 15 doubles: x[3], theta[3], x0[3] (x0 = x plus a
+ * "casadi" is CasADi's C code generation of tests/reference/casadi_*.py (the
+ * kinematics and the Lagrangian written directly in CasADi); "symforce" is
+ * SymForce's C++ code generation of tests/symforce_ik.py behind tests/c/symforce_shim.cc.
+ *
+ * The points file holds n rows of 18 doubles: x[3], theta[3], x0[3] (x0 = x plus a
  * control tick, the warm-start guess for fk), xd[3], xdd[3], f_foot[3].
  */
 #define _POSIX_C_SOURCE 199309L
@@ -23,6 +34,7 @@
 #include "hand_velocity.h"
 #include "hand_dynamics.h"
 #include "casadi_bench.h"
+#include "symforce_shim.h"
 
 #define MAXN 4096
 
@@ -35,21 +47,22 @@ static hand_geometry H;
 static hand_masses HM;
 
 /* ik computes theta and phi in every implementation (the same work) */
-static int run_gen_ik(int k, double out[3]) { double phi[3]; return pmleg_ik(&G, pts[k], out, phi); }
-static int run_gen_fk(int k, double out[3]) { return pmleg_fk(&G, pts[k] + 3, pts[k] + 6, out); }
-static int run_hand_ik(int k, double out[3]) { double phi[3]; return hand_ik(&H, pts[k], out, phi); }
-static int run_hand_fk(int k, double out[3]) { return hand_fk(&H, pts[k] + 3, pts[k] + 6, out); }
+static int run_gen_ik(int k, double out[9]) { return pmleg_ik(&G, pts[k], out, out + 3); }
+static int run_gen_fk(int k, double out[9]) { return pmleg_fk(&G, pts[k] + 3, pts[k] + 6, out); }
+static int run_hand_ik(int k, double out[9]) { return hand_ik(&H, pts[k], out, out + 3); }
+static int run_hand_fk(int k, double out[9]) { return hand_fk(&H, pts[k] + 3, pts[k] + 6, out); }
 static int run_gen_jac(int k, double out[9]) { return pmleg_jacobian(&G, pts[k], out); }
 static int run_hand_jac(int k, double out[9]) { return hand_jacobian(&H, pts[k], out); }
 static int run_gen_rates(int k, double out[9]) { return pmleg_joint_rates(&G, pts[k], pts[k] + 9, pts[k] + 12, out, out + 3); }
 static int run_hand_rates(int k, double out[9]) { return hand_joint_rates(&H, pts[k], pts[k] + 9, pts[k] + 12, out, out + 3); }
 static pmlegf_geometry GF;
 static float ptsf[MAXN][18];
-static int run_f32_ik(int k, double out[9]) { float o[3], ph[3]; int s = pmlegf_ik(&GF, ptsf[k], o, ph); out[0] = o[0]; return s; }
-static int run_f32_fk(int k, double out[9]) { float o[3]; int s = pmlegf_fk(&GF, ptsf[k] + 3, ptsf[k] + 6, o); out[0] = o[0]; return s; }
-static int run_f32_jac(int k, double out[9]) { float o[9]; int s = pmlegf_jacobian(&GF, ptsf[k], o); out[0] = o[0]; return s; }
-static int run_f32_rates(int k, double out[9]) { float o[6]; int s = pmlegf_joint_rates(&GF, ptsf[k], ptsf[k] + 9, ptsf[k] + 12, o, o + 3); out[0] = o[0]; return s; }
-static int run_f32_id(int k, double out[9]) { float o[3]; int s = pmlegf_inverse_dynamics(&GF, ptsf[k], ptsf[k] + 9, ptsf[k] + 12, ptsf[k] + 15, o); out[0] = o[0]; return s; }
+static float fout[9];   /* the float runners' outputs, for dump */
+static int run_f32_ik(int k, double out[9]) { int s = pmlegf_ik(&GF, ptsf[k], fout, fout + 3); out[0] = fout[0]; return s; }
+static int run_f32_fk(int k, double out[9]) { int s = pmlegf_fk(&GF, ptsf[k] + 3, ptsf[k] + 6, fout); out[0] = fout[0]; return s; }
+static int run_f32_jac(int k, double out[9]) { int s = pmlegf_jacobian(&GF, ptsf[k], fout); out[0] = fout[0]; return s; }
+static int run_f32_rates(int k, double out[9]) { int s = pmlegf_joint_rates(&GF, ptsf[k], ptsf[k] + 9, ptsf[k] + 12, fout, fout + 3); out[0] = fout[0]; return s; }
+static int run_f32_id(int k, double out[9]) { int s = pmlegf_inverse_dynamics(&GF, ptsf[k], ptsf[k] + 9, ptsf[k] + 12, ptsf[k] + 15, fout); out[0] = fout[0]; return s; }
 static int run_gen_id(int k, double out[9]) { return pmleg_inverse_dynamics(&G, pts[k], pts[k] + 9, pts[k] + 12, pts[k] + 15, out); }
 /* One leg's control tick: ik (theta only, as firmware calls it), jacobian, inverse dynamics. */
 static int run_gen_leg(int k, double out[9])
@@ -91,14 +104,13 @@ static int run_hand_id(int k, double out[9]) { return hand_inverse_dynamics(&H, 
 static double GEO[17];
 static double cas_w[CAS_W];
 static casadi_int cas_iw[CAS_IW];
-static int run_cas_ik(int k, double out[3])
+static int run_cas_ik(int k, double out[9])
 {
-    double phi[3];
     const double *arg[CAS_ARG] = {GEO, pts[k]};
-    double *res[CAS_RES] = {out, phi};
+    double *res[CAS_RES] = {out, out + 3};
     return cas_ik(arg, res, cas_iw, cas_w, 0);
 }
-static int run_cas_fk(int k, double out[3])
+static int run_cas_fk(int k, double out[9])
 {
     const double *arg[CAS_ARG] = {GEO, pts[k] + 3, pts[k] + 6};
     double *res[CAS_RES] = {out, NULL};
@@ -125,10 +137,13 @@ static int run_cas_id(int k, double out[9])
     return cas_inverse_dynamics(arg, res, cas_iw, cas_w, 0);
 }
 
+static int run_sf_ik(int k, double out[9]) { return sf_ik(GEO, pts[k], out, out + 3); }
+
 static runner pick(const char *impl, const char *func)
 {
     static const struct { const char *impl, *func; runner fn; } table[] = {
         {"gen", "ik", run_gen_ik}, {"hand", "ik", run_hand_ik}, {"casadi", "ik", run_cas_ik},
+        {"symforce", "ik", run_sf_ik},
         {"gen", "fk", run_gen_fk}, {"hand", "fk", run_hand_fk}, {"casadi", "fk", run_cas_fk},
         {"gen", "jacobian", run_gen_jac}, {"hand", "jacobian", run_hand_jac}, {"casadi", "jacobian", run_cas_jac},
         {"gen", "joint_rates", run_gen_rates}, {"hand", "joint_rates", run_hand_rates},
@@ -159,7 +174,7 @@ int main(int argc, char **argv)
     int n, reps, r, k, run;
     runner fn = NULL;
     double best = 1e30;
-    if (argc != 5)
+    if (argc != 5 && !(argc == 6 && !strcmp(argv[4], "dump")))
         return 2;
     G = pmleg_default_geometry;
     {
@@ -182,6 +197,22 @@ int main(int argc, char **argv)
     for (k = 0; k < n; ++k)
         for (r = 0; r < 18; ++r)
             ptsf[k][r] = (float)pts[k][r];
+    if (argc == 6) {   /* dump: status and outputs of every point */
+        FILE *o = fopen(argv[5], "wb");
+        if (o == NULL)
+            return 2;
+        for (k = 0; k < n; ++k) {
+            double row[10] = {0};
+            memset(fout, 0, sizeof fout);
+            row[0] = (double)fn(k, row + 1);
+            if (!strcmp(argv[1], "f32"))
+                for (r = 0; r < 9; ++r)
+                    row[1 + r] = (double)fout[r];
+            if (fwrite(row, sizeof row, 1, o) != 1)
+                return 2;
+        }
+        return fclose(o) == 0 ? 0 : 2;
+    }
     reps = atoi(argv[4]);
     for (run = 0; run < (reps > 0 ? 5 : 0); ++run) {
         double t0 = now(), t1;
