@@ -154,7 +154,7 @@ def inspect(args) -> int:
             kern = c_kernel(prog.pruned([prog.step(q.name)]))
             for blk in kern.blocks:
                 print(f"/* {blk.title} ({blk.ops} ops) */")
-                print("\n".join(blk.lines))
+                print("\n".join(line for line, _ in blk.statements(CPrinter())))
         else:
             exprs = list(q.expr) if isinstance(q.expr, sp.MatrixBase) else [q.expr]
             temps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("t"))

@@ -205,15 +205,14 @@ def newton_euler_terms(k: Kinematics, name=None) -> list:
     return L
 
 
-def _trig_map(prog: Program, k: Kinematics):
+def _trig_map(pos: vel.Position):
     """Generic-coordinate trig functions -> the program's named steps."""
-    m = {sp.cos(PS[0]): k.cx, sp.sin(PS[0]): k.sx, sp.cos(PS[1]): k.cy, sp.sin(PS[1]): k.sy,
-         sp.cos(PS[2]): k.cz, sp.sin(PS[2]): k.sz}
+    pose, ang = pos.pose, pos.angles
+    m = {sp.cos(PS[0]): pose.cx, sp.sin(PS[0]): pose.sx, sp.cos(PS[1]): pose.cy, sp.sin(PS[1]): pose.sy,
+         sp.cos(PS[2]): pose.cz, sp.sin(PS[2]): pose.sz}
     for i in range(3):
-        m[sp.cos(TH[i])] = prog.step(f"ct_{i + 1}")
-        m[sp.sin(TH[i])] = prog.step(f"st_{i + 1}")
-        m[sp.cos(PH[i])] = prog.step(f"cp_{i + 1}")
-        m[sp.sin(PH[i])] = prog.step(f"sp_{i + 1}")
+        m[sp.cos(TH[i])], m[sp.sin(TH[i])] = ang.ct[i], ang.st[i]
+        m[sp.cos(PH[i])], m[sp.sin(PH[i])] = ang.cp[i], ang.sp[i]
     return m
 
 
@@ -235,34 +234,28 @@ def _pythagoras(expr, pairs):
     return sp.expand(out)
 
 
-def _coordinates(k: Kinematics, prog: Program) -> list:
-    """Add the kinematics to ``prog`` (pose, limb terms, cos/sin of the angles) and
-    return the 12 generalised coordinates as program steps, in the order of Q."""
-    vel.add_position(k, prog, need_psi_z=True)
-    return vel.coordinates(k, prog)
-
-
 def dynamics_program(k: Kinematics):
     """From (x, xdot, xddot, f): the kinematics, J_x, q, qdot, qddot (the steps the
     velocity functions share), then L_n and the multiplier system solved in closed
     form (_multiplier_system); the template solves the 3 x 3 systems."""
     prog = Program("dynamics", list(X) + list(XD) + list(XDD) + list(FF), PARAMS)
-    q_steps = _coordinates(k, prog)
-    E, Jx, _ = vel._jacobian_steps(k, prog)
+    pos = vel.add_position(k, prog, need_psi_z=True)
+    q_steps = vel.coordinates(pos)
+    Jx, _ = vel._jacobian_steps(k, prog, pos)
     qd, qdd = vel.add_rates(k, prog, q_steps)
-    L, mapped = add_lagrange(k, prog, qd, qdd)
-    red = _multiplier_system(k, prog, L, Jx, mapped, q_steps)
-    return prog, {"E": E, "R2": [prog.step(f"R2_{k_ + 1}") for k_ in range(3)], "Delta": k.D,
+    L, mapped = add_lagrange(k, prog, pos, qd, qdd)
+    red = _multiplier_system(k, prog, pos, L, Jx, mapped, q_steps)
+    return prog, {"E": pos.angles.E, "R2": pos.limbs.R2, "Delta": pos.limbs.Delta,
                   "L": L, "q": q_steps, "qd": qd, "qdd": qdd, **red}
 
 
-def add_lagrange(k: Kinematics, prog: Program, qd, qdd):
-    """The Lagrange terms L_n as steps of ``prog`` (after the rates), in the projected
-    Newton-Euler form with the platform's a_G, w_b, alpha_b, M_b as steps of their own,
-    and the map that rewrites an expression in q, qdot, qddot in terms of the
-    program's steps."""
-    trig = _trig_map(prog, k)
-    values = dict(zip(QD, qd)) | dict(zip(QDD, qdd)) | {O7[0]: k.O7x, O7[1]: k.O7y, O7[2]: kin.z}
+def add_lagrange(k: Kinematics, prog: Program, pos: vel.Position, qd, qdd):
+    """The Lagrange terms L_n as steps of ``prog`` (after the rates; level ``lagrange``),
+    in the projected Newton-Euler form with the platform's a_G, w_b, alpha_b, M_b as
+    steps of their own, and the map that rewrites an expression in q, qdot, qddot in
+    terms of the program's steps."""
+    trig = _trig_map(pos)
+    values = dict(zip(QD, qd)) | dict(zip(QDD, qdd)) | {O7[0]: pos.pose.O7x, O7[1]: pos.pose.O7y, O7[2]: kin.z}
     pairs = _unit_pairs(trig)
 
     def mapped(expr):
@@ -272,7 +265,7 @@ def add_lagrange(k: Kinematics, prog: Program, qd, qdd):
             raise ValueError(f"coordinates left outside trig functions: {sorted(map(str, left))}")
         return _pythagoras(expr, pairs)
 
-    prog.block("Lagrange terms L_n = d/dt dL/dqdot_n - dL/dq_n (projected Newton-Euler)")
+    prog.block("Lagrange terms L_n = d/dt dL/dqdot_n - dL/dq_n (projected Newton-Euler)", level="lagrange")
 
     def name(label, expr):
         return prog.named(label, mapped(expr))
@@ -282,12 +275,12 @@ def add_lagrange(k: Kinematics, prog: Program, qd, qdd):
         """By the rates and gravity, each coefficient factored: the limbs' cos(theta - phi)
         and sin(theta - phi) then appear as such, and become cd_i and E_i / (2 l1 l2)."""
         terms = sp.collect(sp.expand(expr), rates, evaluate=False)
-        return sp.Add(*[sp.factor(c) * m for m, c in terms.items()]).xreplace(k.differences)
+        return sp.Add(*[sp.factor(c) * m for m, c in terms.items()]).xreplace(pos.angles.differences)
     L = [prog.define(f"L_{n + 1}", grouped(mapped(e))) for n, e in enumerate(newton_euler_terms(k, name))]
     return L, mapped
 
 
-def _multiplier_system(k: Kinematics, prog: Program, L, Jx, mapped, q_steps) -> dict:
+def _multiplier_system(k: Kinematics, prog: Program, pos: vel.Position, L, Jx, mapped, q_steps) -> dict:
     """Lagrange's equations with multipliers, sum_k lambda_k dGamma_k/dq_n = L_n - Q_n,
     solved in closed form in each limb's orthonormal basis (t_i, w_i, n_i):
     t_i = dGamma_i/dphi_i / l2 (in the limb plane, across the upper link), w_i = t_i x n_i
@@ -331,15 +324,15 @@ def _multiplier_system(k: Kinematics, prog: Program, L, Jx, mapped, q_steps) -> 
         Wv.append(planar(i, t.cross(k.n[i])))
         mu.append(prog.define(f"mu_{i + 1}", L[3 + i] / kin.l2))
         ga = planar(i, sp.Matrix([mapped(G[3 * i + r, i]) for r in range(3)]))
-        dot = [sp.factor(ga[0] * b[0] + ga[1] * b[1]).xreplace(k.differences) for b in (T[i], Wv[i])]
+        dot = [sp.factor(ga[0] * b[0] + ga[1] * b[1]).xreplace(pos.angles.differences) for b in (T[i], Wv[i])]
         gt.append(named(f"gt_{i + 1}", dot[0]))
         gw.append(named(f"gw_{i + 1}", dot[1]))
     pose = q_steps[6:]
     Gp = prog.derivative(pose, list(X), "task motions of the platform Gp = d(pose)/dx (forward mode)")
     # dS_i/dx . t_i = t_e dr_i/dx + t_z dz_i/dx (t_i in limb plane i); dr_i/dx, dz_i/dx are J_x's
-    dRZ = prog.derivative([v for i in range(3) for v in (k.r[i], k.zl[i])], list(X),
+    dRZ = prog.derivative([v for i in range(3) for v in (pos.limbs.r[i], pos.limbs.z[i])], list(X),
                           "motion of the spherical joints in their planes dr_i/dx, dz_i/dx")
-    F = k.foot()
+    F = pos.pose.foot()
     dF = prog.derivative(list(F), list(X), "foot motion dF/dx (forward mode)")
     prog.block("platform rows on the task motions: K kappa = c")
     K = [[named(f"K_{j + 1}_{i + 1}", -Jx[i][j] / (2 * kin.l2)) for i in range(3)] for j in range(3)]
@@ -373,10 +366,10 @@ def _multiplier_system(k: Kinematics, prog: Program, L, Jx, mapped, q_steps) -> 
 def energy_program(k: Kinematics):
     """Kinetic and potential energy [J] at (x, xdot), for tests and CasADi."""
     prog = Program("energy", list(X) + list(XD), PARAMS)
-    q_steps = _coordinates(k, prog)
-    qd = prog.tangent(q_steps, dict(zip(X, XD)), "velocities qdot (forward mode along xdot)")
-    trig = _trig_map(prog, k)
-    values = dict(zip(QD, qd)) | {O7[0]: k.O7x, O7[1]: k.O7y, O7[2]: kin.z}
+    pos = vel.add_position(k, prog, need_psi_z=True)
+    qd = prog.tangent(vel.coordinates(pos), dict(zip(X, XD)), "velocities qdot (forward mode along xdot)")
+    trig = _trig_map(pos)
+    values = dict(zip(QD, qd)) | {O7[0]: pos.pose.O7x, O7[1]: pos.pose.O7y, O7[2]: kin.z}
     en = energies(k)
     prog.block("energies")
     T = prog.define("T", sp.expand(sp.expand_trig(sum(en.kinetic))).xreplace(trig).xreplace(values))

@@ -66,6 +66,19 @@ class CPrinter(C99CodePrinter):
         self.scalar = scalar
         self.suffix = "f" if scalar == "float" else ""
         self.prefix = prefix or SCALARS[scalar]["pfx"]
+        self.fields, self.access = frozenset(), "core."
+
+    def reading(self, fields, access: str) -> "CPrinter":
+        """A printer of the same build that prints the steps ``fields`` as members of
+        the shared struct, ``<access><name>`` (read where they are used, not copied)."""
+        out = CPrinter(self.scalar, self.prefix)
+        out.fields, out.access = frozenset(fields), access
+        return out
+
+    def _print_Symbol(self, expr):
+        if expr.name in self.fields:
+            return self.access + expr.name
+        return super()._print_Symbol(expr)
 
     def _print(self, expr, **kwargs):
         allowed = (sp.Symbol, sp.Number, sp.NumberSymbol, sp.Add, sp.Mul, sp.Pow)
@@ -175,15 +188,46 @@ class CPrinter(C99CodePrinter):
 # --- CSE per block -----------------------------------------------------------------
 @dataclass
 class CBlock:
+    """One block of a kernel after CSE: its assignments ``(symbol, expr, named)`` (a
+    named step of the derivation, or a ``t<k>`` temporary), the sin/cos pairs taken
+    in one call of the own sincos (``trig``: expr -> (call name, its argument)), and
+    the steps it reads from the shared struct (``fields``, set by the emitter) with
+    the access they are printed with (``core.`` for a local struct, ``core->``
+    through a pointer)."""
+
     title: str
-    lines: list[str]
+    assignments: list
     ops: int
-    defines: list[str] = field(default_factory=list)   # the variable each line defines
+    trig: dict = field(default_factory=dict)
+    fields: frozenset = frozenset()
+    access: str = "core."
 
     @property
-    def statements(self) -> list[tuple[str, str]]:
-        """(line, the variable it defines) for each line."""
-        return list(zip(self.lines, self.defines or [""] * len(self.lines)))
+    def defines(self) -> list[str]:
+        return [s.name for s, _, _ in self.assignments]
+
+    def reads(self) -> set[str]:
+        return {q.name for _, e, _ in self.assignments for q in e.free_symbols}
+
+    def via(self, fields, access: str) -> "CBlock":
+        return CBlock(self.title, self.assignments, self.ops, self.trig, frozenset(fields), access)
+
+    def statements(self, printer: "CPrinter") -> list[tuple[str, str]]:
+        """(line, the variable it defines) of each statement, printed for one build."""
+        printer = printer.reading(self.fields, self.access)
+        out, calls = [], set()
+        for sym, expr, _ in self.assignments:
+            if expr in self.trig:
+                name, arg = self.trig[expr]
+                if name not in calls:
+                    calls.add(name)
+                    out.append((f"const {printer.prefix}_trig {name} = {printer.prefix}_sincos({printer.doprint(arg)});",
+                                name))
+                value = f"{name}.{type(expr).__name__}"
+            else:
+                value = printer.doprint(expr)
+            out.append((f"const {printer.scalar} {sym} = {value};", sym.name))
+        return out
 
 
 @dataclass
@@ -208,15 +252,21 @@ class CKernel:
     def since(self, title_prefix: str) -> list[CBlock]:
         return self.blocks[self._index(title_prefix):]
 
+    def reads(self) -> set[str]:
+        """The names the kernel's expressions read (inputs, parameters, struct fields)."""
+        return set().union(*(b.reads() for b in self.blocks)) if self.blocks else set()
+
     def uses(self, name: str) -> bool:
         """Whether any statement of this kernel reads the variable ``name``."""
-        return any(name in _tokens(line.split("=", 1)[1]) for blk in self.blocks for line in blk.lines)
-
-    def between(self, first: str, stop: str) -> list[CBlock]:
-        return self.blocks[self._index(first): self._index(stop)]
+        return name in self.reads()
 
     def ops_of(self, blocks) -> int:
         return sum(b.ops for b in blocks)
+
+    def via(self, fields, access: str) -> "CKernel":
+        """The kernel reading the shared steps ``fields`` from the struct with ``access``."""
+        fields = frozenset(fields) & self.reads()
+        return CKernel(self.name, [b.via(fields, access) for b in self.blocks], self.steps)
 
 
 def _cse_program(blocks):
@@ -255,10 +305,9 @@ def _cse_program(blocks):
     return [[(names.get(s, s), e.xreplace(names), named) for s, e, named in blk] for blk in out]
 
 
-def _sincos_pairs(assignments, printer: CPrinter, first: int = 0) -> dict:
-    """Where a block takes both sin(a) and cos(a): one call of the own sincos, its
-    result named sc_<first>, sc_<first + 1>, ... Returns, for each of the two calls,
-    (statement of the call, struct field)."""
+def _sincos_pairs(assignments, first: int = 0) -> dict:
+    """Where a block takes both sin(a) and cos(a): one call of the own sincos, named
+    sc_<first>, sc_<first + 1>, ...: expr -> (call name, argument)."""
     args = {}
     for _, expr, _ in assignments:
         if isinstance(expr, (sp.sin, sp.cos)):
@@ -267,42 +316,27 @@ def _sincos_pairs(assignments, printer: CPrinter, first: int = 0) -> dict:
     for a, kinds in args.items():
         if kinds == {sp.sin, sp.cos}:
             name = f"sc_{first + len(trig) // 2}"
-            call = f"const {printer.prefix}_trig {name} = {printer.prefix}_sincos({printer.doprint(a)});"
-            trig[sp.sin(a)], trig[sp.cos(a)] = (call, f"{name}.sin"), (call, f"{name}.cos")
+            trig[sp.sin(a)], trig[sp.cos(a)] = (name, a), (name, a)
     return trig
 
 
-def c_kernel(prog: Program, scalar: str = "double", breaks=()) -> CKernel:
-    """C statements for every block of ``prog``: common subexpressions (over the
-    whole program) become ``t<k>`` temporaries, each named step a ``const`` of
-    the same name. A block whose title starts with one of ``breaks`` starts a new
-    CSE segment (it shares no temporary with the blocks before it: a C function
-    of its own can evaluate it)."""
-    printer = CPrinter(scalar)
+def c_kernel(prog: Program, segments=()) -> CKernel:
+    """The CSE'd statements of every block of ``prog`` (printed later, for each
+    build): common subexpressions (over the whole program) become ``t<k>``
+    temporaries, each named step a ``const`` of the same name. A block whose
+    title starts with one of ``segments`` starts a new CSE segment (it shares no
+    temporary with the blocks before it: a C function of its own can evaluate it)."""
     blocks = []
     names = []
     live = [blk for blk in prog.blocks if blk.steps]
-    cuts = [k for k, blk in enumerate(live) if k and blk.title.startswith(tuple(breaks))] if breaks else []
-    segments = [live[a:b] for a, b in zip([0] + cuts, cuts + [len(live)])]
+    cuts = [k for k, blk in enumerate(live) if k and blk.title.startswith(tuple(segments))] if segments else []
+    parts = [live[a:b] for a, b in zip([0] + cuts, cuts + [len(live)])]
     n_sincos = 0
-    for blk, assignments in zip(live, [a for seg in segments for a in _cse_program(seg)]):
-        lines, defines, ops = [], [], 0
-        trig = _sincos_pairs(assignments, printer, n_sincos)
+    for blk, assignments in zip(live, [a for part in parts for a in _cse_program(part)]):
+        trig = _sincos_pairs(assignments, n_sincos)
         n_sincos += len(trig) // 2
-        for sym, expr, named in assignments:
-            if expr in trig:
-                call, value = trig[expr]
-                if call not in lines:
-                    lines.append(call)
-                    defines.append(value.split(".")[0])
-            else:
-                value = printer.doprint(expr)
-            lines.append(f"const {scalar} {sym} = {value};")
-            defines.append(sym.name)
-            ops += sp.count_ops(expr)
-            if named:
-                names.append(sym.name)
-        blocks.append(CBlock(blk.title, lines, int(ops), defines))
+        names += [sym.name for sym, _, named in assignments if named]
+        blocks.append(CBlock(blk.title, assignments, int(sum(sp.count_ops(e) for _, e, _ in assignments)), trig))
     return CKernel(prog.name, blocks, names)
 
 
@@ -399,13 +433,8 @@ class CFunction:
 
 
 def _params_used(*kernels: CKernel) -> list[Param]:
-    used = set()
-    for k in kernels:
-        for blk in k.blocks:
-            for line in blk.lines:
-                for tok in _tokens(line):
-                    used.add(tok)
-    return _param_list(used)
+    """The parameters the kernels' expressions read, in struct order."""
+    return _param_list(set().union(*(k.reads() for k in kernels)) if kernels else set())
 
 
 def _param_list(names) -> list[Param]:
@@ -413,43 +442,34 @@ def _param_list(names) -> list[Param]:
     return [Param(n, PARAM_FIELDS[n], n in POSITIVE, n in NONNEGATIVE) for n in PARAM_FIELDS if n in names]
 
 
-def _tokens(line: str):
-    word = ""
-    for ch in line + " ":
-        if ch.isalnum() or ch == "_":
-            word += ch
-        else:
-            if word:
-                yield word
-            word = ""
+@dataclass(frozen=True)
+class Level:
+    """A level of the shared kinematics: one static C function filling the struct
+    with the steps its blocks compute (the blocks declare their level where the
+    derivation builds them: Program.block(..., level=NAME)). ``store_early``: the
+    level writes each field right after its statement instead of at its end."""
+
+    name: str
+    doc: str
+    store_early: bool = False
 
 
-#: The shared kinematics, by level: the blocks (title prefixes) each level computes,
-#: in the order they run. ``pose``: the platform pose from x; ``dpose``: its
-#: derivatives in x; ``foot``: F and dF/dx; ``terms``: loop-equation coefficients; ``angles``: cosines and
-#: sines of the joint angles, E_i (the angles themselves, atan2, are not shared);
-#: ``jacobian``: J_x at given angles; ``rates``: cos(theta_i - phi_i), qdot, qddot;
-#: ``lagrange``: L_n.
-CORE_LEVELS = (("pose", ("task-angle trigonometry", "platform constraints", "parasitic motion")),
-               ("dpose", ("pose derivatives",)),
-               ("foot", ("foot centre", "foot Jacobian")),
-               ("terms", ("limb terms",)),
-               ("angles", ("joint angles (elbow-out)",)),
-               ("jacobian", ("J_x = df/dx",)),
-               ("rates", ("angles between the links: cos", "velocities qdot", "accelerations qddot")),
-               ("lagrange", ("Lagrange terms",)))
-#: The core levels each C function calls, in order (the others compute everything
-#: themselves). A level reads only the levels before it in CORE_LEVELS.
-LEVELS_OF = {"platform": ("pose",), "foot": ("pose", "dpose", "foot"), "foot_newton": ("pose", "dpose", "foot"),
-             "foot_jacobian": ("pose", "dpose", "foot"), "fk_newton": ("pose", "dpose", "terms", "jacobian"),
-             "ik": ("pose", "terms", "angles"),
-             "jacobian": ("pose", "dpose", "terms", "angles", "jacobian"),
-             "singularity": ("pose", "dpose", "terms", "angles", "jacobian"),
-             "joint_rates": ("pose", "terms", "angles", "rates"),
-             "dynamics": ("pose", "dpose", "foot", "terms", "angles", "jacobian", "rates", "lagrange")}
-#: Fields a function sets itself before calling a level that reads them (the
-#: forward kinematics holds theta at its inputs: J_x at given cos and sin).
-PROVIDES = {"fk_newton": tuple(f"{c}_{k}" for c in ("ct", "st") for k in (1, 2, 3))}
+#: The levels, in the order they run; a level reads only the levels before it.
+#: store_early measured (callgrind, gcc -O2, x86-64): in dpose, terms and rates the
+#: fields are computed among many intermediates, and storing them at once frees
+#: their registers (per call: rates -20, dpose -22, terms -16 instructions); in pose,
+#: angles and lagrange the stores at the end, which the compiler pairs, were cheaper
+#: (+10, +5, +18).
+LEVELS = (Level("pose", "Platform pose from the task coordinates: the plane constraints solved for psi_z, O7x, O7y"),
+          Level("dpose", "Derivatives of the platform pose (u, v, O7x, O7y) in x", True),
+          Level("foot", "The foot centre F and dF/dx"),
+          Level("terms", "Limb terms at the pose: the loop equation coefficients A_i, B_i, C_i and Delta_i", True),
+          Level("angles", "Cosines and sines of the joint angles (elbow-out) and E_i, after the limb terms"),
+          Level("jacobian", "J_x = df/dx at the angles in the struct (theta held), after the terms level"),
+          Level("rates", "cos(theta_i - phi_i), then the rates and accelerations of the generalised coordinates "
+                         "along (xd, xdd)", True),
+          Level("lagrange", "The Lagrange terms L_n at (q, qdot, qddot)"))
+LEVEL_NAMES = tuple(lv.name for lv in LEVELS)
 #: Functions whose own kernel runs in a helper that gets the struct by pointer (its
 #: frame then does not add to the core levels' frames: the stack bound).
 BY_POINTER = {"dynamics"}
@@ -457,12 +477,6 @@ BY_POINTER = {"dynamics"}
 #: (a prefix) are CSE'd apart from the ones before (the multipliers are a function
 #: of their own, so that the torques' frame does not hold their temporaries).
 SEGMENTS = {"dynamics": (("dynamics_lambda", dyn.MULTIPLIERS_ONLY),)}
-#: Levels that store each field right after its statement instead of at the end.
-#: Measured (callgrind, gcc -O2, x86-64): in these the fields are computed among
-#: many intermediates, and storing them at once frees their registers (per call:
-#: rates -20, dpose -22, terms -16 instructions); in pose, angles and lagrange the
-#: stores at the end, which the compiler pairs, were cheaper (+10, +5, +18).
-STORE_EARLY = {"dpose", "terms", "rates"}
 #: Fields every caller of ``angles`` reads directly (the type-1 check).
 LIMB_FIELDS = [f"{v}_{k}" for v in ("E", "R2") for k in (1, 2, 3)]
 #: Fields the templates read besides the kernels (platform, singularity, dynamics, fk, foot).
@@ -470,14 +484,36 @@ TEMPLATE_FIELDS = ["O7x", "O7y"] + [f"{v}_{k}" for v in ("Delta", "L") for k in 
     [f"F_{a}" for a in "xyz"]
 
 
-def _level_of_block(title: str) -> str | None:
-    """The core level whose blocks have this title, if any."""
-    return next((name for name, titles in CORE_LEVELS if title.startswith(titles)), None)
-
-
 def _level_of_steps(core: Program) -> dict:
-    """Core step -> the level that computes it."""
-    return {s: lv for blk in core.blocks if (lv := _level_of_block(blk.title)) for s, _ in blk.steps}
+    """Core step -> the level that computes it (as its block declares)."""
+    return {s: blk.level for blk in core.blocks if blk.level for s, _ in blk.steps}
+
+
+def _levels_of(prog: Program, core: Program, step_level: dict) -> tuple:
+    """The levels a function's (pruned) program takes from the core, in order: those
+    of the core steps it computes or reads, and, for each of those levels, the levels
+    of the core steps it reads in turn, except the function's inputs (a function that
+    holds theta at its inputs sets cos and sin of theta in the struct itself)."""
+    given = set(prog.inputs)
+    want = {s for blk in prog.blocks for s, e in blk.steps if s in step_level and core.values.get(s) == e}
+    want |= {q for blk in prog.blocks for _, e in blk.steps for q in e.free_symbols if q in step_level} - given
+    need, todo = set(), set(want)
+    while todo:
+        s = todo.pop()
+        if step_level[s] in need:
+            continue
+        lv = step_level[s]
+        need.add(lv)
+        todo |= {q for t, l in step_level.items() if l == lv for q in core.values[t].free_symbols
+                 if q in step_level and step_level[q] not in need} - given
+    return tuple(n for n in LEVEL_NAMES if n in need)
+
+
+def _provides(prog: Program, core: Program, step_level: dict, levels: tuple) -> tuple:
+    """The function's inputs that are core steps read by the levels it calls: it sets
+    them in the struct itself (the forward kinematics: cos and sin of theta)."""
+    reads = {q for t, lv in step_level.items() if lv in levels for q in core.values[t].free_symbols}
+    return tuple(s.name for s in prog.inputs if s in step_level and s in reads)
 
 
 def _split(prog: Program, levels: tuple, core: Program, step_level: dict):
@@ -487,7 +523,7 @@ def _split(prog: Program, levels: tuple, core: Program, step_level: dict):
     from the struct instead)."""
     mine, rest = [], []
     for blk in prog.blocks:
-        (mine if _level_of_block(blk.title) in levels else rest).append(blk)
+        (mine if blk.level in levels else rest).append(blk)
     for blk in mine:
         for sym, expr in blk.steps:
             if core.values.get(sym) != expr:
@@ -506,18 +542,18 @@ def _split(prog: Program, levels: tuple, core: Program, step_level: dict):
 @dataclass
 class Core:
     """The kinematics every function starts with, emitted once: one static C function
-    per level of CORE_LEVELS filling a struct with the steps that later levels and
-    the functions' own kernels read (``fields``)."""
+    per level of LEVELS filling a struct with the steps that later levels and the
+    functions' own kernels read (``fields``)."""
 
-    levels: dict              # level -> CKernel (double)
-    levels_f32: dict          # level -> CKernel (float)
+    levels: dict              # level -> CKernel
     fields: dict              # level -> step names it stores
     params: dict              # level -> list[Param]
 
     @property
     def early(self) -> dict:
-        """level -> the fields it stores right after their statements (STORE_EARLY)."""
-        return {n: (f if n in STORE_EARLY else []) for n, f in self.fields.items()}
+        """level -> the fields it stores right after their statements (Level.store_early)."""
+        early = {lv.name for lv in LEVELS if lv.store_early}
+        return {n: (f if n in early else []) for n, f in self.fields.items()}
 
     def ops(self, levels) -> int:
         return sum(self.levels[n].ops for n in levels)
@@ -525,15 +561,16 @@ class Core:
 
 @dataclass
 class Model:
-    """Everything the templates and the CasADi export need, for one geometry."""
+    """Everything the templates and the CasADi export need, for one geometry (one
+    model for both builds: the kernels are printed for double or float at render time)."""
 
     geometry: Geometry
     programs: dict            # name -> (Program, outputs: dict[str, list])
-    kernels: dict             # name -> CKernel (double): the function's own steps, after its core level
+    kernels: dict             # name -> CKernel: the function's own steps, after its core levels
     params: dict              # name -> list[Param] every parameter it uses (core included): validated
-    kernels_f32: dict = field(default_factory=dict)   # name -> CKernel (float)
     core: Core | None = None
     level: dict = field(default_factory=dict)          # name -> the core levels it calls
+    provides: dict = field(default_factory=dict)       # name -> the core fields it sets itself
     tail_params: dict = field(default_factory=dict)    # name -> list[Param] its own kernel reads
 
     def ops(self, name: str, until: str | None = None) -> int:
@@ -543,11 +580,23 @@ class Model:
         own = kern.ops if until is None else kern.ops_of(kern.until(until))
         return own + self.core.ops(self.level.get(name, ()))
 
-    def blocks(self, name: str, scalar: str = "double") -> list:
+    def blocks(self, name: str) -> list:
         """All C blocks a function runs, core levels first (for tests and docs)."""
-        core = self.core.levels if scalar == "double" else self.core.levels_f32
-        kern = self.kernels if scalar == "double" else self.kernels_f32
-        return [b for n in self.level.get(name, ()) for b in core[n].blocks] + kern[name].blocks
+        return [b for n in self.level.get(name, ()) for b in self.core.levels[n].blocks] + self.kernels[name].blocks
+
+
+def core_program(k: kin.Kinematics) -> Program:
+    """Every level's blocks, in the order they run (LEVELS)."""
+    prog = Program("core", list(kin.X) + list(vel.XD) + list(vel.XDD), kin.PARAMS)
+    pose = k.pose(prog, need_psi_z=True)
+    k.add_pose_derivatives(prog, pose)
+    k.add_foot(prog, pose)
+    limbs = k.limbs(prog, pose)
+    pos = vel.Position(pose, limbs, k.angles(prog, limbs))
+    vel._jacobian_steps(k, prog, pos)
+    qd, qdd = vel.add_rates(k, prog, vel.coordinates(pos))
+    dyn.add_lagrange(k, prog, pos, qd, qdd)
+    return prog
 
 
 def build_model(geometry: Geometry) -> Model:
@@ -577,108 +626,79 @@ def build_model(geometry: Geometry) -> Model:
     programs["foot_ik_approx"] = (prog, {"x": out})
     prog, out = kin.home_program()
     programs["home"] = (prog, {"z_home": out})
-    core_prog = Program("core", list(kin.X) + list(vel.XD) + list(vel.XDD), kin.PARAMS)
-    k.add_trig(core_prog)
-    k.add_parasitic(core_prog, need_psi_z=True)
-    k.add_pose_derivatives(core_prog)
-    k.add_foot(core_prog)
-    k.add_limbs(core_prog)
-    k.add_angles(core_prog)
-    vel._jacobian_steps(k, core_prog)
-    qd, qdd = vel.add_rates(k, core_prog, vel.coordinates(k, core_prog))
-    dyn.add_lagrange(k, core_prog, qd, qdd)
+    core_prog = core_program(k)
     step_level = _level_of_steps(core_prog)
-    kernels, kernels_f32 = {}, {}
+    deps = {n: set() for n in LEVEL_NAMES}          # level -> the levels its steps read
+    for s, lv in step_level.items():
+        deps[lv] |= {step_level[q] for q in core_prog.values[s].free_symbols if q in step_level} - {lv}
+    for lv in LEVEL_NAMES:          # the level functions run in the order of LEVELS
+        later = deps[lv] - set(LEVEL_NAMES[:LEVEL_NAMES.index(lv)])
+        if later:
+            raise ValueError(f"core level {lv} reads {sorted(later)}, which run after it (LEVELS)")
     wanted = {"jacobian": ("E", "R2", "Delta", "J"), "singularity": ("R2", "Delta", "det_Jx"),
               "dynamics": ("E", "R2", "Delta", "K", "c", "dFT", "b", "Wk", "Wn", "tl", "wl", "mu", "gt", "gw",
                            "L")}
     programs["singularity"] = programs["jacobian"]
     casadi_only = {"passive_rates", "energy"}     # no C function in the contract
-    own = {}
+    kernels, level, provides = {}, {}, {}
     for name, (prog, outs) in programs.items():
         if name in casadi_only:
             continue
         flat = [o for key, v in outs.items() if key in wanted.get(name, outs) for o in _flat(v)]
-        _, own[name] = _split(prog.pruned(flat), LEVELS_OF.get(name, ()), core_prog, step_level)
-    for name, blocks in own.items():
-        tail = Program(name, programs[name][0].inputs, kin.PARAMS)
-        tail.blocks = blocks
-        breaks = [title for _, title in SEGMENTS.get(name, ())]
-        kernels[name] = c_kernel(tail, breaks=breaks)
-        kernels_f32[name] = c_kernel(tail, "float", breaks=breaks)
+        pruned = prog.pruned(flat)
+        level[name] = _levels_of(pruned, core_prog, step_level)
+        provides[name] = _provides(pruned, core_prog, step_level, level[name])
+        _, own = _split(pruned, level[name], core_prog, step_level)
+        tail = Program(name, prog.inputs, kin.PARAMS)
+        tail.blocks = own
+        kernels[name] = c_kernel(tail, segments=[title for _, title in SEGMENTS.get(name, ())])
     jf = [str(s) for key in ("foot_newton", "fk_newton") for s in programs[key][1]["J"] if isinstance(s, sp.Symbol)]
-    core = _build_core(core_prog, kernels, jf)
-    level = {name: LEVELS_OF.get(name, ()) for name in kernels}
+    core = _build_core(core_prog, kernels, level, provides, deps, jf)
     tail_params = {name: _params_used(kern) for name, kern in kernels.items()}
     for name, segments in SEGMENTS.items():     # each segment is a C function of its own
         kern = kernels[name]
         for seg, title in segments:
             tail_params[seg] = _params_used(CKernel(seg, kern.since(title)))
         tail_params[name] = _params_used(CKernel(name, kern.until(segments[0][1])))
-    params = {}
-    for name, kern in kernels.items():
-        params[name] = _params_used(kern, *(core.levels[n] for n in level[name]))
+    params = {name: _params_used(kern, *(core.levels[n] for n in level[name])) for name, kern in kernels.items()}
     for name in kernels:          # the shared steps (and those the function sets) are read from the struct
-        names = [f for n in level[name] for f in core.fields[n]] + list(PROVIDES.get(name, ()))
-        access = "core->" if name in BY_POINTER else "core."
-        kernels[name] = _via_struct(kernels[name], names, access)
-        kernels_f32[name] = _via_struct(kernels_f32[name], names, access)
+        names = [f for n in level[name] for f in core.fields[n]] + list(provides[name])
+        kernels[name] = kernels[name].via(names, "core->" if name in BY_POINTER else "core.")
     for n in core.levels:
-        names = [f for m in core.fields if m != n for f in core.fields[m]]
-        core.levels[n] = _via_struct(core.levels[n], names, "core->")
-        core.levels_f32[n] = _via_struct(core.levels_f32[n], names, "core->")
+        core.levels[n] = core.levels[n].via([f for m in core.fields if m != n for f in core.fields[m]], "core->")
     params["fk"] = _merge_params(params["fk_newton"], params["home"])
     params["foot_ik"] = _merge_params(params["foot_newton"], params["foot_ik_approx"], params["home"])
-    return Model(geometry, programs, kernels, params, kernels_f32, core, level, tail_params)
-
-
-def _via_struct(kern: CKernel, names, access: str) -> CKernel:
-    """``kern`` with the shared steps ``names`` read as ``<access><name>`` (a struct
-    field) on the right-hand sides: loaded where they are used, not copied into
-    locals first (copies would be spilled to the stack a second time)."""
-    if not names:
-        return kern
-    pat = re.compile(r"\b(" + "|".join(sorted(set(names), key=len, reverse=True)) + r")\b")
-    blocks = []
-    for b in kern.blocks:
-        lines = []
-        for line in b.lines:
-            lhs, rhs = line.split(" = ", 1)
-            lines.append(lhs + " = " + pat.sub(lambda m: access + m.group(1), rhs))
-        blocks.append(CBlock(b.title, lines, b.ops, b.defines))
-    return CKernel(kern.name, blocks, kern.steps)
+    return Model(geometry, programs, kernels, params, core, level, provides, tail_params)
 
 
 def _merge_params(*lists) -> list[Param]:
     return _param_list({p.name for lst in lists for p in lst})
 
 
-def _build_core(core_prog: Program, kernels: dict, extra=()) -> Core:
+def _build_core(core_prog: Program, kernels: dict, level: dict, provides: dict, deps: dict, extra=()) -> Core:
     """The static core functions: each level stores the steps that a later level or
-    a function's own kernel reads."""
-    names = [n for n, _ in CORE_LEVELS]
-    level_steps = {n: [s.name for blk in core_prog.blocks if _level_of_block(blk.title) == n for s, _ in blk.steps]
-                   for n in names}
-    readers = {n: [kern for name, kern in kernels.items() if n in LEVELS_OF.get(name, ())] for n in names}
+    a function's own kernel reads (decided on the expressions)."""
+    names = LEVEL_NAMES
+    level_steps = {n: [s.name for blk in core_prog.blocks if blk.level == n for s, _ in blk.steps] for n in names}
     needed = set(LIMB_FIELDS) | set(TEMPLATE_FIELDS) | set(extra)
-    for n in names:
-        for kern in readers[n]:
-            needed |= {s for s in level_steps[n] if kern.uses(s)}
-    fields, levels, levels_f32 = {}, {}, {}
+    for name, kern in kernels.items():
+        reads = kern.reads()
+        for n in level[name]:
+            needed |= {s for s in level_steps[n] if s in reads}
+    fields, levels = {}, {}
     for idx in reversed(range(len(names))):          # a level's needs include what later levels read
         n = names[idx]
         fields[n] = [s for s in level_steps[n] if s in needed]
         sub = Program(f"core_{n}", core_prog.inputs, kin.PARAMS)
-        sub.blocks = [blk for blk in core_prog.blocks if _level_of_block(blk.title) == n]
+        sub.blocks = [blk for blk in core_prog.blocks if blk.level == n]
         sub.values = {s: e for blk in sub.blocks for s, e in blk.steps}
-        pruned = sub.pruned([sp.Symbol(f, real=True) for f in fields[n]])
-        levels[n] = c_kernel(pruned)
-        levels_f32[n] = c_kernel(pruned, "float")
+        levels[n] = c_kernel(sub.pruned([sp.Symbol(f, real=True) for f in fields[n]]))
+        reads = levels[n].reads()
         for earlier in names[:idx]:
-            needed |= {s for s in level_steps[earlier] if levels[n].uses(s)}
-    for fn, lvls in LEVELS_OF.items():
+            needed |= {s for s in level_steps[earlier] if s in reads}
+    for fn, lvls in level.items():
         for n in lvls:
-            given = set(PROVIDES.get(fn, ()))
+            given = set(provides[fn])
             reads = {m for m in names if m != n and any(levels[n].uses(f) for f in fields[m] if f not in given)}
             if not reads <= set(lvls):
                 raise ValueError(f"core level {n} reads {sorted(reads - set(lvls))}, which {fn} does not call")
@@ -688,7 +708,7 @@ def _build_core(core_prog: Program, kernels: dict, extra=()) -> Core:
         if missing:
             raise ValueError(f"core level {n}: fields {missing} are not statements of the level")
     params = {n: _params_used(levels[n]) for n in names}
-    return Core(levels, levels_f32, {n: fields[n] for n in names}, params)
+    return Core(levels, {n: fields[n] for n in names}, params)
 
 
 def _flat(v):
@@ -733,10 +753,9 @@ def _fmt_angles(a) -> str:
 
 
 def _via_pointer(blocks: list[CBlock]) -> list[CBlock]:
-    """Blocks that read the shared steps as ``core.X`` (a local struct), reading them
-    through a pointer ``core`` instead."""
-    pat = re.compile(r"\bcore\.")
-    return [CBlock(b.title, [pat.sub("core->", line) for line in b.lines], b.ops, b.defines) for b in blocks]
+    """Blocks that read the shared steps of a local struct, reading them through a
+    pointer ``core`` instead."""
+    return [b.via(b.fields, "core->") for b in blocks]
 
 
 def _render(template: str, **ctx) -> str:
@@ -803,16 +822,13 @@ def render_c(model: Model) -> dict[str, str]:
         sc = SCALARS[scalar]
         printer = CPrinter(scalar)
 
-        def cval(v):                      # the dynamics' own names, or its struct's
-            if sp.sympify(v).is_number:
-                return printer.literal(sp.N(v, 30))
-            return f"core->{v}" if str(v) in shared else str(v)
+        cval = printer.reading(shared, "core->").doprint      # the dynamics' own names, or its struct's
         DYN = {key: [cval(v) for row in dout[key] for v in row] for key in ("K", "dFT", "Wk", "Wn", "tl", "wl", "nl")}
         DYN |= {key: [cval(v) for v in dout[key]] for key in ("L", "c", "b", "mu", "gt", "gw")}
         functions = [f.for_build(sc) for f in c_functions(model)]
-        ctx = dict(geometry=gctx, K=model.kernels if scalar == "double" else model.kernels_f32, P=model.params,
-                   PT=model.tail_params, core=model.core, level=model.level, provides=PROVIDES,
-                   CK=model.core.levels if scalar == "double" else model.core.levels_f32,
+        ctx = dict(geometry=gctx, K=model.kernels, P=model.params, printer=printer,
+                   PT=model.tail_params, core=model.core, level=model.level, provides=model.provides,
+                   CK=model.core.levels, levels={lv.name: lv for lv in LEVELS},
                    functions=functions, params=PARAM_NAMES, parameters=PARAMETERS, newton=NEWTON if scalar == "double" else NEWTON_F32,
                    type1_tol=TYPE1_TOL + sc["SFX"], dyn_tol=DYN_TOL if scalar == "double" else DYN_TOL_F32,
                    default_init=default_initializer(g, printer), JF=JF, JX=JX, JV=JV, DYN=DYN,

@@ -137,52 +137,46 @@ class Kinematics:
                 return sigma
         return 1 if q0 > 0 else -1
 
-    # --- building blocks ---------------------------------------------------------
-    def add_trig(self, prog: Program):
-        prog.block("task-angle trigonometry")
-        self.cx = prog.define("c_x", sp.cos(psi_x))
-        self.sx = prog.define("s_x", sp.sin(psi_x))
-        self.cy = prog.define("c_y", sp.cos(psi_y))
-        self.sy = prog.define("s_y", sp.sin(psi_y))
-
-    def tilt(self) -> sp.Matrix:
-        """M = Rx(psi_x) Ry(psi_y), in terms of the named sines and cosines."""
-        return rot_x(self.cx, self.sx) * rot_y(self.cy, self.sy)
-
-    def add_parasitic(self, prog: Program, need_psi_z: bool = False):
-        """Platform constraints n_i . S_i = 0 solved for psi_z, O7x, O7y."""
-        M = self.tilt()
+    # --- building blocks: each adds named steps to a program and returns what it built --
+    def pose(self, prog: Program, need_psi_z: bool = False) -> "Pose":
+        """The platform pose from x: the task angles' trigonometry, then the platform
+        constraints n_i . S_i = 0 solved for psi_z, O7x, O7y (level ``pose``)."""
+        prog.block("task-angle trigonometry", level="pose")
+        cx = prog.define("c_x", sp.cos(psi_x))
+        sx = prog.define("s_x", sp.sin(psi_x))
+        cy = prog.define("c_y", sp.cos(psi_y))
+        sy = prog.define("s_y", sp.sin(psi_y))
+        M = rot_x(cx, sx) * rot_y(cy, sy)
         P = sp.expand(sum(self.w[i] * (self.n[i].T * M * self.c[i])[0] for i in range(3)))
         Q = sp.expand(sum(self.w[i] * (self.n[i].T * M * self.c_perp[i])[0] for i in range(3)))
         # P and Q may share a constant factor (3 sqrt(3)/4 for the default layout);
         # only their ratio matters, so divide it out.
-        syms = (self.cx, self.sx, self.cy, self.sy)
-        k = max((abs(t.as_independent(*syms)[0]) for t in sp.Add.make_args(Q)), key=float)
+        k = max((abs(t.as_independent(cx, sx, cy, sy)[0]) for t in sp.Add.make_args(Q)), key=float)
         P, Q = sp.expand(P / k), sp.expand(Q / k)
-        prog.block("platform constraints reduced to P_z cos(psi_z) + Q_z sin(psi_z) = 0")
+        prog.block("platform constraints reduced to P_z cos(psi_z) + Q_z sin(psi_z) = 0", level="pose")
         Ps = prog.define("P_z", P)
         Qs = prog.define("Q_z", Q)
         norm = prog.define("N_z", sp.sqrt(Ps**2 + Qs**2))
-        prog.block("parasitic motion: psi_z, O7x, O7y")
-        self.cz = prog.define("c_z", self.sigma * Qs / norm)
-        self.sz = prog.define("s_z", -self.sigma * Ps / norm)
-        u = M * sp.Matrix([self.cz, self.sz, 0])
-        v = M * sp.Matrix([-self.sz, self.cz, 0])
-        self.u = [prog.define(f"u_{a}", sp.expand(u[k])) for k, a in enumerate("xyz")]
-        self.v = [prog.define(f"v_{a}", sp.expand(v[k])) for k, a in enumerate("xyz")]
-        u, v = sp.Matrix(self.u), sp.Matrix(self.v)
-        h = sp.Matrix([(self.n[i].T * (self.c[i][0] * u + self.c[i][1] * v))[0] for i in range(3)])
+        prog.block("parasitic motion: psi_z, O7x, O7y", level="pose")
+        cz = prog.define("c_z", self.sigma * Qs / norm)
+        sz = prog.define("s_z", -self.sigma * Ps / norm)
+        u = M * sp.Matrix([cz, sz, 0])
+        v = M * sp.Matrix([-sz, cz, 0])
+        u = [prog.define(f"u_{a}", sp.expand(u[j])) for j, a in enumerate("xyz")]
+        v = [prog.define(f"v_{a}", sp.expand(v[j])) for j, a in enumerate("xyz")]
+        h = sp.Matrix([(self.n[i].T * (self.c[i][0] * sp.Matrix(u) + self.c[i][1] * sp.Matrix(v)))[0]
+                       for i in range(3)])
         o = -p * self.K * h
-        self.O7x = prog.define("O7x", sp.expand(o[0]))
-        self.O7y = prog.define("O7y", sp.expand(o[1]))
+        O7x = prog.define("O7x", sp.expand(o[0]))
+        O7y = prog.define("O7y", sp.expand(o[1]))
         psz = None
         if need_psi_z:
             prog.block("yaw angle psi_z")
-            psz = prog.define("psi_z", sp.atan2(self.sz, self.cz))
+            psz = prog.define("psi_z", sp.atan2(sz, cz))
         # P cos + Q sin = 0 in time: psi_z' (Q c_z - P s_z) = -(P' c_z + Q' s_z), Q c_z - P s_z = sigma N_z;
         # again: psi_z'' sigma N_z = -(P'' c_z + Q'' s_z + 2 psi_z' (Q' c_z - P' s_z)) (the psi_z'^2 term is
         # -psi_z'^2 (P c_z + Q s_z) = 0)
-        cz, sz, sigma = self.cz, self.sz, self.sigma
+        sigma = self.sigma
         pz_rate = sp.Symbol("psi_z", real=True)       # the psi_z rule's key: d1 of it is its rate
 
         def accel(d1, d2):
@@ -190,70 +184,74 @@ class Kinematics:
             return -sigma * (d2(Pd) * cz + d2(Qd) * sz + 2 * d1(pz_rate) * (Qd * cz - Pd * sz)) / norm
         prog.angle_rule("psi_z", psz, cz, sz, lambda d: -sigma * (d(Ps) * cz + d(Qs) * sz) / norm, accel)
         # R = Rx Ry Rz: R' = [w]x R with w = e_x psi_x' + Rx e_y psi_y' + Rx Ry e_z psi_z'
-        cx, sx, cy, sy = self.cx, self.sx, self.cy, self.sy
-        prog.frame_rule("omega_s", [self.u, self.v],
+        prog.frame_rule("omega_s", [u, v],
                         lambda d: [d(psi_x) + sy * d(pz_rate), cx * d(psi_y) - sx * cy * d(pz_rate),
                                    sx * d(psi_y) + cx * cy * d(pz_rate)])
+        return Pose(cx, sx, cy, sy, Ps, Qs, norm, cz, sz, u, v, O7x, O7y, psz)
 
-    def platform_joint(self, i: int) -> sp.Matrix:
+    def platform_joint(self, pose: "Pose", i: int) -> sp.Matrix:
         """S_i = O7 + R p c_i with R c_i = cos(beta_i) u + sin(beta_i) v."""
-        O7 = sp.Matrix([self.O7x, self.O7y, z])
-        return O7 + p * (self.c[i][0] * sp.Matrix(self.u) + self.c[i][1] * sp.Matrix(self.v))
+        O7 = sp.Matrix([pose.O7x, pose.O7y, z])
+        return O7 + p * (self.c[i][0] * sp.Matrix(pose.u) + self.c[i][1] * sp.Matrix(pose.v))
 
-    def add_limbs(self, prog: Program):
-        """Per limb: r_i, z_i, A_i, B_i, C_i, Delta_i (loop equation coefficients)."""
-        prog.block("limb terms: loop equation f_i = A_i cos(theta_i) + B_i sin(theta_i) + C_i")
-        self.r, self.zl, self.A, self.B, self.C, self.D = [], [], [], [], [], []
+    def limbs(self, prog: Program, pose: "Pose") -> "Limbs":
+        """Per limb: r_i, z_i, A_i, B_i, C_i, Delta_i (loop equation coefficients; level ``terms``)."""
+        prog.block("limb terms: loop equation f_i = A_i cos(theta_i) + B_i sin(theta_i) + C_i", level="terms")
+        out = Limbs([], [], [], [], [], [], [])
         for i in range(3):
             k = i + 1
-            S = self.platform_joint(i)
+            S = self.platform_joint(pose, i)
             r = prog.define(f"r_{k}", sp.expand((self.e[i].T * S)[0] - b))
             zi = prog.define(f"z_{k}", sp.expand(S[2]))
             A = prog.define(f"A_{k}", -2 * l1 * r)
             B = prog.define(f"B_{k}", 2 * l1 * zi)
             C = prog.define(f"C_{k}", r**2 + zi**2 + l1**2 - l2**2)
             D = prog.define(f"Delta_{k}", A**2 + B**2 - C**2)
-            prog.define(f"R2_{k}", A**2 + B**2)
-            for lst, val in zip((self.r, self.zl, self.A, self.B, self.C, self.D), (r, zi, A, B, C, D)):
+            R2 = prog.define(f"R2_{k}", A**2 + B**2)
+            for lst, val in zip((out.r, out.z, out.A, out.B, out.C, out.Delta, out.R2), (r, zi, A, B, C, D, R2)):
                 lst.append(val)
+        return out
 
-    def add_angles(self, prog: Program, branch: int = +1):
+    def angles(self, prog: Program, limbs: "Limbs", branch: int = +1) -> "Angles":
         """cos, sin of theta_i (elbow-out for branch=+1) and of the passive angles phi_i,
-        E_i = df_i/dtheta_i, then theta_i and phi_i themselves (atan2, in blocks of their
-        own: only the functions that return angles evaluate them)."""
-        prog.block("joint angles (elbow-out)" if branch > 0 else "joint angles (elbow-in)")
+        E_i = df_i/dtheta_i (level ``angles``), then theta_i and phi_i themselves (atan2, in
+        blocks of their own: only the functions that return angles evaluate them)."""
+        prog.block("joint angles (elbow-out)" if branch > 0 else "joint angles (elbow-in)",
+                   level="angles" if branch > 0 else None)
         ct, st, E, cp, sn = [], [], [], [], []
         for i in range(3):
             k = i + 1
-            A, B, C = self.A[i], self.B[i], self.C[i]
-            sq = prog.define(f"sqrtDelta_{k}", sp.sqrt(self.D[i]))
+            A, B, C = limbs.A[i], limbs.B[i], limbs.C[i]
+            sq = prog.define(f"sqrtDelta_{k}", sp.sqrt(limbs.Delta[i]))
             Xc = prog.define(f"Xc_{k}", -A * C - branch * B * sq)       # (A^2+B^2) cos(theta_i)
             Ys = prog.define(f"Ys_{k}", branch * A * sq - B * C)        # (A^2+B^2) sin(theta_i)
-            R2 = prog.step(f"R2_{k}")
-            ct.append(prog.define(f"ct_{k}", Xc / R2))
-            st.append(prog.define(f"st_{k}", Ys / R2))
+            ct.append(prog.define(f"ct_{k}", Xc / limbs.R2[i]))
+            st.append(prog.define(f"st_{k}", Ys / limbs.R2[i]))
             E.append(prog.define(f"E_{k}", -A * st[i] + B * ct[i]))       # df_i/dtheta_i
             # l2 cos(phi) = r - l1 cos(theta), l2 sin(phi) = -z - l1 sin(theta)
-            cp.append(prog.define(f"cp_{k}", (self.r[i] - l1 * ct[i]) / l2))
-            sn.append(prog.define(f"sp_{k}", (-self.zl[i] - l1 * st[i]) / l2))
+            cp.append(prog.define(f"cp_{k}", (limbs.r[i] - l1 * ct[i]) / l2))
+            sn.append(prog.define(f"sp_{k}", (-limbs.z[i] - l1 * st[i]) / l2))
         prog.block("joint angles theta_i by atan2")
-        self.theta = [prog.define(f"theta_{i + 1}", sp.atan2(st[i], ct[i])) for i in range(3)]
+        theta = [prog.define(f"theta_{i + 1}", sp.atan2(st[i], ct[i])) for i in range(3)]
         prog.block("passive angles phi_i by atan2")
-        self.phi = [prog.define(f"phi_{i + 1}", sp.atan2(sn[i], cp[i])) for i in range(3)]
+        phi = [prog.define(f"phi_{i + 1}", sp.atan2(sn[i], cp[i])) for i in range(3)]
         # sin(theta_i - phi_i) is E_i / (2 l1 l2) at the solution (docs/velocity.md)
-        prog.block("angles between the links: cos(theta_i - phi_i)")
-        self.cd = [prog.define(f"cd_{k}", ct[k - 1] * cp[k - 1] + st[k - 1] * sn[k - 1]) for k in (1, 2, 3)]
+        prog.block("angles between the links: cos(theta_i - phi_i)", level="rates")
+        cd = [prog.define(f"cd_{k}", ct[k - 1] * cp[k - 1] + st[k - 1] * sn[k - 1]) for k in (1, 2, 3)]
         # products of the links' cosines and sines -> the angle between the links
         # (rewrites the dynamics' expressions in terms of these steps)
-        self.differences = {}
+        differences = {}
         for i in range(3):
             sd = E[i] / (2 * l1 * l2)
-            self.differences |= {ct[i] * cp[i] + st[i] * sn[i]: self.cd[i],
-                                 st[i] * cp[i] - ct[i] * sn[i]: sd, ct[i] * sn[i] - st[i] * cp[i]: -sd}
+            differences |= {ct[i] * cp[i] + st[i] * sn[i]: cd[i],
+                            st[i] * cp[i] - ct[i] * sn[i]: sd, ct[i] * sn[i] - st[i] * cp[i]: -sd}
+        out = Angles(ct, st, E, cp, sn, theta, phi, cd, differences)
         for i in range(3):
-            self._limb_rules(prog, i, (ct[i], st[i], cp[i], sn[i]), E[i])
+            self._limb_rules(prog, limbs, out, i)
+        return out
 
-    def _limb_rules(self, prog: Program, i: int, trig, E):
+    @staticmethod
+    def _limb_rules(prog: Program, limbs: "Limbs", ang: "Angles", i: int):
         """Rates of theta_i and phi_i from the limb's closure in its plane,
         (r_i, z_i) = l1 (cos theta, -sin theta) + l2 (cos phi, -sin phi):
 
@@ -262,9 +260,8 @@ class Kinematics:
         a 2 x 2 system of determinant l1 l2 sin(theta - phi) = E_i / 2 (E_i = df_i/dtheta_i
         at the solution: singular exactly at type 1). Differentiated again, the same
         system with r'', z'' less the centripetal terms gives theta'', phi''."""
-        r, zi, th, ph = self.r[i], self.zl[i], self.theta[i], self.phi[i]
-        c, s, cq, sq = trig
-        cd = self.cd[i]
+        r, zi, th, ph = limbs.r[i], limbs.z[i], ang.theta[i], ang.phi[i]
+        c, s, cq, sq, E, cd = ang.ct[i], ang.st[i], ang.cp[i], ang.sp[i], ang.E[i], ang.cd[i]
 
         def theta_rate(d):
             return 2 * l2 * (sq * d(zi) - cq * d(r)) / E
@@ -280,85 +277,40 @@ class Kinematics:
         prog.angle_rule(th.name, th, c, s, theta_rate, theta_accel)
         prog.angle_rule(ph.name, ph, cq, sq, phi_rate, phi_accel)
 
-    def foot(self) -> sp.Matrix:
-        """F = O7 + R (0, 0, -leg) = O7 - leg w, w = (s_y, -s_x c_y, c_x c_y)."""
-        w = self.tilt() * sp.Matrix([0, 0, 1])
-        return sp.Matrix([self.O7x, self.O7y, z]) - leg * w
+    @staticmethod
+    def add_pose_derivatives(prog: Program, pose: "Pose"):
+        """d(u, v, O7x, O7y)/dx as steps (forward mode, level ``dpose``): the platform's
+        motion, which the foot, the loop equations and the dynamics differentiate further."""
+        prog.derivative(list(pose.u) + list(pose.v) + [pose.O7x, pose.O7y], list(X),
+                        "pose derivatives d(u, v, O7x, O7y)/dx (forward mode)", level="dpose")
 
-    # --- the programs the emitters turn into functions -------------------------
-    def platform_program(self) -> Program:
-        prog = Program("platform", list(X), PARAMS)
-        self.add_trig(prog)
-        self.add_parasitic(prog, need_psi_z=True)
-        outputs = [self.O7x, self.O7y, z, psi_x, psi_y, prog.step("psi_z")]
-        return prog, outputs
-
-    def ik_program(self, branch: int = +1):
-        prog = Program("ik", list(X), PARAMS)
-        self.add_trig(prog)
-        self.add_parasitic(prog)
-        self.add_limbs(prog)
-        self.add_angles(prog, branch)
-        return prog, {"Delta": self.D, "R2": [prog.step(f"R2_{k}") for k in (1, 2, 3)],
-                      "theta": self.theta, "phi": self.phi}
-
-    def add_pose_derivatives(self, prog: Program):
-        """d(u, v, O7x, O7y)/dx as steps (forward mode): the platform's motion, which
-        the foot, the loop equations and the dynamics differentiate further."""
-        prog.derivative(list(self.u) + list(self.v) + [self.O7x, self.O7y], list(X),
-                        "pose derivatives d(u, v, O7x, O7y)/dx (forward mode)")
-
-    def add_foot(self, prog: Program):
-        """The foot centre F and its Jacobian dF/dx (forward mode) as steps; returns both."""
-        prog.block("foot centre F = O7 + R (0, 0, -leg)")
-        F = self.foot()
+    def add_foot(self, prog: Program, pose: "Pose"):
+        """The foot centre F and its Jacobian dF/dx (forward mode) as steps (level ``foot``);
+        returns both."""
+        prog.block("foot centre F = O7 + R (0, 0, -leg)", level="foot")
+        F = pose.foot()
         F = [prog.define(f"F_{a}", F[k]) for k, a in enumerate("xyz")]
-        J = prog.derivative(F, list(X), "foot Jacobian dF/dx (forward mode)")
+        J = prog.derivative(F, list(X), "foot Jacobian dF/dx (forward mode)", level="foot")
         return F, self._named(prog, J, "JF")
 
-    def foot_program(self):
-        prog, F, _ = self.foot_jacobian_program()
-        prog.name = "foot"
-        return prog, F
-
-    def foot_jacobian_program(self):
-        """F(x) and dF/dx, for the exact foot inverse (Newton)."""
-        prog = Program("foot_newton", list(X), PARAMS)
-        self.add_trig(prog)
-        self.add_parasitic(prog)
-        F, J = self.add_foot(prog)
-        return prog, F, J
-
-    def fk_program(self):
-        """Loop equations f_i(theta, x) at fixed theta (ct_i, st_i = cos, sin theta_i
-        are inputs) and their Jacobian df/dx, for Newton's method."""
-        ct = sp.symbols("ct_1:4", real=True)
-        st = sp.symbols("st_1:4", real=True)
-        prog = Program("fk_newton", list(X) + list(ct) + list(st), PARAMS)
-        self.add_trig(prog)
-        self.add_parasitic(prog)
-        self.add_limbs(prog)
-        f, J = self.add_loop_jacobian(prog, ct, st)
-        return prog, (ct, st), f, J
-
-    def add_loop_jacobian(self, prog: Program, ct, st):
+    def add_loop_jacobian(self, prog: Program, limbs: "Limbs", ct, st):
         """The loop equations f_i = A_i cos(theta_i) + B_i sin(theta_i) + C_i at the given
-        cosines and sines (steps or inputs) and J_x = df/dx with them held."""
+        cosines and sines (steps or inputs) and J_x = df/dx with them held (level ``jacobian``)."""
         prog.block("loop equations f_i at the given joint angles")
-        f = [prog.define(f"f_{k}", self.A[k - 1] * ct[k - 1] + self.B[k - 1] * st[k - 1] + self.C[k - 1])
+        f = [prog.define(f"f_{k}", limbs.A[k - 1] * ct[k - 1] + limbs.B[k - 1] * st[k - 1] + limbs.C[k - 1])
              for k in (1, 2, 3)]
         # f_i = |S_i - O_ij|^2 - l2^2 (for cos^2 + sin^2 = 1), so at fixed theta
         # df_i/dx = 2 (S_i - O_ij) . dS_i/dx, and S_i - O_ij lies in limb plane i:
         # (r_i - l1 cos theta_i) e_i + (z_i + l1 sin theta_i) z, against dr_i/dx and dz_i/dx
-        rz = [v for i in range(3) for v in (self.r[i], self.zl[i])]
+        rz = [v for i in range(3) for v in (limbs.r[i], limbs.z[i])]
         d = prog.derivative(rz, list(X), "J_x = df/dx at fixed theta: the spherical joints in their planes "
-                                         "dr_i/dx, dz_i/dx (forward mode)")
-        prog.block("J_x = df/dx at fixed theta = 2 (S_i - O_ij) . dS_i/dx")
+                                         "dr_i/dx, dz_i/dx (forward mode)", level="jacobian")
+        prog.block("J_x = df/dx at fixed theta = 2 (S_i - O_ij) . dS_i/dx", level="jacobian")
         J = sp.zeros(3, 3)
         for i in range(3):
             k = i + 1
-            hr = prog.named(f"hr_{k}", 2 * (self.r[i] - l1 * ct[i]))
-            hz = prog.named(f"hz_{k}", 2 * (self.zl[i] + l1 * st[i]))
+            hr = prog.named(f"hr_{k}", 2 * (limbs.r[i] - l1 * ct[i]))
+            hz = prog.named(f"hz_{k}", 2 * (limbs.z[i] + l1 * st[i]))
             for j in range(3):
                 J[i, j] = hr * d[2 * i, j] + hz * d[2 * i + 1, j]
         return f, self._named(prog, J, "Jx")
@@ -369,6 +321,101 @@ class Kinematics:
         return [[J[r, c] if (J[r, c].is_Symbol or J[r, c].is_Number)
                  else prog.define(f"{name}_{r + 1}{c + 1}", J[r, c]) for c in range(J.cols)]
                 for r in range(J.rows)]
+
+    # --- the programs the emitters turn into functions -------------------------
+    def platform_program(self):
+        prog = Program("platform", list(X), PARAMS)
+        pose = self.pose(prog, need_psi_z=True)
+        return prog, [pose.O7x, pose.O7y, z, psi_x, psi_y, pose.psi_z]
+
+    def ik_program(self, branch: int = +1):
+        prog = Program("ik", list(X), PARAMS)
+        limbs = self.limbs(prog, self.pose(prog))
+        ang = self.angles(prog, limbs, branch)
+        return prog, {"Delta": limbs.Delta, "R2": limbs.R2, "theta": ang.theta, "phi": ang.phi}
+
+    def foot_program(self):
+        prog, F, _ = self.foot_jacobian_program()
+        prog.name = "foot"
+        return prog, F
+
+    def foot_jacobian_program(self):
+        """F(x) and dF/dx, for the exact foot inverse (Newton)."""
+        prog = Program("foot_newton", list(X), PARAMS)
+        F, J = self.add_foot(prog, self.pose(prog))
+        return prog, F, J
+
+    def fk_program(self):
+        """Loop equations f_i(theta, x) at fixed theta (ct_i, st_i = cos, sin theta_i
+        are inputs) and their Jacobian df/dx, for Newton's method."""
+        ct = sp.symbols("ct_1:4", real=True)
+        st = sp.symbols("st_1:4", real=True)
+        prog = Program("fk_newton", list(X) + list(ct) + list(st), PARAMS)
+        limbs = self.limbs(prog, self.pose(prog))
+        f, J = self.add_loop_jacobian(prog, limbs, ct, st)
+        return prog, (ct, st), f, J
+
+
+@dataclass
+class Pose:
+    """The platform pose's steps: the task angles' cosines and sines, the reduced
+    constraint P_z cos + Q_z sin = 0 and its norm N_z, psi_z's cosine and sine, the
+    rotation's first two columns u, v, O7x, O7y, and psi_z itself if asked for."""
+
+    cx: sp.Symbol
+    sx: sp.Symbol
+    cy: sp.Symbol
+    sy: sp.Symbol
+    P: sp.Symbol
+    Q: sp.Symbol
+    N: sp.Symbol
+    cz: sp.Symbol
+    sz: sp.Symbol
+    u: list
+    v: list
+    O7x: sp.Symbol
+    O7y: sp.Symbol
+    psi_z: sp.Symbol | None = None
+
+    def tilt(self) -> sp.Matrix:
+        """M = Rx(psi_x) Ry(psi_y), in terms of the named sines and cosines."""
+        return rot_x(self.cx, self.sx) * rot_y(self.cy, self.sy)
+
+    def foot(self) -> sp.Matrix:
+        """F = O7 + R (0, 0, -leg) = O7 - leg w, w = (s_y, -s_x c_y, c_x c_y)."""
+        w = self.tilt() * sp.Matrix([0, 0, 1])
+        return sp.Matrix([self.O7x, self.O7y, z]) - leg * w
+
+
+@dataclass
+class Limbs:
+    """Per limb (lists of 3 steps): S_i in its plane (r_i, z_i), the loop equation's
+    coefficients A_i, B_i, C_i, the discriminant Delta_i and R2_i = A_i^2 + B_i^2."""
+
+    r: list
+    z: list
+    A: list
+    B: list
+    C: list
+    Delta: list
+    R2: list
+
+
+@dataclass
+class Angles:
+    """Per limb: cos, sin of theta_i and phi_i, E_i = df_i/dtheta_i, the angles, and
+    cd_i = cos(theta_i - phi_i); ``differences`` rewrites the products of the links'
+    cosines and sines into cd_i and E_i / (2 l1 l2)."""
+
+    ct: list
+    st: list
+    E: list
+    cp: list
+    sp: list
+    theta: list
+    phi: list
+    cd: list
+    differences: dict
 
 
 def foot_ik_approx_program():

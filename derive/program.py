@@ -20,8 +20,13 @@ import sympy as sp
 
 @dataclass
 class Block:
+    """Titled steps. ``level`` names the shared kinematics level the block belongs to
+    (declared where the block is built; derive/emit.py LEVELS), None for a
+    function's own steps."""
+
     title: str
     steps: list[tuple[sp.Symbol, sp.Expr]] = field(default_factory=list)
+    level: str | None = None
 
 
 def _trivial(d) -> bool:
@@ -101,12 +106,13 @@ class Program:
         self.rules: dict[sp.Symbol, AngleRule] = {}
         self.frame_rules: dict[sp.Symbol, FrameRule] = {}
         self.accel_rules: dict[sp.Symbol, AccelRule] = {}
+        self.derivs: dict = {}            # (step, variable) -> its derivative, shared by derivative() calls
 
     # -- building ---------------------------------------------------------------
-    def block(self, title: str) -> Block:
+    def block(self, title: str, level: str | None = None) -> Block:
         if any(b.title == title for b in self.blocks):
             raise ValueError(f"{self.name}: duplicate block {title!r}")
-        blk = Block(title)
+        blk = Block(title, level=level)
         self.blocks.append(blk)
         return blk
 
@@ -213,7 +219,7 @@ class Program:
         keep = self.needed(outputs)
         out = Program(self.name, self.inputs, self.params)
         for blk in self.blocks:
-            new = Block(blk.title, [(s, e) for s, e in blk.steps if s in keep])
+            new = Block(blk.title, [(s, e) for s, e in blk.steps if s in keep], blk.level)
             out.blocks.append(new)
             out.values.update(dict(new.steps))
         out.rules = {k: r for k, r in self.rules.items() if all(m in keep for m in r.members)}
@@ -222,7 +228,7 @@ class Program:
         return out
 
     # -- forward-mode differentiation --------------------------------------------
-    def derivative(self, outputs, wrt: list[sp.Symbol], title: str, hold=()) -> sp.Matrix:
+    def derivative(self, outputs, wrt: list[sp.Symbol], title: str, hold=(), level: str | None = None) -> sp.Matrix:
         """Jacobian d outputs / d wrt, built as new named steps in block ``title``.
 
         Each step s = e(inputs, earlier steps) gets ds/dv = de/dv + sum_u de/du du/dv
@@ -242,8 +248,8 @@ class Program:
         for s, e in order:
             if e.free_symbols & held_dep:
                 held_dep.add(s)
-        self.block(title)
-        shared = self.__dict__.setdefault("_derivs", {})
+        self.block(title, level)
+        shared = self.derivs
         local: dict[tuple[sp.Symbol, sp.Symbol], sp.Expr] = {}
         reuse = self._reuse_map()
 
@@ -281,7 +287,7 @@ class Program:
         return sp.Matrix([[d_of(o, v) for v in wrt] for o in outputs])
 
     def tangent(self, outputs, direction: dict, title: str, suffix: str = "_dot", known=None,
-                with_map: bool = False):
+                with_map: bool = False, level: str | None = None):
         """Directional derivative of ``outputs`` along ``direction`` (input symbol ->
         its rate), in forward mode with one tangent per step: s_dot = sum_v de/dv v_dot
         + sum_u de/du u_dot. One tangent costs a third of a 3-column Jacobian.
@@ -292,7 +298,7 @@ class Program:
         outputs = [sp.sympify(o) for o in outputs]
         keep = self.needed(outputs)
         order = [(s, e) for blk in self.blocks for s, e in blk.steps if s in keep]
-        self.block(title)
+        self.block(title, level)
         dot: dict[sp.Symbol, sp.Expr] = dict(known or {})
         reuse = self._reuse_map()
 

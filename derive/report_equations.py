@@ -297,8 +297,10 @@ def kinematics_equations() -> list[Equation]:
     k, O7x, O7y, psi_z = _default_platform()
     R = kin.rot_x(cx, sx) * kin.rot_y(cy, sy) * kin.rot_z(sp.cos(psi_z), sp.sin(psi_z))
     u, v = R[:, 0], R[:, 1]
-    S = [k.platform_joint(i) for i in range(3)]
-    prog, _ = k.ik_program()
+    prog = kin.Program("ik", list(kin.X), kin.PARAMS)
+    pose = k.pose(prog)
+    limbs = k.limbs(prog, pose)
+    S = [k.platform_joint(pose, i) for i in range(3)]
 
     def expand(e):
         return prog.expand(e) if hasattr(e, "free_symbols") else e
@@ -352,7 +354,7 @@ def kinematics_equations() -> list[Equation]:
                                 "identical (the '-' root)")],
                  note="printed with +-; undefined where C_i = A_i"),
         Equation("type-1 polynomial (3.x)", "A_1^2 + B_1^2 - C_1^2 in the task coordinates, as printed",
-                 _type1_polynomial(), prog.expand(k.D[0]), (kin.z, psx, psy, b, l1, l2, p),
+                 _type1_polynomial(), prog.expand(limbs.Delta[0]), (kin.z, psx, psy, b, l1, l2, p),
                  sampler=_task_sampler,
                  note="it contains no platform radius p; its zero set is not the derived type-1 surface "
                       "(the two disagree in sign at reachable points)"),

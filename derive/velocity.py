@@ -20,6 +20,8 @@ the centripetal terms (docs/velocity.md).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import sympy as sp
 
 from . import kinematics
@@ -42,73 +44,77 @@ def limb_gradient(kin: Kinematics, i: int, theta_i, S) -> sp.Matrix:
     return sp.Matrix([[sp.diff(f, s_) for s_ in S]])
 
 
-def add_position(kin: Kinematics, prog: Program, need_psi_z: bool = False):
+@dataclass
+class Position:
     """The position kinematics every velocity and dynamics program starts with."""
-    kin.add_trig(prog)
-    kin.add_parasitic(prog, need_psi_z=need_psi_z)
-    kin.add_limbs(prog)
-    kin.add_angles(prog)
+
+    pose: kinematics.Pose
+    limbs: kinematics.Limbs
+    angles: kinematics.Angles
+
+
+def add_position(kin: Kinematics, prog: Program, need_psi_z: bool = False) -> Position:
+    pose = kin.pose(prog, need_psi_z=need_psi_z)
+    limbs = kin.limbs(prog, pose)
+    return Position(pose, limbs, kin.angles(prog, limbs))
 
 
 def add_rates(kin: Kinematics, prog: Program, q: list):
     """Rates and accelerations of the steps ``q`` (the generalised coordinates) as
     forward-mode tangents along xdot, then (xdot, xddot) reusing the first; the
     angles through their defining equations (Program.angle_rule). Returns (qdot, qddot)."""
-    qd, dmap = prog.tangent(q, dict(zip(X, XD)), "velocities qdot (forward mode along xdot)", with_map=True)
+    qd, dmap = prog.tangent(q, dict(zip(X, XD)), "velocities qdot (forward mode along xdot)", with_map=True,
+                            level="rates")
     qd = [prog.named(f"qd_{n + 1}", v) for n, v in enumerate(qd)]
     qdd = prog.tangent(qd, dict(zip(X, XD)) | dict(zip(XD, XDD)),
-                       "accelerations qddot (forward mode along xdot, xddot)", suffix="_ddt", known=dmap)
+                       "accelerations qddot (forward mode along xdot, xddot)", suffix="_ddt", known=dmap, level="rates")
     qdd = [prog.named(f"qdd_{n + 1}", v) for n, v in enumerate(qdd)]
     return qd, qdd
 
 
-def coordinates(kin: Kinematics, prog: Program) -> list:
-    """The 12 generalised coordinates q = (theta, phi, O7, psi) as steps of ``prog``
-    (after add_position with need_psi_z)."""
-    return list(kin.theta) + list(kin.phi) + [kin.O7x, kin.O7y, kinematics.z, kinematics.psi_x,
-                                              kinematics.psi_y, prog.step("psi_z")]
+def coordinates(pos: Position) -> list:
+    """The 12 generalised coordinates q = (theta, phi, O7, psi) as steps (of a program
+    whose position kinematics ``pos`` is, built with need_psi_z)."""
+    return list(pos.angles.theta) + list(pos.angles.phi) + [pos.pose.O7x, pos.pose.O7y, kinematics.z,
+                                                            kinematics.psi_x, kinematics.psi_y, pos.pose.psi_z]
 
 
-def _jacobian_steps(kin: Kinematics, prog: Program):
-    """E_i, J_x (theta held) and J = -diag(E)^-1 J_x as named steps (after add_position)."""
-    ct = [prog.step(f"ct_{k}") for k in (1, 2, 3)]
-    st = [prog.step(f"st_{k}") for k in (1, 2, 3)]
-    E = [prog.step(f"E_{k}") for k in (1, 2, 3)]
-    _, Jx = kin.add_loop_jacobian(prog, ct, st)
+def _jacobian_steps(kin: Kinematics, prog: Program, pos: Position):
+    """J_x (theta held) and J = -diag(E)^-1 J_x as named steps (after add_position)."""
+    ang = pos.angles
+    _, Jx = kin.add_loop_jacobian(prog, pos.limbs, ang.ct, ang.st)
     prog.block("task-to-joint Jacobian J = -J_theta^-1 J_x")
-    J = [[prog.define(f"J_{r + 1}{c + 1}", -Jx[r][c] / E[r]) for c in range(3)] for r in range(3)]
-    return E, Jx, J
+    J = [[prog.define(f"J_{r + 1}{c + 1}", -Jx[r][c] / ang.E[r]) for c in range(3)] for r in range(3)]
+    return Jx, J
 
 
 def jacobian_program(kin: Kinematics):
     prog = Program("jacobian", list(X), PARAMS)
-    add_position(kin, prog)
-    E, Jx, J = _jacobian_steps(kin, prog)
+    pos = add_position(kin, prog)
+    Jx, J = _jacobian_steps(kin, prog, pos)
     prog.block("type-2 measure det(J_x)")
     det = prog.define("det_Jx", sp.Matrix(Jx).det(method="berkowitz"))
-    return prog, {"E": E, "R2": [prog.step(f"R2_{k}") for k in (1, 2, 3)], "Delta": kin.D,
+    return prog, {"E": pos.angles.E, "R2": pos.limbs.R2, "Delta": pos.limbs.Delta,
                   "J": [e for row in J for e in row], "Jx": [e for row in Jx for e in row], "det_Jx": [det]}
 
 
 def joint_rates_program(kin: Kinematics):
     """thetadot = J xdot, thetaddot = J xddot + Jdot xdot."""
     prog = Program("joint_rates", list(X) + list(XD) + list(XDD), PARAMS)
-    add_position(kin, prog, need_psi_z=True)
-    E = [prog.step(f"E_{k}") for k in (1, 2, 3)]
-    qd, qdd = add_rates(kin, prog, coordinates(kin, prog))
+    pos = add_position(kin, prog, need_psi_z=True)
+    qd, qdd = add_rates(kin, prog, coordinates(pos))
     prog.block("joint velocities thetadot = J xdot and accelerations thetaddot = J xddot + Jdot xdot")
     thd = [prog.define(f"thetad_{r + 1}", qd[r]) for r in range(3)]
     thdd = [prog.define(f"thetadd_{r + 1}", qdd[r]) for r in range(3)]
-    return prog, {"E": E, "R2": [prog.step(f"R2_{k}") for k in (1, 2, 3)], "Delta": kin.D,
-                  "thetad": thd, "thetadd": thdd}
+    return prog, {"E": pos.angles.E, "R2": pos.limbs.R2, "Delta": pos.limbs.Delta, "thetad": thd, "thetadd": thdd}
 
 
 def passive_rates_program(kin: Kinematics):
     """Passive joint rates phidot (the report's J_xi,phi xdot) and phiddot, as
     forward-mode tangents of the IK's phi_i along (xdot, xddot)."""
     prog = Program("passive_rates", list(X) + list(XD) + list(XDD), PARAMS)
-    add_position(kin, prog)
-    phid, dmap = prog.tangent(kin.phi, dict(zip(X, XD)), "passive rates phidot along xdot", suffix="_dot",
+    pos = add_position(kin, prog)
+    phid, dmap = prog.tangent(pos.angles.phi, dict(zip(X, XD)), "passive rates phidot along xdot", suffix="_dot",
                               with_map=True)
     phid = [prog.define(f"phid_{k + 1}", e) for k, e in enumerate(phid)]
     phidd = prog.tangent(phid, dict(zip(X, XD)) | dict(zip(XD, XDD)), "passive accelerations along (xdot, xddot)",

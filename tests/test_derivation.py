@@ -46,13 +46,13 @@ def test_report_ux_equals_uy_is_a_typo(platform):
 def test_constraints_hold_for_any_layout(layout):
     """n_i . S_i = 0 at random tilts, for the closed-form parasitic motion."""
     k = Kinematics(layout)
-    prog, out = k.platform_program()
-    prog_l, _ = k.ik_program()
+    prog_l = kin.Program("t", list(kin.X), kin.PARAMS)
+    pose = k.pose(prog_l)
     rng = np.random.default_rng(3)
     for _ in range(5):
         vals = {kin.z: -0.3, psi_x: rng.uniform(-0.6, 0.6), psi_y: rng.uniform(-0.6, 0.6), p: 0.04}
         for i in range(3):
-            S = k.platform_joint(i)
+            S = k.platform_joint(pose, i)
             val = (k.n[i].T * S)[0]
             assert abs(float(prog_l.expand(val).subs(vals))) < 1e-13
 
@@ -151,11 +151,11 @@ def test_frame_rule_tangents_equal_the_chain_rule():
     for with_rule in (True, False):
         k = Kinematics(layout)
         prog = kin.Program("t", list(kin.X) + list(vel.XD) + list(vel.XDD), kin.PARAMS)
-        vel.add_position(k, prog, need_psi_z=True)
+        pose = vel.add_position(k, prog, need_psi_z=True).pose
         assert len(prog.frame_rules) == 6
         if not with_rule:
             prog.frame_rules = {}
-        q = list(k.u) + list(k.v) + [k.O7x, k.O7y]
+        q = list(pose.u) + list(pose.v) + [pose.O7x, pose.O7y]
         qd, qdd = vel.add_rates(k, prog, q)
         got.append([float(prog.expand(e).subs(vals)) for e in qd + qdd])
     a, b = np.array(got[0]), np.array(got[1])
@@ -184,7 +184,7 @@ def test_accel_rules_equal_the_chain_rule(flip):
     for with_rule in (True, False):
         k = Kinematics(layout)
         prog = kin.Program("t", list(kin.X) + list(vel.XD) + list(vel.XDD), kin.PARAMS)
-        vel.add_position(k, prog, need_psi_z=True)
+        pos = vel.add_position(k, prog, need_psi_z=True)
         rules = {r.name: r for r in prog.rules.values()}
         assert sorted(rules) == sorted(ACCEL_RULES) and all(r.accel for r in rules.values())
         if not with_rule:
@@ -193,7 +193,7 @@ def test_accel_rules_equal_the_chain_rule(flip):
         elif flip:
             acc = rules[flip].accel
             rules[flip].accel = lambda d1, d2, acc=acc: -acc(d1, d2)
-        q = vel.coordinates(k, prog)
+        q = vel.coordinates(pos)
         qd, qdd = vel.add_rates(k, prog, q)
         used = sorted(r.rule.name for r in prog.accel_rules.values())
         assert used == (sorted(ACCEL_RULES) if with_rule else [])

@@ -47,7 +47,7 @@ def test_sin_and_cos_of_one_angle_are_one_call():
     prog.define("ca", sp.cos(a))
     prog.define("sa", sp.sin(a))
     prog.define("sb", sp.sin(b))
-    lines = emit.c_kernel(prog).blocks[0].lines
+    lines = [line for line, _ in emit.c_kernel(prog).blocks[0].statements(CPrinter())]
     assert sum("pmleg_sincos(a)" in line for line in lines) == 1
     assert sum("pmleg_sincos(b)" in line for line in lines) == 1
     env = {"a": 0.7, "b": -2.5}
@@ -85,9 +85,9 @@ def test_every_kernel_line_by_line():
                 expected[str(sym)] = float(sp.lambdify(list(map(sp.Symbol, free)), expr, "math")(*free.values()))
         got = dict(env)
         for blk in model.blocks(name):
-            for line in blk.lines:
+            # the struct of shared steps printed as plain names: its members are the steps
+            for line, _ in blk.via((), "").statements(CPrinter()):
                 lhs, rhs = line.split(" ", 2)[2].rstrip(";").split(" = ", 1)
-                rhs = rhs.replace("core->", "").replace("core.", "")      # the struct of shared steps
                 got[lhs] = c_eval(rhs, got)
                 if lhs in expected:
                     assert got[lhs] == pytest.approx(expected[lhs], rel=1e-11, abs=1e-14), (name, line)
@@ -99,7 +99,7 @@ def test_shared_steps_must_be_the_levels_own():
     same name is refused instead of silently reading the level's value."""
     from derive.program import Program
     core = Program("core", list(kin.X), kin.PARAMS)
-    core.block("task-angle trigonometry")
+    core.block("task-angle trigonometry", level="pose")
     core.define("c_x", sp.cos(kin.psi_x))
     levels = emit._level_of_steps(core)
     same = Program("f", list(kin.X), kin.PARAMS)
@@ -142,7 +142,7 @@ def test_core_levels_store_each_field_once(source):
                 writes.setdefault(f, []).append(name)
     assert sorted(writes) == sorted(fields)
     assert all(len(w) == 1 for w in writes.values()), {f: w for f, w in writes.items() if len(w) > 1}
-    early = [f for f in fields if any(f"{pfx}_core_{lv}" in writes[f] for lv in emit.STORE_EARLY)]
+    early = [f for f in fields if any(f"{pfx}_core_{lv.name}" in writes[f] for lv in emit.LEVELS if lv.store_early)]
     assert early and len(early) < len(fields)            # both kinds are in use
 
 

@@ -227,7 +227,7 @@ static PMLEG_INLINE double pmleg_type2_measure(const double K[9], double span)
 /* ---- shared kinematics (internal) -------------------------------------------------- */
 
 /* The steps of the kinematics that more than one function reads, computed once per
- * call by the level functions below (derive/emit.py CORE_LEVELS). */
+ * call by the level functions below (derive/emit.py LEVELS). */
 typedef struct pmleg_core {
     /* pose */
     double c_x, s_x, c_y, s_y, N_z, c_z;
@@ -1684,7 +1684,6 @@ static int pmleg_dynamics_prepare(const pmleg_geometry *g, const double x[3], co
         if (status != PMLEG_OK)
             return status;
         pmleg_core_dpose(g, x, xd, xdd, core);
-        pmleg_core_foot(g, x, xd, xdd, core);
         pmleg_core_terms(g, x, xd, xdd, core);
         status = pmleg_core_angles(g, x, core);
         if (status != PMLEG_OK)

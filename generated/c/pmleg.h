@@ -258,7 +258,7 @@ int pmleg_singularity(const pmleg_geometry *g, const double x[3], double s[4]);
  * PMLEG_E_UNREACHABLE where the IK has no solution.
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 1039 ops plus a 3x3 solve.
+ * Cost: 1027 ops plus a 3x3 solve.
  */
 int pmleg_inverse_dynamics(const pmleg_geometry *g, const double x[3], const double xd[3],
                            const double xdd[3], const double f_foot[3], double tau[3]);
@@ -279,7 +279,7 @@ int pmleg_inverse_dynamics(const pmleg_geometry *g, const double x[3], const dou
  * Statuses as pmleg_inverse_dynamics.
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 1178 ops plus 2 3x3 solves.
+ * Cost: 1166 ops plus 2 3x3 solves.
  */
 int pmleg_inverse_dynamics_multipliers(const pmleg_geometry *g, const double x[3], const double xd[3],
                                        const double xdd[3], const double f_foot[3], double tau[3],
@@ -304,7 +304,7 @@ int pmleg_inverse_dynamics_multipliers(const pmleg_geometry *g, const double x[3
  * Statuses as pmleg_inverse_dynamics.
  *
  * Implements: derive/kinematics.py ik_program, derive/velocity.py jacobian_program, derive/dynamics.py dynamics_program
- * Cost: 1039 ops plus the ik and jacobian tails and a 3x3 solve.
+ * Cost: 1027 ops plus the ik and jacobian tails and a 3x3 solve.
  */
 int pmleg_leg_update(const pmleg_geometry *g, const double x[3], const double xd[3], const double xdd[3],
                      const double f_foot[3], double theta[3], double J[9], double tau[3]);
@@ -326,7 +326,7 @@ int pmleg_leg_update(const pmleg_geometry *g, const double x[3], const double xd
  * PMLEG_E_UNREACHABLE where the IK has no solution.
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 1039 ops plus 2 3x3 solves.
+ * Cost: 1027 ops plus 2 3x3 solves.
  */
 int pmleg_foot_force(const pmleg_geometry *g, const double x[3], const double xd[3], const double xdd[3],
                      const double tau[3], double f_foot[3]);

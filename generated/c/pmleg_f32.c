@@ -218,7 +218,7 @@ static PMLEGF_INLINE float pmlegf_type2_measure(const float K[9], float span)
 /* ---- shared kinematics (internal) -------------------------------------------------- */
 
 /* The steps of the kinematics that more than one function reads, computed once per
- * call by the level functions below (derive/emit.py CORE_LEVELS). */
+ * call by the level functions below (derive/emit.py LEVELS). */
 typedef struct pmlegf_core {
     /* pose */
     float c_x, s_x, c_y, s_y, N_z, c_z;
@@ -1675,7 +1675,6 @@ static int pmlegf_dynamics_prepare(const pmlegf_geometry *g, const float x[3], c
         if (status != PMLEGF_OK)
             return status;
         pmlegf_core_dpose(g, x, xd, xdd, core);
-        pmlegf_core_foot(g, x, xd, xdd, core);
         pmlegf_core_terms(g, x, xd, xdd, core);
         status = pmlegf_core_angles(g, x, core);
         if (status != PMLEGF_OK)

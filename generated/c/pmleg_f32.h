@@ -258,7 +258,7 @@ int pmlegf_singularity(const pmlegf_geometry *g, const float x[3], float s[4]);
  * PMLEGF_E_UNREACHABLE where the IK has no solution.
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 1039 ops plus a 3x3 solve.
+ * Cost: 1027 ops plus a 3x3 solve.
  */
 int pmlegf_inverse_dynamics(const pmlegf_geometry *g, const float x[3], const float xd[3], const float xdd[3],
                             const float f_foot[3], float tau[3]);
@@ -279,7 +279,7 @@ int pmlegf_inverse_dynamics(const pmlegf_geometry *g, const float x[3], const fl
  * Statuses as pmlegf_inverse_dynamics.
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 1178 ops plus 2 3x3 solves.
+ * Cost: 1166 ops plus 2 3x3 solves.
  */
 int pmlegf_inverse_dynamics_multipliers(const pmlegf_geometry *g, const float x[3], const float xd[3],
                                         const float xdd[3], const float f_foot[3], float tau[3],
@@ -304,7 +304,7 @@ int pmlegf_inverse_dynamics_multipliers(const pmlegf_geometry *g, const float x[
  * Statuses as pmlegf_inverse_dynamics.
  *
  * Implements: derive/kinematics.py ik_program, derive/velocity.py jacobian_program, derive/dynamics.py dynamics_program
- * Cost: 1039 ops plus the ik and jacobian tails and a 3x3 solve.
+ * Cost: 1027 ops plus the ik and jacobian tails and a 3x3 solve.
  */
 int pmlegf_leg_update(const pmlegf_geometry *g, const float x[3], const float xd[3], const float xdd[3],
                       const float f_foot[3], float theta[3], float J[9], float tau[3]);
@@ -326,7 +326,7 @@ int pmlegf_leg_update(const pmlegf_geometry *g, const float x[3], const float xd
  * PMLEGF_E_UNREACHABLE where the IK has no solution.
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 1039 ops plus 2 3x3 solves.
+ * Cost: 1027 ops plus 2 3x3 solves.
  */
 int pmlegf_foot_force(const pmlegf_geometry *g, const float x[3], const float xd[3], const float xdd[3],
                       const float tau[3], float f_foot[3]);
