@@ -42,7 +42,7 @@ def evaluators(model) -> Evaluators:
     keys = out["E"] + out["R2"] + out["Delta"] + out["J"] + out["Jx"] + out["det_Jx"]
     jac = kin.numeric(prog, keys)
     prog, out = model.programs["foot_newton"]
-    foot = kin.numeric(prog, out["foot"] + out["J"])
+    foot = kin.numeric(prog, out["foot"] + out["J"], inputs=kin.X)
     home = kin.numeric(model.programs["home"][0], model.programs["home"][1]["z_home"])
     params = g.params()
     return Evaluators(params, g.l1 + g.l2, float(home(params)[0]), limbs, jac, foot)

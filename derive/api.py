@@ -62,6 +62,7 @@ class Function:
     statuses_as: str = ""
     c: bool = True
     casadi: str | None = None
+    fixed: tuple[tuple[str, float], ...] = ()     # inputs of the program it sets itself, (name, value)
 
     @property
     def args(self) -> tuple[Arg, ...]:
@@ -174,7 +175,7 @@ FUNCTIONS = (
                        "gravity (the multiplier system run backwards: tau gives the upper-link forces,",
                        "then (dF/dx)^T f)."),
         (X, XD, XDD, Arg("tau", 3, "measured actuator torques [N m]")), (F_FOOT,),
-        "dynamics", "derive/dynamics.py dynamics_program", kind="dynamics",
+        "dynamics", "derive/dynamics.py dynamics_program", kind="dynamics", fixed=(("f_foot", 0.0),),
         statuses=(("E_SINGULAR", "as pmleg_inverse_dynamics, or where the foot Jacobian dF/dx is singular "
                                  "(its measure at or below PMLEG_DYN_TOL)"), _UNREACHABLE),
         casadi="foot_force"),

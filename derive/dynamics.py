@@ -26,7 +26,7 @@ import sympy as sp
 
 from . import kinematics as kin
 from .kinematics import PARAMS, X, Kinematics, rot_x, rot_y, rot_z
-from .program import Program
+from .program import DYN_TOL, Program
 from . import velocity as vel
 from .velocity import XD, XDD
 
@@ -39,7 +39,10 @@ Q = list(TH) + list(PH) + list(O7) + list(PS)
 QD = [sp.Symbol(f"{s.name}_d", real=True) for s in Q]
 QDD = [sp.Symbol(f"{s.name}_dd", real=True) for s in Q]
 FF = sp.symbols("f_x f_y f_z", real=True)          # foot force [N], base frame
-#: Title prefix of the blocks only the multipliers need (not the torques).
+TM = sp.symbols("tau_m1:4", real=True)              # measured actuator torques [N m] (pmleg_foot_force)
+#: Title prefixes of the blocks only the foot force from measured torques needs, and
+#: of those only the multipliers need (not the torques).
+FOOT_FORCE_ONLY = "foot force only"
 MULTIPLIERS_ONLY = "multipliers only"
 
 
@@ -238,15 +241,19 @@ def dynamics_program(k: Kinematics):
     """From (x, xdot, xddot, f): the kinematics, J_x, q, qdot, qddot (the steps the
     velocity functions share), then L_n and the multiplier system solved in closed
     form (_multiplier_system); the template solves the 3 x 3 systems."""
-    prog = Program("dynamics", list(X) + list(XD) + list(XDD) + list(FF), PARAMS)
+    prog = Program("dynamics", list(X) + list(XD) + list(XDD) + list(FF) + list(TM), PARAMS)
+    prog.groups = {"x": X, "xd": XD, "xdd": XDD, "f_foot": FF, "tau": TM}
     pos = vel.add_position(k, prog, need_psi_z=True)
     q_steps = vel.coordinates(pos)
     Jx, _ = vel._jacobian_steps(k, prog, pos)
     qd, qdd = vel.add_rates(k, prog, q_steps)
     L, mapped = add_lagrange(k, prog, pos, qd, qdd)
+    vel.type1_guard(prog, pos)        # the rates and L_n divide by E_i: not at type 1
     red = _multiplier_system(k, prog, pos, L, Jx, mapped, q_steps)
+    sol = add_solutions(prog, red, L)
+    red.pop("multipliers")
     return prog, {"E": pos.angles.E, "R2": pos.limbs.R2, "Delta": pos.limbs.Delta,
-                  "L": L, "q": q_steps, "qd": qd, "qdd": qdd, **red}
+                  "L": L, "q": q_steps, "qd": qd, "qdd": qdd, **red, **sol}
 
 
 def add_lagrange(k: Kinematics, prog: Program, pos: vel.Position, qd, qdd):
@@ -340,27 +347,74 @@ def _multiplier_system(k: Kinematics, prog: Program, pos: vel.Position, L, Jx, m
     c = [named(f"c_{j + 1}", sum(Gp[n, j] * L[6 + n] for n in range(6))
                + sum(mu[i] * (T[i][0] * dRZ[2 * i, j] + T[i][1] * dRZ[2 * i + 1, j]) for i in range(3))
                - sum(dFT[j][a] * FF[a] for a in range(3))) for j in range(3)]
-    prog.block(f"{MULTIPLIERS_ONLY}: the bases in base coordinates; platform rows O7x, O7y, psi_z of W_k, W_n, b")
-    T3, W3, Nv = [], [], []
-    for i in range(3):
-        for store, (ve, vz), label in ((T3, T[i], "tl"), (W3, Wv[i], "wl")):
-            v = ve * k.e[i] + vz * zhat
-            store.append([named(f"{label}_{i + 1}_{a}", sp.expand(v[r])) for r, a in enumerate("xyz")])
-        Nv.append(list(k.n[i]))
     JFq = foot_jacobian_q()
-    Wk, Wn, b = [], [], []
-    for n in (6, 7, 11):
-        cols = [gcol(i, n) for i in range(3)]
-        Wk.append([named(f"Wk_{n - 5}_{i + 1}", sum(cols[i][r] * W3[i][r] for r in range(3))) for i in range(3)])
-        Wn.append([named(f"Wn_{n - 5}_{i + 1}", sum(cols[i][r] * Nv[i][r] for r in range(3))) for i in range(3)])
-        Qf = sum(FF[a] * mapped(JFq[a, n]) for a in range(3))
-        b.append(named(f"b_{n - 5}", L[n] - Qf - sum(mu[i] * sum(cols[i][r] * T3[i][r] for r in range(3))
-                                                      for i in range(3))))
     for a in range(3):
         if any(not JFq[a, m].is_zero for m in range(6)):
             raise ValueError("the foot moves with theta or phi: the limb rows need the foot force too")
-    return {"K": K, "c": c, "dFT": dFT, "b": b, "Wk": Wk, "Wn": Wn, "tl": T3, "wl": W3, "nl": Nv,
-            "mu": mu, "gt": gt, "gw": gw}
+
+    def multipliers(kappa):
+        """lambda_i = mu_i t_i + kappa_i w_i + nu_i n_i (blocks of their own, after the
+        torques': only pmleg_inverse_dynamics_multipliers evaluates them), nu from the
+        rows O7x, O7y, psi_z of W_n nu = b - W_k kappa."""
+        prog.block(f"{MULTIPLIERS_ONLY}: the bases in base coordinates; platform rows O7x, O7y, psi_z of W_k, W_n, b")
+        T3, W3, Nv = [], [], []
+        for i in range(3):
+            for store, (ve, vz), label in ((T3, T[i], "tl"), (W3, Wv[i], "wl")):
+                v = ve * k.e[i] + vz * zhat
+                store.append([named(f"{label}_{i + 1}_{a}", sp.expand(v[r])) for r, a in enumerate("xyz")])
+            Nv.append(list(k.n[i]))
+        Wk, Wn, b = [], [], []
+        for n in (6, 7, 11):
+            cols = [gcol(i, n) for i in range(3)]
+            Wk.append([named(f"Wk_{n - 5}_{i + 1}", sum(cols[i][r] * W3[i][r] for r in range(3))) for i in range(3)])
+            Wn.append([named(f"Wn_{n - 5}_{i + 1}", sum(cols[i][r] * Nv[i][r] for r in range(3))) for i in range(3)])
+            Qf = sum(FF[a] * mapped(JFq[a, n]) for a in range(3))
+            b.append(named(f"b_{n - 5}", L[n] - Qf - sum(mu[i] * sum(cols[i][r] * T3[i][r] for r in range(3))
+                                                          for i in range(3))))
+        prog.block(f"{MULTIPLIERS_ONLY}: nu from W_n nu = b - W_k kappa (Cramer), the multipliers lambda_i")
+        rest = [named(f"bn_{j + 1}", b[j] - sum(Wk[j][i] * kappa[i] for i in range(3))) for j in range(3)]
+        nu = prog.solve3("nu", Wn, rest, prog.determinant3("Wn", Wn))
+        lam = [prog.define(f"lambda_{i + 1}_{a}", mu[i] * T3[i][r] + kappa[i] * W3[i][r] + nu[i] * Nv[i][r])
+               for i in range(3) for r, a in enumerate("xyz")]
+        return {"b": b, "Wk": Wk, "Wn": Wn, "tl": T3, "wl": W3, "nl": Nv, "nu": nu, "lambda": lam}
+    return {"K": K, "c": c, "dFT": dFT, "mu": mu, "gt": gt, "gw": gw, "multipliers": multipliers}
+
+
+def type2_measure(prog: Program, name: str, M, det) -> sp.Symbol:
+    """The unit-free type-2 measure of a 3 x 3 matrix whose rows are the task
+    coordinates' (z, psi_x, psi_y) as step ``m_<name>``: |det(D M)| over the product of
+    the column norms of D M, D = diag(l1 + l2, 1, 1) (z in the units of the tilts),
+    in [0, 1], 0 where M is singular (docs/velocity.md); ``det`` = det(M)."""
+    span = kin.l1 + kin.l2
+    m = sp.Matrix(M)
+    norms = [(span * m[0, j]) ** 2 + m[1, j] ** 2 + m[2, j] ** 2 for j in range(3)]
+    h = prog.define(f"h_{name}", norms[0] * norms[1] * norms[2])      # one square root of the product
+    return prog.define(f"m_{name}", span * sp.Abs(det) / sp.sqrt(h))
+
+
+def add_solutions(prog: Program, red: dict, L) -> dict:
+    """The multiplier system's solutions as steps: kappa from K kappa = c and the
+    torques tau_i = L_theta_i - gt_i mu_i - gw_i kappa_i; the foot force the measured
+    torques tau_m imply (each gives kappa_i, then (dF/dx)^T f = c - K kappa with c at
+    the foot force the caller gives, zero for pmleg_foot_force); the multipliers."""
+    K, c, dFT, mu, gt, gw = (red[key] for key in ("K", "c", "dFT", "mu", "gt", "gw"))
+    prog.block("type-2 measure of the multiplier system K")
+    det_K = prog.determinant3("K", K)
+    m_K = type2_measure(prog, "K", K, det_K)
+    prog.guard([m_K > DYN_TOL], "E_SINGULAR", "type 2: the multiplier system is singular (the platform cannot be held)")
+    prog.block("kappa_i (force along upper link i) from K kappa = c (Cramer)")
+    kappa = prog.solve3("kappa", K, c, det_K)
+    prog.block("actuator torques tau_i = L_theta_i - gt_i mu_i - gw_i kappa_i")
+    tau = [prog.define(f"tau_{i + 1}", L[i] - gt[i] * mu[i] - gw[i] * kappa[i]) for i in range(3)]
+    prog.block(f"{FOOT_FORCE_ONLY}: kappa_i from the measured torques, (dF/dx)^T f = c - K kappa")
+    km = [prog.define(f"km_{i + 1}", (L[i] - gt[i] * mu[i] - TM[i]) / gw[i]) for i in range(3)]
+    r = [prog.define(f"r_f_{j + 1}", c[j] - sum(K[j][i] * km[i] for i in range(3))) for j in range(3)]
+    det_F = prog.determinant3("dFT", dFT)
+    m_F = type2_measure(prog, "dFT", dFT, det_F)
+    prog.guard([m_F > DYN_TOL], "E_SINGULAR", "the foot Jacobian dF/dx is singular")
+    prog.block(f"{FOOT_FORCE_ONLY}: the foot force f from (dF/dx)^T f = c - K kappa (Cramer)")
+    f = prog.solve3("f_out", dFT, r, det_F)
+    return {"kappa": kappa, "tau": tau, "km": km, "f_foot": f} | red["multipliers"](kappa)
 
 
 def energy_program(k: Kinematics):

@@ -13,7 +13,6 @@
 from __future__ import annotations
 
 import json
-import re
 import os
 import shutil
 import tempfile
@@ -31,7 +30,7 @@ from . import dynamics as dyn
 from . import elementary
 from . import velocity as vel
 from .geometry import PARAM_NAMES, PARAMETERS, UNITS, Geometry
-from .program import Block, Program
+from .program import THRESHOLDS, Block, Program
 
 ROOT = Path(__file__).resolve().parent.parent
 TEMPLATES = ROOT / "templates"
@@ -45,11 +44,15 @@ class UnsupportedError(TypeError):
     pass
 
 
-#: The two builds: scalar type, name prefix, macro prefix, header, math suffix.
+#: The two builds, one setting each: scalar type, name prefix, macro prefix, libm
+#: suffix, files, and the tolerances that depend on the precision: Newton's step
+#: (float steps cannot shrink below the rounding of x, ~1e-7) and the type-2 measure
+#: of the dynamics (float carries ~1e-7 rounding in it).
 SCALARS = {
-    "double": {"S": "double", "pfx": "pmleg", "PFX": "PMLEG", "SFX": "", "header": "pmleg.h", "source": "pmleg.c"},
+    "double": {"S": "double", "pfx": "pmleg", "PFX": "PMLEG", "SFX": "", "header": "pmleg.h", "source": "pmleg.c",
+               "newton_tol": 1e-12, "dyn_tol": 1e-10},
     "float": {"S": "float", "pfx": "pmlegf", "PFX": "PMLEGF", "SFX": "f", "header": "pmleg_f32.h",
-              "source": "pmleg_f32.c"},
+              "source": "pmleg_f32.c", "newton_tol": 1e-5, "dyn_tol": 1e-5},
 }
 
 
@@ -67,17 +70,20 @@ class CPrinter(C99CodePrinter):
         self.suffix = "f" if scalar == "float" else ""
         self.prefix = prefix or SCALARS[scalar]["pfx"]
         self.fields, self.access = frozenset(), "core."
+        self.helpers = frozenset()          # guards checked by a helper function of their own
 
     def reading(self, fields, access: str) -> "CPrinter":
         """A printer of the same build that prints the steps ``fields`` as members of
         the shared struct, ``<access><name>`` (read where they are used, not copied)."""
         out = CPrinter(self.scalar, self.prefix)
-        out.fields, out.access = frozenset(fields), access
+        out.fields, out.access, out.helpers = frozenset(fields), access, self.helpers
         return out
 
     def _print_Symbol(self, expr):
         if expr.name in self.fields:
             return self.access + expr.name
+        if expr in THRESHOLDS:
+            return f"{SCALARS[self.scalar]['PFX']}_{expr.name}"
         return super()._print_Symbol(expr)
 
     def _print(self, expr, **kwargs):
@@ -96,6 +102,7 @@ class CPrinter(C99CodePrinter):
                 else np.format_float_scientific(np.float32(v), unique=True, trim="0")
         else:
             text = repr(v)
+        text = text.replace(".e", "e")          # numpy's 1.e-05
         if not any(ch in text for ch in ".e"):
             text += ".0"
         if text.endswith("."):
@@ -201,16 +208,28 @@ class CBlock:
     trig: dict = field(default_factory=dict)
     fields: frozenset = frozenset()
     access: str = "core."
+    guard: object = None                     # a program.Guard: a check instead of statements
 
     @property
     def defines(self) -> list[str]:
         return [s.name for s, _, _ in self.assignments]
 
     def reads(self) -> set[str]:
-        return {q.name for _, e, _ in self.assignments for q in e.free_symbols}
+        exprs = [e for _, e, _ in self.assignments] + list(self.guard.conditions if self.guard else ())
+        return {q.name for e in exprs for q in e.free_symbols}
 
     def via(self, fields, access: str) -> "CBlock":
-        return CBlock(self.title, self.assignments, self.ops, self.trig, frozenset(fields), access)
+        return CBlock(self.title, self.assignments, self.ops, self.trig, frozenset(fields), access, self.guard)
+
+    def failure(self, printer: "CPrinter") -> str:
+        """The guard as one C expression that is true where the function stops, or the
+        call of its helper where several functions share it."""
+        if self.guard in printer.helpers:
+            call = f"{printer.prefix}_{self.guard.name}({'&core' if self.access == 'core.' else 'core'})"
+            return call if self.guard.refuse else f"!{call}"
+        text = conditions(self.guard, printer.reading(self.fields, self.access))
+        return text if self.guard.refuse else f"!({text})"
+
 
     def statements(self, printer: "CPrinter") -> list[tuple[str, str]]:
         """(line, the variable it defines) of each statement, printed for one build."""
@@ -228,6 +247,12 @@ class CBlock:
                 value = printer.doprint(expr)
             out.append((f"const {printer.scalar} {sym} = {value};", sym.name))
         return out
+
+
+def conditions(guard, printer: "CPrinter") -> str:
+    """A guard's conditions as one C expression: all of them (any, for a refusing guard)."""
+    return (" || " if guard.refuse else " && ").join(f"{printer.doprint(c.lhs)} {c.rel_op} {printer.doprint(c.rhs)}"
+                                                    for c in guard.conditions)
 
 
 @dataclass
@@ -252,6 +277,9 @@ class CKernel:
     def since(self, title_prefix: str) -> list[CBlock]:
         return self.blocks[self._index(title_prefix):]
 
+    def between(self, first: str, stop: str) -> list[CBlock]:
+        return self.blocks[self._index(first): self._index(stop)]
+
     def reads(self) -> set[str]:
         """The names the kernel's expressions read (inputs, parameters, struct fields)."""
         return set().union(*(b.reads() for b in self.blocks)) if self.blocks else set()
@@ -262,6 +290,26 @@ class CKernel:
 
     def ops_of(self, blocks) -> int:
         return sum(b.ops for b in blocks)
+
+    @property
+    def guarded(self) -> bool:
+        """Whether the kernel checks something (its C function returns a status)."""
+        return any(b.guard is not None for b in self.blocks)
+
+    @property
+    def leading_guards(self) -> list[CBlock]:
+        """The guards before the kernel's first statement (checked before anything is loaded)."""
+        out = []
+        for b in self.blocks:
+            if b.guard is None:
+                break
+            out.append(b)
+        return out
+
+    @property
+    def moves(self) -> bool:
+        """Whether the kernel reads the task velocity or acceleration."""
+        return any(n.startswith(("xd_", "xdd_")) for n in self.reads())
 
     def via(self, fields, access: str) -> "CKernel":
         """The kernel reading the shared steps ``fields`` from the struct with ``access``."""
@@ -328,15 +376,18 @@ def c_kernel(prog: Program, segments=()) -> CKernel:
     temporary with the blocks before it: a C function of its own can evaluate it)."""
     blocks = []
     names = []
-    live = [blk for blk in prog.blocks if blk.steps]
-    cuts = [k for k, blk in enumerate(live) if k and blk.title.startswith(tuple(segments))] if segments else []
+    live = [blk for blk in prog.blocks if blk.steps or blk.guard is not None]
+    def segment(blk):
+        return next((t for t in segments if blk.title.startswith(t)), None)
+    cuts = [k for k, blk in enumerate(live) if k and segment(blk) != segment(live[k - 1]) and segment(blk)]
     parts = [live[a:b] for a, b in zip([0] + cuts, cuts + [len(live)])]
     n_sincos = 0
     for blk, assignments in zip(live, [a for part in parts for a in _cse_program(part)]):
         trig = _sincos_pairs(assignments, n_sincos)
         n_sincos += len(trig) // 2
         names += [sym.name for sym, _, named in assignments if named]
-        blocks.append(CBlock(blk.title, assignments, int(sum(sp.count_ops(e) for _, e, _ in assignments)), trig))
+        blocks.append(CBlock(blk.title, assignments, int(sum(sp.count_ops(e) for _, e, _ in assignments)), trig,
+                             guard=blk.guard))
     return CKernel(prog.name, blocks, names)
 
 
@@ -387,17 +438,35 @@ def casadi_eval(prog: Program, env: dict):
     return env
 
 
+_RELATIONS = {">": lambda a, b: a > b, ">=": lambda a, b: a >= b, "<": lambda a, b: a < b, "<=": lambda a, b: a <= b}
+
+
+def casadi_guards(prog: Program, env: dict):
+    """Where every guard of ``prog`` lets the function go on (a CasADi boolean SX; the
+    thresholds at the double build's values); a NaN fails a guard as it does in the C."""
+    import casadi as ca
+    env = dict(env) | {THRESHOLDS[0]: ca.SX(TYPE1_TOL), THRESHOLDS[1]: ca.SX(SCALARS["double"]["dyn_tol"])}
+    ok = ca.SX(1)
+    for g in prog.guards:
+        tests = [_RELATIONS[c.rel_op](_to_sx(c.lhs, env), _to_sx(c.rhs, env)) for c in g.conditions]
+        if g.refuse:
+            for t in tests:
+                ok = ca.logic_and(ok, ca.logic_not(t))
+        else:
+            for t in tests:
+                ok = ca.logic_and(ok, t)
+    return ok
+
+
 # --- the generated API ------------------------------------------------------------------
-NEWTON = {"maxit": 40, "tol": "1e-12", "maxstep": "0.1"}
-# float: steps cannot shrink below the rounding of x (~1e-7), so converge at 1e-5
-NEWTON_F32 = {"maxit": 40, "tol": "1e-5f", "maxstep": "0.1f"}
-# Type-1 threshold: |E_i| <= TYPE1_TOL sqrt(A_i^2 + B_i^2), i.e. sin(delta_i) <= TYPE1_TOL
-# with delta_i the angle at the actuator between the lower link and the line to S_i.
-TYPE1_TOL = "1e-4"
-# Type 2 (PMLEG_E_SINGULAR in the inverse dynamics): the unit-free measure
-# |det(J_x D)| / prod_i |row_i(J_x D)| (docs/velocity.md) at or below DYN_TOL.
-DYN_TOL = "1e-10"
-DYN_TOL_F32 = "1e-5f"          # float: the measure carries ~1e-7 rounding
+#: Newton's method of fk and foot_ik: at most maxit steps, each at most maxstep (rad,
+#: or that fraction of l1 + l2 in z); the tolerance on the step is the build's.
+NEWTON = {"maxit": 40, "maxstep": 0.1}
+#: Type-1 threshold: |E_i| <= TYPE1_TOL sqrt(A_i^2 + B_i^2), i.e. sin(delta_i) <= TYPE1_TOL
+#: with delta_i the angle at the actuator between the lower link and the line to S_i.
+#: Type 2 (PMLEG_E_SINGULAR in the inverse dynamics): the unit-free measure
+#: |det(J_x D)| / prod_i |row_i(J_x D)| (docs/velocity.md) at or below the build's dyn_tol.
+TYPE1_TOL = 1e-4
 #: SymPy symbol name -> C struct field (geometry.PARAMETERS), and the C check of each.
 PARAM_FIELDS = {sym: fld for prm in PARAMETERS for sym, fld in zip(prm.symbol_names, prm.fields)}
 RUNTIME_RULE = {sym: prm.rule.runtime for prm in PARAMETERS for sym in prm.symbol_names}
@@ -534,8 +603,8 @@ def _split(prog: Program, levels: tuple, core: Program, step_level: dict):
             if step_level.get(s) in levels and core.values.get(s) != e:
                 raise ValueError(f"{prog.name}: own step {s} differs from the shared core's step of that name")
         steps = [(s, e) for s, e in blk.steps if step_level.get(s) not in levels]
-        if steps:
-            own.append(Block(blk.title, steps))
+        if steps or blk.guard is not None:
+            own.append(Block(blk.title, steps, guard=blk.guard))
     return mine, own
 
 
@@ -571,6 +640,7 @@ class Model:
     core: Core | None = None
     level: dict = field(default_factory=dict)          # name -> the core levels it calls
     provides: dict = field(default_factory=dict)       # name -> the core fields it sets itself
+    provide_at: dict = field(default_factory=dict)     # name -> the first level that reads them
     tail_params: dict = field(default_factory=dict)    # name -> list[Param] its own kernel reads
 
     def ops(self, name: str, until: str | None = None) -> int:
@@ -611,9 +681,11 @@ def build_model(geometry: Geometry) -> Model:
     prog, out = k.foot_program()
     programs["foot"] = (prog, {"foot": out})
     prog, F, JF = k.foot_jacobian_program()
-    programs["foot_newton"] = (prog, {"foot": F, "J": [e for row in JF for e in row]})
+    programs["foot_newton"] = (prog, {"foot": F, "J": [e for row in JF for e in row],
+                                      "step": [prog.step(f"dx_{i}") for i in (1, 2, 3)]})
     prog, _, f, JX = k.fk_program()
-    programs["fk_newton"] = (prog, {"f": f, "J": [e for row in JX for e in row]})
+    programs["fk_newton"] = (prog, {"f": f, "J": [e for row in JX for e in row],
+                                    "step": [prog.step(f"dx_{i}") for i in (1, 2, 3)]})
     programs["foot_jacobian"] = (programs["foot_newton"][0], {"J": [e for row in JF for e in row]})
     prog, out = vel.jacobian_program(k)
     programs["jacobian"] = (prog, out)
@@ -636,8 +708,8 @@ def build_model(geometry: Geometry) -> Model:
         if later:
             raise ValueError(f"core level {lv} reads {sorted(later)}, which run after it (LEVELS)")
     wanted = {"jacobian": ("E", "R2", "Delta", "J"), "singularity": ("R2", "Delta", "det_Jx"),
-              "dynamics": ("E", "R2", "Delta", "K", "c", "dFT", "b", "Wk", "Wn", "tl", "wl", "mu", "gt", "gw",
-                           "L")}
+              "dynamics": ("tau", "kappa", "mu", "f_foot", "lambda"), "foot_newton": ("step",),
+              "fk_newton": ("f", "step"), "foot": ("foot",), "foot_jacobian": ("J",)}
     programs["singularity"] = programs["jacobian"]
     casadi_only = {"passive_rates", "energy"}     # no C function in the contract
     kernels, level, provides = {}, {}, {}
@@ -652,7 +724,7 @@ def build_model(geometry: Geometry) -> Model:
         tail = Program(name, prog.inputs, kin.PARAMS)
         tail.blocks = own
         kernels[name] = c_kernel(tail, segments=[title for _, title in SEGMENTS.get(name, ())])
-    jf = [str(s) for key in ("foot_newton", "fk_newton") for s in programs[key][1]["J"] if isinstance(s, sp.Symbol)]
+    jf = [str(s) for s in programs["foot_newton"][1]["J"] if isinstance(s, sp.Symbol)]
     core = _build_core(core_prog, kernels, level, provides, deps, jf)
     tail_params = {name: _params_used(kern) for name, kern in kernels.items()}
     for name, segments in SEGMENTS.items():     # each segment is a C function of its own
@@ -668,7 +740,9 @@ def build_model(geometry: Geometry) -> Model:
         core.levels[n] = core.levels[n].via([f for m in core.fields if m != n for f in core.fields[m]], "core->")
     params["fk"] = _merge_params(params["fk_newton"], params["home"])
     params["foot_ik"] = _merge_params(params["foot_newton"], params["foot_ik_approx"], params["home"])
-    return Model(geometry, programs, kernels, params, core, level, provides, tail_params)
+    provide_at = {name: next(n for n in level[name] if set(given) & core.levels[n].reads())
+                  for name, given in provides.items() if given}
+    return Model(geometry, programs, kernels, params, core, level, provides, provide_at, tail_params)
 
 
 def _merge_params(*lists) -> list[Param]:
@@ -758,11 +832,31 @@ def _via_pointer(blocks: list[CBlock]) -> list[CBlock]:
     return [b.via(b.fields, "core->") for b in blocks]
 
 
+def signature(head: str, args: list, width: int = 110) -> str:
+    """``head(arg, arg, ...)`` wrapped after ``width`` columns, continued under the first argument."""
+    lines, line = [], head + "("
+    for k, a in enumerate(args):
+        piece = a + (", " if k + 1 < len(args) else ")")
+        if len(line) + len(piece.rstrip()) > width and not line.endswith("("):
+            lines.append(line.rstrip())
+            line = " " * (len(head) + 1)
+        line += piece
+    return "\n".join(lines + [line])
+
+
+def _checked_by(blocks: list[CBlock], kernel: CKernel) -> list[CBlock]:
+    """Blocks without the guards that ``kernel`` (run before them) checks already."""
+    done = {b.guard for b in kernel.blocks if b.guard is not None}
+    return [b for b in blocks if b.guard is None or b.guard not in done]
+
+
 def _render(template: str, **ctx) -> str:
     """Render one template (strict: an undefined name is an error); no trailing blanks."""
     env = Environment(loader=FileSystemLoader(str(TEMPLATES)), undefined=StrictUndefined,
                       trim_blocks=True, lstrip_blocks=True, keep_trailing_newline=True)
     env.filters["via_pointer"] = _via_pointer
+    env.filters["checked_by"] = _checked_by
+    env.globals["signature"] = signature
     text = env.get_template(template).render(**ctx)
     return "\n".join(line.rstrip() for line in text.split("\n"))
 
@@ -793,12 +887,13 @@ def trig_context(printer: CPrinter) -> dict:
 
 def _lambda_inputs(model: Model, dout: dict) -> list:
     """(name, source) of what pmleg_dynamics_lambda reads from its arguments: the foot
-    force components it uses and mu. Its blocks are a CSE segment of their own; any
-    other step of the torques' segment they read would be undefined there."""
+    force components it uses, mu and kappa. Its blocks are a CSE segment of their
+    own; any other step of the torques' segment they read would be undefined there."""
     kern = model.kernels["dynamics"]
     lam = CKernel("dynamics_lambda", kern.since(dyn.MULTIPLIERS_ONLY))
     inputs = [(n, f"f[{i}]") for i, n in enumerate(("f_x", "f_y", "f_z")) if lam.uses(n)] + \
-        [(str(m), f"mu[{i}]") for i, m in enumerate(dout["mu"])]
+        [(str(m), f"mu[{i}]") for i, m in enumerate(dout["mu"])] + \
+        [(str(m), f"kap[{i}]") for i, m in enumerate(dout["kappa"])]
     own = {n for blk in lam.blocks for n in blk.defines}
     torques = {n for blk in kern.until(dyn.MULTIPLIERS_ONLY) for n in blk.defines}
     stray = sorted(n for n in torques - own - {n for n, _ in inputs} if lam.uses(n))
@@ -808,6 +903,18 @@ def _lambda_inputs(model: Model, dout: dict) -> list:
     return inputs
 
 
+def _guard_helpers(model: Model) -> list:
+    """The guards that more than one function checks on the shared struct alone: each
+    becomes one static C function (one copy in .text) that the functions call."""
+    fields = {f for names in model.core.fields.values() for f in names} | {t.name for t in THRESHOLDS}
+    count: dict = {}
+    for kern in model.kernels.values():
+        for g in {b.guard for b in kern.blocks if b.guard is not None}:
+            count[g] = count.get(g, 0) + 1
+    out = [g for g, n in count.items() if n > 1 and g.name and {q.name for q in g.free_symbols} <= fields]
+    return sorted(out, key=lambda g: g.name)
+
+
 def render_c(model: Model) -> dict[str, str]:
     g = model.geometry
     gctx = _geometry_context(g)
@@ -815,25 +922,28 @@ def render_c(model: Model) -> dict[str, str]:
     JX = [str(s) for s in model.programs["fk_newton"][1]["J"]]
     JV = [str(s) for s in model.programs["jacobian"][1]["J"]]
     dout = model.programs["dynamics"][1]
-    shared = {f for n in model.level["dynamics"] for f in model.core.fields[n]}
     lambda_in = _lambda_inputs(model, dout)
+    DOUT = {key: [str(v) for v in dout[key]] for key in ("tau", "kappa", "mu", "f_foot", "lambda")}
+    DOUT["tau_m"] = [str(v) for v in dyn.TM]
+    helpers = _guard_helpers(model)
+    fields = {f for names in model.core.fields.values() for f in names}
     out = {}
     for scalar in ("double", "float"):
         sc = SCALARS[scalar]
         printer = CPrinter(scalar)
+        printer.helpers = frozenset(helpers)
+        helper_code = [(g, conditions(g, printer.reading(fields, "core->"))) for g in helpers]
 
-        cval = printer.reading(shared, "core->").doprint      # the dynamics' own names, or its struct's
-        DYN = {key: [cval(v) for row in dout[key] for v in row] for key in ("K", "dFT", "Wk", "Wn", "tl", "wl", "nl")}
-        DYN |= {key: [cval(v) for v in dout[key]] for key in ("L", "c", "b", "mu", "gt", "gw")}
         functions = [f.for_build(sc) for f in c_functions(model)]
         ctx = dict(geometry=gctx, K=model.kernels, P=model.params, printer=printer,
                    PT=model.tail_params, core=model.core, level=model.level, provides=model.provides,
-                   CK=model.core.levels, levels={lv.name: lv for lv in LEVELS},
-                   functions=functions, params=PARAM_NAMES, parameters=PARAMETERS, newton=NEWTON if scalar == "double" else NEWTON_F32,
-                   type1_tol=TYPE1_TOL + sc["SFX"], dyn_tol=DYN_TOL if scalar == "double" else DYN_TOL_F32,
-                   default_init=default_initializer(g, printer), JF=JF, JX=JX, JV=JV, DYN=DYN,
+                   CK=model.core.levels, levels={lv.name: lv for lv in LEVELS}, provide_at=model.provide_at,
+                   guard_helpers=helper_code,
+                   functions=functions, params=PARAM_NAMES, parameters=PARAMETERS, newton=NEWTON,
+                   type1_tol=TYPE1_TOL, lit=printer.literal,
+                   default_init=default_initializer(g, printer), JF=JF, JX=JX, JV=JV, DOUT=DOUT,
                    JFS=[n for n in JF if n.isidentifier()], trig=trig_context(printer), LAMBDA_IN=lambda_in,
-                   MULTIPLIERS_ONLY=dyn.MULTIPLIERS_ONLY, **sc)
+                   MULTIPLIERS_ONLY=dyn.MULTIPLIERS_ONLY, FOOT_FORCE_ONLY=dyn.FOOT_FORCE_ONLY, **sc)
         for name in ("pmleg.h", "pmleg.c"):
             target = sc["header"] if name.endswith(".h") else sc["source"]
             out[f"c/{target}"] = _render(name + ".jinja", **ctx)
@@ -849,54 +959,31 @@ def casadi_functions(model: Model) -> dict:
     penv = {s: geo[k] for k, s in enumerate(kin.PARAMS)}
 
     def fn(decl: api.Function):
-        """A straight-line function: the declared inputs are the program's inputs in
-        order, the outputs its declared output steps."""
+        """A function of one program's steps: its declared inputs are the program's
+        input groups of those names (or, without groups, its inputs in order), the
+        outputs its declared output steps, NaN where a guard fails."""
         prog, outs = model.programs[decl.program]
         args = [ca.SX.sym(a.name, a.size) for a in decl.inputs]
-        if sum(a.size for a in decl.inputs) != len(prog.inputs):
-            raise ValueError(f"{decl.name}: the declared inputs do not match program {decl.program}'s")
-        env = dict(penv) | dict(zip(prog.inputs, [a[k] for a in args for k in range(a.size1())]))
+        groups = prog.groups or None
+        if groups is None:
+            if sum(a.size for a in decl.inputs) != len(prog.inputs):
+                raise ValueError(f"{decl.name}: the declared inputs do not match program {decl.program}'s")
+            bound = dict(zip(prog.inputs, [a[k] for a in args for k in range(a.size1())]))
+        else:
+            bound = {s_: v[k] for a, v in zip(decl.inputs, args) for k, s_ in enumerate(groups[a.name])}
+            bound |= {s_: ca.SX(v) for name, v in decl.fixed for s_ in groups[name]}
+        prog = prog.pruned([o for a in decl.outputs for key in a.keys for o in outs[key]])
+        env = dict(penv) | bound
         env = casadi_eval(prog, env)
-        res = [ca.vertcat(*[env[o] if o in env else _to_sx(sp.sympify(o), env) for key in a.keys for o in outs[key]])
+        ok = casadi_guards(prog, env)
+        res = [ca.if_else(ok, ca.vertcat(*[env[o] if o in env else _to_sx(sp.sympify(o), env) for key in a.keys
+                                           for o in outs[key]]), ca.DM.nan(a.size))
                for a in decl.outputs]
         return ca.Function(decl.casadi, [geo] + args, res, ["geometry"] + [a.name for a in decl.inputs],
                            [a.name for a in decl.outputs])
 
-    out = {decl.casadi: fn(decl) for decl in api.FUNCTIONS if decl.casadi and decl.kind == "kernel"}
+    out = {decl.casadi: fn(decl) for decl in api.FUNCTIONS if decl.casadi and decl.kind in ("kernel", "dynamics")}
     approx = out["foot_ik_approx"]
-    # inverse dynamics: the same steps and the same 3 x 3 systems, solved by CasADi
-    dprog, dout = model.programs["dynamics"]
-    xs_, xds, xdds, ffs = (ca.SX.sym(n, 3) for n in ("x", "xd", "xdd", "f_foot"))
-    env = dict(penv)
-    for a, syms in zip((xs_, xds, xdds, ffs), (kin.X, vel.XD, vel.XDD, dyn.FF)):
-        for k, s_ in enumerate(syms):
-            env[s_] = a[k]
-    env = casadi_eval(dprog, env)
-
-    def sx(v):
-        return env[v] if v in env else _to_sx(sp.sympify(v), env)
-    def mat(key):
-        return ca.vertcat(*[ca.horzcat(*[sx(v) for v in row]) for row in dout[key]])
-
-    def vec(key):
-        return ca.vertcat(*[sx(v) for v in dout[key]])
-    kap = ca.solve(mat("K"), vec("c"))                   # as in the C: derive/dynamics.py
-    nu = ca.solve(mat("Wn"), vec("b") - mat("Wk") @ kap)
-    lam = ca.vertcat(*[sx(dout["mu"][i]) * ca.vertcat(*[sx(v) for v in dout["tl"][i]]) +
-                       kap[i] * ca.vertcat(*[sx(v) for v in dout["wl"][i]]) +
-                       nu[i] * ca.vertcat(*[sx(v) for v in dout["nl"][i]]) for i in range(3)])
-    tau = ca.vertcat(*[sx(dout["L"][i]) - sx(dout["gt"][i]) * sx(dout["mu"][i]) - sx(dout["gw"][i]) * kap[i]
-                       for i in range(3)])
-    out["inverse_dynamics"] = ca.Function("inverse_dynamics", [geo, xs_, xds, xdds, ffs], [tau],
-                                          ["geometry", "x", "xd", "xdd", "f_foot"], ["tau"])
-    out["inverse_dynamics_multipliers"] = ca.Function("inverse_dynamics_multipliers", [geo, xs_, xds, xdds, ffs],
-                                                      [tau, lam], ["geometry", "x", "xd", "xdd", "f_foot"],
-                                                      ["tau", "lambda"])
-    taus = ca.SX.sym("tau", 3)
-    tau0 = ca.substitute(tau, ffs, ca.DM.zeros(3))
-    Tmap = ca.jacobian(tau, ffs)
-    out["foot_force"] = ca.Function("foot_force", [geo, xs_, xds, xdds, taus], [ca.solve(Tmap, taus - tau0)],
-                                    ["geometry", "x", "xd", "xdd", "tau"], ["f_foot"])
     loop = out["loop_equations"]
     # CasADi's functions mark a failure by NaN outputs (they have no statuses)
     # (steps and residuals to the rounding of the pose, so that the result is as tight as the C's)
@@ -968,7 +1055,7 @@ def manifest(model: Model) -> str:
                     "runtime_rule": prm.rule.runtime} for prm in PARAMETERS],
         "statuses": {name: value for name, value, _ in api.STATUSES},
         "versions": {"sympy": sp.__version__, "casadi": casadi.__version__},
-        "newton": NEWTON,
+        "newton": NEWTON | {"tol": SCALARS["double"]["newton_tol"], "tol_float": SCALARS["float"]["newton_tol"]},
         "functions": [function(decl) for decl in api.FUNCTIONS],
     }
     return json.dumps(data, indent=2, sort_keys=False) + "\n"
@@ -989,7 +1076,8 @@ def render_report(model: Model, figures: bool = True) -> str:
     audit = [e for which in ("kinematics", "velocity", "mass centres", "dynamics") for e in rq.audit(which=which)]
     G = dyn.constraints(kin.Kinematics(kin.Layout.of(model.geometry))).jacobian(dyn.Q)
     return _render("DERIVATION.md.jinja", geometry=_geometry_context(model.geometry), audit=audit,
-                   sections=qmod.SECTIONS, groups=groups, figures=figures, newton=NEWTON,
+                   sections=qmod.SECTIONS, groups=groups, figures=figures,
+                   newton=NEWTON | {"tol": SCALARS["double"]["newton_tol"]},
                    g_nonzero=sum(1 for v in G if not v.is_number))
 
 

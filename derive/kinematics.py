@@ -47,6 +47,7 @@ z, psi_x, psi_y = sp.symbols("z psi_x psi_y", real=True)
 X = (z, psi_x, psi_y)                                    # task coordinates
 theta = sp.symbols("theta_1:4", real=True)
 foot_sym = sp.symbols("F_x F_y F_z", real=True)          # a foot position
+FOOT_TARGET = sp.symbols("F_tx F_ty F_tz", real=True)    # the foot point the foot inverse looks for
 
 
 def _const(value) -> sp.Expr:
@@ -157,6 +158,7 @@ class Kinematics:
         Ps = prog.define("P_z", P)
         Qs = prog.define("Q_z", Q)
         norm = prog.define("N_z", sp.sqrt(Ps**2 + Qs**2))
+        prog.guard([norm > 0], "E_SINGULAR", "the plane constraints degenerate (P_z = Q_z = 0)", level="pose")
         prog.block("parasitic motion: psi_z, O7x, O7y", level="pose")
         cz = prog.define("c_z", self.sigma * Qs / norm)
         sz = prog.define("s_z", -self.sigma * Ps / norm)
@@ -216,8 +218,10 @@ class Kinematics:
         """cos, sin of theta_i (elbow-out for branch=+1) and of the passive angles phi_i,
         E_i = df_i/dtheta_i (level ``angles``), then theta_i and phi_i themselves (atan2, in
         blocks of their own: only the functions that return angles evaluate them)."""
-        prog.block("joint angles (elbow-out)" if branch > 0 else "joint angles (elbow-in)",
-                   level="angles" if branch > 0 else None)
+        level = "angles" if branch > 0 else None
+        prog.guard([D >= 0 for D in limbs.Delta], "E_UNREACHABLE", "a limb cannot close (Delta_i < 0)", level)
+        prog.guard([R2 > 0 for R2 in limbs.R2], "E_SINGULAR", "a spherical joint on its actuator axis", level)
+        prog.block("joint angles (elbow-out)" if branch > 0 else "joint angles (elbow-in)", level=level)
         ct, st, E, cp, sn = [], [], [], [], []
         for i in range(3):
             k = i + 1
@@ -340,19 +344,28 @@ class Kinematics:
         return prog, F
 
     def foot_jacobian_program(self):
-        """F(x) and dF/dx, for the exact foot inverse (Newton)."""
-        prog = Program("foot_newton", list(X), PARAMS)
+        """F(x) and dF/dx, and the step of Newton's method for the exact foot inverse:
+        dF/dx dx = F(x) - target (Cramer; target = the foot point, inputs F_t)."""
+        prog = Program("foot_newton", list(X) + list(FOOT_TARGET), PARAMS)
+        prog.groups = {"x": X, "foot": FOOT_TARGET}
         F, J = self.add_foot(prog, self.pose(prog))
+        prog.block("Newton step for the foot: dF/dx dx = F - target (Cramer)")
+        res = [prog.define(f"res_{a}", F[k] - FOOT_TARGET[k]) for k, a in enumerate("xyz")]
+        prog.solve3("dx", J, res, prog.determinant3("newton", J))
         return prog, F, J
 
     def fk_program(self):
         """Loop equations f_i(theta, x) at fixed theta (ct_i, st_i = cos, sin theta_i
-        are inputs) and their Jacobian df/dx, for Newton's method."""
+        are inputs), their Jacobian df/dx and the step of Newton's method,
+        df/dx dx = f (Cramer)."""
         ct = sp.symbols("ct_1:4", real=True)
         st = sp.symbols("st_1:4", real=True)
         prog = Program("fk_newton", list(X) + list(ct) + list(st), PARAMS)
+        prog.groups = {"x": X, "cos_theta": ct, "sin_theta": st}
         limbs = self.limbs(prog, self.pose(prog))
         f, J = self.add_loop_jacobian(prog, limbs, ct, st)
+        prog.block("Newton step for the forward kinematics: J_x dx = f (Cramer)")
+        prog.solve3("dx", J, f, prog.determinant3("newton", J))
         return prog, (ct, st), f, J
 
 
@@ -428,6 +441,7 @@ def foot_ik_approx_program():
     n = 2^-120; 1/n is finite in float and double)."""
     Fx, Fy, Fz = foot_sym
     prog = Program("foot_ik_approx", list(foot_sym), PARAMS)
+    prog.guard([Fz + leg < 0], "E_UNREACHABLE", "the mapping needs the platform below the base")
     prog.block("report mapping (approximate)")
     z0 = prog.define("z0", Fz + leg)
     h = prog.define("h", -z0)
@@ -455,12 +469,14 @@ def home_program():
 
 
 # --- numeric checks used by the generator before it writes anything ---------------
-def numeric(prog: Program, outputs, params=PARAMS):
-    """A numpy function (params, *inputs) -> list of outputs, evaluating the
-    program's steps in order (one generated Python function, vectorised)."""
+def numeric(prog: Program, outputs, params=PARAMS, inputs=None):
+    """A numpy function (params, *inputs) -> list of outputs, evaluating the steps
+    the outputs need in order (one generated Python function, vectorised);
+    ``inputs``: the program inputs it takes (default all)."""
     from sympy.printing.numpy import NumPyPrinter
     printer = NumPyPrinter({"fully_qualified_modules": False, "inline": True, "allow_unknown_functions": False})
-    names = [str(s) for s in list(params) + prog.inputs]
+    prog = prog.pruned(outputs)
+    names = [str(s) for s in list(params) + list(prog.inputs if inputs is None else inputs)]
     lines = [f"def _f({', '.join(names)}):"]
     for blk in prog.blocks:
         for sym, expr in blk.steps:

@@ -27,6 +27,33 @@ class Block:
     title: str
     steps: list[tuple[sp.Symbol, sp.Expr]] = field(default_factory=list)
     level: str | None = None
+    guard: "Guard | None" = None
+
+
+@dataclass(frozen=True)
+class Guard:
+    """A check between blocks: where one of ``conditions`` (SymPy relations of the
+    inputs and earlier steps) fails, or is undefined (NaN), the function stops with
+    ``status`` (a PMLEG_E_* name): the C returns it, a CasADi function gives NaN.
+    With ``refuse``, the conditions are the failures instead: the function stops
+    where any holds (a NaN then passes, to be caught as a non-finite result)."""
+
+    conditions: tuple
+    status: str
+    reason: str
+    name: str = ""            # an identifier, for the C helper of a guard several functions share
+    refuse: bool = False
+
+    @property
+    def free_symbols(self) -> set:
+        return set().union(*(c.free_symbols for c in self.conditions))
+
+
+#: Constants of the build that guards compare with (printed as PMLEG_<name> macros,
+#: their values in derive/emit.py): the type-1 threshold and the dynamics' type-2 one.
+TYPE1_TOL = sp.Symbol("TYPE1_TOL", positive=True)
+DYN_TOL = sp.Symbol("DYN_TOL", positive=True)
+THRESHOLDS = (TYPE1_TOL, DYN_TOL)
 
 
 def _trivial(d) -> bool:
@@ -107,8 +134,14 @@ class Program:
         self.frame_rules: dict[sp.Symbol, FrameRule] = {}
         self.accel_rules: dict[sp.Symbol, AccelRule] = {}
         self.derivs: dict = {}            # (step, variable) -> its derivative, shared by derivative() calls
+        #: the inputs by argument name (x, xd, ...), for functions that take some of them
+        self.groups: dict[str, tuple] = {}
 
     # -- building ---------------------------------------------------------------
+    @property
+    def guards(self) -> list:
+        return [b.guard for b in self.blocks if b.guard is not None]
+
     def block(self, title: str, level: str | None = None) -> Block:
         if any(b.title == title for b in self.blocks):
             raise ValueError(f"{self.name}: duplicate block {title!r}")
@@ -118,8 +151,8 @@ class Program:
 
     def define(self, name: str, expr) -> sp.Symbol:
         """Add step ``name = expr`` to the last block and return its symbol."""
-        if not self.blocks:
-            raise ValueError(f"{self.name}: define() before block()")
+        if not self.blocks or self.blocks[-1].guard is not None:
+            raise ValueError(f"{self.name}: define() needs a block() first (after a guard too)")
         sym = sp.Symbol(name, real=True)
         if sym in self.values or sym in self.inputs:
             raise ValueError(f"{self.name}: {name} defined twice")
@@ -130,6 +163,42 @@ class Program:
         self.blocks[-1].steps.append((sym, expr))
         self.values[sym] = expr
         return sym
+
+    def guard(self, conditions, status: str, reason: str, level: str | None = None, name: str = "",
+              refuse: bool = False) -> Guard:
+        """A check at this point (a block of its own, without steps): the steps after
+        it are computed only where all ``conditions`` hold (or, with ``refuse``, none
+        does; see Guard). It protects the next block: a function that needs none of
+        that block's steps does not check it (Program.pruned)."""
+        g = Guard(tuple(conditions), status, reason, name, refuse)
+        unknown = g.free_symbols - set(self.values) - set(self.inputs) - set(self.params) - set(THRESHOLDS)
+        if unknown:
+            raise ValueError(f"{self.name}: guard {reason!r} uses undefined {sorted(map(str, unknown))}")
+        self.blocks.append(Block(f"check: {reason}", [], level, g))
+        return g
+
+    def determinant3(self, name: str, M) -> sp.Symbol:
+        """det(M) of a 3 x 3 matrix (rows of expressions) as step ``det_<name>``."""
+        m = sp.Matrix(M)
+        return self.define(f"det_{name}", m[0, 0] * (m[1, 1] * m[2, 2] - m[1, 2] * m[2, 1])
+                           - m[0, 1] * (m[1, 0] * m[2, 2] - m[1, 2] * m[2, 0])
+                           + m[0, 2] * (m[1, 0] * m[2, 1] - m[1, 1] * m[2, 0]))
+
+    def solve3(self, name: str, M, rhs, det: sp.Symbol) -> list:
+        """The solution of M x = rhs (3 x 3) by Cramer's rule as steps ``<name>_1..3``:
+        x_k = det(M with column k replaced by rhs) / det(M), ``det`` the step of
+        determinant3 (so that a guard can stand between the two). Where det = 0 the
+        steps are not finite: the functions' output check refuses them."""
+        m = sp.Matrix(M)
+        out = []
+        for k in range(3):
+            mk = m.copy()
+            mk[:, k] = sp.Matrix(rhs)
+            num = mk[0, 0] * (mk[1, 1] * mk[2, 2] - mk[1, 2] * mk[2, 1]) \
+                - mk[0, 1] * (mk[1, 0] * mk[2, 2] - mk[1, 2] * mk[2, 0]) \
+                + mk[0, 2] * (mk[1, 0] * mk[2, 1] - mk[1, 1] * mk[2, 0])
+            out.append(self.define(f"{name}_{k + 1}", num / det))
+        return out
 
     def named(self, name: str, expr) -> sp.Expr:
         """``expr`` itself if it is a symbol or a constant, else a new step ``name``."""
@@ -215,10 +284,29 @@ class Program:
         return need
 
     def pruned(self, outputs) -> "Program":
-        """A copy keeping only the steps that ``outputs`` need (no unused variables)."""
+        """A copy keeping only the steps that ``outputs`` need (no unused variables), and
+        the guards that protect steps among those: a guard protects the block after it
+        (the next block with steps), and keeping it keeps what its conditions read."""
         keep = self.needed(outputs)
+        guards = set()
+        while True:
+            for k, blk in enumerate(self.blocks):
+                if blk.guard is None or k in guards:
+                    continue
+                after = next((b for b in self.blocks[k + 1:] if b.guard is None and b.steps), None)
+                if after is not None and any(s in keep for s, _ in after.steps):
+                    guards.add(k)
+                    keep |= self.needed(list(blk.guard.conditions))
+                    break
+            else:
+                break
         out = Program(self.name, self.inputs, self.params)
-        for blk in self.blocks:
+        out.groups = dict(self.groups)
+        for k, blk in enumerate(self.blocks):
+            if blk.guard is not None:
+                if k in guards:
+                    out.blocks.append(blk)
+                continue
             new = Block(blk.title, [(s, e) for s, e in blk.steps if s in keep], blk.level)
             out.blocks.append(new)
             out.values.update(dict(new.steps))

@@ -26,7 +26,7 @@ import sympy as sp
 
 from . import kinematics
 from .kinematics import PARAMS, X, Kinematics
-from .program import Program
+from .program import TYPE1_TOL, Program
 
 XD = sp.symbols("xd_z xd_psi_x xd_psi_y", real=True)       # task velocity
 XDD = sp.symbols("xdd_z xdd_psi_x xdd_psi_y", real=True)   # task acceleration
@@ -79,10 +79,19 @@ def coordinates(pos: Position) -> list:
                                                             kinematics.psi_x, kinematics.psi_y, pos.pose.psi_z]
 
 
+def type1_guard(prog: Program, pos: Position):
+    """Away from type-1 singularities: |E_i| > PMLEG_TYPE1_TOL sqrt(A_i^2 + B_i^2) for
+    every limb (sin(delta_i) above the threshold; J_theta = diag(E) is inverted)."""
+    prog.guard([sp.Abs(E) <= TYPE1_TOL * sp.sqrt(R2) for E, R2 in zip(pos.angles.E, pos.limbs.R2)],
+               "E_SINGULAR", "near a type-1 singularity (|E_i| <= TYPE1_TOL |(A_i, B_i)|)", name="type1",
+               refuse=True)
+
+
 def _jacobian_steps(kin: Kinematics, prog: Program, pos: Position):
     """J_x (theta held) and J = -diag(E)^-1 J_x as named steps (after add_position)."""
     ang = pos.angles
     _, Jx = kin.add_loop_jacobian(prog, pos.limbs, ang.ct, ang.st)
+    type1_guard(prog, pos)
     prog.block("task-to-joint Jacobian J = -J_theta^-1 J_x")
     J = [[prog.define(f"J_{r + 1}{c + 1}", -Jx[r][c] / ang.E[r]) for c in range(3)] for r in range(3)]
     return Jx, J
@@ -103,6 +112,7 @@ def joint_rates_program(kin: Kinematics):
     prog = Program("joint_rates", list(X) + list(XD) + list(XDD), PARAMS)
     pos = add_position(kin, prog, need_psi_z=True)
     qd, qdd = add_rates(kin, prog, coordinates(pos))
+    type1_guard(prog, pos)
     prog.block("joint velocities thetadot = J xdot and accelerations thetaddot = J xddot + Jdot xdot")
     thd = [prog.define(f"thetad_{r + 1}", qd[r]) for r in range(3)]
     thdd = [prog.define(f"thetadd_{r + 1}", qdd[r]) for r in range(3)]

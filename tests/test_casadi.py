@@ -111,3 +111,43 @@ def test_passive_rates(generated, params, checker):
     v, a = trajectory_derivatives(lambda q: ref.ik(checker.G, q)[1], x, xd, xdd)
     assert rel_err(phid, v).max() < 1e-7
     assert rel_err(phidd, a).max() < 1e-7
+
+
+def _inputs_for(name, G, rng, n=1500):
+    """Arguments (by name) for every function, from reachable states of the leg."""
+    x = workspace.reachable(G, n, seed=71, margin=4e-4)
+    th = ref.ik(G, x)[0]
+    args = {"x": x, "xd": rng.uniform(-1, 1, x.shape) * [1.0, 4.0, 4.0],
+            "xdd": rng.uniform(-1, 1, x.shape) * [30.0, 100.0, 100.0],
+            "f_foot": rng.uniform(-1, 1, x.shape) * [50.0, 50.0, 300.0], "theta": th,
+            "x0": x + rng.uniform(-1, 1, x.shape) * [1e-3, 5e-3, 5e-3], "foot": ref.foot(G, x),
+            "tau": rng.uniform(-1, 1, x.shape) * [2.0, 2.0, 2.0], "cos_theta": np.cos(th), "sin_theta": np.sin(th)}
+    return args
+
+
+def test_every_casadi_function_equals_its_c_twin(generated, params, checker):
+    """Every declared function that has both: the CasADi function (which evaluates the
+    same derivation steps, solves and guards) equals the C on the same inputs, and
+    fails (NaN) exactly where the C refuses; a far point of each is refused by both."""
+    from derive import api
+    rng = np.random.default_rng(72)
+    args = _inputs_for("all", checker.G, rng)
+    far = workspace.unreachable(checker.G, 200, seed=73)
+    args_far = dict(args) | {"x": np.concatenate([far, args["x"][200:]])}
+    for decl in api.FUNCTIONS:
+        if not (decl.c and decl.casadi):
+            continue
+        f = ca.Function.load(str(generated / "casadi" / f"{decl.casadi}.casadi"))
+        assert f.name_in() == ["geometry"] + [a.name for a in decl.inputs], decl.name
+        assert f.name_out() == [a.name for a in decl.outputs], decl.name
+        for case in (args, args_far):
+            ins = [case[a.name] for a in decl.inputs]
+            st, outs_c = checker.c.run(f"pmleg_{decl.name}", checker.g, ins, [a.size for a in decl.outputs])
+            outs_cas = mapped(f, params, *ins)
+            fin = np.all([np.all(np.isfinite(o), axis=1) for o in outs_cas], axis=0)
+            assert np.array_equal(st == 0, fin), (decl.name, int(np.sum((st == 0) != fin)))
+            assert fin.mean() > 0.5
+            for oc, ok in zip(outs_cas, outs_c):
+                scale = np.maximum(1.0, np.abs(ok[fin]).max(axis=1))
+                err = (np.abs(oc[fin] - ok[fin]).max(axis=1) / scale).max()
+                assert err <= 1e-10, (decl.name, err)

@@ -56,7 +56,7 @@ extern "C" {
  * between the lower link and the line to the spherical joint (0 when the limb is
  * stretched or folded). Dimensionless, so it does not depend on the leg's size;
  * |J| grows like 1 / sin(delta_i). */
-#define PMLEG_TYPE1_TOL 1e-4
+#define PMLEG_TYPE1_TOL 0.0001
 
 /* Type-2 threshold of the inverse dynamics (the platform cannot be held): the
  * measure |det(J_x D)| / prod_i |row_i(J_x D)|, D = diag(l1 + l2, 1, 1), at or below
@@ -142,7 +142,7 @@ int pmleg_foot(const pmleg_geometry *g, const double x[3], double foot[3]);
  * PMLEG_E_NOCONVERGE if no iteration converges in the domain.
  *
  * Implements: derive/kinematics.py Kinematics.foot_jacobian_program
- * Cost: 143 ops per Newton iteration, at most 40 iterations from each of 2 guesses, plus one pmleg_ik.
+ * Cost: 173 ops per Newton iteration, at most 40 iterations from each of 2 guesses, plus one pmleg_ik.
  */
 int pmleg_foot_ik(const pmleg_geometry *g, const double foot[3], double x[3]);
 
@@ -176,7 +176,7 @@ int pmleg_foot_ik_approx(const pmleg_geometry *g, const double foot[3], double x
  * PMLEG_E_NOCONVERGE if the iteration fails or leaves |psi| < pi/2.
  *
  * Implements: derive/kinematics.py Kinematics.fk_program
- * Cost: 336 ops per Newton iteration, at most 40 iterations.
+ * Cost: 378 ops per Newton iteration, at most 40 iterations.
  */
 int pmleg_fk(const pmleg_geometry *g, const double theta[3], const double x0[3], double x[3]);
 
@@ -258,7 +258,7 @@ int pmleg_singularity(const pmleg_geometry *g, const double x[3], double s[4]);
  * PMLEG_E_UNREACHABLE where the IK has no solution.
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 1027 ops plus a 3x3 solve.
+ * Cost: 1179 ops plus a 3x3 solve.
  */
 int pmleg_inverse_dynamics(const pmleg_geometry *g, const double x[3], const double xd[3],
                            const double xdd[3], const double f_foot[3], double tau[3]);
@@ -279,7 +279,7 @@ int pmleg_inverse_dynamics(const pmleg_geometry *g, const double x[3], const dou
  * Statuses as pmleg_inverse_dynamics.
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 1166 ops plus 2 3x3 solves.
+ * Cost: 1416 ops plus 2 3x3 solves.
  */
 int pmleg_inverse_dynamics_multipliers(const pmleg_geometry *g, const double x[3], const double xd[3],
                                        const double xdd[3], const double f_foot[3], double tau[3],
@@ -304,7 +304,7 @@ int pmleg_inverse_dynamics_multipliers(const pmleg_geometry *g, const double x[3
  * Statuses as pmleg_inverse_dynamics.
  *
  * Implements: derive/kinematics.py ik_program, derive/velocity.py jacobian_program, derive/dynamics.py dynamics_program
- * Cost: 1027 ops plus the ik and jacobian tails and a 3x3 solve.
+ * Cost: 1179 ops plus the ik and jacobian tails and a 3x3 solve.
  */
 int pmleg_leg_update(const pmleg_geometry *g, const double x[3], const double xd[3], const double xdd[3],
                      const double f_foot[3], double theta[3], double J[9], double tau[3]);
@@ -326,7 +326,7 @@ int pmleg_leg_update(const pmleg_geometry *g, const double x[3], const double xd
  * PMLEG_E_UNREACHABLE where the IK has no solution.
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 1027 ops plus 2 3x3 solves.
+ * Cost: 1179 ops plus 2 3x3 solves.
  */
 int pmleg_foot_force(const pmleg_geometry *g, const double x[3], const double xd[3], const double xdd[3],
                      const double tau[3], double f_foot[3]);

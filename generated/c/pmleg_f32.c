@@ -36,8 +36,8 @@
 #define PMLEGF_FLATTEN
 #endif
 
-#define PMLEGF_PI 3.141592653589793f
-#define PMLEGF_HALF_PI 1.5707963267948966f
+#define PMLEGF_PI 3.1415927f
+#define PMLEGF_HALF_PI 1.5707964f
 
 const pmlegf_geometry pmlegf_default_geometry = {
     .b = 0.06f,                    /* [m] */
@@ -180,41 +180,6 @@ static float pmlegf_atan2(float y, float x)
 /* For results that are not atan2's: (-pi, pi] from [-pi, pi]. */
 static inline float pmlegf_wrap(float a) { return a <= -PMLEGF_PI ? a + 2.0f * PMLEGF_PI : a; }
 
-/* Solve J d = f (J row-major 3x3) by Cramer's rule. Returns 0, or -1 when J is
- * singular or the result is not finite. */
-static int pmlegf_solve3(const float J[9], const float f[3], float d[3])
-{
-    const float c0 = J[4] * J[8] - J[5] * J[7];
-    const float c1 = J[5] * J[6] - J[3] * J[8];
-    const float c2 = J[3] * J[7] - J[4] * J[6];
-    const float det = J[0] * c0 + J[1] * c1 + J[2] * c2;
-    float out[3];
-    if (!(fabsf(det) > 0.0f) || !isfinite(det))
-        return -1;
-    out[0] = (f[0] * c0 + J[1] * (J[5] * f[2] - f[1] * J[8]) + J[2] * (f[1] * J[7] - J[4] * f[2])) / det;
-    out[1] = (J[0] * (f[1] * J[8] - J[5] * f[2]) + f[0] * c1 + J[2] * (J[3] * f[2] - f[1] * J[6])) / det;
-    out[2] = (J[0] * (J[4] * f[2] - f[1] * J[7]) + J[1] * (f[1] * J[6] - J[3] * f[2]) + f[0] * c2) / det;
-    if (!pmlegf_finite3(out))
-        return -1;
-    d[0] = out[0];
-    d[1] = out[1];
-    d[2] = out[2];
-    return 0;
-}
-
-/* The type-2 measure of K = -J_x^T / (2 l2) (derive/dynamics.py): |det(D K)| over the
- * product of the column norms of D K, D = diag(span, 1, 1), in [0, 1] and free of units
- * (the columns of K are the rows of J_x, one per limb; span = l1 + l2 puts z in the units
- * of the tilts). As the measure of docs/velocity.md. */
-static PMLEGF_INLINE float pmlegf_type2_measure(const float K[9], float span)
-{
-    const float a = span * K[0], b = span * K[1], c = span * K[2];
-    const float det = a * (K[4] * K[8] - K[5] * K[7]) - b * (K[3] * K[8] - K[5] * K[6]) + c * (K[3] * K[7] - K[4] * K[6]);
-    const float h = sqrtf((a * a + K[3] * K[3] + K[6] * K[6]) * (b * b + K[4] * K[4] + K[7] * K[7]) *
-                          (c * c + K[5] * K[5] + K[8] * K[8]));
-    return h > 0.0f ? fabsf(det) / h : 0.0f;
-}
-
 /* ---- shared kinematics (internal) -------------------------------------------------- */
 
 /* The steps of the kinematics that more than one function reads, computed once per
@@ -255,14 +220,17 @@ typedef struct pmlegf_core {
     float L_7, L_8, L_9, L_10, L_11, L_12;
 } pmlegf_core;
 
-/* Platform pose from the task coordinates: the plane constraints solved for psi_z,
- * O7x, O7y. Returns PMLEGF_E_SINGULAR if they degenerate (P_z = Q_z = 0). */
+/* Platform pose from the task coordinates: the plane constraints solved for psi_z, O7x, O7y.
+ * PMLEGF_E_SINGULAR: the plane constraints degenerate (P_z = Q_z = 0).
+ */
 static PMLEGF_NOINLINE int pmlegf_core_pose(const pmlegf_geometry *g, const float x[3], pmlegf_core *core)
 {
+
     const float p = g->p;
 
     const float psi_x = x[1];
     const float psi_y = x[2];
+
 
     /* task-angle trigonometry (4 ops) */
     const pmlegf_trig sc_0 = pmlegf_sincos(psi_x);
@@ -276,123 +244,53 @@ static PMLEGF_NOINLINE int pmlegf_core_pose(const pmlegf_geometry *g, const floa
     const float P_z = t0;
     const float Q_z = c_x + c_y;
     const float N_z = sqrtf((P_z*P_z) + (Q_z*Q_z));
-
     if (!(N_z > 0.0f))
-        return PMLEGF_E_SINGULAR;
-    {
-        /* parasitic motion: psi_z, O7x, O7y (27 ops) */
-        const float t1 = (1.0f/N_z);
-        const float c_z = Q_z*t1;
-        const float s_z = -P_z*t1;
-        const float u_x = c_y*c_z;
-        const float t2 = c_x*s_z;
-        const float u_y = c_z*t0 + t2;
-        const float t3 = c_x*c_z;
-        const float u_z = s_x*s_z - s_y*t3;
-        const float v_x = -c_y*s_z;
-        const float v_y = -s_z*t0 + t3;
-        const float v_z = c_z*s_x + s_y*t2;
-        const float t4 = 0.5f*p;
-        const float O7x = t4*u_x - t4*v_y;
-        const float O7y = -t4*u_y - t4*v_x;
+        return PMLEGF_E_SINGULAR;   /* the plane constraints degenerate (P_z = Q_z = 0) */
+    /* parasitic motion: psi_z, O7x, O7y (27 ops) */
+    const float t1 = (1.0f/N_z);
+    const float c_z = Q_z*t1;
+    const float s_z = -P_z*t1;
+    const float u_x = c_y*c_z;
+    const float t2 = c_x*s_z;
+    const float u_y = c_z*t0 + t2;
+    const float t3 = c_x*c_z;
+    const float u_z = s_x*s_z - s_y*t3;
+    const float v_x = -c_y*s_z;
+    const float v_y = -s_z*t0 + t3;
+    const float v_z = c_z*s_x + s_y*t2;
+    const float t4 = 0.5f*p;
+    const float O7x = t4*u_x - t4*v_y;
+    const float O7y = -t4*u_y - t4*v_x;
 
-        core->c_x = c_x;
-        core->s_x = s_x;
-        core->c_y = c_y;
-        core->s_y = s_y;
-        core->N_z = N_z;
-        core->c_z = c_z;
-        core->s_z = s_z;
-        core->u_x = u_x;
-        core->u_y = u_y;
-        core->u_z = u_z;
-        core->v_x = v_x;
-        core->v_y = v_y;
-        core->v_z = v_z;
-        core->O7x = O7x;
-        core->O7y = O7y;
+    core->c_x = c_x;
+    core->s_x = s_x;
+    core->c_y = c_y;
+    core->s_y = s_y;
+    core->N_z = N_z;
+    core->c_z = c_z;
+    core->s_z = s_z;
+    core->u_x = u_x;
+    core->u_y = u_y;
+    core->u_z = u_z;
+    core->v_x = v_x;
+    core->v_y = v_y;
+    core->v_z = v_z;
+    core->O7x = O7x;
+    core->O7y = O7y;
 
-    }
-    return PMLEGF_OK;
-}
-
-/* Cosines and sines of the joint angles (elbow-out) and E_i, after the limb terms.
- * PMLEGF_E_UNREACHABLE if a limb cannot close, PMLEGF_E_SINGULAR if a spherical
- * joint lies on its actuator axis. */
-static PMLEGF_NOINLINE int pmlegf_core_angles(const pmlegf_geometry *g, const float x[3], pmlegf_core *core)
-{
-    if (!(core->Delta_1 >= 0.0f && core->Delta_2 >= 0.0f && core->Delta_3 >= 0.0f))
-        return PMLEGF_E_UNREACHABLE;   /* a limb cannot close */
-    if (!(core->R2_1 > 0.0f && core->R2_2 > 0.0f && core->R2_3 > 0.0f))
-        return PMLEGF_E_SINGULAR;   /* a spherical joint on its actuator axis */
-    {
-        const float l1 = g->l1;
-        const float l2 = g->l2;
-
-        (void)x;
-
-        /* joint angles (elbow-out) (67 ops) */
-        const float sqrtDelta_1 = sqrtf(core->Delta_1);
-        const float Xc_1 = -core->A_1*core->C_1 - core->B_1*sqrtDelta_1;
-        const float Ys_1 = core->A_1*sqrtDelta_1 - core->B_1*core->C_1;
-        const float t0 = (1.0f/core->R2_1);
-        const float ct_1 = Xc_1*t0;
-        const float st_1 = Ys_1*t0;
-        const float E_1 = -core->A_1*st_1 + core->B_1*ct_1;
-        const float t1 = (1.0f/l2);
-        const float cp_1 = t1*(-ct_1*l1 + core->r_1);
-        const float sp_1 = t1*(-l1*st_1 - core->z_1);
-        const float sqrtDelta_2 = sqrtf(core->Delta_2);
-        const float Xc_2 = -core->A_2*core->C_2 - core->B_2*sqrtDelta_2;
-        const float Ys_2 = core->A_2*sqrtDelta_2 - core->B_2*core->C_2;
-        const float t2 = (1.0f/core->R2_2);
-        const float ct_2 = Xc_2*t2;
-        const float st_2 = Ys_2*t2;
-        const float E_2 = -core->A_2*st_2 + core->B_2*ct_2;
-        const float cp_2 = t1*(-ct_2*l1 + core->r_2);
-        const float sp_2 = t1*(-l1*st_2 - core->z_2);
-        const float sqrtDelta_3 = sqrtf(core->Delta_3);
-        const float Xc_3 = -core->A_3*core->C_3 - core->B_3*sqrtDelta_3;
-        const float Ys_3 = core->A_3*sqrtDelta_3 - core->B_3*core->C_3;
-        const float t3 = (1.0f/core->R2_3);
-        const float ct_3 = Xc_3*t3;
-        const float st_3 = Ys_3*t3;
-        const float E_3 = -core->A_3*st_3 + core->B_3*ct_3;
-        const float cp_3 = t1*(-ct_3*l1 + core->r_3);
-        const float sp_3 = t1*(-l1*st_3 - core->z_3);
-
-        core->ct_1 = ct_1;
-        core->st_1 = st_1;
-        core->E_1 = E_1;
-        core->cp_1 = cp_1;
-        core->sp_1 = sp_1;
-        core->ct_2 = ct_2;
-        core->st_2 = st_2;
-        core->E_2 = E_2;
-        core->cp_2 = cp_2;
-        core->sp_2 = sp_2;
-        core->ct_3 = ct_3;
-        core->st_3 = st_3;
-        core->E_3 = E_3;
-        core->cp_3 = cp_3;
-        core->sp_3 = sp_3;
-
-    }
     return PMLEGF_OK;
 }
 
 /* Derivatives of the platform pose (u, v, O7x, O7y) in x.
- * Finite unless at a type-1 singularity (the callers check); xd, xdd may be NULL
- * where this level does not read them. */
-static PMLEGF_NOINLINE void pmlegf_core_dpose(const pmlegf_geometry *g, const float x[3], const float xd[3],
-                                              const float xdd[3], pmlegf_core *core)
+ * Finite unless at a type-1 singularity (the callers check).
+ */
+static PMLEGF_NOINLINE void pmlegf_core_dpose(const pmlegf_geometry *g, const float x[3], pmlegf_core *core)
 {
+
     const float p = g->p;
 
     (void)x;
 
-    (void)xd;
-    (void)xdd;
 
     /* pose derivatives d(u, v, O7x, O7y)/dx (forward mode) (93 ops) */
     const float t0 = core->c_x*core->s_y;
@@ -455,17 +353,15 @@ static PMLEGF_NOINLINE void pmlegf_core_dpose(const pmlegf_geometry *g, const fl
 }
 
 /* The foot centre F and dF/dx.
- * Finite unless at a type-1 singularity (the callers check); xd, xdd may be NULL
- * where this level does not read them. */
-static PMLEGF_NOINLINE void pmlegf_core_foot(const pmlegf_geometry *g, const float x[3], const float xd[3],
-                                             const float xdd[3], pmlegf_core *core)
+ * Finite unless at a type-1 singularity (the callers check).
+ */
+static PMLEGF_NOINLINE void pmlegf_core_foot(const pmlegf_geometry *g, const float x[3], pmlegf_core *core)
 {
+
     const float leg = g->leg;
 
     const float z = x[0];
 
-    (void)xd;
-    (void)xdd;
 
     /* foot centre F = O7 + R (0, 0, -leg) (7 ops) */
     const float t0 = leg*core->s_y;
@@ -494,11 +390,11 @@ static PMLEGF_NOINLINE void pmlegf_core_foot(const pmlegf_geometry *g, const flo
 }
 
 /* Limb terms at the pose: the loop equation coefficients A_i, B_i, C_i and Delta_i.
- * Finite unless at a type-1 singularity (the callers check); xd, xdd may be NULL
- * where this level does not read them. */
-static PMLEGF_NOINLINE void pmlegf_core_terms(const pmlegf_geometry *g, const float x[3], const float xd[3],
-                                              const float xdd[3], pmlegf_core *core)
+ * Finite unless at a type-1 singularity (the callers check).
+ */
+static PMLEGF_NOINLINE void pmlegf_core_terms(const pmlegf_geometry *g, const float x[3], pmlegf_core *core)
 {
+
     const float b = g->b;
     const float p = g->p;
     const float l1 = g->l1;
@@ -506,8 +402,6 @@ static PMLEGF_NOINLINE void pmlegf_core_terms(const pmlegf_geometry *g, const fl
 
     const float z = x[0];
 
-    (void)xd;
-    (void)xdd;
 
     /* limb terms: loop equation f_i = A_i cos(theta_i) + B_i sin(theta_i) + C_i (86 ops) */
     const float t0 = -b;
@@ -569,19 +463,84 @@ static PMLEGF_NOINLINE void pmlegf_core_terms(const pmlegf_geometry *g, const fl
 
 }
 
-/* J_x = df/dx at the angles in the struct (theta held), after the terms level.
- * Finite unless at a type-1 singularity (the callers check); xd, xdd may be NULL
- * where this level does not read them. */
-static PMLEGF_NOINLINE void pmlegf_core_jacobian(const pmlegf_geometry *g, const float x[3], const float xd[3],
-                                                 const float xdd[3], pmlegf_core *core)
+/* Cosines and sines of the joint angles (elbow-out) and E_i, after the limb terms.
+ * PMLEGF_E_UNREACHABLE: a limb cannot close (Delta_i < 0).
+ * PMLEGF_E_SINGULAR: a spherical joint on its actuator axis.
+ */
+static PMLEGF_NOINLINE int pmlegf_core_angles(const pmlegf_geometry *g, const float x[3], pmlegf_core *core)
 {
+    if (!(core->Delta_1 >= 0.0f && core->Delta_2 >= 0.0f && core->Delta_3 >= 0.0f))
+        return PMLEGF_E_UNREACHABLE;   /* a limb cannot close (Delta_i < 0) */
+    if (!(core->R2_1 > 0.0f && core->R2_2 > 0.0f && core->R2_3 > 0.0f))
+        return PMLEGF_E_SINGULAR;   /* a spherical joint on its actuator axis */
+
+    const float l1 = g->l1;
+    const float l2 = g->l2;
+
+    (void)x;
+
+
+    /* joint angles (elbow-out) (67 ops) */
+    const float sqrtDelta_1 = sqrtf(core->Delta_1);
+    const float Xc_1 = -core->A_1*core->C_1 - core->B_1*sqrtDelta_1;
+    const float Ys_1 = core->A_1*sqrtDelta_1 - core->B_1*core->C_1;
+    const float t0 = (1.0f/core->R2_1);
+    const float ct_1 = Xc_1*t0;
+    const float st_1 = Ys_1*t0;
+    const float E_1 = -core->A_1*st_1 + core->B_1*ct_1;
+    const float t1 = (1.0f/l2);
+    const float cp_1 = t1*(-ct_1*l1 + core->r_1);
+    const float sp_1 = t1*(-l1*st_1 - core->z_1);
+    const float sqrtDelta_2 = sqrtf(core->Delta_2);
+    const float Xc_2 = -core->A_2*core->C_2 - core->B_2*sqrtDelta_2;
+    const float Ys_2 = core->A_2*sqrtDelta_2 - core->B_2*core->C_2;
+    const float t2 = (1.0f/core->R2_2);
+    const float ct_2 = Xc_2*t2;
+    const float st_2 = Ys_2*t2;
+    const float E_2 = -core->A_2*st_2 + core->B_2*ct_2;
+    const float cp_2 = t1*(-ct_2*l1 + core->r_2);
+    const float sp_2 = t1*(-l1*st_2 - core->z_2);
+    const float sqrtDelta_3 = sqrtf(core->Delta_3);
+    const float Xc_3 = -core->A_3*core->C_3 - core->B_3*sqrtDelta_3;
+    const float Ys_3 = core->A_3*sqrtDelta_3 - core->B_3*core->C_3;
+    const float t3 = (1.0f/core->R2_3);
+    const float ct_3 = Xc_3*t3;
+    const float st_3 = Ys_3*t3;
+    const float E_3 = -core->A_3*st_3 + core->B_3*ct_3;
+    const float cp_3 = t1*(-ct_3*l1 + core->r_3);
+    const float sp_3 = t1*(-l1*st_3 - core->z_3);
+
+    core->ct_1 = ct_1;
+    core->st_1 = st_1;
+    core->E_1 = E_1;
+    core->cp_1 = cp_1;
+    core->sp_1 = sp_1;
+    core->ct_2 = ct_2;
+    core->st_2 = st_2;
+    core->E_2 = E_2;
+    core->cp_2 = cp_2;
+    core->sp_2 = sp_2;
+    core->ct_3 = ct_3;
+    core->st_3 = st_3;
+    core->E_3 = E_3;
+    core->cp_3 = cp_3;
+    core->sp_3 = sp_3;
+
+    return PMLEGF_OK;
+}
+
+/* J_x = df/dx at the angles in the struct (theta held), after the terms level.
+ * Finite unless at a type-1 singularity (the callers check).
+ */
+static PMLEGF_NOINLINE void pmlegf_core_jacobian(const pmlegf_geometry *g, const float x[3],
+                                                 pmlegf_core *core)
+{
+
     const float p = g->p;
     const float l1 = g->l1;
 
     (void)x;
 
-    (void)xd;
-    (void)xdd;
 
     /* J_x = df/dx at fixed theta: the spherical joints in their planes dr_i/dx, dz_i/dx (forward mode) (70 ops) */
     const float t0 = core->du_x_dpsi_x*p;
@@ -651,11 +610,12 @@ static PMLEGF_NOINLINE void pmlegf_core_jacobian(const pmlegf_geometry *g, const
 }
 
 /* cos(theta_i - phi_i), then the rates and accelerations of the generalised coordinates along (xd, xdd).
- * Finite unless at a type-1 singularity (the callers check); xd, xdd may be NULL
- * where this level does not read them. */
+ * Finite unless at a type-1 singularity (the callers check).
+ */
 static PMLEGF_NOINLINE void pmlegf_core_rates(const pmlegf_geometry *g, const float x[3], const float xd[3],
                                               const float xdd[3], pmlegf_core *core)
 {
+
     const float p = g->p;
     const float l1 = g->l1;
     const float l2 = g->l2;
@@ -794,11 +754,12 @@ static PMLEGF_NOINLINE void pmlegf_core_rates(const pmlegf_geometry *g, const fl
 }
 
 /* The Lagrange terms L_n at (q, qdot, qddot).
- * Finite unless at a type-1 singularity (the callers check); xd, xdd may be NULL
- * where this level does not read them. */
-static PMLEGF_NOINLINE void pmlegf_core_lagrange(const pmlegf_geometry *g, const float x[3], const float xd[3],
-                                                 const float xdd[3], pmlegf_core *core)
+ * Finite unless at a type-1 singularity (the callers check).
+ */
+static PMLEGF_NOINLINE void pmlegf_core_lagrange(const pmlegf_geometry *g, const float x[3],
+                                                 const float xd[3], const float xdd[3], pmlegf_core *core)
 {
+
     const float l1 = g->l1;
     const float l2 = g->l2;
     const float m1 = g->m1;
@@ -896,6 +857,12 @@ static PMLEGF_NOINLINE void pmlegf_core_lagrange(const pmlegf_geometry *g, const
 
 }
 
+/* Whether the point is near a type-1 singularity (|E_i| <= TYPE1_TOL |(A_i, B_i)|) (checked by several functions). */
+static int pmlegf_type1(const pmlegf_core *core)
+{
+    return fabsf(core->E_1) <= sqrtf(core->R2_1)*PMLEGF_TYPE1_TOL || fabsf(core->E_2) <= sqrtf(core->R2_2)*PMLEGF_TYPE1_TOL || fabsf(core->E_3) <= sqrtf(core->R2_3)*PMLEGF_TYPE1_TOL;
+}
+
 /* Home pose x = (z_home, 0, 0): mid-stroke of the untilted platform. */
 static void pmlegf_home(const pmlegf_geometry *g, float x[3])
 {
@@ -966,7 +933,7 @@ PMLEGF_FLATTEN int pmlegf_ik(const pmlegf_geometry *g, const float x[3], float t
         int status = pmlegf_core_pose(g, x, &core);
         if (status != PMLEGF_OK)
             return status;
-        pmlegf_core_terms(g, x, NULL, NULL, &core);
+        pmlegf_core_terms(g, x, &core);
         status = pmlegf_core_angles(g, x, &core);
         if (status != PMLEGF_OK)
             return status;
@@ -1023,8 +990,8 @@ int pmlegf_foot(const pmlegf_geometry *g, const float x[3], float foot[3])
         int status = pmlegf_core_pose(g, x, &core);
         if (status != PMLEGF_OK)
             return status;
-        pmlegf_core_dpose(g, x, NULL, NULL, &core);
-        pmlegf_core_foot(g, x, NULL, NULL, &core);
+        pmlegf_core_dpose(g, x, &core);
+        pmlegf_core_foot(g, x, &core);
         const float F_x = core.F_x;
         const float F_y = core.F_y;
         const float F_z = core.F_z;
@@ -1061,9 +1028,9 @@ int pmlegf_foot_ik_approx(const pmlegf_geometry *g, const float foot[3], float x
                 return PMLEGF_E_INPUT;
         }
 
-        if (!(F_z + leg < 0.0f))
-            return PMLEGF_E_UNREACHABLE;   /* the mapping needs the platform below the base */
         {
+            if (!(F_z + leg < 0.0f))
+                return PMLEGF_E_UNREACHABLE;   /* the mapping needs the platform below the base */
             /* report mapping (approximate) (17 ops) */
             const float z0 = F_z + leg;
             const float h = -z0;
@@ -1085,7 +1052,8 @@ int pmlegf_foot_ik_approx(const pmlegf_geometry *g, const float foot[3], float x
 
 /* ---- Newton iterations -------------------------------------------------------- */
 
-/* One Newton iteration for the foot inverse: residual F(x) - target and dF/dx. */
+/* One Newton iteration for the foot inverse: the step dx of dF/dx dx = F(x) - target.
+ * Returns 0, or -1 where it is not finite (dF/dx singular). */
 static int pmlegf_foot_newton_step(const pmlegf_geometry *g, const float x[3], const float target[3],
                                   float step[3])
 {
@@ -1093,30 +1061,34 @@ static int pmlegf_foot_newton_step(const pmlegf_geometry *g, const float x[3], c
     int status = pmlegf_core_pose(g, x, &core);
     if (status != PMLEGF_OK)
         return -1;
-    pmlegf_core_dpose(g, x, NULL, NULL, &core);
-    pmlegf_core_foot(g, x, NULL, NULL, &core);
-    const float F_x = core.F_x;
-    const float F_y = core.F_y;
-    const float F_z = core.F_z;
-    const float dO7x_dpsi_x = core.dO7x_dpsi_x;
-    const float dF_x_dpsi_y = core.dF_x_dpsi_y;
-    const float dF_y_dpsi_x = core.dF_y_dpsi_x;
-    const float dF_y_dpsi_y = core.dF_y_dpsi_y;
-    const float dF_z_dpsi_x = core.dF_z_dpsi_x;
-    const float dF_z_dpsi_y = core.dF_z_dpsi_y;
+    pmlegf_core_dpose(g, x, &core);
+    pmlegf_core_foot(g, x, &core);
 
 
+
+    const float F_tx = target[0];
+    const float F_ty = target[1];
+    const float F_tz = target[2];
+
+    /* Newton step for the foot: dF/dx dx = F - target (Cramer) (30 ops) */
+    const float res_x = -F_tx + core.F_x;
+    const float res_y = -F_ty + core.F_y;
+    const float res_z = -F_tz + core.F_z;
+    const float det_newton = -core.dF_x_dpsi_y*core.dF_y_dpsi_x + core.dF_y_dpsi_y*core.dO7x_dpsi_x;
+    const float t0 = (1.0f/det_newton);
+    const float dx_1 = t0*(core.dF_x_dpsi_y*(-core.dF_y_dpsi_x*res_z + core.dF_z_dpsi_x*res_y) - core.dO7x_dpsi_x*(-core.dF_y_dpsi_y*res_z + core.dF_z_dpsi_y*res_y) + res_x*(core.dF_y_dpsi_x*core.dF_z_dpsi_y - core.dF_y_dpsi_y*core.dF_z_dpsi_x));
+    const float dx_2 = t0*(-core.dF_x_dpsi_y*res_y + core.dF_y_dpsi_y*res_x);
+    const float dx_3 = t0*(-core.dF_y_dpsi_x*res_x + core.dO7x_dpsi_x*res_y);
 
     {
-
-        const float res[3] = {F_x - target[0], F_y - target[1], F_z - target[2]};
-        const float J[9] = {0, dO7x_dpsi_x, dF_x_dpsi_y, 0, dF_y_dpsi_x, dF_y_dpsi_y, 1, dF_z_dpsi_x, dF_z_dpsi_y};
-        return pmlegf_solve3(J, res, step);
+        const float dx[3] = {dx_1, dx_2, dx_3};
+        return pmlegf_put(dx, 3, step);
     }
 }
 
-/* One Newton iteration for the forward kinematics: loop equations f(theta, x)
- * and df/dx at fixed theta (ct, st: cos and sin of theta). */
+/* One Newton iteration for the forward kinematics: the step dx of J_x dx = f(theta, x),
+ * the loop equations at fixed theta (ct, st: cos and sin of theta; the jacobian level
+ * with theta held). Returns 0, or -1 where it is not finite (J_x singular). */
 static int pmlegf_fk_newton_step(const pmlegf_geometry *g, const float x[3], const float ct[3],
                                 const float st[3], float step[3])
 {
@@ -1124,26 +1096,38 @@ static int pmlegf_fk_newton_step(const pmlegf_geometry *g, const float x[3], con
     int status = pmlegf_core_pose(g, x, &core);
     if (status != PMLEGF_OK)
         return -1;
-    pmlegf_core_dpose(g, x, NULL, NULL, &core);
-    pmlegf_core_terms(g, x, NULL, NULL, &core);
+    pmlegf_core_dpose(g, x, &core);
+    pmlegf_core_terms(g, x, &core);
     core.ct_1 = ct[0];
     core.ct_2 = ct[1];
     core.ct_3 = ct[2];
     core.st_1 = st[0];
     core.st_2 = st[1];
     core.st_3 = st[2];
-    pmlegf_core_jacobian(g, x, NULL, NULL, &core);
+    pmlegf_core_jacobian(g, x, &core);
+
+
+
+    /* loop equations f_i at the given joint angles (12 ops) */
+    const float f_1 = core.A_1*core.ct_1 + core.B_1*core.st_1 + core.C_1;
+    const float f_2 = core.A_2*core.ct_2 + core.B_2*core.st_2 + core.C_2;
+    const float f_3 = core.A_3*core.ct_3 + core.B_3*core.st_3 + core.C_3;
+    /* Newton step for the forward kinematics: J_x dx = f (Cramer) (42 ops) */
+    const float t0 = -core.Jx_22*core.hz_3 + core.Jx_32*core.hz_2;
+    const float t1 = core.Jx_22*core.Jx_33 - core.Jx_23*core.Jx_32;
+    const float t2 = -core.Jx_23*core.hz_3 + core.Jx_33*core.hz_2;
+    const float det_newton = -core.Jx_12*t2 + core.Jx_13*t0 + core.hz_1*t1;
+    const float t3 = (1.0f/det_newton);
+    const float t4 = core.Jx_22*f_3 - core.Jx_32*f_2;
+    const float t5 = -core.Jx_23*f_3 + core.Jx_33*f_2;
+    const float dx_1 = t3*(-core.Jx_12*t5 - core.Jx_13*t4 + f_1*t1);
+    const float t6 = -f_2*core.hz_3 + f_3*core.hz_2;
+    const float dx_2 = t3*(core.Jx_13*t6 - f_1*t2 + core.hz_1*t5);
+    const float dx_3 = t3*(-core.Jx_12*t6 + f_1*t0 + core.hz_1*t4);
 
     {
-        /* the loop equations and J_x at the given theta (the jacobian level with theta held) */
-        /* loop equations f_i at the given joint angles (12 ops) */
-        const float f_1 = core.A_1*core.ct_1 + core.B_1*core.st_1 + core.C_1;
-        const float f_2 = core.A_2*core.ct_2 + core.B_2*core.st_2 + core.C_2;
-        const float f_3 = core.A_3*core.ct_3 + core.B_3*core.st_3 + core.C_3;
-
-        const float f[3] = {f_1, f_2, f_3};
-        const float J[9] = {core.hz_1, core.Jx_12, core.Jx_13, core.hz_2, core.Jx_22, core.Jx_23, core.hz_3, core.Jx_32, core.Jx_33};
-        return pmlegf_solve3(J, f, step);
+        const float dx[3] = {dx_1, dx_2, dx_3};
+        return pmlegf_put(dx, 3, step);
     }
 }
 
@@ -1263,13 +1247,6 @@ int pmlegf_fk(const pmlegf_geometry *g, const float theta[3], const float x0[3],
 
 /* ---- velocity kinematics -------------------------------------------------------- */
 
-/* Type-1 check shared by the velocity and dynamics functions. */
-static int pmlegf_type1(const pmlegf_core *c)
-{
-    return fabsf(c->E_1) <= PMLEGF_TYPE1_TOL * sqrtf(c->R2_1) || fabsf(c->E_2) <= PMLEGF_TYPE1_TOL * sqrtf(c->R2_2) ||
-           fabsf(c->E_3) <= PMLEGF_TYPE1_TOL * sqrtf(c->R2_3);
-}
-
 int pmlegf_jacobian(const pmlegf_geometry *g, const float x[3], float J[9])
 {
     if (g == NULL || x == NULL || J == NULL || !pmlegf_task_ok(x))
@@ -1286,20 +1263,20 @@ int pmlegf_jacobian(const pmlegf_geometry *g, const float x[3], float J[9])
         int status = pmlegf_core_pose(g, x, &core);
         if (status != PMLEGF_OK)
             return status;
-        pmlegf_core_dpose(g, x, NULL, NULL, &core);
-        pmlegf_core_terms(g, x, NULL, NULL, &core);
+        pmlegf_core_dpose(g, x, &core);
+        pmlegf_core_terms(g, x, &core);
         status = pmlegf_core_angles(g, x, &core);
         if (status != PMLEGF_OK)
             return status;
-        pmlegf_core_jacobian(g, x, NULL, NULL, &core);
+        pmlegf_core_jacobian(g, x, &core);
 
 
 
         {
             {
-                if (pmlegf_type1(&core))
-                    return PMLEGF_E_SINGULAR;
                 {
+                    if (pmlegf_type1(&core))
+                        return PMLEGF_E_SINGULAR;   /* near a type-1 singularity (|E_i| <= TYPE1_TOL |(A_i, B_i)|) */
                     /* task-to-joint Jacobian J = -J_theta^-1 J_x (21 ops) */
                     const float t0 = (1.0f/core.E_1);
                     const float J_11 = -core.hz_1*t0;
@@ -1342,7 +1319,7 @@ int pmlegf_joint_rates(const pmlegf_geometry *g, const float x[3], const float x
         int status = pmlegf_core_pose(g, x, &core);
         if (status != PMLEGF_OK)
             return status;
-        pmlegf_core_terms(g, x, xd, xdd, &core);
+        pmlegf_core_terms(g, x, &core);
         status = pmlegf_core_angles(g, x, &core);
         if (status != PMLEGF_OK)
             return status;
@@ -1353,9 +1330,9 @@ int pmlegf_joint_rates(const pmlegf_geometry *g, const float x[3], const float x
 
         {
             {
-                if (pmlegf_type1(&core))
-                    return PMLEGF_E_SINGULAR;
                 {
+                    if (pmlegf_type1(&core))
+                        return PMLEGF_E_SINGULAR;   /* near a type-1 singularity (|E_i| <= TYPE1_TOL |(A_i, B_i)|) */
                     /* joint velocities thetadot = J xdot and accelerations thetaddot = J xddot + Jdot xdot (0 ops) */
                     const float thetad_1 = core.theta_1_dot;
                     const float thetad_2 = core.theta_2_dot;
@@ -1397,8 +1374,8 @@ int pmlegf_foot_jacobian(const pmlegf_geometry *g, const float x[3], float Jf[9]
         int status = pmlegf_core_pose(g, x, &core);
         if (status != PMLEGF_OK)
             return status;
-        pmlegf_core_dpose(g, x, NULL, NULL, &core);
-        pmlegf_core_foot(g, x, NULL, NULL, &core);
+        pmlegf_core_dpose(g, x, &core);
+        pmlegf_core_foot(g, x, &core);
         const float dO7x_dpsi_x = core.dO7x_dpsi_x;
         const float dF_x_dpsi_y = core.dF_x_dpsi_y;
         const float dF_y_dpsi_x = core.dF_y_dpsi_x;
@@ -1434,12 +1411,12 @@ int pmlegf_singularity(const pmlegf_geometry *g, const float x[3], float s[4])
         int status = pmlegf_core_pose(g, x, &core);
         if (status != PMLEGF_OK)
             return status;
-        pmlegf_core_dpose(g, x, NULL, NULL, &core);
-        pmlegf_core_terms(g, x, NULL, NULL, &core);
+        pmlegf_core_dpose(g, x, &core);
+        pmlegf_core_terms(g, x, &core);
         status = pmlegf_core_angles(g, x, &core);
         if (status != PMLEGF_OK)
             return status;
-        pmlegf_core_jacobian(g, x, NULL, NULL, &core);
+        pmlegf_core_jacobian(g, x, &core);
         const float Delta_1 = core.Delta_1;
         const float Delta_2 = core.Delta_2;
         const float Delta_3 = core.Delta_3;
@@ -1478,6 +1455,9 @@ static PMLEGF_NOINLINE int pmlegf_dynamics_lambda(const pmlegf_geometry *g, cons
     const float mu_1 = mu[0];
     const float mu_2 = mu[1];
     const float mu_3 = mu[2];
+    const float kappa_1 = kap[0];
+    const float kappa_2 = kap[1];
+    const float kappa_3 = kap[2];
     /* multipliers only: the bases in base coordinates; platform rows O7x, O7y, psi_z of W_k, W_n, b (139 ops) */
     const float t0 = -core->sp_1;
     const float tl_1_x = t0;
@@ -1503,67 +1483,83 @@ static PMLEGF_NOINLINE int pmlegf_dynamics_lambda(const pmlegf_geometry *g, cons
     const float Wk_1_1 = t1;
     const float Wk_1_2 = -wl_2_x;
     const float Wk_1_3 = -wl_3_x;
-    const float b_1 = core->L_7 - f_x + mu_1*tl_1_x + mu_2*tl_2_x + mu_3*tl_3_x;
+    const float t6 = mu_1*tl_1_x;
+    const float t7 = mu_2*tl_2_x;
+    const float t8 = mu_3*tl_3_x;
+    const float b_1 = core->L_7 - f_x + t6 + t7 + t8;
     const float Wk_2_2 = -wl_2_y;
     const float Wk_2_3 = -wl_3_y;
-    const float b_2 = core->L_8 - f_y + mu_2*tl_2_y + mu_3*tl_3_y;
-    const float t6 = p*core->s_z;
-    const float t7 = core->c_y*t6;
-    const float G_1_12 = t7;
-    const float t8 = core->c_z*p;
-    const float t9 = core->c_x*t8;
-    const float G_2_12 = p*core->s_x*core->s_y*core->s_z - t9;
-    const float t10 = core->s_x*t8;
-    const float t11 = core->s_y*t6;
-    const float t12 = core->c_x*t11;
-    const float G_3_12 = -t10 - t12;
-    const float t13 = 0.5f*t7;
-    const float t14 = 0.8660254f*core->c_y*t8;
-    const float G_4_12 = -t13 + t14;
-    const float t15 = 0.5f*core->s_x*t11;
-    const float t16 = 0.8660254f*t6;
-    const float t17 = 0.8660254f*core->s_y;
-    const float t18 = core->c_x*t16 + t10*t17;
-    const float G_5_12 = -t15 + t18 + 0.5f*t9;
-    const float t19 = core->s_x*t16;
-    const float t20 = t17*t9;
-    const float t21 = 0.5f*t10 + 0.5f*t12;
-    const float G_6_12 = t19 - t20 + t21;
-    const float G_7_12 = -t13 - t14;
-    const float G_8_12 = 0.5f*core->c_x*core->c_z*p - t15 - t18;
-    const float G_9_12 = -t19 + t20 + t21;
+    const float t9 = mu_2*tl_2_y;
+    const float t10 = mu_3*tl_3_y;
+    const float b_2 = core->L_8 - f_y + t10 + t9;
+    const float t11 = p*core->s_z;
+    const float t12 = core->c_y*t11;
+    const float G_1_12 = t12;
+    const float t13 = core->c_z*p;
+    const float t14 = core->c_x*t13;
+    const float G_2_12 = p*core->s_x*core->s_y*core->s_z - t14;
+    const float t15 = core->s_x*t13;
+    const float t16 = core->s_y*t11;
+    const float t17 = core->c_x*t16;
+    const float G_3_12 = -t15 - t17;
+    const float t18 = 0.5f*t12;
+    const float t19 = 0.8660254f*core->c_y*t13;
+    const float G_4_12 = -t18 + t19;
+    const float t20 = 0.5f*core->s_x*t16;
+    const float t21 = 0.8660254f*t11;
+    const float t22 = 0.8660254f*core->s_y;
+    const float t23 = core->c_x*t21 + t15*t22;
+    const float G_5_12 = 0.5f*t14 - t20 + t23;
+    const float t24 = core->s_x*t21;
+    const float t25 = t14*t22;
+    const float t26 = 0.5f*t15 + 0.5f*t17;
+    const float G_6_12 = t24 - t25 + t26;
+    const float G_7_12 = -t18 - t19;
+    const float G_8_12 = 0.5f*core->c_x*core->c_z*p - t20 - t23;
+    const float G_9_12 = -t24 + t25 + t26;
     const float Wk_6_1 = G_1_12*core->cp_1 + G_3_12*wl_1_z;
     const float Wk_6_2 = G_4_12*wl_2_x + G_5_12*wl_2_y + G_6_12*wl_2_z;
     const float Wk_6_3 = G_7_12*wl_3_x + G_8_12*wl_3_y + G_9_12*wl_3_z;
     const float Wn_6_2 = -0.8660254f*G_4_12 - 0.5f*G_5_12;
     const float Wn_6_3 = 0.8660254f*G_7_12 - 0.5f*G_8_12;
     const float b_6 = core->L_12 - mu_1*(G_1_12*tl_1_x + G_3_12*tl_1_z) - mu_2*(G_4_12*tl_2_x + G_5_12*tl_2_y + G_6_12*tl_2_z) - mu_3*(G_7_12*tl_3_x + G_8_12*tl_3_y + G_9_12*tl_3_z);
+    /* multipliers only: nu from W_n nu = b - W_k kappa (Cramer), the multipliers lambda_i (98 ops) */
+    const float bn_1 = -Wk_1_1*kappa_1 - Wk_1_2*kappa_2 - Wk_1_3*kappa_3 + b_1;
+    const float bn_2 = -Wk_2_2*kappa_2 - Wk_2_3*kappa_3 + b_2;
+    const float bn_3 = -Wk_6_1*kappa_1 - Wk_6_2*kappa_2 - Wk_6_3*kappa_3 + b_6;
+    const float t27 = 0.5f*G_2_12;
+    const float t28 = -Wn_6_2 - t27;
+    const float t29 = -Wn_6_3 - t27;
+    const float det_Wn = -0.8660254f*t28 - 0.8660254f*t29;
+    const float t30 = (1.0f/det_Wn);
+    const float t31 = -0.5f*bn_3;
+    const float nu_1 = t30*(bn_1*(-0.5f*Wn_6_2 + 0.5f*Wn_6_3) - 0.8660254f*(Wn_6_2*bn_2 + t31) - 0.8660254f*(Wn_6_3*bn_2 + t31));
+    const float t32 = 0.8660254f*(-G_2_12*bn_2 - bn_3);
+    const float nu_2 = t30*(-bn_1*t29 - t32);
+    const float nu_3 = t30*(bn_1*t28 - t32);
+    const float lambda_1_x = core->cp_1*kappa_1 + t6;
+    const float lambda_1_y = nu_1;
+    const float lambda_1_z = kappa_1*wl_1_z + mu_1*tl_1_z;
+    const float t33 = 0.5f*nu_2;
+    const float lambda_2_x = kappa_2*wl_2_x - 1.7320508f*t33 + t7;
+    const float lambda_2_y = kappa_2*wl_2_y - t33 + t9;
+    const float lambda_2_z = kappa_2*wl_2_z + mu_2*tl_2_z;
+    const float t34 = 0.5f*nu_3;
+    const float lambda_3_x = kappa_3*wl_3_x + 1.7320508f*t34 + t8;
+    const float lambda_3_y = kappa_3*wl_3_y + t10 - t34;
+    const float lambda_3_z = kappa_3*wl_3_z + mu_3*tl_3_z;
 
-    const float Wn[9] = {0.0f, 0.8660254f, -0.8660254f, -1.0f, 0.5f, 0.5f, G_2_12, Wn_6_2, Wn_6_3};
-    float res[3], nu[3], lam[9];
-    res[0] = b_1 - Wk_1_1 * kap[0] - Wk_1_2 * kap[1] - Wk_1_3 * kap[2];
-    res[1] = b_2 - 0.0f * kap[0] - Wk_2_2 * kap[1] - Wk_2_3 * kap[2];
-    res[2] = b_6 - Wk_6_1 * kap[0] - Wk_6_2 * kap[1] - Wk_6_3 * kap[2];
-    if (pmlegf_solve3(Wn, res, nu) != 0)
-        return PMLEGF_E_SINGULAR;
-    lam[0] = mu_1 * tl_1_x + kap[0] * core->cp_1 + nu[0] * 0.0f;
-    lam[1] = mu_1 * 0.0f + kap[0] * 0.0f + nu[0] * 1.0f;
-    lam[2] = mu_1 * tl_1_z + kap[0] * wl_1_z + nu[0] * 0.0f;
-    lam[3] = mu_2 * tl_2_x + kap[1] * wl_2_x + nu[1] * -0.8660254f;
-    lam[4] = mu_2 * tl_2_y + kap[1] * wl_2_y + nu[1] * -0.5f;
-    lam[5] = mu_2 * tl_2_z + kap[1] * wl_2_z + nu[1] * 0.0f;
-    lam[6] = mu_3 * tl_3_x + kap[2] * wl_3_x + nu[2] * 0.8660254f;
-    lam[7] = mu_3 * tl_3_y + kap[2] * wl_3_y + nu[2] * -0.5f;
-    lam[8] = mu_3 * tl_3_z + kap[2] * wl_3_z + nu[2] * 0.0f;
+    const float lam[9] = {lambda_1_x, lambda_1_y, lambda_1_z, lambda_2_x, lambda_2_y, lambda_2_z, lambda_3_x, lambda_3_y, lambda_3_z};
     if (pmlegf_put(lam, 9, lambda) != 0)
         return PMLEGF_E_SINGULAR;
     return PMLEGF_OK;
 }
 
-/* The inverse dynamics after the core levels: the multiplier system in closed form
- * (derive/dynamics.py _multiplier_system). A function of its own so that its frame
- * and the core levels' frames are not on the stack at the same time. Writes tau,
- * mu and kappa (the multipliers' components along t_i and w_i, for
+/* The inverse dynamics after the core levels: the multiplier system solved in closed
+ * form, then the torques (derive/dynamics.py add_solutions); with f_out, also the
+ * foot force the measured torques tau_meas imply. A function of its own so that its
+ * frame and the core levels' frames are not on the stack at the same time. Writes
+ * tau, mu and kappa (the multipliers' components along t_i and w_i, for
  * pmlegf_dynamics_lambda) and f_out, those not NULL, only on success. */
 static PMLEGF_NOINLINE int pmlegf_dynamics_solve(const pmlegf_geometry *g, const pmlegf_core *core,
                                                     const float f[3], float tau[3], float mu_out[3], float kap_out[3],
@@ -1573,7 +1569,12 @@ static PMLEGF_NOINLINE int pmlegf_dynamics_solve(const pmlegf_geometry *g, const
     const float l2 = g->l2;
     const float leg = g->leg;
 
-    const float f_x = f[0], f_y = f[1], f_z = f[2];
+    const float f_x = f[0];
+    const float f_y = f[1];
+    const float f_z = f[2];
+
+    if (pmlegf_type1(core))
+        return PMLEGF_E_SINGULAR;   /* near a type-1 singularity (|E_i| <= TYPE1_TOL |(A_i, B_i)|) */
     /* upper-link forces mu_i = lambda_i . t_i and the actuated rows' gt_i, gw_i (in the limb planes) (14 ops) */
     const float t0 = (1.0f/l2);
     const float mu_1 = core->L_4*t0;
@@ -1606,30 +1607,65 @@ static PMLEGF_NOINLINE int pmlegf_dynamics_solve(const pmlegf_geometry *g, const
     const float c_1 = core->L_9 - core->cp_1*mu_1 - core->cp_2*mu_2 - core->cp_3*mu_3 - f_z;
     const float c_2 = core->L_10 + core->L_12*core->dpsi_z_dpsi_x + core->L_7*core->dO7x_dpsi_x + core->L_8*core->dO7y_dpsi_x - dF_2_2*f_y - dF_3_2*f_z - core->dO7x_dpsi_x*f_x + mu_1*(-core->cp_1*core->dz_1_dpsi_x - core->dr_1_dpsi_x*core->sp_1) + mu_2*(-core->cp_2*core->dz_2_dpsi_x - core->dr_2_dpsi_x*core->sp_2) + mu_3*(-core->cp_3*core->dz_3_dpsi_x - core->dr_3_dpsi_x*core->sp_3);
     const float c_3 = core->L_11 + core->L_12*core->dpsi_z_dpsi_y + core->L_7*core->dO7x_dpsi_y + core->L_8*core->dO7y_dpsi_y - dF_1_3*f_x - dF_2_3*f_y - dF_3_3*f_z + mu_1*(-core->cp_1*core->dz_1_dpsi_y - core->dr_1_dpsi_y*core->sp_1) + mu_2*(-core->cp_2*core->dz_2_dpsi_y - core->dr_2_dpsi_y*core->sp_2) + mu_3*(-core->cp_3*core->dz_3_dpsi_y - core->dr_3_dpsi_y*core->sp_3);
+    /* type-2 measure of the multiplier system K (41 ops) */
+    const float t4 = K_2_2*K_3_3 - K_2_3*K_3_2;
+    const float t5 = K_2_1*K_3_2 - K_2_2*K_3_1;
+    const float t6 = K_2_1*K_3_3 - K_2_3*K_3_1;
+    const float det_K = K_1_1*t4 - K_1_2*t6 + K_1_3*t5;
+    const float t7 = l1 + l2;
+    const float t8 = (t7*t7);
+    const float h_K = ((K_1_1*K_1_1)*t8 + (K_2_1*K_2_1) + (K_3_1*K_3_1))*((K_1_2*K_1_2)*t8 + (K_2_2*K_2_2) + (K_3_2*K_3_2))*((K_1_3*K_1_3)*t8 + (K_2_3*K_2_3) + (K_3_3*K_3_3));
+    const float m_K = t7*fabsf(det_K)/sqrtf(h_K);
+    if (!(m_K > PMLEGF_DYN_TOL))
+        return PMLEGF_E_SINGULAR;   /* type 2: the multiplier system is singular (the platform cannot be held) */
+    /* kappa_i (force along upper link i) from K kappa = c (Cramer) (28 ops) */
+    const float t9 = K_2_2*c_3 - K_3_2*c_2;
+    const float t10 = -K_2_3*c_3 + K_3_3*c_2;
+    const float t11 = (1.0f/det_K);
+    const float kappa_1 = t11*(-K_1_2*t10 - K_1_3*t9 + c_1*t4);
+    const float t12 = K_2_1*c_3 - K_3_1*c_2;
+    const float kappa_2 = t11*(K_1_1*t10 + K_1_3*t12 - c_1*t6);
+    const float kappa_3 = t11*(K_1_1*t9 - K_1_2*t12 + c_1*t5);
+    /* actuator torques tau_i = L_theta_i - gt_i mu_i - gw_i kappa_i (15 ops) */
+    const float t13 = -core->L_1 + gt_1*mu_1;
+    const float tau_1 = -gw_1*kappa_1 - t13;
+    const float t14 = -core->L_2 + gt_2*mu_2;
+    const float tau_2 = -gw_2*kappa_2 - t14;
+    const float t15 = -core->L_3 + gt_3*mu_3;
+    const float tau_3 = -gw_3*kappa_3 - t15;
 
-    /* kappa_i (force along upper link i) from the platform rows on the task motions;
-     * tau_i = L_theta_i - gt_i mu_i - gw_i kappa_i */
-    const float K[9] = {K_1_1, K_1_2, K_1_3, K_2_1, K_2_2, K_2_3, K_3_1, K_3_2, K_3_3};
-    const float c[3] = {c_1, c_2, c_3};
-    float kap[3], out[3], fo[3];
+    const float out[3] = {tau_1, tau_2, tau_3};
+    float fo[3];
     int i;
-    if (!(pmlegf_type2_measure(K, g->l1 + g->l2) > PMLEGF_DYN_TOL) || pmlegf_solve3(K, c, kap) != 0)
-        return PMLEGF_E_SINGULAR;   /* type 2: the platform cannot be held */
-    out[0] = core->L_1 - gt_1 * mu_1 - gw_1 * kap[0];
-    out[1] = core->L_2 - gt_2 * mu_2 - gw_2 * kap[1];
-    out[2] = core->L_3 - gt_3 * mu_3 - gw_3 * kap[2];
     if (f_out != NULL) {
-        /* the foot force the measured torques imply: kappa_i from tau_i = L_i - gt_i mu_i
-         * - gw_i kappa_i (gw_i != 0 away from type 1), then dF/dx^T f = c(f = 0) - K kappa */
-        const float M[9] = {0.0f, 0.0f, 1.0f, core->dO7x_dpsi_x, dF_2_2, dF_3_2, dF_1_3, dF_2_3, dF_3_3};
-        float km[3], r[3];
-        km[0] = (core->L_1 - gt_1 * mu_1 - tau_meas[0]) / gw_1;
-        km[1] = (core->L_2 - gt_2 * mu_2 - tau_meas[1]) / gw_2;
-        km[2] = (core->L_3 - gt_3 * mu_3 - tau_meas[2]) / gw_3;
-        for (i = 0; i < 3; ++i)
-            r[i] = c[i] - K[3 * i] * km[0] - K[3 * i + 1] * km[1] - K[3 * i + 2] * km[2];
-        if (!(pmlegf_type2_measure(M, g->l1 + g->l2) > PMLEGF_DYN_TOL) || pmlegf_solve3(M, r, fo) != 0)
-            return PMLEGF_E_SINGULAR;   /* the foot Jacobian is singular */
+        const float tau_m1 = tau_meas[0];
+        const float tau_m2 = tau_meas[1];
+        const float tau_m3 = tau_meas[2];
+
+        /* foot force only: kappa_i from the measured torques, (dF/dx)^T f = c - K kappa (47 ops) */
+        const float km_1 = (-t13 - tau_m1)/gw_1;
+        const float km_2 = (-t14 - tau_m2)/gw_2;
+        const float km_3 = (-t15 - tau_m3)/gw_3;
+        const float r_f_1 = -K_1_1*km_1 - K_1_2*km_2 - K_1_3*km_3 + c_1;
+        const float r_f_2 = -K_2_1*km_1 - K_2_2*km_2 - K_2_3*km_3 + c_2;
+        const float r_f_3 = -K_3_1*km_1 - K_3_2*km_2 - K_3_3*km_3 + c_3;
+        const float t16 = -dF_1_3*dF_2_2 + dF_2_3*core->dO7x_dpsi_x;
+        const float det_dFT = t16;
+        const float h_dFT = ((dF_1_3*dF_1_3) + (core->dO7x_dpsi_x*core->dO7x_dpsi_x))*((dF_2_2*dF_2_2) + (dF_2_3*dF_2_3))*((dF_3_2*dF_3_2) + (dF_3_3*dF_3_3) + t8);
+        const float m_dFT = t7*fabsf(det_dFT)/sqrtf(h_dFT);
+        if (!(m_dFT > PMLEGF_DYN_TOL))
+            return PMLEGF_E_SINGULAR;   /* the foot Jacobian dF/dx is singular */
+        /* foot force only: the foot force f from (dF/dx)^T f = c - K kappa (Cramer) (21 ops) */
+        const float t17 = (1.0f/det_dFT);
+        const float f_out_1 = t17*(-dF_2_2*r_f_3 + dF_2_3*r_f_2 + r_f_1*(dF_2_2*dF_3_3 - dF_2_3*dF_3_2));
+        const float f_out_2 = t17*(-dF_1_3*r_f_2 + core->dO7x_dpsi_x*r_f_3 - r_f_1*(-dF_1_3*dF_3_2 + dF_3_3*core->dO7x_dpsi_x));
+        const float f_out_3 = r_f_1*t16*t17;
+
+        fo[0] = f_out_1;
+        fo[1] = f_out_2;
+        fo[2] = f_out_3;
+        if (!pmlegf_finite3(fo))
+            return PMLEGF_E_SINGULAR;
     }
     if (!pmlegf_finite3(out))
         return PMLEGF_E_SINGULAR;
@@ -1638,9 +1674,11 @@ static PMLEGF_NOINLINE int pmlegf_dynamics_solve(const pmlegf_geometry *g, const
         mu_out[1] = mu_2;
         mu_out[2] = mu_3;
     }
-    if (kap_out != NULL)
-        for (i = 0; i < 3; ++i)
-            kap_out[i] = kap[i];
+    if (kap_out != NULL) {
+        kap_out[0] = kappa_1;
+        kap_out[1] = kappa_2;
+        kap_out[2] = kappa_3;
+    }
     if (tau != NULL)
         for (i = 0; i < 3; ++i)
             tau[i] = out[i];
@@ -1674,16 +1712,16 @@ static int pmlegf_dynamics_prepare(const pmlegf_geometry *g, const float x[3], c
         int status = pmlegf_core_pose(g, x, core);
         if (status != PMLEGF_OK)
             return status;
-        pmlegf_core_dpose(g, x, xd, xdd, core);
-        pmlegf_core_terms(g, x, xd, xdd, core);
+        pmlegf_core_dpose(g, x, core);
+        pmlegf_core_terms(g, x, core);
         status = pmlegf_core_angles(g, x, core);
         if (status != PMLEGF_OK)
             return status;
-        pmlegf_core_jacobian(g, x, xd, xdd, core);
+        pmlegf_core_jacobian(g, x, core);
         pmlegf_core_rates(g, x, xd, xdd, core);
         pmlegf_core_lagrange(g, x, xd, xdd, core);
 
-        return pmlegf_type1(core) ? PMLEGF_E_SINGULAR : PMLEGF_OK;
+        return PMLEGF_OK;
     }
 }
 

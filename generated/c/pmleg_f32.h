@@ -46,7 +46,7 @@ extern "C" {
  * steps; converged when the largest step component is at most PMLEGF_NEWTON_TOL
  * (metres for z, radians for the tilts). */
 #define PMLEGF_NEWTON_MAXIT 40
-#define PMLEGF_NEWTON_TOL 1e-5f
+#define PMLEGF_NEWTON_TOL 1.0e-05f
 /* Largest Newton step: this many radians of tilt, or this fraction of l1 + l2 in z. */
 #define PMLEGF_NEWTON_MAXSTEP 0.1f
 
@@ -56,12 +56,12 @@ extern "C" {
  * between the lower link and the line to the spherical joint (0 when the limb is
  * stretched or folded). Dimensionless, so it does not depend on the leg's size;
  * |J| grows like 1 / sin(delta_i). */
-#define PMLEGF_TYPE1_TOL 1e-4f
+#define PMLEGF_TYPE1_TOL 0.0001f
 
 /* Type-2 threshold of the inverse dynamics (the platform cannot be held): the
  * measure |det(J_x D)| / prod_i |row_i(J_x D)|, D = diag(l1 + l2, 1, 1), at or below
  * PMLEGF_DYN_TOL. In [0, 1] and free of units. */
-#define PMLEGF_DYN_TOL 1e-5f
+#define PMLEGF_DYN_TOL 1.0e-05f
 
 /* The leg's metric values (docs/geometry.md), in the order of the runtime vector. */
 typedef struct pmlegf_geometry {
@@ -142,7 +142,7 @@ int pmlegf_foot(const pmlegf_geometry *g, const float x[3], float foot[3]);
  * PMLEGF_E_NOCONVERGE if no iteration converges in the domain.
  *
  * Implements: derive/kinematics.py Kinematics.foot_jacobian_program
- * Cost: 143 ops per Newton iteration, at most 40 iterations from each of 2 guesses, plus one pmleg_ik.
+ * Cost: 173 ops per Newton iteration, at most 40 iterations from each of 2 guesses, plus one pmleg_ik.
  */
 int pmlegf_foot_ik(const pmlegf_geometry *g, const float foot[3], float x[3]);
 
@@ -176,7 +176,7 @@ int pmlegf_foot_ik_approx(const pmlegf_geometry *g, const float foot[3], float x
  * PMLEGF_E_NOCONVERGE if the iteration fails or leaves |psi| < pi/2.
  *
  * Implements: derive/kinematics.py Kinematics.fk_program
- * Cost: 336 ops per Newton iteration, at most 40 iterations.
+ * Cost: 378 ops per Newton iteration, at most 40 iterations.
  */
 int pmlegf_fk(const pmlegf_geometry *g, const float theta[3], const float x0[3], float x[3]);
 
@@ -258,7 +258,7 @@ int pmlegf_singularity(const pmlegf_geometry *g, const float x[3], float s[4]);
  * PMLEGF_E_UNREACHABLE where the IK has no solution.
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 1027 ops plus a 3x3 solve.
+ * Cost: 1179 ops plus a 3x3 solve.
  */
 int pmlegf_inverse_dynamics(const pmlegf_geometry *g, const float x[3], const float xd[3], const float xdd[3],
                             const float f_foot[3], float tau[3]);
@@ -279,7 +279,7 @@ int pmlegf_inverse_dynamics(const pmlegf_geometry *g, const float x[3], const fl
  * Statuses as pmlegf_inverse_dynamics.
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 1166 ops plus 2 3x3 solves.
+ * Cost: 1416 ops plus 2 3x3 solves.
  */
 int pmlegf_inverse_dynamics_multipliers(const pmlegf_geometry *g, const float x[3], const float xd[3],
                                         const float xdd[3], const float f_foot[3], float tau[3],
@@ -304,7 +304,7 @@ int pmlegf_inverse_dynamics_multipliers(const pmlegf_geometry *g, const float x[
  * Statuses as pmlegf_inverse_dynamics.
  *
  * Implements: derive/kinematics.py ik_program, derive/velocity.py jacobian_program, derive/dynamics.py dynamics_program
- * Cost: 1027 ops plus the ik and jacobian tails and a 3x3 solve.
+ * Cost: 1179 ops plus the ik and jacobian tails and a 3x3 solve.
  */
 int pmlegf_leg_update(const pmlegf_geometry *g, const float x[3], const float xd[3], const float xdd[3],
                       const float f_foot[3], float theta[3], float J[9], float tau[3]);
@@ -326,7 +326,7 @@ int pmlegf_leg_update(const pmlegf_geometry *g, const float x[3], const float xd
  * PMLEGF_E_UNREACHABLE where the IK has no solution.
  *
  * Implements: derive/dynamics.py dynamics_program
- * Cost: 1027 ops plus 2 3x3 solves.
+ * Cost: 1179 ops plus 2 3x3 solves.
  */
 int pmlegf_foot_force(const pmlegf_geometry *g, const float x[3], const float xd[3], const float xdd[3],
                       const float tau[3], float f_foot[3]);
