@@ -26,13 +26,16 @@ class Arg:
 
     ``optional``: the caller may pass NULL (C only; CasADi always takes it).
     ``key``: the entries of the derivation program's outputs it holds, in order
-    (default: its own name), for outputs of a straight-line function."""
+    (default: its own name), for outputs of a straight-line function.
+    ``domain``: what an input must be, else PMLEG_E_INPUT: ``finite``, or ``task``
+    (finite task coordinates with |psi_x|, |psi_y| < pi/2)."""
 
     name: str
     size: int
     doc: str
     optional: bool = False
     key: tuple[str, ...] = ()
+    domain: str = "finite"
 
     @property
     def keys(self) -> tuple[str, ...]:
@@ -70,7 +73,7 @@ class Function:
 
 
 # --- the arguments --------------------------------------------------------------------
-X = Arg("x", 3, "task coordinates (z [m], psi_x [rad], psi_y [rad]), |psi| < pi/2")
+X = Arg("x", 3, "task coordinates (z [m], psi_x [rad], psi_y [rad]), |psi| < pi/2", domain="task")
 XD = Arg("xd", 3, "task velocity (m/s, rad/s, rad/s)")
 XDD = Arg("xdd", 3, "task acceleration (m/s^2, rad/s^2, rad/s^2)")
 F_FOOT = Arg("f_foot", 3, "force the environment exerts on the foot centre, base frame [N]")
@@ -122,7 +125,8 @@ FUNCTIONS = (
                "is NULL, from the home pose (z_home, 0, 0), z_home = mid-stroke of the",
                "untilted platform. The forward kinematics has several assembly modes: the",
                "one returned is the one Newton reaches from the guess."),
-        (THETA, Arg("x0", 3, "initial guess (task coordinates)", optional=True)), (Arg("x", 3, "task coordinates"),),
+        (THETA, Arg("x0", 3, "initial guess (task coordinates)", optional=True, domain="task")),
+        (Arg("x", 3, "task coordinates"),),
         "fk_newton", "derive/kinematics.py Kinematics.fk_program", kind="newton",
         statuses=(("E_NOCONVERGE", "if the iteration fails or leaves |psi| < pi/2"),), casadi="fk"),
     Function(

@@ -903,6 +903,61 @@ def _lambda_inputs(model: Model, dout: dict) -> list:
     return inputs
 
 
+#: Functions built for speed with their calls inlined where not -Os (the inverse
+#: kinematics, the function called most often, takes its atan2 calls inline).
+FLATTEN = {"ik"}
+
+
+def _is_angle(prog: Program, sym) -> bool:
+    return isinstance(prog.values.get(sym), sp.atan2)
+
+
+def kernel_body(model: Model, decl: api.Function, printer: CPrinter, sc: dict) -> dict:
+    """What the generic C body of a straight-line function (kind ``kernel``) prints,
+    from its declaration and its kernel: the argument checks, its levels, its own
+    blocks (those only an optional output needs under that output's test), and each
+    output checked (finite; atan2 results only for NaN) before any is written."""
+    kern = model.kernels[decl.name]
+    prog, outs = model.programs[decl.program]
+    fields = [f for n in model.level[decl.name] for f in model.core.fields[n]]
+    out_printer = printer.reading(fields, "core.")
+    values = {a.name: [v for key in a.keys for v in outs[key]] for a in decl.outputs}
+    required = prog.needed([v for a in decl.outputs if not a.optional for v in values[a.name]])
+    groups = prog.groups or {}
+    inputs, start = [], 0
+    for a in decl.inputs:
+        syms = groups.get(a.name) or prog.inputs[start:start + a.size]
+        start += a.size
+        reads = kern.reads() | {q.name for v in values.values() for e in v for q in sp.sympify(e).free_symbols}
+        inputs += [(str(q), f"{a.name}[{k}]") for k, q in enumerate(syms) if str(q) in reads]
+    blocks, optional = [], {a.name: [] for a in decl.outputs if a.optional}
+    for blk in kern.blocks:
+        named = [s for s, _, is_step in blk.assignments if is_step]
+        owner = [a for a in decl.outputs if a.optional and named and all(s not in required for s in named)
+                 and set(named) <= prog.needed(values[a.name])]
+        (optional[owner[0].name] if owner else blocks).append(blk)
+    later = {n for b in blocks for n in b.reads()}
+    for name, blks in optional.items():
+        stray = {n for b in blks for n in b.defines} & later
+        if stray:
+            raise ValueError(f"{decl.name}: the blocks of the optional {name} define {sorted(stray)}, which the "
+                             "others read")
+
+    def output(a):
+        check = "angles_ok" if all(_is_angle(prog, v) for v in values[a.name]) and a.size == 3 else \
+            ("finite3" if a.size == 3 else "finite")
+        return {"name": a.name, "size": a.size, "entries": [out_printer.doprint(v) for v in values[a.name]],
+                "check": check, "blocks": optional.get(a.name, [])}
+    checks = [f"{a.name} == NULL" for a in decl.args if not a.optional]
+    checks += [f"!{sc['pfx']}_task_ok({a.name})" if a.domain == "task" else f"!{sc['pfx']}_finite3({a.name})"
+               for a in decl.inputs]
+    return {"name": decl.name, "prototype": api.prototype(decl, sc["S"], sc["pfx"]),
+            "flatten": decl.name in FLATTEN, "input_check": " || ".join(["g == NULL"] + checks),
+            "levels": bool(model.level[decl.name]), "inputs": inputs, "blocks": blocks,
+            "required": [output(a) for a in decl.outputs if not a.optional],
+            "optional": [output(a) for a in decl.outputs if a.optional]}
+
+
 def _guard_helpers(model: Model) -> list:
     """The guards that more than one function checks on the shared struct alone: each
     becomes one static C function (one copy in .text) that the functions call."""
@@ -935,10 +990,11 @@ def render_c(model: Model) -> dict[str, str]:
         helper_code = [(g, conditions(g, printer.reading(fields, "core->"))) for g in helpers]
 
         functions = [f.for_build(sc) for f in c_functions(model)]
+        bodies = {d.name: kernel_body(model, d, printer, sc) for d in api.FUNCTIONS if d.c and d.kind == "kernel"}
         ctx = dict(geometry=gctx, K=model.kernels, P=model.params, printer=printer,
                    PT=model.tail_params, core=model.core, level=model.level, provides=model.provides,
                    CK=model.core.levels, levels={lv.name: lv for lv in LEVELS}, provide_at=model.provide_at,
-                   guard_helpers=helper_code,
+                   guard_helpers=helper_code, bodies=bodies,
                    functions=functions, params=PARAM_NAMES, parameters=PARAMETERS, newton=NEWTON,
                    type1_tol=TYPE1_TOL, lit=printer.literal,
                    default_init=default_initializer(g, printer), JF=JF, JX=JX, JV=JV, DOUT=DOUT,

@@ -906,19 +906,17 @@ int pmleg_platform(const pmleg_geometry *g, const double x[3], double pose[6])
         int status = pmleg_core_pose(g, x, &core);
         if (status != PMLEG_OK)
             return status;
-        const double O7x = core.O7x;
-        const double O7y = core.O7y;
 
 
+        const double z = x[0];
+        const double psi_x = x[1];
+        const double psi_y = x[2];
+        /* yaw angle psi_z (1 ops) */
+        const double psi_z = pmleg_atan2(core.s_z, core.c_z);
 
-        {
-            /* yaw angle psi_z (1 ops) */
-            const double psi_z = pmleg_atan2(core.s_z, core.c_z);
-
-            const double out[6] = {O7x, O7y, x[0], x[1], x[2], psi_z};
-            if (pmleg_put(out, 6, pose) != 0)
-                return PMLEG_E_SINGULAR;
-        }
+        const double pose_out[6] = {core.O7x, core.O7y, z, psi_x, psi_y, psi_z};
+        if (pmleg_put(pose_out, 6, pose) != 0)
+            return PMLEG_E_SINGULAR;
     }
     return PMLEG_OK;
 }
@@ -947,35 +945,30 @@ PMLEG_FLATTEN int pmleg_ik(const pmleg_geometry *g, const double x[3], double th
             return status;
 
 
+        /* joint angles theta_i by atan2 (3 ops) */
+        const double theta_1 = pmleg_atan2(core.st_1, core.ct_1);
+        const double theta_2 = pmleg_atan2(core.st_2, core.ct_2);
+        const double theta_3 = pmleg_atan2(core.st_3, core.ct_3);
 
-        {
-            {
-                /* joint angles theta_i by atan2 (3 ops) */
-                const double theta_1 = pmleg_atan2(core.st_1, core.ct_1);
-                const double theta_2 = pmleg_atan2(core.st_2, core.ct_2);
-                const double theta_3 = pmleg_atan2(core.st_3, core.ct_3);
+        const double theta_out[3] = {theta_1, theta_2, theta_3};
+        if (!(pmleg_angles_ok(theta_out)))
+            return PMLEG_E_SINGULAR;
+        if (phi != NULL) {   /* only when asked for */
+            /* passive angles phi_i by atan2 (3 ops) */
+            const double phi_1 = pmleg_atan2(core.sp_1, core.cp_1);
+            const double phi_2 = pmleg_atan2(core.sp_2, core.cp_2);
+            const double phi_3 = pmleg_atan2(core.sp_3, core.cp_3);
 
-                const double th[3] = {theta_1, theta_2, theta_3};
-                if (!pmleg_angles_ok(th))
-                    return PMLEG_E_SINGULAR;
-                if (phi != NULL) {   /* only when asked for: three more atan2 */
-                    /* passive angles phi_i by atan2 (3 ops) */
-                    const double phi_1 = pmleg_atan2(core.sp_1, core.cp_1);
-                    const double phi_2 = pmleg_atan2(core.sp_2, core.cp_2);
-                    const double phi_3 = pmleg_atan2(core.sp_3, core.cp_3);
-
-                    const double ph[3] = {phi_1, phi_2, phi_3};
-                    if (!pmleg_angles_ok(ph))
-                        return PMLEG_E_SINGULAR;
-                    phi[0] = ph[0];
-                    phi[1] = ph[1];
-                    phi[2] = ph[2];
-                }
-                theta[0] = th[0];
-                theta[1] = th[1];
-                theta[2] = th[2];
-            }
+            const double phi_out[3] = {phi_1, phi_2, phi_3};
+            if (!pmleg_angles_ok(phi_out))
+                return PMLEG_E_SINGULAR;
+            phi[0] = phi_out[0];
+            phi[1] = phi_out[1];
+            phi[2] = phi_out[2];
         }
+        theta[0] = theta_out[0];
+        theta[1] = theta_out[1];
+        theta[2] = theta_out[2];
     }
     return PMLEG_OK;
 }
@@ -1000,21 +993,12 @@ int pmleg_foot(const pmleg_geometry *g, const double x[3], double foot[3])
             return status;
         pmleg_core_dpose(g, x, &core);
         pmleg_core_foot(g, x, &core);
-        const double F_x = core.F_x;
-        const double F_y = core.F_y;
-        const double F_z = core.F_z;
 
 
 
-        {
-
-            const double out[3] = {F_x, F_y, F_z};
-            if (!pmleg_finite3(out))
-                return PMLEG_E_SINGULAR;
-            foot[0] = out[0];
-            foot[1] = out[1];
-            foot[2] = out[2];
-        }
+        const double foot_out[3] = {core.F_x, core.F_y, core.F_z};
+        if (pmleg_put(foot_out, 3, foot) != 0)
+            return PMLEG_E_SINGULAR;
     }
     return PMLEG_OK;
 }
@@ -1026,9 +1010,6 @@ int pmleg_foot_ik_approx(const pmleg_geometry *g, const double foot[3], double x
     if (g == NULL || foot == NULL || x == NULL || !pmleg_finite3(foot))
         return PMLEG_E_INPUT;
     {
-        const double leg = g->leg;
-
-        const double F_x = foot[0], F_y = foot[1], F_z = foot[2];
         {   /* geometry: finite, lengths > 0 */
             const double g_zero = (g->leg - g->leg);
             const double g_len = g->leg;
@@ -1036,24 +1017,27 @@ int pmleg_foot_ik_approx(const pmleg_geometry *g, const double foot[3], double x
                 return PMLEG_E_INPUT;
         }
 
-        {
-            if (!(F_z + leg < 0.0))
-                return PMLEG_E_UNREACHABLE;   /* the mapping needs the platform below the base */
-            /* report mapping (approximate) (17 ops) */
-            const double z0 = F_z + leg;
-            const double h = -z0;
-            const double n_h = fmax(7.52316384526264e-37, h);
-            const double n_x = fmax(n_h, fabs(F_y));
-            const double n_y = fmax(n_h, fabs(F_x));
-            const double t0 = (1.0/n_x);
-            const double psi_x0 = pmleg_atan2(F_y*t0, h*t0);
-            const double t1 = (1.0/n_y);
-            const double psi_y0 = pmleg_atan2(-F_x*t1, h*t1);
+        const double leg = g->leg;
 
-            x[0] = z0;
-            x[1] = psi_x0;
-            x[2] = psi_y0;
-        }
+        const double F_x = foot[0];
+        const double F_y = foot[1];
+        const double F_z = foot[2];
+        if (!(F_z + leg < 0.0))
+            return PMLEG_E_UNREACHABLE;   /* the mapping needs the platform below the base */
+        /* report mapping (approximate) (17 ops) */
+        const double z0 = F_z + leg;
+        const double h = -z0;
+        const double n_h = fmax(7.52316384526264e-37, h);
+        const double n_x = fmax(n_h, fabs(F_y));
+        const double n_y = fmax(n_h, fabs(F_x));
+        const double t0 = (1.0/n_x);
+        const double psi_x0 = pmleg_atan2(F_y*t0, h*t0);
+        const double t1 = (1.0/n_y);
+        const double psi_y0 = pmleg_atan2(-F_x*t1, h*t1);
+
+        const double x_out[3] = {z0, psi_x0, psi_y0};
+        if (pmleg_put(x_out, 3, x) != 0)
+            return PMLEG_E_SINGULAR;
     }
     return PMLEG_OK;
 }
@@ -1279,41 +1263,33 @@ int pmleg_jacobian(const pmleg_geometry *g, const double x[3], double J[9])
         pmleg_core_jacobian(g, x, &core);
 
 
+        if (pmleg_type1(&core))
+            return PMLEG_E_SINGULAR;   /* near a type-1 singularity (|E_i| <= TYPE1_TOL |(A_i, B_i)|) */
+        /* task-to-joint Jacobian J = -J_theta^-1 J_x (21 ops) */
+        const double t0 = (1.0/core.E_1);
+        const double J_11 = -core.hz_1*t0;
+        const double J_12 = -core.Jx_12*t0;
+        const double J_13 = -core.Jx_13*t0;
+        const double t1 = (1.0/core.E_2);
+        const double J_21 = -core.hz_2*t1;
+        const double J_22 = -core.Jx_22*t1;
+        const double J_23 = -core.Jx_23*t1;
+        const double t2 = (1.0/core.E_3);
+        const double J_31 = -core.hz_3*t2;
+        const double J_32 = -core.Jx_32*t2;
+        const double J_33 = -core.Jx_33*t2;
 
-        {
-            {
-                {
-                    if (pmleg_type1(&core))
-                        return PMLEG_E_SINGULAR;   /* near a type-1 singularity (|E_i| <= TYPE1_TOL |(A_i, B_i)|) */
-                    /* task-to-joint Jacobian J = -J_theta^-1 J_x (21 ops) */
-                    const double t0 = (1.0/core.E_1);
-                    const double J_11 = -core.hz_1*t0;
-                    const double J_12 = -core.Jx_12*t0;
-                    const double J_13 = -core.Jx_13*t0;
-                    const double t1 = (1.0/core.E_2);
-                    const double J_21 = -core.hz_2*t1;
-                    const double J_22 = -core.Jx_22*t1;
-                    const double J_23 = -core.Jx_23*t1;
-                    const double t2 = (1.0/core.E_3);
-                    const double J_31 = -core.hz_3*t2;
-                    const double J_32 = -core.Jx_32*t2;
-                    const double J_33 = -core.Jx_33*t2;
-
-                    const double out[9] = {J_11, J_12, J_13, J_21, J_22, J_23, J_31, J_32, J_33};
-                    if (pmleg_put(out, 9, J) != 0)
-                        return PMLEG_E_SINGULAR;
-                }
-            }
-        }
+        const double J_out[9] = {J_11, J_12, J_13, J_21, J_22, J_23, J_31, J_32, J_33};
+        if (pmleg_put(J_out, 9, J) != 0)
+            return PMLEG_E_SINGULAR;
     }
     return PMLEG_OK;
 }
 
-int pmleg_joint_rates(const pmleg_geometry *g, const double x[3], const double xd[3],
-                      const double xdd[3], double thetad[3], double thetadd[3])
+int pmleg_joint_rates(const pmleg_geometry *g, const double x[3], const double xd[3], const double xdd[3],
+                      double thetad[3], double thetadd[3])
 {
-    if (g == NULL || x == NULL || xd == NULL || xdd == NULL || thetad == NULL || thetadd == NULL ||
-        !pmleg_task_ok(x) || !pmleg_finite3(xd) || !pmleg_finite3(xdd))
+    if (g == NULL || x == NULL || xd == NULL || xdd == NULL || thetad == NULL || thetadd == NULL || !pmleg_task_ok(x) || !pmleg_finite3(xd) || !pmleg_finite3(xdd))
         return PMLEG_E_INPUT;
     {
         {   /* geometry: finite, lengths > 0 */
@@ -1334,34 +1310,26 @@ int pmleg_joint_rates(const pmleg_geometry *g, const double x[3], const double x
         pmleg_core_rates(g, x, xd, xdd, &core);
 
 
+        if (pmleg_type1(&core))
+            return PMLEG_E_SINGULAR;   /* near a type-1 singularity (|E_i| <= TYPE1_TOL |(A_i, B_i)|) */
+        /* joint velocities thetadot = J xdot and accelerations thetaddot = J xddot + Jdot xdot (0 ops) */
+        const double thetad_1 = core.theta_1_dot;
+        const double thetad_2 = core.theta_2_dot;
+        const double thetad_3 = core.theta_3_dot;
+        const double thetadd_1 = core.theta_1_dot_ddt;
+        const double thetadd_2 = core.theta_2_dot_ddt;
+        const double thetadd_3 = core.theta_3_dot_ddt;
 
-
-        {
-            {
-                {
-                    if (pmleg_type1(&core))
-                        return PMLEG_E_SINGULAR;   /* near a type-1 singularity (|E_i| <= TYPE1_TOL |(A_i, B_i)|) */
-                    /* joint velocities thetadot = J xdot and accelerations thetaddot = J xddot + Jdot xdot (0 ops) */
-                    const double thetad_1 = core.theta_1_dot;
-                    const double thetad_2 = core.theta_2_dot;
-                    const double thetad_3 = core.theta_3_dot;
-                    const double thetadd_1 = core.theta_1_dot_ddt;
-                    const double thetadd_2 = core.theta_2_dot_ddt;
-                    const double thetadd_3 = core.theta_3_dot_ddt;
-
-                    const double v[3] = {thetad_1, thetad_2, thetad_3};
-                    const double a[3] = {thetadd_1, thetadd_2, thetadd_3};
-                    if (!pmleg_finite3(v) || !pmleg_finite3(a))
-                        return PMLEG_E_SINGULAR;
-                    thetad[0] = v[0];
-                    thetad[1] = v[1];
-                    thetad[2] = v[2];
-                    thetadd[0] = a[0];
-                    thetadd[1] = a[1];
-                    thetadd[2] = a[2];
-                }
-            }
-        }
+        const double thetad_out[3] = {thetad_1, thetad_2, thetad_3};
+        const double thetadd_out[3] = {thetadd_1, thetadd_2, thetadd_3};
+        if (!(pmleg_finite3(thetad_out) && pmleg_finite3(thetadd_out)))
+            return PMLEG_E_SINGULAR;
+        thetad[0] = thetad_out[0];
+        thetad[1] = thetad_out[1];
+        thetad[2] = thetad_out[2];
+        thetadd[0] = thetadd_out[0];
+        thetadd[1] = thetadd_out[1];
+        thetadd[2] = thetadd_out[2];
     }
     return PMLEG_OK;
 }
@@ -1384,21 +1352,12 @@ int pmleg_foot_jacobian(const pmleg_geometry *g, const double x[3], double Jf[9]
             return status;
         pmleg_core_dpose(g, x, &core);
         pmleg_core_foot(g, x, &core);
-        const double dO7x_dpsi_x = core.dO7x_dpsi_x;
-        const double dF_x_dpsi_y = core.dF_x_dpsi_y;
-        const double dF_y_dpsi_x = core.dF_y_dpsi_x;
-        const double dF_y_dpsi_y = core.dF_y_dpsi_y;
-        const double dF_z_dpsi_x = core.dF_z_dpsi_x;
-        const double dF_z_dpsi_y = core.dF_z_dpsi_y;
 
 
 
-        {
-
-            const double out[9] = {0, dO7x_dpsi_x, dF_x_dpsi_y, 0, dF_y_dpsi_x, dF_y_dpsi_y, 1, dF_z_dpsi_x, dF_z_dpsi_y};
-            if (pmleg_put(out, 9, Jf) != 0)
-                return PMLEG_E_SINGULAR;
-        }
+        const double Jf_out[9] = {0.0, core.dO7x_dpsi_x, core.dF_x_dpsi_y, 0.0, core.dF_y_dpsi_x, core.dF_y_dpsi_y, 1.0, core.dF_z_dpsi_x, core.dF_z_dpsi_y};
+        if (pmleg_put(Jf_out, 9, Jf) != 0)
+            return PMLEG_E_SINGULAR;
     }
     return PMLEG_OK;
 }
@@ -1425,22 +1384,14 @@ int pmleg_singularity(const pmleg_geometry *g, const double x[3], double s[4])
         if (status != PMLEG_OK)
             return status;
         pmleg_core_jacobian(g, x, &core);
-        const double Delta_1 = core.Delta_1;
-        const double Delta_2 = core.Delta_2;
-        const double Delta_3 = core.Delta_3;
 
 
+        /* type-2 measure det(J_x) (17 ops) */
+        const double det_Jx = core.Jx_12*core.Jx_23*core.hz_3 - core.Jx_12*core.Jx_33*core.hz_2 - core.Jx_13*core.Jx_22*core.hz_3 + core.Jx_13*core.Jx_32*core.hz_2 + core.Jx_22*core.Jx_33*core.hz_1 - core.Jx_23*core.Jx_32*core.hz_1;
 
-        {
-            {
-                /* type-2 measure det(J_x) (17 ops) */
-                const double det_Jx = core.Jx_12*core.Jx_23*core.hz_3 - core.Jx_12*core.Jx_33*core.hz_2 - core.Jx_13*core.Jx_22*core.hz_3 + core.Jx_13*core.Jx_32*core.hz_2 + core.Jx_22*core.Jx_33*core.hz_1 - core.Jx_23*core.Jx_32*core.hz_1;
-
-                const double out[4] = {Delta_1, Delta_2, Delta_3, det_Jx};
-                if (pmleg_put(out, 4, s) != 0)
-                    return PMLEG_E_SINGULAR;
-            }
-        }
+        const double s_out[4] = {core.Delta_1, core.Delta_2, core.Delta_3, det_Jx};
+        if (pmleg_put(s_out, 4, s) != 0)
+            return PMLEG_E_SINGULAR;
     }
     return PMLEG_OK;
 }

@@ -898,19 +898,17 @@ int pmlegf_platform(const pmlegf_geometry *g, const float x[3], float pose[6])
         int status = pmlegf_core_pose(g, x, &core);
         if (status != PMLEGF_OK)
             return status;
-        const float O7x = core.O7x;
-        const float O7y = core.O7y;
 
 
+        const float z = x[0];
+        const float psi_x = x[1];
+        const float psi_y = x[2];
+        /* yaw angle psi_z (1 ops) */
+        const float psi_z = pmlegf_atan2(core.s_z, core.c_z);
 
-        {
-            /* yaw angle psi_z (1 ops) */
-            const float psi_z = pmlegf_atan2(core.s_z, core.c_z);
-
-            const float out[6] = {O7x, O7y, x[0], x[1], x[2], psi_z};
-            if (pmlegf_put(out, 6, pose) != 0)
-                return PMLEGF_E_SINGULAR;
-        }
+        const float pose_out[6] = {core.O7x, core.O7y, z, psi_x, psi_y, psi_z};
+        if (pmlegf_put(pose_out, 6, pose) != 0)
+            return PMLEGF_E_SINGULAR;
     }
     return PMLEGF_OK;
 }
@@ -939,35 +937,30 @@ PMLEGF_FLATTEN int pmlegf_ik(const pmlegf_geometry *g, const float x[3], float t
             return status;
 
 
+        /* joint angles theta_i by atan2 (3 ops) */
+        const float theta_1 = pmlegf_atan2(core.st_1, core.ct_1);
+        const float theta_2 = pmlegf_atan2(core.st_2, core.ct_2);
+        const float theta_3 = pmlegf_atan2(core.st_3, core.ct_3);
 
-        {
-            {
-                /* joint angles theta_i by atan2 (3 ops) */
-                const float theta_1 = pmlegf_atan2(core.st_1, core.ct_1);
-                const float theta_2 = pmlegf_atan2(core.st_2, core.ct_2);
-                const float theta_3 = pmlegf_atan2(core.st_3, core.ct_3);
+        const float theta_out[3] = {theta_1, theta_2, theta_3};
+        if (!(pmlegf_angles_ok(theta_out)))
+            return PMLEGF_E_SINGULAR;
+        if (phi != NULL) {   /* only when asked for */
+            /* passive angles phi_i by atan2 (3 ops) */
+            const float phi_1 = pmlegf_atan2(core.sp_1, core.cp_1);
+            const float phi_2 = pmlegf_atan2(core.sp_2, core.cp_2);
+            const float phi_3 = pmlegf_atan2(core.sp_3, core.cp_3);
 
-                const float th[3] = {theta_1, theta_2, theta_3};
-                if (!pmlegf_angles_ok(th))
-                    return PMLEGF_E_SINGULAR;
-                if (phi != NULL) {   /* only when asked for: three more atan2 */
-                    /* passive angles phi_i by atan2 (3 ops) */
-                    const float phi_1 = pmlegf_atan2(core.sp_1, core.cp_1);
-                    const float phi_2 = pmlegf_atan2(core.sp_2, core.cp_2);
-                    const float phi_3 = pmlegf_atan2(core.sp_3, core.cp_3);
-
-                    const float ph[3] = {phi_1, phi_2, phi_3};
-                    if (!pmlegf_angles_ok(ph))
-                        return PMLEGF_E_SINGULAR;
-                    phi[0] = ph[0];
-                    phi[1] = ph[1];
-                    phi[2] = ph[2];
-                }
-                theta[0] = th[0];
-                theta[1] = th[1];
-                theta[2] = th[2];
-            }
+            const float phi_out[3] = {phi_1, phi_2, phi_3};
+            if (!pmlegf_angles_ok(phi_out))
+                return PMLEGF_E_SINGULAR;
+            phi[0] = phi_out[0];
+            phi[1] = phi_out[1];
+            phi[2] = phi_out[2];
         }
+        theta[0] = theta_out[0];
+        theta[1] = theta_out[1];
+        theta[2] = theta_out[2];
     }
     return PMLEGF_OK;
 }
@@ -992,21 +985,12 @@ int pmlegf_foot(const pmlegf_geometry *g, const float x[3], float foot[3])
             return status;
         pmlegf_core_dpose(g, x, &core);
         pmlegf_core_foot(g, x, &core);
-        const float F_x = core.F_x;
-        const float F_y = core.F_y;
-        const float F_z = core.F_z;
 
 
 
-        {
-
-            const float out[3] = {F_x, F_y, F_z};
-            if (!pmlegf_finite3(out))
-                return PMLEGF_E_SINGULAR;
-            foot[0] = out[0];
-            foot[1] = out[1];
-            foot[2] = out[2];
-        }
+        const float foot_out[3] = {core.F_x, core.F_y, core.F_z};
+        if (pmlegf_put(foot_out, 3, foot) != 0)
+            return PMLEGF_E_SINGULAR;
     }
     return PMLEGF_OK;
 }
@@ -1018,9 +1002,6 @@ int pmlegf_foot_ik_approx(const pmlegf_geometry *g, const float foot[3], float x
     if (g == NULL || foot == NULL || x == NULL || !pmlegf_finite3(foot))
         return PMLEGF_E_INPUT;
     {
-        const float leg = g->leg;
-
-        const float F_x = foot[0], F_y = foot[1], F_z = foot[2];
         {   /* geometry: finite, lengths > 0 */
             const float g_zero = (g->leg - g->leg);
             const float g_len = g->leg;
@@ -1028,24 +1009,27 @@ int pmlegf_foot_ik_approx(const pmlegf_geometry *g, const float foot[3], float x
                 return PMLEGF_E_INPUT;
         }
 
-        {
-            if (!(F_z + leg < 0.0f))
-                return PMLEGF_E_UNREACHABLE;   /* the mapping needs the platform below the base */
-            /* report mapping (approximate) (17 ops) */
-            const float z0 = F_z + leg;
-            const float h = -z0;
-            const float n_h = fmaxf(7.523164e-37f, h);
-            const float n_x = fmaxf(n_h, fabsf(F_y));
-            const float n_y = fmaxf(n_h, fabsf(F_x));
-            const float t0 = (1.0f/n_x);
-            const float psi_x0 = pmlegf_atan2(F_y*t0, h*t0);
-            const float t1 = (1.0f/n_y);
-            const float psi_y0 = pmlegf_atan2(-F_x*t1, h*t1);
+        const float leg = g->leg;
 
-            x[0] = z0;
-            x[1] = psi_x0;
-            x[2] = psi_y0;
-        }
+        const float F_x = foot[0];
+        const float F_y = foot[1];
+        const float F_z = foot[2];
+        if (!(F_z + leg < 0.0f))
+            return PMLEGF_E_UNREACHABLE;   /* the mapping needs the platform below the base */
+        /* report mapping (approximate) (17 ops) */
+        const float z0 = F_z + leg;
+        const float h = -z0;
+        const float n_h = fmaxf(7.523164e-37f, h);
+        const float n_x = fmaxf(n_h, fabsf(F_y));
+        const float n_y = fmaxf(n_h, fabsf(F_x));
+        const float t0 = (1.0f/n_x);
+        const float psi_x0 = pmlegf_atan2(F_y*t0, h*t0);
+        const float t1 = (1.0f/n_y);
+        const float psi_y0 = pmlegf_atan2(-F_x*t1, h*t1);
+
+        const float x_out[3] = {z0, psi_x0, psi_y0};
+        if (pmlegf_put(x_out, 3, x) != 0)
+            return PMLEGF_E_SINGULAR;
     }
     return PMLEGF_OK;
 }
@@ -1271,41 +1255,33 @@ int pmlegf_jacobian(const pmlegf_geometry *g, const float x[3], float J[9])
         pmlegf_core_jacobian(g, x, &core);
 
 
+        if (pmlegf_type1(&core))
+            return PMLEGF_E_SINGULAR;   /* near a type-1 singularity (|E_i| <= TYPE1_TOL |(A_i, B_i)|) */
+        /* task-to-joint Jacobian J = -J_theta^-1 J_x (21 ops) */
+        const float t0 = (1.0f/core.E_1);
+        const float J_11 = -core.hz_1*t0;
+        const float J_12 = -core.Jx_12*t0;
+        const float J_13 = -core.Jx_13*t0;
+        const float t1 = (1.0f/core.E_2);
+        const float J_21 = -core.hz_2*t1;
+        const float J_22 = -core.Jx_22*t1;
+        const float J_23 = -core.Jx_23*t1;
+        const float t2 = (1.0f/core.E_3);
+        const float J_31 = -core.hz_3*t2;
+        const float J_32 = -core.Jx_32*t2;
+        const float J_33 = -core.Jx_33*t2;
 
-        {
-            {
-                {
-                    if (pmlegf_type1(&core))
-                        return PMLEGF_E_SINGULAR;   /* near a type-1 singularity (|E_i| <= TYPE1_TOL |(A_i, B_i)|) */
-                    /* task-to-joint Jacobian J = -J_theta^-1 J_x (21 ops) */
-                    const float t0 = (1.0f/core.E_1);
-                    const float J_11 = -core.hz_1*t0;
-                    const float J_12 = -core.Jx_12*t0;
-                    const float J_13 = -core.Jx_13*t0;
-                    const float t1 = (1.0f/core.E_2);
-                    const float J_21 = -core.hz_2*t1;
-                    const float J_22 = -core.Jx_22*t1;
-                    const float J_23 = -core.Jx_23*t1;
-                    const float t2 = (1.0f/core.E_3);
-                    const float J_31 = -core.hz_3*t2;
-                    const float J_32 = -core.Jx_32*t2;
-                    const float J_33 = -core.Jx_33*t2;
-
-                    const float out[9] = {J_11, J_12, J_13, J_21, J_22, J_23, J_31, J_32, J_33};
-                    if (pmlegf_put(out, 9, J) != 0)
-                        return PMLEGF_E_SINGULAR;
-                }
-            }
-        }
+        const float J_out[9] = {J_11, J_12, J_13, J_21, J_22, J_23, J_31, J_32, J_33};
+        if (pmlegf_put(J_out, 9, J) != 0)
+            return PMLEGF_E_SINGULAR;
     }
     return PMLEGF_OK;
 }
 
-int pmlegf_joint_rates(const pmlegf_geometry *g, const float x[3], const float xd[3],
-                      const float xdd[3], float thetad[3], float thetadd[3])
+int pmlegf_joint_rates(const pmlegf_geometry *g, const float x[3], const float xd[3], const float xdd[3],
+                       float thetad[3], float thetadd[3])
 {
-    if (g == NULL || x == NULL || xd == NULL || xdd == NULL || thetad == NULL || thetadd == NULL ||
-        !pmlegf_task_ok(x) || !pmlegf_finite3(xd) || !pmlegf_finite3(xdd))
+    if (g == NULL || x == NULL || xd == NULL || xdd == NULL || thetad == NULL || thetadd == NULL || !pmlegf_task_ok(x) || !pmlegf_finite3(xd) || !pmlegf_finite3(xdd))
         return PMLEGF_E_INPUT;
     {
         {   /* geometry: finite, lengths > 0 */
@@ -1326,34 +1302,26 @@ int pmlegf_joint_rates(const pmlegf_geometry *g, const float x[3], const float x
         pmlegf_core_rates(g, x, xd, xdd, &core);
 
 
+        if (pmlegf_type1(&core))
+            return PMLEGF_E_SINGULAR;   /* near a type-1 singularity (|E_i| <= TYPE1_TOL |(A_i, B_i)|) */
+        /* joint velocities thetadot = J xdot and accelerations thetaddot = J xddot + Jdot xdot (0 ops) */
+        const float thetad_1 = core.theta_1_dot;
+        const float thetad_2 = core.theta_2_dot;
+        const float thetad_3 = core.theta_3_dot;
+        const float thetadd_1 = core.theta_1_dot_ddt;
+        const float thetadd_2 = core.theta_2_dot_ddt;
+        const float thetadd_3 = core.theta_3_dot_ddt;
 
-
-        {
-            {
-                {
-                    if (pmlegf_type1(&core))
-                        return PMLEGF_E_SINGULAR;   /* near a type-1 singularity (|E_i| <= TYPE1_TOL |(A_i, B_i)|) */
-                    /* joint velocities thetadot = J xdot and accelerations thetaddot = J xddot + Jdot xdot (0 ops) */
-                    const float thetad_1 = core.theta_1_dot;
-                    const float thetad_2 = core.theta_2_dot;
-                    const float thetad_3 = core.theta_3_dot;
-                    const float thetadd_1 = core.theta_1_dot_ddt;
-                    const float thetadd_2 = core.theta_2_dot_ddt;
-                    const float thetadd_3 = core.theta_3_dot_ddt;
-
-                    const float v[3] = {thetad_1, thetad_2, thetad_3};
-                    const float a[3] = {thetadd_1, thetadd_2, thetadd_3};
-                    if (!pmlegf_finite3(v) || !pmlegf_finite3(a))
-                        return PMLEGF_E_SINGULAR;
-                    thetad[0] = v[0];
-                    thetad[1] = v[1];
-                    thetad[2] = v[2];
-                    thetadd[0] = a[0];
-                    thetadd[1] = a[1];
-                    thetadd[2] = a[2];
-                }
-            }
-        }
+        const float thetad_out[3] = {thetad_1, thetad_2, thetad_3};
+        const float thetadd_out[3] = {thetadd_1, thetadd_2, thetadd_3};
+        if (!(pmlegf_finite3(thetad_out) && pmlegf_finite3(thetadd_out)))
+            return PMLEGF_E_SINGULAR;
+        thetad[0] = thetad_out[0];
+        thetad[1] = thetad_out[1];
+        thetad[2] = thetad_out[2];
+        thetadd[0] = thetadd_out[0];
+        thetadd[1] = thetadd_out[1];
+        thetadd[2] = thetadd_out[2];
     }
     return PMLEGF_OK;
 }
@@ -1376,21 +1344,12 @@ int pmlegf_foot_jacobian(const pmlegf_geometry *g, const float x[3], float Jf[9]
             return status;
         pmlegf_core_dpose(g, x, &core);
         pmlegf_core_foot(g, x, &core);
-        const float dO7x_dpsi_x = core.dO7x_dpsi_x;
-        const float dF_x_dpsi_y = core.dF_x_dpsi_y;
-        const float dF_y_dpsi_x = core.dF_y_dpsi_x;
-        const float dF_y_dpsi_y = core.dF_y_dpsi_y;
-        const float dF_z_dpsi_x = core.dF_z_dpsi_x;
-        const float dF_z_dpsi_y = core.dF_z_dpsi_y;
 
 
 
-        {
-
-            const float out[9] = {0, dO7x_dpsi_x, dF_x_dpsi_y, 0, dF_y_dpsi_x, dF_y_dpsi_y, 1, dF_z_dpsi_x, dF_z_dpsi_y};
-            if (pmlegf_put(out, 9, Jf) != 0)
-                return PMLEGF_E_SINGULAR;
-        }
+        const float Jf_out[9] = {0.0f, core.dO7x_dpsi_x, core.dF_x_dpsi_y, 0.0f, core.dF_y_dpsi_x, core.dF_y_dpsi_y, 1.0f, core.dF_z_dpsi_x, core.dF_z_dpsi_y};
+        if (pmlegf_put(Jf_out, 9, Jf) != 0)
+            return PMLEGF_E_SINGULAR;
     }
     return PMLEGF_OK;
 }
@@ -1417,22 +1376,14 @@ int pmlegf_singularity(const pmlegf_geometry *g, const float x[3], float s[4])
         if (status != PMLEGF_OK)
             return status;
         pmlegf_core_jacobian(g, x, &core);
-        const float Delta_1 = core.Delta_1;
-        const float Delta_2 = core.Delta_2;
-        const float Delta_3 = core.Delta_3;
 
 
+        /* type-2 measure det(J_x) (17 ops) */
+        const float det_Jx = core.Jx_12*core.Jx_23*core.hz_3 - core.Jx_12*core.Jx_33*core.hz_2 - core.Jx_13*core.Jx_22*core.hz_3 + core.Jx_13*core.Jx_32*core.hz_2 + core.Jx_22*core.Jx_33*core.hz_1 - core.Jx_23*core.Jx_32*core.hz_1;
 
-        {
-            {
-                /* type-2 measure det(J_x) (17 ops) */
-                const float det_Jx = core.Jx_12*core.Jx_23*core.hz_3 - core.Jx_12*core.Jx_33*core.hz_2 - core.Jx_13*core.Jx_22*core.hz_3 + core.Jx_13*core.Jx_32*core.hz_2 + core.Jx_22*core.Jx_33*core.hz_1 - core.Jx_23*core.Jx_32*core.hz_1;
-
-                const float out[4] = {Delta_1, Delta_2, Delta_3, det_Jx};
-                if (pmlegf_put(out, 4, s) != 0)
-                    return PMLEGF_E_SINGULAR;
-            }
-        }
+        const float s_out[4] = {core.Delta_1, core.Delta_2, core.Delta_3, det_Jx};
+        if (pmlegf_put(s_out, 4, s) != 0)
+            return PMLEGF_E_SINGULAR;
     }
     return PMLEGF_OK;
 }
