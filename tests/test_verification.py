@@ -215,3 +215,12 @@ def test_failed_verification_writes_nothing(tmp_path, monkeypatch, capsys):
     after = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
     assert after == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+def test_every_declared_function_has_checks_and_a_wrong_expression():
+    """A new function needs its checks (tests/verification.py CHECKS) and, for C, a
+    deliberately wrong expression above (MUTATIONS): the checks must be able to fail."""
+    for f in api.FUNCTIONS:
+        assert V.CHECKS.get(f.name), f.name
+        if f.c:
+            assert f.name in MUTATIONS, f.name
