@@ -46,9 +46,17 @@ FOOT_FORCE_ONLY = "foot force only"
 MULTIPLIERS_ONLY = "multipliers only"
 
 
+#: Results of pure rewritings by their arguments (time derivatives, add_lagrange's
+#: maps): the dynamics program and the shared core build the same Lagrange terms.
+_MEMO: dict = {}
+
+
 def _time_derivative(expr):
-    return sum(sp.diff(expr, q) * qd for q, qd in zip(Q, QD)) + \
-        sum(sp.diff(expr, qd) * qdd for qd, qdd in zip(QD, QDD))
+    key = ("d/dt", expr)
+    if key not in _MEMO:
+        _MEMO[key] = sum(sp.diff(expr, q) * qd for q, qd in zip(Q, QD)) + \
+            sum(sp.diff(expr, qd) * qdd for qd, qdd in zip(QD, QDD))
+    return _MEMO[key]
 
 
 def platform_rotation(psx=PS[0], psy=PS[1], psz=PS[2]):
@@ -265,12 +273,17 @@ def add_lagrange(k: Kinematics, prog: Program, pos: vel.Position, qd, qdd):
     values = dict(zip(QD, qd)) | dict(zip(QDD, qdd)) | {O7[0]: pos.pose.O7x, O7[1]: pos.pose.O7y, O7[2]: kin.z}
     pairs = _unit_pairs(trig)
 
+    context = (tuple(trig.items()), tuple(values.items()))
+
     def mapped(expr):
-        expr = sp.expand(sp.expand_trig(expr)).xreplace(trig).xreplace(values)
-        left = expr.free_symbols & set(Q)
-        if left:
-            raise ValueError(f"coordinates left outside trig functions: {sorted(map(str, left))}")
-        return _pythagoras(expr, pairs)
+        key = ("mapped", expr, context)
+        if key not in _MEMO:
+            out = sp.expand(sp.expand_trig(expr)).xreplace(trig).xreplace(values)
+            left = out.free_symbols & set(Q)
+            if left:
+                raise ValueError(f"coordinates left outside trig functions: {sorted(map(str, left))}")
+            _MEMO[key] = _pythagoras(out, pairs)
+        return _MEMO[key]
 
     prog.block("Lagrange terms L_n = d/dt dL/dqdot_n - dL/dq_n (projected Newton-Euler)", level="lagrange")
 
@@ -281,8 +294,11 @@ def add_lagrange(k: Kinematics, prog: Program, pos: vel.Position, qd, qdd):
     def grouped(expr):
         """By the rates and gravity, each coefficient factored: the limbs' cos(theta - phi)
         and sin(theta - phi) then appear as such, and become cd_i and E_i / (2 l1 l2)."""
-        terms = sp.collect(sp.expand(expr), rates, evaluate=False)
-        return sp.Add(*[sp.factor(c) * m for m, c in terms.items()]).xreplace(pos.angles.differences)
+        key = ("grouped", expr, tuple(rates), tuple(pos.angles.differences.items()))
+        if key not in _MEMO:
+            terms = sp.collect(sp.expand(expr), rates, evaluate=False)
+            _MEMO[key] = sp.Add(*[sp.factor(c) * m for m, c in terms.items()]).xreplace(pos.angles.differences)
+        return _MEMO[key]
     L = [prog.define(f"L_{n + 1}", grouped(mapped(e))) for n, e in enumerate(newton_euler_terms(k, name))]
     return L, mapped
 

@@ -214,9 +214,11 @@ class CBlock:
     def defines(self) -> list[str]:
         return [s.name for s, _, _ in self.assignments]
 
-    def reads(self) -> set[str]:
-        exprs = [e for _, e, _ in self.assignments] + list(self.guard.conditions if self.guard else ())
-        return {q.name for e in exprs for q in e.free_symbols}
+    def reads(self) -> frozenset[str]:
+        if "_reads" not in self.__dict__:          # the block is not changed after it is built
+            exprs = [e for _, e, _ in self.assignments] + list(self.guard.conditions if self.guard else ())
+            self.__dict__["_reads"] = frozenset(q.name for e in exprs for q in e.free_symbols)
+        return self.__dict__["_reads"]
 
     def via(self, fields, access: str) -> "CBlock":
         return CBlock(self.title, self.assignments, self.ops, self.trig, frozenset(fields), access, self.guard)
@@ -280,9 +282,11 @@ class CKernel:
     def between(self, first: str, stop: str) -> list[CBlock]:
         return self.blocks[self._index(first): self._index(stop)]
 
-    def reads(self) -> set[str]:
+    def reads(self) -> frozenset[str]:
         """The names the kernel's expressions read (inputs, parameters, struct fields)."""
-        return set().union(*(b.reads() for b in self.blocks)) if self.blocks else set()
+        if "_reads" not in self.__dict__:
+            self.__dict__["_reads"] = frozenset().union(*(b.reads() for b in self.blocks))
+        return self.__dict__["_reads"]
 
     def uses(self, name: str) -> bool:
         """Whether any statement of this kernel reads the variable ``name``."""
