@@ -102,3 +102,91 @@ def test_type3_found_at_large_tilt_only(checker, merit):
                 mid = 0.5 * (lo + hi)
                 lo, hi = (mid, hi) if ref.ik(G, np.array([mid, px, py]))[2][0] else (lo, mid)
             assert workspace.type2_measure(G, np.array([[lo, px, py]]))[0] > 0.01
+
+
+# --- the evaluation itself: the shortcuts of derive/analysis.py give what the plain loops give ---------
+@pytest.fixture(scope="module")
+def model():
+    from pathlib import Path
+    from derive import emit, geometry
+    return emit.build_model(geometry.load(Path(__file__).resolve().parent.parent / "geometry" / "default.toml"))
+
+
+@pytest.fixture(scope="module")
+def ev(model):
+    from derive import analysis
+    return analysis.evaluators(model)
+
+
+def test_bisection_leaves_only_what_no_longer_changes(ev):
+    """_bisect_z drops a point once its interval stops changing: the same bits as
+    every one of the halvings."""
+    from derive import analysis
+    rng = np.random.default_rng(53)
+    px, py = rng.uniform(-1, 1, 300), rng.uniform(-1, 1, 300)
+    zh = np.full(300, ev.z_home)
+    for target in (zh - 2 * ev.span, np.zeros(300)):
+        for iters in (60, 50, 20):
+            lo, hi = zh.copy(), target.copy()
+            for _ in range(iters):
+                mid = 0.5 * (lo + hi)
+                ok = analysis.reachable(ev, np.stack([mid, px, py], axis=-1))
+                lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
+            assert np.array_equal(analysis._bisect_z(ev, zh, target, px, py, iters), lo)
+
+
+def test_max_tilt_is_the_full_ray_scan(ev):
+    """Walking the rays block by block and leaving the failed ones gives the scan of every sample."""
+    from derive import analysis
+    for z in (-0.25, -0.36, -0.13):
+        phi, tilt = analysis.max_tilt(ev, z, directions=24)
+        t = np.linspace(0.0, 1.55, 1551)
+        T, P = np.meshgrid(t, phi, indexing="ij")
+        x = np.stack([np.full_like(T, z), T * np.cos(P), T * np.sin(P)], axis=-1).reshape(-1, 3)
+        with np.errstate(invalid="ignore"):
+            good = ((analysis.sin_delta(ev, x) >= 0.02) & (analysis.type2_measure(ev, x) >= 1e-3)).reshape(T.shape)
+        first_bad = np.where(good.all(axis=0), 1550, np.argmin(good, axis=0))
+        assert np.array_equal(tilt, t[np.maximum(first_bad - 1, 0)]), z
+
+
+def test_type3_searches_in_lockstep_take_the_steps_of_each_alone(ev):
+    """The pattern searches, all candidates of a round in one batch, against one
+    search at a time (the plain loop), on small grids."""
+    from derive import analysis
+
+    def on_surface(px, py, end):
+        zh = np.full(px.shape, ev.z_home)
+        inside = analysis.reachable(ev, np.stack([zh, px, py], axis=-1))
+        target = zh - 2 * ev.span if end == "deep" else np.zeros_like(zh)
+        z = analysis._bisect_z(ev, zh, target, px, py, 60)
+        x = np.stack([z, px, py], axis=-1)
+        m = analysis.type2_measure(ev, x)
+        return x, np.where(inside & np.isfinite(m), m, np.inf)
+
+    def alone(n, tilt):
+        ts = np.linspace(-tilt, tilt, n)
+        PX, PY = np.meshgrid(ts, ts, indexing="ij")
+        best = []
+        for end in ("deep", "high"):
+            x, m = on_surface(PX.ravel(), PY.ravel(), end)
+            best += [(m[k], x[k], end) for k in np.argsort(m)[:5]]
+        refined = []
+        for cm, cur, end in best:
+            step = ts[1] - ts[0]
+            while step > 1e-6:
+                cand = np.clip([[cur[1] + dx, cur[2] + dy] for dx in (-step, 0, step) for dy in (-step, 0, step)],
+                               -tilt, tilt)
+                xs, ms = on_surface(cand[:, 0], cand[:, 1], end)
+                k = int(np.argmin(ms))
+                if ms[k] < cm:
+                    cur, cm = xs[k], ms[k]
+                else:
+                    step /= 2
+            refined.append((cm, cur))
+        cm, cur = min(refined, key=lambda t: t[0])
+        return {"min_type2_on_type1": float(cm), "at_x": [float(v) for v in cur],
+                "sin_delta_there": float(analysis.sin_delta(ev, cur[None])[0])}
+
+    grids = [(15, 1.0), (11, 0.5)]
+    assert analysis.type3_searches(ev, grids) == [alone(*g) for g in grids]
+
