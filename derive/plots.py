@@ -26,6 +26,14 @@ def _save(fig, path: Path) -> None:
     plt.close(fig)
 
 
+def _tight_layout(fig) -> None:
+    """fig.tight_layout(), applied once: it leaves a placeholder layout engine, for
+    which savefig would draw the whole figure once more (without output) before
+    drawing it for the file; without the engine it draws once, to the same pixels."""
+    fig.tight_layout()
+    fig.set_layout_engine(None)
+
+
 def workspace_figure(ev, path: Path) -> None:
     x, F, volume = analysis.foot_workspace(ev)
     mm = 1e3 * F
@@ -50,7 +58,7 @@ def workspace_figure(ev, path: Path) -> None:
     ax.scatter(mm[sub, 0], mm[sub, 1], mm[sub, 2], s=1, c=mm[sub, 2], cmap="viridis")
     ax.set(xlabel="x [mm]", ylabel="y [mm]", zlabel="z [mm]", title=f"|psi| <= 1 rad: {1e3 * volume:.1f} litres")
     fig.suptitle("Reachable foot workspace (foot centre, base frame)")
-    fig.tight_layout()
+    _tight_layout(fig)
     _save(fig, path)
 
 
@@ -71,7 +79,7 @@ def type1_figure(ev, path: Path) -> None:
         fig.colorbar(cs, ax=ax, label="O7z on the type-1 surface [mm]")
         ax.set(xlabel="psi_x [rad]", ylabel="psi_y [rad]", title=name, aspect="equal")
     fig.suptitle("Type-1 (inverse-kinematic) singularity surface: boundary of the reachable workspace")
-    fig.tight_layout()
+    _tight_layout(fig)
     _save(fig, path)
 
 
@@ -83,9 +91,10 @@ def type2_figure(ev, path: Path) -> None:
     fig, axes = plt.subplots(1, 4, figsize=(14, 3.9), sharey=True)
     for ax, zh in zip(axes, heights):
         x = np.stack([np.full_like(PX, zh), PX, PY], axis=-1).reshape(-1, 3)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            m = analysis.type2_measure(ev, x).reshape(PX.shape)
-        m = np.where(analysis.reachable(ev, x).reshape(PX.shape), m, np.nan)
+        ok = analysis.reachable(ev, x)
+        m = np.full(len(x), np.nan)
+        m[ok] = analysis.type2_measure(ev, x[ok])
+        m = m.reshape(PX.shape)
         cs = ax.pcolormesh(PX, PY, np.log10(np.maximum(m, 1e-6)), vmin=-6, vmax=-1, cmap="magma", shading="auto")
         ax.contour(PX, PY, np.nan_to_num(m, nan=1.0), levels=[1e-3], colors="cyan", linewidths=0.8)
         ax.set(xlabel="psi_x [rad]", title=f"O7z = {1e3 * zh:.0f} mm", aspect="equal")
@@ -95,13 +104,24 @@ def type2_figure(ev, path: Path) -> None:
     _save(fig, path)
 
 
-def write_all(model, out: Path) -> None:
+def write_all(model, out: Path, ev=None) -> None:
+    """The four figures into ``out``; ``ev``: evaluators to share (made here if not given)."""
     out.mkdir(parents=True, exist_ok=True)
-    ev = analysis.evaluators(model)
+    ev = ev or analysis.evaluators(model)
     workspace_figure(ev, out / "workspace.png")
     type1_figure(ev, out / "type1_surface.png")
     type2_figure(ev, out / "type2_locus.png")
     mechanism_figure(model, out / "mechanism.png")
+
+
+def figures(model, out: Path) -> dict:
+    """The figures of merit (analysis.summary) and the four figures into ``out``,
+    from one set of evaluators: the grids both need (the foot workspace, the
+    stroke) are evaluated once. Returns the figures of merit (figures/summary.json)."""
+    ev = analysis.evaluators(model)
+    merit = analysis.summary(model, ev)
+    write_all(model, Path(out), ev)
+    return merit
 
 
 def mechanism_figure(model, path: Path) -> None:

@@ -190,3 +190,13 @@ def test_type3_searches_in_lockstep_take_the_steps_of_each_alone(ev):
     grids = [(15, 1.0), (11, 0.5)]
     assert analysis.type3_searches(ev, grids) == [alone(*g) for g in grids]
 
+
+
+def test_figures_share_one_evaluation(model, generated, tmp_path):
+    """plots.figures (the summary and the figures from one set of evaluators) writes
+    what the generator wrote and returns its figures of merit."""
+    from derive import plots
+    merit = plots.figures(model, tmp_path)
+    assert merit == json.loads((generated / "figures" / "summary.json").read_text())
+    for name in ("workspace.png", "type1_surface.png", "type2_locus.png", "mechanism.png"):
+        assert (tmp_path / name).read_bytes() == (generated / "figures" / name).read_bytes(), name
