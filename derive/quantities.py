@@ -11,6 +11,7 @@ derivation report.
 from __future__ import annotations
 
 import difflib
+import functools
 from dataclasses import dataclass
 
 import sympy as sp
@@ -29,7 +30,7 @@ class Quantity:
     casadi: str = ""
     program: str = ""            # the model program holding it as a step ("" for generic expressions)
 
-    @property
+    @functools.cached_property
     def ops(self) -> int:
         return int(sp.count_ops(self.expr))
 
@@ -49,6 +50,31 @@ SECTIONS = [
     ("lagrangian", "Lagrangian and L_1 .. L_12"),
     ("multipliers", "Constraints, multiplier system and torques"),
 ]
+
+
+_DERIVED: dict = {}          # (what, limb angles, platform angles) -> expressions; see energies()
+
+
+def _derived(what: str, layout: kin.Layout, compute):
+    key = (what, tuple(float(a) for a in layout.limb_angles_deg), tuple(float(a) for a in layout.platform_angles_deg))
+    if key not in _DERIVED:
+        if len(_DERIVED) >= 8:
+            _DERIVED.clear()
+        _DERIVED[key] = compute()
+    return _DERIVED[key]
+
+
+def energies(layout: kin.Layout, k: kin.Kinematics | None = None) -> dyn.Energies:
+    """derive.dynamics.energies of a layout (``k``: its Kinematics, if at hand), derived
+    once per process: the report's quantities and the audit of the report's printed
+    equations (derive.report_equations) both read them. Shared: do not modify."""
+    return _derived("energies", layout, lambda: dyn.energies(k or kin.Kinematics(layout)))
+
+
+def lagrange_terms(layout: kin.Layout, k: kin.Kinematics | None = None) -> tuple:
+    """derive.dynamics.lagrange_terms (L_1 .. L_12) of the layout's energies, derived once
+    per process, as energies()."""
+    return _derived("lagrange_terms", layout, lambda: tuple(dyn.lagrange_terms(energies(layout, k))))
 
 
 def _step(model, program: str, name: str):
@@ -129,13 +155,13 @@ def quantities(model) -> list[Quantity]:
             add(name, "accelerations", title, rprog.values[rprog.step(name)], "", "passive_rates", "joint_rates")
     add("det_Jx", "singularities", "det(J_x), type 2 where 0", jprog.values[jout["det_Jx"][0]], "pmleg_singularity",
         "singularity", "jacobian")
-    en = dyn.energies(k)
+    en = energies(k.layout, k)
     for name, T, V in zip(en.names, en.kinetic, en.potential):
         key = name.replace(" ", "_").replace("body", "").strip("_")
         add(f"T_{key}", "energies", f"kinetic energy, {name}", T, "pmleg_inverse_dynamics", "energy")
         add(f"V_{key}", "energies", f"potential energy, {name}", V, "pmleg_inverse_dynamics", "energy")
     add("Lagrangian", "lagrangian", "L = sum T - sum V", sum(en.kinetic) - sum(en.potential), "pmleg_inverse_dynamics")
-    for n, Ln in enumerate(dyn.lagrange_terms(en), start=1):
+    for n, Ln in enumerate(lagrange_terms(k.layout, k), start=1):
         add(f"L_{n}", "lagrangian", f"Lagrange term of q_{n} = {dyn.Q[n - 1].name[2:]} (evaluated in the projected "
             "Newton-Euler form, from the pieces below; equal, tests/test_dynamics_derivation.py)", Ln,
             "pmleg_inverse_dynamics", "inverse_dynamics")
@@ -147,10 +173,11 @@ def quantities(model) -> list[Quantity]:
         add(label, "lagrangian", title, sp.Matrix([pieces[f"{label}_{a}"] for a in "xyz"]), "pmleg_inverse_dynamics",
             "inverse_dynamics")
     G = dyn.constraints(k)
+    dFdq = dyn.foot_jacobian_q()
     add("Gamma", "multipliers", "constraints Gamma = S_i(limb) - S_i(platform), 9 components", G,
         "pmleg_inverse_dynamics", "inverse_dynamics")
     add("Q_foot", "multipliers", "foot force as generalised force, Q_n = f . dF/dq_n",
-        sp.Matrix([sum(dyn.FF[a] * dyn.foot_jacobian_q()[a, n] for a in range(3)) for n in range(12)]),
+        sp.Matrix([sum(dyn.FF[a] * dFdq[a, n] for a in range(3)) for n in range(12)]),
         "pmleg_inverse_dynamics", "inverse_dynamics")
     return out
 

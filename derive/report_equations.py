@@ -12,11 +12,16 @@ evaluates both at seeded random points and gives a verdict:
   not guessed).
 
 Pure: expressions in, verdicts out. This module covers the velocity section
-(issue 3); the derivation report extends it to the rest.
+(issue 3); the derivation report extends it to the rest. The derived expressions
+of the default layout are built once per process (_default_derivation, and
+derive.quantities' energies and Lagrange terms, shared with the report); the
+samples are evaluated by walking the expression trees in numpy, each distinct
+subexpression once (the values of lambdify, to rounding: tests).
 """
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -30,6 +35,7 @@ cx, sx, cy, sy = sp.cos(psx), sp.sin(psx), sp.cos(psy), sp.sin(psy)
 p, b, l1, l2 = kin.p, kin.b, kin.l1, kin.l2
 Ox, Oz, th, ph = sp.symbols("O_x O_z theta phi", real=True)        # O_7j,x, O_7j,z of one limb
 ca = sp.Symbol("c_alpha", real=True)                                 # cos(alpha_1i)
+DEFAULT_LAYOUT = Layout((0.0, 120.0, 240.0), (0.0, 120.0, 240.0))    # the report's
 
 
 @dataclass
@@ -51,30 +57,45 @@ class Equation:
     worst: dict = field(default_factory=dict)
 
 
-def _default_platform():
-    k = Kinematics(Layout((0.0, 120.0, 240.0), (0.0, 120.0, 240.0)))
+def spatial_angular_velocity() -> sp.Matrix:
+    """The report's J_t,omega tdot, the platform's angular velocity in the base frame:
+    e_x psidot_x + Rx e_y psidot_y + Rx Ry e_z psidot_z. It is derive.dynamics'
+    R w_b (tests/test_report_equations.py), in the form whose Lagrange terms stay small."""
+    from . import dynamics as dyn
+    px, py = dyn.PS[0], dyn.PS[1]
+    Rx, Ry = kin.rot_x(sp.cos(px), sp.sin(px)), kin.rot_y(sp.cos(py), sp.sin(py))
+    return sp.Matrix([dyn.QD[9], 0, 0]) + Rx * sp.Matrix([0, dyn.QD[10], 0]) + Rx * Ry * sp.Matrix([0, 0, dyn.QD[11]])
+
+
+@functools.lru_cache(maxsize=None)
+def _default_derivation() -> dict:
+    """The derivation's expressions for the default layout that the audits compare
+    with, built once (one Kinematics, its platform and IK programs): O7x, O7y, psi_z
+    and the spherical joints S_i in the task coordinates, Delta_1, and limb 1's loop
+    equation f in its (r, z): the steps A_1, B_1, C_1 of the IK program, with
+    r = O_x / c_alpha - b in the report's variables (O_x = rho c_alpha for a point
+    of the limb plane). Shared: do not modify."""
+    k = Kinematics(DEFAULT_LAYOUT)
     prog, out = k.platform_program()
     O7x, O7y, psi_z = (prog.expand(s) for s in (out[0], out[1], out[5]))
-    return k, O7x, O7y, psi_z
-
-
-def _limb_derived():
-    """The derived loop equation of one limb in terms of its (r, z): the steps
-    A_i, B_i, C_i of the kinematics program, with r = O_x / c_alpha - b in the
-    report's variables (O_x = rho c_alpha for a point of the limb plane)."""
-    k = Kinematics(Layout((0.0, 120.0, 240.0), (0.0, 120.0, 240.0)))
+    S = [k.platform_joint(i) for i in range(3)]
     prog, _ = k.ik_program()
+    steps = set(prog.values)
+
+    def expand(e):                 # prog.expand, skipping expressions without any of its steps
+        return prog.expand(e) if hasattr(e, "free_symbols") and e.free_symbols & steps else e
+    S = [[expand(c_) for c_ in s_] for s_ in S]
     r1, z1 = prog.step("r_1"), prog.step("z_1")
     f = sum(prog.values[prog.step(n)] * t for n, t in (("A_1", sp.cos(th)), ("B_1", sp.sin(th)))) \
         + prog.values[prog.step("C_1")]
     f = f.subs({prog.step("A_1"): prog.values[prog.step("A_1")], prog.step("B_1"): prog.values[prog.step("B_1")]})
     f = f.subs({r1: Ox / ca - b, z1: Oz})
-    return f
+    return {"O7x": O7x, "O7y": O7y, "psi_z": psi_z, "S": S, "Delta_1": prog.expand(k.D[0]), "f": f}
 
 
 def equations() -> list[Equation]:
-    k, O7x, O7y, psi_z = _default_platform()
-    f = _limb_derived()
+    d = _default_derivation()
+    O7x, psi_z, f = d["O7x"], d["psi_z"], d["f"]
     den = 1 + cx * cy
     R = kin.rot_x(cx, sx) * kin.rot_y(cy, sy) * kin.rot_z(sp.cos(psi_z), sp.sin(psi_z))   # u, v, w columns
     out = [
@@ -136,14 +157,49 @@ def _sample(var, rng, n):
     return rng.uniform(lo, hi, n)
 
 
-def _evaluate(expr, vals: dict, n: int) -> np.ndarray:
-    """Entries of expr (scalar or matrix) at the sampled points: shape (entries, n)."""
-    entries = list(expr) if isinstance(expr, sp.MatrixBase) else [expr]
-    out = []
-    for e in entries:
-        fn = sp.lambdify(list(vals), e, "numpy")
-        out.append(np.broadcast_to(np.asarray(fn(*vals.values()), dtype=float), (n,)))
-    return np.array(out)
+def _evaluate(expr, vals: dict, n: int, memo: dict | None = None) -> np.ndarray:
+    """Entries of expr (scalar or matrix) at the sampled points: shape (entries, n).
+    The expression tree is evaluated in numpy, each distinct subexpression once;
+    ``memo`` (subexpression -> values) may be shared by calls with the same ``vals``."""
+    memo = {} if memo is None else memo
+    entries = list(expr) if isinstance(expr, sp.MatrixBase) else [sp.sympify(expr)]
+    with np.errstate(all="ignore"):
+        return np.array([np.broadcast_to(np.asarray(_value(e, vals, memo), dtype=float), (n,)) for e in entries])
+
+
+_NUMPY = {sp.sin: np.sin, sp.cos: np.cos, sp.tan: np.tan, sp.atan: np.arctan, sp.asin: np.arcsin,
+          sp.acos: np.arccos, sp.exp: np.exp, sp.log: np.log, sp.Abs: np.abs}
+
+
+def _value(e, vals: dict, memo: dict):
+    r = memo.get(e)
+    if r is not None:
+        return r
+    if e.is_Symbol:
+        r = vals[e]
+    elif not e.free_symbols:
+        r = float(e)
+    elif e.is_Add or e.is_Mul:
+        args = [_value(a, vals, memo) for a in e.args]
+        r = functools.reduce(np.add if e.is_Add else np.multiply, args)
+    elif e.is_Pow:
+        base, x = _value(e.base, vals, memo), e.exp
+        if x == sp.S.Half:
+            r = np.sqrt(base)
+        elif x == -sp.S.Half:
+            r = 1.0 / np.sqrt(base)
+        elif x.is_Integer:
+            r = base ** int(x) if x > 0 else 1.0 / base ** int(-x)
+        else:
+            r = np.power(base, float(x))
+    elif e.func in _NUMPY:
+        r = _NUMPY[e.func](_value(e.args[0], vals, memo))
+    elif e.func is sp.atan2:
+        r = np.arctan2(_value(e.args[0], vals, memo), _value(e.args[1], vals, memo))
+    else:                                   # anything else: SymPy's own translation
+        r = sp.lambdify(list(vals), e, "numpy")(*vals.values())
+    memo[e] = r
+    return r
 
 
 def audit(n: int = 200, seed: int = 20261213, which: str = "velocity") -> list[Equation]:
@@ -156,9 +212,12 @@ def audit(n: int = 200, seed: int = 20261213, which: str = "velocity") -> list[E
             eq.detail = eq.note or "not transcribed"
             continue
         vals = eq.sampler(rng, n) if eq.sampler else {v: _sample(v, rng, n) for v in eq.variables}
-        P = _evaluate(eq.printed, vals, n)
-        D = _evaluate(eq.factor * sp.Matrix([eq.derived]) if isinstance(eq.derived, sp.MatrixBase)
-                      else eq.factor * eq.derived, vals, n)
+        memo = {}                  # the values of every subexpression at these samples
+
+        def ev(expr):
+            return _evaluate(expr, vals, n, memo)
+        P = ev(eq.printed)
+        D = ev(eq.factor * sp.Matrix([eq.derived]) if isinstance(eq.derived, sp.MatrixBase) else eq.factor * eq.derived)
         scale = np.maximum(np.abs(D), 1.0)
         diff = np.where(np.isfinite(D), np.abs(P - D), 0.0)     # where the derived value exists
         diff = np.where(np.isnan(diff), np.inf, diff)
@@ -174,13 +233,13 @@ def audit(n: int = 200, seed: int = 20261213, which: str = "velocity") -> list[E
         if same(P, D):
             eq.verdict = "identical" if eq.factor == 1 else "identical up to a factor"
             eq.detail = eq.factor_note or eq.note
-        elif any(same(_evaluate(alt[1], vals, n), D) for alt in readings):
-            alt = next(a for a in readings if same(_evaluate(a[1], vals, n), D))
+        elif any(same(ev(alt[1]), D) for alt in readings):
+            alt = next(a for a in readings if same(ev(a[1]), D))
             eq.verdict = alt[2] if len(alt) > 2 else \
                 "identical up to renaming" if eq.rename else "identical up to transcription"
             eq.detail = f"{alt[0]}; {eq.note}; {off}"
         elif eq.report_model is not None and any(
-                same(_evaluate(expr, vals, n), _evaluate(eq.report_model, vals, n))
+                same(ev(expr), ev(eq.report_model))
                 for expr in [eq.printed] + [e for _, e in readings]):
             eq.verdict = "different (the report's model)"
             eq.detail = (f"{eq.note + '; ' if eq.note else ''}it matches the report's own model, which pairs the "
@@ -199,14 +258,16 @@ def dynamics_equations() -> list[Equation]:
     report's symbols map to pmleg's: I_1,yy -> i1, I_2,yy -> i2, I_P,x/y/z -> ip,
     d_P -> dp, m_P -> mp; O7 accelerations; g along -z as in pmleg."""
     from . import dynamics as dyn
-    k = Kinematics(Layout((0.0, 120.0, 240.0), (0.0, 120.0, 240.0)))
-    en = dyn.energies(k)
-    L = dyn.lagrange_terms(en)
+    from .quantities import energies, lagrange_terms
+    en, L = energies(DEFAULT_LAYOUT), lagrange_terms(DEFAULT_LAYOUT)
     # the report's model: platform rotation energy 1/2 w_s^T I_P w_s (spatial w, constant I_P)
-    ws, wb = dyn.spatial_angular_velocity(), dyn.body_angular_velocity()
+    ws, wb = spatial_angular_velocity(), dyn.body_angular_velocity()
     Ip = sp.diag(kin.ip_xx, kin.ip_yy, kin.ip_zz)
-    t_report = en.kinetic[-1] - (wb.T * Ip * wb)[0] / 2 + (ws.T * Ip * ws)[0] / 2
-    L_report = dyn.lagrange_terms(dyn.Energies(en.kinetic[:-1] + [t_report], en.potential, en.names))
+    d_report = (ws.T * Ip * ws)[0] / 2 - (wb.T * Ip * wb)[0] / 2      # its energy minus the derivation's
+    t_report = en.kinetic[-1] + d_report
+    # its L_n: Lagrange's operator is linear, so the derivation's L_n plus the terms of the
+    # difference in energy (a function of the platform's angles and rates alone: 0 for n = 1..9)
+    L_report = [Ln + dLn for Ln, dLn in zip(L, dyn.lagrange_terms(dyn.Energies([d_report], [], ["difference"])))]
     th1, ph1 = dyn.TH[0], dyn.PH[0]
     thd, phd, thdd, phdd = dyn.QD[0], dyn.QD[3], dyn.QDD[0], dyn.QDD[3]
     px, py, pz = dyn.PS
@@ -294,21 +355,15 @@ def kinematics_equations() -> list[Equation]:
     """Equations 3.4 - 3.19 and the passive angle, as printed, for the default
     layout. Task-space symbols are the derivation's; per-limb quantities are
     limb 1 (alpha = 0) unless the equation is limb 2's (3.5)."""
-    k, O7x, O7y, psi_z = _default_platform()
+    d = _default_derivation()
+    O7x, O7y, psi_z, S = d["O7x"], d["O7y"], d["psi_z"], d["S"]
     R = kin.rot_x(cx, sx) * kin.rot_y(cy, sy) * kin.rot_z(sp.cos(psi_z), sp.sin(psi_z))
     u, v = R[:, 0], R[:, 1]
-    S = [k.platform_joint(i) for i in range(3)]
-    prog, _ = k.ik_program()
-
-    def expand(e):
-        return prog.expand(e) if hasattr(e, "free_symbols") else e
-    S = [sp.Matrix([expand(c_) for c_ in s_]) for s_ in S]
     r3 = sp.sqrt(3)
     # IK of limb 1 in the report's variables (O_74,x, O_74,z) = (Ox, Oz), alpha = 0
     A = 2 * l1 * ca * (b * ca - Ox)
     B = 2 * l1 * Oz * ca ** 2
     C = Ox ** 2 - 2 * b * Ox * ca + ca ** 2 * (b ** 2 + l1 ** 2 - l2 ** 2 + Oz ** 2)
-    f = _limb_derived()
     r1, z1 = Ox / ca - b, Oz                                  # contract's r, z of the limb
     Ac, Bc, Cc = -2 * l1 * r1, 2 * l1 * z1, r1 ** 2 + z1 ** 2 + l1 ** 2 - l2 ** 2
     disc = sp.sqrt(Ac ** 2 + Bc ** 2 - Cc ** 2)
@@ -327,19 +382,19 @@ def kinematics_equations() -> list[Equation]:
         rho = vb + v1 * np.cos(t) + v2 * np.cos(q)
         return {Ox: vc * rho, Oz: -v1 * np.sin(t) - v2 * np.sin(q), ca: vc, b: vb, l1: v1, l2: v2}
     return [
-        Equation("3.4", "O_74 in the xz plane: O_74,y = O7y + p u_y = 0", expand(O7y) + p * u[1], sp.Integer(0),
+        Equation("3.4", "O_74 in the xz plane: O_74,y = O7y + p u_y = 0", O7y + p * u[1], sp.Integer(0),
                  (psx, psy, p)),
         Equation("3.5", "O_75 = O7 - p u / 2 + sqrt(3) p v / 2 on y = tan(120 deg) x",
-                 sp.Matrix([expand(O7x) - p * u[0] / 2 + r3 * p * v[0] / 2, expand(O7y) - p * u[1] / 2 + r3 * p * v[1] / 2]),
+                 sp.Matrix([O7x - p * u[0] / 2 + r3 * p * v[0] / 2, O7y - p * u[1] / 2 + r3 * p * v[1] / 2]),
                  sp.Matrix([S[1][0], S[1][1]]), (psx, psy, p)),
         Equation("3.5 plane", "O_75,y = -sqrt(3) O_75,x", S[1][1] + r3 * S[1][0], sp.Integer(0), (psx, psy, p)),
-        Equation("O7y (i)", "O7y = -u_y p", -u[1] * p, expand(O7y), (psx, psy, p)),
+        Equation("O7y (i)", "O7y = -u_y p", -u[1] * p, O7y, (psx, psy, p)),
         Equation("O7y (ii)", "O7y from joint 5's plane",
-                 p * u[1] / 2 - r3 * p * v[1] / 2 - r3 * (expand(O7x) - p * u[0] / 2 + r3 * p * v[0] / 2),
-                 expand(O7y), (psx, psy, p)),
+                 p * u[1] / 2 - r3 * p * v[1] / 2 - r3 * (O7x - p * u[0] / 2 + r3 * p * v[0] / 2),
+                 O7y, (psx, psy, p)),
         Equation("O7y (iii)", "O7y from joint 6's plane",
-                 p * u[1] / 2 + r3 * p * v[1] / 2 + r3 * (expand(O7x) - p * u[0] / 2 - r3 * p * v[0] / 2),
-                 expand(O7y), (psx, psy, p)),
+                 p * u[1] / 2 + r3 * p * v[1] / 2 + r3 * (O7x - p * u[0] / 2 - r3 * p * v[0] / 2),
+                 O7y, (psx, psy, p)),
         Equation("3.15 - 3.17", "in-plane loop closure of limb 1 at the IK solution: (x, z) residuals",
                  sp.Matrix([l2 * ca * cphi - (Ox - ca * (b + l1 * sp.cos(th_out))),
                             l2 * sphi - (-Oz - l1 * sp.sin(th_out))]), sp.zeros(2, 1), ikvars,
@@ -352,7 +407,7 @@ def kinematics_equations() -> list[Equation]:
                                 "identical (the '-' root)")],
                  note="printed with +-; undefined where C_i = A_i"),
         Equation("type-1 polynomial (3.x)", "A_1^2 + B_1^2 - C_1^2 in the task coordinates, as printed",
-                 _type1_polynomial(), prog.expand(k.D[0]), (kin.z, psx, psy, b, l1, l2, p),
+                 _type1_polynomial(), d["Delta_1"], (kin.z, psx, psy, b, l1, l2, p),
                  sampler=_task_sampler,
                  note="it contains no platform radius p; its zero set is not the derived type-1 surface "
                       "(the two disagree in sign at reachable points)"),
@@ -387,8 +442,8 @@ def mass_centre_equations() -> list[Equation]:
     thd, phd = dyn.QD[0], dyn.QD[3]
     c, s = sp.cos, sp.sin
     d1, d2, dp, m1, m2, mp, g = kin.d1, kin.d2, kin.dp, kin.m1, kin.m2, kin.mp, kin.grav
-    k = Kinematics(Layout((0.0, 120.0, 240.0), (0.0, 120.0, 240.0)))
-    en = dyn.energies(k)
+    from .quantities import energies
+    en = energies(DEFAULT_LAYOUT)
     e = sp.Matrix([1, 0, 0])
     zh = sp.Matrix([0, 0, 1])
     pGi = b * e + d1 * (c(th) * e - s(th) * zh)

@@ -105,3 +105,32 @@ def test_type1_polynomial_zero_set_differs(checker):
     D = ref.limb_terms(G, x)[3][:, 0]
     P = poly(x[:, 0], x[:, 1], x[:, 2], G.b, G.l1, G.l2)
     assert np.mean(np.sign(P) != np.sign(D)) > 0.005
+
+
+def test_evaluation_is_lambdify():
+    """The audit evaluates expression trees in numpy itself (each subexpression once):
+    the same values as SymPy's lambdify, to rounding, on every expression it compares."""
+    import numpy as np
+    import sympy as sp
+    rng = np.random.default_rng(54)
+    for make in (rq.equations, rq.kinematics_equations, rq.mass_centre_equations, rq.dynamics_equations):
+        for eq in make():
+            vals = eq.sampler(rng, 50) if eq.sampler else {v: rq._sample(v, rng, 50) for v in eq.variables}
+            for e in [e for e in (eq.printed, eq.derived, eq.report_model) if e is not None] + \
+                    [a[1] for a in eq.alternatives]:
+                ours = rq._evaluate(e, vals, 50)
+                with np.errstate(all="ignore"):
+                    ref = np.array([np.broadcast_to(np.asarray(sp.lambdify(list(vals), x, "numpy")(*vals.values()),
+                                                               dtype=float), (50,))
+                                    for x in (list(e) if isinstance(e, sp.MatrixBase) else [e])])
+                assert np.array_equal(np.isnan(ours), np.isnan(ref)), eq.label
+                ok = np.isfinite(ref)
+                assert np.all(np.abs(ours - ref)[ok] <= 1e-12 * np.maximum(np.abs(ref[ok]), 1.0)), eq.label
+
+
+def test_report_model_angular_velocity():
+    """The report model's spatial angular velocity (in its short form) is dynamics' R w_b."""
+    import sympy as sp
+    from derive import dynamics as dyn
+    for a, b in zip(rq.spatial_angular_velocity(), dyn.spatial_angular_velocity()):
+        assert sp.simplify(sp.expand(a - b)) == 0
