@@ -7,11 +7,12 @@ derive.plots.figures computes both from one Evaluators, which keeps the grids
 they share (the foot workspace, the stroke).
 
 Speed without changing a bit: the evaluators are the derived programs pruned to
-what each measure reads, large batches run in cache-sized pieces, a bisection
-drops the points whose interval no longer changes, the rays of the usable tilt
-stop at their first failing sample, and the type-3 pattern searches run in
-lockstep, one batch per round (tests/test_analysis.py holds each against the
-plain loop).
+what each measure reads, large batches run in cache-sized pieces, at many
+heights with the same tilts the steps that do not depend on z are evaluated
+once, a bisection drops the points whose interval no longer changes, the rays
+of the usable tilt stop at their first failing sample, and the type-3 pattern
+searches run in lockstep, one batch per round (tests/test_analysis.py holds
+each against the plain loop).
 
 Measures used here (docs/velocity.md):
 
@@ -29,8 +30,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+import sympy as sp
 
 from . import kinematics as kin
+from .program import Program
 
 #: Points per call of an evaluator: large arrays are evaluated in pieces of this
 #: size (elementwise, so the values are the same; the pieces stay in cache).
@@ -43,6 +46,8 @@ class Evaluators:
     span: float                  # l1 + l2 [m]
     z_home: float
     limbs: object                # x -> (Delta_1..3, R2_1..3)
+    limbs_tilt: object           # (psi_x, psi_y) -> the steps of limbs that do not depend on z
+    limbs_z: object              # (z, psi_x, psi_y, *limbs_tilt) -> limbs' outputs
     jx: object                   # x -> J_x (9), df/dx at fixed theta
     jac: object                  # x -> J (9), thetadot = J xdot
     foot: object                 # x -> (F (3), JF (9))
@@ -52,7 +57,9 @@ class Evaluators:
 def evaluators(model) -> Evaluators:
     g = model.geometry
     prog, out = model.programs["ik"]
-    limbs = kin.numeric(prog.pruned(out["Delta"] + out["R2"]), out["Delta"] + out["R2"])
+    prog = prog.pruned(out["Delta"] + out["R2"])
+    limbs = kin.numeric(prog, out["Delta"] + out["R2"])
+    limbs_tilt, limbs_z = _by_height(prog, out["Delta"] + out["R2"])
     prog, out = model.programs["jacobian"]
     jx = kin.numeric(prog.pruned(out["Jx"]), out["Jx"])
     jac = kin.numeric(prog.pruned(out["J"]), out["J"])
@@ -60,7 +67,29 @@ def evaluators(model) -> Evaluators:
     foot = kin.numeric(prog, out["foot"] + out["J"])
     home = kin.numeric(model.programs["home"][0], model.programs["home"][1]["z_home"])
     params = g.params()
-    return Evaluators(params, g.l1 + g.l2, float(home(params)[0]), limbs, jx, jac, foot)
+    return Evaluators(params, g.l1 + g.l2, float(home(params)[0]), limbs, limbs_tilt, limbs_z, jx, jac, foot)
+
+
+def _by_height(prog: Program, outputs):
+    """kin.numeric of ``prog`` in two stages, for many heights at the same tilts:
+    the steps that do not depend on z (the trigonometry, the platform's pose,
+    r_i, A_i), and the others, which take the first stage's values they read as
+    inputs. The same steps on the same values: the same outputs."""
+    steps = [step for blk in prog.blocks for step in blk.steps]
+    on_z = {kin.z}
+    for sym, expr in steps:
+        if expr.free_symbols & on_z:
+            on_z.add(sym)
+    read = set().union(*(expr.free_symbols for sym, expr in steps if sym in on_z),
+                       *(sp.sympify(o).free_symbols for o in outputs))
+    carried = [sym for sym, _ in steps if sym not in on_z and sym in read]
+    tilt = Program(prog.name + "_tilt", [kin.psi_x, kin.psi_y], prog.params)
+    height = Program(prog.name + "_height", [kin.z, kin.psi_x, kin.psi_y] + carried, prog.params)
+    tilt.block("tilt")
+    height.block("height")
+    for sym, expr in steps:
+        (height if sym in on_z else tilt).define(sym.name, expr)
+    return kin.numeric(tilt, carried), kin.numeric(height, outputs)
 
 
 def _memo(ev: Evaluators, key, compute):
@@ -74,27 +103,35 @@ def _cols(x):
     return x[..., 0], x[..., 1], x[..., 2]
 
 
-def _run(fn, ev: Evaluators, x) -> np.ndarray:
-    """fn's outputs at the points x (..., 3): shape (outputs, ...), in pieces of CHUNK."""
-    x = np.asarray(x, dtype=float)
-    shape = x.shape[:-1]
-    flat = x.reshape(-1, 3)
+def _call(fn, ev: Evaluators, args) -> np.ndarray:
+    """fn's outputs at the points whose inputs are the 1-D arrays ``args``: shape
+    (outputs, points), in pieces of CHUNK points."""
+    n = len(args[0])
     with np.errstate(invalid="ignore", divide="ignore"):
-        if len(flat) <= CHUNK:
-            r = np.array(fn(ev.params, *_cols(flat)))
-        else:
-            r = np.concatenate([np.array(fn(ev.params, *_cols(flat[i:i + CHUNK])))
-                                for i in range(0, len(flat), CHUNK)], axis=1)
-    return r.reshape((r.shape[0],) + shape)
+        if n <= CHUNK:
+            return np.array(fn(ev.params, *args))
+        return np.concatenate([np.array(fn(ev.params, *(a[i:i + CHUNK] for a in args)))
+                               for i in range(0, n, CHUNK)], axis=1)
 
 
-def sin_delta(ev: Evaluators, x) -> np.ndarray:
-    """min_i sin(delta_i); NaN where some Delta_i < 0 (unreachable)."""
-    r = _run(ev.limbs, ev, x)
+def _run(fn, ev: Evaluators, x) -> np.ndarray:
+    """fn's outputs at the points x (..., 3): shape (outputs, ...)."""
+    x = np.asarray(x, dtype=float)
+    r = _call(fn, ev, _cols(x.reshape(-1, 3)))
+    return r.reshape((r.shape[0],) + x.shape[:-1])
+
+
+def _sin_delta(r) -> np.ndarray:
+    """sin_delta from the limbs' outputs (Delta_1..3, R2_1..3)."""
     D, R2 = r[:3], r[3:]
     with np.errstate(invalid="ignore", divide="ignore"):
         s = np.sqrt(D / R2).min(axis=0)
     return np.where(np.all(D >= 0, axis=0), s, np.nan)
+
+
+def sin_delta(ev: Evaluators, x) -> np.ndarray:
+    """min_i sin(delta_i); NaN where some Delta_i < 0 (unreachable)."""
+    return _sin_delta(_run(ev.limbs, ev, x))
 
 
 def reachable(ev: Evaluators, x) -> np.ndarray:
@@ -123,20 +160,26 @@ def inverse_condition(ev: Evaluators, x) -> np.ndarray:
 def _bisect_z(ev: Evaluators, z_in, z_out, px, py, iters):
     """Vectorised bisection in z at fixed tilts between an inside and an outside
     height: the last reachable midpoint of ``iters`` halvings. A point whose
-    interval stops changing (its ends adjacent doubles) keeps it for every
-    further halving, so it leaves the batch: the result is that of all ``iters``."""
+    interval stops changing (the midpoint rounds to an end) keeps it for every
+    further halving, so it leaves the batch: the result is that of all ``iters``.
+    The steps of the limbs that do not depend on z are evaluated once."""
     lo, hi = np.array(z_in, dtype=float), np.array(z_out, dtype=float)
-    px, py = np.broadcast_to(px, lo.shape), np.broadcast_to(py, lo.shape)
+    px, py = np.broadcast_to(px, lo.shape).astype(float), np.broadcast_to(py, lo.shape).astype(float)
     act = np.arange(lo.size)
+    if not lo.size:
+        return lo
+    fixed = [px, py, *_call(ev.limbs_tilt, ev, [px, py])]        # the active points' values that z does not change
     for _ in range(iters):
-        if not act.size:
-            break
         l, h = lo[act], hi[act]
         mid = 0.5 * (l + h)
-        ok = reachable(ev, np.stack([mid, px[act], py[act]], axis=-1))
+        ok = ~np.isnan(_sin_delta(_call(ev.limbs_z, ev, [mid, *fixed])))
         nl, nh = np.where(ok, mid, l), np.where(ok, h, mid)
         lo[act], hi[act] = nl, nh
-        act = act[(nl != l) | (nh != h)]
+        keep = (nl != l) | (nh != h)
+        if not keep.all():
+            act, fixed = act[keep], [a[keep] for a in fixed]
+            if not act.size:
+                break
     return lo
 
 
@@ -200,10 +243,12 @@ def foot_workspace(ev: Evaluators, nz=120, nt=101, tilt=1.0):
     def compute():
         zs, ts, cell = _task_axes(ev, nz, nt, tilt)        # task_grid's points, one height at a time
         PX, PY = (a.ravel() for a in np.meshgrid(ts, ts, indexing="ij"))
+        fixed = [PX, PY, *_call(ev.limbs_tilt, ev, [PX, PY])]       # the same tilts at every height
         xr = []
         for zv in zs:
-            x = np.stack([np.full_like(PX, zv), PX, PY], axis=-1)
-            xr.append(x[reachable(ev, x)])
+            Z = np.full_like(PX, zv)
+            ok = ~np.isnan(_sin_delta(_call(ev.limbs_z, ev, [Z, *fixed])))
+            xr.append(np.stack([Z[ok], PX[ok], PY[ok]], axis=-1))
         xr = np.concatenate(xr)
         r = _run(ev.foot, ev, xr)
         F, JF = r[:3].T, r[3:12].reshape(3, 3, -1)

@@ -200,3 +200,14 @@ def test_figures_share_one_evaluation(model, generated, tmp_path):
     assert merit == json.loads((generated / "figures" / "summary.json").read_text())
     for name in ("workspace.png", "type1_surface.png", "type2_locus.png", "mechanism.png"):
         assert (tmp_path / name).read_bytes() == (generated / "figures" / name).read_bytes(), name
+
+
+def test_limbs_by_height_is_limbs(ev):
+    """The two-stage limbs evaluator (the steps that do not depend on z once per tilt)
+    gives the one-stage evaluator's bits."""
+    from derive import analysis
+    rng = np.random.default_rng(55)
+    x = np.column_stack([rng.uniform(-0.8, 0, 40_000), rng.uniform(-1.5, 1.5, 40_000), rng.uniform(-1.5, 1.5, 40_000)])
+    staged = analysis._call(ev.limbs_z, ev, [x[:, 0], x[:, 1], x[:, 2],
+                                             *analysis._call(ev.limbs_tilt, ev, [x[:, 1], x[:, 2]])])
+    assert np.array_equal(staged, analysis._run(ev.limbs, ev, x), equal_nan=True)
