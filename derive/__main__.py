@@ -51,11 +51,8 @@ def main(argv=None) -> int:
     start = time.perf_counter()
     verify = None
     if not args.no_verify:
-        from tests.verification import verify as check
-
-        def check_staged(folder):
-            return check(folder, quiet=args.quiet, label=args.out)
-        verify = check_staged
+        from tests.verification import Verifier
+        verify = Verifier(quiet=args.quiet, label=args.out)
     try:
         geometry = load(args.geometry)
         result = generate(geometry, args.out, figures=not args.no_figures, verify=verify)
@@ -71,7 +68,13 @@ def main(argv=None) -> int:
         print(f"nothing was written: {args.out} is as it was", file=sys.stderr)
         return 1
     if not args.quiet:
-        print(f"generated {args.out} from {geometry.source} in {time.perf_counter() - start:.1f} s")
+        total, sec = time.perf_counter() - start, result["seconds"]
+        main_path = ", ".join(f"{k} {sec[k]:.1f} s" for k in ("derivation", "emission", "verification") if k in sec)
+        side = ", ".join(f"{k} {sec[k]:.1f} s" for k in ("report", "figures") if k in sec)
+        waited = sec.get("waited for report and figures")
+        print(f"generated {args.out} from {geometry.source} in {total:.1f} s: {main_path}"
+              + (f"; meanwhile in a second process: {side}; then waited {waited:.1f} s" if waited is not None
+                 else f", {side}"))
         for f in result["functions"]:
             print(f"  {f.name:<22} {f.cost}")
         m = result["merit"]

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import os
+import time
 import shutil
 import tempfile
 from dataclasses import dataclass, field
@@ -1145,7 +1146,67 @@ class VerificationError(RuntimeError):
     """The written files failed their verification; nothing was moved into place."""
 
 
-def generate(geometry: Geometry, out_dir: str | Path, figures: bool = True, verify=None) -> dict:
+def _write(folder: Path, files: dict) -> None:
+    for rel, text in files.items():
+        path = folder / rel
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text)
+
+
+def _report_and_figures(model: Model, folder: Path, figures: bool) -> dict:
+    """DERIVATION.md, and the figures of merit and the figures (derive/plots.py), into
+    ``folder``; returns the figures of merit and the seconds each took."""
+    t = time.perf_counter()
+    _write(folder, {"DERIVATION.md": render_report(model, figures)})
+    seconds = {"report": time.perf_counter() - t}
+    merit = None
+    if figures:
+        from . import plots
+        t = time.perf_counter()
+        merit = plots.figures(model, folder / "figures")
+        _write(folder, {"figures/summary.json": json.dumps(merit, indent=2) + "\n"})
+        seconds["figures"] = time.perf_counter() - t
+    return {"merit": merit, "seconds": seconds}
+
+
+class _SecondProcess:
+    """``work(*args)`` in a forked process (the machine's second core): ``wait()``
+    returns its result or re-raises its error here; ``stop()`` ends it."""
+
+    def __init__(self, work, *args):
+        import multiprocessing
+        ctx = multiprocessing.get_context("fork")
+        self.receive, send = ctx.Pipe(duplex=False)
+
+        def child():
+            import traceback
+            try:
+                send.send(("ok", work(*args)))
+            except BaseException as exc:               # noqa: BLE001 (reported to the parent)
+                send.send(("error", f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}"))
+            finally:
+                send.close()
+        self.proc = ctx.Process(target=child, daemon=True)
+        self.proc.start()
+        send.close()
+
+    def wait(self):
+        try:
+            kind, value = self.receive.recv()
+        except EOFError:
+            kind, value = "error", f"the second process died (exit code {self.proc.exitcode})"
+        self.proc.join()
+        if kind != "ok":
+            raise RuntimeError(f"report and figures: {value}")
+        return value
+
+    def stop(self) -> None:
+        if self.proc.is_alive():
+            self.proc.terminate()
+        self.proc.join()
+
+
+def generate(geometry: Geometry, out_dir: str | Path, figures: bool = True, verify=None, parallel: bool = True) -> dict:
     """Derive, render and write everything for ``geometry`` into ``out_dir``.
 
     All files are first written to a fresh folder beside ``out_dir`` and, if
@@ -1153,38 +1214,48 @@ def generate(geometry: Geometry, out_dir: str | Path, figures: bool = True, veri
     check passed); only when everything succeeded is the folder moved into place,
     so a failed generation or verification leaves ``out_dir`` exactly as it was.
     An existing ``out_dir`` must be empty or a previous output (it holds
-    manifest.json): nothing else is ever replaced.
+    manifest.json): nothing else is ever replaced. With ``parallel``, the report and
+    the figures are made in a second process while the C and CasADi are written and
+    verified. Returns the model, the functions, the figures of merit and the
+    seconds of each part (``seconds``).
     """
     out_dir = Path(out_dir)
     if out_dir.exists() and any(out_dir.iterdir()) and not (out_dir / MARKER).is_file():
         raise FileExistsError(f"{out_dir} is not empty and holds no {MARKER}: refusing to replace it")
+    t = time.perf_counter()
     model = build_model(geometry)
-    files = render_c(model)
-    from . import package
-    files |= package.render(geometry)          # c/CMakeLists.txt, c/library.json
-    files[MARKER] = manifest(model)
-    files["DERIVATION.md"] = render_report(model, figures)
-    cas = casadi_functions(model)
-    merit = None
-    if figures:
-        from . import analysis
-        merit = analysis.summary(model)
-        files["figures/summary.json"] = json.dumps(merit, indent=2) + "\n"
+    seconds = {"derivation": time.perf_counter() - t}
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.new-", dir=out_dir.parent))
+    second = None
     try:
-        for rel, text in files.items():
-            path = tmp / rel
-            path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_text(text)
+        if parallel:
+            second = _SecondProcess(_report_and_figures, model, tmp, figures)
+        t = time.perf_counter()
+        files = render_c(model)
+        from . import package
+        files |= package.render(geometry)          # c/CMakeLists.txt, c/library.json
+        files[MARKER] = manifest(model)
+        _write(tmp, files)
+        if hasattr(verify, "prepare"):           # e.g. compile what it will check, meanwhile
+            verify.prepare(tmp)
+        cas = casadi_functions(model)
         (tmp / "casadi").mkdir(exist_ok=True)
         for name, f in sorted(cas.items()):
             f.save(str(tmp / "casadi" / f"{name}.casadi"))
-        if figures:
-            from . import plots
-            plots.write_all(model, tmp / "figures")
-        if verify is not None and not verify(tmp):
-            raise VerificationError("the generated code failed its verification (the FAILED lines above)")
+        seconds["emission"] = time.perf_counter() - t
+        if verify is not None:
+            t = time.perf_counter()
+            ok = verify(tmp)
+            seconds["verification"] = time.perf_counter() - t
+            if not ok:
+                raise VerificationError("the generated code failed its verification (the FAILED lines above)")
+        t = time.perf_counter()
+        done = second.wait() if second else _report_and_figures(model, tmp, figures)
+        second = None
+        seconds |= {k: v for k, v in done["seconds"].items()}
+        seconds["waited for report and figures" if parallel else "report and figures"] = time.perf_counter() - t
+        merit = done["merit"]
         for name in PRESERVED:
             if (out_dir / name).is_file():
                 shutil.copy2(out_dir / name, tmp / name)
@@ -1196,6 +1267,8 @@ def generate(geometry: Geometry, out_dir: str | Path, figures: bool = True, veri
         if old is not None:
             shutil.rmtree(old)
     except BaseException:
+        if second is not None:             # it writes into tmp: end it first
+            second.stop()
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    return {"model": model, "functions": c_functions(model), "merit": merit}
+    return {"model": model, "functions": c_functions(model), "merit": merit, "seconds": seconds}

@@ -24,6 +24,7 @@ best-of-5 and noisy on a shared machine: read the instruction ratios.
 
 from __future__ import annotations
 
+import os
 import re
 import shutil
 import subprocess
@@ -57,6 +58,7 @@ HAND_GOAL = 1.0       # every generated function at or below the hand-written C 
 IK_GOAL = 1.3         # pmleg_ik: at least 1.3x fewer instructions than the better of CasADi's and SymForce's
 ID_GOAL = 5.0         # pmleg_inverse_dynamics: at least 5x fewer than CasADi's Lagrangian by AD
 LEG_GOAL = 3000       # one leg update under 3,000 instructions, double and float
+GEN_GOAL = 10.0       # make generate (derivation, emission, verification, figures) within 10 s wall, best of 3
 HELD = {"hand", "ik", "inverse_dynamics", "leg"}
 # Ceilings: the generated C's instructions per call as committed; more fails the bench.
 CEILINGS = {"ik": 957, "jacobian": 1065, "joint_rates": 1287, "inverse_dynamics": 2524, "leg_update": 2874}
@@ -272,7 +274,30 @@ def measures(rows, leg: dict) -> dict:
             "inverse_dynamics": (idyn, idyn >= ID_GOAL), "leg": (worst_leg, worst_leg < LEG_GOAL)}
 
 
-def goal_lines(rows, leg: dict) -> list[str]:
+def generation_seconds(runs: int = 3) -> tuple[float, str]:
+    """Wall seconds of a whole generation of the default geometry as make generate runs
+    it (derivation, emission, the full verification with fresh compilations, the
+    report and the figures), best of ``runs`` (the machine is shared); and the
+    breakdown the generator printed for the best run."""
+    best, breakdown = float("inf"), ""
+    for k in range(runs):
+        out = WORK / f"generation-{k}"
+        t = time.perf_counter()
+        r = subprocess.run([sys.executable, "-m", "derive", "generate", "--geometry", "geometry/default.toml", "--out",
+                            str(out)], cwd=ROOT, capture_output=True, text=True,
+                           env=dict(os.environ, PYTHONHASHSEED="0"))
+        sec = time.perf_counter() - t
+        if r.returncode != 0:
+            raise RuntimeError(f"generation failed:\n{r.stdout[-2000:]}{r.stderr[-2000:]}")
+        if sec < best:
+            best = sec
+            breakdown = next((line.split(": ", 1)[1] for line in r.stdout.splitlines()
+                              if line.startswith("generated ")), "")
+        shutil.rmtree(out, ignore_errors=True)
+    return best, breakdown
+
+
+def goal_lines(rows, leg: dict, gen_s: float | None = None) -> list[str]:
     """The benchmark goals, measured, each marked met or NOT MET."""
     m = measures(rows, leg)
     res = dict(rows)
@@ -295,7 +320,8 @@ def goal_lines(rows, leg: dict) -> list[str]:
         "- the generated C at or below its instruction counts as committed (ik "
         + ", ".join(f"{k.replace('_', ' ')} {v:,}" if k != "ik" else f"{v:,}" for k, v in CEILINGS.items())
         + f"): {mark(not ceiling_failures(rows, leg))}",
-    ]
+    ] + ([f"- `make generate` (verification and figures included) within {GEN_GOAL:g} s wall on this machine: "
+          f"{gen_s:.1f} s (best of 3), {mark(gen_s <= GEN_GOAL)}"] if gen_s is not None else [])
 
 
 def ceiling_failures(rows, leg: dict) -> list[str]:
@@ -462,11 +488,15 @@ def main() -> int:
     print(f"one leg's tick (pmleg_ik without phi, pmleg_jacobian, pmleg_inverse_dynamics): "
           f"{leg['gen']:.0f} instructions (double), {leg['f32']:.0f} (float); as one pmleg_leg_update: "
           f"{leg['gen_fused']:.0f} (double), {leg['f32_fused']:.0f} (float)")
-    goals = goal_lines(rows, leg)
+    gen_s, breakdown = generation_seconds()
+    print(f"make generate, best of 3: {gen_s:.1f} s ({breakdown})")
+    goals = goal_lines(rows, leg, gen_s)
     for line in goals:
         print("goal: " + line[2:])
     write_readme(rows, ref_ns, gen, leg, goals, worst)
     fails = failures(rows, leg)
+    if gen_s > GEN_GOAL:
+        fails.append(f"make generate took {gen_s:.1f} s (goal <= {GEN_GOAL:g} s)")
     for line in fails:
         print(f"bench: FAIL: {line}")
     print(f"bench: {time.perf_counter() - t_start:.0f} s")

@@ -34,6 +34,13 @@ def manifest(gen_dir) -> dict:
 def compile_shared(sources, name: str, extra=(), texts=None) -> Path:
     """Compile C sources (and generated ``texts``: file name -> text, written beside
     the library) into a shared library, cached by content and flags."""
+    out, proc = start_compile(sources, name, extra, texts)
+    return finish_compile(out, proc, name)
+
+
+def start_compile(sources, name: str, extra=(), texts=None):
+    """Start compiling (see compile_shared) without waiting: (library path, the gcc
+    process or None when the library is cached); finish_compile waits for it."""
     sources = [Path(s) for s in sources]
     texts = texts or {}
     h = hashlib.sha256()
@@ -47,19 +54,39 @@ def compile_shared(sources, name: str, extra=(), texts=None) -> Path:
     h.update(" ".join(flags).encode())
     BUILD.mkdir(exist_ok=True)
     out = BUILD / f"{name}-{h.hexdigest()[:16]}.so"
-    if not out.exists():
-        srcs = [str(s) for s in sources]
-        incs = sorted({f"-I{s.parent}" for s in sources})
-        for n, t in texts.items():
-            path = BUILD / f"{out.stem}-{n}"
-            path.write_text(t)
-            srcs.append(str(path))
-        tmp = out.with_suffix(f".{os.getpid()}.tmp")
-        r = subprocess.run(["gcc", *flags, *incs, "-o", str(tmp), *srcs, "-lm"], capture_output=True, text=True)
-        if r.returncode != 0:
-            raise RuntimeError(f"gcc failed for {name}:\n{r.stderr[-4000:]}")
-        tmp.replace(out)
+    if out.exists():
+        return out, None
+    srcs = [str(s) for s in sources]
+    incs = sorted({f"-I{s.parent}" for s in sources})
+    for n, t in texts.items():
+        path = BUILD / f"{out.stem}-{n}"
+        path.write_text(t)
+        srcs.append(str(path))
+    tmp = out.with_suffix(f".{os.getpid()}.tmp")
+    proc = subprocess.Popen(["gcc", *flags, *incs, "-o", str(tmp), *srcs, "-lm"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    proc.tmp = tmp
+    return out, proc
+
+
+def finish_compile(out: Path, proc, name: str) -> Path:
+    if proc is not None:
+        _, err = proc.communicate()
+        if proc.returncode != 0:
+            raise RuntimeError(f"gcc failed for {name}:\n{err[-4000:]}")
+        proc.tmp.replace(out)
     return out
+
+
+def start_library(gen_dir, scalar: str = "double", source: Path | None = None):
+    """Start building the library of a generated folder (its C and the batch shim),
+    for PmlegC(..., build=...)."""
+    gen_dir = Path(gen_dir)
+    f32 = scalar == "float"
+    src = source or gen_dir / "c" / ("pmleg_f32.c" if f32 else "pmleg.c")
+    name = f"pmleg{'f' if f32 else ''}-{gen_dir.name}"
+    return start_compile([src], name, F32_EXTRA if f32 else [], {"batch.c": batch_source(manifest(gen_dir), scalar)}) \
+        + (name,)
 
 
 D3 = ctypes.POINTER(ctypes.c_double)
@@ -98,14 +125,12 @@ class PmlegC:
     """The generated API of one output folder; ``scalar="float"`` loads the
     single-precision build (pmlegf_ names; names given as pmleg_... are mapped)."""
 
-    def __init__(self, gen_dir: Path, scalar: str = "double", source: Path | None = None):
+    def __init__(self, gen_dir: Path, scalar: str = "double", source: Path | None = None, build=None):
         gen_dir = Path(gen_dir)
         self.scalar = scalar
         f32 = scalar == "float"
         self.manifest = manifest(gen_dir)
-        src = source or gen_dir / "c" / ("pmleg_f32.c" if f32 else "pmleg.c")
-        self.path = compile_shared([src], f"pmleg{'f' if f32 else ''}-{gen_dir.name}", F32_EXTRA if f32 else [],
-                                   {"batch.c": batch_source(self.manifest, scalar)})
+        self.path = finish_compile(*(build or start_library(gen_dir, scalar, source)))
         self.lib = ctypes.CDLL(str(self.path))
         self.dtype = np.float32 if f32 else np.float64
         self.ctype = ctypes.c_float if f32 else ctypes.c_double

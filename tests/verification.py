@@ -110,11 +110,12 @@ def wrapped(a, b) -> np.ndarray:
 
 # --- backends ----------------------------------------------------------------------------------
 class CBackend:
-    """The C library of one build, called over arrays (tests.pmleg_c)."""
+    """The C library of one build, called over arrays (tests.pmleg_c); ``build``: its
+    compilation started earlier (tests.pmleg_c.start_library)."""
 
-    def __init__(self, gen_dir: Path, scalar: str, source: Path | None = None):
+    def __init__(self, gen_dir: Path, scalar: str, source: Path | None = None, build=None):
         self.kind = scalar
-        self.lib = PmlegC(gen_dir, scalar, source)
+        self.lib = PmlegC(gen_dir, scalar, source, build)
         self.g = self.lib.default
 
     def seen(self, a):
@@ -201,7 +202,7 @@ class Context:
     """The points, references and backends of one generated folder."""
 
     def __init__(self, gen_dir, n: int = 10_000, n_dyn: int = 600, seed: int = 20261213,
-                 backends: dict | None = None):
+                 backends: dict | None = None, builds: dict | None = None):
         self.gen_dir = Path(gen_dir)
         self.manifest = manifest(gen_dir)
         self.G = workspace.reference_geometry(gen_dir)
@@ -220,8 +221,10 @@ class Context:
         self.state = (xs, rng.uniform(-1, 1, (m, 3)) * np.array([1.0, 4.0, 4.0]),
                       rng.uniform(-1, 1, (m, 3)) * np.array([30.0, 100.0, 100.0]),
                       rng.uniform(-1, 1, (m, 3)) * np.array([50.0, 50.0, 300.0]))
+        builds = builds or {}
         self.backends = backends if backends is not None else {
-            "double": CBackend(self.gen_dir, "double"), "float": CBackend(self.gen_dir, "float"),
+            "double": CBackend(self.gen_dir, "double", build=builds.get("double")),
+            "float": CBackend(self.gen_dir, "float", build=builds.get("float")),
             "casadi": CasadiBackend(self.gen_dir, self.manifest)}
         self.cache: dict = {}
 
@@ -668,12 +671,28 @@ def table(rows: list[Row]) -> list[str]:
     return out
 
 
-def verify(gen_dir, quiet: bool = False, label: str | None = None) -> bool:
+class Verifier:
+    """The verification as make generate runs it: ``prepare(folder)`` once the C and
+    the manifest are written (the two libraries compile meanwhile), then
+    ``verifier(folder)`` runs every check (verify)."""
+
+    def __init__(self, quiet: bool = False, label: str | None = None):
+        self.quiet, self.label, self.builds = quiet, label, None
+
+    def prepare(self, gen_dir) -> None:
+        from tests.pmleg_c import start_library
+        self.builds = {scalar: start_library(gen_dir, scalar) for scalar in ("double", "float")}
+
+    def __call__(self, gen_dir) -> bool:
+        return verify(gen_dir, self.quiet, self.label, self.builds)
+
+
+def verify(gen_dir, quiet: bool = False, label: str | None = None, builds: dict | None = None) -> bool:
     """Run every check on ``gen_dir`` and print the table (with ``quiet``, only when a
     check fails); True if all pass. A failure names the function, the check, the
     backend and the figure against its bound."""
     t = time.perf_counter()
-    ctx = Context(gen_dir)
+    ctx = Context(gen_dir, builds=builds)
     rows = run(ctx)
     good = all(r.ok for r in rows)
     if not quiet or not good:
