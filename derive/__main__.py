@@ -135,6 +135,14 @@ def inspect(args) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     if args.command == "list":
+        from . import api
+        print("Functions (derive/api.py; C in generated/c, CasADi in generated/casadi):")
+        for decl in api.FUNCTIONS:
+            where = ", ".join(w for w in ((api.c_name(decl) if decl.c else ""),
+                                          (f"{decl.casadi}.casadi" if decl.casadi else "")) if w)
+            sig = f"({', '.join(f'{a.name}[{a.size}]' for a in decl.inputs)}) -> " \
+                  f"({', '.join(f'{a.name}[{a.size}]' for a in decl.outputs)})"
+            print(f"  {decl.name:<30} {sig:<44} {where}")
         current = None
         for q in qmod.quantities(model):
             if q.section != current:

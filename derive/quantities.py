@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
+from . import api
 from . import dynamics as dyn
 from . import kinematics as kin
 
@@ -83,6 +84,24 @@ def _step(model, program: str, name: str):
     return prog.values[sym]
 
 
+def function_needs(model) -> list:
+    """(declaration, the steps its outputs need) of every declared function (derive/api.py)."""
+    needs = []
+    for decl in api.FUNCTIONS:
+        prog, outs = model.programs[decl.program]
+        values = [v for a in decl.outputs for k in a.keys for v in outs.get(k, [])]
+        needs.append((decl, prog.needed(values) | {v for v in values if isinstance(v, sp.Symbol)}))
+    return needs
+
+
+def implementing(needs: list, program: str, name: str) -> tuple[str, str]:
+    """(C function, CasADi function) of the first declared functions that print
+    ``program`` and need its step ``name`` for their outputs (``needs``: function_needs)."""
+    sym = sp.Symbol(name, real=True)
+    found = [d for d, need in needs if d.program == program and sym in need]
+    return next((api.c_name(d) for d in found if d.c), ""), next((d.casadi for d in found if d.casadi), "")
+
+
 def quantities(model) -> list[Quantity]:
     k = kin.Kinematics(kin.Layout.of(model.geometry))
     out: list[Quantity] = []
@@ -90,8 +109,10 @@ def quantities(model) -> list[Quantity]:
     def add(name, section, title, expr, c="", cas="", program=""):
         out.append(Quantity(name, section, title, expr, c, cas, program))
 
-    def step(name, section, title, program, c="", cas=""):
-        add(name, section, title, _step(model, program, name), c, cas, program)
+    needs = function_needs(model)
+
+    def step(name, section, title, program):
+        add(name, section, title, _step(model, program, name), *implementing(needs, program, name), program)
 
     # platform constraints n_i . S_i = 0 with the pose unknowns O7x, O7y, psi_z
     pz, ox, oy = sp.symbols("psi_z O7x O7y", real=True)
@@ -101,35 +122,35 @@ def quantities(model) -> list[Quantity]:
         S = sp.Matrix([ox, oy, kin.z]) + kin.p * R * k.c[i]
         add(f"constraint_{i + 1}", "constraints", f"spherical joint {i + 1} stays in limb plane {i + 1}: "
             f"n_{i + 1} . S_{i + 1} = 0", sp.expand((k.n[i].T * S)[0]), "pmleg_platform", "platform")
-    step("P_z", "constraints", "P_z in P_z cos(psi_z) + Q_z sin(psi_z) = 0", "platform", "pmleg_platform", "platform")
-    step("Q_z", "constraints", "Q_z in P_z cos(psi_z) + Q_z sin(psi_z) = 0", "platform", "pmleg_platform", "platform")
+    step("P_z", "constraints", "P_z in P_z cos(psi_z) + Q_z sin(psi_z) = 0", "platform")
+    step("Q_z", "constraints", "Q_z in P_z cos(psi_z) + Q_z sin(psi_z) = 0", "platform")
     for name, title in (("c_z", "cos(psi_z)"), ("s_z", "sin(psi_z)"), ("psi_z", "platform yaw psi_z"),
                         ("O7x", "platform centre x"), ("O7y", "platform centre y")):
-        step(name, "parasitic", title, "platform", "pmleg_platform", "platform")
+        step(name, "parasitic", title, "platform")
     for i in (1, 2, 3):
         for name, title in ((f"r_{i}", f"radial offset of S_{i} from the actuator"),
                             (f"z_{i}", f"height of S_{i}"), (f"A_{i}", "A_i"), (f"B_{i}", "B_i"),
                             (f"C_{i}", "C_i"), (f"Delta_{i}", "discriminant Delta_i (type 1 at 0)")):
-            step(name, "loop", title, "ik", "pmleg_ik", "ik")
+            step(name, "loop", title, "ik")
         add(f"f_{i}", "loop", f"loop equation of limb {i}",
             sp.Symbol(f"A_{i}") * sp.cos(sp.Symbol(f"theta_{i}")) + sp.Symbol(f"B_{i}") * sp.sin(sp.Symbol(f"theta_{i}"))
             + sp.Symbol(f"C_{i}"), "pmleg_fk", "loop_equations")
     for i in (1, 2, 3):
         for name, title in ((f"Xc_{i}", "(A^2 + B^2) cos(theta_i)"), (f"Ys_{i}", "(A^2 + B^2) sin(theta_i)"),
                             (f"theta_{i}", f"actuated angle theta_{i} (elbow-out)")):
-            step(name, "ik", title, "ik", "pmleg_ik", "ik")
-        step(f"phi_{i}", "passive", f"passive angle phi_{i}", "ik", "pmleg_ik", "ik")
+            step(name, "ik", title, "ik")
+        step(f"phi_{i}", "passive", f"passive angle phi_{i}", "ik")
     for a in "xyz":
-        step(f"F_{a}", "foot", f"foot centre {a}", "foot", "pmleg_foot", "foot")
+        step(f"F_{a}", "foot", f"foot centre {a}", "foot")
     for name, title in (("z0", "report mapping: z"), ("psi_x0", "report mapping: psi_x"),
                         ("psi_y0", "report mapping: psi_y")):
-        step(name, "foot", title, "foot_ik_approx", "pmleg_foot_ik_approx", "foot_ik_approx")
+        step(name, "foot", title, "foot_ik_approx")
     fprog, fout = model.programs["fk_newton"]
     add("J_x", "fk", "df/dx at fixed theta (the Newton Jacobian; type 2 where singular)",
         sp.Matrix(3, 3, [fprog.values.get(s, s) if isinstance(s, sp.Symbol) else s for s in fout["J"]]),
         "pmleg_fk", "fk")
     for i in (1, 2, 3):
-        step(f"E_{i}", "jacobians", f"E_{i} = df_{i}/dtheta_{i}", "jacobian", "pmleg_jacobian", "jacobian")
+        step(f"E_{i}", "jacobians", f"E_{i} = df_{i}/dtheta_{i}", "jacobian")
     jprog, jout = model.programs["jacobian"]
     add("J", "jacobians", "task-to-joint Jacobian J = -J_theta^-1 J_x (thetadot = J xdot)",
         sp.Matrix(3, 3, [jprog.values[s] for s in jout["J"]]), "pmleg_jacobian", "jacobian")

@@ -9,6 +9,7 @@ double libm function, uses the heap, exceeds 16 KB of .text for the whole API at
 
 from __future__ import annotations
 
+import json
 import re
 import subprocess
 import sys
@@ -27,10 +28,8 @@ WARN = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Wshadow", "-Wconversion"
 FORBIDDEN = re.compile(r"^(__aeabi_d\w+|__aeabi_[fi]2d|__aeabi_d2\w+|sin|cos|tan|atan|atan2|sqrt|fabs|fmax|fmin|pow|"
                        r"exp|log|malloc|calloc|realloc|free|_sbrk|sbrk)$")
 TEXT_LIMIT, STACK_LIMIT = 16 * 1024, 1024
-API = ["pmlegf_platform", "pmlegf_ik", "pmlegf_foot", "pmlegf_foot_ik", "pmlegf_foot_ik_approx", "pmlegf_fk",
-       "pmlegf_jacobian", "pmlegf_foot_jacobian", "pmlegf_joint_rates", "pmlegf_singularity",
-       "pmlegf_inverse_dynamics", "pmlegf_inverse_dynamics_multipliers", "pmlegf_foot_force",
-       "pmlegf_leg_update"]
+#: the float API: every declared C function (manifest.json, from derive/api.py)
+API = [f"pmlegf_{f['name']}" for f in json.loads((GEN.parent / "manifest.json").read_text())["functions"] if f["c"]]
 
 
 def run(cmd, **kw):
