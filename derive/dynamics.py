@@ -248,7 +248,7 @@ def _pythagoras(expr, pairs):
 def dynamics_program(k: Kinematics):
     """From (x, xdot, xddot, f): the kinematics, J_x, q, qdot, qddot (the steps the
     velocity functions share), then L_n and the multiplier system solved in closed
-    form (_multiplier_system); the template solves the 3 x 3 systems."""
+    form (_multiplier_system, add_solutions: the 3 x 3 systems by Cramer's rule as steps)."""
     prog = Program("dynamics", list(X) + list(XD) + list(XDD) + list(FF) + list(TM), PARAMS)
     prog.groups = {"x": X, "xd": XD, "xdd": XDD, "f_foot": FF, "tau": TM}
     pos = vel.add_position(k, prog, need_psi_z=True)
