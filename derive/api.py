@@ -183,6 +183,28 @@ FUNCTIONS = (
         statuses=(("E_SINGULAR", "as pmleg_inverse_dynamics, or where the foot Jacobian dF/dx is singular "
                                  "(its measure at or below PMLEG_DYN_TOL)"), _UNREACHABLE),
         casadi="foot_force"),
+    Function(
+        "mass_matrix", ("Task-space inertia M(x): the kinetic energy is T = 1/2 xd^T M xd.",),
+        (X,), (Arg("M", 9, "row-major 3x3, symmetric, positive definite: M[0] [kg], M[1], M[2], M[3], M[6] "
+                           "[kg m], the rest [kg m^2]"),),
+        "mass_matrix", "derive/dynamics.py add_mass_matrix (M = Jq^T M_q Jq, M_q = d^2 T / dqdot^2)",
+        notes=("Jq = dq/dx over the 12 generalised coordinates, M_q the generalised inertia of",
+               "the 7 bodies (the energies of pmleg_inverse_dynamics)."),
+        statuses=(_TYPE1, _UNREACHABLE), casadi="mass_matrix"),
+    Function(
+        "forward_dynamics", ("Forward dynamics: the task acceleration that the actuator torques tau and the",
+                             "foot force f_foot produce at (x, xd); the exact inverse of",
+                             "pmleg_inverse_dynamics in xdd."),
+        (X, XD, TAU, F_FOOT), (XDD,),
+        "forward_dynamics", "derive/dynamics.py forward_dynamics_program", fixed=(("xdd", 0.0),),
+        notes=("Lagrange's equations projected on the task motions (the constraint forces do no",
+               "work on them): M xdd = J^T tau + (dF/dx)^T f_foot - Jq^T L(xdd = 0), M of",
+               "pmleg_mass_matrix. No multiplier is solved for, so it is defined through",
+               "type-2 singularities too, where pmleg_inverse_dynamics refuses."),
+        statuses=(("E_SINGULAR", "at type-1 singularities (as pmleg_jacobian) and where M is singular (its "
+                                 "measure det(M) / (M_11 M_22 M_33) at or below PMLEG_DYN_TOL: a leg without "
+                                 "mass)"), _UNREACHABLE),
+        casadi="forward_dynamics"),
     # CasADi only: intermediate quantities the contract has no C function for
     Function(
         "loop_equations", ("The loop equations f_i = A_i cos(theta_i) + B_i sin(theta_i) + C_i [m^2].",),

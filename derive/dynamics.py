@@ -44,6 +44,9 @@ TM = sp.symbols("tau_m1:4", real=True)              # measured actuator torques 
 #: of those only the multipliers need (not the torques).
 FOOT_FORCE_ONLY = "foot force only"
 MULTIPLIERS_ONLY = "multipliers only"
+#: Title prefix of the task-space inertia's blocks (add_mass_matrix), which the mass
+#: matrix and the forward dynamics share (derive/emit.py SHARED: one C function).
+INERTIA = "inertia"
 
 
 #: Results of pure rewritings by their arguments (time derivatives, add_lagrange's
@@ -126,6 +129,14 @@ def energies(k: Kinematics) -> Energies:
     V.append(kin.mp * kin.grav * G[2])
     names.append("platform body")
     return Energies(T, V, names)
+
+
+def _energies(k: Kinematics) -> Energies:
+    """energies(k), derived once per layout (shared: do not modify)."""
+    key = ("energies", tuple(map(float, k.layout.limb_angles_deg)), tuple(map(float, k.layout.platform_angles_deg)))
+    if key not in _MEMO:
+        _MEMO[key] = energies(k)
+    return _MEMO[key]
 
 
 def constraints(k: Kinematics) -> sp.Matrix:
@@ -264,15 +275,13 @@ def dynamics_program(k: Kinematics):
                   "L": L, "q": q_steps, "qd": qd, "qdd": qdd, **red, **sol}
 
 
-def add_lagrange(k: Kinematics, prog: Program, pos: vel.Position, qd, qdd):
-    """The Lagrange terms L_n as steps of ``prog`` (after the rates; level ``lagrange``),
-    in the projected Newton-Euler form with the platform's a_G, w_b, alpha_b, M_b as
-    steps of their own, and the map that rewrites an expression in q, qdot, qddot in
-    terms of the program's steps."""
+def _mapper(pos: vel.Position, values=None):
+    """The map that rewrites an expression in q (and the rates ``values`` gives)
+    in terms of a program's steps: the angles' cosines and sines, O7, the rates;
+    then c^2 + s^2 = 1 applied (_pythagoras)."""
     trig = _trig_map(pos)
-    values = dict(zip(QD, qd)) | dict(zip(QDD, qdd)) | {O7[0]: pos.pose.O7x, O7[1]: pos.pose.O7y, O7[2]: kin.z}
+    values = dict(values or {}) | {O7[0]: pos.pose.O7x, O7[1]: pos.pose.O7y, O7[2]: kin.z}
     pairs = _unit_pairs(trig)
-
     context = (tuple(trig.items()), tuple(values.items()))
 
     def mapped(expr):
@@ -284,7 +293,15 @@ def add_lagrange(k: Kinematics, prog: Program, pos: vel.Position, qd, qdd):
                 raise ValueError(f"coordinates left outside trig functions: {sorted(map(str, left))}")
             _MEMO[key] = _pythagoras(out, pairs)
         return _MEMO[key]
+    return mapped
 
+
+def add_lagrange(k: Kinematics, prog: Program, pos: vel.Position, qd, qdd):
+    """The Lagrange terms L_n as steps of ``prog`` (after the rates; level ``lagrange``),
+    in the projected Newton-Euler form with the platform's a_G, w_b, alpha_b, M_b as
+    steps of their own, and the map that rewrites an expression in q, qdot, qddot in
+    terms of the program's steps."""
+    mapped = _mapper(pos, dict(zip(QD, qd)) | dict(zip(QDD, qdd)))
     prog.block("Lagrange terms L_n = d/dt dL/dqdot_n - dL/dq_n (projected Newton-Euler)", level="lagrange")
 
     def name(label, expr):
@@ -431,6 +448,97 @@ def add_solutions(prog: Program, red: dict, L) -> dict:
     prog.block(f"{FOOT_FORCE_ONLY}: the foot force f from (dF/dx)^T f = c - K kappa (Cramer)")
     f = prog.solve3("f_out", dFT, r, det_F)
     return {"kappa": kappa, "tau": tau, "km": km, "f_foot": f} | red["multipliers"](kappa)
+
+
+def generalised_inertia(e: Energies) -> sp.Matrix:
+    """M_q = d^2 T / dqdot^2 (12 x 12, symmetric): T = 1/2 qdot^T M_q qdot, T being
+    quadratic in qdot."""
+    key = ("M_q", tuple(e.kinetic))
+    if key not in _MEMO:
+        Mq = sp.zeros(12, 12)
+        for T in e.kinetic:       # body by body, as a quadratic form in the few rates it moves with
+            rates = [n for n, qd in enumerate(QD) if qd in T.free_symbols]
+            for powers, coeff in sp.Poly(T, *[QD[n] for n in rates]).terms():
+                a, b = [rates[j] for j, p in enumerate(powers) for _ in range(p)]
+                if a == b:
+                    Mq[a, a] += 2 * coeff
+                else:
+                    Mq[a, b] += coeff
+                    Mq[b, a] += coeff
+        _MEMO[key] = Mq.applyfunc(sp.expand)
+    return _MEMO[key]
+
+
+def add_mass_matrix(k: Kinematics, prog: Program, pos: vel.Position, q_steps, mapped):
+    """The task-space inertia M = Jq^T M_q Jq as steps (after the position kinematics
+    and a type-1 guard): Jq = dq/dx (12 x 3, forward mode: theta_i and phi_i from
+    their limbs' closures), M_q the generalised inertia in the program's steps.
+    T = 1/2 qdot^T M_q qdot = 1/2 xdot^T M xdot with qdot = Jq xdot. Returns (M rows,
+    Jq); M is symmetric, positive definite where Jq has full rank (always: Jq holds
+    the identity in its rows z, psi_x, psi_y) and the leg has mass."""
+    Jq = prog.derivative(q_steps, list(X), f"{INERTIA}: task motions of the coordinates Jq = dq/dx (forward mode)")
+    Mq = generalised_inertia(_energies(k))
+    steps = set(prog.values)
+    prog.block(f"{INERTIA}: generalised inertia M_q = d^2 T / dqdot^2 at the pose (its nonzero entries)")
+    entries = {}
+    for n in range(12):
+        for m in range(n, 12):
+            e = mapped(Mq[n, m])
+            if e != 0:      # the shortest of: expanded, factored (m2 l1 d2 (cp ct + sp st)), Horner in the trig steps
+                trig = sorted((q for q in e.free_symbols if q in steps), key=lambda q: q.name)
+                e = min((e, sp.factor(e)) + ((sp.horner(e, *trig),) if trig else ()), key=sp.count_ops)
+                entries[n, m] = entries[m, n] = prog.named(f"Mq_{n + 1}_{m + 1}", e)
+    prog.block(f"{INERTIA}: task-space inertia M = Jq^T (M_q Jq)")
+    Lq = [[prog.named(f"Lq_{n + 1}_{j + 1}", sum(entries.get((n, m), 0) * Jq[m, j] for m in range(12)))
+           for j in range(3)] for n in range(12)]
+    M = [[None] * 3 for _ in range(3)]
+    for j in range(3):
+        for c in range(j, 3):
+            M[j][c] = M[c][j] = prog.define(f"M_{j + 1}{c + 1}", sum(Jq[n, j] * Lq[n][c] for n in range(12)))
+    return M, Jq
+
+
+def mass_matrix_program(k: Kinematics):
+    """The task-space inertia M(x) (T = 1/2 xdot^T M xdot)."""
+    prog = Program("mass_matrix", list(X), PARAMS)
+    pos = vel.add_position(k, prog, need_psi_z=True)
+    vel.type1_guard(prog, pos)          # Jq divides by E_i
+    M, _ = add_mass_matrix(k, prog, pos, vel.coordinates(pos), _mapper(pos))
+    return prog, {"E": pos.angles.E, "R2": pos.limbs.R2, "M": [e for row in M for e in row]}
+
+
+def forward_dynamics_program(k: Kinematics):
+    """The task acceleration under actuator torques tau and the foot force f:
+    Lagrange's equations with multipliers projected on the task motions Jq (the
+    constraint forces do no work on them: dGamma/dq Jq = 0),
+
+        M xddot = J^T tau + (dF/dx)^T f - Jq^T L(xddot = 0),
+
+    L_n the Lagrange terms (linear in qddot = Jq xddot + Jqdot xdot, so Jq^T L =
+    M xddot + Jq^T L(xddot = 0)), J = dtheta/dx (the first rows of Jq). Evaluated
+    with the input xddot at 0 (the C and CasADi functions fix it); the 3 x 3 system
+    by Cramer's rule. No multiplier is solved for: defined through type 2, where
+    the inverse dynamics is not."""
+    prog = Program("forward_dynamics", list(X) + list(XD) + list(XDD) + list(FF) + list(TM), PARAMS)
+    prog.groups = {"x": X, "xd": XD, "xdd": XDD, "f_foot": FF, "tau": TM}
+    pos = vel.add_position(k, prog, need_psi_z=True)
+    q_steps = vel.coordinates(pos)
+    qd, qdd = vel.add_rates(k, prog, q_steps)
+    L, mapped = add_lagrange(k, prog, pos, qd, qdd)
+    vel.type1_guard(prog, pos)
+    M, Jq = add_mass_matrix(k, prog, pos, q_steps, mapped)
+    dF = prog.derivative(list(pos.pose.foot()), list(X), "foot motion dF/dx (forward mode)")
+    prog.block("generalised forces on the task motions: J^T tau + (dF/dx)^T f - Jq^T L")
+    r = [prog.define(f"r_x_{j + 1}", sum(Jq[i, j] * (TM[i] - L[i]) for i in range(3))
+                     + sum(dF[a, j] * FF[a] for a in range(3)) - sum(Jq[n, j] * L[n] for n in range(3, 12)))
+         for j in range(3)]
+    prog.block("the inertia's measure det(M) / (M_11 M_22 M_33) (Hadamard: 1 diagonal, 0 singular)")
+    det_M = prog.determinant3("M", M)
+    prog.guard([det_M > DYN_TOL * M[0][0] * M[1][1] * M[2][2]], "E_SINGULAR",
+               "the task-space inertia is singular (a leg without mass)")
+    prog.block("task acceleration xddot from M xddot = r (Cramer)")
+    xdd = prog.solve3("xdd_x", M, r, det_M)
+    return prog, {"E": pos.angles.E, "R2": pos.limbs.R2, "M": [e for row in M for e in row], "xdd": xdd, "r": r}
 
 
 def energy_program(k: Kinematics):

@@ -322,7 +322,7 @@ class CKernel:
         return CKernel(self.name, [b.via(fields, access) for b in self.blocks], self.steps)
 
 
-def _cse_program(blocks):
+def _cse_program(blocks, first: int = 0):
     """CSE over a whole program at once; returns, per block, its ordered
     assignments ``(symbol, expr, is_named_step)``. Purely numeric temporaries are
     folded back (they are literals). Each temporary is placed just before the
@@ -349,7 +349,7 @@ def _cse_program(blocks):
             if sym in pending:
                 value = pending.pop(sym)
                 place(value, k)
-                names[sym] = sp.Symbol(f"t{len(names)}", real=True)
+                names[sym] = sp.Symbol(f"t{first + len(names)}", real=True)
                 out[k].append((sym, value, False))
 
     for (sym, _, k), expr in zip(steps, reduced):
@@ -378,16 +378,19 @@ def c_kernel(prog: Program, segments=()) -> CKernel:
     build): common subexpressions (over the whole program) become ``t<k>``
     temporaries, each named step a ``const`` of the same name. A block whose
     title starts with one of ``segments`` starts a new CSE segment (it shares no
-    temporary with the blocks before it: a C function of its own can evaluate it)."""
+    temporary with the blocks before it: a C function of its own can evaluate it),
+    and so does the first block after such a run of blocks."""
     blocks = []
     names = []
     live = [blk for blk in prog.blocks if blk.steps or blk.guard is not None]
     def segment(blk):
         return next((t for t in segments if blk.title.startswith(t)), None)
-    cuts = [k for k, blk in enumerate(live) if k and segment(blk) != segment(live[k - 1]) and segment(blk)]
+    cuts = [k for k, blk in enumerate(live) if k and segment(blk) != segment(live[k - 1])]
     parts = [live[a:b] for a, b in zip([0] + cuts, cuts + [len(live)])]
-    n_sincos = 0
-    for blk, assignments in zip(live, [a for part in parts for a in _cse_program(part)]):
+    n_sincos, cse = 0, []
+    for part in parts:            # temporaries numbered on across the segments (one C function may hold two)
+        cse += _cse_program(part, sum(1 for blk in cse for _, _, named in blk if not named))
+    for blk, assignments in zip(live, cse):
         trig = _sincos_pairs(assignments, n_sincos)
         n_sincos += len(trig) // 2
         names += [sym.name for sym, _, named in assignments if named]
@@ -546,11 +549,20 @@ LEVELS = (Level("pose", "Platform pose from the task coordinates: the plane cons
 LEVEL_NAMES = tuple(lv.name for lv in LEVELS)
 #: Functions whose own kernel runs in a helper that gets the struct by pointer (its
 #: frame then does not add to the core levels' frames: the stack bound).
-BY_POINTER = {"dynamics"}
+BY_POINTER = {"dynamics", "forward_dynamics"}
+#: Static entry functions of the template: the input checks of their arguments (by the
+#: declarations' names), the parameter checks and the core levels of the function they
+#: are named after. A straight-line function with the same levels and parameters
+#: enters through it instead of repeating them (a smaller library).
+ENTRIES = {"dynamics": ("dynamics_prepare", ("x", "xd", "xdd", "f_foot"))}
 #: Kernels evaluated by more than one C function: the blocks from each title on
 #: (a prefix) are CSE'd apart from the ones before (the multipliers are a function
 #: of their own, so that the torques' frame does not hold their temporaries).
 SEGMENTS = {"dynamics": (("dynamics_lambda", dyn.MULTIPLIERS_ONLY),)}
+#: Blocks that several functions compute alike (their title prefix): one static C
+#: function each, which writes the steps that the callers read afterwards to an array
+#: (the task-space inertia of pmleg_mass_matrix and pmleg_forward_dynamics).
+SHARED = {"inertia": dyn.INERTIA}
 #: Fields every caller of ``angles`` reads directly (the type-1 check).
 LIMB_FIELDS = [f"{v}_{k}" for v in ("E", "R2") for k in (1, 2, 3)]
 #: Fields the templates read besides the kernels (platform, singularity, dynamics, fk, foot).
@@ -647,6 +659,7 @@ class Model:
     provides: dict = field(default_factory=dict)       # name -> the core fields it sets itself
     provide_at: dict = field(default_factory=dict)     # name -> the first level that reads them
     tail_params: dict = field(default_factory=dict)    # name -> list[Param] its own kernel reads
+    shared: dict = field(default_factory=dict)         # name -> Shared: blocks several kernels compute alike
 
     def ops(self, name: str, until: str | None = None) -> int:
         """Operations of a function: its core levels and its own kernel (up to the
@@ -699,6 +712,8 @@ def build_model(geometry: Geometry) -> Model:
     programs["passive_rates"] = vel.passive_rates_program(k)
     programs["dynamics"] = dyn.dynamics_program(k)
     programs["energy"] = dyn.energy_program(k)
+    programs["mass_matrix"] = dyn.mass_matrix_program(k)
+    programs["forward_dynamics"] = dyn.forward_dynamics_program(k)
     prog, out = kin.foot_ik_approx_program()
     programs["foot_ik_approx"] = (prog, {"x": out})
     prog, out = kin.home_program()
@@ -714,7 +729,8 @@ def build_model(geometry: Geometry) -> Model:
             raise ValueError(f"core level {lv} reads {sorted(later)}, which run after it (LEVELS)")
     wanted = {"jacobian": ("E", "R2", "Delta", "J"), "singularity": ("R2", "Delta", "det_Jx"),
               "dynamics": ("tau", "kappa", "mu", "f_foot", "lambda"), "foot_newton": ("step",),
-              "fk_newton": ("f", "step"), "foot": ("foot",), "foot_jacobian": ("J",)}
+              "fk_newton": ("f", "step"), "foot": ("foot",), "foot_jacobian": ("J",), "mass_matrix": ("M",),
+              "forward_dynamics": ("xdd",)}
     programs["singularity"] = programs["jacobian"]
     casadi_only = {"passive_rates", "energy"}     # no C function in the contract
     kernels, level, provides = {}, {}, {}
@@ -728,7 +744,8 @@ def build_model(geometry: Geometry) -> Model:
         _, own = _split(pruned, level[name], core_prog, step_level)
         tail = Program(name, prog.inputs, kin.PARAMS)
         tail.blocks = own
-        kernels[name] = c_kernel(tail, segments=[title for _, title in SEGMENTS.get(name, ())])
+        kernels[name] = c_kernel(tail, segments=[title for _, title in SEGMENTS.get(name, ())]
+                                 + list(SHARED.values()))
     jf = [str(s) for s in programs["foot_newton"][1]["J"] if isinstance(s, sp.Symbol)]
     core = _build_core(core_prog, kernels, level, provides, deps, jf)
     tail_params = {name: _params_used(kern) for name, kern in kernels.items()}
@@ -737,6 +754,12 @@ def build_model(geometry: Geometry) -> Model:
         for seg, title in segments:
             tail_params[seg] = _params_used(CKernel(seg, kern.since(title)))
         tail_params[name] = _params_used(CKernel(name, kern.until(segments[0][1])))
+    shared = _shared_kernels(kernels, programs)
+    for sh in shared.values():
+        tail_params[sh.name] = _params_used(sh.kernel)
+        for user in sh.users:
+            tail_params[user] = _params_used(CKernel(user, [b for b in kernels[user].blocks if b not in sh.blocks(
+                kernels[user])]))
     params = {name: _params_used(kern, *(core.levels[n] for n in level[name])) for name, kern in kernels.items()}
     for name in kernels:          # the shared steps (and those the function sets) are read from the struct
         names = [f for n in level[name] for f in core.fields[n]] + list(provides[name])
@@ -747,7 +770,55 @@ def build_model(geometry: Geometry) -> Model:
     params["foot_ik"] = _merge_params(params["foot_newton"], params["foot_ik_approx"], params["home"])
     provide_at = {name: next(n for n in level[name] if set(given) & core.levels[n].reads())
                   for name, given in provides.items() if given}
-    return Model(geometry, programs, kernels, params, core, level, provides, provide_at, tail_params)
+    for sh in shared.values():
+        sh.kernel = sh.kernel.via([f for n in level[sh.users[0]] for f in core.fields[n]], "core->")
+    return Model(geometry, programs, kernels, params, core, level, provides, provide_at, tail_params, shared)
+
+
+@dataclass
+class Shared:
+    """Blocks (title prefix ``prefix``) that the kernels of ``users`` compute alike,
+    emitted once as the static C function ``<prefix>(g, core, out)``: ``kernel`` its
+    statements, ``exports`` the named steps it writes to ``out`` (in order), those
+    that a user reads after them (or returns)."""
+
+    name: str
+    prefix: str
+    users: list
+    kernel: CKernel
+    exports: list
+
+    def blocks(self, kernel: CKernel) -> list:
+        return [b for b in kernel.blocks if b.title.startswith(self.prefix)]
+
+
+def _shared_kernels(kernels: dict, programs: dict) -> dict:
+    """SHARED's blocks in the kernels that have them: checked to be the same statements
+    in every user (same derivation, same CSE segment), with the steps each user reads
+    after them."""
+    out = {}
+    for name, prefix in SHARED.items():
+        users = [n for n, kern in kernels.items() if any(b.title.startswith(prefix) for b in kern.blocks)]
+        if not users:
+            continue
+        first = [b for b in kernels[users[0]].blocks if b.title.startswith(prefix)]
+        defined = [s.name for b in first for s, _, named in b.assignments if named]
+        temps = {s.name for b in first for s, _, named in b.assignments if not named}
+        exports = set()
+        for user in users:
+            mine = [b for b in kernels[user].blocks if b.title.startswith(prefix)]
+            if [(b.title, b.assignments) for b in mine] != [(b.title, b.assignments) for b in first]:
+                raise ValueError(f"{user}: the {prefix!r} blocks differ from {users[0]}'s")
+            rest = [b for b in kernels[user].blocks if b not in mine]
+            exports |= {n for b in rest for n in b.reads()}
+            prog, outs = programs[user]
+            exports |= {q.name for v in outs.values() for e in _flat(v) for q in sp.sympify(e).free_symbols}
+        order = [s for s in defined if s in exports]
+        stray = sorted(temps & exports)
+        if stray:
+            raise ValueError(f"{prefix}: temporaries {stray} are read after the shared blocks")
+        out[name] = Shared(name, prefix, users, CKernel(name, first), order)
+    return out
 
 
 def _merge_params(*lists) -> list[Param]:
@@ -861,6 +932,7 @@ def _render(template: str, **ctx) -> str:
                       trim_blocks=True, lstrip_blocks=True, keep_trailing_newline=True)
     env.filters["via_pointer"] = _via_pointer
     env.filters["checked_by"] = _checked_by
+    env.filters["offsetof"] = lambda fld: f"offsetof({ctx['pfx']}_geometry, {fld})"
     env.globals["signature"] = signature
     text = env.get_template(template).render(**ctx)
     return "\n".join(line.rstrip() for line in text.split("\n"))
@@ -911,10 +983,76 @@ def _lambda_inputs(model: Model, dout: dict) -> list:
 #: Functions built for speed with their calls inlined where not -Os (the inverse
 #: kinematics, the function called most often, takes its atan2 calls inline).
 FLATTEN = {"ik"}
+#: Functions that check the geometry fields they read inline (those of the control
+#: tick, whose instruction counts `make bench` holds); the others call one checker,
+#: pmleg_geometry_ok, with a mask of their fields (the inline check, twelve times
+#: over, was a tenth of the library's size).
+INLINE_CHECKS = {"ik", "jacobian", "joint_rates", "dynamics"}
+
+
+def param_mask(params) -> str:
+    """The C mask of pmleg_geometry_ok for ``params``: bit k = the k-th field of the
+    struct (geometry.PARAMETERS order, arrays entry by entry)."""
+    order = list(PARAM_FIELDS)
+    bits = sum(1 << order.index(p.name) for p in params)
+    return f"0x{bits:05x}UL"
+
+
+def geometry_checker() -> list:
+    """(C field, rule) of every number of the struct in order, for pmleg_geometry_ok:
+    rule 1 = a length (> 0), 2 = a mass or an inertia (>= 0), 0 = finite only."""
+    return [(fld, 1 if n in POSITIVE else 2 if n in NONNEGATIVE else 0) for n, fld in PARAM_FIELDS.items()]
 
 
 def _is_angle(prog: Program, sym) -> bool:
     return isinstance(prog.values.get(sym), sp.atan2)
+
+
+@dataclass
+class SharedCall:
+    """In a function's blocks, the call of a Shared function in place of its blocks:
+    printed by the blocks macro like a block (an array, the call, the steps it
+    exports as local constants)."""
+
+    shared: "Shared"
+    ops: int
+    used: frozenset = frozenset()          # the exports this caller reads
+    access: str = "core."                  # how the caller reaches its struct
+    guard: object = None
+    assignments: tuple = ()
+
+    @property
+    def title(self) -> str:
+        return f"{self.shared.prefix}: {self.shared.name}() (the statements of {' and '.join(self.shared.users)})"
+
+    @property
+    def defines(self) -> list[str]:
+        return list(self.shared.exports)
+
+    def reads(self) -> frozenset:
+        return frozenset()
+
+    def statements(self, printer: "CPrinter") -> list[tuple[str, str]]:
+        arr = f"{self.shared.name}_out"
+        lines = [(f"{printer.scalar} {arr}[{len(self.shared.exports)}];", arr),
+                 (f"{printer.prefix}_{self.shared.name}(g, {'core' if self.access == 'core->' else '&core'}, {arr});",
+                  "")]
+        return lines + [(f"const {printer.scalar} {n} = {arr}[{k}];", n) for k, n in enumerate(self.shared.exports)
+                        if n in self.used]
+
+
+def _with_shared_calls(model: Model, name: str, blocks: list, returns=frozenset(), access: str = "core.") -> list:
+    """The blocks of a function, each run of a Shared function's blocks replaced by its
+    call (``returns``: the names its outputs read, which the call must unpack too)."""
+    for sh in model.shared.values():
+        if name in sh.users:
+            mine = sh.blocks(model.kernels[name])
+            at = blocks.index(mine[0])
+            if blocks[at:at + len(mine)] != mine:
+                raise ValueError(f"{name}: the {sh.prefix!r} blocks are not consecutive")
+            used = frozenset(returns).union(*(b.reads() for b in blocks[at + len(mine):]))
+            blocks = blocks[:at] + [SharedCall(sh, sum(b.ops for b in mine), used, access)] + blocks[at + len(mine):]
+    return blocks
 
 
 def kernel_body(model: Model, decl: api.Function, printer: CPrinter, sc: dict) -> dict:
@@ -925,18 +1063,22 @@ def kernel_body(model: Model, decl: api.Function, printer: CPrinter, sc: dict) -
     kern = model.kernels[decl.name]
     prog, outs = model.programs[decl.program]
     fields = [f for n in model.level[decl.name] for f in model.core.fields[n]]
-    out_printer = printer.reading(fields, "core.")
+    access = "core->" if decl.name in BY_POINTER else "core."
+    out_printer = printer.reading(fields, access)
     values = {a.name: [v for key in a.keys for v in outs[key]] for a in decl.outputs}
     required = prog.needed([v for a in decl.outputs if not a.optional for v in values[a.name]])
     groups = prog.groups or {}
+    own = _with_shared_calls(model, decl.name, kern.blocks,
+                             {q.name for v in values.values() for e in v for q in sp.sympify(e).free_symbols}, access)
     inputs, start = [], 0
     for a in decl.inputs:
         syms = groups.get(a.name) or prog.inputs[start:start + a.size]
         start += a.size
-        reads = kern.reads() | {q.name for v in values.values() for e in v for q in sp.sympify(e).free_symbols}
+        reads = frozenset().union(*(b.reads() for b in own)) | \
+            {q.name for v in values.values() for e in v for q in sp.sympify(e).free_symbols}
         inputs += [(str(q), f"{a.name}[{k}]") for k, q in enumerate(syms) if str(q) in reads]
     blocks, optional = [], {a.name: [] for a in decl.outputs if a.optional}
-    for blk in kern.blocks:
+    for blk in own:
         named = [s for s, _, is_step in blk.assignments if is_step]
         owner = [a for a in decl.outputs if a.optional and named and all(s not in required for s in named)
                  and set(named) <= prog.needed(values[a.name])]
@@ -953,12 +1095,36 @@ def kernel_body(model: Model, decl: api.Function, printer: CPrinter, sc: dict) -
             ("finite3" if a.size == 3 else "finite")
         return {"name": a.name, "size": a.size, "entries": [out_printer.doprint(v) for v in values[a.name]],
                 "check": check, "blocks": optional.get(a.name, [])}
-    checks = [f"{a.name} == NULL" for a in decl.args if not a.optional]
+    fixed = []
+    for name, value in decl.fixed:          # inputs of the program the function sets itself
+        syms = groups[name]
+        fixed.append({"name": name, "size": len(syms), "value": printer.literal(float(value))})
+    rates = [a + "_fixed" if a in dict(decl.fixed) else a for a in ("xd", "xdd")]
+    entry = None
+    for owner, (helper, args) in ENTRIES.items():
+        given = {a.name for a in decl.inputs} | {f"{n}_fixed" for n, _ in decl.fixed}
+        call = [a + "_fixed" if a in dict(decl.fixed) else a for a in args]
+        if owner != decl.name and model.level[decl.name] == model.level[owner] and \
+                model.params[decl.name] == model.params[owner] and set(call) <= given:
+            entry = f"{sc['pfx']}_{helper}(g, {', '.join(call)}, &core)"
+            checked = set(args) & {a.name for a in decl.inputs}      # the outputs are the function's to check
+    checks = [f"{a.name} == NULL" for a in decl.args if not a.optional and not (entry and a.name in checked)]
     checks += [f"!{sc['pfx']}_task_ok({a.name})" if a.domain == "task" else f"!{sc['pfx']}_finite3({a.name})"
-               for a in decl.inputs]
+               for a in decl.inputs if not (entry and a.name in checked)]
+    if not entry:
+        checks = ["g == NULL"] + checks
+    read = [a for a in decl.inputs if any(src.startswith(a.name + "[") for _, src in inputs)]
     return {"name": decl.name, "prototype": api.prototype(decl, sc["S"], sc["pfx"]),
-            "flatten": decl.name in FLATTEN, "input_check": " || ".join(["g == NULL"] + checks),
-            "levels": bool(model.level[decl.name]), "inputs": inputs, "blocks": blocks,
+            "flatten": decl.name in FLATTEN, "input_check": " || ".join(checks), "entry": entry,
+            "inline_checks": decl.name in INLINE_CHECKS, "by_pointer": decl.name in BY_POINTER,
+            "tail_prototype": signature(f"static {sc['PFX']}_NOINLINE int {sc['pfx']}_{decl.name}_tail",
+                                        [f"const {sc['pfx']}_geometry *g", f"const {sc['pfx']}_core *core"]
+                                        + [f"const {sc['S']} {a.name}[{a.size}]" for a in read]
+                                        + [f"{sc['S']} {a.name}[{a.size}]" for a in decl.outputs]),
+            "call_tail": f"{sc['pfx']}_{decl.name}_tail(g, &core, "
+                         f"{', '.join(a.name for a in list(read) + list(decl.outputs))})",
+            "levels": bool(model.level[decl.name]), "inputs": inputs, "blocks": blocks, "fixed": fixed,
+            "rates": rates,
             "required": [output(a) for a in decl.outputs if not a.optional],
             "optional": [output(a) for a in decl.outputs if a.optional]}
 
@@ -999,8 +1165,9 @@ def render_c(model: Model) -> dict[str, str]:
         ctx = dict(geometry=gctx, K=model.kernels, P=model.params, printer=printer,
                    PT=model.tail_params, core=model.core, level=model.level, provides=model.provides,
                    CK=model.core.levels, levels={lv.name: lv for lv in LEVELS}, provide_at=model.provide_at,
-                   guard_helpers=helper_code, bodies=bodies,
+                   guard_helpers=helper_code, bodies=bodies, shared=list(model.shared.values()),
                    functions=functions, params=PARAM_NAMES, parameters=PARAMETERS, newton=NEWTON,
+                   param_mask=param_mask, checker=geometry_checker(),
                    type1_tol=TYPE1_TOL, lit=printer.literal,
                    default_init=default_initializer(g, printer), JF=JF, JX=JX, JV=JV, DOUT=DOUT,
                    JFS=[n for n in JF if n.isidentifier()], trig=trig_context(printer), LAMBDA_IN=lambda_in,
@@ -1139,7 +1306,9 @@ def render_report(model: Model, figures: bool = True) -> str:
     return _render("DERIVATION.md.jinja", geometry=_geometry_context(model.geometry), audit=audit,
                    sections=qmod.SECTIONS, groups=groups, figures=figures,
                    newton=NEWTON | {"tol": SCALARS["double"]["newton_tol"]},
-                   g_nonzero=sum(1 for v in G if not v.is_number))
+                   g_nonzero=sum(1 for v in G if not v.is_number),
+                   mq_nonzero=sum(1 for v in dyn.generalised_inertia(qmod.energies(kin.Layout.of(model.geometry)))
+                                  if v != 0))
 
 
 class VerificationError(RuntimeError):

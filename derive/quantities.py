@@ -50,6 +50,7 @@ SECTIONS = [
     ("energies", "Energies"),
     ("lagrangian", "Lagrangian and L_1 .. L_12"),
     ("multipliers", "Constraints, multiplier system and torques"),
+    ("forward", "Task-space inertia and forward dynamics"),
 ]
 
 
@@ -200,6 +201,19 @@ def quantities(model) -> list[Quantity]:
     add("Q_foot", "multipliers", "foot force as generalised force, Q_n = f . dF/dq_n",
         sp.Matrix([sum(dyn.FF[a] * dFdq[a, n] for a in range(3)) for n in range(12)]),
         "pmleg_inverse_dynamics", "inverse_dynamics")
+    Mq = dyn.generalised_inertia(en)
+    add("M_q", "forward", "generalised inertia d^2 T / dqdot^2 (T = 1/2 qdot^T M_q qdot; 12 x 12, the limb blocks "
+        "theta_i, phi_i and the platform block O7, psi)", Mq, "pmleg_mass_matrix", "mass_matrix")
+    mprog, mout = model.programs["mass_matrix"]
+    add("M", "forward", "task-space inertia M = Jq^T M_q Jq, Jq = dq/dx (T = 1/2 xdot^T M xdot)",
+        sp.Matrix(3, 3, [mprog.values[s] for s in mout["M"]]), "pmleg_mass_matrix", "mass_matrix", "mass_matrix")
+    fprog, fout = model.programs["forward_dynamics"]
+    add("r_x", "forward", "generalised forces on the task motions: J^T tau + (dF/dx)^T f - Jq^T L (L at xddot = 0)",
+        sp.Matrix([fprog.values[s] for s in fout["r"]]), "pmleg_forward_dynamics", "forward_dynamics",
+        "forward_dynamics")
+    add("xdd", "forward", "task acceleration: M xddot = r_x, by Cramer's rule",
+        sp.Matrix([fprog.values[s] for s in fout["xdd"]]), "pmleg_forward_dynamics", "forward_dynamics",
+        "forward_dynamics")
     return out
 
 

@@ -48,20 +48,23 @@ BENCH_VENV = ROOT / "build" / "bench-venv"            # SymForce's environment (
 EIGEN = Path("/usr/include/eigen3")                   # SymForce's C++ includes <Eigen/Core>
 FLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Wshadow", "-Wconversion", "-Werror"]
 FK_UNROLL = ckin.FK_UNROLL
-FUNCS = ("ik", "fk", "jacobian", "joint_rates", "inverse_dynamics")
-IMPLS = {f: ("gen", "f32", "hand", "casadi") + (("symforce",) if f == "ik" else ()) for f in FUNCS}
-WIDTH = {"ik": 6, "fk": 3, "jacobian": 9, "joint_rates": 6, "inverse_dynamics": 3}   # output slots
+FUNCS = ("ik", "fk", "jacobian", "joint_rates", "inverse_dynamics", "forward_dynamics")
+IMPLS = {f: ("gen", "f32") + (("hand",) if f != "forward_dynamics" else ()) + ("casadi",)
+         + (("symforce",) if f == "ik" else ()) for f in FUNCS}
+WIDTH = {"ik": 6, "fk": 3, "jacobian": 9, "joint_rates": 6, "inverse_dynamics": 3, "forward_dynamics": 3}   # output slots
 
-# Goals of issues 5 and 11 (section 5). Never loosened; HELD lists those met when this was
+# Goals of issues 5, 11 (section 5) and 12 (section 1). Never loosened; HELD lists those met when this was
 # committed: a held goal that regresses fails the bench; one not held is reported.
 HAND_GOAL = 1.0       # every generated function at or below the hand-written C (instructions)
 IK_GOAL = 1.3         # pmleg_ik: at least 1.3x fewer instructions than the better of CasADi's and SymForce's
 ID_GOAL = 5.0         # pmleg_inverse_dynamics: at least 5x fewer than CasADi's Lagrangian by AD
 LEG_GOAL = 3000       # one leg update under 3,000 instructions, double and float
 GEN_GOAL = 10.0       # make generate (derivation, emission, verification, figures) within 10 s wall, best of 3
-HELD = {"hand", "ik", "inverse_dynamics", "leg"}
+FD_GOAL = 1.3         # pmleg_forward_dynamics: at most 1.3x the instructions of pmleg_inverse_dynamics
+HELD = {"hand", "ik", "inverse_dynamics", "leg", "forward_dynamics"}
 # Ceilings: the generated C's instructions per call as committed; more fails the bench.
-CEILINGS = {"ik": 957, "jacobian": 1065, "joint_rates": 1287, "inverse_dynamics": 2524, "leg_update": 2874}
+CEILINGS = {"ik": 957, "jacobian": 1065, "joint_rates": 1287, "inverse_dynamics": 2524, "leg_update": 2874,
+            "forward_dynamics": 2973}
 
 TOL = {"double": 1e-9, "float": 1e-3}   # agreement with the generated C, relative to the point's largest output
 
@@ -92,7 +95,8 @@ def casadi_sources(lay: ckin.Layout, work: Path) -> None:
     """CasADi's C code of the own formulation, with a small header of workspace sizes."""
     funcs = (ckin.ik_function(lay, "cas_ik"), ckin.fk_function(lay, "cas_fk"),
              ckin.jacobian_function(lay, "cas_jacobian"), ckin.joint_rates_function(lay, "cas_joint_rates"),
-             cdyn.inverse_dynamics_function(lay, "cas_inverse_dynamics"))
+             cdyn.inverse_dynamics_function(lay, "cas_inverse_dynamics"),
+             cdyn.forward_dynamics_function(lay, "cas_forward_dynamics"))
     CASADI_OPS.update({f.name()[4:]: _elementary_ops(f) for f in funcs})
     cg = ca.CodeGenerator("casadi_gen.c", {"with_header": True})
     for f in funcs:
@@ -158,7 +162,8 @@ def points(gen: Path, path: Path, n: int = 1000):
     xd = rng.uniform(-1, 1, x.shape) * np.array([0.5, 2.0, 2.0])
     xdd = rng.uniform(-1, 1, x.shape) * np.array([5.0, 20.0, 20.0])
     f = rng.uniform(-1, 1, x.shape) * np.array([50.0, 50.0, 300.0])
-    np.ascontiguousarray(np.hstack([x, th, x0, xd, xdd, f]), dtype=np.float64).tofile(path)
+    tau = rng.uniform(-1, 1, x.shape) * 5.0          # the forward dynamics' torques [N m]
+    np.ascontiguousarray(np.hstack([x, th, x0, xd, xdd, f, tau]), dtype=np.float64).tofile(path)
     return x, xd, xdd, f, th, x0
 
 
@@ -265,13 +270,15 @@ def numpy_reference_ns(gen: Path, state) -> dict:
 def measures(rows, leg: dict) -> dict:
     """The goals' figures and whether each is met."""
     res = dict(rows)
-    hand = max(r["gen"][0] / r["hand"][0] for _, r in rows)
+    hand = max(r["gen"][0] / r["hand"][0] for _, r in rows if "hand" in r)
     best_ik = min(("casadi", "symforce"), key=lambda k: res["ik"][k][0])
     ik = res["ik"][best_ik][0] / res["ik"]["gen"][0]
     idyn = res["inverse_dynamics"]["casadi"][0] / res["inverse_dynamics"]["gen"][0]
     worst_leg = max(leg["gen_fused"], leg["f32_fused"])
+    fd = res["forward_dynamics"]["gen"][0] / res["inverse_dynamics"]["gen"][0]
     return {"hand": (hand, hand <= HAND_GOAL), "ik": (ik, ik >= IK_GOAL, best_ik),
-            "inverse_dynamics": (idyn, idyn >= ID_GOAL), "leg": (worst_leg, worst_leg < LEG_GOAL)}
+            "inverse_dynamics": (idyn, idyn >= ID_GOAL), "leg": (worst_leg, worst_leg < LEG_GOAL),
+            "forward_dynamics": (fd, fd <= FD_GOAL)}
 
 
 def generation_seconds(runs: int = 3) -> tuple[float, str]:
@@ -317,6 +324,9 @@ def goal_lines(rows, leg: dict, gen_s: float | None = None) -> list[str]:
         f"{mark(m['inverse_dynamics'][1])}",
         f"- one leg update under {LEG_GOAL:,} instructions: {leg['gen_fused']:,.0f} as `pmleg_leg_update` "
         f"(float {leg['f32_fused']:,.0f}; {leg['gen']:,.0f} as three calls), {mark(m['leg'][1])}",
+        f"- `pmleg_forward_dynamics` at most {FD_GOAL}x the instructions of `pmleg_inverse_dynamics`: "
+        f"{res['forward_dynamics']['gen'][0]:,.0f} against {idyn['gen'][0]:,.0f}, {m['forward_dynamics'][0]:.2f}x, "
+        f"{mark(m['forward_dynamics'][1])}",
         "- the generated C at or below its instruction counts as committed (ik "
         + ", ".join(f"{k.replace('_', ' ')} {v:,}" if k != "ik" else f"{v:,}" for k, v in CEILINGS.items())
         + f"): {mark(not ceiling_failures(rows, leg))}",
@@ -338,17 +348,20 @@ def failures(rows, leg: dict) -> list[str]:
     out = []
     if "hand" in HELD and not m["hand"][1]:
         out += [f"generated pmleg_{f} uses {r['gen'][0] / r['hand'][0]:.2f}x the hand-written instructions "
-                f"(goal <= {HAND_GOAL}x)" for f, r in rows if r["gen"][0] / r["hand"][0] > HAND_GOAL]
+                f"(goal <= {HAND_GOAL}x)" for f, r in rows if "hand" in r and r["gen"][0] / r["hand"][0] > HAND_GOAL]
     if "ik" in HELD and not m["ik"][1]:
         out.append(f"pmleg_ik needs {m['ik'][0]:.2f}x fewer instructions than {m['ik'][2]}'s code "
                    f"(goal >= {IK_GOAL}x)")
     if "inverse_dynamics" in HELD and not m["inverse_dynamics"][1]:
         out.append(f"pmleg_inverse_dynamics needs {m['inverse_dynamics'][0]:.2f}x fewer instructions than "
                    f"CasADi's code (goal >= {ID_GOAL:g}x)")
+    if "forward_dynamics" in HELD and not m["forward_dynamics"][1]:
+        out.append(f"pmleg_forward_dynamics takes {m['forward_dynamics'][0]:.2f}x the instructions of "
+                   f"pmleg_inverse_dynamics (goal <= {FD_GOAL}x)")
     if "leg" in HELD:
         out += [f"pmleg{'f' if k.startswith('f32') else ''}_leg_update takes {leg[k]:,.0f} instructions "
                 f"(goal < {LEG_GOAL:,})" for k in ("gen_fused", "f32_fused") if leg[k] >= LEG_GOAL]
-    for goal in sorted({"hand", "ik", "inverse_dynamics", "leg"} - HELD):
+    for goal in sorted({"hand", "ik", "inverse_dynamics", "leg", "forward_dynamics"} - HELD):
         if m[goal][1]:
             print(f"bench: goal '{goal}' is now met: add it to HELD in tests/bench.py to hold it")
     return out + ceiling_failures(rows, leg)
@@ -366,11 +379,12 @@ def write_readme(rows, ref_ns, gen: Path, leg: dict, goals: list[str], worst: di
              "SymForce / generated | numpy ns | numpy / generated (ns) |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for func, r in rows:
-        g, f, h, c = r["gen"], r["f32"], r["hand"], r["casadi"]
+        g, f, c = r["gen"], r["f32"], r["casadi"]
+        hand = f"{r['hand'][0]:.0f} | {g[0] / r['hand'][0]:.2f}x" if "hand" in r else "- | -"
         sf = f"{r['symforce'][0]:.0f} | {r['symforce'][0] / g[0]:.2f}x" if "symforce" in r else "- | -"
         npy = (f"{ref_ns[func]:.0f} | {ref_ns[func] / g[1]:.0f}x") if func in ref_ns else "- | -"
         lines.append(f"| `pmleg_{func}` | {ops.get('pmleg_' + func, '')} | {g[0]:.0f} | {g[1]:.0f} | {f[0]:.0f} | "
-                     f"{f[1]:.0f} | {h[0]:.0f} | {g[0] / h[0]:.2f}x | {c[0]:.0f} | {c[0] / g[0]:.2f}x | {sf} | "
+                     f"{f[1]:.0f} | {hand} | {c[0]:.0f} | {c[0] / g[0]:.2f}x | {sf} | "
                      f"{npy} |")
     def ins(func, impl, less_libm=False):
         return f"{res[func][impl][0] - (res[func][impl][2] if less_libm else 0):,.0f}"
@@ -389,7 +403,7 @@ def write_readme(rows, ref_ns, gen: Path, leg: dict, goals: list[str], worst: di
         f"bench checks every implementation against the generated C on every point: worst {dbl:.0e} relative "
         f"(double), {flt:.0e} (float). numpy ns: the references of tests/reference/, vectorised over all points, "
         "per point. Written by `make bench`."
-        "\n\nGoals (issues 5 and 11), as measured in this run:\n\n" + "\n".join(goals) +
+        "\n\nGoals (issues 5, 11 and 12), as measured in this run:\n\n" + "\n".join(goals) +
         "\n\nThe baselines are what a user would pick instead of pmleg, each formulated without pmleg's "
         "derivation:\n\n"
         "- **CasADi (own formulation)**: the leg written directly in CasADi SX "
@@ -477,10 +491,11 @@ def main() -> int:
     print(f"{'function':<24}{'implementation':<16}{'instr/call':>12}{'in libm':>9}{'ns/call':>10}{'instr / gen':>13}"
           f"{'instr vs hand':>15}{'agrees to':>11}")
     for func, res in rows:
-        hi, gi = res["hand"][0], res["gen"][0]
+        gi = res["gen"][0]
         for impl in IMPLS[func]:
             i, ns, lm = res[impl]
-            print(f"pmleg_{func:<18}{LABEL[impl]:<16}{i:>12.0f}{lm:>9.0f}{ns:>10.1f}{i / gi:>12.2f}x{i / hi:>14.2f}x"
+            vs_hand = f"{i / res['hand'][0]:>14.2f}x" if "hand" in res else f"{'-':>15}"
+            print(f"pmleg_{func:<18}{LABEL[impl]:<16}{i:>12.0f}{lm:>9.0f}{ns:>10.1f}{i / gi:>12.2f}x{vs_hand}"
                   f"{worst[(impl, func)]:>11.0e}")
     for func, ns in ref_ns.items():
         gen_ns = dict(rows)[func]["gen"][1]

@@ -65,6 +65,22 @@ def trajectory_derivatives(fun, x, xd, xdd, jerk=None):
     return v.astype(float), a.astype(float)
 
 
+def type2_point(G, z: float = -0.219, lo: float = 0.5, hi: float = 1.15) -> np.ndarray:
+    """A task point on the type-2 locus (det J_x = 0 at fixed theta), found by
+    bisection in psi_y at psi_x = 0 with the reference; the defaults bracket the
+    default leg's crossing near psi_y = 0.98 (generated/figures). (1, 3)."""
+    def signed(py):
+        th, _, _ = ref.ik(G, np.array([[z, 0.0, py]]))
+        Jx = fd_jacobian(lambda v: ref.loop_equations(G, th, v), np.array([[z, 0.0, py]]))
+        return np.linalg.det(Jx[0])
+    s_lo = np.sign(signed(lo))
+    assert np.sign(signed(hi)) != s_lo, "no type-2 crossing in the bracket"
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if np.sign(signed(mid)) == s_lo else (lo, mid)
+    return np.array([[z, 0.0, 0.5 * (lo + hi)]])
+
+
 class Checker:
     def __init__(self, gen_dir, n: int = 10_000, seed: int = 20261213):
         self.gen_dir = Path(gen_dir)

@@ -193,6 +193,20 @@ class PmlegC:
                 a[...] = w
         return status.astype(int)
 
+    def bound(self, name, g, n: int):
+        """A repeated call of ``name`` on n rows with its buffers allocated once (for
+        integrators, whose steps call it thousands of times): returns (the input
+        arrays, the output arrays, the statuses, a function that runs the call);
+        fill the inputs in place, run, read the outputs."""
+        f = self.functions[name]
+        ins = [np.zeros((n, a["size"]), self.dtype) for a in f["inputs"]]
+        outs = [np.zeros((n, a["size"]), self.dtype) for a in f["outputs"]]
+        status = np.zeros(n, dtype=np.int32)
+        ptrs = (self.ptr * (len(ins) + len(outs)))(*[a.ctypes.data_as(self.ptr) for a in ins + outs])
+        batch = getattr(self.lib, name.replace("pmleg_", self.prefix) + "_batch")
+        gref, sref = ctypes.byref(g), status.ctypes.data_as(ctypes.POINTER(ctypes.c_int))
+        return ins, outs, status, lambda: batch(gref, n, ptrs, sref)
+
     def run(self, name, g, inputs, out_widths, fill=np.nan):
         """Fresh outputs (filled with ``fill``) for (N, k) inputs; returns statuses and
         the outputs as float64."""

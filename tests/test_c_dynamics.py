@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from tests import workspace
-from tests.checks import trajectory_derivatives
+from tests.checks import trajectory_derivatives, type2_point
 from tests.pmleg_c import E_INPUT, E_SINGULAR, E_UNREACHABLE, OK
 from tests.reference import kinematics as ref
 
@@ -179,21 +179,7 @@ def test_singular_at_type1_and_type2(checker):
     """Type 1 (sin delta below PMLEG_TYPE1_TOL) and type 2 (det J_x = 0, found by
     bisection with the reference) give PMLEG_E_SINGULAR; just off type 2, OK."""
     G = checker.G
-    z = -0.219
-    # along psi_y at psi_x = 0 the type-2 measure changes sign near psi_y = 0.98 (generated/figures)
-    lo, hi = 0.5, 1.15
-
-    def signed(py):
-        th, _, _ = ref.ik(G, np.array([[z, 0.0, py]]))
-        from tests.checks import fd_jacobian
-        Jx = fd_jacobian(lambda v: ref.loop_equations(G, th, v), np.array([[z, 0.0, py]]))
-        return np.linalg.det(Jx[0])
-    s_lo = np.sign(signed(lo))
-    assert np.sign(signed(hi)) != s_lo
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if np.sign(signed(mid)) == s_lo else (lo, mid)
-    x_sing = np.array([[z, 0.0, 0.5 * (lo + hi)]])
+    x_sing = type2_point(G)
     zero = np.zeros_like(x_sing)
     st, (tau,) = checker.c.run("pmleg_inverse_dynamics", checker.g, [x_sing, zero, zero, zero], [3], fill=SENTINEL)
     assert st[0] == E_SINGULAR and np.all(tau == SENTINEL)

@@ -145,7 +145,7 @@ class CasadiBackend:
         self.params = np.array(list(man["geometry"]["params"].values()))
         self.functions = {f["name"]: f for f in man["functions"] if f["casadi"]}
         self.gen_dir = Path(gen_dir)
-        self.loaded = {}
+        self.loaded, self.mapped = {}, {}
 
     def seen(self, a):
         return None if a is None else np.asarray(a, dtype=float)
@@ -163,7 +163,9 @@ class CasadiBackend:
         params = self.params if params is None else np.asarray(params, dtype=float)
         inputs = [np.atleast_2d(np.asarray(a, dtype=float)) for a in inputs]
         n = inputs[0].shape[0]
-        res = f.map(n)(np.tile(params[:, None], (1, n)), *[a.T for a in inputs])
+        if (name, n) not in self.mapped:
+            self.mapped[name, n] = f.map(n)
+        res = self.mapped[name, n](np.tile(params[:, None], (1, n)), *[a.T for a in inputs])
         res = [np.array(r).T for r in (res if isinstance(res, tuple) else (res,))]
         good = np.all([np.all(np.isfinite(r), axis=1) for r in res], axis=0)
         status = np.where(good, OK, E_SINGULAR)
@@ -258,7 +260,8 @@ def _statuses(st, expect=OK, allowed=None) -> tuple:
 
 _NAMES = {OK: "PMLEG_OK", E_INPUT: "PMLEG_E_INPUT", E_UNREACHABLE: "PMLEG_E_UNREACHABLE", E_SINGULAR: "PMLEG_E_SINGULAR"}
 BOUND = {"pose": (1e-12, 1e-5), "angle": (1e-12, 2e-5), "foot": (1e-12, 1e-5), "residual": (1e-12, 1e-6),
-         "derivative": (1e-9, 1e-3), "rates": (1e-8, 1e-3), "dynamics": (1e-7, 1e-3), "round trip": (1e-9, 1e-3)}
+         "derivative": (1e-9, 1e-3), "rates": (1e-8, 1e-3), "dynamics": (1e-7, 1e-3), "round trip": (1e-9, 1e-3),
+         "energy": (1e-9, 1e-4)}
 
 
 def bound(kind: str, backend) -> float:
@@ -606,6 +609,163 @@ def check_energy(ctx, be):
     return Cell(e, 1e-9, [("statuses", ok, why)])
 
 
+def check_mass_matrix(ctx, be):
+    """1/2 xd^T M xd = the reference's kinetic energy; M symmetric (exactly) and
+    positive definite at every point."""
+    x, xd = (be.seen(a[:300]) for a in ctx.state[:2])
+    st, (M,) = be.call("mass_matrix", x)
+    ok, why = _statuses(st)
+    M = M.reshape(-1, 3, 3)
+    Tr = ctx.cached(("T", be.kind), lambda: rdyn.energy(ctx.G, ctx.M, x, xd)[0])
+    e = np.abs(0.5 * np.einsum("ni,nij,nj->n", xd, M, xd) - Tr) / np.abs(Tr)
+    sym = bool(np.all(M == np.swapaxes(M, 1, 2)))
+    with np.errstate(invalid="ignore"):
+        spd = int(np.sum(~(np.linalg.eigvalsh(np.where(np.isfinite(M), M, 0.0)).min(axis=1) > 0)))
+    gates = [("statuses", ok, why), ("symmetric", sym, ""), ("positive definite", spd == 0, f"{spd} points not")]
+    if be.kind == "float":
+        well = ctx.cond(x) < WELL_CONDITIONED
+        gates.append(("enough well-conditioned points", well.mean() > 0.1, f"{well.mean():.0%}"))
+        e = e[well]
+    return Cell(e.max() if len(e) else np.inf, bound("energy", be), gates)
+
+
+def _random_torques(ctx, n):
+    """Torques of the leg's scale [N m]: those of a 1 kg load on a lever of l1."""
+    return np.random.default_rng(17).uniform(-1, 1, (n, 3)) * 9.81 * ctx.G.l1
+
+
+def check_forward_dynamics(ctx, be):
+    """inverse_dynamics(x, xd, forward_dynamics(x, xd, tau, f), f) = tau for random
+    torques and foot forces, where the inverse dynamics is defined (away from type 2:
+    its refusals there are allowed)."""
+    x, xd, _, f = _dyn_state(ctx, be)
+    fin = np.all(np.isfinite(_tau_ref(ctx, *ctx.state)), axis=1)
+    x, xd, f = x[fin], xd[fin], f[fin]
+    tau = be.seen(_tau_ref(ctx, *ctx.state)[fin] + _random_torques(ctx, len(x)))
+    st, (xdd,) = be.call("forward_dynamics", x, xd, tau, f)
+    ok, why = _statuses(st)
+    s2, (tau2,) = be.call("inverse_dynamics", x, xd, xdd, f)
+    gates = [("statuses", ok, why)]
+    good = (st == OK) & (s2 == OK)
+    refused = int(np.sum(s2 != OK))
+    near2 = workspace.type2_measure(ctx.G, x) < 1e-3
+    gates.append(("the inverse dynamics refuses only near type 2", bool(np.all(near2[s2 != OK])), f"{refused} refused"))
+    e = rel(tau2[good], tau[good])
+    if be.kind == "float":
+        well = ctx.cond(x[good]) < WELL_CONDITIONED
+        gates.append(("enough well-conditioned points", well.mean() > 0.1, f"{well.mean():.0%}"))
+        e = e[well]
+    return Cell(e.max() if len(e) else np.inf, bound("round trip", be) if be.kind == "float" else 1e-10, gates)
+
+
+def rk4(acc, x, v, h):
+    """One classical Runge-Kutta step of x'' = acc(x, x') (numpy arrays or CasADi
+    expressions alike)."""
+    a1 = acc(x, v)
+    a2 = acc(x + h / 2 * v, v + h / 2 * a1)
+    a3 = acc(x + h / 2 * (v + h / 2 * a1), v + h / 2 * a2)
+    a4 = acc(x + h * (v + h / 2 * a2), v + h * a3)
+    return x + h * (v + h / 6 * (a1 + a2 + a3)), v + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
+
+
+def foot_spring(ctx, omega: float):
+    """(f0, F0, K) of a conservative foot spring f = f0 - K (F(x) - F0) that holds the
+    unactuated leg at home against gravity (f0: the static force, from the reference's
+    gravity torques and static foot map), stiff enough that every mode at home has
+    the angular frequency ``omega``: K = Jf^-T omega^2 M Jf^-1 (M from the
+    reference's kinetic energy, Jf its foot Jacobian)."""
+    G, Ms = ctx.G, ctx.M
+    x0 = ref.home(G)[None, :]
+    F0 = ref.foot(G, x0)[0]
+    f0 = -np.linalg.solve(rdyn.static_foot_map(G, x0)[0], rdyn.gravity_torques(G, Ms, x0)[0])
+    E = np.eye(3)
+    d = 2 * rdyn.energy(G, Ms, np.tile(x0, (6, 1)), np.array([E[0], E[1], E[2], E[0] + E[1], E[0] + E[2],
+                                                                  E[1] + E[2]]))[0]
+    Mx = np.diag(d[:3])
+    for (j, c), t in zip(((0, 1), (0, 2), (1, 2)), d[3:]):
+        Mx[j, c] = Mx[c, j] = (t - d[j] - d[c]) / 2
+    Ji = np.linalg.inv(jacobian_ld(lambda v: ref.foot(G, v), x0)[0])
+    return x0[0], f0, F0, Ji.T @ (omega ** 2 * Mx) @ Ji
+
+
+#: The free motion's initial velocities at home (m/s, rad/s, rad/s): about 10 mm and 0.1 rad of swing at 20 rad/s.
+FREE_VELOCITIES = np.array([[0.2, 0.0, 0.0], [0.0, 2.0, 0.0], [0.1, 1.5, -1.5]])
+
+
+def free_motion(ctx, be, omega: float = 20.0, h: float = 1e-3, t_end: float = 2.0, every: int = 10):
+    """The unactuated (tau = 0), frictionless leg on the foot spring of foot_spring,
+    integrated by RK4 through the backend's forward_dynamics (and foot, for the
+    spring's force) from home with FREE_VELOCITIES. Returns (t, x, xd, statuses,
+    total energy T + V + V_spring, T), every ``every`` steps, the energies from
+    the reference (V_spring = -f0 . dF + 1/2 dF^T K dF, dF = F(x) - F0 of the
+    reference's foot map)."""
+    x0, f0, F0, K = foot_spring(ctx, omega)
+    n, m = int(round(t_end / h)), len(FREE_VELOCITIES)
+    if be.kind == "casadi":
+        X, XD, status = _free_casadi(be, x0, f0, F0, K, h, n, every)
+    else:
+        (xi, vi, ti, fi), (ai,), st, run = be.lib.bound("pmleg_forward_dynamics", be.g, m)
+        (xf,), (Ff,), sf, run_foot = be.lib.bound("pmleg_foot", be.g, m)
+        status = np.full(m, OK)
+
+        def acc(x, v):
+            xf[...] = x
+            run_foot()
+            xi[...], vi[...], fi[...] = x, v, f0 - (Ff - F0) @ K.T
+            run()
+            status[(st != OK) | (sf != OK)] = np.where(st != OK, st, sf)[(st != OK) | (sf != OK)]
+            return ai.astype(float)
+        x, v = np.tile(x0, (m, 1)), FREE_VELOCITIES.copy()
+        xs, vs = [x], [v]
+        for k in range(n):
+            x, v = rk4(acc, x, v, h)
+            if (k + 1) % every == 0:
+                xs.append(x)
+                vs.append(v)
+        X, XD = np.stack(xs), np.stack(vs)
+    flat, flatd = X.reshape(-1, 3), XD.reshape(-1, 3)
+    T, V = rdyn.energy(ctx.G, ctx.M, flat, flatd)
+    dF = ref.foot(ctx.G, flat) - F0
+    total = T + V - dF @ f0 + 0.5 * np.einsum("ni,ij,nj->n", dF, K, dF)
+    return np.arange(0, n + 1, every) * h, X, XD, status, total.reshape(len(X), m), T.reshape(len(X), m)
+
+
+def _free_casadi(be, x0, f0, F0, K, h, n, every):
+    """free_motion's integration as one CasADi function: the RK4 step built of the
+    forward_dynamics and foot functions, accumulated over the steps (mapaccum)."""
+    ca = be.ca
+    m = len(FREE_VELOCITIES)
+    geo = ca.DM(be.params)
+    fd, foot = be.function("forward_dynamics").map(m), be.function("foot").map(m)
+    G = ca.repmat(geo, 1, m)
+    zero = ca.DM.zeros(3, m)
+
+    def acc(x, v):
+        return fd(G, x, v, zero, ca.repmat(ca.DM(f0), 1, m) - ca.mtimes(ca.DM(K), foot(G, x) - ca.repmat(ca.DM(F0), 1, m)))
+    state = ca.MX.sym("s", 6, m)
+    x, v = state[:3, :], state[3:, :]
+    for _ in range(every):
+        x, v = rk4(acc, x, v, h)
+    block = ca.Function("free_block", [state], [ca.vertcat(x, v)])
+    traj = block.mapaccum("free", n // every)
+    s0 = ca.vertcat(ca.repmat(ca.DM(x0), 1, m), ca.DM(FREE_VELOCITIES.T))
+    out = np.array(traj(s0)).reshape(6, n // every, m)          # (6, samples, trajectories)
+    S = np.concatenate([np.array(s0)[:, None, :], out], axis=1).transpose(1, 2, 0)
+    status = np.where(np.all(np.isfinite(S), axis=(0, 2)), OK, E_SINGULAR)
+    return S[:, :, :3], S[:, :, 3:], status
+
+
+def check_free_motion(ctx, be):
+    """Energy conservation: max |E(t) - E(0)| over max T along each trajectory of
+    free_motion (2 s, RK4, 1 ms): the forward dynamics' inertia, velocity terms,
+    gravity and foot force against the reference's energies."""
+    t, X, XD, status, total, T = ctx.cached(("free", id(be)), lambda: free_motion(ctx, be))
+    ok, why = _statuses(status)
+    e = (np.abs(total - total[0]).max(axis=0) / T.max(axis=0)).max()
+    moved = float(np.abs(X - X[0]).max())
+    return Cell(e, 1e-6, [("statuses", ok, why), ("the leg moves", moved > 1e-3, f"{moved:.1e}")])
+
+
 #: function -> [(what the check compares, check)]; every declared function has at least one.
 CHECKS = {
     "platform": [("pose vs reference [m, rad]", check_platform)],
@@ -627,9 +787,12 @@ CHECKS = {
     "loop_equations": [("f vs reference [m^2 / (l1 + l2)^2]", check_loop_equations)],
     "passive_rates": [("phid, phidd vs reference (rel.)", check_passive_rates)],
     "energy": [("T, V vs reference (rel.)", check_energy)],
+    "mass_matrix": [("1/2 xd^T M xd vs reference T (rel.); M SPD", check_mass_matrix)],
+    "forward_dynamics": [("inverse_dynamics(forward_dynamics(tau)) vs tau (rel.)", check_forward_dynamics),
+                         ("free leg on a foot spring, RK4 2 s: energy drift / max T", check_free_motion)],
 }
 #: checks of physics that need the reference's precision: double and CasADi only
-DOUBLE_ONLY = {check_power, check_statics}
+DOUBLE_ONLY = {check_power, check_statics, check_free_motion}
 
 
 def run(ctx: Context) -> list[Row]:

@@ -88,6 +88,32 @@ static int pmleg_put(const double *src, int n, double *dst)
     return 0;
 }
 
+/* Whether the geometry fields in `used` (bit k: the k-th number of the struct, in
+ * declaration order) are finite, the lengths among them > 0 and the masses and
+ * inertias >= 0 (a NaN fails every test). The functions of the control tick check
+ * their fields inline instead (derive/emit.py INLINE_CHECKS). */
+static PMLEG_NOINLINE int pmleg_geometry_ok(const pmleg_geometry *g, unsigned long used)
+{
+    static const unsigned short at[17] = {
+        offsetof(pmleg_geometry, b), offsetof(pmleg_geometry, p), offsetof(pmleg_geometry, l1),
+        offsetof(pmleg_geometry, l2), offsetof(pmleg_geometry, leg), offsetof(pmleg_geometry, m1),
+        offsetof(pmleg_geometry, m2), offsetof(pmleg_geometry, mp), offsetof(pmleg_geometry, d1),
+        offsetof(pmleg_geometry, d2), offsetof(pmleg_geometry, dp), offsetof(pmleg_geometry, i1),
+        offsetof(pmleg_geometry, i2), offsetof(pmleg_geometry, ip[0]), offsetof(pmleg_geometry, ip[1]),
+        offsetof(pmleg_geometry, ip[2]), offsetof(pmleg_geometry, g)
+    };
+    /* 1: a length, > 0; 2: a mass or an inertia, >= 0; 0: finite */
+    static const unsigned char rule[17] = {1, 1, 1, 1, 1, 2, 2, 2, 0, 0, 0, 2, 2, 2, 2, 2, 0};
+    int k;
+    for (k = 0; used != 0UL; ++k, used >>= 1) {
+        const double v = *(const double *)(const void *)((const char *)g + at[k]);
+        if ((used & 1UL) && (!(v - v == 0.0) || (rule[k] == 1 && !(v > 0.0)) ||
+                             (rule[k] == 2 && !(v >= 0.0))))
+            return 0;
+    }
+    return 1;
+}
+
 /* Task coordinates are finite with |psi_x|, |psi_y| < pi/2 (NaN fails the comparisons). */
 static inline int pmleg_task_ok(const double x[3])
 {
@@ -895,12 +921,8 @@ int pmleg_platform(const pmleg_geometry *g, const double x[3], double pose[6])
     if (g == NULL || x == NULL || pose == NULL || !pmleg_task_ok(x))
         return PMLEG_E_INPUT;
     {
-        {   /* geometry: finite, lengths > 0 */
-            const double g_zero = (g->p - g->p);
-            const double g_len = g->p;
-            if (!(g_zero == 0.0 && g_len > 0.0))
-                return PMLEG_E_INPUT;
-        }
+        if (!pmleg_geometry_ok(g, 0x00002UL))   /* p */
+            return PMLEG_E_INPUT;
 
         pmleg_core core;
         int status = pmleg_core_pose(g, x, &core);
@@ -917,6 +939,7 @@ int pmleg_platform(const pmleg_geometry *g, const double x[3], double pose[6])
         const double pose_out[6] = {core.O7x, core.O7y, z, psi_x, psi_y, psi_z};
         if (pmleg_put(pose_out, 6, pose) != 0)
             return PMLEG_E_SINGULAR;
+
     }
     return PMLEG_OK;
 }
@@ -969,6 +992,7 @@ PMLEG_FLATTEN int pmleg_ik(const pmleg_geometry *g, const double x[3], double th
         theta[0] = theta_out[0];
         theta[1] = theta_out[1];
         theta[2] = theta_out[2];
+
     }
     return PMLEG_OK;
 }
@@ -980,12 +1004,8 @@ int pmleg_foot(const pmleg_geometry *g, const double x[3], double foot[3])
     if (g == NULL || x == NULL || foot == NULL || !pmleg_task_ok(x))
         return PMLEG_E_INPUT;
     {
-        {   /* geometry: finite, lengths > 0 */
-            const double g_zero = (g->p - g->p) + (g->leg - g->leg);
-            const double g_len = pmleg_min(g->p, g->leg);
-            if (!(g_zero == 0.0 && g_len > 0.0))
-                return PMLEG_E_INPUT;
-        }
+        if (!pmleg_geometry_ok(g, 0x00012UL))   /* p, leg */
+            return PMLEG_E_INPUT;
 
         pmleg_core core;
         int status = pmleg_core_pose(g, x, &core);
@@ -999,6 +1019,7 @@ int pmleg_foot(const pmleg_geometry *g, const double x[3], double foot[3])
         const double foot_out[3] = {core.F_x, core.F_y, core.F_z};
         if (pmleg_put(foot_out, 3, foot) != 0)
             return PMLEG_E_SINGULAR;
+
     }
     return PMLEG_OK;
 }
@@ -1010,12 +1031,8 @@ int pmleg_foot_ik_approx(const pmleg_geometry *g, const double foot[3], double x
     if (g == NULL || foot == NULL || x == NULL || !pmleg_finite3(foot))
         return PMLEG_E_INPUT;
     {
-        {   /* geometry: finite, lengths > 0 */
-            const double g_zero = (g->leg - g->leg);
-            const double g_len = g->leg;
-            if (!(g_zero == 0.0 && g_len > 0.0))
-                return PMLEG_E_INPUT;
-        }
+        if (!pmleg_geometry_ok(g, 0x00010UL))   /* leg */
+            return PMLEG_E_INPUT;
 
         const double leg = g->leg;
 
@@ -1038,6 +1055,7 @@ int pmleg_foot_ik_approx(const pmleg_geometry *g, const double foot[3], double x
         const double x_out[3] = {z0, psi_x0, psi_y0};
         if (pmleg_put(x_out, 3, x) != 0)
             return PMLEG_E_SINGULAR;
+
     }
     return PMLEG_OK;
 }
@@ -1164,13 +1182,8 @@ int pmleg_foot_ik(const pmleg_geometry *g, const double foot[3], double x[3])
     if (g == NULL || foot == NULL || x == NULL || !pmleg_finite3(foot))
         return PMLEG_E_INPUT;
     {
-        {   /* geometry: finite, lengths > 0 */
-            const double g_zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2) +
-                                  (g->leg - g->leg);
-            const double g_len = pmleg_min(g->b, pmleg_min(g->p, pmleg_min(g->l1, pmleg_min(g->l2, g->leg))));
-            if (!(g_zero == 0.0 && g_len > 0.0))
-                return PMLEG_E_INPUT;
-        }
+        if (!pmleg_geometry_ok(g, 0x0001fUL))   /* b, p, l1, l2, leg */
+            return PMLEG_E_INPUT;
 
     }
     /* First guess: the report's mapping; second: the home pose. */
@@ -1207,12 +1220,8 @@ int pmleg_fk(const pmleg_geometry *g, const double theta[3], const double x0[3],
     if (x0 != NULL && !pmleg_task_ok(x0))
         return PMLEG_E_INPUT;
     {
-        {   /* geometry: finite, lengths > 0 */
-            const double g_zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2);
-            const double g_len = pmleg_min(g->b, pmleg_min(g->p, pmleg_min(g->l1, g->l2)));
-            if (!(g_zero == 0.0 && g_len > 0.0))
-                return PMLEG_E_INPUT;
-        }
+        if (!pmleg_geometry_ok(g, 0x0000fUL))   /* b, p, l1, l2 */
+            return PMLEG_E_INPUT;
 
     }
     for (k = 0; k < 3; ++k) {
@@ -1282,6 +1291,7 @@ int pmleg_jacobian(const pmleg_geometry *g, const double x[3], double J[9])
         const double J_out[9] = {J_11, J_12, J_13, J_21, J_22, J_23, J_31, J_32, J_33};
         if (pmleg_put(J_out, 9, J) != 0)
             return PMLEG_E_SINGULAR;
+
     }
     return PMLEG_OK;
 }
@@ -1330,6 +1340,7 @@ int pmleg_joint_rates(const pmleg_geometry *g, const double x[3], const double x
         thetadd[0] = thetadd_out[0];
         thetadd[1] = thetadd_out[1];
         thetadd[2] = thetadd_out[2];
+
     }
     return PMLEG_OK;
 }
@@ -1339,12 +1350,8 @@ int pmleg_foot_jacobian(const pmleg_geometry *g, const double x[3], double Jf[9]
     if (g == NULL || x == NULL || Jf == NULL || !pmleg_task_ok(x))
         return PMLEG_E_INPUT;
     {
-        {   /* geometry: finite, lengths > 0 */
-            const double g_zero = (g->p - g->p) + (g->leg - g->leg);
-            const double g_len = pmleg_min(g->p, g->leg);
-            if (!(g_zero == 0.0 && g_len > 0.0))
-                return PMLEG_E_INPUT;
-        }
+        if (!pmleg_geometry_ok(g, 0x00012UL))   /* p, leg */
+            return PMLEG_E_INPUT;
 
         pmleg_core core;
         int status = pmleg_core_pose(g, x, &core);
@@ -1358,6 +1365,7 @@ int pmleg_foot_jacobian(const pmleg_geometry *g, const double x[3], double Jf[9]
         const double Jf_out[9] = {0.0, core.dO7x_dpsi_x, core.dF_x_dpsi_y, 0.0, core.dF_y_dpsi_x, core.dF_y_dpsi_y, 1.0, core.dF_z_dpsi_x, core.dF_z_dpsi_y};
         if (pmleg_put(Jf_out, 9, Jf) != 0)
             return PMLEG_E_SINGULAR;
+
     }
     return PMLEG_OK;
 }
@@ -1367,12 +1375,8 @@ int pmleg_singularity(const pmleg_geometry *g, const double x[3], double s[4])
     if (g == NULL || x == NULL || s == NULL || !pmleg_task_ok(x))
         return PMLEG_E_INPUT;
     {
-        {   /* geometry: finite, lengths > 0 */
-            const double g_zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2);
-            const double g_len = pmleg_min(g->b, pmleg_min(g->p, pmleg_min(g->l1, g->l2)));
-            if (!(g_zero == 0.0 && g_len > 0.0))
-                return PMLEG_E_INPUT;
-        }
+        if (!pmleg_geometry_ok(g, 0x0000fUL))   /* b, p, l1, l2 */
+            return PMLEG_E_INPUT;
 
         pmleg_core core;
         int status = pmleg_core_pose(g, x, &core);
@@ -1392,6 +1396,7 @@ int pmleg_singularity(const pmleg_geometry *g, const double x[3], double s[4])
         const double s_out[4] = {core.Delta_1, core.Delta_2, core.Delta_3, det_Jx};
         if (pmleg_put(s_out, 4, s) != 0)
             return PMLEG_E_SINGULAR;
+
     }
     return PMLEG_OK;
 }
@@ -1418,64 +1423,64 @@ static PMLEG_NOINLINE int pmleg_dynamics_lambda(const pmleg_geometry *g, const p
     const double kappa_2 = kap[1];
     const double kappa_3 = kap[2];
     /* multipliers only: the bases in base coordinates; platform rows O7x, O7y, psi_z of W_k, W_n, b (139 ops) */
-    const double t0 = -core->sp_1;
-    const double tl_1_x = t0;
-    const double t1 = -core->cp_1;
-    const double tl_1_z = t1;
-    const double wl_1_z = t0;
-    const double t2 = 0.5*core->sp_2;
-    const double tl_2_x = t2;
-    const double tl_2_y = -1.7320508075688772*t2;
+    const double t18 = -core->sp_1;
+    const double tl_1_x = t18;
+    const double t19 = -core->cp_1;
+    const double tl_1_z = t19;
+    const double wl_1_z = t18;
+    const double t20 = 0.5*core->sp_2;
+    const double tl_2_x = t20;
+    const double tl_2_y = -1.7320508075688772*t20;
     const double tl_2_z = -core->cp_2;
-    const double t3 = 0.5*core->cp_2;
-    const double wl_2_x = -t3;
-    const double wl_2_y = 1.7320508075688772*t3;
+    const double t21 = 0.5*core->cp_2;
+    const double wl_2_x = -t21;
+    const double wl_2_y = 1.7320508075688772*t21;
     const double wl_2_z = -core->sp_2;
-    const double t4 = 0.5*core->sp_3;
-    const double tl_3_x = t4;
-    const double tl_3_y = 1.7320508075688772*t4;
+    const double t22 = 0.5*core->sp_3;
+    const double tl_3_x = t22;
+    const double tl_3_y = 1.7320508075688772*t22;
     const double tl_3_z = -core->cp_3;
-    const double t5 = 0.5*core->cp_3;
-    const double wl_3_x = -t5;
-    const double wl_3_y = -1.7320508075688772*t5;
+    const double t23 = 0.5*core->cp_3;
+    const double wl_3_x = -t23;
+    const double wl_3_y = -1.7320508075688772*t23;
     const double wl_3_z = -core->sp_3;
-    const double Wk_1_1 = t1;
+    const double Wk_1_1 = t19;
     const double Wk_1_2 = -wl_2_x;
     const double Wk_1_3 = -wl_3_x;
-    const double t6 = mu_1*tl_1_x;
-    const double t7 = mu_2*tl_2_x;
-    const double t8 = mu_3*tl_3_x;
-    const double b_1 = core->L_7 - f_x + t6 + t7 + t8;
+    const double t24 = mu_1*tl_1_x;
+    const double t25 = mu_2*tl_2_x;
+    const double t26 = mu_3*tl_3_x;
+    const double b_1 = core->L_7 - f_x + t24 + t25 + t26;
     const double Wk_2_2 = -wl_2_y;
     const double Wk_2_3 = -wl_3_y;
-    const double t9 = mu_2*tl_2_y;
-    const double t10 = mu_3*tl_3_y;
-    const double b_2 = core->L_8 - f_y + t10 + t9;
-    const double t11 = p*core->s_z;
-    const double t12 = core->c_y*t11;
-    const double G_1_12 = t12;
-    const double t13 = core->c_z*p;
-    const double t14 = core->c_x*t13;
-    const double G_2_12 = p*core->s_x*core->s_y*core->s_z - t14;
-    const double t15 = core->s_x*t13;
-    const double t16 = core->s_y*t11;
-    const double t17 = core->c_x*t16;
-    const double G_3_12 = -t15 - t17;
-    const double t18 = 0.5*t12;
-    const double t19 = 0.8660254037844386*core->c_y*t13;
-    const double G_4_12 = -t18 + t19;
-    const double t20 = 0.5*core->s_x*t16;
-    const double t21 = 0.8660254037844386*t11;
-    const double t22 = 0.8660254037844386*core->s_y;
-    const double t23 = core->c_x*t21 + t15*t22;
-    const double G_5_12 = 0.5*t14 - t20 + t23;
-    const double t24 = core->s_x*t21;
-    const double t25 = t14*t22;
-    const double t26 = 0.5*t15 + 0.5*t17;
-    const double G_6_12 = t24 - t25 + t26;
-    const double G_7_12 = -t18 - t19;
-    const double G_8_12 = 0.5*core->c_x*core->c_z*p - t20 - t23;
-    const double G_9_12 = -t24 + t25 + t26;
+    const double t27 = mu_2*tl_2_y;
+    const double t28 = mu_3*tl_3_y;
+    const double b_2 = core->L_8 - f_y + t27 + t28;
+    const double t29 = p*core->s_z;
+    const double t30 = core->c_y*t29;
+    const double G_1_12 = t30;
+    const double t31 = core->c_z*p;
+    const double t32 = core->c_x*t31;
+    const double G_2_12 = p*core->s_x*core->s_y*core->s_z - t32;
+    const double t33 = core->s_x*t31;
+    const double t34 = core->s_y*t29;
+    const double t35 = core->c_x*t34;
+    const double G_3_12 = -t33 - t35;
+    const double t36 = 0.5*t30;
+    const double t37 = 0.8660254037844386*core->c_y*t31;
+    const double G_4_12 = -t36 + t37;
+    const double t38 = 0.5*core->s_x*t34;
+    const double t39 = 0.8660254037844386*t29;
+    const double t40 = 0.8660254037844386*core->s_y;
+    const double t41 = core->c_x*t39 + t33*t40;
+    const double G_5_12 = 0.5*t32 - t38 + t41;
+    const double t42 = core->s_x*t39;
+    const double t43 = t32*t40;
+    const double t44 = 0.5*t33 + 0.5*t35;
+    const double G_6_12 = t42 - t43 + t44;
+    const double G_7_12 = -t36 - t37;
+    const double G_8_12 = 0.5*core->c_x*core->c_z*p - t38 - t41;
+    const double G_9_12 = -t42 + t43 + t44;
     const double Wk_6_1 = G_1_12*core->cp_1 + G_3_12*wl_1_z;
     const double Wk_6_2 = G_4_12*wl_2_x + G_5_12*wl_2_y + G_6_12*wl_2_z;
     const double Wk_6_3 = G_7_12*wl_3_x + G_8_12*wl_3_y + G_9_12*wl_3_z;
@@ -1486,26 +1491,26 @@ static PMLEG_NOINLINE int pmleg_dynamics_lambda(const pmleg_geometry *g, const p
     const double bn_1 = -Wk_1_1*kappa_1 - Wk_1_2*kappa_2 - Wk_1_3*kappa_3 + b_1;
     const double bn_2 = -Wk_2_2*kappa_2 - Wk_2_3*kappa_3 + b_2;
     const double bn_3 = -Wk_6_1*kappa_1 - Wk_6_2*kappa_2 - Wk_6_3*kappa_3 + b_6;
-    const double t27 = 0.5*G_2_12;
-    const double t28 = -Wn_6_2 - t27;
-    const double t29 = -Wn_6_3 - t27;
-    const double det_Wn = -0.8660254037844386*t28 - 0.8660254037844386*t29;
-    const double t30 = (1.0/det_Wn);
-    const double t31 = -0.5*bn_3;
-    const double nu_1 = t30*(bn_1*(-0.5*Wn_6_2 + 0.5*Wn_6_3) - 0.8660254037844386*(Wn_6_2*bn_2 + t31) - 0.8660254037844386*(Wn_6_3*bn_2 + t31));
-    const double t32 = 0.8660254037844386*(-G_2_12*bn_2 - bn_3);
-    const double nu_2 = t30*(-bn_1*t29 - t32);
-    const double nu_3 = t30*(bn_1*t28 - t32);
-    const double lambda_1_x = core->cp_1*kappa_1 + t6;
+    const double t45 = 0.5*G_2_12;
+    const double t46 = -Wn_6_2 - t45;
+    const double t47 = -Wn_6_3 - t45;
+    const double det_Wn = -0.8660254037844386*t46 - 0.8660254037844386*t47;
+    const double t48 = (1.0/det_Wn);
+    const double t49 = -0.5*bn_3;
+    const double nu_1 = t48*(bn_1*(-0.5*Wn_6_2 + 0.5*Wn_6_3) - 0.8660254037844386*(Wn_6_2*bn_2 + t49) - 0.8660254037844386*(Wn_6_3*bn_2 + t49));
+    const double t50 = 0.8660254037844386*(-G_2_12*bn_2 - bn_3);
+    const double nu_2 = t48*(-bn_1*t47 - t50);
+    const double nu_3 = t48*(bn_1*t46 - t50);
+    const double lambda_1_x = core->cp_1*kappa_1 + t24;
     const double lambda_1_y = nu_1;
     const double lambda_1_z = kappa_1*wl_1_z + mu_1*tl_1_z;
-    const double t33 = 0.5*nu_2;
-    const double lambda_2_x = kappa_2*wl_2_x - 1.7320508075688772*t33 + t7;
-    const double lambda_2_y = kappa_2*wl_2_y - t33 + t9;
+    const double t51 = 0.5*nu_2;
+    const double lambda_2_x = kappa_2*wl_2_x + t25 - 1.7320508075688772*t51;
+    const double lambda_2_y = kappa_2*wl_2_y + t27 - t51;
     const double lambda_2_z = kappa_2*wl_2_z + mu_2*tl_2_z;
-    const double t34 = 0.5*nu_3;
-    const double lambda_3_x = kappa_3*wl_3_x + 1.7320508075688772*t34 + t8;
-    const double lambda_3_y = kappa_3*wl_3_y + t10 - t34;
+    const double t52 = 0.5*nu_3;
+    const double lambda_3_x = kappa_3*wl_3_x + t26 + 1.7320508075688772*t52;
+    const double lambda_3_y = kappa_3*wl_3_y + t28 - t52;
     const double lambda_3_z = kappa_3*wl_3_z + mu_3*tl_3_z;
 
     const double lam[9] = {lambda_1_x, lambda_1_y, lambda_1_z, lambda_2_x, lambda_2_y, lambda_2_z, lambda_3_x, lambda_3_y, lambda_3_z};
@@ -1791,4 +1796,276 @@ int pmleg_foot_force(const pmleg_geometry *g, const double x[3], const double xd
     const int s = tau == NULL || f_foot == NULL || !pmleg_finite3(tau) ? PMLEG_E_INPUT
                                                                       : pmleg_dynamics_prepare(g, x, xd, xdd, zero, &core);
     return s != PMLEG_OK ? s : pmleg_dynamics_solve(g, &core, zero, NULL, NULL, NULL, tau, f_foot);
+}
+
+/* ---- forward dynamics ---------------------------------------------------------- */
+
+/* The statements that pmleg_mass_matrix and pmleg_forward_dynamics share (the "inertia"
+ * blocks of the derivation), after the core levels: writes the steps they read
+ * afterwards to out, in this order:
+ * dtheta_1_dz, dtheta_1_dpsi_x, dtheta_1_dpsi_y, dphi_1_dz, dphi_1_dpsi_x,
+ * dphi_1_dpsi_y, dtheta_2_dz, dtheta_2_dpsi_x, dtheta_2_dpsi_y, dphi_2_dz,
+ * dphi_2_dpsi_x, dphi_2_dpsi_y, dtheta_3_dz, dtheta_3_dpsi_x, dtheta_3_dpsi_y,
+ * dphi_3_dz, dphi_3_dpsi_x, dphi_3_dpsi_y, M_11, M_12, M_13, M_22, M_23, M_33. */
+static PMLEG_NOINLINE void pmleg_inertia(const pmleg_geometry *g, const pmleg_core *core,
+                                       double out[24])
+{
+    const double l1 = g->l1;
+    const double l2 = g->l2;
+    const double m1 = g->m1;
+    const double m2 = g->m2;
+    const double mp = g->mp;
+    const double d1 = g->d1;
+    const double d2 = g->d2;
+    const double dp = g->dp;
+    const double i1 = g->i1;
+    const double i2 = g->i2;
+    const double ip_xx = g->ip[0];
+    const double ip_yy = g->ip[1];
+    const double ip_zz = g->ip[2];
+
+    /* inertia: task motions of the coordinates Jq = dq/dx (forward mode) (66 ops) */
+    const double t0 = 2.0/core->E_1;
+    const double t1 = l2*t0;
+    const double dtheta_1_dz = core->sp_1*t1;
+    const double dtheta_1_dpsi_x = t1*(-core->cp_1*core->dr_1_dpsi_x + core->dz_1_dpsi_x*core->sp_1);
+    const double dtheta_1_dpsi_y = t1*(-core->cp_1*core->dr_1_dpsi_y + core->dz_1_dpsi_y*core->sp_1);
+    const double t2 = l1*t0;
+    const double dphi_1_dz = -core->st_1*t2;
+    const double dphi_1_dpsi_x = t2*(core->ct_1*core->dr_1_dpsi_x - core->dz_1_dpsi_x*core->st_1);
+    const double dphi_1_dpsi_y = t2*(core->ct_1*core->dr_1_dpsi_y - core->dz_1_dpsi_y*core->st_1);
+    const double t3 = 2.0/core->E_2;
+    const double t4 = l2*t3;
+    const double dtheta_2_dz = core->sp_2*t4;
+    const double dtheta_2_dpsi_x = t4*(-core->cp_2*core->dr_2_dpsi_x + core->dz_2_dpsi_x*core->sp_2);
+    const double dtheta_2_dpsi_y = t4*(-core->cp_2*core->dr_2_dpsi_y + core->dz_2_dpsi_y*core->sp_2);
+    const double t5 = l1*t3;
+    const double dphi_2_dz = -core->st_2*t5;
+    const double dphi_2_dpsi_x = t5*(core->ct_2*core->dr_2_dpsi_x - core->dz_2_dpsi_x*core->st_2);
+    const double dphi_2_dpsi_y = t5*(core->ct_2*core->dr_2_dpsi_y - core->dz_2_dpsi_y*core->st_2);
+    const double t6 = 2.0/core->E_3;
+    const double t7 = l2*t6;
+    const double dtheta_3_dz = core->sp_3*t7;
+    const double dtheta_3_dpsi_x = t7*(-core->cp_3*core->dr_3_dpsi_x + core->dz_3_dpsi_x*core->sp_3);
+    const double dtheta_3_dpsi_y = t7*(-core->cp_3*core->dr_3_dpsi_y + core->dz_3_dpsi_y*core->sp_3);
+    const double t8 = l1*t6;
+    const double dphi_3_dz = -core->st_3*t8;
+    const double dphi_3_dpsi_x = t8*(core->ct_3*core->dr_3_dpsi_x - core->dz_3_dpsi_x*core->st_3);
+    const double dphi_3_dpsi_y = t8*(core->ct_3*core->dr_3_dpsi_y - core->dz_3_dpsi_y*core->st_3);
+    /* inertia: generalised inertia M_q = d^2 T / dqdot^2 at the pose (its nonzero entries) (51 ops) */
+    const double t9 = (d1*d1)*m1 + i1 + (l1*l1)*m2;
+    const double Mq_1_1 = t9;
+    const double t10 = d2*l1*m2;
+    const double Mq_1_4 = t10*(core->cp_1*core->ct_1 + core->sp_1*core->st_1);
+    const double Mq_2_2 = t9;
+    const double Mq_2_5 = t10*(core->cp_2*core->ct_2 + core->sp_2*core->st_2);
+    const double Mq_3_3 = t9;
+    const double Mq_3_6 = t10*(core->cp_3*core->ct_3 + core->sp_3*core->st_3);
+    const double t11 = (d2*d2)*m2 + i2;
+    const double Mq_4_4 = t11;
+    const double Mq_5_5 = t11;
+    const double Mq_6_6 = t11;
+    const double t12 = dp*mp;
+    const double t13 = core->c_y*t12;
+    const double Mq_7_11 = t13;
+    const double Mq_8_10 = -core->c_x*t13;
+    const double t14 = core->s_y*t12;
+    const double Mq_8_11 = core->s_x*t14;
+    const double Mq_9_10 = -core->s_x*t13;
+    const double Mq_9_11 = -core->c_x*t14;
+    const double t15 = (dp*dp)*mp;
+    const double t16 = (core->c_z*core->c_z);
+    const double t17 = ip_xx - ip_yy;
+    const double Mq_10_10 = (core->c_y*core->c_y)*(ip_yy - ip_zz + t15 + t16*t17) + ip_zz;
+    const double Mq_10_11 = core->c_y*core->c_z*core->s_z*t17;
+    const double Mq_10_12 = ip_zz*core->s_y;
+    const double Mq_11_11 = ip_xx + t15 - t16*t17;
+    /* inertia: task-space inertia M = Jq^T (M_q Jq) (166 ops) */
+    const double Lq_1_1 = Mq_1_1*dtheta_1_dz + Mq_1_4*dphi_1_dz;
+    const double Lq_1_2 = Mq_1_1*dtheta_1_dpsi_x + Mq_1_4*dphi_1_dpsi_x;
+    const double Lq_1_3 = Mq_1_1*dtheta_1_dpsi_y + Mq_1_4*dphi_1_dpsi_y;
+    const double Lq_2_1 = Mq_2_2*dtheta_2_dz + Mq_2_5*dphi_2_dz;
+    const double Lq_2_2 = Mq_2_2*dtheta_2_dpsi_x + Mq_2_5*dphi_2_dpsi_x;
+    const double Lq_2_3 = Mq_2_2*dtheta_2_dpsi_y + Mq_2_5*dphi_2_dpsi_y;
+    const double Lq_3_1 = Mq_3_3*dtheta_3_dz + Mq_3_6*dphi_3_dz;
+    const double Lq_3_2 = Mq_3_3*dtheta_3_dpsi_x + Mq_3_6*dphi_3_dpsi_x;
+    const double Lq_3_3 = Mq_3_3*dtheta_3_dpsi_y + Mq_3_6*dphi_3_dpsi_y;
+    const double Lq_4_1 = Mq_1_4*dtheta_1_dz + Mq_4_4*dphi_1_dz;
+    const double Lq_4_2 = Mq_1_4*dtheta_1_dpsi_x + Mq_4_4*dphi_1_dpsi_x;
+    const double Lq_4_3 = Mq_1_4*dtheta_1_dpsi_y + Mq_4_4*dphi_1_dpsi_y;
+    const double Lq_5_1 = Mq_2_5*dtheta_2_dz + Mq_5_5*dphi_2_dz;
+    const double Lq_5_2 = Mq_2_5*dtheta_2_dpsi_x + Mq_5_5*dphi_2_dpsi_x;
+    const double Lq_5_3 = Mq_2_5*dtheta_2_dpsi_y + Mq_5_5*dphi_2_dpsi_y;
+    const double Lq_6_1 = Mq_3_6*dtheta_3_dz + Mq_6_6*dphi_3_dz;
+    const double Lq_6_2 = Mq_3_6*dtheta_3_dpsi_x + Mq_6_6*dphi_3_dpsi_x;
+    const double Lq_6_3 = Mq_3_6*dtheta_3_dpsi_y + Mq_6_6*dphi_3_dpsi_y;
+    const double Lq_7_2 = core->dO7x_dpsi_x*mp;
+    const double Lq_7_3 = Mq_7_11 + core->dO7x_dpsi_y*mp;
+    const double Lq_8_2 = Mq_8_10 + core->dO7y_dpsi_x*mp;
+    const double Lq_8_3 = Mq_8_11 + core->dO7y_dpsi_y*mp;
+    const double Lq_10_2 = Mq_10_10 + Mq_10_12*core->dpsi_z_dpsi_x + Mq_8_10*core->dO7y_dpsi_x;
+    const double Lq_10_3 = Mq_10_11 + Mq_10_12*core->dpsi_z_dpsi_y + Mq_8_10*core->dO7y_dpsi_y;
+    const double Lq_11_3 = Mq_11_11 + Mq_7_11*core->dO7x_dpsi_y + Mq_8_11*core->dO7y_dpsi_y;
+    const double Lq_12_2 = Mq_10_12 + core->dpsi_z_dpsi_x*ip_zz;
+    const double Lq_12_3 = core->dpsi_z_dpsi_y*ip_zz;
+    const double M_11 = Lq_1_1*dtheta_1_dz + Lq_2_1*dtheta_2_dz + Lq_3_1*dtheta_3_dz + Lq_4_1*dphi_1_dz + Lq_5_1*dphi_2_dz + Lq_6_1*dphi_3_dz + mp;
+    const double M_12 = Lq_1_2*dtheta_1_dz + Lq_2_2*dtheta_2_dz + Lq_3_2*dtheta_3_dz + Lq_4_2*dphi_1_dz + Lq_5_2*dphi_2_dz + Lq_6_2*dphi_3_dz + Mq_9_10;
+    const double M_13 = Lq_1_3*dtheta_1_dz + Lq_2_3*dtheta_2_dz + Lq_3_3*dtheta_3_dz + Lq_4_3*dphi_1_dz + Lq_5_3*dphi_2_dz + Lq_6_3*dphi_3_dz + Mq_9_11;
+    const double M_22 = Lq_10_2 + Lq_12_2*core->dpsi_z_dpsi_x + Lq_1_2*dtheta_1_dpsi_x + Lq_2_2*dtheta_2_dpsi_x + Lq_3_2*dtheta_3_dpsi_x + Lq_4_2*dphi_1_dpsi_x + Lq_5_2*dphi_2_dpsi_x + Lq_6_2*dphi_3_dpsi_x + Lq_7_2*core->dO7x_dpsi_x + Lq_8_2*core->dO7y_dpsi_x;
+    const double M_23 = Lq_10_3 + Lq_12_3*core->dpsi_z_dpsi_x + Lq_1_3*dtheta_1_dpsi_x + Lq_2_3*dtheta_2_dpsi_x + Lq_3_3*dtheta_3_dpsi_x + Lq_4_3*dphi_1_dpsi_x + Lq_5_3*dphi_2_dpsi_x + Lq_6_3*dphi_3_dpsi_x + Lq_7_3*core->dO7x_dpsi_x + Lq_8_3*core->dO7y_dpsi_x;
+    const double M_33 = Lq_11_3 + Lq_12_3*core->dpsi_z_dpsi_y + Lq_1_3*dtheta_1_dpsi_y + Lq_2_3*dtheta_2_dpsi_y + Lq_3_3*dtheta_3_dpsi_y + Lq_4_3*dphi_1_dpsi_y + Lq_5_3*dphi_2_dpsi_y + Lq_6_3*dphi_3_dpsi_y + Lq_7_3*core->dO7x_dpsi_y + Lq_8_3*core->dO7y_dpsi_y;
+
+    out[0] = dtheta_1_dz;
+    out[1] = dtheta_1_dpsi_x;
+    out[2] = dtheta_1_dpsi_y;
+    out[3] = dphi_1_dz;
+    out[4] = dphi_1_dpsi_x;
+    out[5] = dphi_1_dpsi_y;
+    out[6] = dtheta_2_dz;
+    out[7] = dtheta_2_dpsi_x;
+    out[8] = dtheta_2_dpsi_y;
+    out[9] = dphi_2_dz;
+    out[10] = dphi_2_dpsi_x;
+    out[11] = dphi_2_dpsi_y;
+    out[12] = dtheta_3_dz;
+    out[13] = dtheta_3_dpsi_x;
+    out[14] = dtheta_3_dpsi_y;
+    out[15] = dphi_3_dz;
+    out[16] = dphi_3_dpsi_x;
+    out[17] = dphi_3_dpsi_y;
+    out[18] = M_11;
+    out[19] = M_12;
+    out[20] = M_13;
+    out[21] = M_22;
+    out[22] = M_23;
+    out[23] = M_33;
+}
+
+int pmleg_mass_matrix(const pmleg_geometry *g, const double x[3], double M[9])
+{
+    if (g == NULL || x == NULL || M == NULL || !pmleg_task_ok(x))
+        return PMLEG_E_INPUT;
+    {
+        if (!pmleg_geometry_ok(g, 0x0ffefUL))   /* b, p, l1, l2, m1, m2, mp, d1, d2, dp, i1, i2, ip_xx, ip_yy, ip_zz */
+            return PMLEG_E_INPUT;
+
+        pmleg_core core;
+        int status = pmleg_core_pose(g, x, &core);
+        if (status != PMLEG_OK)
+            return status;
+        pmleg_core_dpose(g, x, &core);
+        pmleg_core_terms(g, x, &core);
+        status = pmleg_core_angles(g, x, &core);
+        if (status != PMLEG_OK)
+            return status;
+        pmleg_core_jacobian(g, x, &core);
+
+
+        if (pmleg_type1(&core))
+            return PMLEG_E_SINGULAR;   /* near a type-1 singularity (|E_i| <= TYPE1_TOL |(A_i, B_i)|) */
+        /* inertia: inertia() (the statements of mass_matrix and forward_dynamics) (283 ops) */
+        double inertia_out[24];
+        pmleg_inertia(g, &core, inertia_out);
+        const double M_11 = inertia_out[18];
+        const double M_12 = inertia_out[19];
+        const double M_13 = inertia_out[20];
+        const double M_22 = inertia_out[21];
+        const double M_23 = inertia_out[22];
+        const double M_33 = inertia_out[23];
+
+        const double M_out[9] = {M_11, M_12, M_13, M_12, M_22, M_23, M_13, M_23, M_33};
+        if (pmleg_put(M_out, 9, M) != 0)
+            return PMLEG_E_SINGULAR;
+
+    }
+    return PMLEG_OK;
+}
+
+/* The statements of pmleg_forward_dynamics after its core levels, in a frame of their own (not
+ * on the stack with the levels' frames): writes the outputs only on success. */
+static PMLEG_NOINLINE int pmleg_forward_dynamics_tail(const pmleg_geometry *g, const pmleg_core *core,
+                                                      const double tau[3], const double f_foot[3],
+                                                      double xdd[3])
+{
+    const double leg = g->leg;
+
+    const double tau_m1 = tau[0];
+    const double tau_m2 = tau[1];
+    const double tau_m3 = tau[2];
+    const double f_x = f_foot[0];
+    const double f_y = f_foot[1];
+    const double f_z = f_foot[2];
+    if (pmleg_type1(core))
+        return PMLEG_E_SINGULAR;   /* near a type-1 singularity (|E_i| <= TYPE1_TOL |(A_i, B_i)|) */
+    /* inertia: inertia() (the statements of mass_matrix and forward_dynamics) (283 ops) */
+    double inertia_out[24];
+    pmleg_inertia(g, core, inertia_out);
+    const double dtheta_1_dz = inertia_out[0];
+    const double dtheta_1_dpsi_x = inertia_out[1];
+    const double dtheta_1_dpsi_y = inertia_out[2];
+    const double dphi_1_dz = inertia_out[3];
+    const double dphi_1_dpsi_x = inertia_out[4];
+    const double dphi_1_dpsi_y = inertia_out[5];
+    const double dtheta_2_dz = inertia_out[6];
+    const double dtheta_2_dpsi_x = inertia_out[7];
+    const double dtheta_2_dpsi_y = inertia_out[8];
+    const double dphi_2_dz = inertia_out[9];
+    const double dphi_2_dpsi_x = inertia_out[10];
+    const double dphi_2_dpsi_y = inertia_out[11];
+    const double dtheta_3_dz = inertia_out[12];
+    const double dtheta_3_dpsi_x = inertia_out[13];
+    const double dtheta_3_dpsi_y = inertia_out[14];
+    const double dphi_3_dz = inertia_out[15];
+    const double dphi_3_dpsi_x = inertia_out[16];
+    const double dphi_3_dpsi_y = inertia_out[17];
+    const double M_11 = inertia_out[18];
+    const double M_12 = inertia_out[19];
+    const double M_13 = inertia_out[20];
+    const double M_22 = inertia_out[21];
+    const double M_23 = inertia_out[22];
+    const double M_33 = inertia_out[23];
+    /* generalised forces on the task motions: J^T tau + (dF/dx)^T f - Jq^T L (75 ops) */
+    const double t18 = -core->L_1 + tau_m1;
+    const double t19 = -core->L_2 + tau_m2;
+    const double t20 = -core->L_3 + tau_m3;
+    const double r_x_1 = -core->L_4*dphi_1_dz - core->L_5*dphi_2_dz - core->L_6*dphi_3_dz - core->L_9 + dtheta_1_dz*t18 + dtheta_2_dz*t19 + dtheta_3_dz*t20 + f_z;
+    const double t21 = core->c_y*leg;
+    const double r_x_2 = -core->L_10 - core->L_12*core->dpsi_z_dpsi_x - core->L_4*dphi_1_dpsi_x - core->L_5*dphi_2_dpsi_x - core->L_6*dphi_3_dpsi_x - core->L_7*core->dO7x_dpsi_x - core->L_8*core->dO7y_dpsi_x + core->c_y*f_z*leg*core->s_x + core->dO7x_dpsi_x*f_x + dtheta_1_dpsi_x*t18 + dtheta_2_dpsi_x*t19 + dtheta_3_dpsi_x*t20 + f_y*(core->c_x*t21 + core->dO7y_dpsi_x);
+    const double r_x_3 = -core->L_11 - core->L_12*core->dpsi_z_dpsi_y - core->L_4*dphi_1_dpsi_y - core->L_5*dphi_2_dpsi_y - core->L_6*dphi_3_dpsi_y - core->L_7*core->dO7x_dpsi_y - core->L_8*core->dO7y_dpsi_y + core->c_x*f_z*leg*core->s_y + dtheta_1_dpsi_y*t18 + dtheta_2_dpsi_y*t19 + dtheta_3_dpsi_y*t20 + f_x*(core->dO7x_dpsi_y - t21) + f_y*(core->dO7y_dpsi_y - leg*core->s_x*core->s_y);
+    /* the inertia's measure det(M) / (M_11 M_22 M_33) (Hadamard: 1 diagonal, 0 singular) (14 ops) */
+    const double t22 = M_12*M_23 - M_13*M_22;
+    const double t23 = M_22*M_33 - (M_23*M_23);
+    const double t24 = M_12*M_33 - M_13*M_23;
+    const double det_M = M_11*t23 - M_12*t24 + M_13*t22;
+    if (!(det_M > PMLEG_DYN_TOL*M_11*M_22*M_33))
+        return PMLEG_E_SINGULAR;   /* the task-space inertia is singular (a leg without mass) */
+    /* task acceleration xddot from M xddot = r (Cramer) (28 ops) */
+    const double t25 = (1.0/det_M);
+    const double t26 = M_22*r_x_3 - M_23*r_x_2;
+    const double t27 = -M_23*r_x_3 + M_33*r_x_2;
+    const double xdd_x_1 = t25*(-M_12*t27 - M_13*t26 + r_x_1*t23);
+    const double t28 = M_12*r_x_3 - M_13*r_x_2;
+    const double xdd_x_2 = t25*(M_11*t27 + M_13*t28 - r_x_1*t24);
+    const double xdd_x_3 = t25*(M_11*t26 - M_12*t28 + r_x_1*t22);
+
+    const double xdd_out[3] = {xdd_x_1, xdd_x_2, xdd_x_3};
+    if (pmleg_put(xdd_out, 3, xdd) != 0)
+        return PMLEG_E_SINGULAR;
+
+    return PMLEG_OK;
+}
+
+int pmleg_forward_dynamics(const pmleg_geometry *g, const double x[3], const double xd[3],
+                           const double tau[3], const double f_foot[3], double xdd[3])
+{
+    if (tau == NULL || xdd == NULL || !pmleg_finite3(tau))
+        return PMLEG_E_INPUT;
+    {
+        static const double xdd_fixed[3] = {0.0, 0.0, 0.0};
+        pmleg_core core;
+        const int status = pmleg_dynamics_prepare(g, x, xd, xdd_fixed, f_foot, &core);   /* the other inputs, the geometry, the core levels */
+        if (status != PMLEG_OK)
+            return status;
+        return pmleg_forward_dynamics_tail(g, &core, tau, f_foot, xdd);
+    }
 }

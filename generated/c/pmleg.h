@@ -331,6 +331,50 @@ int pmleg_leg_update(const pmleg_geometry *g, const double x[3], const double xd
 int pmleg_foot_force(const pmleg_geometry *g, const double x[3], const double xd[3], const double xdd[3],
                      const double tau[3], double f_foot[3]);
 
+/*
+ * Task-space inertia M(x): the kinetic energy is T = 1/2 xd^T M xd.
+ *
+ * x[3]      task coordinates (z [m], psi_x [rad], psi_y [rad]), |psi| < pi/2
+ * M[9]      out: row-major 3x3, symmetric, positive definite: M[0] [kg], M[1], M[2],
+ *           M[3], M[6] [kg m], the rest [kg m^2]
+ *
+ * Jq = dq/dx over the 12 generalised coordinates, M_q the generalised inertia of
+ * the 7 bodies (the energies of pmleg_inverse_dynamics).
+ * PMLEG_E_SINGULAR near a type-1 singularity: |E_i| <= PMLEG_TYPE1_TOL sqrt(A_i^2 +
+ * B_i^2);
+ * PMLEG_E_UNREACHABLE where the IK has no solution.
+ *
+ * Implements: derive/dynamics.py add_mass_matrix (M = Jq^T M_q Jq, M_q = d^2 T / dqdot^2)
+ * Cost: 674 ops.
+ */
+int pmleg_mass_matrix(const pmleg_geometry *g, const double x[3], double M[9]);
+
+/*
+ * Forward dynamics: the task acceleration that the actuator torques tau and the
+ * foot force f_foot produce at (x, xd); the exact inverse of
+ * pmleg_inverse_dynamics in xdd.
+ *
+ * x[3]      task coordinates (z [m], psi_x [rad], psi_y [rad]), |psi| < pi/2
+ * xd[3]     task velocity (m/s, rad/s, rad/s)
+ * tau[3]    actuator torques about the joint axes, positive increasing theta [N m]
+ * f_foot[3] force the environment exerts on the foot centre, base frame [N]
+ * xdd[3]    out: task acceleration (m/s^2, rad/s^2, rad/s^2)
+ *
+ * Lagrange's equations projected on the task motions (the constraint forces do no
+ * work on them): M xdd = J^T tau + (dF/dx)^T f_foot - Jq^T L(xdd = 0), M of
+ * pmleg_mass_matrix. No multiplier is solved for, so it is defined through
+ * type-2 singularities too, where pmleg_inverse_dynamics refuses.
+ * PMLEG_E_SINGULAR at type-1 singularities (as pmleg_jacobian) and where M is singular
+ * (its measure det(M) / (M_11 M_22 M_33) at or below PMLEG_DYN_TOL: a leg without
+ * mass);
+ * PMLEG_E_UNREACHABLE where the IK has no solution.
+ *
+ * Implements: derive/dynamics.py forward_dynamics_program
+ * Cost: 1319 ops.
+ */
+int pmleg_forward_dynamics(const pmleg_geometry *g, const double x[3], const double xd[3],
+                           const double tau[3], const double f_foot[3], double xdd[3]);
+
 #ifdef __cplusplus
 }
 #endif

@@ -88,6 +88,32 @@ static int pmlegf_put(const float *src, int n, float *dst)
     return 0;
 }
 
+/* Whether the geometry fields in `used` (bit k: the k-th number of the struct, in
+ * declaration order) are finite, the lengths among them > 0 and the masses and
+ * inertias >= 0 (a NaN fails every test). The functions of the control tick check
+ * their fields inline instead (derive/emit.py INLINE_CHECKS). */
+static PMLEGF_NOINLINE int pmlegf_geometry_ok(const pmlegf_geometry *g, unsigned long used)
+{
+    static const unsigned short at[17] = {
+        offsetof(pmlegf_geometry, b), offsetof(pmlegf_geometry, p), offsetof(pmlegf_geometry, l1),
+        offsetof(pmlegf_geometry, l2), offsetof(pmlegf_geometry, leg), offsetof(pmlegf_geometry, m1),
+        offsetof(pmlegf_geometry, m2), offsetof(pmlegf_geometry, mp), offsetof(pmlegf_geometry, d1),
+        offsetof(pmlegf_geometry, d2), offsetof(pmlegf_geometry, dp), offsetof(pmlegf_geometry, i1),
+        offsetof(pmlegf_geometry, i2), offsetof(pmlegf_geometry, ip[0]), offsetof(pmlegf_geometry, ip[1]),
+        offsetof(pmlegf_geometry, ip[2]), offsetof(pmlegf_geometry, g)
+    };
+    /* 1: a length, > 0; 2: a mass or an inertia, >= 0; 0: finite */
+    static const unsigned char rule[17] = {1, 1, 1, 1, 1, 2, 2, 2, 0, 0, 0, 2, 2, 2, 2, 2, 0};
+    int k;
+    for (k = 0; used != 0UL; ++k, used >>= 1) {
+        const float v = *(const float *)(const void *)((const char *)g + at[k]);
+        if ((used & 1UL) && (!(v - v == 0.0f) || (rule[k] == 1 && !(v > 0.0f)) ||
+                             (rule[k] == 2 && !(v >= 0.0f))))
+            return 0;
+    }
+    return 1;
+}
+
 /* Task coordinates are finite with |psi_x|, |psi_y| < pi/2 (NaN fails the comparisons). */
 static inline int pmlegf_task_ok(const float x[3])
 {
@@ -887,12 +913,8 @@ int pmlegf_platform(const pmlegf_geometry *g, const float x[3], float pose[6])
     if (g == NULL || x == NULL || pose == NULL || !pmlegf_task_ok(x))
         return PMLEGF_E_INPUT;
     {
-        {   /* geometry: finite, lengths > 0 */
-            const float g_zero = (g->p - g->p);
-            const float g_len = g->p;
-            if (!(g_zero == 0.0f && g_len > 0.0f))
-                return PMLEGF_E_INPUT;
-        }
+        if (!pmlegf_geometry_ok(g, 0x00002UL))   /* p */
+            return PMLEGF_E_INPUT;
 
         pmlegf_core core;
         int status = pmlegf_core_pose(g, x, &core);
@@ -909,6 +931,7 @@ int pmlegf_platform(const pmlegf_geometry *g, const float x[3], float pose[6])
         const float pose_out[6] = {core.O7x, core.O7y, z, psi_x, psi_y, psi_z};
         if (pmlegf_put(pose_out, 6, pose) != 0)
             return PMLEGF_E_SINGULAR;
+
     }
     return PMLEGF_OK;
 }
@@ -961,6 +984,7 @@ PMLEGF_FLATTEN int pmlegf_ik(const pmlegf_geometry *g, const float x[3], float t
         theta[0] = theta_out[0];
         theta[1] = theta_out[1];
         theta[2] = theta_out[2];
+
     }
     return PMLEGF_OK;
 }
@@ -972,12 +996,8 @@ int pmlegf_foot(const pmlegf_geometry *g, const float x[3], float foot[3])
     if (g == NULL || x == NULL || foot == NULL || !pmlegf_task_ok(x))
         return PMLEGF_E_INPUT;
     {
-        {   /* geometry: finite, lengths > 0 */
-            const float g_zero = (g->p - g->p) + (g->leg - g->leg);
-            const float g_len = pmlegf_min(g->p, g->leg);
-            if (!(g_zero == 0.0f && g_len > 0.0f))
-                return PMLEGF_E_INPUT;
-        }
+        if (!pmlegf_geometry_ok(g, 0x00012UL))   /* p, leg */
+            return PMLEGF_E_INPUT;
 
         pmlegf_core core;
         int status = pmlegf_core_pose(g, x, &core);
@@ -991,6 +1011,7 @@ int pmlegf_foot(const pmlegf_geometry *g, const float x[3], float foot[3])
         const float foot_out[3] = {core.F_x, core.F_y, core.F_z};
         if (pmlegf_put(foot_out, 3, foot) != 0)
             return PMLEGF_E_SINGULAR;
+
     }
     return PMLEGF_OK;
 }
@@ -1002,12 +1023,8 @@ int pmlegf_foot_ik_approx(const pmlegf_geometry *g, const float foot[3], float x
     if (g == NULL || foot == NULL || x == NULL || !pmlegf_finite3(foot))
         return PMLEGF_E_INPUT;
     {
-        {   /* geometry: finite, lengths > 0 */
-            const float g_zero = (g->leg - g->leg);
-            const float g_len = g->leg;
-            if (!(g_zero == 0.0f && g_len > 0.0f))
-                return PMLEGF_E_INPUT;
-        }
+        if (!pmlegf_geometry_ok(g, 0x00010UL))   /* leg */
+            return PMLEGF_E_INPUT;
 
         const float leg = g->leg;
 
@@ -1030,6 +1047,7 @@ int pmlegf_foot_ik_approx(const pmlegf_geometry *g, const float foot[3], float x
         const float x_out[3] = {z0, psi_x0, psi_y0};
         if (pmlegf_put(x_out, 3, x) != 0)
             return PMLEGF_E_SINGULAR;
+
     }
     return PMLEGF_OK;
 }
@@ -1156,13 +1174,8 @@ int pmlegf_foot_ik(const pmlegf_geometry *g, const float foot[3], float x[3])
     if (g == NULL || foot == NULL || x == NULL || !pmlegf_finite3(foot))
         return PMLEGF_E_INPUT;
     {
-        {   /* geometry: finite, lengths > 0 */
-            const float g_zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2) +
-                                 (g->leg - g->leg);
-            const float g_len = pmlegf_min(g->b, pmlegf_min(g->p, pmlegf_min(g->l1, pmlegf_min(g->l2, g->leg))));
-            if (!(g_zero == 0.0f && g_len > 0.0f))
-                return PMLEGF_E_INPUT;
-        }
+        if (!pmlegf_geometry_ok(g, 0x0001fUL))   /* b, p, l1, l2, leg */
+            return PMLEGF_E_INPUT;
 
     }
     /* First guess: the report's mapping; second: the home pose. */
@@ -1199,12 +1212,8 @@ int pmlegf_fk(const pmlegf_geometry *g, const float theta[3], const float x0[3],
     if (x0 != NULL && !pmlegf_task_ok(x0))
         return PMLEGF_E_INPUT;
     {
-        {   /* geometry: finite, lengths > 0 */
-            const float g_zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2);
-            const float g_len = pmlegf_min(g->b, pmlegf_min(g->p, pmlegf_min(g->l1, g->l2)));
-            if (!(g_zero == 0.0f && g_len > 0.0f))
-                return PMLEGF_E_INPUT;
-        }
+        if (!pmlegf_geometry_ok(g, 0x0000fUL))   /* b, p, l1, l2 */
+            return PMLEGF_E_INPUT;
 
     }
     for (k = 0; k < 3; ++k) {
@@ -1274,6 +1283,7 @@ int pmlegf_jacobian(const pmlegf_geometry *g, const float x[3], float J[9])
         const float J_out[9] = {J_11, J_12, J_13, J_21, J_22, J_23, J_31, J_32, J_33};
         if (pmlegf_put(J_out, 9, J) != 0)
             return PMLEGF_E_SINGULAR;
+
     }
     return PMLEGF_OK;
 }
@@ -1322,6 +1332,7 @@ int pmlegf_joint_rates(const pmlegf_geometry *g, const float x[3], const float x
         thetadd[0] = thetadd_out[0];
         thetadd[1] = thetadd_out[1];
         thetadd[2] = thetadd_out[2];
+
     }
     return PMLEGF_OK;
 }
@@ -1331,12 +1342,8 @@ int pmlegf_foot_jacobian(const pmlegf_geometry *g, const float x[3], float Jf[9]
     if (g == NULL || x == NULL || Jf == NULL || !pmlegf_task_ok(x))
         return PMLEGF_E_INPUT;
     {
-        {   /* geometry: finite, lengths > 0 */
-            const float g_zero = (g->p - g->p) + (g->leg - g->leg);
-            const float g_len = pmlegf_min(g->p, g->leg);
-            if (!(g_zero == 0.0f && g_len > 0.0f))
-                return PMLEGF_E_INPUT;
-        }
+        if (!pmlegf_geometry_ok(g, 0x00012UL))   /* p, leg */
+            return PMLEGF_E_INPUT;
 
         pmlegf_core core;
         int status = pmlegf_core_pose(g, x, &core);
@@ -1350,6 +1357,7 @@ int pmlegf_foot_jacobian(const pmlegf_geometry *g, const float x[3], float Jf[9]
         const float Jf_out[9] = {0.0f, core.dO7x_dpsi_x, core.dF_x_dpsi_y, 0.0f, core.dF_y_dpsi_x, core.dF_y_dpsi_y, 1.0f, core.dF_z_dpsi_x, core.dF_z_dpsi_y};
         if (pmlegf_put(Jf_out, 9, Jf) != 0)
             return PMLEGF_E_SINGULAR;
+
     }
     return PMLEGF_OK;
 }
@@ -1359,12 +1367,8 @@ int pmlegf_singularity(const pmlegf_geometry *g, const float x[3], float s[4])
     if (g == NULL || x == NULL || s == NULL || !pmlegf_task_ok(x))
         return PMLEGF_E_INPUT;
     {
-        {   /* geometry: finite, lengths > 0 */
-            const float g_zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2);
-            const float g_len = pmlegf_min(g->b, pmlegf_min(g->p, pmlegf_min(g->l1, g->l2)));
-            if (!(g_zero == 0.0f && g_len > 0.0f))
-                return PMLEGF_E_INPUT;
-        }
+        if (!pmlegf_geometry_ok(g, 0x0000fUL))   /* b, p, l1, l2 */
+            return PMLEGF_E_INPUT;
 
         pmlegf_core core;
         int status = pmlegf_core_pose(g, x, &core);
@@ -1384,6 +1388,7 @@ int pmlegf_singularity(const pmlegf_geometry *g, const float x[3], float s[4])
         const float s_out[4] = {core.Delta_1, core.Delta_2, core.Delta_3, det_Jx};
         if (pmlegf_put(s_out, 4, s) != 0)
             return PMLEGF_E_SINGULAR;
+
     }
     return PMLEGF_OK;
 }
@@ -1410,64 +1415,64 @@ static PMLEGF_NOINLINE int pmlegf_dynamics_lambda(const pmlegf_geometry *g, cons
     const float kappa_2 = kap[1];
     const float kappa_3 = kap[2];
     /* multipliers only: the bases in base coordinates; platform rows O7x, O7y, psi_z of W_k, W_n, b (139 ops) */
-    const float t0 = -core->sp_1;
-    const float tl_1_x = t0;
-    const float t1 = -core->cp_1;
-    const float tl_1_z = t1;
-    const float wl_1_z = t0;
-    const float t2 = 0.5f*core->sp_2;
-    const float tl_2_x = t2;
-    const float tl_2_y = -1.7320508f*t2;
+    const float t18 = -core->sp_1;
+    const float tl_1_x = t18;
+    const float t19 = -core->cp_1;
+    const float tl_1_z = t19;
+    const float wl_1_z = t18;
+    const float t20 = 0.5f*core->sp_2;
+    const float tl_2_x = t20;
+    const float tl_2_y = -1.7320508f*t20;
     const float tl_2_z = -core->cp_2;
-    const float t3 = 0.5f*core->cp_2;
-    const float wl_2_x = -t3;
-    const float wl_2_y = 1.7320508f*t3;
+    const float t21 = 0.5f*core->cp_2;
+    const float wl_2_x = -t21;
+    const float wl_2_y = 1.7320508f*t21;
     const float wl_2_z = -core->sp_2;
-    const float t4 = 0.5f*core->sp_3;
-    const float tl_3_x = t4;
-    const float tl_3_y = 1.7320508f*t4;
+    const float t22 = 0.5f*core->sp_3;
+    const float tl_3_x = t22;
+    const float tl_3_y = 1.7320508f*t22;
     const float tl_3_z = -core->cp_3;
-    const float t5 = 0.5f*core->cp_3;
-    const float wl_3_x = -t5;
-    const float wl_3_y = -1.7320508f*t5;
+    const float t23 = 0.5f*core->cp_3;
+    const float wl_3_x = -t23;
+    const float wl_3_y = -1.7320508f*t23;
     const float wl_3_z = -core->sp_3;
-    const float Wk_1_1 = t1;
+    const float Wk_1_1 = t19;
     const float Wk_1_2 = -wl_2_x;
     const float Wk_1_3 = -wl_3_x;
-    const float t6 = mu_1*tl_1_x;
-    const float t7 = mu_2*tl_2_x;
-    const float t8 = mu_3*tl_3_x;
-    const float b_1 = core->L_7 - f_x + t6 + t7 + t8;
+    const float t24 = mu_1*tl_1_x;
+    const float t25 = mu_2*tl_2_x;
+    const float t26 = mu_3*tl_3_x;
+    const float b_1 = core->L_7 - f_x + t24 + t25 + t26;
     const float Wk_2_2 = -wl_2_y;
     const float Wk_2_3 = -wl_3_y;
-    const float t9 = mu_2*tl_2_y;
-    const float t10 = mu_3*tl_3_y;
-    const float b_2 = core->L_8 - f_y + t10 + t9;
-    const float t11 = p*core->s_z;
-    const float t12 = core->c_y*t11;
-    const float G_1_12 = t12;
-    const float t13 = core->c_z*p;
-    const float t14 = core->c_x*t13;
-    const float G_2_12 = p*core->s_x*core->s_y*core->s_z - t14;
-    const float t15 = core->s_x*t13;
-    const float t16 = core->s_y*t11;
-    const float t17 = core->c_x*t16;
-    const float G_3_12 = -t15 - t17;
-    const float t18 = 0.5f*t12;
-    const float t19 = 0.8660254f*core->c_y*t13;
-    const float G_4_12 = -t18 + t19;
-    const float t20 = 0.5f*core->s_x*t16;
-    const float t21 = 0.8660254f*t11;
-    const float t22 = 0.8660254f*core->s_y;
-    const float t23 = core->c_x*t21 + t15*t22;
-    const float G_5_12 = 0.5f*t14 - t20 + t23;
-    const float t24 = core->s_x*t21;
-    const float t25 = t14*t22;
-    const float t26 = 0.5f*t15 + 0.5f*t17;
-    const float G_6_12 = t24 - t25 + t26;
-    const float G_7_12 = -t18 - t19;
-    const float G_8_12 = 0.5f*core->c_x*core->c_z*p - t20 - t23;
-    const float G_9_12 = -t24 + t25 + t26;
+    const float t27 = mu_2*tl_2_y;
+    const float t28 = mu_3*tl_3_y;
+    const float b_2 = core->L_8 - f_y + t27 + t28;
+    const float t29 = p*core->s_z;
+    const float t30 = core->c_y*t29;
+    const float G_1_12 = t30;
+    const float t31 = core->c_z*p;
+    const float t32 = core->c_x*t31;
+    const float G_2_12 = p*core->s_x*core->s_y*core->s_z - t32;
+    const float t33 = core->s_x*t31;
+    const float t34 = core->s_y*t29;
+    const float t35 = core->c_x*t34;
+    const float G_3_12 = -t33 - t35;
+    const float t36 = 0.5f*t30;
+    const float t37 = 0.8660254f*core->c_y*t31;
+    const float G_4_12 = -t36 + t37;
+    const float t38 = 0.5f*core->s_x*t34;
+    const float t39 = 0.8660254f*t29;
+    const float t40 = 0.8660254f*core->s_y;
+    const float t41 = core->c_x*t39 + t33*t40;
+    const float G_5_12 = 0.5f*t32 - t38 + t41;
+    const float t42 = core->s_x*t39;
+    const float t43 = t32*t40;
+    const float t44 = 0.5f*t33 + 0.5f*t35;
+    const float G_6_12 = t42 - t43 + t44;
+    const float G_7_12 = -t36 - t37;
+    const float G_8_12 = 0.5f*core->c_x*core->c_z*p - t38 - t41;
+    const float G_9_12 = -t42 + t43 + t44;
     const float Wk_6_1 = G_1_12*core->cp_1 + G_3_12*wl_1_z;
     const float Wk_6_2 = G_4_12*wl_2_x + G_5_12*wl_2_y + G_6_12*wl_2_z;
     const float Wk_6_3 = G_7_12*wl_3_x + G_8_12*wl_3_y + G_9_12*wl_3_z;
@@ -1478,26 +1483,26 @@ static PMLEGF_NOINLINE int pmlegf_dynamics_lambda(const pmlegf_geometry *g, cons
     const float bn_1 = -Wk_1_1*kappa_1 - Wk_1_2*kappa_2 - Wk_1_3*kappa_3 + b_1;
     const float bn_2 = -Wk_2_2*kappa_2 - Wk_2_3*kappa_3 + b_2;
     const float bn_3 = -Wk_6_1*kappa_1 - Wk_6_2*kappa_2 - Wk_6_3*kappa_3 + b_6;
-    const float t27 = 0.5f*G_2_12;
-    const float t28 = -Wn_6_2 - t27;
-    const float t29 = -Wn_6_3 - t27;
-    const float det_Wn = -0.8660254f*t28 - 0.8660254f*t29;
-    const float t30 = (1.0f/det_Wn);
-    const float t31 = -0.5f*bn_3;
-    const float nu_1 = t30*(bn_1*(-0.5f*Wn_6_2 + 0.5f*Wn_6_3) - 0.8660254f*(Wn_6_2*bn_2 + t31) - 0.8660254f*(Wn_6_3*bn_2 + t31));
-    const float t32 = 0.8660254f*(-G_2_12*bn_2 - bn_3);
-    const float nu_2 = t30*(-bn_1*t29 - t32);
-    const float nu_3 = t30*(bn_1*t28 - t32);
-    const float lambda_1_x = core->cp_1*kappa_1 + t6;
+    const float t45 = 0.5f*G_2_12;
+    const float t46 = -Wn_6_2 - t45;
+    const float t47 = -Wn_6_3 - t45;
+    const float det_Wn = -0.8660254f*t46 - 0.8660254f*t47;
+    const float t48 = (1.0f/det_Wn);
+    const float t49 = -0.5f*bn_3;
+    const float nu_1 = t48*(bn_1*(-0.5f*Wn_6_2 + 0.5f*Wn_6_3) - 0.8660254f*(Wn_6_2*bn_2 + t49) - 0.8660254f*(Wn_6_3*bn_2 + t49));
+    const float t50 = 0.8660254f*(-G_2_12*bn_2 - bn_3);
+    const float nu_2 = t48*(-bn_1*t47 - t50);
+    const float nu_3 = t48*(bn_1*t46 - t50);
+    const float lambda_1_x = core->cp_1*kappa_1 + t24;
     const float lambda_1_y = nu_1;
     const float lambda_1_z = kappa_1*wl_1_z + mu_1*tl_1_z;
-    const float t33 = 0.5f*nu_2;
-    const float lambda_2_x = kappa_2*wl_2_x - 1.7320508f*t33 + t7;
-    const float lambda_2_y = kappa_2*wl_2_y - t33 + t9;
+    const float t51 = 0.5f*nu_2;
+    const float lambda_2_x = kappa_2*wl_2_x + t25 - 1.7320508f*t51;
+    const float lambda_2_y = kappa_2*wl_2_y + t27 - t51;
     const float lambda_2_z = kappa_2*wl_2_z + mu_2*tl_2_z;
-    const float t34 = 0.5f*nu_3;
-    const float lambda_3_x = kappa_3*wl_3_x + 1.7320508f*t34 + t8;
-    const float lambda_3_y = kappa_3*wl_3_y + t10 - t34;
+    const float t52 = 0.5f*nu_3;
+    const float lambda_3_x = kappa_3*wl_3_x + t26 + 1.7320508f*t52;
+    const float lambda_3_y = kappa_3*wl_3_y + t28 - t52;
     const float lambda_3_z = kappa_3*wl_3_z + mu_3*tl_3_z;
 
     const float lam[9] = {lambda_1_x, lambda_1_y, lambda_1_z, lambda_2_x, lambda_2_y, lambda_2_z, lambda_3_x, lambda_3_y, lambda_3_z};
@@ -1783,4 +1788,276 @@ int pmlegf_foot_force(const pmlegf_geometry *g, const float x[3], const float xd
     const int s = tau == NULL || f_foot == NULL || !pmlegf_finite3(tau) ? PMLEGF_E_INPUT
                                                                       : pmlegf_dynamics_prepare(g, x, xd, xdd, zero, &core);
     return s != PMLEGF_OK ? s : pmlegf_dynamics_solve(g, &core, zero, NULL, NULL, NULL, tau, f_foot);
+}
+
+/* ---- forward dynamics ---------------------------------------------------------- */
+
+/* The statements that pmlegf_mass_matrix and pmlegf_forward_dynamics share (the "inertia"
+ * blocks of the derivation), after the core levels: writes the steps they read
+ * afterwards to out, in this order:
+ * dtheta_1_dz, dtheta_1_dpsi_x, dtheta_1_dpsi_y, dphi_1_dz, dphi_1_dpsi_x,
+ * dphi_1_dpsi_y, dtheta_2_dz, dtheta_2_dpsi_x, dtheta_2_dpsi_y, dphi_2_dz,
+ * dphi_2_dpsi_x, dphi_2_dpsi_y, dtheta_3_dz, dtheta_3_dpsi_x, dtheta_3_dpsi_y,
+ * dphi_3_dz, dphi_3_dpsi_x, dphi_3_dpsi_y, M_11, M_12, M_13, M_22, M_23, M_33. */
+static PMLEGF_NOINLINE void pmlegf_inertia(const pmlegf_geometry *g, const pmlegf_core *core,
+                                         float out[24])
+{
+    const float l1 = g->l1;
+    const float l2 = g->l2;
+    const float m1 = g->m1;
+    const float m2 = g->m2;
+    const float mp = g->mp;
+    const float d1 = g->d1;
+    const float d2 = g->d2;
+    const float dp = g->dp;
+    const float i1 = g->i1;
+    const float i2 = g->i2;
+    const float ip_xx = g->ip[0];
+    const float ip_yy = g->ip[1];
+    const float ip_zz = g->ip[2];
+
+    /* inertia: task motions of the coordinates Jq = dq/dx (forward mode) (66 ops) */
+    const float t0 = 2.0f/core->E_1;
+    const float t1 = l2*t0;
+    const float dtheta_1_dz = core->sp_1*t1;
+    const float dtheta_1_dpsi_x = t1*(-core->cp_1*core->dr_1_dpsi_x + core->dz_1_dpsi_x*core->sp_1);
+    const float dtheta_1_dpsi_y = t1*(-core->cp_1*core->dr_1_dpsi_y + core->dz_1_dpsi_y*core->sp_1);
+    const float t2 = l1*t0;
+    const float dphi_1_dz = -core->st_1*t2;
+    const float dphi_1_dpsi_x = t2*(core->ct_1*core->dr_1_dpsi_x - core->dz_1_dpsi_x*core->st_1);
+    const float dphi_1_dpsi_y = t2*(core->ct_1*core->dr_1_dpsi_y - core->dz_1_dpsi_y*core->st_1);
+    const float t3 = 2.0f/core->E_2;
+    const float t4 = l2*t3;
+    const float dtheta_2_dz = core->sp_2*t4;
+    const float dtheta_2_dpsi_x = t4*(-core->cp_2*core->dr_2_dpsi_x + core->dz_2_dpsi_x*core->sp_2);
+    const float dtheta_2_dpsi_y = t4*(-core->cp_2*core->dr_2_dpsi_y + core->dz_2_dpsi_y*core->sp_2);
+    const float t5 = l1*t3;
+    const float dphi_2_dz = -core->st_2*t5;
+    const float dphi_2_dpsi_x = t5*(core->ct_2*core->dr_2_dpsi_x - core->dz_2_dpsi_x*core->st_2);
+    const float dphi_2_dpsi_y = t5*(core->ct_2*core->dr_2_dpsi_y - core->dz_2_dpsi_y*core->st_2);
+    const float t6 = 2.0f/core->E_3;
+    const float t7 = l2*t6;
+    const float dtheta_3_dz = core->sp_3*t7;
+    const float dtheta_3_dpsi_x = t7*(-core->cp_3*core->dr_3_dpsi_x + core->dz_3_dpsi_x*core->sp_3);
+    const float dtheta_3_dpsi_y = t7*(-core->cp_3*core->dr_3_dpsi_y + core->dz_3_dpsi_y*core->sp_3);
+    const float t8 = l1*t6;
+    const float dphi_3_dz = -core->st_3*t8;
+    const float dphi_3_dpsi_x = t8*(core->ct_3*core->dr_3_dpsi_x - core->dz_3_dpsi_x*core->st_3);
+    const float dphi_3_dpsi_y = t8*(core->ct_3*core->dr_3_dpsi_y - core->dz_3_dpsi_y*core->st_3);
+    /* inertia: generalised inertia M_q = d^2 T / dqdot^2 at the pose (its nonzero entries) (51 ops) */
+    const float t9 = (d1*d1)*m1 + i1 + (l1*l1)*m2;
+    const float Mq_1_1 = t9;
+    const float t10 = d2*l1*m2;
+    const float Mq_1_4 = t10*(core->cp_1*core->ct_1 + core->sp_1*core->st_1);
+    const float Mq_2_2 = t9;
+    const float Mq_2_5 = t10*(core->cp_2*core->ct_2 + core->sp_2*core->st_2);
+    const float Mq_3_3 = t9;
+    const float Mq_3_6 = t10*(core->cp_3*core->ct_3 + core->sp_3*core->st_3);
+    const float t11 = (d2*d2)*m2 + i2;
+    const float Mq_4_4 = t11;
+    const float Mq_5_5 = t11;
+    const float Mq_6_6 = t11;
+    const float t12 = dp*mp;
+    const float t13 = core->c_y*t12;
+    const float Mq_7_11 = t13;
+    const float Mq_8_10 = -core->c_x*t13;
+    const float t14 = core->s_y*t12;
+    const float Mq_8_11 = core->s_x*t14;
+    const float Mq_9_10 = -core->s_x*t13;
+    const float Mq_9_11 = -core->c_x*t14;
+    const float t15 = (dp*dp)*mp;
+    const float t16 = (core->c_z*core->c_z);
+    const float t17 = ip_xx - ip_yy;
+    const float Mq_10_10 = (core->c_y*core->c_y)*(ip_yy - ip_zz + t15 + t16*t17) + ip_zz;
+    const float Mq_10_11 = core->c_y*core->c_z*core->s_z*t17;
+    const float Mq_10_12 = ip_zz*core->s_y;
+    const float Mq_11_11 = ip_xx + t15 - t16*t17;
+    /* inertia: task-space inertia M = Jq^T (M_q Jq) (166 ops) */
+    const float Lq_1_1 = Mq_1_1*dtheta_1_dz + Mq_1_4*dphi_1_dz;
+    const float Lq_1_2 = Mq_1_1*dtheta_1_dpsi_x + Mq_1_4*dphi_1_dpsi_x;
+    const float Lq_1_3 = Mq_1_1*dtheta_1_dpsi_y + Mq_1_4*dphi_1_dpsi_y;
+    const float Lq_2_1 = Mq_2_2*dtheta_2_dz + Mq_2_5*dphi_2_dz;
+    const float Lq_2_2 = Mq_2_2*dtheta_2_dpsi_x + Mq_2_5*dphi_2_dpsi_x;
+    const float Lq_2_3 = Mq_2_2*dtheta_2_dpsi_y + Mq_2_5*dphi_2_dpsi_y;
+    const float Lq_3_1 = Mq_3_3*dtheta_3_dz + Mq_3_6*dphi_3_dz;
+    const float Lq_3_2 = Mq_3_3*dtheta_3_dpsi_x + Mq_3_6*dphi_3_dpsi_x;
+    const float Lq_3_3 = Mq_3_3*dtheta_3_dpsi_y + Mq_3_6*dphi_3_dpsi_y;
+    const float Lq_4_1 = Mq_1_4*dtheta_1_dz + Mq_4_4*dphi_1_dz;
+    const float Lq_4_2 = Mq_1_4*dtheta_1_dpsi_x + Mq_4_4*dphi_1_dpsi_x;
+    const float Lq_4_3 = Mq_1_4*dtheta_1_dpsi_y + Mq_4_4*dphi_1_dpsi_y;
+    const float Lq_5_1 = Mq_2_5*dtheta_2_dz + Mq_5_5*dphi_2_dz;
+    const float Lq_5_2 = Mq_2_5*dtheta_2_dpsi_x + Mq_5_5*dphi_2_dpsi_x;
+    const float Lq_5_3 = Mq_2_5*dtheta_2_dpsi_y + Mq_5_5*dphi_2_dpsi_y;
+    const float Lq_6_1 = Mq_3_6*dtheta_3_dz + Mq_6_6*dphi_3_dz;
+    const float Lq_6_2 = Mq_3_6*dtheta_3_dpsi_x + Mq_6_6*dphi_3_dpsi_x;
+    const float Lq_6_3 = Mq_3_6*dtheta_3_dpsi_y + Mq_6_6*dphi_3_dpsi_y;
+    const float Lq_7_2 = core->dO7x_dpsi_x*mp;
+    const float Lq_7_3 = Mq_7_11 + core->dO7x_dpsi_y*mp;
+    const float Lq_8_2 = Mq_8_10 + core->dO7y_dpsi_x*mp;
+    const float Lq_8_3 = Mq_8_11 + core->dO7y_dpsi_y*mp;
+    const float Lq_10_2 = Mq_10_10 + Mq_10_12*core->dpsi_z_dpsi_x + Mq_8_10*core->dO7y_dpsi_x;
+    const float Lq_10_3 = Mq_10_11 + Mq_10_12*core->dpsi_z_dpsi_y + Mq_8_10*core->dO7y_dpsi_y;
+    const float Lq_11_3 = Mq_11_11 + Mq_7_11*core->dO7x_dpsi_y + Mq_8_11*core->dO7y_dpsi_y;
+    const float Lq_12_2 = Mq_10_12 + core->dpsi_z_dpsi_x*ip_zz;
+    const float Lq_12_3 = core->dpsi_z_dpsi_y*ip_zz;
+    const float M_11 = Lq_1_1*dtheta_1_dz + Lq_2_1*dtheta_2_dz + Lq_3_1*dtheta_3_dz + Lq_4_1*dphi_1_dz + Lq_5_1*dphi_2_dz + Lq_6_1*dphi_3_dz + mp;
+    const float M_12 = Lq_1_2*dtheta_1_dz + Lq_2_2*dtheta_2_dz + Lq_3_2*dtheta_3_dz + Lq_4_2*dphi_1_dz + Lq_5_2*dphi_2_dz + Lq_6_2*dphi_3_dz + Mq_9_10;
+    const float M_13 = Lq_1_3*dtheta_1_dz + Lq_2_3*dtheta_2_dz + Lq_3_3*dtheta_3_dz + Lq_4_3*dphi_1_dz + Lq_5_3*dphi_2_dz + Lq_6_3*dphi_3_dz + Mq_9_11;
+    const float M_22 = Lq_10_2 + Lq_12_2*core->dpsi_z_dpsi_x + Lq_1_2*dtheta_1_dpsi_x + Lq_2_2*dtheta_2_dpsi_x + Lq_3_2*dtheta_3_dpsi_x + Lq_4_2*dphi_1_dpsi_x + Lq_5_2*dphi_2_dpsi_x + Lq_6_2*dphi_3_dpsi_x + Lq_7_2*core->dO7x_dpsi_x + Lq_8_2*core->dO7y_dpsi_x;
+    const float M_23 = Lq_10_3 + Lq_12_3*core->dpsi_z_dpsi_x + Lq_1_3*dtheta_1_dpsi_x + Lq_2_3*dtheta_2_dpsi_x + Lq_3_3*dtheta_3_dpsi_x + Lq_4_3*dphi_1_dpsi_x + Lq_5_3*dphi_2_dpsi_x + Lq_6_3*dphi_3_dpsi_x + Lq_7_3*core->dO7x_dpsi_x + Lq_8_3*core->dO7y_dpsi_x;
+    const float M_33 = Lq_11_3 + Lq_12_3*core->dpsi_z_dpsi_y + Lq_1_3*dtheta_1_dpsi_y + Lq_2_3*dtheta_2_dpsi_y + Lq_3_3*dtheta_3_dpsi_y + Lq_4_3*dphi_1_dpsi_y + Lq_5_3*dphi_2_dpsi_y + Lq_6_3*dphi_3_dpsi_y + Lq_7_3*core->dO7x_dpsi_y + Lq_8_3*core->dO7y_dpsi_y;
+
+    out[0] = dtheta_1_dz;
+    out[1] = dtheta_1_dpsi_x;
+    out[2] = dtheta_1_dpsi_y;
+    out[3] = dphi_1_dz;
+    out[4] = dphi_1_dpsi_x;
+    out[5] = dphi_1_dpsi_y;
+    out[6] = dtheta_2_dz;
+    out[7] = dtheta_2_dpsi_x;
+    out[8] = dtheta_2_dpsi_y;
+    out[9] = dphi_2_dz;
+    out[10] = dphi_2_dpsi_x;
+    out[11] = dphi_2_dpsi_y;
+    out[12] = dtheta_3_dz;
+    out[13] = dtheta_3_dpsi_x;
+    out[14] = dtheta_3_dpsi_y;
+    out[15] = dphi_3_dz;
+    out[16] = dphi_3_dpsi_x;
+    out[17] = dphi_3_dpsi_y;
+    out[18] = M_11;
+    out[19] = M_12;
+    out[20] = M_13;
+    out[21] = M_22;
+    out[22] = M_23;
+    out[23] = M_33;
+}
+
+int pmlegf_mass_matrix(const pmlegf_geometry *g, const float x[3], float M[9])
+{
+    if (g == NULL || x == NULL || M == NULL || !pmlegf_task_ok(x))
+        return PMLEGF_E_INPUT;
+    {
+        if (!pmlegf_geometry_ok(g, 0x0ffefUL))   /* b, p, l1, l2, m1, m2, mp, d1, d2, dp, i1, i2, ip_xx, ip_yy, ip_zz */
+            return PMLEGF_E_INPUT;
+
+        pmlegf_core core;
+        int status = pmlegf_core_pose(g, x, &core);
+        if (status != PMLEGF_OK)
+            return status;
+        pmlegf_core_dpose(g, x, &core);
+        pmlegf_core_terms(g, x, &core);
+        status = pmlegf_core_angles(g, x, &core);
+        if (status != PMLEGF_OK)
+            return status;
+        pmlegf_core_jacobian(g, x, &core);
+
+
+        if (pmlegf_type1(&core))
+            return PMLEGF_E_SINGULAR;   /* near a type-1 singularity (|E_i| <= TYPE1_TOL |(A_i, B_i)|) */
+        /* inertia: inertia() (the statements of mass_matrix and forward_dynamics) (283 ops) */
+        float inertia_out[24];
+        pmlegf_inertia(g, &core, inertia_out);
+        const float M_11 = inertia_out[18];
+        const float M_12 = inertia_out[19];
+        const float M_13 = inertia_out[20];
+        const float M_22 = inertia_out[21];
+        const float M_23 = inertia_out[22];
+        const float M_33 = inertia_out[23];
+
+        const float M_out[9] = {M_11, M_12, M_13, M_12, M_22, M_23, M_13, M_23, M_33};
+        if (pmlegf_put(M_out, 9, M) != 0)
+            return PMLEGF_E_SINGULAR;
+
+    }
+    return PMLEGF_OK;
+}
+
+/* The statements of pmlegf_forward_dynamics after its core levels, in a frame of their own (not
+ * on the stack with the levels' frames): writes the outputs only on success. */
+static PMLEGF_NOINLINE int pmlegf_forward_dynamics_tail(const pmlegf_geometry *g, const pmlegf_core *core,
+                                                        const float tau[3], const float f_foot[3],
+                                                        float xdd[3])
+{
+    const float leg = g->leg;
+
+    const float tau_m1 = tau[0];
+    const float tau_m2 = tau[1];
+    const float tau_m3 = tau[2];
+    const float f_x = f_foot[0];
+    const float f_y = f_foot[1];
+    const float f_z = f_foot[2];
+    if (pmlegf_type1(core))
+        return PMLEGF_E_SINGULAR;   /* near a type-1 singularity (|E_i| <= TYPE1_TOL |(A_i, B_i)|) */
+    /* inertia: inertia() (the statements of mass_matrix and forward_dynamics) (283 ops) */
+    float inertia_out[24];
+    pmlegf_inertia(g, core, inertia_out);
+    const float dtheta_1_dz = inertia_out[0];
+    const float dtheta_1_dpsi_x = inertia_out[1];
+    const float dtheta_1_dpsi_y = inertia_out[2];
+    const float dphi_1_dz = inertia_out[3];
+    const float dphi_1_dpsi_x = inertia_out[4];
+    const float dphi_1_dpsi_y = inertia_out[5];
+    const float dtheta_2_dz = inertia_out[6];
+    const float dtheta_2_dpsi_x = inertia_out[7];
+    const float dtheta_2_dpsi_y = inertia_out[8];
+    const float dphi_2_dz = inertia_out[9];
+    const float dphi_2_dpsi_x = inertia_out[10];
+    const float dphi_2_dpsi_y = inertia_out[11];
+    const float dtheta_3_dz = inertia_out[12];
+    const float dtheta_3_dpsi_x = inertia_out[13];
+    const float dtheta_3_dpsi_y = inertia_out[14];
+    const float dphi_3_dz = inertia_out[15];
+    const float dphi_3_dpsi_x = inertia_out[16];
+    const float dphi_3_dpsi_y = inertia_out[17];
+    const float M_11 = inertia_out[18];
+    const float M_12 = inertia_out[19];
+    const float M_13 = inertia_out[20];
+    const float M_22 = inertia_out[21];
+    const float M_23 = inertia_out[22];
+    const float M_33 = inertia_out[23];
+    /* generalised forces on the task motions: J^T tau + (dF/dx)^T f - Jq^T L (75 ops) */
+    const float t18 = -core->L_1 + tau_m1;
+    const float t19 = -core->L_2 + tau_m2;
+    const float t20 = -core->L_3 + tau_m3;
+    const float r_x_1 = -core->L_4*dphi_1_dz - core->L_5*dphi_2_dz - core->L_6*dphi_3_dz - core->L_9 + dtheta_1_dz*t18 + dtheta_2_dz*t19 + dtheta_3_dz*t20 + f_z;
+    const float t21 = core->c_y*leg;
+    const float r_x_2 = -core->L_10 - core->L_12*core->dpsi_z_dpsi_x - core->L_4*dphi_1_dpsi_x - core->L_5*dphi_2_dpsi_x - core->L_6*dphi_3_dpsi_x - core->L_7*core->dO7x_dpsi_x - core->L_8*core->dO7y_dpsi_x + core->c_y*f_z*leg*core->s_x + core->dO7x_dpsi_x*f_x + dtheta_1_dpsi_x*t18 + dtheta_2_dpsi_x*t19 + dtheta_3_dpsi_x*t20 + f_y*(core->c_x*t21 + core->dO7y_dpsi_x);
+    const float r_x_3 = -core->L_11 - core->L_12*core->dpsi_z_dpsi_y - core->L_4*dphi_1_dpsi_y - core->L_5*dphi_2_dpsi_y - core->L_6*dphi_3_dpsi_y - core->L_7*core->dO7x_dpsi_y - core->L_8*core->dO7y_dpsi_y + core->c_x*f_z*leg*core->s_y + dtheta_1_dpsi_y*t18 + dtheta_2_dpsi_y*t19 + dtheta_3_dpsi_y*t20 + f_x*(core->dO7x_dpsi_y - t21) + f_y*(core->dO7y_dpsi_y - leg*core->s_x*core->s_y);
+    /* the inertia's measure det(M) / (M_11 M_22 M_33) (Hadamard: 1 diagonal, 0 singular) (14 ops) */
+    const float t22 = M_12*M_23 - M_13*M_22;
+    const float t23 = M_22*M_33 - (M_23*M_23);
+    const float t24 = M_12*M_33 - M_13*M_23;
+    const float det_M = M_11*t23 - M_12*t24 + M_13*t22;
+    if (!(det_M > PMLEGF_DYN_TOL*M_11*M_22*M_33))
+        return PMLEGF_E_SINGULAR;   /* the task-space inertia is singular (a leg without mass) */
+    /* task acceleration xddot from M xddot = r (Cramer) (28 ops) */
+    const float t25 = (1.0f/det_M);
+    const float t26 = M_22*r_x_3 - M_23*r_x_2;
+    const float t27 = -M_23*r_x_3 + M_33*r_x_2;
+    const float xdd_x_1 = t25*(-M_12*t27 - M_13*t26 + r_x_1*t23);
+    const float t28 = M_12*r_x_3 - M_13*r_x_2;
+    const float xdd_x_2 = t25*(M_11*t27 + M_13*t28 - r_x_1*t24);
+    const float xdd_x_3 = t25*(M_11*t26 - M_12*t28 + r_x_1*t22);
+
+    const float xdd_out[3] = {xdd_x_1, xdd_x_2, xdd_x_3};
+    if (pmlegf_put(xdd_out, 3, xdd) != 0)
+        return PMLEGF_E_SINGULAR;
+
+    return PMLEGF_OK;
+}
+
+int pmlegf_forward_dynamics(const pmlegf_geometry *g, const float x[3], const float xd[3], const float tau[3],
+                            const float f_foot[3], float xdd[3])
+{
+    if (tau == NULL || xdd == NULL || !pmlegf_finite3(tau))
+        return PMLEGF_E_INPUT;
+    {
+        static const float xdd_fixed[3] = {0.0f, 0.0f, 0.0f};
+        pmlegf_core core;
+        const int status = pmlegf_dynamics_prepare(g, x, xd, xdd_fixed, f_foot, &core);   /* the other inputs, the geometry, the core levels */
+        if (status != PMLEGF_OK)
+            return status;
+        return pmlegf_forward_dynamics_tail(g, &core, tau, f_foot, xdd);
+    }
 }

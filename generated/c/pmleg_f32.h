@@ -331,6 +331,50 @@ int pmlegf_leg_update(const pmlegf_geometry *g, const float x[3], const float xd
 int pmlegf_foot_force(const pmlegf_geometry *g, const float x[3], const float xd[3], const float xdd[3],
                       const float tau[3], float f_foot[3]);
 
+/*
+ * Task-space inertia M(x): the kinetic energy is T = 1/2 xd^T M xd.
+ *
+ * x[3]      task coordinates (z [m], psi_x [rad], psi_y [rad]), |psi| < pi/2
+ * M[9]      out: row-major 3x3, symmetric, positive definite: M[0] [kg], M[1], M[2],
+ *           M[3], M[6] [kg m], the rest [kg m^2]
+ *
+ * Jq = dq/dx over the 12 generalised coordinates, M_q the generalised inertia of
+ * the 7 bodies (the energies of pmlegf_inverse_dynamics).
+ * PMLEGF_E_SINGULAR near a type-1 singularity: |E_i| <= PMLEGF_TYPE1_TOL sqrt(A_i^2 +
+ * B_i^2);
+ * PMLEGF_E_UNREACHABLE where the IK has no solution.
+ *
+ * Implements: derive/dynamics.py add_mass_matrix (M = Jq^T M_q Jq, M_q = d^2 T / dqdot^2)
+ * Cost: 674 ops.
+ */
+int pmlegf_mass_matrix(const pmlegf_geometry *g, const float x[3], float M[9]);
+
+/*
+ * Forward dynamics: the task acceleration that the actuator torques tau and the
+ * foot force f_foot produce at (x, xd); the exact inverse of
+ * pmlegf_inverse_dynamics in xdd.
+ *
+ * x[3]      task coordinates (z [m], psi_x [rad], psi_y [rad]), |psi| < pi/2
+ * xd[3]     task velocity (m/s, rad/s, rad/s)
+ * tau[3]    actuator torques about the joint axes, positive increasing theta [N m]
+ * f_foot[3] force the environment exerts on the foot centre, base frame [N]
+ * xdd[3]    out: task acceleration (m/s^2, rad/s^2, rad/s^2)
+ *
+ * Lagrange's equations projected on the task motions (the constraint forces do no
+ * work on them): M xdd = J^T tau + (dF/dx)^T f_foot - Jq^T L(xdd = 0), M of
+ * pmlegf_mass_matrix. No multiplier is solved for, so it is defined through
+ * type-2 singularities too, where pmlegf_inverse_dynamics refuses.
+ * PMLEGF_E_SINGULAR at type-1 singularities (as pmlegf_jacobian) and where M is
+ * singular (its measure det(M) / (M_11 M_22 M_33) at or below PMLEGF_DYN_TOL: a leg
+ * without mass);
+ * PMLEGF_E_UNREACHABLE where the IK has no solution.
+ *
+ * Implements: derive/dynamics.py forward_dynamics_program
+ * Cost: 1319 ops.
+ */
+int pmlegf_forward_dynamics(const pmlegf_geometry *g, const float x[3], const float xd[3], const float tau[3],
+                            const float f_foot[3], float xdd[3]);
+
 #ifdef __cplusplus
 }
 #endif

@@ -7,20 +7,20 @@
  *   bench IMPL FUNC POINTS_FILE REPS
  *   bench IMPL FUNC POINTS_FILE dump OUT_FILE
  *     IMPL: gen | f32 | hand | casadi | symforce (ik only)
- *     FUNC: ik | fk | jacobian | joint_rates | inverse_dynamics
+ *     FUNC: ik | fk | jacobian | joint_rates | inverse_dynamics | forward_dynamics (gen, f32, casadi)
  *     (and gen | f32 with FUNC leg: ik without phi, jacobian and inverse dynamics in one
  *     tick, or leg_update: the same as one call)
  *   dump writes, per point, the status and the 9 output slots as doubles (ik: theta,
  *   phi; fk: x; jacobian: J row-major; joint_rates: thetad, thetadd; inverse dynamics:
- *   tau; unused slots 0), so that the bench can check that every implementation it
+ *   tau; forward dynamics: xdd; unused slots 0), so that the bench can check that every implementation it
  *   times computes the same numbers.
  *
  * "casadi" is CasADi's C code generation of tests/reference/casadi_*.py (the
  * kinematics and the Lagrangian written directly in CasADi); "symforce" is
  * SymForce's C++ code generation of tests/symforce_ik.py behind tests/c/symforce_shim.cc.
  *
- * The points file holds n rows of 18 doubles: x[3], theta[3], x0[3] (x0 = x plus a
- * control tick, the warm-start guess for fk), xd[3], xdd[3], f_foot[3].
+ * The points file holds n rows of 21 doubles: x[3], theta[3], x0[3] (x0 = x plus a
+ * control tick, the warm-start guess for fk), xd[3], xdd[3], f_foot[3], tau[3].
  */
 #define _POSIX_C_SOURCE 199309L
 #include <stdio.h>
@@ -37,8 +37,9 @@
 #include "symforce_shim.h"
 
 #define MAXN 4096
+#define ROW 21
 
-static double pts[MAXN][18];
+static double pts[MAXN][ROW];
 static volatile double sink;
 
 typedef int (*runner)(int k, double out[9]);
@@ -56,7 +57,7 @@ static int run_hand_jac(int k, double out[9]) { return hand_jacobian(&H, pts[k],
 static int run_gen_rates(int k, double out[9]) { return pmleg_joint_rates(&G, pts[k], pts[k] + 9, pts[k] + 12, out, out + 3); }
 static int run_hand_rates(int k, double out[9]) { return hand_joint_rates(&H, pts[k], pts[k] + 9, pts[k] + 12, out, out + 3); }
 static pmlegf_geometry GF;
-static float ptsf[MAXN][18];
+static float ptsf[MAXN][ROW];
 static float fout[9];   /* the float runners' outputs, for dump */
 static int run_f32_ik(int k, double out[9]) { int s = pmlegf_ik(&GF, ptsf[k], fout, fout + 3); out[0] = fout[0]; return s; }
 static int run_f32_fk(int k, double out[9]) { int s = pmlegf_fk(&GF, ptsf[k] + 3, ptsf[k] + 6, fout); out[0] = fout[0]; return s; }
@@ -64,6 +65,8 @@ static int run_f32_jac(int k, double out[9]) { int s = pmlegf_jacobian(&GF, ptsf
 static int run_f32_rates(int k, double out[9]) { int s = pmlegf_joint_rates(&GF, ptsf[k], ptsf[k] + 9, ptsf[k] + 12, fout, fout + 3); out[0] = fout[0]; return s; }
 static int run_f32_id(int k, double out[9]) { int s = pmlegf_inverse_dynamics(&GF, ptsf[k], ptsf[k] + 9, ptsf[k] + 12, ptsf[k] + 15, fout); out[0] = fout[0]; return s; }
 static int run_gen_id(int k, double out[9]) { return pmleg_inverse_dynamics(&G, pts[k], pts[k] + 9, pts[k] + 12, pts[k] + 15, out); }
+static int run_gen_fd(int k, double out[9]) { return pmleg_forward_dynamics(&G, pts[k], pts[k] + 9, pts[k] + 18, pts[k] + 15, out); }
+static int run_f32_fd(int k, double out[9]) { int s = pmlegf_forward_dynamics(&GF, ptsf[k], ptsf[k] + 9, ptsf[k] + 18, ptsf[k] + 15, fout); out[0] = fout[0]; return s; }
 /* One leg's control tick: ik (theta only, as firmware calls it), jacobian, inverse dynamics. */
 static int run_gen_leg(int k, double out[9])
 {
@@ -137,6 +140,13 @@ static int run_cas_id(int k, double out[9])
     return cas_inverse_dynamics(arg, res, cas_iw, cas_w, 0);
 }
 
+static int run_cas_fd(int k, double out[9])
+{
+    const double *arg[CAS_ARG] = {GEO, pts[k], pts[k] + 9, pts[k] + 18, pts[k] + 15};
+    double *res[CAS_RES] = {out, NULL};
+    return cas_forward_dynamics(arg, res, cas_iw, cas_w, 0);
+}
+
 static int run_sf_ik(int k, double out[9]) { return sf_ik(GEO, pts[k], out, out + 3); }
 
 static runner pick(const char *impl, const char *func)
@@ -153,6 +163,8 @@ static runner pick(const char *impl, const char *func)
         {"gen", "inverse_dynamics", run_gen_id}, {"hand", "inverse_dynamics", run_hand_id},
         {"casadi", "inverse_dynamics", run_cas_id}, {"gen", "leg", run_gen_leg}, {"f32", "leg", run_f32_leg},
         {"gen", "leg_update", run_gen_leg_update}, {"f32", "leg_update", run_f32_leg_update},
+        {"gen", "forward_dynamics", run_gen_fd}, {"f32", "forward_dynamics", run_f32_fd},
+        {"casadi", "forward_dynamics", run_cas_fd},
     };
     size_t k;
     for (k = 0; k < sizeof table / sizeof table[0]; ++k)
@@ -191,11 +203,11 @@ int main(int argc, char **argv)
     f = fopen(argv[3], "rb");
     if (f == NULL)
         return 2;
-    n = (int)fread(pts, sizeof(double[18]), MAXN, f);
+    n = (int)fread(pts, sizeof(double[ROW]), MAXN, f);
     fclose(f);
     GF = pmlegf_default_geometry;
     for (k = 0; k < n; ++k)
-        for (r = 0; r < 18; ++r)
+        for (r = 0; r < ROW; ++r)
             ptsf[k][r] = (float)pts[k][r];
     if (argc == 6) {   /* dump: status and outputs of every point */
         FILE *o = fopen(argv[5], "wb");

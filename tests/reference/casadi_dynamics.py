@@ -1,6 +1,7 @@
 """The inverse dynamics of the 3-RRS leg written directly in CasADi: a user's CasADi.
 
-The baseline that `make bench` compares `pmleg_inverse_dynamics` with: Lagrange's
+The baseline that `make bench` compares `pmleg_inverse_dynamics` (and
+`pmleg_forward_dynamics`) with: Lagrange's
 equations in the reduced (task) coordinates x = (z, psi_x, psi_y), every
 derivative by CasADi's automatic differentiation of the closed-form kinematics of
 tests/reference/casadi_kinematics.py. Imports casadi and numpy only (and that
@@ -91,6 +92,27 @@ def inverse_dynamics_function(lay: ck.Layout, name: str = "inverse_dynamics") ->
     tau = inverse_dynamics_expr(lay, geo, x, xd, xdd, f)
     return ca.Function(name, [geo, x, xd, xdd, f], [tau], ["geo", "x", "xd", "xdd", "f_foot"], ["tau"],
                        ck.OPTS)
+
+
+def forward_dynamics_expr(lay: ck.Layout, geo, x, xd, tau, f):
+    """xdd (3x1 SX): the same equations solved for the acceleration,
+    (d2L/dxd2) xdd = J^T tau + Jf^T f - (d2L/dxd dx) xd + dL/dx      (ca.solve)."""
+    L, _, _ = lagrangian(lay, geo, x, xd)
+    dL_dxd = ca.gradient(L, xd)
+    M = ca.jacobian(dL_dxd, xd)
+    theta, _ = ck.angles(lay, geo, x)
+    J = ca.jacobian(theta, x)
+    Jf = ca.jacobian(ck.foot(lay, geo, x), x)
+    rhs = ca.mtimes(J.T, tau) + ca.mtimes(Jf.T, f) - ca.jtimes(dL_dxd, x, xd) + ca.gradient(L, x)
+    return ca.solve(M, rhs)
+
+
+def forward_dynamics_function(lay: ck.Layout, name: str = "forward_dynamics") -> ca.Function:
+    """(geo, x, xd, tau, f_foot) -> xdd, as pmleg_forward_dynamics."""
+    geo, x = ca.SX.sym("geo", 17), ca.SX.sym("x", 3)
+    xd, tau, f = ca.SX.sym("xd", 3), ca.SX.sym("tau", 3), ca.SX.sym("f", 3)
+    xdd = forward_dynamics_expr(lay, geo, x, xd, tau, f)
+    return ca.Function(name, [geo, x, xd, tau, f], [xdd], ["geo", "x", "xd", "tau", "f_foot"], ["xdd"], ck.OPTS)
 
 
 def energy_function(lay: ck.Layout, name: str = "energy") -> ca.Function:
