@@ -62,10 +62,12 @@ $(BENCH_VENV)/.stamp: $(BENCH_LOCK)
 bench: $(VENV)/.stamp $(BENCH_VENV)/.stamp
 	$(PY) -m tests.bench
 
-# Single vs double precision across the workspace: writes docs/accuracy.md.
+# Single vs double precision across the workspace (docs/accuracy.md) and the foot's
+# accuracy against joint errors, parallel vs serial (docs/foot-accuracy.md).
 accuracy: $(VENV)/.stamp
 	$(PY) -m tests.accuracy > /dev/null
-	@echo "accuracy: docs/accuracy.md written"
+	$(PY) -m tests.foot_accuracy > /dev/null
+	@echo "accuracy: docs/accuracy.md, docs/foot-accuracy.md written"
 
 # Cross-build the float library for a Cortex-M4F (installs the Debian toolchains
 # when missing), check size, stack and symbols, run the test vectors under

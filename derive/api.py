@@ -205,6 +205,18 @@ FUNCTIONS = (
                                  "measure det(M) / (M_11 M_22 M_33) at or below PMLEG_DYN_TOL: a leg without "
                                  "mass)"), _UNREACHABLE),
         casadi="forward_dynamics"),
+    Function(
+        "foot_stiffness", ("Cartesian stiffness at the foot of the joint stiffnesses k_theta (servo gains,",
+                           "or current limits over the allowed error), at zero load: the foot force",
+                           "f = K dF holds a small foot displacement dF."),
+        (X, Arg("k_theta", 3, "joint stiffnesses [N m/rad]")),
+        (Arg("K", 9, "row-major 3x3, symmetric [N/m]"),), "foot_stiffness",
+        "derive/dynamics.py foot_stiffness_program (K = B^T diag(k_theta) B, B = J Jf^-1)",
+        notes=("By virtual work on the massless leg: the joints resist tau = -k_theta dtheta,",
+               "dtheta = J dx, dF = Jf dx, and J^T tau + Jf^T f = 0."),
+        statuses=(("E_SINGULAR", "at type-1 singularities (as pmleg_jacobian) and where the foot Jacobian is "
+                                 "singular (its measure at or below PMLEG_DYN_TOL)"), _UNREACHABLE),
+        casadi="foot_stiffness"),
     # CasADi only: intermediate quantities the contract has no C function for
     Function(
         "loop_equations", ("The loop equations f_i = A_i cos(theta_i) + B_i sin(theta_i) + C_i [m^2].",),

@@ -541,6 +541,46 @@ def forward_dynamics_program(k: Kinematics):
     return prog, {"E": pos.angles.E, "R2": pos.limbs.R2, "M": [e for row in M for e in row], "xdd": xdd, "r": r}
 
 
+KT = sp.symbols("k_th1:4", real=True)             # joint stiffnesses [N m/rad] (pmleg_foot_stiffness)
+
+
+def foot_stiffness_program(k: Kinematics):
+    """The Cartesian stiffness at the foot of joint stiffnesses k_theta (statics of a
+    massless leg): the joints resist tau = -diag(k) dtheta, dtheta = J dx, and the foot
+    force that holds a displacement dF = Jf dx balances them by virtual work,
+    J^T tau + Jf^T f = 0, so f = K dF with
+
+        K = B^T diag(k) B,   B = J Jf^-1    (symmetric; positive definite for k > 0
+                                              away from type 1 and 2),
+
+    Jf^-1 by its adjugate, after a guard on the type-2 measure of Jf (as the foot force's)."""
+    prog = Program("foot_stiffness", list(X) + list(KT), PARAMS)
+    prog.groups = {"x": X, "k_theta": KT}
+    pos = vel.add_position(k, prog)
+    _, JF = k.add_foot(prog, pos.pose)
+    Jx, _ = vel._jacobian_steps(k, prog, pos)         # J = -diag(E)^-1 J_x, after the type-1 guard
+    prog.block("type-2 measure of the foot Jacobian Jf")
+    JfT = [[JF[a][j] for a in range(3)] for j in range(3)]
+    det = prog.determinant3("Jf", JF)
+    m = type2_measure(prog, "Jf", JfT, det)
+    prog.guard([m > DYN_TOL], "E_SINGULAR", "the foot Jacobian dF/dx is singular")
+    prog.block("C = J_x Jf^-1 (Jf^-1 = adj(Jf) / det(Jf)); B = J Jf^-1 = -diag(E)^-1 C")
+    Jf = sp.Matrix(JF)
+    adj = Jf.adjugate()
+    whole = prog.values[det]
+    inv = [[prog.named(f"Jfi_{r + 1}{c + 1}", 1 if sp.expand(adj[r, c] - whole) == 0 else adj[r, c] / det)
+            for c in range(3)] for r in range(3)]
+    C = [[prog.named(f"C_{i + 1}{a + 1}", sum(Jx[i][j] * inv[j][a] for j in range(3))) for a in range(3)]
+         for i in range(3)]
+    w = [prog.named(f"w_{i + 1}", KT[i] / pos.angles.E[i] ** 2) for i in range(3)]
+    prog.block("foot stiffness K = B^T diag(k_theta) B = sum_i k_theta_i / E_i^2 C_i^T C_i")
+    K = [[None] * 3 for _ in range(3)]
+    for a in range(3):
+        for b in range(a, 3):
+            K[a][b] = K[b][a] = prog.define(f"K_{a + 1}{b + 1}", sum(w[i] * C[i][a] * C[i][b] for i in range(3)))
+    return prog, {"E": pos.angles.E, "R2": pos.limbs.R2, "K": [e for row in K for e in row]}
+
+
 def energy_program(k: Kinematics):
     """Kinetic and potential energy [J] at (x, xdot), for tests and CasADi."""
     prog = Program("energy", list(X) + list(XD), PARAMS)

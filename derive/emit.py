@@ -714,6 +714,7 @@ def build_model(geometry: Geometry) -> Model:
     programs["energy"] = dyn.energy_program(k)
     programs["mass_matrix"] = dyn.mass_matrix_program(k)
     programs["forward_dynamics"] = dyn.forward_dynamics_program(k)
+    programs["foot_stiffness"] = dyn.foot_stiffness_program(k)
     prog, out = kin.foot_ik_approx_program()
     programs["foot_ik_approx"] = (prog, {"x": out})
     prog, out = kin.home_program()
@@ -730,7 +731,7 @@ def build_model(geometry: Geometry) -> Model:
     wanted = {"jacobian": ("E", "R2", "Delta", "J"), "singularity": ("R2", "Delta", "det_Jx"),
               "dynamics": ("tau", "kappa", "mu", "f_foot", "lambda"), "foot_newton": ("step",),
               "fk_newton": ("f", "step"), "foot": ("foot",), "foot_jacobian": ("J",), "mass_matrix": ("M",),
-              "forward_dynamics": ("xdd",)}
+              "forward_dynamics": ("xdd",), "foot_stiffness": ("K",)}
     programs["singularity"] = programs["jacobian"]
     casadi_only = {"passive_rates", "energy"}     # no C function in the contract
     kernels, level, provides = {}, {}, {}

@@ -51,6 +51,7 @@ SECTIONS = [
     ("lagrangian", "Lagrangian and L_1 .. L_12"),
     ("multipliers", "Constraints, multiplier system and torques"),
     ("forward", "Task-space inertia and forward dynamics"),
+    ("stiffness", "Foot stiffness (the virtual spring)"),
 ]
 
 
@@ -214,6 +215,10 @@ def quantities(model) -> list[Quantity]:
     add("xdd", "forward", "task acceleration: M xddot = r_x, by Cramer's rule",
         sp.Matrix([fprog.values[s] for s in fout["xdd"]]), "pmleg_forward_dynamics", "forward_dynamics",
         "forward_dynamics")
+    sprog, sout = model.programs["foot_stiffness"]
+    add("K_foot", "stiffness", "foot stiffness K = B^T diag(k_theta) B, B = J Jf^-1 (f = K dF)",
+        sp.Matrix(3, 3, [sprog.values[s] for s in sout["K"]]), "pmleg_foot_stiffness", "foot_stiffness",
+        "foot_stiffness")
     return out
 
 

@@ -121,7 +121,8 @@ def _inputs_for(name, G, rng, n=1500):
             "xdd": rng.uniform(-1, 1, x.shape) * [30.0, 100.0, 100.0],
             "f_foot": rng.uniform(-1, 1, x.shape) * [50.0, 50.0, 300.0], "theta": th,
             "x0": x + rng.uniform(-1, 1, x.shape) * [1e-3, 5e-3, 5e-3], "foot": ref.foot(G, x),
-            "tau": rng.uniform(-1, 1, x.shape) * [2.0, 2.0, 2.0], "cos_theta": np.cos(th), "sin_theta": np.sin(th)}
+            "tau": rng.uniform(-1, 1, x.shape) * [2.0, 2.0, 2.0], "cos_theta": np.cos(th), "sin_theta": np.sin(th),
+            "k_theta": rng.uniform(1.0, 40.0, x.shape)}
     return args
 
 

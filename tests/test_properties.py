@@ -21,7 +21,7 @@ FUNCS = [("pmleg_platform", 1, [6]), ("pmleg_ik", 1, [3, 3]), ("pmleg_foot", 1, 
          ("pmleg_foot_jacobian", 1, [9]), ("pmleg_joint_rates", 3, [3, 3]), ("pmleg_singularity", 1, [4]),
          ("pmleg_inverse_dynamics", 4, [3]), ("pmleg_inverse_dynamics_multipliers", 4, [3, 9]),
          ("pmleg_foot_force", 4, [3]), ("pmleg_leg_update", 4, [3, 9, 3]), ("pmleg_mass_matrix", 1, [9]),
-         ("pmleg_forward_dynamics", 4, [3])]
+         ("pmleg_forward_dynamics", 4, [3]), ("pmleg_foot_stiffness", 2, [9])]
 
 
 @pytest.fixture(scope="module")

@@ -130,6 +130,7 @@ MUTATIONS = {
     "joint_rates": ("thetadd_1", 1e-7, 0.0), "singularity": ("det_Jx", 1e-5, 0.0),
     "inverse_dynamics": ("L_2", 1e-4, 0.0), "inverse_dynamics_multipliers": ("b_1", 1e-5, 0.0),
     "foot_force": ("km_1", 1e-6, 0.0), "mass_matrix": ("M_12", 1e-7, 0.0), "forward_dynamics": ("r_x_2", 1e-4, 0.0),
+    "foot_stiffness": ("C_22", 1e-7, 0.0),
     "leg_update": ("tau[0] = to[0];", "tau[0] = to[0] * 1.0001;", "tau[0] = to[0] * 1.1f;"),
 }
 FLOAT_REL, FLOAT_ADD = 0.1, 1e6      # float: 10 % of a term, or a million times the added value

@@ -616,7 +616,7 @@ def check_mass_matrix(ctx, be):
     st, (M,) = be.call("mass_matrix", x)
     ok, why = _statuses(st)
     M = M.reshape(-1, 3, 3)
-    Tr = ctx.cached(("T", be.kind), lambda: rdyn.energy(ctx.G, ctx.M, x, xd)[0])
+    Tr = ctx.cached(("T", x.tobytes(), xd.tobytes()), lambda: rdyn.energy(ctx.G, ctx.M, x, xd)[0])
     e = np.abs(0.5 * np.einsum("ni,nij,nj->n", xd, M, xd) - Tr) / np.abs(Tr)
     sym = bool(np.all(M == np.swapaxes(M, 1, 2)))
     with np.errstate(invalid="ignore"):
@@ -766,6 +766,33 @@ def check_free_motion(ctx, be):
     return Cell(e, 1e-6, [("statuses", ok, why), ("the leg moves", moved > 1e-3, f"{moved:.1e}")])
 
 
+def check_foot_stiffness(ctx, be):
+    """K = Jf^-T J^T diag(k) J Jf^-1 with J and Jf differentiated from the reference
+    (long double, adaptive steps), random positive joint stiffnesses; K symmetric."""
+    x = ctx.x_d[:300]
+    k = np.random.default_rng(23).uniform(1.0, 50.0, (len(x), 3))
+    xs, ks = be.seen(x), be.seen(k)
+    st, (K,) = be.call("foot_stiffness", xs, ks)
+
+    def reference():
+        J = jacobian_ld(lambda v: ref.ik(ctx.G, v)[0], xs)
+        Jf = jacobian_ld(lambda v: ref.foot(ctx.G, v), xs)
+        B = np.linalg.solve(np.swapaxes(Jf, 1, 2), np.swapaxes(J, 1, 2))     # Jf^-T J^T = B^T
+        return np.einsum("nai,ni,nbi->nab", B, ks, B).reshape(-1, 9)
+    Kr = ctx.cached(("K", xs.tobytes()), reference)
+    ok, why = _statuses(st, allowed=workspace.type2_measure(ctx.G, xs) < 1e-3)
+    good = st == OK
+    Km = K.reshape(-1, 3, 3)
+    sym = bool(np.all(Km[good] == np.swapaxes(Km[good], 1, 2)))
+    e = rel(K[good], Kr[good])
+    gates = [("statuses", ok, why), ("symmetric", sym, "")]
+    if be.kind == "float":
+        well = ctx.cond(xs[good]) < WELL_CONDITIONED
+        gates.append(("enough well-conditioned points", well.mean() > 0.1, f"{well.mean():.0%}"))
+        e = e[well]
+    return Cell(e.max() if len(e) else np.inf, bound("derivative", be), gates)
+
+
 #: function -> [(what the check compares, check)]; every declared function has at least one.
 CHECKS = {
     "platform": [("pose vs reference [m, rad]", check_platform)],
@@ -790,6 +817,7 @@ CHECKS = {
     "mass_matrix": [("1/2 xd^T M xd vs reference T (rel.); M SPD", check_mass_matrix)],
     "forward_dynamics": [("inverse_dynamics(forward_dynamics(tau)) vs tau (rel.)", check_forward_dynamics),
                          ("free leg on a foot spring, RK4 2 s: energy drift / max T", check_free_motion)],
+    "foot_stiffness": [("K vs Jf^-T J^T diag(k) J Jf^-1 of the reference (rel.)", check_foot_stiffness)],
 }
 #: checks of physics that need the reference's precision: double and CasADi only
 DOUBLE_ONLY = {check_power, check_statics, check_free_motion}

@@ -2069,3 +2069,74 @@ int pmleg_forward_dynamics(const pmleg_geometry *g, const double x[3], const dou
         return pmleg_forward_dynamics_tail(g, &core, tau, f_foot, xdd);
     }
 }
+
+/* ---- foot stiffness ------------------------------------------------------------ */
+
+int pmleg_foot_stiffness(const pmleg_geometry *g, const double x[3], const double k_theta[3], double K[9])
+{
+    if (g == NULL || x == NULL || k_theta == NULL || K == NULL || !pmleg_task_ok(x) || !pmleg_finite3(k_theta))
+        return PMLEG_E_INPUT;
+    {
+        if (!pmleg_geometry_ok(g, 0x0001fUL))   /* b, p, l1, l2, leg */
+            return PMLEG_E_INPUT;
+
+        pmleg_core core;
+        int status = pmleg_core_pose(g, x, &core);
+        if (status != PMLEG_OK)
+            return status;
+        pmleg_core_dpose(g, x, &core);
+        pmleg_core_foot(g, x, &core);
+        pmleg_core_terms(g, x, &core);
+        status = pmleg_core_angles(g, x, &core);
+        if (status != PMLEG_OK)
+            return status;
+        pmleg_core_jacobian(g, x, &core);
+
+        const double l1 = g->l1;
+        const double l2 = g->l2;
+
+        const double k_th1 = k_theta[0];
+        const double k_th2 = k_theta[1];
+        const double k_th3 = k_theta[2];
+        /* type-2 measure of the foot Jacobian Jf (22 ops) */
+        const double det_Jf = -core.dF_x_dpsi_y*core.dF_y_dpsi_x + core.dF_y_dpsi_y*core.dO7x_dpsi_x;
+        const double t0 = l1 + l2;
+        const double h_Jf = ((core.dF_x_dpsi_y*core.dF_x_dpsi_y) + (core.dO7x_dpsi_x*core.dO7x_dpsi_x))*((core.dF_y_dpsi_x*core.dF_y_dpsi_x) + (core.dF_y_dpsi_y*core.dF_y_dpsi_y))*((core.dF_z_dpsi_x*core.dF_z_dpsi_x) + (core.dF_z_dpsi_y*core.dF_z_dpsi_y) + (t0*t0));
+        const double m_Jf = t0*fabs(det_Jf)/sqrt(h_Jf);
+        if (!(m_Jf > PMLEG_DYN_TOL))
+            return PMLEG_E_SINGULAR;   /* the foot Jacobian dF/dx is singular */
+        /* C = J_x Jf^-1 (Jf^-1 = adj(Jf) / det(Jf)); B = J Jf^-1 = -diag(E)^-1 C (51 ops) */
+        const double t1 = (1.0/det_Jf);
+        const double Jfi_11 = t1*(core.dF_y_dpsi_x*core.dF_z_dpsi_y - core.dF_y_dpsi_y*core.dF_z_dpsi_x);
+        const double Jfi_12 = t1*(core.dF_x_dpsi_y*core.dF_z_dpsi_x - core.dF_z_dpsi_y*core.dO7x_dpsi_x);
+        const double Jfi_21 = core.dF_y_dpsi_y*t1;
+        const double Jfi_22 = -core.dF_x_dpsi_y*t1;
+        const double Jfi_31 = -core.dF_y_dpsi_x*t1;
+        const double Jfi_32 = core.dO7x_dpsi_x*t1;
+        const double C_11 = Jfi_11*core.hz_1 + Jfi_21*core.Jx_12 + Jfi_31*core.Jx_13;
+        const double C_12 = Jfi_12*core.hz_1 + Jfi_22*core.Jx_12 + Jfi_32*core.Jx_13;
+        const double C_21 = Jfi_11*core.hz_2 + Jfi_21*core.Jx_22 + Jfi_31*core.Jx_23;
+        const double C_22 = Jfi_12*core.hz_2 + Jfi_22*core.Jx_22 + Jfi_32*core.Jx_23;
+        const double C_31 = Jfi_11*core.hz_3 + Jfi_21*core.Jx_32 + Jfi_31*core.Jx_33;
+        const double C_32 = Jfi_12*core.hz_3 + Jfi_22*core.Jx_32 + Jfi_32*core.Jx_33;
+        const double w_1 = k_th1/(core.E_1*core.E_1);
+        const double w_2 = k_th2/(core.E_2*core.E_2);
+        const double w_3 = k_th3/(core.E_3*core.E_3);
+        /* foot stiffness K = B^T diag(k_theta) B = sum_i k_theta_i / E_i^2 C_i^T C_i (45 ops) */
+        const double K_11 = (C_11*C_11)*w_1 + (C_21*C_21)*w_2 + (C_31*C_31)*w_3;
+        const double t2 = C_11*w_1;
+        const double t3 = C_21*w_2;
+        const double t4 = C_31*w_3;
+        const double K_12 = C_12*t2 + C_22*t3 + C_32*t4;
+        const double K_13 = core.hz_1*t2 + core.hz_2*t3 + core.hz_3*t4;
+        const double K_22 = (C_12*C_12)*w_1 + (C_22*C_22)*w_2 + (C_32*C_32)*w_3;
+        const double K_23 = C_12*core.hz_1*w_1 + C_22*core.hz_2*w_2 + C_32*core.hz_3*w_3;
+        const double K_33 = (core.hz_1*core.hz_1)*w_1 + (core.hz_2*core.hz_2)*w_2 + (core.hz_3*core.hz_3)*w_3;
+
+        const double K_out[9] = {K_11, K_12, K_13, K_12, K_22, K_23, K_13, K_23, K_33};
+        if (pmleg_put(K_out, 9, K) != 0)
+            return PMLEG_E_SINGULAR;
+
+    }
+    return PMLEG_OK;
+}

@@ -375,6 +375,26 @@ int pmleg_mass_matrix(const pmleg_geometry *g, const double x[3], double M[9]);
 int pmleg_forward_dynamics(const pmleg_geometry *g, const double x[3], const double xd[3],
                            const double tau[3], const double f_foot[3], double xdd[3]);
 
+/*
+ * Cartesian stiffness at the foot of the joint stiffnesses k_theta (servo gains,
+ * or current limits over the allowed error), at zero load: the foot force
+ * f = K dF holds a small foot displacement dF.
+ *
+ * x[3]       task coordinates (z [m], psi_x [rad], psi_y [rad]), |psi| < pi/2
+ * k_theta[3] joint stiffnesses [N m/rad]
+ * K[9]       out: row-major 3x3, symmetric [N/m]
+ *
+ * By virtual work on the massless leg: the joints resist tau = -k_theta dtheta,
+ * dtheta = J dx, dF = Jf dx, and J^T tau + Jf^T f = 0.
+ * PMLEG_E_SINGULAR at type-1 singularities (as pmleg_jacobian) and where the foot
+ * Jacobian is singular (its measure at or below PMLEG_DYN_TOL);
+ * PMLEG_E_UNREACHABLE where the IK has no solution.
+ *
+ * Implements: derive/dynamics.py foot_stiffness_program (K = B^T diag(k_theta) B, B = J Jf^-1)
+ * Cost: 521 ops.
+ */
+int pmleg_foot_stiffness(const pmleg_geometry *g, const double x[3], const double k_theta[3], double K[9]);
+
 #ifdef __cplusplus
 }
 #endif

@@ -2061,3 +2061,74 @@ int pmlegf_forward_dynamics(const pmlegf_geometry *g, const float x[3], const fl
         return pmlegf_forward_dynamics_tail(g, &core, tau, f_foot, xdd);
     }
 }
+
+/* ---- foot stiffness ------------------------------------------------------------ */
+
+int pmlegf_foot_stiffness(const pmlegf_geometry *g, const float x[3], const float k_theta[3], float K[9])
+{
+    if (g == NULL || x == NULL || k_theta == NULL || K == NULL || !pmlegf_task_ok(x) || !pmlegf_finite3(k_theta))
+        return PMLEGF_E_INPUT;
+    {
+        if (!pmlegf_geometry_ok(g, 0x0001fUL))   /* b, p, l1, l2, leg */
+            return PMLEGF_E_INPUT;
+
+        pmlegf_core core;
+        int status = pmlegf_core_pose(g, x, &core);
+        if (status != PMLEGF_OK)
+            return status;
+        pmlegf_core_dpose(g, x, &core);
+        pmlegf_core_foot(g, x, &core);
+        pmlegf_core_terms(g, x, &core);
+        status = pmlegf_core_angles(g, x, &core);
+        if (status != PMLEGF_OK)
+            return status;
+        pmlegf_core_jacobian(g, x, &core);
+
+        const float l1 = g->l1;
+        const float l2 = g->l2;
+
+        const float k_th1 = k_theta[0];
+        const float k_th2 = k_theta[1];
+        const float k_th3 = k_theta[2];
+        /* type-2 measure of the foot Jacobian Jf (22 ops) */
+        const float det_Jf = -core.dF_x_dpsi_y*core.dF_y_dpsi_x + core.dF_y_dpsi_y*core.dO7x_dpsi_x;
+        const float t0 = l1 + l2;
+        const float h_Jf = ((core.dF_x_dpsi_y*core.dF_x_dpsi_y) + (core.dO7x_dpsi_x*core.dO7x_dpsi_x))*((core.dF_y_dpsi_x*core.dF_y_dpsi_x) + (core.dF_y_dpsi_y*core.dF_y_dpsi_y))*((core.dF_z_dpsi_x*core.dF_z_dpsi_x) + (core.dF_z_dpsi_y*core.dF_z_dpsi_y) + (t0*t0));
+        const float m_Jf = t0*fabsf(det_Jf)/sqrtf(h_Jf);
+        if (!(m_Jf > PMLEGF_DYN_TOL))
+            return PMLEGF_E_SINGULAR;   /* the foot Jacobian dF/dx is singular */
+        /* C = J_x Jf^-1 (Jf^-1 = adj(Jf) / det(Jf)); B = J Jf^-1 = -diag(E)^-1 C (51 ops) */
+        const float t1 = (1.0f/det_Jf);
+        const float Jfi_11 = t1*(core.dF_y_dpsi_x*core.dF_z_dpsi_y - core.dF_y_dpsi_y*core.dF_z_dpsi_x);
+        const float Jfi_12 = t1*(core.dF_x_dpsi_y*core.dF_z_dpsi_x - core.dF_z_dpsi_y*core.dO7x_dpsi_x);
+        const float Jfi_21 = core.dF_y_dpsi_y*t1;
+        const float Jfi_22 = -core.dF_x_dpsi_y*t1;
+        const float Jfi_31 = -core.dF_y_dpsi_x*t1;
+        const float Jfi_32 = core.dO7x_dpsi_x*t1;
+        const float C_11 = Jfi_11*core.hz_1 + Jfi_21*core.Jx_12 + Jfi_31*core.Jx_13;
+        const float C_12 = Jfi_12*core.hz_1 + Jfi_22*core.Jx_12 + Jfi_32*core.Jx_13;
+        const float C_21 = Jfi_11*core.hz_2 + Jfi_21*core.Jx_22 + Jfi_31*core.Jx_23;
+        const float C_22 = Jfi_12*core.hz_2 + Jfi_22*core.Jx_22 + Jfi_32*core.Jx_23;
+        const float C_31 = Jfi_11*core.hz_3 + Jfi_21*core.Jx_32 + Jfi_31*core.Jx_33;
+        const float C_32 = Jfi_12*core.hz_3 + Jfi_22*core.Jx_32 + Jfi_32*core.Jx_33;
+        const float w_1 = k_th1/(core.E_1*core.E_1);
+        const float w_2 = k_th2/(core.E_2*core.E_2);
+        const float w_3 = k_th3/(core.E_3*core.E_3);
+        /* foot stiffness K = B^T diag(k_theta) B = sum_i k_theta_i / E_i^2 C_i^T C_i (45 ops) */
+        const float K_11 = (C_11*C_11)*w_1 + (C_21*C_21)*w_2 + (C_31*C_31)*w_3;
+        const float t2 = C_11*w_1;
+        const float t3 = C_21*w_2;
+        const float t4 = C_31*w_3;
+        const float K_12 = C_12*t2 + C_22*t3 + C_32*t4;
+        const float K_13 = core.hz_1*t2 + core.hz_2*t3 + core.hz_3*t4;
+        const float K_22 = (C_12*C_12)*w_1 + (C_22*C_22)*w_2 + (C_32*C_32)*w_3;
+        const float K_23 = C_12*core.hz_1*w_1 + C_22*core.hz_2*w_2 + C_32*core.hz_3*w_3;
+        const float K_33 = (core.hz_1*core.hz_1)*w_1 + (core.hz_2*core.hz_2)*w_2 + (core.hz_3*core.hz_3)*w_3;
+
+        const float K_out[9] = {K_11, K_12, K_13, K_12, K_22, K_23, K_13, K_23, K_33};
+        if (pmlegf_put(K_out, 9, K) != 0)
+            return PMLEGF_E_SINGULAR;
+
+    }
+    return PMLEGF_OK;
+}

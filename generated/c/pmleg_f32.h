@@ -375,6 +375,26 @@ int pmlegf_mass_matrix(const pmlegf_geometry *g, const float x[3], float M[9]);
 int pmlegf_forward_dynamics(const pmlegf_geometry *g, const float x[3], const float xd[3], const float tau[3],
                             const float f_foot[3], float xdd[3]);
 
+/*
+ * Cartesian stiffness at the foot of the joint stiffnesses k_theta (servo gains,
+ * or current limits over the allowed error), at zero load: the foot force
+ * f = K dF holds a small foot displacement dF.
+ *
+ * x[3]       task coordinates (z [m], psi_x [rad], psi_y [rad]), |psi| < pi/2
+ * k_theta[3] joint stiffnesses [N m/rad]
+ * K[9]       out: row-major 3x3, symmetric [N/m]
+ *
+ * By virtual work on the massless leg: the joints resist tau = -k_theta dtheta,
+ * dtheta = J dx, dF = Jf dx, and J^T tau + Jf^T f = 0.
+ * PMLEGF_E_SINGULAR at type-1 singularities (as pmlegf_jacobian) and where the foot
+ * Jacobian is singular (its measure at or below PMLEGF_DYN_TOL);
+ * PMLEGF_E_UNREACHABLE where the IK has no solution.
+ *
+ * Implements: derive/dynamics.py foot_stiffness_program (K = B^T diag(k_theta) B, B = J Jf^-1)
+ * Cost: 521 ops.
+ */
+int pmlegf_foot_stiffness(const pmlegf_geometry *g, const float x[3], const float k_theta[3], float K[9]);
+
 #ifdef __cplusplus
 }
 #endif
