@@ -6,11 +6,12 @@ PYTHON3 ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 GEOMETRY ?= geometry/default.toml
+ROBOT ?= geometry/robot.toml
 OUT ?= generated
 export PYTHONHASHSEED := 0
 export PYTHONDONTWRITEBYTECODE := 1
 
-.PHONY: all generate figures report test check bench accuracy firmware arm-vectors static fuzz clean venv
+.PHONY: all generate figures report test check bench accuracy firmware arm-vectors static fuzz simulate clean venv
 
 all: generate
 
@@ -24,7 +25,7 @@ venv: $(VENV)/.stamp
 # Derive, write and verify (tests/verification.py) into a staging folder; only a
 # verified result replaces $(OUT).
 generate: $(VENV)/.stamp
-	$(PY) -m derive generate --geometry $(GEOMETRY) --out $(OUT)
+	$(PY) -m derive generate --geometry $(GEOMETRY) --robot $(ROBOT) --out $(OUT)
 
 # The workspace and singularity maps (generated/figures) and the derivation report
 # (generated/DERIVATION.md) are part of generate.
@@ -34,7 +35,7 @@ report: generate
 # Regenerate into a temporary folder and fail with a diff if generated/ is stale.
 check: $(VENV)/.stamp
 	@tmp=$$(mktemp -d) && trap 'rm -rf "$$tmp"' EXIT && \
-	$(PY) -m derive generate --geometry geometry/default.toml --out "$$tmp/generated" --quiet --no-verify && \
+	$(PY) -m derive generate --geometry geometry/default.toml --robot geometry/robot.toml --out "$$tmp/generated" --quiet --no-verify && \
 	if diff -r -x firmware-report.md generated "$$tmp/generated" > "$$tmp/diff"; then \
 	  echo "check: generated/ is up to date"; \
 	else \
@@ -66,6 +67,12 @@ bench: $(VENV)/.stamp $(BENCH_VENV)/.stamp
 accuracy: $(VENV)/.stamp
 	$(PY) -m tests.accuracy > /dev/null
 	@echo "accuracy: docs/accuracy.md written"
+
+# The MuJoCo models against pmleg in full (the leg's statics and dynamics, the robot
+# standing), with plots and a rendered picture: writes docs/simulation.md's figures
+# and docs/simulation/, prints each simulation's real-time factor.
+simulate: $(VENV)/.stamp
+	MUJOCO_GL=egl $(PY) -m tests.simulate
 
 # Cross-build the float library for a Cortex-M4F (installs the Debian toolchains
 # when missing), check size, stack and symbols, run the test vectors under

@@ -22,6 +22,10 @@ def main(argv=None) -> int:
     gen = sub.add_parser("generate", help="derive and write C and CasADi code")
     gen.add_argument("--geometry", required=True, help="geometry file (TOML)")
     gen.add_argument("--out", required=True, help="output folder (replaced atomically)")
+    gen.add_argument("--robot", default=None,
+                     help="robot file (TOML) for mujoco/robot.xml, written when its leg_geometry is the geometry "
+                          "being generated (default: geometry/robot.toml of this repository)")
+    gen.add_argument("--no-robot", action="store_true", help="write no mujoco/robot.xml")
     gen.add_argument("--quiet", action="store_true")
     gen.add_argument("--no-figures", action="store_true",
                      help="skip generated/figures (workspace and singularity maps, figures of merit)")
@@ -55,7 +59,8 @@ def main(argv=None) -> int:
         verify = Verifier(quiet=args.quiet, label=args.out)
     try:
         geometry = load(args.geometry)
-        result = generate(geometry, args.out, figures=not args.no_figures, verify=verify)
+        robot = None if args.no_robot else _robot_for(geometry, args.robot, args.quiet)
+        result = generate(geometry, args.out, figures=not args.no_figures, verify=verify, robot=robot)
     except GeometryError as exc:
         print(f"error: {exc}", file=sys.stderr)
         print("nothing was written", file=sys.stderr)
@@ -69,7 +74,8 @@ def main(argv=None) -> int:
         return 1
     if not args.quiet:
         total, sec = time.perf_counter() - start, result["seconds"]
-        main_path = ", ".join(f"{k} {sec[k]:.1f} s" for k in ("derivation", "emission", "verification") if k in sec)
+        main_path = ", ".join(f"{k} {sec[k]:.1f} s" for k in ("derivation", "mujoco", "emission", "verification")
+                              if k in sec)
         side = ", ".join(f"{k} {sec[k]:.1f} s" for k in ("report", "figures") if k in sec)
         waited = sec.get("waited for report and figures")
         print(f"generated {args.out} from {geometry.source} in {total:.1f} s: {main_path}"
@@ -92,10 +98,30 @@ def main(argv=None) -> int:
     return 0
 
 
+def _robot_for(geometry, path, quiet: bool):
+    """The robot file's Robot when its legs are ``geometry`` (robot.xml is written),
+    else None, saying why unless ``quiet``. A rejected robot file raises (RobotError)."""
+    from pathlib import Path
+
+    from .mjcf import same_leg
+    from .robot import load as load_robot
+    given = path is not None
+    path = Path(path) if given else Path(__file__).resolve().parent.parent / "geometry" / "robot.toml"
+    robot = load_robot(path)
+    if same_leg(robot, geometry):
+        return robot
+    if not quiet:
+        print(f"note: mujoco/robot.xml not written: the robot file {robot.source} has legs of "
+              f"{robot.leg.source}, not of {geometry.source} (point ROBOT=, or --robot, at a robot file whose "
+              f"leg_geometry is {geometry.source})", file=sys.stderr)
+    return None
+
+
 #: docs/ files with a section written from the declarations: (file, marker, text of the section)
 def _doc_sections():
     from .geometry import parameter_table
-    return [("docs/geometry.md", "parameters", parameter_table())]
+    from .robot import key_table
+    return [("docs/geometry.md", "parameters", parameter_table()), ("docs/simulation.md", "robot-keys", key_table())]
 
 
 def docs(check: bool) -> int:

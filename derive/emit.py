@@ -1206,7 +1206,8 @@ class _SecondProcess:
         self.proc.join()
 
 
-def generate(geometry: Geometry, out_dir: str | Path, figures: bool = True, verify=None, parallel: bool = True) -> dict:
+def generate(geometry: Geometry, out_dir: str | Path, figures: bool = True, verify=None, parallel: bool = True,
+             robot=None) -> dict:
     """Derive, render and write everything for ``geometry`` into ``out_dir``.
 
     All files are first written to a fresh folder beside ``out_dir`` and, if
@@ -1216,8 +1217,10 @@ def generate(geometry: Geometry, out_dir: str | Path, figures: bool = True, veri
     An existing ``out_dir`` must be empty or a previous output (it holds
     manifest.json): nothing else is ever replaced. With ``parallel``, the report and
     the figures are made in a second process while the C and CasADi are written and
-    verified. Returns the model, the functions, the figures of merit and the
-    seconds of each part (``seconds``).
+    verified. The MuJoCo models (derive/mjcf.py): mujoco/leg.xml, and mujoco/robot.xml
+    for ``robot`` (a derive.robot.Robot whose legs are ``geometry``); a geometry or
+    robot they reject raises before anything is written. Returns the model, the
+    functions, the figures of merit and the seconds of each part (``seconds``).
     """
     out_dir = Path(out_dir)
     if out_dir.exists() and any(out_dir.iterdir()) and not (out_dir / MARKER).is_file():
@@ -1225,6 +1228,10 @@ def generate(geometry: Geometry, out_dir: str | Path, figures: bool = True, veri
     t = time.perf_counter()
     model = build_model(geometry)
     seconds = {"derivation": time.perf_counter() - t}
+    from . import mjcf
+    t = time.perf_counter()
+    mujoco_files = mjcf.render(model, robot)
+    seconds["mujoco"] = time.perf_counter() - t
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.new-", dir=out_dir.parent))
     second = None
@@ -1236,6 +1243,7 @@ def generate(geometry: Geometry, out_dir: str | Path, figures: bool = True, veri
         from . import package
         files |= package.render(geometry)          # c/CMakeLists.txt, c/library.json
         files[MARKER] = manifest(model)
+        files |= mujoco_files
         _write(tmp, files)
         if hasattr(verify, "prepare"):           # e.g. compile what it will check, meanwhile
             verify.prepare(tmp)

@@ -1,0 +1,310 @@
+"""MuJoCo models (MJCF) of the leg and of the robot, generated from the geometry:
+generated/mujoco/leg.xml and robot.xml (templates/leg.xml.jinja, robot.xml.jinja,
+their shared macros in templates/mjcf.jinja).
+
+Emission side, and pure: numbers in, text out (no MuJoCo here; the tests load the
+files). The poses of the keyframes come from the derivation's own programs
+evaluated numerically (derive.kinematics.numeric on the model's ``ik``,
+``platform`` and ``dynamics`` programs), never from the generated code.
+
+The model of one leg (docs/simulation.md):
+
+* limb i: body ``lower_i`` at O_0i = b e_i, its frame turned by alpha_i about z
+  (x along e_i, y along the limb-plane normal n_i, z up); hinge ``theta_i`` about
+  its y axis: x turns to cos(theta) e_i - sin(theta) z, so the joint's value is
+  pmleg's theta_i, same zero and sign. Body ``upper_i`` at the elbow (l1 along the
+  lower link), hinge ``phi_i`` about the same axis: its value is the elbow angle
+  **relative to the lower link, phi_i - theta_i** (pmleg's phi_i is absolute).
+* the platform body (origin O7, axes u, v, w of R) hangs from limb 1's upper link
+  by the ball joint ``ball_1`` at S_1; limbs 2 and 3 close their loops by
+  ``connect`` equalities between the site ``S_i`` at the end of upper link i and
+  the site ``P_i`` at p (cos beta_i, sin beta_i, 0) on the platform.
+* inertias: a link turns about n_i only, so only its moment about that axis
+  (i1, i2) enters its motion; the model gives it a slender rod's inertia, the same
+  moment about the in-plane normal of the link and LINK_AXIAL_INERTIA along it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import kinematics as kin
+from .geometry import Geometry, GeometryError
+from .robot import LEGS, Robot, RobotError
+
+#: The links' moment of inertia about their own axis [kg m^2] (it never enters the
+#: motion: the links turn about the limb-plane normal only).
+LINK_AXIAL_INERTIA = 1e-7
+#: leg.xml's foot radius [m] (robot.xml takes the robot file's) and its servo gains
+#: (the default robot file's): kp [N m/rad], kv [N m s/rad].
+LEG_FOOT_RADIUS = 0.02
+LEG_SERVO = {"kp": 100.0, "kv": 2.0}
+#: Simulation settings, and the connects' solref/solimp (docs/simulation.md: why).
+OPTIONS = {"timestep": 0.0005, "integrator": "implicitfast", "solver": "Newton", "iterations": 100,
+           "ls_iterations": 50, "tolerance": 1e-12, "jacobian": "dense"}
+CONNECT = {"solref": (0.002, 1.0), "solimp": (0.9999, 0.9999, 0.001, 0.5, 2.0)}
+#: Actuator groups: motors and servos can be disabled apart (MjModel.opt.disableactuator).
+MOTOR_GROUP, SERVO_GROUP = 1, 2
+#: The home pose must assemble with every limb this far from a type-1 singularity:
+#: sin^2 of the angle at the actuator between the lower link and the line to S_i.
+ASSEMBLY_MARGIN = 1e-3
+
+
+def num(v) -> str:
+    """A number with full precision (repr), no negative zero."""
+    return repr(float(v) + 0.0)
+
+
+def vec(*vals) -> str:
+    return " ".join(num(v) for v in vals)
+
+
+def rot_z(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def rot_y(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def rot_x(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def quat(R: np.ndarray) -> np.ndarray:
+    """The unit quaternion (w, x, y, z), w >= 0, of a rotation matrix (Shepperd's method)."""
+    t = np.trace(R)
+    k = int(np.argmax([t, R[0, 0], R[1, 1], R[2, 2]]))
+    if k == 0:
+        s = 2.0 * math.sqrt(1.0 + t)
+        q = np.array([s / 4, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s])
+    elif k == 1:
+        s = 2.0 * math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
+        q = np.array([(R[2, 1] - R[1, 2]) / s, s / 4, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s])
+    elif k == 2:
+        s = 2.0 * math.sqrt(1.0 - R[0, 0] + R[1, 1] - R[2, 2])
+        q = np.array([(R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, s / 4, (R[1, 2] + R[2, 1]) / s])
+    else:
+        s = 2.0 * math.sqrt(1.0 - R[0, 0] - R[1, 1] + R[2, 2])
+        q = np.array([(R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, s / 4])
+    q = q / np.linalg.norm(q)
+    return -q if q[0] < 0 else q
+
+
+def yaw_quat(deg: float) -> np.ndarray:
+    a = math.radians(deg)
+    return np.array([math.cos(a / 2), 0.0, 0.0, math.sin(a / 2)])
+
+
+class LegState:
+    """A leg's configuration at task points x (N, 3), from the derivation's programs:
+    theta, phi, pose, Delta / (A^2 + B^2) per limb, and MuJoCo's qpos of the leg."""
+
+    def __init__(self, model, x):
+        g = model.geometry
+        x = np.atleast_2d(np.asarray(x, dtype=float))
+        prog, out = model.programs["ik"]
+        keys = list(out["theta"]) + list(out["phi"]) + list(out["Delta"]) + list(out["R2"])
+        with np.errstate(all="ignore"):
+            vals = np.array(kin.numeric(prog, keys)(g.params(), x[:, 0], x[:, 1], x[:, 2]))
+        self.theta, self.phi = vals[0:3].T, vals[3:6].T
+        self.margin = (vals[6:9] / vals[9:12]).T               # sin^2(delta_i), 0 at type 1
+        pprog, pout = model.programs["platform"]
+        self.pose = np.array(kin.numeric(pprog, pout["pose"])(g.params(), x[:, 0], x[:, 1], x[:, 2])).T
+        self.x = x
+        self.alpha = np.radians(g.limb_angles_deg)
+
+    def rotation(self, k: int) -> np.ndarray:
+        px, py, pz = self.pose[k, 3:6]
+        return rot_x(px) @ rot_y(py) @ rot_z(pz)
+
+    def ball(self, k: int) -> np.ndarray:
+        """The ball joint's quaternion: the platform's R relative to limb 1's upper link,
+        whose frame is Rz(alpha_1) Ry(phi_1) in the base frame."""
+        parent = rot_z(self.alpha[0]) @ rot_y(self.phi[k, 0])
+        return quat(parent.T @ self.rotation(k))
+
+    def qpos(self, k: int) -> list:
+        """MuJoCo's qpos of the leg, in the order of the joints in the model:
+        theta_1, phi_1 - theta_1, ball_1 (w, x, y, z), theta_2, phi_2 - theta_2, theta_3, phi_3 - theta_3."""
+        th, ph = self.theta[k], self.phi[k]
+        rel = [math.remainder(ph[i] - th[i], 2 * math.pi) for i in range(3)]
+        return [th[0], rel[0], *self.ball(k), th[1], rel[1], th[2], rel[2]]
+
+    def coms(self, k: int, g: Geometry) -> list:
+        """(mass, COM in the base frame) of the leg's seven moving bodies."""
+        out = []
+        zh = np.array([0.0, 0.0, 1.0])
+        for i, a in enumerate(self.alpha):
+            e = np.array([math.cos(a), math.sin(a), 0.0])
+            u1 = math.cos(self.theta[k, i]) * e - math.sin(self.theta[k, i]) * zh
+            u2 = math.cos(self.phi[k, i]) * e - math.sin(self.phi[k, i]) * zh
+            out.append((g.m1, g.b * e + g.d1 * u1))
+            out.append((g.m2, g.b * e + g.l1 * u1 + g.d2 * u2))
+        w = self.rotation(k)[:, 2]
+        out.append((g.mp, self.pose[k, 0:3] + g.dp * w))
+        return out
+
+
+def static_torques(model, x, f_foot) -> np.ndarray:
+    """Actuator torques holding the leg at rest at x against gravity and the foot
+    force f_foot (the derivation's dynamics program, evaluated numerically)."""
+    prog, out = model.programs["dynamics"]
+    x, f = np.atleast_2d(x).astype(float), np.atleast_2d(f_foot).astype(float)
+    z = np.zeros(len(x))
+    vals = kin.numeric(prog, list(out["tau"]))(model.geometry.params(), *x.T, z, z, z, z, z, z, *f.T, z, z, z)
+    return np.array(vals).T
+
+
+def home(model) -> np.ndarray:
+    prog, out = model.programs["home"]
+    return np.array([float(kin.numeric(prog, out["z_home"])(model.geometry.params())[0]), 0.0, 0.0])
+
+
+def _assembles(model, x, what: str, source: str, key: str, error=GeometryError) -> LegState:
+    st = LegState(model, x)
+    worst = float(np.nanmin(np.where(np.isfinite(st.margin), st.margin, -np.inf)))
+    if not worst >= ASSEMBLY_MARGIN:
+        i = int(np.argmin(np.where(np.isfinite(st.margin), st.margin, -np.inf)[0]))
+        why = (f"limb {i + 1} cannot close (Delta_{i + 1} < 0)" if not st.margin[0, i] >= 0 else
+               f"limb {i + 1} is at a type-1 singularity (sin^2 of its link angle {st.margin[0, i]:.3g} < "
+               f"{ASSEMBLY_MARGIN:g})")
+        raise error(key, f"{what} does not assemble: {why}; no MuJoCo model is written", source)
+    return st
+
+
+def _leg_bodies(g: Geometry, prefix: str, foot_radius: float, friction: float | None) -> dict:
+    """What the macros of templates/mjcf.jinja print for one leg (all numbers as text)."""
+    al, be = np.radians(g.limb_angles_deg), np.radians(g.platform_angles_deg)
+    s = LINK_AXIAL_INERTIA
+    limbs = []
+    for i in range(3):
+        limbs.append({"k": i + 1, "pos": vec(g.b * math.cos(al[i]), g.b * math.sin(al[i]), 0.0),
+                      "quat": vec(*yaw_quat(math.degrees(al[i]))),
+                      "lower": {"com": vec(g.d1, 0, 0), "mass": num(g.m1), "inertia": vec(s, g.i1, max(g.i1, s)),
+                                "length": num(g.l1)},
+                      "upper": {"com": vec(g.d2, 0, 0), "mass": num(g.m2), "inertia": vec(s, g.i2, max(g.i2, s)),
+                                "length": num(g.l2)},
+                      "platform_joint": vec(g.p * math.cos(be[i]), g.p * math.sin(be[i]), 0.0)})
+    return {"prefix": prefix, "limbs": limbs,
+            "platform": {"pos": vec(g.l2 - g.p * math.cos(be[0]), -g.p * math.sin(be[0]), 0.0),
+                         "ball": limbs[0]["platform_joint"], "com": vec(0, 0, g.dp), "mass": num(g.mp),
+                         "inertia": vec(*g.ip), "radius": num(g.p), "leg_end": vec(0, 0, -g.leg),
+                         "foot_radius": num(foot_radius),
+                         "friction": None if friction is None else vec(friction, 0.005, 0.0001)},
+            "link_radius": num(0.006), "base_radius": num(g.b)}
+
+
+def _common(g: Geometry) -> dict:
+    o = OPTIONS
+    return {"option": {"timestep": num(o["timestep"]), "integrator": o["integrator"], "solver": o["solver"],
+                       "iterations": o["iterations"], "ls_iterations": o["ls_iterations"],
+                       "tolerance": num(o["tolerance"]), "jacobian": o["jacobian"], "gravity": vec(0, 0, -g.g)},
+            "connect": {"solref": vec(*CONNECT["solref"]), "solimp": vec(*CONNECT["solimp"])},
+            "groups": {"motor": MOTOR_GROUP, "servo": SERVO_GROUP}}
+
+
+def leg_xml(model, banner: dict) -> str:
+    """generated/mujoco/leg.xml: the leg on a fixed base, keyframe ``home``."""
+    from .emit import _render
+    g = model.geometry
+    x = home(model)
+    st = _assembles(model, x, f"the home pose x = ({x[0]:.6g} m, 0, 0)", g.source, "l1, l2, b, p")
+    tau = static_torques(model, x, np.zeros(3))[0]
+    key = {"qpos": vec(*st.qpos(0)), "ctrl": vec(*tau, *st.theta[0]), "z": num(x[0])}
+    return _render("leg.xml.jinja", banner=banner, leg=_leg_bodies(g, "", LEG_FOOT_RADIUS, None),
+                   servo={k: num(v) for k, v in LEG_SERVO.items()}, motor_range=None, servo_range=None,
+                   key=key, **_common(g))
+
+
+def stand(model, r: Robot) -> dict:
+    """The keyframe stand: every leg untilted with its foot on the ground, the body
+    level at the stand height; the foot forces that hold the robot (vertical, the
+    smallest that balance its weight about its centre of mass) and the torques that
+    hold each leg with its foot force (the derivation's dynamics, evaluated)."""
+    g = r.leg
+    per_leg = []
+    zf = r.foot_radius - r.stand_height - np.array([m.position[2] for m in r.mounts])    # foot centre, leg frame
+    x = np.stack([zf + g.leg, np.zeros(4), np.zeros(4)], axis=1)
+    st = LegState(model, x)
+    for k, m in enumerate(r.mounts):
+        worst = float(np.min(st.margin[k])) if np.all(np.isfinite(st.margin[k])) else -1.0
+        if not worst >= ASSEMBLY_MARGIN:
+            raise RobotError("stand_height", f"leg {m.name}'s foot cannot reach the ground at the stand height "
+                             f"{r.stand_height!r} m: its platform would be at z = {x[k, 0]:.4g} m in its base frame, "
+                             "where " + ("a limb cannot close" if worst < 0 else "a limb is at a type-1 singularity")
+                             + f" (untilted stroke of {g.source})", r.source)
+    # the whole robot's centre of mass (body frame, x and y) and the feet (body frame)
+    feet, mass_x = [], []
+    for k, m in enumerate(r.mounts):
+        Rz = rot_z(math.radians(m.yaw_deg))
+        F = np.array(m.position) + Rz @ (st.pose[k, 0:3] + st.rotation(k) @ np.array([0, 0, -g.leg]))
+        feet.append(F)
+        mass_x += [(mm, np.array(m.position) + Rz @ c) for mm, c in st.coms(k, g)]
+    total = r.body_mass + sum(mm for mm, _ in mass_x)
+    com = sum(mm * c for mm, c in mass_x) / total          # the body's own COM is at its origin
+    feet = np.array(feet)
+    A = np.vstack([np.ones(4), feet[:, 0] - com[0], feet[:, 1] - com[1]])
+    weight = total * g.g
+    fz = A.T @ np.linalg.solve(A @ A.T, np.array([weight, 0.0, 0.0]))
+    if np.any(fz <= 0):
+        raise RobotError("mounts", f"the feet at the stand cannot hold the robot: its centre of mass "
+                         f"({com[0]:.4g}, {com[1]:.4g}) m lies outside the feet's support", r.source)
+    tau = static_torques(model, x, np.stack([np.zeros(4), np.zeros(4), fz], axis=1))
+    worst = float(np.max(np.abs(tau)))
+    if worst > r.stall_torque:
+        k, i = np.unravel_index(int(np.argmax(np.abs(tau))), tau.shape)
+        raise RobotError("stall_torque", f"holding the stand needs {worst:.4g} N m at {LEGS[k]} theta_{i + 1}, "
+                         f"more than the stall torque {r.stall_torque!r} N m", r.source)
+    for k, m in enumerate(r.mounts):
+        per_leg.append({"qpos": st.qpos(k), "tau": tau[k], "theta": st.theta[k], "x": x[k], "f_z": fz[k]})
+    return {"legs": per_leg, "feet": feet, "com": com, "total": total, "x": x}
+
+
+def robot_xml(model, r: Robot, banner: dict) -> str:
+    """generated/mujoco/robot.xml: the body on a free joint, four legs, the ground,
+    keyframe ``stand``."""
+    from .emit import _render
+    g = r.leg
+    s = stand(model, r)
+    legs = []
+    for m in r.mounts:
+        leg = _leg_bodies(g, f"{m.name}_", r.foot_radius, r.friction)
+        leg |= {"name": m.name, "mount": vec(*m.position), "yaw": vec(*yaw_quat(m.yaw_deg))}
+        legs.append(leg)
+    L, W, H = r.body_size
+    M = r.body_mass
+    body = {"half": vec(L / 2, W / 2, H / 2), "mass": num(M),
+            "inertia": vec(M * (W * W + H * H) / 12, M * (L * L + H * H) / 12, M * (L * L + W * W) / 12),
+            "height": num(r.stand_height)}
+    qpos = [0.0, 0.0, r.stand_height, 1.0, 0.0, 0.0, 0.0] + [v for leg in s["legs"] for v in leg["qpos"]]
+    ctrl = [v for leg in s["legs"] for v in list(leg["tau"]) + list(leg["theta"])]
+    lim = num(r.stall_torque)
+    return _render("robot.xml.jinja", banner=banner, legs=legs, body=body,
+                   servo={"kp": num(r.servo_kp), "kv": num(r.servo_kv)}, motor_range=f"-{lim} {lim}",
+                   servo_range=f"-{lim} {lim}", friction=vec(r.friction, 0.005, 0.0001),
+                   key={"qpos": vec(*qpos), "ctrl": vec(*ctrl)}, **_common(g))
+
+
+def same_leg(r: Robot, g: Geometry) -> bool:
+    """Whether the robot file's legs are the geometry being generated (the same file contents)."""
+    return r.leg.sha256 == g.sha256 and r.leg.params() == g.params() and \
+        (r.leg.limb_angles_deg, r.leg.platform_angles_deg) == (g.limb_angles_deg, g.platform_angles_deg)
+
+
+def render(model, robot: Robot | None = None) -> dict[str, str]:
+    """mujoco/leg.xml, and mujoco/robot.xml when ``robot``'s legs are this geometry;
+    raises GeometryError / RobotError (file, key, reason) before anything is written."""
+    g = model.geometry
+    files = {"mujoco/leg.xml": leg_xml(model, {"template": "leg.xml.jinja", "geometry": g.source})}
+    if robot is not None:
+        if not same_leg(robot, g):
+            raise ValueError("the robot file's leg geometry is not the geometry being generated")
+        files["mujoco/robot.xml"] = robot_xml(model, robot, {"template": "robot.xml.jinja", "geometry": g.source,
+                                                             "robot": robot.source})
+    return files

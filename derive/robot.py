@@ -1,0 +1,204 @@
+"""Load and validate a robot file (TOML, see docs/simulation.md): the quadruped
+built from four legs of one leg geometry.
+
+The robot file's keys are declared once, in :data:`KEYS` (key, meaning, unit,
+rule); the validation below and the table of docs/simulation.md come from it.
+One validated, immutable :class:`Robot` comes out; a rejected file raises
+:class:`RobotError` (a :class:`~derive.geometry.GeometryError`: the file, the key
+and the rule, and nothing is written). The leg geometry a robot file names is
+loaded and validated as any geometry file (its errors name that file).
+
+The checks that need the leg's kinematics (the feet reach the ground at the stand
+height, the stand torques within the motors' stall torque) run where the MuJoCo
+model is made (derive/mjcf.py), before anything is written.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+from . import geometry as geo
+from .geometry import GeometryError
+
+#: The legs, in the order of the model's bodies, joints and actuators.
+LEGS = ("fl", "fr", "rl", "rr")
+
+
+class RobotError(GeometryError):
+    """A robot file breaks a rule: ``source`` the file, ``key`` the key, ``rule`` the reason."""
+
+
+@dataclass(frozen=True)
+class Key:
+    key: str
+    meaning: str
+    unit: str
+    rule: str          # as the docs say it
+    kind: str          # number, positive, nonnegative, triple, positive triple, string
+
+
+#: The robot file's top-level keys (the mounts are tables [mounts.fl] ... with MOUNT_KEYS).
+KEYS = (
+    Key("leg_geometry", "the leg geometry file of all four legs, relative to the robot file", "", "a file name",
+        "string"),
+    Key("body_size", "body box: length (x), width (y), thickness (z), centred on the body frame", "m",
+        "3 finite numbers > 0", "positive triple"),
+    Key("mass", "the whole robot: body and four legs (the body's mass is what the legs leave)", "kg",
+        "finite, > the legs' moving mass", "positive"),
+    Key("stand_height", "height of the body frame's origin above the ground at the keyframe stand", "m",
+        "finite, > 0; every foot reaches the ground", "positive"),
+    Key("foot_radius", "radius of the foot sphere (its centre is pmleg's foot centre)", "m", "finite, > 0",
+        "positive"),
+    Key("friction", "sliding friction of feet and ground", "", "finite, > 0", "positive"),
+    Key("servo_kp", "position servos' stiffness", "N m/rad", "finite, > 0", "positive"),
+    Key("servo_kv", "position servos' damping", "N m s/rad", "finite, >= 0", "nonnegative"),
+    Key("stall_torque", "motor envelope: stall torque (limits every actuator's force)", "N m",
+        "finite, > 0; above the stand torques", "positive"),
+    Key("no_load_speed", "motor envelope: no-load speed", "rad/s", "finite, > 0", "positive"),
+)
+MOUNT_KEYS = (
+    Key("position", "the leg's base frame origin (actuator circle centre) in the body frame", "m",
+        "3 finite numbers; legs do not overlap", "triple"),
+    Key("yaw_deg", "the leg's base frame yaw about the body's z axis", "deg", "finite", "number"),
+)
+
+
+@dataclass(frozen=True)
+class Mount:
+    name: str
+    position: tuple
+    yaw_deg: float
+
+
+@dataclass(frozen=True)
+class Robot:
+    leg_geometry: str
+    body_size: tuple
+    mass: float
+    stand_height: float
+    foot_radius: float
+    friction: float
+    servo_kp: float
+    servo_kv: float
+    stall_torque: float
+    no_load_speed: float
+    mounts: tuple                  # Mount, in the order of LEGS
+    leg: object                    # the leg's geometry.Geometry
+    source: str = "<memory>"
+    sha256: str = ""
+
+    @property
+    def leg_mass(self) -> float:
+        """The moving parts of one leg: three lower and three upper links, the platform body."""
+        return 3 * self.leg.m1 + 3 * self.leg.m2 + self.leg.mp
+
+    @property
+    def body_mass(self) -> float:
+        return self.mass - 4 * self.leg_mass
+
+
+def key_table() -> str:
+    """The table of the robot file's keys (docs/simulation.md)."""
+    rows = ["| key | meaning | unit | rule |", "|---|---|---|---|"]
+    rows += [f"| `{k.key}` | {k.meaning} | {k.unit} | {k.rule} |" for k in KEYS]
+    rows += [f"| `mounts.<leg>.{k.key}` | {k.meaning} | {k.unit} | {k.rule} |" for k in MOUNT_KEYS]
+    return "\n".join(rows)
+
+
+def _value(k: Key, name: str, value, source: str):
+    if k.kind == "string":
+        if not isinstance(value, str) or not value:
+            raise RobotError(name, f"must be a file name (a string), got {value!r}", source)
+        return value
+    if k.kind.endswith("triple"):
+        v = geo._triple(name, value, source)
+        if k.kind.startswith("positive") and min(v) <= 0:
+            raise RobotError(name, f"must be 3 numbers > 0, got {value!r}", source)
+        return v
+    v = geo._number(name, value, source)
+    if k.kind == "positive" and v <= 0:
+        raise RobotError(name, f"must be > 0, got {value!r}", source)
+    if k.kind == "nonnegative" and v < 0:
+        raise RobotError(name, f"must not be negative, got {value!r}", source)
+    return v
+
+
+def _known(data: dict, keys, where: str, source: str) -> None:
+    for key in data:
+        if key not in keys:
+            raise RobotError(f"{where}{key}", "unknown key (known keys: " + ", ".join(keys) + ")", source)
+    for key in keys:
+        if key not in data:
+            raise RobotError(f"{where}{key}", "missing key", source)
+
+
+def from_mapping(data: dict, folder: Path, source: str = "<memory>", sha256: str = "", leg=None) -> Robot:
+    """Validate a parsed robot file; ``folder``: where leg_geometry is looked up
+    (``leg``: the leg's Geometry already loaded, for tests)."""
+    _known(data, [k.key for k in KEYS] + ["mounts"], "", source)
+    values = {k.key: _value(k, k.key, data[k.key], source) for k in KEYS}
+    mounts = data["mounts"]
+    if not isinstance(mounts, dict):
+        raise RobotError("mounts", f"must be a table of the legs {', '.join(LEGS)}, got {mounts!r}", source)
+    _known(mounts, LEGS, "mounts.", source)
+    out = []
+    for name in LEGS:
+        m = mounts[name]
+        if not isinstance(m, dict):
+            raise RobotError(f"mounts.{name}", f"must be a table (position, yaw_deg), got {m!r}", source)
+        _known(m, [k.key for k in MOUNT_KEYS], f"mounts.{name}.", source)
+        v = {k.key: _value(k, f"mounts.{name}.{k.key}", m[k.key], source) for k in MOUNT_KEYS}
+        out.append(Mount(name, v["position"], v["yaw_deg"]))
+    if leg is None:
+        path = folder / values["leg_geometry"]
+        if not path.is_file():
+            raise RobotError("leg_geometry", f"no such file: {values['leg_geometry']} (relative to the robot "
+                             "file's folder)", source)
+        leg = geo.load(path)          # its own errors name its own file
+    robot = Robot(mounts=tuple(out), leg=leg, source=source, sha256=sha256, **values)
+    _check(robot)
+    return robot
+
+
+def _check(r: Robot) -> None:
+    """The rules that need more than one value: the body's mass, the legs' footprints."""
+    if r.body_mass <= 0:
+        raise RobotError("mass", f"the whole robot ({r.mass!r} kg) must weigh more than its four legs' moving "
+                         f"parts ({4 * r.leg_mass!r} kg, 3 m1 + 3 m2 + mp each, from {r.leg.source})", r.source)
+    # A leg's lower links sweep at most b + l1 from its axis (theta_i = 0): two legs whose
+    # mounts are closer than twice that can collide.
+    reach = r.leg.b + r.leg.l1
+    for a in range(4):
+        for c in range(a + 1, 4):
+            pa, pc = r.mounts[a].position, r.mounts[c].position
+            gap = math.hypot(pa[0] - pc[0], pa[1] - pc[1])
+            if gap < 2 * reach:
+                raise RobotError(f"mounts.{r.mounts[c].name}.position",
+                                 f"legs {r.mounts[a].name} and {r.mounts[c].name} overlap: their mounts are "
+                                 f"{gap:.4g} m apart, less than twice a leg's reach b + l1 = {reach:.4g} m",
+                                 r.source)
+
+
+def parse(text: str, folder: Path, source: str = "<memory>", leg=None) -> Robot:
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise RobotError("(file)", f"not valid TOML: {exc}", source) from None
+    return from_mapping(data, folder, source, hashlib.sha256(text.encode()).hexdigest(), leg)
+
+
+def load(path: str | Path) -> Robot:
+    """Read, parse and validate a robot file (and the leg geometry it names)."""
+    path = Path(path)
+    name = geo.display_name(path)
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except OSError as exc:
+        raise RobotError("(file)", f"cannot read: {exc.strerror}", name) from None
+    except UnicodeDecodeError:
+        raise RobotError("(file)", "not UTF-8 text", name) from None
+    return parse(text, path.parent, name)

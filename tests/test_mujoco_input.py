@@ -1,0 +1,127 @@
+"""Bad input for the MuJoCo models: a geometry whose home pose does not assemble, a
+robot file whose legs overlap or whose feet cannot reach the ground, and the robot
+file's own rules. Each gives one message naming the file, the key and the reason,
+and nothing is written."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from derive import robot as rob
+from derive.geometry import GeometryError
+
+ROOT = Path(__file__).resolve().parent.parent
+DEFAULT = (ROOT / "geometry" / "default.toml").read_text()
+ROBOT = (ROOT / "geometry" / "robot.toml").read_text()
+
+
+def edited(text, key, value):
+    """``text`` with the first line assigning ``key`` set to ``value`` (None: removed)."""
+    out, done = [], False
+    for line in text.splitlines():
+        if not done and line.split("=")[0].strip() == key:
+            done = True
+            if value is None:
+                continue
+            line = f"{key} = {value}"
+        out.append(line)
+    assert done, key
+    return "\n".join(out) + "\n"
+
+
+def run(tmp_path, geometry_text=DEFAULT, robot_text=None):
+    (tmp_path / "leg.toml").write_text(geometry_text)
+    args = [sys.executable, "-m", "derive", "generate", "--geometry", str(tmp_path / "leg.toml"),
+            "--out", str(tmp_path / "out"), "--no-verify", "--no-figures"]
+    if robot_text is None:
+        args.append("--no-robot")
+    else:
+        (tmp_path / "robot.toml").write_text(robot_text.replace('"default.toml"', '"leg.toml"'))
+        args += ["--robot", str(tmp_path / "robot.toml")]
+    return subprocess.run(args, cwd=ROOT, capture_output=True, text=True)
+
+
+def assert_rejected(r, tmp_path, *words):
+    assert r.returncode == 2, r.stderr
+    first = r.stderr.splitlines()[0]
+    for w in words:
+        assert w in first, (w, r.stderr)
+    assert "nothing was written" in r.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["leg.toml"] + (["robot.toml"] if
+                                                                                (tmp_path / "robot.toml").exists() else []))
+
+
+def test_home_pose_that_does_not_assemble(tmp_path):
+    """A valid geometry (its workspace is not empty) whose home pose leaves limb 2 open."""
+    text = edited(edited(edited(edited(DEFAULT, "limb_angles_deg", "[0.0, 100.0, 200.0]"), "p", "0.14"), "l1", "0.01"),
+                  "d1", "0.005")
+    r = run(tmp_path, text)
+    assert_rejected(r, tmp_path, "leg.toml: l1, l2, b, p:", "home pose", "does not assemble", "limb 2 cannot close")
+
+
+def test_overlapping_legs(tmp_path):
+    text = ROBOT.replace("position = [0.25, -0.215, 0.0]", "position = [0.25, -0.1, 0.0]")
+    r = run(tmp_path, robot_text=text)
+    assert_rejected(r, tmp_path, "robot.toml: mounts.fr.position:", "legs fl and fr overlap")
+
+
+def test_feet_that_cannot_reach_the_ground(tmp_path):
+    r = run(tmp_path, robot_text=edited(ROBOT, "stand_height", "0.8"))
+    assert_rejected(r, tmp_path, "robot.toml: stand_height:", "foot cannot reach the ground")
+    r = run(tmp_path, robot_text=edited(ROBOT, "stand_height", "0.2"))          # above the stroke's top
+    assert_rejected(r, tmp_path, "robot.toml: stand_height:", "foot cannot reach the ground")
+
+
+def test_stand_beyond_the_stall_torque(tmp_path):
+    r = run(tmp_path, robot_text=edited(ROBOT, "stall_torque", "0.5"))
+    assert_rejected(r, tmp_path, "robot.toml: stall_torque:", "more than the stall torque")
+
+
+def test_other_geometry_writes_leg_xml_only(tmp_path):
+    """A robot file whose legs are another geometry: leg.xml written, robot.xml not, and why."""
+    (tmp_path / "leg.toml").write_text(edited(DEFAULT, "l2", "0.26"))
+    r = subprocess.run([sys.executable, "-m", "derive", "generate", "--geometry", str(tmp_path / "leg.toml"),
+                        "--out", str(tmp_path / "out"), "--no-verify", "--no-figures"], cwd=ROOT, capture_output=True,
+                       text=True)
+    assert r.returncode == 0, r.stderr
+    assert "robot.xml not written" in r.stderr and "geometry/default.toml, not of leg.toml" in r.stderr
+    assert sorted(p.name for p in (tmp_path / "out" / "mujoco").iterdir()) == ["leg.xml"]
+
+
+def parse(text):
+    return rob.parse(text, ROOT / "geometry", "robot.toml")
+
+
+@pytest.mark.parametrize("key, value, words", [
+    ("mass", "4.0", ["mass:", "more than its four legs"]),
+    ("mass", '"heavy"', ["mass:", "must be a number"]),
+    ("foot_radius", "0.0", ["foot_radius:", "must be > 0"]),
+    ("servo_kv", "-1.0", ["servo_kv:", "must not be negative"]),
+    ("body_size", "[0.75, 0.4]", ["body_size:", "list of 3 numbers"]),
+    ("friction", None, ["friction:", "missing key"]),
+    ("leg_geometry", '"nowhere.toml"', ["leg_geometry:", "no such file"]),
+])
+def test_robot_file_rules(key, value, words):
+    with pytest.raises(GeometryError) as exc:
+        parse(edited(ROBOT, key, value))
+    text = str(exc.value)
+    assert text.startswith("robot.toml: ")
+    for w in words:
+        assert w in text
+
+
+def test_robot_file_unknown_keys():
+    with pytest.raises(rob.RobotError, match="robot.toml: colour: unknown key"):
+        parse('colour = "red"\n' + ROBOT)
+    with pytest.raises(rob.RobotError, match="mounts.fl.pitch_deg: unknown key"):
+        parse(ROBOT.replace("[mounts.fl]\n", "[mounts.fl]\npitch_deg = 1.0\n"))
+    with pytest.raises(rob.RobotError, match="mounts.xx: unknown key"):
+        parse(ROBOT + "[mounts.xx]\nposition = [0.0, 0.0, 0.0]\nyaw_deg = 0.0\n")
+
+
+def test_default_robot_file():
+    r = rob.load(ROOT / "geometry" / "robot.toml")
+    assert r.leg.source == "geometry/default.toml" and [m.name for m in r.mounts] == list(rob.LEGS)
+    assert r.body_mass == pytest.approx(9.9 - 4 * 1.01, rel=1e-14)
