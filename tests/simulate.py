@@ -296,6 +296,15 @@ def leg_torque(lib):
     return x0, lambda t: tau_g + excitation(t)
 
 
+def _apply(m, settings: dict | None) -> None:
+    """Another timestep, or solref / solimp of every connect, on a loaded model."""
+    if settings:
+        m.opt.timestep = settings.get("timestep", m.opt.timestep)
+        for k in range(m.neq):
+            m.eq_solref[k] = settings.get("solref", m.eq_solref[k])
+            m.eq_solimp[k] = settings.get("solimp", m.eq_solimp[k])
+
+
 def mujoco_leg(T: float, torque, folder: Path = GENERATED, settings: dict | None = None) -> dict:
     """The MuJoCo leg (motors only) from the keyframe home at rest, ctrl = torque at each
     step's midpoint: its task coordinates, theta and foot every RK4_STEP, and the loop
@@ -304,11 +313,7 @@ def mujoco_leg(T: float, torque, folder: Path = GENERATED, settings: dict | None
     mj = mujoco()
     m, d = load("leg", folder)
     motors_only(m)
-    if settings:
-        m.opt.timestep = settings.get("timestep", m.opt.timestep)
-        for k in range(m.neq):
-            m.eq_solref[k] = settings.get("solref", m.eq_solref[k])
-            m.eq_solimp[k] = settings.get("solimp", m.eq_solimp[k])
+    _apply(m, settings)
     reset(m, d, "home")
     dt = m.opt.timestep
     per = int(round(RK4_STEP / dt))
@@ -377,11 +382,14 @@ class Stand:
         return float(np.abs(self.height - self.height[0]).max())
 
 
-def robot_stand(T: float = STAND_SECONDS, folder: Path = GENERATED, every: int = 10, servo: dict | None = None) -> Stand:
+def robot_stand(T: float = STAND_SECONDS, folder: Path = GENERATED, every: int = 10,
+                servo: dict | None = None, settings: dict | None = None) -> Stand:
     """From the keyframe stand, ctrl held: body height, tilt, yaw and loop violation.
-    ``servo``: kp, kv of every servo instead of the model's (docs/simulation.md)."""
+    ``servo``: kp, kv of every servo, ``settings``: timestep, solref, solimp of the
+    connects, instead of the model's (the comparisons of docs/simulation.md)."""
     mj = mujoco()
     m, d = load("robot", folder)
+    _apply(m, settings)
     if servo:
         for k in range(m.nu):
             if "_servo_" in m.actuator(k).name:
@@ -393,7 +401,8 @@ def robot_stand(T: float = STAND_SECONDS, folder: Path = GENERATED, every: int =
 
     def sample():
         R = body.xmat.reshape(3, 3)
-        return [d.time, float(body.xpos[2]), math.atan2(math.hypot(R[0, 2], R[1, 2]), R[2, 2]), math.atan2(R[1, 0], R[0, 0]),
+        tilt = math.atan2(math.hypot(R[0, 2], R[1, 2]), R[2, 2])
+        return [d.time, float(body.xpos[2]), tilt, math.atan2(R[1, 0], R[0, 0]),
                 loop_violation(m, d)]
     out = [sample()]
     start = time.perf_counter()
@@ -435,19 +444,24 @@ def ensure_gl() -> None:
 
 
 # --- make simulate ----------------------------------------------------------------------------
+#: MuJoCo's defaults for an equality's solref and solimp.
+MUJOCO_DEFAULT_CONNECT = {"solref": (0.02, 1.0), "solimp": (0.9, 0.95, 0.001, 0.5, 2.0)}
 #: The constraint settings compared in docs/simulation.md: (label, timestep, solref, solimp);
 #: the first is the models'.
 SETTINGS = (
     ("the models': 0.5 ms, solref (2 ms, 1), solimp 0.9999", None),
-    ("MuJoCo's default solref (20 ms, 1) and solimp (0.9, 0.95)",
-     {"solref": (0.02, 1.0), "solimp": (0.9, 0.95, 0.001, 0.5, 2.0)}),
+    ("MuJoCo's default solref (20 ms, 1) and solimp (0.9, 0.95)", MUJOCO_DEFAULT_CONNECT),
     ("solref (2 ms, 1) with MuJoCo's default solimp (0.9, 0.95)", {"solimp": (0.9, 0.95, 0.001, 0.5, 2.0)}),
     ("solref (1 ms, 1): two timesteps", {"solref": (0.001, 1.0)}),
     ("timestep 1 ms", {"timestep": 0.001}),
     ("timestep 0.25 ms, solref (1 ms, 1)", {"timestep": 0.00025, "solref": (0.001, 1.0)}),
 )
-#: Servo gains compared for the standing robot (the robot file's, and half its stiffness).
-SERVOS = ((100.0, 2.0), (50.0, 2.0), (50.0, 1.0))
+#: The standing robot compared (label, servo gains, settings); the first is the models'.
+STANDS = (("the models': kp 100 N m/rad, kv 2 N m s/rad, 0.5 ms", None, None),
+          ("kp 50, kv 2", {"kp": 50.0, "kv": 2.0}, None),
+          ("kp 50, kv 1", {"kp": 50.0, "kv": 1.0}, None),
+          ("MuJoCo's default solref and solimp on the connects", None, MUJOCO_DEFAULT_CONNECT),
+          ("timestep 1 ms", None, {"timestep": 0.001}))
 
 
 def _agreement(mj: dict, dyn: Dynamic, until: float) -> tuple[float, float]:
@@ -541,16 +555,18 @@ def _section(r: dict) -> str:
     lines += [f"| {k} | {v:.3g} |" for k, v in r["rtf"].items()]
     lines += ["", f"Constraint settings of the leg under the same torque history ({DYNAMIC_SECONDS} s; agreement "
               f"with pmleg over the first {AGREE_SECONDS} s and over the whole run):", "",
-              "| settings | loop violation | z, first 0.5 s | psi, first 0.5 s | z, 2 s | psi, 2 s | real-time factor |",
+              "| settings | loop violation | z, first 0.5 s | psi, first 0.5 s | z, 2 s | psi, 2 s | "
+              "real-time factor |",
               "|---|---|---|---|---|---|---|"]
     for label, v in r["settings"]:
         lines.append(f"| {label} | {1e3 * v['violation']:.2e} mm | {1e3 * v['z05']:.4f} mm | {v['psi05']:.1e} rad | "
                      f"{1e3 * v['z2']:.4f} mm | {v['psi2']:.1e} rad | {v['rtf']:.1f} |")
-    lines += ["", f"Servo gains of the standing robot ({r['servo_seconds']:g} s from stand, ctrl held):", "",
-              "| kp [N m/rad], kv [N m s/rad] | body height drift | largest tilt | largest yaw |", "|---|---|---|---|"]
-    for (kp, kv), s in r["servos"]:
-        lines.append(f"| {kp:g}, {kv:g} | {1e3 * s.drift:.3f} mm | {s.tilt.max():.1e} rad | "
-                     f"{np.abs(s.yaw).max():.1e} rad |")
+    lines += ["", f"The standing robot with other servo gains and settings ({r['servo_seconds']:g} s from stand, "
+              "ctrl held):", "",
+              "| robot | body height drift | largest tilt | largest yaw | loop violation |", "|---|---|---|---|---|"]
+    for label, s in r["servos"]:
+        lines.append(f"| {label} | {1e3 * s.drift:.3f} mm | {s.tilt.max():.1e} rad | {np.abs(s.yaw).max():.1e} rad | "
+                     f"{1e3 * s.violation.max():.2e} mm |")
     lines += [""] + [f"![{n}](simulation/{n})" for n in r["figures"]]
     return "\n".join(lines)
 
@@ -609,7 +625,8 @@ def main() -> int:
     print(f"robot standing {STAND_SECONDS:g} s: height drift {stand.drift * 1e3:.3f} mm, tilt {stand.tilt.max():.2e} "
           f"rad, loop violation {stand.violation.max():.2e} m")
     r["servo_seconds"] = 12.0
-    r["servos"] = [((kp, kv), robot_stand(12.0, servo={"kp": kp, "kv": kv}, every=50)) for kp, kv in SERVOS]
+    r["servos"] = [(label, robot_stand(12.0, servo=servo, settings=settings, every=50))
+                   for label, servo, settings in STANDS]
 
     r["figures"] = _plots(dyn, stand)
     render_robot(FIGURES / "robot.png")

@@ -49,8 +49,8 @@ def assert_rejected(r, tmp_path, *words):
     for w in words:
         assert w in first, (w, r.stderr)
     assert "nothing was written" in r.stderr
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["leg.toml"] + (["robot.toml"] if
-                                                                                (tmp_path / "robot.toml").exists() else []))
+    inputs = ["leg.toml"] + (["robot.toml"] if (tmp_path / "robot.toml").exists() else [])
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(inputs)
 
 
 def test_home_pose_that_does_not_assemble(tmp_path):
