@@ -132,3 +132,36 @@ def test_dynamics_agree_with_pmleg(lib):
     assert dyn.t_violation[-1] >= S.DYNAMIC_SECONDS - 1e-9
     # the excitation moves the leg: the tilts reach a fifth of their 0.3 rad in 0.5 s
     assert np.abs(dyn.x_mujoco[:, 1:]).max() >= 0.05
+
+
+def test_other_layout(tmp_path):
+    """Another layout (limb 1 not along x, platform joints off the limb planes): its
+    leg.xml closes at home and at IK poses with 3 degrees of freedom, and its statics
+    agree with its own pmleg_inverse_dynamics."""
+    import subprocess
+    import sys
+    text = (S.ROOT / "geometry" / "default.toml").read_text()
+    text = text.replace("limb_angles_deg     = [0.0, 120.0, 240.0]", "limb_angles_deg     = [30.0, 140.0, 260.0]")
+    text = text.replace("platform_angles_deg = [0.0, 120.0, 240.0]", "platform_angles_deg = [20.0, 135.0, 250.0]")
+    (tmp_path / "layout.toml").write_text(text)
+    out = tmp_path / "out"
+    r = subprocess.run([sys.executable, "-m", "derive", "generate", "--geometry", str(tmp_path / "layout.toml"),
+                        "--out", str(out), "--no-verify", "--no-figures", "--no-robot"], cwd=S.ROOT,
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    lib = S.library(out)
+    m, d = S.load("leg", out)
+    S.reset(m, d, "home")
+    assert S.loop_violation(m, d) <= 1e-9 and S.degrees_of_freedom(m, d) == 3
+    assert np.abs(S.task(d) - S.home_x(lib)).max() <= 1e-12
+    xs = S.random_poses(12, seed=9, tilt=0.2)
+    fs = np.random.default_rng(4).normal(0.0, 30.0, xs.shape)
+    z = np.zeros_like(xs)
+    st, (tau,) = lib.run("pmleg_inverse_dynamics", lib.default, [xs, z, z, fs], [3])
+    assert np.all(st == 0)
+    for q, x, f, t in zip(S.leg_qpos(lib, xs, lib.manifest["geometry"]["limb_angles_deg"]), xs, fs, tau):
+        S.set_leg(m, d, q)
+        mujoco.mj_forward(m, d)
+        assert S.loop_violation(m, d) <= 1e-9
+        assert np.abs(S.task(d) - x).max() <= 1e-12
+        assert np.abs(S.static_torques(m, d, f) - t).max() <= 1e-6 * np.abs(t).max()
