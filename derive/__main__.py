@@ -55,8 +55,9 @@ def main(argv=None) -> int:
     start = time.perf_counter()
     verify = None
     if not args.no_verify:
+        from tests.simulate import WithModels
         from tests.verification import Verifier
-        verify = Verifier(quiet=args.quiet, label=args.out)
+        verify = WithModels(Verifier(quiet=args.quiet, label=args.out), quiet=args.quiet)
     try:
         geometry = load(args.geometry)
         robot = None if args.no_robot else _robot_for(geometry, args.robot, args.quiet)

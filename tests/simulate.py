@@ -646,3 +646,79 @@ def main() -> int:
 
 if __name__ == "__main__":
     raise SystemExit(main())
+
+
+# --- the models' verification in make generate -------------------------------------------------
+def check_models(folder: Path) -> list[tuple[str, str, float, float]]:
+    """The checks make generate runs on the MuJoCo models it is about to write, for its
+    geometry: (model, check, figure, bound) each, the figure to be at most the bound.
+    Against the folder's own C library (compiled for its verification)."""
+    mj = mujoco()
+    folder = Path(folder)
+    lib = library(folder)
+    rows = []
+    m, d = load("leg", folder)
+    reset(m, d, "home")
+    x0 = home_x(lib)
+    z3 = np.zeros(3)
+    _, (tau,) = lib.run("pmleg_inverse_dynamics", lib.default, [x0, z3, z3, z3], [3])
+    rows += [("mujoco/leg.xml", "home: loop violation [m]", loop_violation(m, d), 1e-9),
+             ("mujoco/leg.xml", "home: |dof - 3|", abs(degrees_of_freedom(m, d) - 3), 0),
+             ("mujoco/leg.xml", "home: task coordinates vs z_home", float(np.abs(task(d) - x0).max()), 1e-12),
+             ("mujoco/leg.xml", "home: motors' ctrl vs pmleg's gravity torques (rel.)",
+              float(np.abs(d.ctrl[:3] - tau[0]).max() / np.abs(tau).max()), 1e-9)]
+    # task points around home that pmleg's IK reaches
+    rng = np.random.default_rng(31)
+    g = lib.default
+    xs = np.column_stack([x0[0] + rng.uniform(-0.25, 0.25, 60) * (g.l1 + g.l2) / 2, rng.uniform(-0.25, 0.25, 60),
+                          rng.uniform(-0.25, 0.25, 60)])
+    st, _ = lib.run("pmleg_ik", lib.default, [xs], [3, 3])
+    st2, _ = lib.run("pmleg_jacobian", lib.default, [xs], [9])
+    xs = xs[(st == 0) & (st2 == 0)][:20]
+    fs = rng.normal(0.0, 30.0, xs.shape)
+    z = np.zeros_like(xs)
+    _, (tau,) = lib.run("pmleg_inverse_dynamics", lib.default, [xs, z, z, fs], [3])
+    viol, dof, stat = 0.0, 0, 0.0
+    for q, f, t in zip(leg_qpos(lib, xs, lib.manifest["geometry"]["limb_angles_deg"]), fs, tau):
+        set_leg(m, d, q)
+        mj.mj_forward(m, d)
+        viol, dof = max(viol, loop_violation(m, d)), max(dof, abs(degrees_of_freedom(m, d) - 3))
+        stat = max(stat, float(np.abs(static_torques(m, d, f) - t).max() / np.abs(t).max()))
+    rows += [("mujoco/leg.xml", f"{len(xs)} IK poses: loop violation [m]", viol, 1e-9),
+             ("mujoco/leg.xml", f"{len(xs)} IK poses: |dof - 3|", dof, 0),
+             ("mujoco/leg.xml", f"{len(xs)} IK poses: statics vs pmleg_inverse_dynamics (rel.)", stat, 1e-6)]
+    if (folder / "mujoco" / "robot.xml").is_file():
+        m, d = load("robot", folder)
+        reset(m, d, "stand")
+        feet = max(abs(d.site(f"{leg}_foot").xpos[2] - m.geom(f"{leg}_foot").size[0]) for leg in LEGS)
+        rows += [("mujoco/robot.xml", "stand: loop violation [m]", loop_violation(m, d), 1e-9),
+                 ("mujoco/robot.xml", "stand: |dof - 18|", abs(degrees_of_freedom(m, d) - 18), 0),
+                 ("mujoco/robot.xml", "stand: feet above the ground [m]", float(feet), 1e-9)]
+    return rows
+
+
+class WithModels:
+    """A verifier (tests.verification.Verifier) that also checks the MuJoCo models
+    (check_models) once the C has passed; for make generate."""
+
+    def __init__(self, inner, quiet: bool = False):
+        self.inner, self.quiet = inner, quiet
+
+    def prepare(self, folder) -> None:
+        self.inner.prepare(folder)
+
+    def __call__(self, folder) -> bool:
+        if not self.inner(folder):
+            return False
+        start = time.perf_counter()
+        rows = check_models(folder)
+        good = all(v <= bound for _, _, v, bound in rows)
+        if not self.quiet or not good:
+            print(f"MuJoCo models against the C library, in {time.perf_counter() - start:.1f} s:")
+            w = max(len(c) for _, c, _, _ in rows)
+            for model, check, v, bound in rows:
+                print(f"  {model:<18} {check:<{w}}  {v:.1e} <= {bound:g}  {'PASS' if v <= bound else 'FAIL'}")
+            for model, check, v, bound in rows:
+                if v > bound:
+                    print(f"FAILED: {model}, {check}: {v:.3g} > {bound:g}")
+        return good

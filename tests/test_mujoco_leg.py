@@ -165,3 +165,23 @@ def test_other_layout(tmp_path):
         assert S.loop_violation(m, d) <= 1e-9
         assert np.abs(S.task(d) - x).max() <= 1e-12
         assert np.abs(S.static_torques(m, d, f) - t).max() <= 1e-6 * np.abs(t).max()
+
+
+def test_generate_verifies_the_models(tmp_path):
+    """make generate's check of the models (tests.simulate.check_models) passes on
+    generated/ and fails on a leg whose limb 2 turns the wrong way."""
+    import shutil
+    rows = S.check_models(S.GENERATED)
+    assert rows and all(v <= bound for _, _, v, bound in rows)
+    copy = tmp_path / "generated"
+    shutil.copytree(S.GENERATED, copy)
+    path = copy / "mujoco" / "leg.xml"
+    text = path.read_text()
+    wrong = text.replace('<joint name="theta_2" type="hinge" axis="0 1 0"/>',
+                         '<joint name="theta_2" type="hinge" axis="0 -1 0"/>')
+    assert wrong != text
+    path.write_text(wrong)
+    failed = {check for model, check, v, bound in S.check_models(copy) if v > bound}
+    assert "home: task coordinates vs z_home" not in failed          # limb 1 carries the platform
+    assert any(c.endswith("IK poses: loop violation [m]") for c in failed)
+    assert any(c.endswith("statics vs pmleg_inverse_dynamics (rel.)") for c in failed)
