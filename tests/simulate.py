@@ -209,37 +209,6 @@ class PmlegForwardDynamics:
         return xdd[0]
 
 
-class StandInForwardDynamics:
-    """THE STAND-IN for pmleg_forward_dynamics until it lands: xdd from the numpy
-    reference's inverse dynamics (tests/reference/dynamics.py), which is affine in xdd:
-    tau = tau0 + T xdd, tau0 = ID(x, xd, 0, f), T by three unit columns, so
-    xdd = T^-1 (tau - tau0)."""
-
-    name = "stand-in: the numpy reference's inverse dynamics, inverted in xdd"
-
-    def __init__(self, lib):
-        from tests.reference import dynamics as rdyn
-        from tests.reference import kinematics as rkin
-        g = lib.default
-        man = lib.manifest["geometry"]
-        self.G = rkin.Geometry.from_values(g.b, g.p, g.l1, g.l2, g.leg, man["limb_angles_deg"],
-                                           man["platform_angles_deg"])
-        self.M = rdyn.Masses(g.m1, g.m2, g.mp, g.d1, g.d2, g.dp, g.i1, g.i2, list(g.ip), g.g)
-        self.rdyn = rdyn
-
-    def __call__(self, x, xd, tau, f) -> np.ndarray:
-        xdd = np.vstack([np.zeros(3), np.eye(3)])
-        t = self.rdyn.inverse_dynamics(self.G, self.M, np.tile(x, (4, 1)), np.tile(xd, (4, 1)), xdd,
-                                       np.tile(f, (4, 1)))
-        return np.linalg.solve((t[1:] - t[0]).T, np.asarray(tau) - t[0])
-
-
-def forward_dynamics(lib):
-    """The forward dynamics the dynamic scenario integrates: pmleg's when the library
-    has it, else THE STAND-IN (StandInForwardDynamics)."""
-    return PmlegForwardDynamics(lib) if "pmleg_forward_dynamics" in lib.functions else StandInForwardDynamics(lib)
-
-
 def rk4(fd, x0, T: float, h: float, torque, f=np.zeros(3)):
     """RK4 on (x, xd) with xdd = fd(x, xd, torque(t), f); (t, x, xd) at every step."""
     n = int(round(T / h))
@@ -341,7 +310,7 @@ def leg_dynamic(T: float = DYNAMIC_SECONDS, pmleg_seconds: float | None = None, 
     applied for T seconds to the MuJoCo leg (motors only, from the keyframe home at
     rest) and for ``pmleg_seconds`` (default T) to pmleg's forward dynamics (RK4)."""
     lib = library(folder)
-    fd = fd or forward_dynamics(lib)
+    fd = fd or PmlegForwardDynamics(lib)
     x0, torque = leg_torque(lib)
     mj = mujoco_leg(T, torque, folder)
     start = time.perf_counter()
