@@ -35,8 +35,8 @@ DYNAMIC_SECONDS, AGREE_SECONDS = 2.0, 0.5
 #: pmleg's side: RK4 with this step [s].
 RK4_STEP = 1e-3
 #: The excitation: amplitude [N m] of each motor's sum of sines (the tilts reach
-#: about 0.28 rad in 2 s; twice this drives the leg into its singularities), its
-#: frequencies [Hz] and phases [rad], and the ramp [s] that starts it from zero.
+#: about 0.28 rad in 2 s; at 0.08 N m they pass 1 rad before 2 s, the leg tipping
+#: over), its frequencies [Hz] and phases [rad], and the ramp [s] that starts it from zero.
 EXCITATION = {"amplitude": 0.07, "ramp": 0.25,
               "terms": (((1.3, 0.0), (3.4, 1.0)), ((2.1, 2.0), (1.3, 0.3)), ((3.4, 4.0), (2.1, 2.5)))}
 STAND_SECONDS = 10.0
