@@ -33,7 +33,7 @@ def main() -> int:
                         str(src), "-lm", "-o", str(exe)], check=True)
         corpus = WORK / f"corpus-{tag}"
         corpus.mkdir(exist_ok=True)
-        for which in range(15):
+        for which in range(18):
             vals = [-0.28, 0.15, -0.1, 0.3, 0.8, -0.5, 2.0, -3.0, 4.0, 5.0, -3.0, 40.0]
             if which in (4, 5):
                 vals[:3] = [0.0, 0.0, -0.5]

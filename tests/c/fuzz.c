@@ -60,7 +60,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     int which, k, s;
     if (size < 2)
         return 0;
-    which = data[0] % 15;
+    which = data[0] % 18;
     if (data[1] & 1) {           /* hostile geometry: fuzz bytes over the struct's first fields */
         size_t n = size - 2 < sizeof g ? size - 2 : sizeof g;
         memcpy(&g, data + 2, (data[1] >> 1) % 2 ? n : n / 2);
@@ -84,6 +84,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     case 12: s = P(inverse_dynamics_multipliers)(&g, in, in + 3, in + 6, in + 9, a, b + 3); check(s, a, 3);
              check(s, b + 3, 9); break;
     case 13: s = P(foot_force)(&g, in, in + 3, in + 6, in + 9, a); check(s, a, 3); break;
+    case 15: s = P(mass_matrix)(&g, in, a); check(s, a, 9); break;
+    case 16: s = P(forward_dynamics)(&g, in, in + 3, in + 6, in + 9, a); check(s, a, 3); break;
+    case 17: s = P(foot_stiffness)(&g, in, in + 3, a); check(s, a, 9); break;
     default: s = P(leg_update)(&g, in, in + 3, in + 6, in + 9, a, b, a + 3); check(s, a, 6); check(s, b, 9);
              check_angles(s, a, 3); break;
     }
