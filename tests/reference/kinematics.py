@@ -113,23 +113,25 @@ def _null_vector(g):
 # platform
 
 def rotation(psi_x, psi_y, psi_z):
-    """R = Rx(psi_x) Ry(psi_y) Rz(psi_z), shape (N, 3, 3)."""
+    """R = Rx(psi_x) Ry(psi_y) Rz(psi_z), shape (N, 3, 3), multiplied out:
+
+        Rx Ry    = [[cy, 0, sy], [sx sy, cx, -sx cy], [-cx sy, sx, cx cy]]
+        Rx Ry Rz = (Rx Ry) [[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]]
+
+    (filled entry by entry: the verification calls it thousands of times on
+    small batches, where stacking nine arrays costs more than the arithmetic)."""
     psi_x, psi_y, psi_z = np.broadcast_arrays(
         *(np.atleast_1d(np.asarray(a)).astype(np.result_type(np.asarray(a), np.float64))
           for a in (psi_x, psi_y, psi_z)))
-    n = psi_x.shape[0]
-    one, zero = np.ones(n), np.zeros(n)
-
-    def mat(rows):
-        return np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)
-
     cx, sx = np.cos(psi_x), np.sin(psi_x)
     cy, sy = np.cos(psi_y), np.sin(psi_y)
     cz, sz = np.cos(psi_z), np.sin(psi_z)
-    rx = mat([[one, zero, zero], [zero, cx, -sx], [zero, sx, cx]])
-    ry = mat([[cy, zero, sy], [zero, one, zero], [-sy, zero, cy]])
-    rz = mat([[cz, -sz, zero], [sz, cz, zero], [zero, zero, one]])
-    return rx @ ry @ rz
+    R = np.empty(psi_x.shape + (3, 3), dtype=cx.dtype)
+    R[:, 0, 0], R[:, 0, 1], R[:, 0, 2] = cy * cz, -cy * sz, sy
+    a, b = sx * sy, cx * sy                                  # (Rx Ry)[1, 0], -(Rx Ry)[2, 0]
+    R[:, 1, 0], R[:, 1, 1], R[:, 1, 2] = a * cz + cx * sz, cx * cz - a * sz, -sx * cy
+    R[:, 2, 0], R[:, 2, 1], R[:, 2, 2] = sx * sz - b * cz, sx * cz + b * sz, cx * cy
+    return R
 
 
 def _g_psi_z(g, psi_x, psi_y, psi_z):
