@@ -81,6 +81,8 @@ def _fit(g, w_max, scale, target):
     Returns the coefficients in ascending powers."""
     for n in range(1, 20):
         coeffs, err = mp.chebyfit(g, [0, w_max], n, error=True)
+        if err * scale > target:
+            continue
         # chebyfit samples its error; check it on a finer grid, with the ends
         grid = [w_max * mp.mpf(k) / 400 for k in range(401)]
         err = max(err, max(abs(mp.polyval(coeffs, w) - g(w)) for w in grid))
