@@ -36,6 +36,7 @@ class Arg:
     optional: bool = False
     key: tuple[str, ...] = ()
     domain: str = "finite"
+    type: str = "real"            # or "int" (statuses)
 
     @property
     def keys(self) -> tuple[str, ...]:
@@ -66,11 +67,19 @@ class Function:
     c: bool = True
     casadi: str | None = None
     fixed: tuple[tuple[str, float], ...] = ()     # inputs of the program it sets itself, (name, value)
+    on: str = "geometry"          # its first argument: the leg's geometry, or the robot (ROBOT_FIELDS)
 
     @property
     def args(self) -> tuple[Arg, ...]:
         return self.inputs + self.outputs
 
+
+#: The robot struct (pmleg_robot): four legs on a body, in the order LEGS; (field, C type
+#: of an entry, its dimensions, documentation). "geometry" is the leg's struct.
+LEGS = ("fl", "fr", "rl", "rr")
+ROBOT_FIELDS = (("leg", "geometry", (4,), "each leg's geometry (calibrated legs may differ)"),
+                ("mount", "real", (4, 3), "each leg's base frame origin in the body frame [m]"),
+                ("yaw", "real", (4,), "each leg's base frame yaw about the body's z axis [rad]"))
 
 # --- the arguments --------------------------------------------------------------------
 X = Arg("x", 3, "task coordinates (z [m], psi_x [rad], psi_y [rad]), |psi| < pi/2", domain="task")
@@ -214,9 +223,30 @@ FUNCTIONS = (
         "derive/dynamics.py foot_stiffness_program (K = B^T diag(k_theta) B, B = J Jf^-1)",
         notes=("By virtual work on the massless leg: the joints resist tau = -k_theta dtheta,",
                "dtheta = J dx, dF = Jf dx, and J^T tau + Jf^T f = 0."),
-        statuses=(("E_SINGULAR", "at type-1 singularities (as pmleg_jacobian) and where the foot Jacobian is "
-                                 "singular (its measure at or below PMLEG_DYN_TOL)"), _UNREACHABLE),
+        statuses=(("E_SINGULAR", "at type-1 singularities (as pmleg_jacobian) and where K is not finite "
+                                 "(a singular foot Jacobian: the leg holds the foot rigidly in some direction)"),
+                  _UNREACHABLE),
         casadi="foot_stiffness"),
+    Function(
+        "body_ik", ("Whole-body inverse kinematics: the task coordinates and joint angles of the four",
+                    "legs that put their feet at feet[12] (world) with the body at body[6]."),
+        (Arg("body", 6, "the body in the world: x, y, z [m], roll, pitch, yaw [rad], R = Rz(yaw) Ry(pitch) "
+                        "Rx(roll)"),
+         Arg("feet", 12, "the foot centres in the world, legs fl, fr, rl, rr [m]")),
+        (Arg("x", 12, "each leg's task coordinates (z [m], psi_x, psi_y [rad]), legs in the order of feet"),
+         Arg("theta", 12, "each leg's actuated joint angles [rad]"),
+         Arg("status", 4, "each leg's status (that of pmleg_foot_ik, then pmleg_ik)", type="int")),
+        "leg_frame", "derive/kinematics.py leg_frame_program, then pmleg_foot_ik and pmleg_ik per leg",
+        kind="composite", on="robot",
+        statuses=(("E_UNREACHABLE", "if a leg's foot point maps to a task point where a limb cannot close"),
+                  ("E_NOCONVERGE", "if the foot inverse of a leg does not converge"),
+                  ("E_SINGULAR", "if a leg's platform constraints degenerate")),
+        notes=("Each foot in its leg's base frame, F_leg = Rz(yaw)^T (R^T (F - body) - mount),",
+               "then the exact foot inverse and the IK of that leg's geometry. Returns",
+               "PMLEG_OK when all four legs are, else the first failing leg's status; a",
+               "failing leg's x and theta are left as they were, the others are written;",
+               "status is written unless an argument is NULL."),
+        casadi="body_ik"),
     # CasADi only: intermediate quantities the contract has no C function for
     Function(
         "loop_equations", ("The loop equations f_i = A_i cos(theta_i) + B_i sin(theta_i) + C_i [m^2].",),
@@ -228,6 +258,14 @@ FUNCTIONS = (
         (X, XD, XDD), (Arg("phid", 3, "passive joint velocities [rad/s]"),
                        Arg("phidd", 3, "passive joint accelerations [rad/s^2]")),
         "passive_rates", "derive/velocity.py passive_rates_program", c=False, casadi="passive_rates"),
+    Function(
+        "leg_frame", ("A foot centre given in the world in one leg's base frame (pmleg_body_ik's frames).",),
+        (Arg("body", 6, "the body in the world: x, y, z [m], roll, pitch, yaw [rad]"),
+         Arg("foot", 3, "a foot centre in the world [m]"), Arg("mount", 3, "the leg's base frame origin, body "
+                                                                         "frame [m]"),
+         Arg("yaw", 1, "the leg's base frame yaw [rad]")),
+        (Arg("foot_leg", 3, "the foot centre in the leg's base frame [m]", key=("F_leg",)),),
+        "leg_frame", "derive/kinematics.py leg_frame_program", c=False, casadi="leg_frame"),
     Function(
         "energy", ("Kinetic and potential energy of the leg [J].",),
         (X, XD), (Arg("kinetic", 1, "kinetic energy [J]", key=("T",)), Arg("potential", 1, "potential energy [J]",
@@ -245,8 +283,9 @@ def c_name(fn: Function, prefix: str = "pmleg") -> str:
 def prototype(fn: Function, scalar: str = "double", prefix: str = "pmleg") -> str:
     """The C prototype, wrapped after 110 columns like the rest of the header."""
     head = f"int {c_name(fn, prefix)}("
-    args = [f"const {prefix}_geometry *g"] + [f"const {scalar} {a.name}[{a.size}]" for a in fn.inputs] + \
-        [f"{scalar} {a.name}[{a.size}]" for a in fn.outputs]
+    first = f"const {prefix}_robot *r" if fn.on == "robot" else f"const {prefix}_geometry *g"
+    args = [first] + [f"const {scalar} {a.name}[{a.size}]" for a in fn.inputs] + \
+        [f"{'int' if a.type == 'int' else scalar} {a.name}[{a.size}]" for a in fn.outputs]
     lines, line = [], head
     for k, a in enumerate(args):
         piece = a + (", " if k + 1 < len(args) else ")")

@@ -553,18 +553,17 @@ def foot_stiffness_program(k: Kinematics):
         K = B^T diag(k) B,   B = J Jf^-1    (symmetric; positive definite for k > 0
                                               away from type 1 and 2),
 
-    Jf^-1 by its adjugate, after a guard on the type-2 measure of Jf (as the foot force's)."""
+    Jf^-1 by its adjugate. Where Jf is singular (the foot cannot move in some direction:
+    there the leg holds it rigidly, K is infinite) K is not finite and the function's
+    output check refuses it; Jf is regular over the whole task domain of the usual
+    legs (its determinant is about leg^2 cos(psi_x))."""
     prog = Program("foot_stiffness", list(X) + list(KT), PARAMS)
     prog.groups = {"x": X, "k_theta": KT}
     pos = vel.add_position(k, prog)
     _, JF = k.add_foot(prog, pos.pose)
     Jx, _ = vel._jacobian_steps(k, prog, pos)         # J = -diag(E)^-1 J_x, after the type-1 guard
-    prog.block("type-2 measure of the foot Jacobian Jf")
-    JfT = [[JF[a][j] for a in range(3)] for j in range(3)]
-    det = prog.determinant3("Jf", JF)
-    m = type2_measure(prog, "Jf", JfT, det)
-    prog.guard([m > DYN_TOL], "E_SINGULAR", "the foot Jacobian dF/dx is singular")
     prog.block("C = J_x Jf^-1 (Jf^-1 = adj(Jf) / det(Jf)); B = J Jf^-1 = -diag(E)^-1 C")
+    det = prog.determinant3("Jf", JF)
     Jf = sp.Matrix(JF)
     adj = Jf.adjugate()
     whole = prog.values[det]

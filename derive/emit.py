@@ -12,7 +12,9 @@
 
 from __future__ import annotations
 
+import functools
 import json
+import math
 import os
 import time
 import shutil
@@ -22,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 import sympy as sp
-from jinja2 import Environment, FileSystemLoader, StrictUndefined
+from jinja2 import Environment, FileSystemLoader, StrictUndefined, pass_context
 from sympy.printing.c import C99CodePrinter
 
 from . import api
@@ -555,6 +557,11 @@ BY_POINTER = {"dynamics", "forward_dynamics"}
 #: are named after. A straight-line function with the same levels and parameters
 #: enters through it instead of repeating them (a smaller library).
 ENTRIES = {"dynamics": ("dynamics_prepare", ("x", "xd", "xdd", "f_foot"))}
+#: Runs of core levels that one static function calls in order, pmleg_levels_<name>:
+#: the entry of every function outside INLINE_CHECKS that calls all of them (and
+#: sets no core field itself; the first run that fits), which then calls its other
+#: levels after it (a smaller library: the calls are written once).
+LEVEL_RUNS = {"jacobian": ("pose", "dpose", "terms", "angles", "jacobian"), "foot": ("pose", "dpose", "foot")}
 #: Kernels evaluated by more than one C function: the blocks from each title on
 #: (a prefix) are CSE'd apart from the ones before (the multipliers are a function
 #: of their own, so that the torques' frame does not hold their temporaries).
@@ -660,6 +667,7 @@ class Model:
     provide_at: dict = field(default_factory=dict)     # name -> the first level that reads them
     tail_params: dict = field(default_factory=dict)    # name -> list[Param] its own kernel reads
     shared: dict = field(default_factory=dict)         # name -> Shared: blocks several kernels compute alike
+    runs: dict = field(default_factory=dict)           # name -> the LEVEL_RUNS entry it calls first
 
     def ops(self, name: str, until: str | None = None) -> int:
         """Operations of a function: its core levels and its own kernel (up to the
@@ -719,6 +727,8 @@ def build_model(geometry: Geometry) -> Model:
     programs["foot_ik_approx"] = (prog, {"x": out})
     prog, out = kin.home_program()
     programs["home"] = (prog, {"z_home": out})
+    prog, out = kin.leg_frame_program()
+    programs["leg_frame"] = (prog, {"F_leg": out})
     core_prog = core_program(k)
     step_level = _level_of_steps(core_prog)
     deps = {n: set() for n in LEVEL_NAMES}          # level -> the levels its steps read
@@ -773,7 +783,37 @@ def build_model(geometry: Geometry) -> Model:
                   for name, given in provides.items() if given}
     for sh in shared.values():
         sh.kernel = sh.kernel.via([f for n in level[sh.users[0]] for f in core.fields[n]], "core->")
-    return Model(geometry, programs, kernels, params, core, level, provides, provide_at, tail_params, shared)
+    return Model(geometry, programs, kernels, params, core, level, provides, provide_at, tail_params, shared,
+                 _level_runs(core, level, provides))
+
+
+def _run_users(model: Model) -> dict:
+    """run -> the C functions that enter through it (the Newton iterations by their
+    step functions), for the comment above it."""
+    c_name = {"foot_newton": "foot_newton_step", "fk_newton": "fk_newton_step"}
+    out = {}
+    for fn, run in model.runs.items():
+        out.setdefault(run, []).append(c_name.get(fn, fn))
+    return out
+
+
+def _level_runs(core: Core, level: dict, provides: dict) -> dict:
+    """name -> the LEVEL_RUNS entry a function calls instead of those levels, for the
+    runs with two users or more (not the functions that enter through ENTRIES). A
+    run's levels must read only each other (the function's other levels run after it)."""
+    names = LEVEL_NAMES
+    out = {}
+    for run, lvls in LEVEL_RUNS.items():
+        for n in lvls:
+            reads = {m for m in names if m != n and any(core.levels[n].uses(f) for f in core.fields[m])}
+            if not reads <= set(lvls):
+                raise ValueError(f"level run {run}: level {n} reads {sorted(reads - set(lvls))}, outside the run")
+        entered = {fn for fn in level for owner in ENTRIES if fn != owner and level[fn] == level[owner]}
+        users = [fn for fn, have in level.items() if fn not in INLINE_CHECKS and fn not in entered
+                 and fn not in out and set(lvls) <= set(have) and not provides.get(fn)]
+        if len(users) > 1:
+            out |= {fn: run for fn in users}
+    return out
 
 
 @dataclass
@@ -879,7 +919,9 @@ def c_functions(model: Model) -> list[CFunction]:
             "inverse_dynamics": (tau_ops, "{} ops plus a 3x3 solve"),
             "inverse_dynamics_multipliers": (lambda_ops, "{} ops plus 2 3x3 solves"),
             "leg_update": (tau_ops, "{} ops plus the ik and jacobian tails and a 3x3 solve"),
-            "foot_force": (tau_ops, "{} ops plus 2 3x3 solves")}
+            "foot_force": (tau_ops, "{} ops plus 2 3x3 solves"),
+            "body_ik": (model.ops("leg_frame"), "{} ops per leg for its frame, then pmleg_foot_ik and pmleg_ik "
+                                                 "of that leg")}
     out = []
     for decl in api.FUNCTIONS:
         if decl.c:
@@ -927,15 +969,28 @@ def _checked_by(blocks: list[CBlock], kernel: CKernel) -> list[CBlock]:
     return [b for b in blocks if b.guard is None or b.guard not in done]
 
 
-def _render(template: str, **ctx) -> str:
-    """Render one template (strict: an undefined name is an error); no trailing blanks."""
+@pass_context
+def _offsetof(context, fld: str) -> str:
+    return f"offsetof({context['pfx']}_geometry, {fld})"
+
+
+@functools.lru_cache(maxsize=None)
+def _environment() -> Environment:
+    """The templates' environment (strict: an undefined name is an error), one per
+    process so that each template is compiled once for both builds."""
     env = Environment(loader=FileSystemLoader(str(TEMPLATES)), undefined=StrictUndefined,
                       trim_blocks=True, lstrip_blocks=True, keep_trailing_newline=True)
     env.filters["via_pointer"] = _via_pointer
     env.filters["checked_by"] = _checked_by
-    env.filters["offsetof"] = lambda fld: f"offsetof({ctx['pfx']}_geometry, {fld})"
+    env.filters["dim"] = lambda d: f"[{d}]"
+    env.filters["offsetof"] = _offsetof
     env.globals["signature"] = signature
-    text = env.get_template(template).render(**ctx)
+    return env
+
+
+def _render(template: str, **ctx) -> str:
+    """Render one template; no trailing blanks."""
+    text = _environment().get_template(template).render(**ctx)
     return "\n".join(line.rstrip() for line in text.split("\n"))
 
 
@@ -1096,15 +1151,19 @@ def kernel_body(model: Model, decl: api.Function, printer: CPrinter, sc: dict) -
             ("finite3" if a.size == 3 else "finite")
         return {"name": a.name, "size": a.size, "entries": [out_printer.doprint(v) for v in values[a.name]],
                 "check": check, "blocks": optional.get(a.name, [])}
-    fixed = []
+    fixed, ref = [], {}
     for name, value in decl.fixed:          # inputs of the program the function sets itself
         syms = groups[name]
-        fixed.append({"name": name, "size": len(syms), "value": printer.literal(float(value))})
-    rates = [a + "_fixed" if a in dict(decl.fixed) else a for a in ("xd", "xdd")]
+        if float(value) == 0.0 and len(syms) == 3:
+            ref[name] = f"{sc['pfx']}_zero3"    # the library's one zero vector
+        else:
+            ref[name] = f"{name}_fixed"
+            fixed.append({"name": name, "size": len(syms), "value": printer.literal(float(value))})
+    rates = [ref.get(a, a) for a in ("xd", "xdd")]
     entry = None
     for owner, (helper, args) in ENTRIES.items():
-        given = {a.name for a in decl.inputs} | {f"{n}_fixed" for n, _ in decl.fixed}
-        call = [a + "_fixed" if a in dict(decl.fixed) else a for a in args]
+        given = {a.name for a in decl.inputs} | set(ref.values())
+        call = [ref.get(a, a) for a in args]
         if owner != decl.name and model.level[decl.name] == model.level[owner] and \
                 model.params[decl.name] == model.params[owner] and set(call) <= given:
             entry = f"{sc['pfx']}_{helper}(g, {', '.join(call)}, &core)"
@@ -1142,7 +1201,37 @@ def _guard_helpers(model: Model) -> list:
     return sorted(out, key=lambda g: g.name)
 
 
-def render_c(model: Model) -> dict[str, str]:
+def _leg_frame_inputs(model: Model) -> list:
+    """(name, source) of the inputs pmleg_leg_frame's statements read: body, foot, mount, yaw."""
+    kern = model.kernels["leg_frame"]
+    src = [(s, f"body[{k}]") for k, s in enumerate(kin.BODY)] + [(s, f"foot[{k}]") for k, s in enumerate(kin.FOOT_WORLD)]
+    src += [(s, f"mount[{k}]") for k, s in enumerate(kin.MOUNT)]
+    return [(str(s), where) for s, where in src if kern.uses(str(s))]      # mount_yaw: the argument itself
+
+
+def robot_initializer(model: Model, robot, printer: "CPrinter") -> list[str] | None:
+    """The lines of pmleg_default_robot's initializer (the robot file's mounts, the
+    leg's default geometry four times), or None without a robot file."""
+    if robot is None:
+        return None
+    legs = [m.name for m in robot.mounts]
+    if tuple(legs) != api.LEGS:
+        raise ValueError(f"the robot's legs {legs} are not {api.LEGS}")
+    lit = printer.literal
+    fields = [f".{prm.key} = " + ("{" + ", ".join(lit(v) for v in getattr(model.geometry, prm.key)) + "}"
+                                  if prm.size > 1 else lit(getattr(model.geometry, prm.key))) for prm in PARAMETERS]
+    lines = [".leg = {"]
+    for name in legs:
+        lines.append(f"    {{   /* {name}: {model.geometry.source} */")
+        lines += [f"        {', '.join(fields[k:k + 6])}," for k in range(0, len(fields), 6)]
+        lines.append("    },")
+    lines += ["},", ".mount = {"]
+    lines += [f"    {{{', '.join(lit(float(v)) for v in m.position)}}},   /* {m.name} */" for m in robot.mounts]
+    lines += ["},", ".yaw = {" + ", ".join(lit(math.radians(m.yaw_deg)) for m in robot.mounts) + "},"]
+    return lines
+
+
+def render_c(model: Model, robot=None) -> dict[str, str]:
     g = model.geometry
     gctx = _geometry_context(g)
     JF = [str(s) for s in model.programs["foot_newton"][1]["J"]]
@@ -1166,9 +1255,13 @@ def render_c(model: Model) -> dict[str, str]:
         ctx = dict(geometry=gctx, K=model.kernels, P=model.params, printer=printer,
                    PT=model.tail_params, core=model.core, level=model.level, provides=model.provides,
                    CK=model.core.levels, levels={lv.name: lv for lv in LEVELS}, provide_at=model.provide_at,
+                   runs=model.runs, level_runs=LEVEL_RUNS, run_users=_run_users(model),
                    guard_helpers=helper_code, bodies=bodies, shared=list(model.shared.values()),
                    functions=functions, params=PARAM_NAMES, parameters=PARAMETERS, newton=NEWTON,
-                   param_mask=param_mask, checker=geometry_checker(),
+                   param_mask=param_mask, checker=geometry_checker(), robot_fields=api.ROBOT_FIELDS,
+                   robot_init=robot_initializer(model, robot, printer), LEG_FRAME_IN=_leg_frame_inputs(model),
+                   LEG_FRAME_OUT=[str(v) for v in model.programs["leg_frame"][1]["F_leg"]],
+                   robot_source=robot.source if robot is not None else None,
                    type1_tol=TYPE1_TOL, lit=printer.literal,
                    default_init=default_initializer(g, printer), JF=JF, JX=JX, JV=JV, DOUT=DOUT,
                    JFS=[n for n in JF if n.isidentifier()], trig=trig_context(printer), LAMBDA_IN=lambda_in,
@@ -1250,11 +1343,35 @@ def casadi_functions(model: Model) -> dict:
     out["foot_ik"] = ca.Function("foot_ik", [geo, target],
                                  [ca.if_else(converged(first), first, ca.if_else(converged(second), second, nan))],
                                  ["geometry", "foot"], ["x"])
+    out["body_ik"] = _casadi_body_ik(out)
     return out
 
 
+def _casadi_body_ik(out: dict):
+    """body_ik: robot (per leg in the order api.LEGS: its geometry vector, mount, yaw;
+    21 numbers each), body, feet -> x, theta; a failing leg's entries NaN (the C's
+    statuses), each leg through leg_frame, foot_ik and ik as in the C."""
+    import casadi as ca
+    n = len(kin.PARAMS)
+    per = n + 4
+    robot, body, feet = ca.MX.sym("robot", 4 * per), ca.MX.sym("body", 6), ca.MX.sym("feet", 12)   # foot_ik: MX
+    xs, ths = [], []
+    for k in range(4):
+        g = robot[per * k: per * k + n]
+        mount, yaw = robot[per * k + n: per * k + n + 3], robot[per * k + n + 3]
+        foot = out["leg_frame"](g, body, feet[3 * k: 3 * k + 3], mount, yaw)
+        xk = out["foot_ik"](g, foot)
+        th, _ = out["ik"](g, xk)
+        both = ca.vertcat(xk, th)
+        ok = ca.mmin(ca.fabs(both) < ca.inf)    # no NaN: the leg's foot inverse and IK succeeded (x != x folds to 0)
+        xs.append(ca.if_else(ok, xk, ca.DM.nan(3)))
+        ths.append(ca.if_else(ok, th, ca.DM.nan(3)))
+    return ca.Function("body_ik", [robot, body, feet], [ca.vertcat(*xs), ca.vertcat(*ths)], ["robot", "body", "feet"],
+                       ["x", "theta"])
+
+
 # --- writing ------------------------------------------------------------------------------------
-def manifest(model: Model) -> str:
+def manifest(model: Model, robot=None) -> str:
     """manifest.json: the geometry, the struct's declaration (geometry.PARAMETERS) and
     every function's signature (derive/api.py) with its cost, so that a consumer (the
     tests' bindings, the firmware checks, the benchmark) needs nothing else."""
@@ -1263,11 +1380,11 @@ def manifest(model: Model) -> str:
     costs = {f.decl.name: f for f in c_functions(model)}
 
     def arg(a: api.Arg) -> dict:
-        return {"name": a.name, "size": a.size, "optional": a.optional, "doc": a.doc}
+        return {"name": a.name, "size": a.size, "optional": a.optional, "doc": a.doc, "type": a.type}
 
     def function(decl: api.Function) -> dict:
         f = costs.get(decl.name)
-        return {"name": decl.name, "c": api.c_name(decl) if decl.c else None,
+        return {"name": decl.name, "c": api.c_name(decl) if decl.c else None, "on": decl.on,
                 "casadi": f"casadi/{decl.casadi}.casadi" if decl.casadi else None, "kind": decl.kind,
                 "inputs": [arg(a) for a in decl.inputs], "outputs": [arg(a) for a in decl.outputs],
                 "ops": f.ops if f else None, "per": ("iteration" if "iteration" in f.cost else "call") if f else None,
@@ -1282,6 +1399,11 @@ def manifest(model: Model) -> str:
                      "units": UNITS},
         "struct": [{"field": prm.key, "size": prm.size, "entries": list(prm.names), "unit": prm.unit,
                     "runtime_rule": prm.rule.runtime} for prm in PARAMETERS],
+        "robot_struct": [{"field": f, "type": t, "dims": list(d), "doc": doc} for f, t, d, doc in api.ROBOT_FIELDS],
+        "robot": None if robot is None else {
+            "source": robot.source, "legs": [m.name for m in robot.mounts],
+            "mount": [list(m.position) for m in robot.mounts],
+            "yaw": [math.radians(m.yaw_deg) for m in robot.mounts]},
         "statuses": {name: value for name, value, _ in api.STATUSES},
         "versions": {"sympy": sp.__version__, "casadi": casadi.__version__},
         "newton": NEWTON | {"tol": SCALARS["double"]["newton_tol"], "tol_float": SCALARS["float"]["newton_tol"]},
@@ -1409,10 +1531,10 @@ def generate(geometry: Geometry, out_dir: str | Path, figures: bool = True, veri
         if parallel:
             second = _SecondProcess(_report_and_figures, model, tmp, figures)
         t = time.perf_counter()
-        files = render_c(model)
+        files = render_c(model, robot)
         from . import package
         files |= package.render(geometry)          # c/CMakeLists.txt, c/library.json
-        files[MARKER] = manifest(model)
+        files[MARKER] = manifest(model, robot)
         files |= mujoco_files
         _write(tmp, files)
         if hasattr(verify, "prepare"):           # e.g. compile what it will check, meanwhile

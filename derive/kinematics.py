@@ -461,6 +461,43 @@ def home_z() -> sp.Expr:
     return -(outer + inner) / 2
 
 
+# --- the robot: a leg's base frame on the body ------------------------------------------
+BODY = sp.symbols("body_x body_y body_z body_roll body_pitch body_yaw", real=True)   # the body in the world
+FOOT_WORLD = sp.symbols("Fw_x Fw_y Fw_z", real=True)                   # a foot centre in the world [m]
+MOUNT = sp.symbols("mount_x mount_y mount_z", real=True)              # a leg's base frame origin, body frame [m]
+MOUNT_YAW = sp.Symbol("mount_yaw", real=True)                          # its yaw about the body's z axis [rad]
+
+
+def body_rotation(roll, pitch, yaw) -> sp.Matrix:
+    """The body's orientation in the world, R = Rz(yaw) Ry(pitch) Rx(roll) (roll about
+    the body's forward axis x, then pitch, then yaw about the world's vertical)."""
+    return rot_z(sp.cos(yaw), sp.sin(yaw)) * rot_y(sp.cos(pitch), sp.sin(pitch)) * rot_x(sp.cos(roll), sp.sin(roll))
+
+
+def leg_frame_program():
+    """A foot centre given in the world, in the base frame of one leg: the body at
+    (position, R) in the world, the leg's base frame at ``mount`` turned by
+    ``mount_yaw`` about the body's z axis,
+
+        F_leg = Rz(mount_yaw)^T (R^T (F_world - position) - mount)."""
+    prog = Program("leg_frame", list(BODY) + list(FOOT_WORLD) + list(MOUNT) + [MOUNT_YAW], ())
+    prog.groups = {"body": BODY, "foot": FOOT_WORLD, "mount": MOUNT, "yaw": (MOUNT_YAW,)}
+    prog.block("the body's orientation R = Rz(yaw) Ry(pitch) Rx(roll)")
+    (cr, sr), (cp, spi), (cy, sy) = [(prog.define(f"c_{a.name}", sp.cos(a)), prog.define(f"s_{a.name}", sp.sin(a)))
+                                     for a in BODY[3:]]
+    cm, sm = prog.define("c_mount", sp.cos(MOUNT_YAW)), prog.define("s_mount", sp.sin(MOUNT_YAW))
+    prog.block("the foot in the body frame, R^T (F - position) = Rx^T Ry^T Rz^T (F - position), "
+               "then in the leg's base frame")
+    d = [prog.define(f"dw_{a}", FOOT_WORLD[k] - BODY[k]) for k, a in enumerate("xyz")]
+    # one plane rotation at a time (30 operations where the product R^T takes 51)
+    yx, yy = prog.define("qy_x", cy * d[0] + sy * d[1]), prog.define("qy_y", cy * d[1] - sy * d[0])
+    px, pz = prog.define("qp_x", cp * yx - spi * d[2]), prog.define("qp_z", spi * yx + cp * d[2])
+    ry, rz = prog.define("qr_y", cr * yy + sr * pz), prog.define("qr_z", cr * pz - sr * yy)
+    q = [prog.define(f"qb_{a}", v - MOUNT[k]) for k, (a, v) in enumerate(zip("xyz", (px, ry, rz)))]
+    F = [prog.define("F_leg_x", cm * q[0] + sm * q[1]), prog.define("F_leg_y", cm * q[1] - sm * q[0]), q[2]]
+    return prog, F
+
+
 def home_program():
     prog = Program("home", [], PARAMS)
     prog.block("home pose: mid-stroke of the untilted platform")

@@ -52,6 +52,7 @@ SECTIONS = [
     ("multipliers", "Constraints, multiplier system and torques"),
     ("forward", "Task-space inertia and forward dynamics"),
     ("stiffness", "Foot stiffness (the virtual spring)"),
+    ("robot", "The robot: a leg's frame on the body"),
 ]
 
 
@@ -219,6 +220,10 @@ def quantities(model) -> list[Quantity]:
     add("K_foot", "stiffness", "foot stiffness K = B^T diag(k_theta) B, B = J Jf^-1 (f = K dF)",
         sp.Matrix(3, 3, [sprog.values[s] for s in sout["K"]]), "pmleg_foot_stiffness", "foot_stiffness",
         "foot_stiffness")
+    lprog, lout = model.programs["leg_frame"]
+    add("F_leg", "robot", "a foot centre F given in the world, in the base frame of leg k: "
+        "F_leg = Rz(yaw_k)^T (R^T (F - p) - mount_k), R = Rz(yaw) Ry(pitch) Rx(roll) of the body at p",
+        sp.Matrix([lprog.expand(v) for v in lout["F_leg"]]), "pmleg_body_ik", "body_ik", "leg_frame")
     return out
 
 

@@ -33,13 +33,17 @@ def main() -> int:
                         str(src), "-lm", "-o", str(exe)], check=True)
         corpus = WORK / f"corpus-{tag}"
         corpus.mkdir(exist_ok=True)
-        for which in range(18):
+        for which in range(19):
             vals = [-0.28, 0.15, -0.1, 0.3, 0.8, -0.5, 2.0, -3.0, 4.0, 5.0, -3.0, 40.0]
             if which in (4, 5):
                 vals[:3] = [0.0, 0.0, -0.5]
             if which in (6, 7):
                 vals[:3] = [0.6, 0.6, 0.6]
-            (corpus / f"seed-{which}").write_bytes(bytes([which, 0]) + struct.pack(f"<12{fmt}", *vals))
+            if which == 18:         # body_ik: a level body, each foot below its mount
+                vals = [0.0, 0.0, 0.43, 0.0, 0.0, 0.0] + [c for x, y in ((0.25, 0.215), (0.25, -0.215),
+                                                                          (-0.25, 0.215), (-0.25, -0.215))
+                                                          for c in (x, y, 0.0)]
+            (corpus / f"seed-{which}").write_bytes(bytes([which, 0]) + struct.pack(f"<{len(vals)}{fmt}", *vals))
         r = subprocess.run([str(exe), str(corpus), str(ROOT / "tests" / "fuzz_regressions"), f"-max_total_time={seconds}", "-print_final_stats=1",
                             f"-artifact_prefix={WORK}/crash-{tag}-"], capture_output=True, text=True)
         tail = [line for line in r.stderr.splitlines() if line.startswith(("stat::number_of_executed_units",

@@ -99,9 +99,22 @@ def struct_class(fields: list, ctype) -> type:
                 {"_fields_": [(f["field"], ctype * f["size"] if f["size"] > 1 else ctype) for f in fields]})
 
 
+def robot_class(fields: list, geometry: type, ctype) -> type:
+    """The ctypes twin of the robot struct (the manifest's robot_struct)."""
+    def ctype_of(f):
+        t = geometry if f["type"] == "geometry" else ctype
+        for d in reversed(f["dims"]):
+            t = t * d
+        return t
+    return type("Robot", (ctypes.Structure,), {"_fields_": [(f["field"], ctype_of(f)) for f in fields]})
+
+
 def batch_source(man: dict, scalar: str) -> str:
     """C of one batch function per declared C function: calls it on row k of each
-    argument array for k < n (a NULL array is passed as NULL), statuses in st."""
+    argument array for k < n (a NULL array is passed as NULL), statuses in st. The
+    arrays are all of the build's scalar: an int argument (the per-leg statuses) goes
+    through a local int array, copied in before the call and back after it, so that
+    entries the function leaves alone stay as they were."""
     S, pfx = ("float", "pmlegf") if scalar == "float" else ("double", "pmleg")
     lines = [f'#include "{"pmleg_f32.h" if scalar == "float" else "pmleg.h"}"', "#include <stddef.h>", ""]
     for f in man["functions"]:
@@ -109,13 +122,24 @@ def batch_source(man: dict, scalar: str) -> str:
             continue
         args = f["inputs"] + f["outputs"]
         name = f"{pfx}_{f['name']}"
-        lines.append(f"void {name}_batch(const {pfx}_geometry *g, long n, {S} *const *a, int *st);")
-        lines.append(f"void {name}_batch(const {pfx}_geometry *g, long n, {S} *const *a, int *st)")
+        first = f"const {pfx}_{'robot' if f.get('on') == 'robot' else 'geometry'} *g"
+        ints = [(j, a) for j, a in enumerate(args) if a.get("type") == "int"]
+        lines.append(f"void {name}_batch({first}, long n, {S} *const *a, int *st);")
+        lines.append(f"void {name}_batch({first}, long n, {S} *const *a, int *st)")
         lines.append("{")
         lines.append("    long k;")
-        lines.append("    for (k = 0; k < n; ++k)")
-        call = ", ".join(f"a[{j}] ? a[{j}] + {a['size']} * k : NULL" for j, a in enumerate(args))
+        lines.append("    for (k = 0; k < n; ++k) {")
+        for j, a in ints:
+            lines.append(f"        int i{j}[{a['size']}], m;")
+            lines.append(f"        for (m = 0; m < {a['size']}; ++m)")
+            lines.append(f"            i{j}[m] = a[{j}] ? (int)a[{j}][{a['size']} * k + m] : 0;")
+        call = ", ".join((f"a[{j}] ? i{j} : NULL" if a.get("type") == "int" else
+                          f"a[{j}] ? a[{j}] + {a['size']} * k : NULL") for j, a in enumerate(args))
         lines.append(f"        st[k] = {name}(g, {call});")
+        for j, a in ints:
+            lines.append(f"        for (m = 0; a[{j}] && m < {a['size']}; ++m)")
+            lines.append(f"            a[{j}][{a['size']} * k + m] = ({S})i{j}[m];")
+        lines.append("    }")
         lines.append("}")
         lines.append("")
     return "\n".join(lines)
@@ -137,17 +161,25 @@ class PmlegC:
         self.ptr = F3 if f32 else D3
         self.prefix = "pmlegf_" if f32 else "pmleg_"
         self.Struct = struct_class(self.manifest["struct"], self.ctype)
+        self.Robot = robot_class(self.manifest["robot_struct"], self.Struct, self.ctype)
         G = ctypes.POINTER(self.Struct)
         #: declared C functions by their double-precision name (pmleg_ik ...)
         self.functions = {f["c"]: f for f in self.manifest["functions"] if f["c"]}
         for name, f in self.functions.items():
             fn = self.fn(name)
+            first = ctypes.POINTER(self.Robot) if f.get("on") == "robot" else G
             fn.restype = ctypes.c_int
-            fn.argtypes = [G] + [self.ptr] * (len(f["inputs"]) + len(f["outputs"]))
+            fn.argtypes = [first] + [ctypes.POINTER(ctypes.c_int) if a.get("type") == "int" else self.ptr
+                                     for a in f["inputs"] + f["outputs"]]
             b = getattr(self.lib, name.replace("pmleg_", self.prefix) + "_batch")
             b.restype = None
-            b.argtypes = [G, ctypes.c_long, ctypes.POINTER(self.ptr), ctypes.POINTER(ctypes.c_int)]
+            b.argtypes = [first, ctypes.c_long, ctypes.POINTER(self.ptr), ctypes.POINTER(ctypes.c_int)]
         self.default = self.Struct.in_dll(self.lib, self.prefix + "default_geometry")
+        #: the robot of the robot file the folder was generated with (PMLEG_DEFAULT_ROBOT), if any
+        rob = self.manifest.get("robot")
+        self.default_robot = None
+        if rob:
+            self.default_robot = self.robot(mount=rob["mount"], yaw=rob["yaw"])
 
     @property
     def scalar_fields(self) -> list[str]:
@@ -165,6 +197,19 @@ class PmlegC:
             else:
                 setattr(g, k, v)
         return g
+
+    def robot(self, legs=None, mount=None, yaw=None):
+        """A robot struct: ``legs`` four geometry structs (default: the default
+        geometry), ``mount`` (4, 3) [m] and ``yaw`` (4,) [rad] (default: the default
+        robot's, else zeros)."""
+        r = self.Robot()
+        base = getattr(self, "default_robot", None)
+        for k in range(4):
+            r.leg[k] = legs[k] if legs is not None else self.default
+            for i in range(3):
+                r.mount[k][i] = mount[k][i] if mount is not None else (base.mount[k][i] if base else 0.0)
+            r.yaw[k] = yaw[k] if yaw is not None else (base.yaw[k] if base else 0.0)
+        return r
 
     def call(self, name, g, *arrays):
         """Call ``name`` on each row; arrays are (N, k) inputs followed by (N, k) outputs

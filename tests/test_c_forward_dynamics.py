@@ -104,12 +104,15 @@ def test_mass_matrix_against_the_inverse_dynamics(checker, states):
     assert V.rel(JM[good].reshape(-1, 9), M[good]).max() <= 1e-9
 
 
-def test_free_leg_conserves_energy(checker):
+@pytest.mark.parametrize("kind", ["double", "casadi"])
+def test_free_leg_conserves_energy(checker, kind):
     """The unactuated, frictionless leg on a conservative foot spring (RK4, 1 ms,
     2 s, three initial velocities): total energy of the reference within 1e-6 of
-    the largest kinetic energy; the leg swings about 10 mm and 0.1 rad."""
+    the largest kinetic energy; the leg swings about 10 mm and 0.1 rad. In C double
+    and in CasADi (make generate runs it in double only)."""
     ctx = V.Context(checker.gen_dir, n=200, n_dyn=20, backends={})
-    be = V.CBackend(checker.gen_dir, "double")
+    be = V.CBackend(checker.gen_dir, "double") if kind == "double" else \
+        V.CasadiBackend(checker.gen_dir, ctx.manifest)
     t, X, XD, status, total, T = V.free_motion(ctx, be)
     assert np.all(status == OK)
     drift = np.abs(total - total[0]).max(axis=0) / T.max(axis=0)

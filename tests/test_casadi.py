@@ -136,7 +136,7 @@ def test_every_casadi_function_equals_its_c_twin(generated, params, checker):
     far = workspace.unreachable(checker.G, 200, seed=73)
     args_far = dict(args) | {"x": np.concatenate([far, args["x"][200:]])}
     for decl in api.FUNCTIONS:
-        if not (decl.c and decl.casadi):
+        if not (decl.c and decl.casadi) or decl.on == "robot":    # body_ik: tests/test_c_body_ik.py
             continue
         f = ca.Function.load(str(generated / "casadi" / f"{decl.casadi}.casadi"))
         assert f.name_in() == ["geometry"] + [a.name for a in decl.inputs], decl.name

@@ -74,7 +74,10 @@ def test_every_kernel_line_by_line():
               "xdd_z": 1.0, "xdd_psi_x": 2.0, "xdd_psi_y": 0.5, "F_x": 0.02, "F_y": -0.03, "F_z": -0.5,
               "ct_1": 0.8, "ct_2": 0.6, "ct_3": 0.7, "st_1": 0.6, "st_2": 0.8, "st_3": 0.71,
               "f_x": 5.0, "f_y": -3.0, "f_z": 40.0, "F_tx": 0.01, "F_ty": -0.02, "F_tz": -0.45,
-              "tau_m1": 0.5, "tau_m2": -0.3, "tau_m3": 0.8, "k_th1": 12.0, "k_th2": 9.0, "k_th3": 15.0}
+              "tau_m1": 0.5, "tau_m2": -0.3, "tau_m3": 0.8, "k_th1": 12.0, "k_th2": 9.0, "k_th3": 15.0,
+              "body_x": 0.1, "body_y": -0.05, "body_z": 0.45, "body_roll": 0.1, "body_pitch": -0.2, "body_yaw": 2.5,
+              "Fw_x": 0.3, "Fw_y": 0.2, "Fw_z": 0.01, "mount_x": 0.25, "mount_y": 0.215, "mount_z": 0.0,
+              "mount_yaw": 3.0}
     for name, (prog, outs) in model.programs.items():
         if name not in model.kernels:
             continue

@@ -1,7 +1,6 @@
 """generated/mujoco/leg.xml against pmleg: names, degrees of freedom, closed loops,
 statics and dynamics (tests/simulate.py has the scenarios)."""
 
-import math
 
 import numpy as np
 import pytest

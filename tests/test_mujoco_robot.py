@@ -1,7 +1,6 @@
 """generated/mujoco/robot.xml: the names, the mass of the robot file, the keyframe
 stand (loops closed, feet on the ground, ctrl from pmleg), and 10 s of standing."""
 
-import math
 
 import numpy as np
 import pytest

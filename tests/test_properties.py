@@ -11,7 +11,6 @@ from hypothesis import strategies as st
 
 from tests import workspace
 from tests.pmleg_c import PmlegC
-from tests.reference import kinematics as ref
 
 SENTINEL = -12345.5
 STATUSES = {0, -1, -2, -3, -4}

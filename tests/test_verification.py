@@ -130,7 +130,7 @@ MUTATIONS = {
     "joint_rates": ("thetadd_1", 1e-7, 0.0), "singularity": ("det_Jx", 1e-5, 0.0),
     "inverse_dynamics": ("L_2", 1e-4, 0.0), "inverse_dynamics_multipliers": ("b_1", 1e-5, 0.0),
     "foot_force": ("km_1", 1e-6, 0.0), "mass_matrix": ("M_12", 1e-7, 0.0), "forward_dynamics": ("r_x_2", 1e-4, 0.0),
-    "foot_stiffness": ("C_22", 1e-7, 0.0),
+    "foot_stiffness": ("C_22", 1e-7, 0.0), "body_ik": ("qb_y", 0.0, 1e-10),
     "leg_update": ("tau[0] = to[0];", "tau[0] = to[0] * 1.0001;", "tau[0] = to[0] * 1.1f;"),
 }
 FLOAT_REL, FLOAT_ADD = 0.1, 1e6      # float: 10 % of a term, or a million times the added value
@@ -156,7 +156,7 @@ def wrong_c(generated, tmp_path, function, scalar):
 
 
 CASES = [(fn, what, check, kind) for fn, checks in V.CHECKS.items() for what, check in checks
-         for kind in ("double", "float") if fn in MUTATIONS and not (kind == "float" and check in V.DOUBLE_ONLY)]
+         for kind in ("double", "float") if fn in MUTATIONS and kind in V.ONLY_ON.get(check, {kind})]
 
 
 @pytest.fixture(scope="module")
@@ -204,8 +204,8 @@ def test_failed_verification_writes_nothing(tmp_path, monkeypatch, capsys):
     before = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
     render = emit.render_c
 
-    def wrong(model):
-        files = render(model)
+    def wrong(model, robot=None):
+        files = render(model, robot)
         files["c/pmleg.c"] = mutate(files["c/pmleg.c"], "J_12", "double", rel=1e-6)
         return files
     monkeypatch.setattr(emit, "render_c", wrong)

@@ -33,6 +33,7 @@ from tests import workspace
 from tests.pmleg_c import E_INPUT, E_SINGULAR, E_UNREACHABLE, OK, PmlegC, manifest
 from tests.reference import dynamics as rdyn
 from tests.reference import kinematics as ref
+from tests.reference import robot as rrobot
 
 BACKENDS = ("double", "float", "casadi")
 HEAD = {"double": "C double", "float": "C float", "casadi": "CasADi"}
@@ -250,6 +251,11 @@ class Context:
         key = ("J", x.tobytes())
         return self.cached(key, lambda: jacobian_ld(lambda v: ref.ik(self.G, v)[0], x))
 
+    def foot_jac_ref(self, x):
+        """dF/dx of the reference at the points x (cached by their values; the foot is
+        smooth in x: three step levels suffice)."""
+        return self.cached(("Jf", x.tobytes()), lambda: jacobian_ld(lambda v: ref.foot(self.G, v), x, 1e-4, 3))
+
 
 # --- the checks, one per declared function ------------------------------------------------------
 def _statuses(st, expect=OK, allowed=None) -> tuple:
@@ -303,8 +309,12 @@ def check_foot(ctx, be):
     return Cell(np.abs(F - ref.foot(ctx.G, x)).max(), bound("foot", be), [("statuses", ok, why)])
 
 
+#: CasADi's Newton solves (unrolled, every iteration for every point) on this many points
+CASADI_NEWTON_POINTS = 2000
+
+
 def check_foot_ik(ctx, be):
-    x = ctx.x
+    x = ctx.x[:CASADI_NEWTON_POINTS] if be.kind == "casadi" else ctx.x
     F = be.seen(ref.foot(ctx.G, x))
     st, (xi,) = be.call("foot_ik", F)
     ok, why = _statuses(st)
@@ -399,7 +409,7 @@ def check_foot_jacobian(ctx, be):
         return against_double(ctx, be, "foot_jacobian", [x], "derivative", [])
     st, (Jf,) = be.call("foot_jacobian", x)
     ok, why = _statuses(st)
-    Jr = ctx.cached(("Jf", x.tobytes()), lambda: jacobian_ld(lambda v: ref.foot(ctx.G, v), x, 1e-4, 3))
+    Jr = ctx.foot_jac_ref(x)
     return Cell(rel(Jf.reshape(-1, 3, 3), Jr).max(), bound("derivative", be), [("statuses", ok, why)])
 
 
@@ -768,29 +778,113 @@ def check_free_motion(ctx, be):
 
 def check_foot_stiffness(ctx, be):
     """K = Jf^-T J^T diag(k) J Jf^-1 with J and Jf differentiated from the reference
-    (long double, adaptive steps), random positive joint stiffnesses; K symmetric."""
-    x = ctx.x_d[:300]
-    k = np.random.default_rng(23).uniform(1.0, 50.0, (len(x), 3))
-    xs, ks = be.seen(x), be.seen(k)
-    st, (K,) = be.call("foot_stiffness", xs, ks)
-
-    def reference():
-        J = jacobian_ld(lambda v: ref.ik(ctx.G, v)[0], xs)
-        Jf = jacobian_ld(lambda v: ref.foot(ctx.G, v), xs)
-        B = np.linalg.solve(np.swapaxes(Jf, 1, 2), np.swapaxes(J, 1, 2))     # Jf^-T J^T = B^T
-        return np.einsum("nai,ni,nbi->nab", B, ks, B).reshape(-1, 9)
-    Kr = ctx.cached(("K", xs.tobytes()), reference)
-    ok, why = _statuses(st, allowed=workspace.type2_measure(ctx.G, xs) < 1e-3)
-    good = st == OK
-    Km = K.reshape(-1, 3, 3)
-    sym = bool(np.all(Km[good] == np.swapaxes(Km[good], 1, 2)))
-    e = rel(K[good], Kr[good])
-    gates = [("statuses", ok, why), ("symmetric", sym, "")]
+    (long double, adaptive steps: those of the Jacobian checks), random positive
+    joint stiffnesses; K symmetric. Float: against the double build."""
+    x = be.seen(ctx.x_d)
+    k = be.seen(np.random.default_rng(23).uniform(1.0, 50.0, (len(x), 3)))
+    st, (K,) = be.call("foot_stiffness", x, k)
+    Km = K.reshape(-1, 3, 3)[st == OK]
+    gates = [("symmetric", bool(np.all(Km == np.swapaxes(Km, 1, 2))), "")]
     if be.kind == "float":
-        well = ctx.cond(xs[good]) < WELL_CONDITIONED
-        gates.append(("enough well-conditioned points", well.mean() > 0.1, f"{well.mean():.0%}"))
-        e = e[well]
-    return Cell(e.max() if len(e) else np.inf, bound("derivative", be), gates)
+        return against_double(ctx, be, "foot_stiffness", [x, k], "derivative", gates)
+    B = np.linalg.solve(np.swapaxes(ctx.foot_jac_ref(x), 1, 2), np.swapaxes(ctx.jac_ref(x), 1, 2))  # Jf^-T J^T
+    Kr = np.einsum("nai,ni,nbi->nab", B, k, B).reshape(-1, 9)
+    ok, why = _statuses(st, allowed=workspace.type2_measure(ctx.G, x) < 1e-3)
+    good = st == OK
+    return Cell(rel(K[good], Kr[good]).max() if good.any() else np.inf, bound("derivative", be),
+                gates + [("statuses", ok, why)])
+
+
+#: The robot of the body_ik check when the folder has none (the layout of geometry/robot.toml).
+TEST_MOUNTS = ((0.25, 0.215, 0.0), (0.25, -0.215, 0.0), (-0.25, 0.215, 0.0), (-0.25, -0.215, 0.0))
+TEST_YAWS = (0.0, 0.0, np.pi, np.pi)
+#: Four calibrated legs: the folder's lengths scaled per leg (runtime struct values).
+TEST_SCALES = (1.0, 1.002, 0.998, 1.001)
+
+
+def test_robot(ctx):
+    """(reference legs, C length values per leg, mounts, yaws) of the body_ik check: the
+    folder's robot file mounts if it has one, else TEST_MOUNTS; the legs' lengths scaled
+    by TEST_SCALES (a calibrated robot, whose legs differ)."""
+    rob = ctx.manifest.get("robot")
+    mounts = np.array(rob["mount"] if rob else TEST_MOUNTS, dtype=float)
+    yaws = np.array(rob["yaw"] if rob else TEST_YAWS, dtype=float)
+    G = ctx.G
+    legs, values = [], []
+    for s in TEST_SCALES:
+        v = {k: getattr(G, k) * s for k in ("b", "p", "l1", "l2", "leg")}
+        legs.append(ref.Geometry(v["b"], v["p"], v["l1"], v["l2"], v["leg"], G.alpha, G.beta))
+        values.append(v)
+    return legs, values, mounts, yaws
+
+
+def _body_ik_case(ctx, n: int = 300, seed: int = 41):
+    """Bodies, world feet and the reference's answer: each leg's foot from a reachable
+    task point of that leg, a tenth of the feet far out of reach."""
+    legs, values, mounts, yaws = test_robot(ctx)
+    rng = np.random.default_rng(seed)
+    body = np.column_stack([rng.uniform(-0.05, 0.05, (n, 2)), rng.uniform(0.35, 0.5, n),
+                            rng.uniform(-0.2, 0.2, (n, 2)), rng.uniform(-np.pi, np.pi, n)])
+    feet = []
+    for k in range(4):
+        x = workspace.reachable(legs[k], n, seed + 1 + k, tilt=0.5, margin=4e-4)
+        F = ref.foot(legs[k], x)
+        far = rng.uniform(size=n) < 0.1
+        F[far] = F[far] * np.array([1.0, 1.0, 3.0])
+        feet.append(rrobot.foot_in_world(body, mounts[k], yaws[k], F))
+    feet = np.concatenate(feet, axis=1)
+    return body, feet, rrobot.body_ik(legs, mounts, yaws, body, feet)
+
+
+def check_leg_frame(ctx, be):
+    legs, values, mounts, yaws = test_robot(ctx)
+    body, feet, _ = ctx.cached(("body_ik", be.kind), lambda: _body_ik_case(ctx))
+    e = 0.0
+    for k in range(4):
+        st, (F,) = be.call("leg_frame", body, feet[:, 3 * k: 3 * k + 3], np.tile(mounts[k], (len(body), 1)),
+                           np.full((len(body), 1), yaws[k]))
+        e = max(e, float(np.abs(F - rrobot.foot_in_leg(body, mounts[k], yaws[k], feet[:, 3 * k: 3 * k + 3])).max()))
+    return Cell(e / ctx.span, 1e-14, [])
+
+
+def check_body_ik(ctx, be):
+    """x and theta of each leg against the reference's frames, foot inverse and IK, for a
+    calibrated robot (legs of different lengths); the same legs fail; in C, a failing
+    leg's outputs untouched and the return value the first failing leg's status
+    (CasADi marks a failing leg by NaN)."""
+    legs, values, mounts, yaws = test_robot(ctx)
+    body, feet, (x_r, th_r, st_r) = ctx.cached(("body_ik", be.kind), lambda: _body_ik_case(ctx))
+    body, feet = be.seen(body), be.seen(feet)
+    gates = []
+    if be.kind == "casadi":
+        names = list(ctx.manifest["geometry"]["params"])
+        rv = []
+        for k in range(4):
+            prm = dict(ctx.manifest["geometry"]["params"]) | values[k]
+            rv += [prm[n] for n in names] + list(mounts[k]) + [yaws[k]]
+        n = len(body)          # not be.call: a failing leg is NaN, the row's other legs are not
+        x, th = (np.array(r).T for r in be.function("body_ik").map(n)(np.tile(np.array(rv)[:, None], (1, n)),
+                                                                      body.T, feet.T))
+        legs_ok = np.isfinite(x.reshape(-1, 4, 3)).all(axis=2) & np.isfinite(th.reshape(-1, 4, 3)).all(axis=2)
+        gates.append(("a failing leg's x and theta both NaN",
+                      bool(np.array_equal(np.isfinite(x.reshape(-1, 4, 3)).all(axis=2), legs_ok)), ""))
+    else:
+        lib = be.lib
+        robot = lib.robot(legs=[lib.geometry(**v) for v in values], mount=mounts, yaw=yaws)
+        ret, (x, th, status) = be.call("body_ik", body, feet, g=robot, fill=SENTINEL)
+        legs_ok = status == OK
+        first = np.array([next((v for v in row if v != OK), OK) for row in status])
+        gates += [("return value: the first failing leg's status", bool(np.array_equal(ret, first)), ""),
+                  ("failing legs' outputs untouched", bool(np.all(x.reshape(-1, 4, 3)[~legs_ok] == SENTINEL)
+                                                           and np.all(th.reshape(-1, 4, 3)[~legs_ok] == SENTINEL)), "")]
+    same = legs_ok == (st_r == OK)
+    both = legs_ok & (st_r == OK)
+    e_x = np.abs((x - x_r).reshape(-1, 4, 3))[both].max()
+    e_th = wrapped(th, th_r).reshape(-1, 4, 3)[both].max()
+    limit = 0.01 if be.kind == "float" else 0.0          # float: legs right at a threshold may fall either side
+    gates += [("the same legs fail as in the reference", (~same).mean() <= limit, f"{int((~same).sum())} legs differ"),
+              ("some legs fail, most succeed", 0.02 < 1 - legs_ok.mean() < 0.3, f"{1 - legs_ok.mean():.0%} fail")]
+    return Cell(max(e_x / max(ctx.span, 1.0), e_th), bound("angle", be), gates)
 
 
 #: function -> [(what the check compares, check)]; every declared function has at least one.
@@ -818,9 +912,14 @@ CHECKS = {
     "forward_dynamics": [("inverse_dynamics(forward_dynamics(tau)) vs tau (rel.)", check_forward_dynamics),
                          ("free leg on a foot spring, RK4 2 s: energy drift / max T", check_free_motion)],
     "foot_stiffness": [("K vs Jf^-T J^T diag(k) J Jf^-1 of the reference (rel.)", check_foot_stiffness)],
+    "body_ik": [("x, theta of each leg vs reference frames, foot inverse, IK [m, rad]", check_body_ik)],
+    "leg_frame": [("a foot in a leg's frame vs the reference [m]", check_leg_frame)],
 }
-#: checks of physics that need the reference's precision: double and CasADi only
-DOUBLE_ONLY = {check_power, check_statics, check_free_motion}
+#: checks run on some backends only: the physics that needs the reference's precision
+#: (not float), and the free motion, 2000 RK4 steps, in double (the other backends'
+#: forward dynamics equal the double's by their round-trip rows; tests/
+#: test_c_forward_dynamics.py runs the free motion in CasADi too)
+ONLY_ON = {check_power: {"double", "casadi"}, check_statics: {"double", "casadi"}, check_free_motion: {"double"}}
 
 
 def run(ctx: Context) -> list[Row]:
@@ -829,7 +928,7 @@ def run(ctx: Context) -> list[Row]:
         for what, check in CHECKS[f["name"]]:
             cells, info = {}, []
             for kind, be in ctx.backends.items():
-                if not be.has(f["name"]) or (check in DOUBLE_ONLY and kind == "float"):
+                if not be.has(f["name"]) or kind not in ONLY_ON.get(check, {kind}):
                     continue
                 cell = check(ctx, be)
                 cells[kind] = cell

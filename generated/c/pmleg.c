@@ -61,6 +61,10 @@ const pmleg_geometry pmleg_default_geometry = {
 
 static inline double pmleg_sq(double a) { return a * a; }
 
+/* The zero vector of the inputs a function fixes (the foot force's f_foot = 0,
+ * the forward dynamics' xdd = 0): one constant for the library. */
+static const double pmleg_zero3[3] = {0.0, 0.0, 0.0};
+
 /* The smaller of two numbers; with a NaN, either (the geometry check rejects a NaN
  * by its finiteness test, whatever this returns). */
 static inline double pmleg_min(double a, double b) { return a < b ? a : b; }
@@ -897,6 +901,34 @@ static int pmleg_type1(const pmleg_core *core)
     return fabs(core->E_1) <= sqrt(core->R2_1)*PMLEG_TYPE1_TOL || fabs(core->E_2) <= sqrt(core->R2_2)*PMLEG_TYPE1_TOL || fabs(core->E_3) <= sqrt(core->R2_3)*PMLEG_TYPE1_TOL;
 }
 
+/* The core levels pose, dpose, terms, angles, jacobian into `core`, in one call: the entry of
+ * pmleg_mass_matrix, pmleg_foot_stiffness and pmleg_singularity (derive/emit.py LEVEL_RUNS). */
+static PMLEG_NOINLINE int pmleg_levels_jacobian(const pmleg_geometry *g, const double x[3], pmleg_core *core)
+{
+    int status = pmleg_core_pose(g, x, core);
+    if (status != PMLEG_OK)
+        return status;
+    pmleg_core_dpose(g, x, core);
+    pmleg_core_terms(g, x, core);
+    status = pmleg_core_angles(g, x, core);
+    if (status != PMLEG_OK)
+        return status;
+    pmleg_core_jacobian(g, x, core);
+    return PMLEG_OK;
+}
+
+/* The core levels pose, dpose, foot into `core`, in one call: the entry of
+ * pmleg_foot, pmleg_foot_newton_step and pmleg_foot_jacobian (derive/emit.py LEVEL_RUNS). */
+static PMLEG_NOINLINE int pmleg_levels_foot(const pmleg_geometry *g, const double x[3], pmleg_core *core)
+{
+    int status = pmleg_core_pose(g, x, core);
+    if (status != PMLEG_OK)
+        return status;
+    pmleg_core_dpose(g, x, core);
+    pmleg_core_foot(g, x, core);
+    return PMLEG_OK;
+}
+
 /* Home pose x = (z_home, 0, 0): mid-stroke of the untilted platform. */
 static void pmleg_home(const pmleg_geometry *g, double x[3])
 {
@@ -1008,11 +1040,9 @@ int pmleg_foot(const pmleg_geometry *g, const double x[3], double foot[3])
             return PMLEG_E_INPUT;
 
         pmleg_core core;
-        int status = pmleg_core_pose(g, x, &core);
+        int status = pmleg_levels_foot(g, x, &core);
         if (status != PMLEG_OK)
             return status;
-        pmleg_core_dpose(g, x, &core);
-        pmleg_core_foot(g, x, &core);
 
 
 
@@ -1068,11 +1098,9 @@ static int pmleg_foot_newton_step(const pmleg_geometry *g, const double x[3], co
                                   double step[3])
 {
     pmleg_core core;
-    int status = pmleg_core_pose(g, x, &core);
+    int status = pmleg_levels_foot(g, x, &core);
     if (status != PMLEG_OK)
         return -1;
-    pmleg_core_dpose(g, x, &core);
-    pmleg_core_foot(g, x, &core);
 
 
 
@@ -1354,11 +1382,9 @@ int pmleg_foot_jacobian(const pmleg_geometry *g, const double x[3], double Jf[9]
             return PMLEG_E_INPUT;
 
         pmleg_core core;
-        int status = pmleg_core_pose(g, x, &core);
+        int status = pmleg_levels_foot(g, x, &core);
         if (status != PMLEG_OK)
             return status;
-        pmleg_core_dpose(g, x, &core);
-        pmleg_core_foot(g, x, &core);
 
 
 
@@ -1379,15 +1405,9 @@ int pmleg_singularity(const pmleg_geometry *g, const double x[3], double s[4])
             return PMLEG_E_INPUT;
 
         pmleg_core core;
-        int status = pmleg_core_pose(g, x, &core);
+        int status = pmleg_levels_jacobian(g, x, &core);
         if (status != PMLEG_OK)
             return status;
-        pmleg_core_dpose(g, x, &core);
-        pmleg_core_terms(g, x, &core);
-        status = pmleg_core_angles(g, x, &core);
-        if (status != PMLEG_OK)
-            return status;
-        pmleg_core_jacobian(g, x, &core);
 
 
         /* type-2 measure det(J_x) (17 ops) */
@@ -1661,15 +1681,14 @@ static int pmleg_dynamics_prepare(const pmleg_geometry *g, const double x[3], co
         !pmleg_task_ok(x) || !pmleg_finite3(xd) || !pmleg_finite3(xdd) || !pmleg_finite3(f))
         return PMLEG_E_INPUT;
     {
-        {   /* geometry: finite, lengths > 0, masses and inertias >= 0 */
+        {   /* geometry: finite, lengths > 0, masses and inertias >= 0 (v - |v| is 0 for those, NaN or < 0 else) */
             const double g_zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2) +
-                                  (g->leg - g->leg) + (g->m1 - g->m1) + (g->m2 - g->m2) + (g->mp - g->mp) +
-                                  (g->d1 - g->d1) + (g->d2 - g->d2) + (g->dp - g->dp) + (g->i1 - g->i1) +
-                                  (g->i2 - g->i2) + (g->ip[0] - g->ip[0]) + (g->ip[1] - g->ip[1]) + (g->ip[2] - g->ip[2]) +
+                                  (g->leg - g->leg) + (g->m1 - fabs(g->m1)) + (g->m2 - fabs(g->m2)) + (g->mp - fabs(g->mp)) +
+                                  (g->d1 - g->d1) + (g->d2 - g->d2) + (g->dp - g->dp) + (g->i1 - fabs(g->i1)) +
+                                  (g->i2 - fabs(g->i2)) + (g->ip[0] - fabs(g->ip[0])) + (g->ip[1] - fabs(g->ip[1])) + (g->ip[2] - fabs(g->ip[2])) +
                                   (g->g - g->g);
             const double g_len = pmleg_min(g->b, pmleg_min(g->p, pmleg_min(g->l1, pmleg_min(g->l2, g->leg))));
-            const double g_mass = pmleg_min(g->m1, pmleg_min(g->m2, pmleg_min(g->mp, pmleg_min(g->i1, pmleg_min(g->i2, pmleg_min(g->ip[0], pmleg_min(g->ip[1], g->ip[2])))))));
-            if (!(g_zero == 0.0 && g_len > 0.0 && g_mass >= 0.0))
+            if (!(g_zero == 0.0 && g_len > 0.0))
                 return PMLEG_E_INPUT;
         }
 
@@ -1791,11 +1810,10 @@ int pmleg_leg_update(const pmleg_geometry *g, const double x[3], const double xd
 int pmleg_foot_force(const pmleg_geometry *g, const double x[3], const double xd[3],
                      const double xdd[3], const double tau[3], double f_foot[3])
 {
-    static const double zero[3] = {0.0, 0.0, 0.0};
     pmleg_core core;
     const int s = tau == NULL || f_foot == NULL || !pmleg_finite3(tau) ? PMLEG_E_INPUT
-                                                                      : pmleg_dynamics_prepare(g, x, xd, xdd, zero, &core);
-    return s != PMLEG_OK ? s : pmleg_dynamics_solve(g, &core, zero, NULL, NULL, NULL, tau, f_foot);
+                                                                      : pmleg_dynamics_prepare(g, x, xd, xdd, pmleg_zero3, &core);
+    return s != PMLEG_OK ? s : pmleg_dynamics_solve(g, &core, pmleg_zero3, NULL, NULL, NULL, tau, f_foot);
 }
 
 /* ---- forward dynamics ---------------------------------------------------------- */
@@ -1950,15 +1968,9 @@ int pmleg_mass_matrix(const pmleg_geometry *g, const double x[3], double M[9])
             return PMLEG_E_INPUT;
 
         pmleg_core core;
-        int status = pmleg_core_pose(g, x, &core);
+        int status = pmleg_levels_jacobian(g, x, &core);
         if (status != PMLEG_OK)
             return status;
-        pmleg_core_dpose(g, x, &core);
-        pmleg_core_terms(g, x, &core);
-        status = pmleg_core_angles(g, x, &core);
-        if (status != PMLEG_OK)
-            return status;
-        pmleg_core_jacobian(g, x, &core);
 
 
         if (pmleg_type1(&core))
@@ -2061,9 +2073,8 @@ int pmleg_forward_dynamics(const pmleg_geometry *g, const double x[3], const dou
     if (tau == NULL || xdd == NULL || !pmleg_finite3(tau))
         return PMLEG_E_INPUT;
     {
-        static const double xdd_fixed[3] = {0.0, 0.0, 0.0};
         pmleg_core core;
-        const int status = pmleg_dynamics_prepare(g, x, xd, xdd_fixed, f_foot, &core);   /* the other inputs, the geometry, the core levels */
+        const int status = pmleg_dynamics_prepare(g, x, xd, pmleg_zero3, f_foot, &core);   /* the other inputs, the geometry, the core levels */
         if (status != PMLEG_OK)
             return status;
         return pmleg_forward_dynamics_tail(g, &core, tau, f_foot, xdd);
@@ -2081,38 +2092,24 @@ int pmleg_foot_stiffness(const pmleg_geometry *g, const double x[3], const doubl
             return PMLEG_E_INPUT;
 
         pmleg_core core;
-        int status = pmleg_core_pose(g, x, &core);
+        int status = pmleg_levels_jacobian(g, x, &core);
         if (status != PMLEG_OK)
             return status;
-        pmleg_core_dpose(g, x, &core);
         pmleg_core_foot(g, x, &core);
-        pmleg_core_terms(g, x, &core);
-        status = pmleg_core_angles(g, x, &core);
-        if (status != PMLEG_OK)
-            return status;
-        pmleg_core_jacobian(g, x, &core);
 
-        const double l1 = g->l1;
-        const double l2 = g->l2;
 
         const double k_th1 = k_theta[0];
         const double k_th2 = k_theta[1];
         const double k_th3 = k_theta[2];
-        /* type-2 measure of the foot Jacobian Jf (22 ops) */
+        /* C = J_x Jf^-1 (Jf^-1 = adj(Jf) / det(Jf)); B = J Jf^-1 = -diag(E)^-1 C (54 ops) */
         const double det_Jf = -core.dF_x_dpsi_y*core.dF_y_dpsi_x + core.dF_y_dpsi_y*core.dO7x_dpsi_x;
-        const double t0 = l1 + l2;
-        const double h_Jf = ((core.dF_x_dpsi_y*core.dF_x_dpsi_y) + (core.dO7x_dpsi_x*core.dO7x_dpsi_x))*((core.dF_y_dpsi_x*core.dF_y_dpsi_x) + (core.dF_y_dpsi_y*core.dF_y_dpsi_y))*((core.dF_z_dpsi_x*core.dF_z_dpsi_x) + (core.dF_z_dpsi_y*core.dF_z_dpsi_y) + (t0*t0));
-        const double m_Jf = t0*fabs(det_Jf)/sqrt(h_Jf);
-        if (!(m_Jf > PMLEG_DYN_TOL))
-            return PMLEG_E_SINGULAR;   /* the foot Jacobian dF/dx is singular */
-        /* C = J_x Jf^-1 (Jf^-1 = adj(Jf) / det(Jf)); B = J Jf^-1 = -diag(E)^-1 C (51 ops) */
-        const double t1 = (1.0/det_Jf);
-        const double Jfi_11 = t1*(core.dF_y_dpsi_x*core.dF_z_dpsi_y - core.dF_y_dpsi_y*core.dF_z_dpsi_x);
-        const double Jfi_12 = t1*(core.dF_x_dpsi_y*core.dF_z_dpsi_x - core.dF_z_dpsi_y*core.dO7x_dpsi_x);
-        const double Jfi_21 = core.dF_y_dpsi_y*t1;
-        const double Jfi_22 = -core.dF_x_dpsi_y*t1;
-        const double Jfi_31 = -core.dF_y_dpsi_x*t1;
-        const double Jfi_32 = core.dO7x_dpsi_x*t1;
+        const double t0 = (1.0/det_Jf);
+        const double Jfi_11 = t0*(core.dF_y_dpsi_x*core.dF_z_dpsi_y - core.dF_y_dpsi_y*core.dF_z_dpsi_x);
+        const double Jfi_12 = t0*(core.dF_x_dpsi_y*core.dF_z_dpsi_x - core.dF_z_dpsi_y*core.dO7x_dpsi_x);
+        const double Jfi_21 = core.dF_y_dpsi_y*t0;
+        const double Jfi_22 = -core.dF_x_dpsi_y*t0;
+        const double Jfi_31 = -core.dF_y_dpsi_x*t0;
+        const double Jfi_32 = core.dO7x_dpsi_x*t0;
         const double C_11 = Jfi_11*core.hz_1 + Jfi_21*core.Jx_12 + Jfi_31*core.Jx_13;
         const double C_12 = Jfi_12*core.hz_1 + Jfi_22*core.Jx_12 + Jfi_32*core.Jx_13;
         const double C_21 = Jfi_11*core.hz_2 + Jfi_21*core.Jx_22 + Jfi_31*core.Jx_23;
@@ -2124,11 +2121,11 @@ int pmleg_foot_stiffness(const pmleg_geometry *g, const double x[3], const doubl
         const double w_3 = k_th3/(core.E_3*core.E_3);
         /* foot stiffness K = B^T diag(k_theta) B = sum_i k_theta_i / E_i^2 C_i^T C_i (45 ops) */
         const double K_11 = (C_11*C_11)*w_1 + (C_21*C_21)*w_2 + (C_31*C_31)*w_3;
-        const double t2 = C_11*w_1;
-        const double t3 = C_21*w_2;
-        const double t4 = C_31*w_3;
-        const double K_12 = C_12*t2 + C_22*t3 + C_32*t4;
-        const double K_13 = core.hz_1*t2 + core.hz_2*t3 + core.hz_3*t4;
+        const double t1 = C_11*w_1;
+        const double t2 = C_21*w_2;
+        const double t3 = C_31*w_3;
+        const double K_12 = C_12*t1 + C_22*t2 + C_32*t3;
+        const double K_13 = core.hz_1*t1 + core.hz_2*t2 + core.hz_3*t3;
         const double K_22 = (C_12*C_12)*w_1 + (C_22*C_22)*w_2 + (C_32*C_32)*w_3;
         const double K_23 = C_12*core.hz_1*w_1 + C_22*core.hz_2*w_2 + C_32*core.hz_3*w_3;
         const double K_33 = (core.hz_1*core.hz_1)*w_1 + (core.hz_2*core.hz_2)*w_2 + (core.hz_3*core.hz_3)*w_3;
@@ -2139,4 +2136,82 @@ int pmleg_foot_stiffness(const pmleg_geometry *g, const double x[3], const doubl
 
     }
     return PMLEG_OK;
+}
+
+/* ---- pmleg_body_ik --------------------------------------------------------- */
+
+/* A foot centre given in the world, in the base frame of the leg mounted at mount,
+ * turned by yaw, on the body at body (derive/kinematics.py leg_frame_program). */
+static void pmleg_leg_frame(const double body[6], const double foot[3], const double mount[3],
+                            double mount_yaw, double out[3])
+{
+    const double body_x = body[0];
+    const double body_y = body[1];
+    const double body_z = body[2];
+    const double body_roll = body[3];
+    const double body_pitch = body[4];
+    const double body_yaw = body[5];
+    const double Fw_x = foot[0];
+    const double Fw_y = foot[1];
+    const double Fw_z = foot[2];
+    const double mount_x = mount[0];
+    const double mount_y = mount[1];
+    const double mount_z = mount[2];
+    /* the body's orientation R = Rz(yaw) Ry(pitch) Rx(roll) (8 ops) */
+    const pmleg_trig sc_0 = pmleg_sincos(body_roll);
+    const double c_body_roll = sc_0.cos;
+    const double s_body_roll = sc_0.sin;
+    const pmleg_trig sc_1 = pmleg_sincos(body_pitch);
+    const double c_body_pitch = sc_1.cos;
+    const double s_body_pitch = sc_1.sin;
+    const pmleg_trig sc_2 = pmleg_sincos(body_yaw);
+    const double c_body_yaw = sc_2.cos;
+    const double s_body_yaw = sc_2.sin;
+    const pmleg_trig sc_3 = pmleg_sincos(mount_yaw);
+    const double c_mount = sc_3.cos;
+    const double s_mount = sc_3.sin;
+    /* the foot in the body frame, R^T (F - position) = Rx^T Ry^T Rz^T (F - position), then in the leg's base frame (30 ops) */
+    const double dw_x = Fw_x - body_x;
+    const double dw_y = Fw_y - body_y;
+    const double dw_z = Fw_z - body_z;
+    const double qy_x = c_body_yaw*dw_x + dw_y*s_body_yaw;
+    const double qy_y = c_body_yaw*dw_y - dw_x*s_body_yaw;
+    const double qp_x = c_body_pitch*qy_x - dw_z*s_body_pitch;
+    const double qp_z = c_body_pitch*dw_z + qy_x*s_body_pitch;
+    const double qr_y = c_body_roll*qy_y + qp_z*s_body_roll;
+    const double qr_z = c_body_roll*qp_z - qy_y*s_body_roll;
+    const double qb_x = -mount_x + qp_x;
+    const double qb_y = -mount_y + qr_y;
+    const double qb_z = -mount_z + qr_z;
+    const double F_leg_x = c_mount*qb_x + qb_y*s_mount;
+    const double F_leg_y = c_mount*qb_y - qb_x*s_mount;
+
+    out[0] = F_leg_x;
+    out[1] = F_leg_y;
+    out[2] = qb_z;
+}
+
+int pmleg_body_ik(const pmleg_robot *r, const double body[6], const double feet[12], double x[12],
+                  double theta[12], int status[4])
+{
+    int k, first = PMLEG_OK;
+    if (r == NULL || body == NULL || feet == NULL || x == NULL || theta == NULL || status == NULL)
+        return PMLEG_E_INPUT;
+    for (k = 0; k < 4; ++k) {   /* each leg on its own: a failing leg leaves its outputs as they were */
+        double foot[3], xk[3];
+        int s;
+        pmleg_leg_frame(body, feet + 3 * k, r->mount[k], r->yaw[k], foot);
+        s = pmleg_foot_ik(&r->leg[k], foot, xk);   /* non-finite body or feet: PMLEG_E_INPUT here */
+        if (s == PMLEG_OK)                        /* theta: written only if OK */
+            s = pmleg_ik(&r->leg[k], xk, theta + 3 * k, NULL);
+        if (s == PMLEG_OK) {
+            x[3 * k] = xk[0];
+            x[3 * k + 1] = xk[1];
+            x[3 * k + 2] = xk[2];
+        }
+        status[k] = s;
+        if (first == PMLEG_OK)
+            first = s;
+    }
+    return first;
 }

@@ -85,6 +85,50 @@ typedef struct pmleg_geometry {
 /* The values of geometry/default.toml. */
 extern const pmleg_geometry pmleg_default_geometry;
 
+/* A robot: four legs (fl, fr, rl, rr) on a body. A leg's base frame is its mount on
+ * the body: origin mount[k] in the body frame, turned by yaw[k] about the body's z
+ * axis, with the leg's own conventions above. */
+typedef struct pmleg_robot {
+    pmleg_geometry leg[4];    /* each leg's geometry (calibrated legs may differ) */
+    double mount[4][3]; /* each leg's base frame origin in the body frame [m] */
+    double yaw[4];    /* each leg's base frame yaw about the body's z axis [rad] */
+} pmleg_robot;
+
+/* The robot of geometry/robot.toml, as an initializer (no object in the library):
+ * its mounts, four legs of geometry/default.toml.
+ *   static const pmleg_robot robot = PMLEG_DEFAULT_ROBOT; */
+#define PMLEG_DEFAULT_ROBOT { \
+    .leg = { \
+        {   /* fl: geometry/default.toml */ \
+            .b = 0.06, .p = 0.04, .l1 = 0.15, .l2 = 0.25, .leg = 0.2, .m1 = 0.1, \
+            .m2 = 0.12, .mp = 0.35, .d1 = 0.075, .d2 = 0.125, .dp = -0.08, .i1 = 0.0001875, \
+            .i2 = 0.000625, .ip = {0.0022, 0.0022, 0.0003}, .g = 9.81, \
+        }, \
+        {   /* fr: geometry/default.toml */ \
+            .b = 0.06, .p = 0.04, .l1 = 0.15, .l2 = 0.25, .leg = 0.2, .m1 = 0.1, \
+            .m2 = 0.12, .mp = 0.35, .d1 = 0.075, .d2 = 0.125, .dp = -0.08, .i1 = 0.0001875, \
+            .i2 = 0.000625, .ip = {0.0022, 0.0022, 0.0003}, .g = 9.81, \
+        }, \
+        {   /* rl: geometry/default.toml */ \
+            .b = 0.06, .p = 0.04, .l1 = 0.15, .l2 = 0.25, .leg = 0.2, .m1 = 0.1, \
+            .m2 = 0.12, .mp = 0.35, .d1 = 0.075, .d2 = 0.125, .dp = -0.08, .i1 = 0.0001875, \
+            .i2 = 0.000625, .ip = {0.0022, 0.0022, 0.0003}, .g = 9.81, \
+        }, \
+        {   /* rr: geometry/default.toml */ \
+            .b = 0.06, .p = 0.04, .l1 = 0.15, .l2 = 0.25, .leg = 0.2, .m1 = 0.1, \
+            .m2 = 0.12, .mp = 0.35, .d1 = 0.075, .d2 = 0.125, .dp = -0.08, .i1 = 0.0001875, \
+            .i2 = 0.000625, .ip = {0.0022, 0.0022, 0.0003}, .g = 9.81, \
+        }, \
+    }, \
+    .mount = { \
+        {0.25, 0.215, 0.0},   /* fl */ \
+        {0.25, -0.215, 0.0},   /* fr */ \
+        {-0.25, 0.215, 0.0},   /* rl */ \
+        {-0.25, -0.215, 0.0},   /* rr */ \
+    }, \
+    .yaw = {0.0, 0.0, 3.141592653589793, 3.141592653589793}, \
+}
+
 enum { PMLEG_OK = 0, PMLEG_E_INPUT = -1, PMLEG_E_UNREACHABLE = -2,
        PMLEG_E_SINGULAR = -3, PMLEG_E_NOCONVERGE = -4 };
 
@@ -386,14 +430,42 @@ int pmleg_forward_dynamics(const pmleg_geometry *g, const double x[3], const dou
  *
  * By virtual work on the massless leg: the joints resist tau = -k_theta dtheta,
  * dtheta = J dx, dF = Jf dx, and J^T tau + Jf^T f = 0.
- * PMLEG_E_SINGULAR at type-1 singularities (as pmleg_jacobian) and where the foot
- * Jacobian is singular (its measure at or below PMLEG_DYN_TOL);
+ * PMLEG_E_SINGULAR at type-1 singularities (as pmleg_jacobian) and where K is not
+ * finite (a singular foot Jacobian: the leg holds the foot rigidly in some direction);
  * PMLEG_E_UNREACHABLE where the IK has no solution.
  *
  * Implements: derive/dynamics.py foot_stiffness_program (K = B^T diag(k_theta) B, B = J Jf^-1)
- * Cost: 521 ops.
+ * Cost: 502 ops.
  */
 int pmleg_foot_stiffness(const pmleg_geometry *g, const double x[3], const double k_theta[3], double K[9]);
+
+/*
+ * Whole-body inverse kinematics: the task coordinates and joint angles of the four
+ * legs that put their feet at feet[12] (world) with the body at body[6].
+ *
+ * body[6]   the body in the world: x, y, z [m], roll, pitch, yaw [rad], R = Rz(yaw)
+ *           Ry(pitch) Rx(roll)
+ * feet[12]  the foot centres in the world, legs fl, fr, rl, rr [m]
+ * x[12]     out: each leg's task coordinates (z [m], psi_x, psi_y [rad]), legs in the
+ *           order of feet
+ * theta[12] out: each leg's actuated joint angles [rad]
+ * status[4] out: each leg's status (that of pmleg_foot_ik, then pmleg_ik)
+ *
+ * Each foot in its leg's base frame, F_leg = Rz(yaw)^T (R^T (F - body) - mount),
+ * then the exact foot inverse and the IK of that leg's geometry. Returns
+ * PMLEG_OK when all four legs are, else the first failing leg's status; a
+ * failing leg's x and theta are left as they were, the others are written;
+ * status is written unless an argument is NULL.
+ * PMLEG_E_UNREACHABLE if a leg's foot point maps to a task point where a limb cannot
+ * close;
+ * PMLEG_E_NOCONVERGE if the foot inverse of a leg does not converge;
+ * PMLEG_E_SINGULAR if a leg's platform constraints degenerate.
+ *
+ * Implements: derive/kinematics.py leg_frame_program, then pmleg_foot_ik and pmleg_ik per leg
+ * Cost: 38 ops per leg for its frame, then pmleg_foot_ik and pmleg_ik of that leg.
+ */
+int pmleg_body_ik(const pmleg_robot *r, const double body[6], const double feet[12], double x[12],
+                  double theta[12], int status[4]);
 
 #ifdef __cplusplus
 }

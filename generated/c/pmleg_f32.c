@@ -61,6 +61,10 @@ const pmlegf_geometry pmlegf_default_geometry = {
 
 static inline float pmlegf_sq(float a) { return a * a; }
 
+/* The zero vector of the inputs a function fixes (the foot force's f_foot = 0,
+ * the forward dynamics' xdd = 0): one constant for the library. */
+static const float pmlegf_zero3[3] = {0.0f, 0.0f, 0.0f};
+
 /* The smaller of two numbers; with a NaN, either (the geometry check rejects a NaN
  * by its finiteness test, whatever this returns). */
 static inline float pmlegf_min(float a, float b) { return a < b ? a : b; }
@@ -889,6 +893,34 @@ static int pmlegf_type1(const pmlegf_core *core)
     return fabsf(core->E_1) <= sqrtf(core->R2_1)*PMLEGF_TYPE1_TOL || fabsf(core->E_2) <= sqrtf(core->R2_2)*PMLEGF_TYPE1_TOL || fabsf(core->E_3) <= sqrtf(core->R2_3)*PMLEGF_TYPE1_TOL;
 }
 
+/* The core levels pose, dpose, terms, angles, jacobian into `core`, in one call: the entry of
+ * pmlegf_mass_matrix, pmlegf_foot_stiffness and pmlegf_singularity (derive/emit.py LEVEL_RUNS). */
+static PMLEGF_NOINLINE int pmlegf_levels_jacobian(const pmlegf_geometry *g, const float x[3], pmlegf_core *core)
+{
+    int status = pmlegf_core_pose(g, x, core);
+    if (status != PMLEGF_OK)
+        return status;
+    pmlegf_core_dpose(g, x, core);
+    pmlegf_core_terms(g, x, core);
+    status = pmlegf_core_angles(g, x, core);
+    if (status != PMLEGF_OK)
+        return status;
+    pmlegf_core_jacobian(g, x, core);
+    return PMLEGF_OK;
+}
+
+/* The core levels pose, dpose, foot into `core`, in one call: the entry of
+ * pmlegf_foot, pmlegf_foot_newton_step and pmlegf_foot_jacobian (derive/emit.py LEVEL_RUNS). */
+static PMLEGF_NOINLINE int pmlegf_levels_foot(const pmlegf_geometry *g, const float x[3], pmlegf_core *core)
+{
+    int status = pmlegf_core_pose(g, x, core);
+    if (status != PMLEGF_OK)
+        return status;
+    pmlegf_core_dpose(g, x, core);
+    pmlegf_core_foot(g, x, core);
+    return PMLEGF_OK;
+}
+
 /* Home pose x = (z_home, 0, 0): mid-stroke of the untilted platform. */
 static void pmlegf_home(const pmlegf_geometry *g, float x[3])
 {
@@ -1000,11 +1032,9 @@ int pmlegf_foot(const pmlegf_geometry *g, const float x[3], float foot[3])
             return PMLEGF_E_INPUT;
 
         pmlegf_core core;
-        int status = pmlegf_core_pose(g, x, &core);
+        int status = pmlegf_levels_foot(g, x, &core);
         if (status != PMLEGF_OK)
             return status;
-        pmlegf_core_dpose(g, x, &core);
-        pmlegf_core_foot(g, x, &core);
 
 
 
@@ -1060,11 +1090,9 @@ static int pmlegf_foot_newton_step(const pmlegf_geometry *g, const float x[3], c
                                   float step[3])
 {
     pmlegf_core core;
-    int status = pmlegf_core_pose(g, x, &core);
+    int status = pmlegf_levels_foot(g, x, &core);
     if (status != PMLEGF_OK)
         return -1;
-    pmlegf_core_dpose(g, x, &core);
-    pmlegf_core_foot(g, x, &core);
 
 
 
@@ -1346,11 +1374,9 @@ int pmlegf_foot_jacobian(const pmlegf_geometry *g, const float x[3], float Jf[9]
             return PMLEGF_E_INPUT;
 
         pmlegf_core core;
-        int status = pmlegf_core_pose(g, x, &core);
+        int status = pmlegf_levels_foot(g, x, &core);
         if (status != PMLEGF_OK)
             return status;
-        pmlegf_core_dpose(g, x, &core);
-        pmlegf_core_foot(g, x, &core);
 
 
 
@@ -1371,15 +1397,9 @@ int pmlegf_singularity(const pmlegf_geometry *g, const float x[3], float s[4])
             return PMLEGF_E_INPUT;
 
         pmlegf_core core;
-        int status = pmlegf_core_pose(g, x, &core);
+        int status = pmlegf_levels_jacobian(g, x, &core);
         if (status != PMLEGF_OK)
             return status;
-        pmlegf_core_dpose(g, x, &core);
-        pmlegf_core_terms(g, x, &core);
-        status = pmlegf_core_angles(g, x, &core);
-        if (status != PMLEGF_OK)
-            return status;
-        pmlegf_core_jacobian(g, x, &core);
 
 
         /* type-2 measure det(J_x) (17 ops) */
@@ -1653,15 +1673,14 @@ static int pmlegf_dynamics_prepare(const pmlegf_geometry *g, const float x[3], c
         !pmlegf_task_ok(x) || !pmlegf_finite3(xd) || !pmlegf_finite3(xdd) || !pmlegf_finite3(f))
         return PMLEGF_E_INPUT;
     {
-        {   /* geometry: finite, lengths > 0, masses and inertias >= 0 */
+        {   /* geometry: finite, lengths > 0, masses and inertias >= 0 (v - |v| is 0 for those, NaN or < 0 else) */
             const float g_zero = (g->b - g->b) + (g->p - g->p) + (g->l1 - g->l1) + (g->l2 - g->l2) +
-                                 (g->leg - g->leg) + (g->m1 - g->m1) + (g->m2 - g->m2) + (g->mp - g->mp) +
-                                 (g->d1 - g->d1) + (g->d2 - g->d2) + (g->dp - g->dp) + (g->i1 - g->i1) +
-                                 (g->i2 - g->i2) + (g->ip[0] - g->ip[0]) + (g->ip[1] - g->ip[1]) + (g->ip[2] - g->ip[2]) +
+                                 (g->leg - g->leg) + (g->m1 - fabsf(g->m1)) + (g->m2 - fabsf(g->m2)) + (g->mp - fabsf(g->mp)) +
+                                 (g->d1 - g->d1) + (g->d2 - g->d2) + (g->dp - g->dp) + (g->i1 - fabsf(g->i1)) +
+                                 (g->i2 - fabsf(g->i2)) + (g->ip[0] - fabsf(g->ip[0])) + (g->ip[1] - fabsf(g->ip[1])) + (g->ip[2] - fabsf(g->ip[2])) +
                                  (g->g - g->g);
             const float g_len = pmlegf_min(g->b, pmlegf_min(g->p, pmlegf_min(g->l1, pmlegf_min(g->l2, g->leg))));
-            const float g_mass = pmlegf_min(g->m1, pmlegf_min(g->m2, pmlegf_min(g->mp, pmlegf_min(g->i1, pmlegf_min(g->i2, pmlegf_min(g->ip[0], pmlegf_min(g->ip[1], g->ip[2])))))));
-            if (!(g_zero == 0.0f && g_len > 0.0f && g_mass >= 0.0f))
+            if (!(g_zero == 0.0f && g_len > 0.0f))
                 return PMLEGF_E_INPUT;
         }
 
@@ -1783,11 +1802,10 @@ int pmlegf_leg_update(const pmlegf_geometry *g, const float x[3], const float xd
 int pmlegf_foot_force(const pmlegf_geometry *g, const float x[3], const float xd[3],
                      const float xdd[3], const float tau[3], float f_foot[3])
 {
-    static const float zero[3] = {0.0f, 0.0f, 0.0f};
     pmlegf_core core;
     const int s = tau == NULL || f_foot == NULL || !pmlegf_finite3(tau) ? PMLEGF_E_INPUT
-                                                                      : pmlegf_dynamics_prepare(g, x, xd, xdd, zero, &core);
-    return s != PMLEGF_OK ? s : pmlegf_dynamics_solve(g, &core, zero, NULL, NULL, NULL, tau, f_foot);
+                                                                      : pmlegf_dynamics_prepare(g, x, xd, xdd, pmlegf_zero3, &core);
+    return s != PMLEGF_OK ? s : pmlegf_dynamics_solve(g, &core, pmlegf_zero3, NULL, NULL, NULL, tau, f_foot);
 }
 
 /* ---- forward dynamics ---------------------------------------------------------- */
@@ -1942,15 +1960,9 @@ int pmlegf_mass_matrix(const pmlegf_geometry *g, const float x[3], float M[9])
             return PMLEGF_E_INPUT;
 
         pmlegf_core core;
-        int status = pmlegf_core_pose(g, x, &core);
+        int status = pmlegf_levels_jacobian(g, x, &core);
         if (status != PMLEGF_OK)
             return status;
-        pmlegf_core_dpose(g, x, &core);
-        pmlegf_core_terms(g, x, &core);
-        status = pmlegf_core_angles(g, x, &core);
-        if (status != PMLEGF_OK)
-            return status;
-        pmlegf_core_jacobian(g, x, &core);
 
 
         if (pmlegf_type1(&core))
@@ -2053,9 +2065,8 @@ int pmlegf_forward_dynamics(const pmlegf_geometry *g, const float x[3], const fl
     if (tau == NULL || xdd == NULL || !pmlegf_finite3(tau))
         return PMLEGF_E_INPUT;
     {
-        static const float xdd_fixed[3] = {0.0f, 0.0f, 0.0f};
         pmlegf_core core;
-        const int status = pmlegf_dynamics_prepare(g, x, xd, xdd_fixed, f_foot, &core);   /* the other inputs, the geometry, the core levels */
+        const int status = pmlegf_dynamics_prepare(g, x, xd, pmlegf_zero3, f_foot, &core);   /* the other inputs, the geometry, the core levels */
         if (status != PMLEGF_OK)
             return status;
         return pmlegf_forward_dynamics_tail(g, &core, tau, f_foot, xdd);
@@ -2073,38 +2084,24 @@ int pmlegf_foot_stiffness(const pmlegf_geometry *g, const float x[3], const floa
             return PMLEGF_E_INPUT;
 
         pmlegf_core core;
-        int status = pmlegf_core_pose(g, x, &core);
+        int status = pmlegf_levels_jacobian(g, x, &core);
         if (status != PMLEGF_OK)
             return status;
-        pmlegf_core_dpose(g, x, &core);
         pmlegf_core_foot(g, x, &core);
-        pmlegf_core_terms(g, x, &core);
-        status = pmlegf_core_angles(g, x, &core);
-        if (status != PMLEGF_OK)
-            return status;
-        pmlegf_core_jacobian(g, x, &core);
 
-        const float l1 = g->l1;
-        const float l2 = g->l2;
 
         const float k_th1 = k_theta[0];
         const float k_th2 = k_theta[1];
         const float k_th3 = k_theta[2];
-        /* type-2 measure of the foot Jacobian Jf (22 ops) */
+        /* C = J_x Jf^-1 (Jf^-1 = adj(Jf) / det(Jf)); B = J Jf^-1 = -diag(E)^-1 C (54 ops) */
         const float det_Jf = -core.dF_x_dpsi_y*core.dF_y_dpsi_x + core.dF_y_dpsi_y*core.dO7x_dpsi_x;
-        const float t0 = l1 + l2;
-        const float h_Jf = ((core.dF_x_dpsi_y*core.dF_x_dpsi_y) + (core.dO7x_dpsi_x*core.dO7x_dpsi_x))*((core.dF_y_dpsi_x*core.dF_y_dpsi_x) + (core.dF_y_dpsi_y*core.dF_y_dpsi_y))*((core.dF_z_dpsi_x*core.dF_z_dpsi_x) + (core.dF_z_dpsi_y*core.dF_z_dpsi_y) + (t0*t0));
-        const float m_Jf = t0*fabsf(det_Jf)/sqrtf(h_Jf);
-        if (!(m_Jf > PMLEGF_DYN_TOL))
-            return PMLEGF_E_SINGULAR;   /* the foot Jacobian dF/dx is singular */
-        /* C = J_x Jf^-1 (Jf^-1 = adj(Jf) / det(Jf)); B = J Jf^-1 = -diag(E)^-1 C (51 ops) */
-        const float t1 = (1.0f/det_Jf);
-        const float Jfi_11 = t1*(core.dF_y_dpsi_x*core.dF_z_dpsi_y - core.dF_y_dpsi_y*core.dF_z_dpsi_x);
-        const float Jfi_12 = t1*(core.dF_x_dpsi_y*core.dF_z_dpsi_x - core.dF_z_dpsi_y*core.dO7x_dpsi_x);
-        const float Jfi_21 = core.dF_y_dpsi_y*t1;
-        const float Jfi_22 = -core.dF_x_dpsi_y*t1;
-        const float Jfi_31 = -core.dF_y_dpsi_x*t1;
-        const float Jfi_32 = core.dO7x_dpsi_x*t1;
+        const float t0 = (1.0f/det_Jf);
+        const float Jfi_11 = t0*(core.dF_y_dpsi_x*core.dF_z_dpsi_y - core.dF_y_dpsi_y*core.dF_z_dpsi_x);
+        const float Jfi_12 = t0*(core.dF_x_dpsi_y*core.dF_z_dpsi_x - core.dF_z_dpsi_y*core.dO7x_dpsi_x);
+        const float Jfi_21 = core.dF_y_dpsi_y*t0;
+        const float Jfi_22 = -core.dF_x_dpsi_y*t0;
+        const float Jfi_31 = -core.dF_y_dpsi_x*t0;
+        const float Jfi_32 = core.dO7x_dpsi_x*t0;
         const float C_11 = Jfi_11*core.hz_1 + Jfi_21*core.Jx_12 + Jfi_31*core.Jx_13;
         const float C_12 = Jfi_12*core.hz_1 + Jfi_22*core.Jx_12 + Jfi_32*core.Jx_13;
         const float C_21 = Jfi_11*core.hz_2 + Jfi_21*core.Jx_22 + Jfi_31*core.Jx_23;
@@ -2116,11 +2113,11 @@ int pmlegf_foot_stiffness(const pmlegf_geometry *g, const float x[3], const floa
         const float w_3 = k_th3/(core.E_3*core.E_3);
         /* foot stiffness K = B^T diag(k_theta) B = sum_i k_theta_i / E_i^2 C_i^T C_i (45 ops) */
         const float K_11 = (C_11*C_11)*w_1 + (C_21*C_21)*w_2 + (C_31*C_31)*w_3;
-        const float t2 = C_11*w_1;
-        const float t3 = C_21*w_2;
-        const float t4 = C_31*w_3;
-        const float K_12 = C_12*t2 + C_22*t3 + C_32*t4;
-        const float K_13 = core.hz_1*t2 + core.hz_2*t3 + core.hz_3*t4;
+        const float t1 = C_11*w_1;
+        const float t2 = C_21*w_2;
+        const float t3 = C_31*w_3;
+        const float K_12 = C_12*t1 + C_22*t2 + C_32*t3;
+        const float K_13 = core.hz_1*t1 + core.hz_2*t2 + core.hz_3*t3;
         const float K_22 = (C_12*C_12)*w_1 + (C_22*C_22)*w_2 + (C_32*C_32)*w_3;
         const float K_23 = C_12*core.hz_1*w_1 + C_22*core.hz_2*w_2 + C_32*core.hz_3*w_3;
         const float K_33 = (core.hz_1*core.hz_1)*w_1 + (core.hz_2*core.hz_2)*w_2 + (core.hz_3*core.hz_3)*w_3;
@@ -2131,4 +2128,82 @@ int pmlegf_foot_stiffness(const pmlegf_geometry *g, const float x[3], const floa
 
     }
     return PMLEGF_OK;
+}
+
+/* ---- pmlegf_body_ik --------------------------------------------------------- */
+
+/* A foot centre given in the world, in the base frame of the leg mounted at mount,
+ * turned by yaw, on the body at body (derive/kinematics.py leg_frame_program). */
+static void pmlegf_leg_frame(const float body[6], const float foot[3], const float mount[3],
+                             float mount_yaw, float out[3])
+{
+    const float body_x = body[0];
+    const float body_y = body[1];
+    const float body_z = body[2];
+    const float body_roll = body[3];
+    const float body_pitch = body[4];
+    const float body_yaw = body[5];
+    const float Fw_x = foot[0];
+    const float Fw_y = foot[1];
+    const float Fw_z = foot[2];
+    const float mount_x = mount[0];
+    const float mount_y = mount[1];
+    const float mount_z = mount[2];
+    /* the body's orientation R = Rz(yaw) Ry(pitch) Rx(roll) (8 ops) */
+    const pmlegf_trig sc_0 = pmlegf_sincos(body_roll);
+    const float c_body_roll = sc_0.cos;
+    const float s_body_roll = sc_0.sin;
+    const pmlegf_trig sc_1 = pmlegf_sincos(body_pitch);
+    const float c_body_pitch = sc_1.cos;
+    const float s_body_pitch = sc_1.sin;
+    const pmlegf_trig sc_2 = pmlegf_sincos(body_yaw);
+    const float c_body_yaw = sc_2.cos;
+    const float s_body_yaw = sc_2.sin;
+    const pmlegf_trig sc_3 = pmlegf_sincos(mount_yaw);
+    const float c_mount = sc_3.cos;
+    const float s_mount = sc_3.sin;
+    /* the foot in the body frame, R^T (F - position) = Rx^T Ry^T Rz^T (F - position), then in the leg's base frame (30 ops) */
+    const float dw_x = Fw_x - body_x;
+    const float dw_y = Fw_y - body_y;
+    const float dw_z = Fw_z - body_z;
+    const float qy_x = c_body_yaw*dw_x + dw_y*s_body_yaw;
+    const float qy_y = c_body_yaw*dw_y - dw_x*s_body_yaw;
+    const float qp_x = c_body_pitch*qy_x - dw_z*s_body_pitch;
+    const float qp_z = c_body_pitch*dw_z + qy_x*s_body_pitch;
+    const float qr_y = c_body_roll*qy_y + qp_z*s_body_roll;
+    const float qr_z = c_body_roll*qp_z - qy_y*s_body_roll;
+    const float qb_x = -mount_x + qp_x;
+    const float qb_y = -mount_y + qr_y;
+    const float qb_z = -mount_z + qr_z;
+    const float F_leg_x = c_mount*qb_x + qb_y*s_mount;
+    const float F_leg_y = c_mount*qb_y - qb_x*s_mount;
+
+    out[0] = F_leg_x;
+    out[1] = F_leg_y;
+    out[2] = qb_z;
+}
+
+int pmlegf_body_ik(const pmlegf_robot *r, const float body[6], const float feet[12], float x[12],
+                   float theta[12], int status[4])
+{
+    int k, first = PMLEGF_OK;
+    if (r == NULL || body == NULL || feet == NULL || x == NULL || theta == NULL || status == NULL)
+        return PMLEGF_E_INPUT;
+    for (k = 0; k < 4; ++k) {   /* each leg on its own: a failing leg leaves its outputs as they were */
+        float foot[3], xk[3];
+        int s;
+        pmlegf_leg_frame(body, feet + 3 * k, r->mount[k], r->yaw[k], foot);
+        s = pmlegf_foot_ik(&r->leg[k], foot, xk);   /* non-finite body or feet: PMLEGF_E_INPUT here */
+        if (s == PMLEGF_OK)                        /* theta: written only if OK */
+            s = pmlegf_ik(&r->leg[k], xk, theta + 3 * k, NULL);
+        if (s == PMLEGF_OK) {
+            x[3 * k] = xk[0];
+            x[3 * k + 1] = xk[1];
+            x[3 * k + 2] = xk[2];
+        }
+        status[k] = s;
+        if (first == PMLEGF_OK)
+            first = s;
+    }
+    return first;
 }

@@ -85,6 +85,50 @@ typedef struct pmlegf_geometry {
 /* The values of geometry/default.toml. */
 extern const pmlegf_geometry pmlegf_default_geometry;
 
+/* A robot: four legs (fl, fr, rl, rr) on a body. A leg's base frame is its mount on
+ * the body: origin mount[k] in the body frame, turned by yaw[k] about the body's z
+ * axis, with the leg's own conventions above. */
+typedef struct pmlegf_robot {
+    pmlegf_geometry leg[4];    /* each leg's geometry (calibrated legs may differ) */
+    float mount[4][3]; /* each leg's base frame origin in the body frame [m] */
+    float yaw[4];    /* each leg's base frame yaw about the body's z axis [rad] */
+} pmlegf_robot;
+
+/* The robot of geometry/robot.toml, as an initializer (no object in the library):
+ * its mounts, four legs of geometry/default.toml.
+ *   static const pmlegf_robot robot = PMLEGF_DEFAULT_ROBOT; */
+#define PMLEGF_DEFAULT_ROBOT { \
+    .leg = { \
+        {   /* fl: geometry/default.toml */ \
+            .b = 0.06f, .p = 0.04f, .l1 = 0.15f, .l2 = 0.25f, .leg = 0.2f, .m1 = 0.1f, \
+            .m2 = 0.12f, .mp = 0.35f, .d1 = 0.075f, .d2 = 0.125f, .dp = -0.08f, .i1 = 0.0001875f, \
+            .i2 = 0.000625f, .ip = {0.0022f, 0.0022f, 0.0003f}, .g = 9.81f, \
+        }, \
+        {   /* fr: geometry/default.toml */ \
+            .b = 0.06f, .p = 0.04f, .l1 = 0.15f, .l2 = 0.25f, .leg = 0.2f, .m1 = 0.1f, \
+            .m2 = 0.12f, .mp = 0.35f, .d1 = 0.075f, .d2 = 0.125f, .dp = -0.08f, .i1 = 0.0001875f, \
+            .i2 = 0.000625f, .ip = {0.0022f, 0.0022f, 0.0003f}, .g = 9.81f, \
+        }, \
+        {   /* rl: geometry/default.toml */ \
+            .b = 0.06f, .p = 0.04f, .l1 = 0.15f, .l2 = 0.25f, .leg = 0.2f, .m1 = 0.1f, \
+            .m2 = 0.12f, .mp = 0.35f, .d1 = 0.075f, .d2 = 0.125f, .dp = -0.08f, .i1 = 0.0001875f, \
+            .i2 = 0.000625f, .ip = {0.0022f, 0.0022f, 0.0003f}, .g = 9.81f, \
+        }, \
+        {   /* rr: geometry/default.toml */ \
+            .b = 0.06f, .p = 0.04f, .l1 = 0.15f, .l2 = 0.25f, .leg = 0.2f, .m1 = 0.1f, \
+            .m2 = 0.12f, .mp = 0.35f, .d1 = 0.075f, .d2 = 0.125f, .dp = -0.08f, .i1 = 0.0001875f, \
+            .i2 = 0.000625f, .ip = {0.0022f, 0.0022f, 0.0003f}, .g = 9.81f, \
+        }, \
+    }, \
+    .mount = { \
+        {0.25f, 0.215f, 0.0f},   /* fl */ \
+        {0.25f, -0.215f, 0.0f},   /* fr */ \
+        {-0.25f, 0.215f, 0.0f},   /* rl */ \
+        {-0.25f, -0.215f, 0.0f},   /* rr */ \
+    }, \
+    .yaw = {0.0f, 0.0f, 3.1415927f, 3.1415927f}, \
+}
+
 enum { PMLEGF_OK = 0, PMLEGF_E_INPUT = -1, PMLEGF_E_UNREACHABLE = -2,
        PMLEGF_E_SINGULAR = -3, PMLEGF_E_NOCONVERGE = -4 };
 
@@ -386,14 +430,42 @@ int pmlegf_forward_dynamics(const pmlegf_geometry *g, const float x[3], const fl
  *
  * By virtual work on the massless leg: the joints resist tau = -k_theta dtheta,
  * dtheta = J dx, dF = Jf dx, and J^T tau + Jf^T f = 0.
- * PMLEGF_E_SINGULAR at type-1 singularities (as pmlegf_jacobian) and where the foot
- * Jacobian is singular (its measure at or below PMLEGF_DYN_TOL);
+ * PMLEGF_E_SINGULAR at type-1 singularities (as pmlegf_jacobian) and where K is not
+ * finite (a singular foot Jacobian: the leg holds the foot rigidly in some direction);
  * PMLEGF_E_UNREACHABLE where the IK has no solution.
  *
  * Implements: derive/dynamics.py foot_stiffness_program (K = B^T diag(k_theta) B, B = J Jf^-1)
- * Cost: 521 ops.
+ * Cost: 502 ops.
  */
 int pmlegf_foot_stiffness(const pmlegf_geometry *g, const float x[3], const float k_theta[3], float K[9]);
+
+/*
+ * Whole-body inverse kinematics: the task coordinates and joint angles of the four
+ * legs that put their feet at feet[12] (world) with the body at body[6].
+ *
+ * body[6]   the body in the world: x, y, z [m], roll, pitch, yaw [rad], R = Rz(yaw)
+ *           Ry(pitch) Rx(roll)
+ * feet[12]  the foot centres in the world, legs fl, fr, rl, rr [m]
+ * x[12]     out: each leg's task coordinates (z [m], psi_x, psi_y [rad]), legs in the
+ *           order of feet
+ * theta[12] out: each leg's actuated joint angles [rad]
+ * status[4] out: each leg's status (that of pmlegf_foot_ik, then pmlegf_ik)
+ *
+ * Each foot in its leg's base frame, F_leg = Rz(yaw)^T (R^T (F - body) - mount),
+ * then the exact foot inverse and the IK of that leg's geometry. Returns
+ * PMLEGF_OK when all four legs are, else the first failing leg's status; a
+ * failing leg's x and theta are left as they were, the others are written;
+ * status is written unless an argument is NULL.
+ * PMLEGF_E_UNREACHABLE if a leg's foot point maps to a task point where a limb cannot
+ * close;
+ * PMLEGF_E_NOCONVERGE if the foot inverse of a leg does not converge;
+ * PMLEGF_E_SINGULAR if a leg's platform constraints degenerate.
+ *
+ * Implements: derive/kinematics.py leg_frame_program, then pmleg_foot_ik and pmleg_ik per leg
+ * Cost: 38 ops per leg for its frame, then pmleg_foot_ik and pmleg_ik of that leg.
+ */
+int pmlegf_body_ik(const pmlegf_robot *r, const float body[6], const float feet[12], float x[12],
+                   float theta[12], int status[4]);
 
 #ifdef __cplusplus
 }

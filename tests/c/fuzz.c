@@ -19,14 +19,22 @@
 typedef float real;
 typedef pmlegf_geometry geometry;
 #define P(name) pmlegf_##name
+typedef pmlegf_robot robot;
+#ifdef PMLEGF_DEFAULT_ROBOT
+#define DEFAULT_ROBOT PMLEGF_DEFAULT_ROBOT
+#endif
 #else
 #include "pmleg.h"
 typedef double real;
 typedef pmleg_geometry geometry;
 #define P(name) pmleg_##name
+typedef pmleg_robot robot;
+#ifdef PMLEG_DEFAULT_ROBOT
+#define DEFAULT_ROBOT PMLEG_DEFAULT_ROBOT
+#endif
 #endif
 
-#define NIN 12
+#define NIN 18
 #define NOUT 12
 #define SENTINEL ((real)-12345.5)
 
@@ -53,6 +61,35 @@ static void check_angles(int status, const real *a, int n)
             abort();
 }
 
+/* pmleg_body_ik on four legs of the (possibly hostile) geometry: each leg's status is
+ * the contract's, a failing leg's x and theta untouched, an OK leg's finite (theta in
+ * (-pi, pi]), the return value the first failing leg's status. */
+static void body_ik(const geometry *g, const real in[18])
+{
+#ifdef DEFAULT_ROBOT
+    robot r = DEFAULT_ROBOT;
+#else
+    robot r;
+    memset(&r, 0, sizeof r);
+#endif
+    real x[12], th[12];
+    int st[4], k, s, first = 0;
+    for (k = 0; k < 4; ++k)
+        r.leg[k] = *g;
+    for (k = 0; k < 12; ++k)
+        x[k] = th[k] = SENTINEL;
+    s = P(body_ik)(&r, in, in + 6, x, th, st);
+    for (k = 0; k < 4; ++k) {
+        check(st[k], x + 3 * k, 3);
+        check(st[k], th + 3 * k, 3);
+        check_angles(st[k], th + 3 * k, 3);
+        if (first == 0)
+            first = st[k];
+    }
+    if (s != first)
+        abort();
+}
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     real in[NIN] = {0}, a[NOUT], b[NOUT];
@@ -60,7 +97,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     int which, k, s;
     if (size < 2)
         return 0;
-    which = data[0] % 18;
+    which = data[0] % 19;
     if (data[1] & 1) {           /* hostile geometry: fuzz bytes over the struct's first fields */
         size_t n = size - 2 < sizeof g ? size - 2 : sizeof g;
         memcpy(&g, data + 2, (data[1] >> 1) % 2 ? n : n / 2);
@@ -87,6 +124,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     case 15: s = P(mass_matrix)(&g, in, a); check(s, a, 9); break;
     case 16: s = P(forward_dynamics)(&g, in, in + 3, in + 6, in + 9, a); check(s, a, 3); break;
     case 17: s = P(foot_stiffness)(&g, in, in + 3, a); check(s, a, 9); break;
+    case 18: body_ik(&g, in); break;
     default: s = P(leg_update)(&g, in, in + 3, in + 6, in + 9, a, b, a + 3); check(s, a, 6); check(s, b, 9);
              check_angles(s, a, 3); break;
     }
