@@ -11,7 +11,7 @@ OUT ?= generated
 export PYTHONHASHSEED := 0
 export PYTHONDONTWRITEBYTECODE := 1
 
-.PHONY: all generate figures report test check bench accuracy firmware arm-vectors static fuzz simulate clean venv
+.PHONY: all generate figures report test check bench accuracy firmware arm-vectors static fuzz simulate gait clean venv
 
 all: generate
 
@@ -75,6 +75,12 @@ accuracy: $(VENV)/.stamp
 # and docs/simulation/, prints each simulation's real-time factor.
 simulate: $(VENV)/.stamp
 	MUJOCO_GL=egl $(PY) -m tests.simulate
+
+# The report's robot trotting: python -m derive gait into build/gait, then the trot
+# played on the MuJoCo robot; writes docs/gait.md and docs/gait/ (an animation).
+gait: $(VENV)/.stamp
+	$(PY) -m derive gait --robot $(ROBOT) --out build/gait
+	MUJOCO_GL=egl $(PY) -m tests.gait_sim build/gait
 
 # Cross-build the float library for a Cortex-M4F (installs the Debian toolchains
 # when missing), check size, stack and symbols, run the test vectors under

@@ -42,6 +42,23 @@ def main(argv=None) -> int:
     fmt.add_argument("--latex", action="store_true")
     fmt.add_argument("--c", action="store_true", help="the C statements that compute it (CSE'd)")
     fmt.add_argument("--pretty", action="store_true")
+    gait = sub.add_parser("gait", help="plan a trot of the robot and carry it to every joint through the generated C "
+                                       "(DIR/gait.csv, gait.json, gait.png; docs/gait.md)")
+    _motion_arguments(gait)
+    from .gait import Options as GaitOptions
+    d = GaitOptions()
+    gait.add_argument("--speed", type=float, default=d.speed, help=f"forward speed [m/s] (default {d.speed})")
+    gait.add_argument("--period", type=float, default=d.period, help=f"stride period [s] (default {d.period})")
+    gait.add_argument("--duty", type=float, default=d.duty,
+                      help=f"duty factor, the fraction of a stride a foot stands, in (0.5, 1) (default {d.duty})")
+    gait.add_argument("--step-height", type=float, default=d.step_height,
+                      help=f"swing foot's rise [m] (default {d.step_height})")
+    gait.add_argument("--body-height", type=float, default=None,
+                      help="body frame origin above the ground [m] (default: the robot file's stand_height)")
+    gait.add_argument("--cycles", type=int, default=d.cycles, help=f"strides, the ramp included (default {d.cycles})")
+    gait.add_argument("--rate", type=float, default=d.rate, help=f"samples per second [Hz] (default {d.rate:g})")
+    gait.add_argument("--ramp-cycles", type=float, default=d.ramp_cycles,
+                      help=f"strides over which the speed rises from 0 (default {d.ramp_cycles:g})")
     args = parser.parse_args(argv)
 
     from .emit import VerificationError, generate
@@ -51,6 +68,8 @@ def main(argv=None) -> int:
         return inspect(args)
     if args.command == "docs":
         return docs(args.check)
+    if args.command == "gait":
+        return gait_command(args)
 
     start = time.perf_counter()
     verify = None
@@ -97,6 +116,49 @@ def main(argv=None) -> int:
                 print(f"  type-3 search, |psi|<={k.split('_')[3]}  min type-2 measure on the type-1 surface "
                       f"{v['min_type2_on_type1']:.2e}")
     return 0
+
+
+def _motion_arguments(p) -> None:
+    p.add_argument("--robot", required=True, help="robot file (TOML; geometry/robot.toml is the report's robot)")
+    p.add_argument("--out", required=True, help="output folder (created; its files of this command replaced)")
+    p.add_argument("--generated", default="generated",
+                   help="the generated library to run (default generated/; its layout must be the robot's legs')")
+
+
+def _motion_run(args, run, options, what: str) -> int:
+    """Load the robot file and run an application: exit 0, 1 with problems (reported
+    on stderr and in its JSON), 2 for bad input (nothing written)."""
+    from .geometry import GeometryError
+    from .motion import MotionError, describe
+    from .robot import load as load_robot
+    try:
+        robot = load_robot(args.robot)
+        code, info = run(robot, options, args.out, args.generated)
+    except (GeometryError, MotionError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        print(f"nothing was written to {args.out}", file=sys.stderr)
+        return 2
+    for p in info["problems"]:
+        print(f"{what}: {describe(p)}", file=sys.stderr)
+    if code:
+        print(f"{what}: {len(info['problems'])} problem(s): {args.out}/{what}.json lists them; no CSV written",
+              file=sys.stderr)
+        return code
+    a = info["actuators"]
+    print(f"{what}: wrote {args.out}/{what}.csv, {what}.json, {what}.png ({info['samples_per_leg']} samples per leg, "
+          f"{info['duration_s']:.2f} s)")
+    for i in ("1", "2", "3"):
+        print(f"  actuator {i}: peak {a[i]['peak_torque_Nm']:.2f} N m, RMS {a[i]['rms_torque_Nm']:.2f} N m, "
+              f"peak {a[i]['peak_speed_rpm']:.0f} rpm, peak {a[i]['peak_power_W']:.1f} W, "
+              f"{'inside' if a[i]['inside_envelope'] else 'OUTSIDE'} the motor envelope (margin {a[i]['margin']:.2f})")
+    return 0
+
+
+def gait_command(args) -> int:
+    from .gait import Options, run
+    o = Options(speed=args.speed, period=args.period, duty=args.duty, step_height=args.step_height,
+                body_height=args.body_height, cycles=args.cycles, rate=args.rate, ramp_cycles=args.ramp_cycles)
+    return _motion_run(args, run, o, "gait")
 
 
 def _robot_for(geometry, path, quiet: bool):

@@ -1,0 +1,241 @@
+"""``python -m derive gait``: a trot of the robot planned in the world and carried
+to every joint through the generated C (derive/motion.py); docs/gait.md.
+
+The plan (all of it smooth: position, velocity and acceleration continuous):
+
+- the body level at ``body_height``, moving along its x axis; its speed ramps from
+  0 to ``speed`` over the first ``ramp_cycles`` strides (smoothstep: the
+  acceleration is 0 at both ends), then stays;
+- diagonal pairs (fl, rr) and (fr, rl) half a stride apart, each foot on the
+  ground for ``duty`` of a stride (duty > 1/2: two or four feet always stand).
+  The phases start where both pairs carry the same load, so t = 0 is the keyframe
+  `stand` of the MuJoCo robot: the body at rest, every foot below its hip;
+- a stance foot stays where it touched down: below its hip at the middle of that
+  stance (at t = 0 for the stance under way at the start);
+- a swing foot moves from its lift-off point to its next foothold with
+  s(u) = 10u^3 - 15u^4 + 6u^5 along the ground and step_height 64 u^3 (1 - u)^3
+  above it, u the fraction of the swing: zero velocity and acceleration at lift-off
+  and touch-down;
+- the ground forces carry the whole robot's weight and the body's acceleration,
+  m (a + g z), shared by the standing feet in proportion to sin(pi s / duty), s the
+  fraction of the stride since touch-down: each foot's load rises from 0 after
+  touch-down and falls to 0 before lift-off.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from . import motion as mo
+from .robot import LEGS, Robot
+
+#: the diagonal pairs: each leg's phase offset is that of its pair
+PAIR = {"fl": 0, "rr": 0, "fr": 1, "rl": 1}
+
+
+@dataclass(frozen=True)
+class Options:
+    speed: float = 0.2              # m/s, forward (the body's x axis)
+    period: float = 0.4             # s, one stride
+    duty: float = 0.65              # fraction of a stride each foot stands
+    step_height: float = 0.03       # m, swing foot's rise
+    body_height: float | None = None  # m, default: the robot file's stand_height
+    cycles: int = 8                 # strides in all, the ramp included
+    rate: float = 500.0             # Hz, samples per second
+    ramp_cycles: float = 2.0        # strides of the speed ramp
+
+    def checked(self, robot: Robot) -> "Options":
+        """The options with the defaults filled in; MotionError naming the option."""
+        def need(ok, name, rule, value):
+            if not ok:
+                raise mo.MotionError(f"--{name.replace('_', '-')} {value!r}: {rule}")
+        vals = asdict(self)
+        for k, v in vals.items():
+            if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v)):
+                raise mo.MotionError(f"--{k.replace('_', '-')} {v!r}: must be a finite number")
+        need(self.speed >= 0, "speed", "must be >= 0", self.speed)
+        need(self.period > 0, "period", "must be > 0", self.period)
+        need(0.5 < self.duty < 1.0, "duty", "must be between 0.5 and 1 (a trot with two or four feet down)",
+             self.duty)
+        need(self.step_height >= 0, "step_height", "must be >= 0", self.step_height)
+        need(self.body_height is None or self.body_height > robot.foot_radius, "body_height",
+             f"must be above the foot radius {robot.foot_radius} m", self.body_height)
+        need(float(self.cycles).is_integer() and self.cycles >= 1, "cycles", "must be a whole number >= 1",
+             self.cycles)
+        need(self.rate > 0 and self.rate * self.period >= 8, "rate", "must give at least 8 samples per stride",
+             self.rate)
+        need(0 <= self.ramp_cycles <= self.cycles, "ramp_cycles", "must be between 0 and --cycles",
+             self.ramp_cycles)
+        return Options(**(vals | {"cycles": int(self.cycles),
+                                  "body_height": robot.stand_height if self.body_height is None
+                                  else self.body_height}))
+
+
+def body_motion(o: Options, t):
+    """Body x position, speed, acceleration along x at times t (0 before t = 0)."""
+    t = np.asarray(t, dtype=float)
+    v, Tr = o.speed, o.ramp_cycles * o.period
+    if Tr == 0.0:
+        return np.where(t > 0, v * t, 0.0), np.where(t >= 0, v, 0.0), np.zeros_like(t)
+    u = np.clip(t / Tr, 0.0, 1.0)
+    ramp_x = v * Tr * (u ** 3 - u ** 4 / 2)
+    x = np.where(t <= Tr, ramp_x, v * Tr / 2 + v * (t - Tr))
+    xd = v * (3 * u ** 2 - 2 * u ** 3)
+    xdd = np.where((t >= 0) & (t <= Tr), v / Tr * (6 * u - 6 * u ** 2), 0.0)
+    return x, xd, xdd
+
+
+def offsets(o: Options) -> dict:
+    """Each leg's phase at t = 0: both pairs in stance with the same load."""
+    a = (o.duty - 0.5) / 2
+    return {leg: a + 0.5 * PAIR[leg] for leg in LEGS}
+
+
+def neutral_feet(lib, robot: Robot, o: Options) -> np.ndarray:
+    """(4, 3): each foot in the body frame when its leg is untilted with the foot
+    sphere on the ground under the level body at body_height."""
+    g = mo.leg_struct(lib, robot.leg)
+    drop = o.body_height - robot.foot_radius
+    x = np.array([[-drop + g.leg, 0.0, 0.0]])            # untilted: F = O7 + (0, 0, -leg)
+    st, (F,) = lib.run("pmleg_foot", g, [x], [3])
+    if st[0] != 0:
+        raise mo.MotionError(f"--body-height {o.body_height}: the untilted leg cannot put its foot on the ground "
+                             f"(pmleg_foot: {mo.STATUS_NAMES.get(int(st[0]), st[0])})")
+    out = []
+    for m in robot.mounts:
+        c, s = math.cos(math.radians(m.yaw_deg)), math.sin(math.radians(m.yaw_deg))
+        f = F[0]
+        out.append(np.array(m.position) + np.array([c * f[0] - s * f[1], s * f[0] + c * f[1], f[2]]))
+    return np.array(out)
+
+
+def _quintic(u):
+    return 10 * u ** 3 - 15 * u ** 4 + 6 * u ** 5, 30 * u ** 2 - 60 * u ** 3 + 30 * u ** 4, \
+        60 * u - 180 * u ** 2 + 120 * u ** 3
+
+
+def _bump(u):
+    """64 u^3 (1 - u)^3 and its first two derivatives in u (1 at u = 1/2)."""
+    return 64 * u ** 3 * (1 - u) ** 3, 64 * (3 * u ** 2 * (1 - u) ** 3 - 3 * u ** 3 * (1 - u) ** 2), \
+        64 * (6 * u * (1 - u) ** 3 - 18 * u ** 2 * (1 - u) ** 2 + 6 * u ** 3 * (1 - u))
+
+
+def plan(lib, robot: Robot, o: Options) -> mo.Plan:
+    T, beta = o.period, o.duty
+    n = int(round(o.cycles * T * o.rate)) + 1
+    t = np.arange(n) / o.rate
+    bx, bv, ba = body_motion(o, t)
+    body = np.zeros((n, 6))
+    body[:, 0], body[:, 2] = bx, o.body_height
+    body_v, body_a = np.zeros((n, 3)), np.zeros((n, 3))
+    body_v[:, 0], body_a[:, 0] = bv, ba
+    home = neutral_feet(lib, robot, o)                    # body frame
+    off = offsets(o)
+    feet, feet_v, feet_a = np.zeros((n, 4, 3)), np.zeros((n, 4, 3)), np.zeros((n, 4, 3))
+    stance, weight = np.zeros((n, 4), dtype=bool), np.zeros((n, 4))
+    ground = robot.foot_radius
+
+    def foothold(k, m):
+        """Where leg k's stance m (phase m .. m + duty) stands, world."""
+        t_mid = (m + beta / 2 - off[LEGS[k]]) * T
+        if (m - off[LEGS[k]]) * T <= 0.0:                 # under way at t = 0: where the foot is
+            t_mid = 0.0
+        p = home[k].copy()
+        p[0] += float(body_motion(o, t_mid)[0])
+        p[2] = ground
+        return p
+    for k, leg in enumerate(LEGS):
+        phase = t / T + off[leg]
+        m = np.floor(phase)
+        s = phase - m                                    # fraction of the stride since touch-down
+        on = s < beta
+        stance[:, k] = on
+        weight[:, k] = np.where(on, np.sin(np.pi * s / beta), 0.0)
+        for i in range(n):
+            mi = int(m[i])
+            if on[i]:
+                feet[i, k] = foothold(k, mi)
+                continue
+            a, b = foothold(k, mi), foothold(k, mi + 1)
+            Tsw = (1 - beta) * T
+            u = (s[i] - beta) / (1 - beta)
+            q, qd, qdd = _quintic(u)
+            h, hd, hdd = _bump(u)
+            feet[i, k] = a + (b - a) * q
+            feet_v[i, k] = (b - a) * qd / Tsw
+            feet_a[i, k] = (b - a) * qdd / Tsw ** 2
+            feet[i, k, 2] = ground + o.step_height * h
+            feet_v[i, k, 2] = o.step_height * hd / Tsw
+            feet_a[i, k, 2] = o.step_height * hdd / Tsw ** 2
+    g = robot.leg.g
+    total = robot.mass * (body_a + np.array([0.0, 0.0, g]))           # (n, 3)
+    share = weight / weight.sum(axis=1, keepdims=True)
+    force = share[:, :, None] * total[:, None, :]
+    return mo.Plan(t, body, body_v, body_a, feet, feet_v, feet_a, stance, force)
+
+
+def summary(robot: Robot, o: Options, motion: mo.Motion, found: list) -> dict:
+    per_leg = {}
+    for k, leg in enumerate(LEGS):
+        per_leg[leg] = {str(i + 1): {"peak_torque_Nm": float(np.abs(motion.tau[:, k, i]).max()),
+                                     "rms_torque_Nm": float(np.sqrt(np.mean(motion.tau[:, k, i] ** 2))),
+                                     "peak_speed_rad_s": float(np.abs(motion.thetad[:, k, i]).max())}
+                        for i in range(3)}
+    dt = 1.0 / o.rate
+    x_end = float(motion.plan.body[-1, 0])
+    return {"robot": robot.source, "parameters": asdict(o) | {"stride_length_m": o.speed * o.period},
+            "duration_s": float(motion.plan.t[-1]), "samples_per_leg": len(motion.plan.t), "time_step_s": dt,
+            "body_travel_m": x_end, "columns": mo.columns_doc(), "actuators": mo.actuators(robot, motion),
+            "per_leg": per_leg, "min_inverse_condition_of_J": float(motion.inv_cond.min()),
+            "complete": not found, "problems": found}
+
+
+def figure(motion: mo.Motion, o: Options):
+    """gait.png: the feet's paths over the last stride in each leg's frame (fore-aft
+    and height), and the joint torques over that stride."""
+    def draw(path):
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        t = motion.plan.t
+        last = t >= t[-1] - o.period - 1e-12
+        fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
+        for k, leg in enumerate(LEGS):
+            ax[0].plot(1e3 * motion.foot[last, k, 0], 1e3 * motion.foot[last, k, 2], label=leg)
+        ax[0].set(xlabel="foot x, leg frame [mm]", ylabel="foot z, leg frame [mm]",
+                  title="foot paths over the last stride")
+        ax[0].legend(fontsize=8)
+        ax[0].set_aspect("equal", adjustable="datalim")
+        tt = t[last] - t[last][0]
+        for k, (leg, style) in enumerate(zip(LEGS, ("-", "--", ":", "-."))):
+            for i, colour in enumerate(("C0", "C1", "C2")):
+                ax[1].plot(tt, motion.tau[last, k, i], style, color=colour,
+                           label=f"tau_{i + 1}" if k == 0 else None, lw=1.2)
+        ax[1].set(xlabel="time in the stride [s]", ylabel="torque [N m]",
+                  title="joint torques (fl solid, fr dashed, rl dotted, rr dash-dot)")
+        ax[1].legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+    return draw
+
+
+def run(robot: Robot, o: Options, out_dir, generated) -> tuple[int, dict]:
+    """Plan, evaluate and write DIR/gait.csv, gait.json, gait.png; (exit code, summary).
+    With problems: gait.json only (its problems), exit code 1."""
+    o = o.checked(robot)
+    lib = mo.library(generated, robot)
+    motion = mo.evaluate(lib, robot, plan(lib, robot, o))
+    found = mo.problems(motion)
+    info = summary(robot, o, motion, found)
+    text = json.dumps(info, indent=2) + "\n"
+    names = ("gait.csv", "gait.json", "gait.png")
+    if found:
+        mo.write(out_dir, {"gait.json": text}, stale=names)
+        return 1, info
+    mo.write(out_dir, {"gait.csv": mo.csv_text(motion), "gait.json": text, "gait.png": figure(motion, o)})
+    return 0, info

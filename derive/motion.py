@@ -1,0 +1,324 @@
+"""Planned motions of the robot through the generated C: the applications' common
+part (``python -m derive gait`` and ``jump``).
+
+A :class:`Plan` gives the body (pose, linear velocity and acceleration; its
+orientation is constant) and the four feet (world positions, velocities and
+accelerations, whether each stands, and the force the ground exerts on it) on a
+time grid. :func:`evaluate` turns it into every leg's state, each quantity from
+the generated library (generated/c, compiled and called through tests/pmleg_c.py):
+
+- x from ``pmleg_body_ik`` (its theta too);
+- xd = Jf^-1 dF/dt with Jf from ``pmleg_foot_jacobian``, and
+  xdd = Jf^-1 (d2F/dt2 - d2F/dx2[xd, xd]), the last term the second difference of
+  ``pmleg_foot`` along xd (the foot map is smooth: 1e-8 relative);
+- thetad, thetadd from ``pmleg_joint_rates``;
+- tau from ``pmleg_inverse_dynamics`` with the foot force in the leg's base frame.
+
+The legs' bases are taken as inertial: the body's own acceleration (a ramp of the
+gait's speed, the jump's push-off) does not enter the legs' inertial torques, only
+the ground forces it needs (docs/gait.md). A sample whose status is not PMLEG_OK,
+or where the Jacobian is nearly singular (1/cond(J) < NEAR_SINGULAR, z scaled by
+l1 + l2), is a problem: :func:`problems` gathers them into segments (leg, time,
+status, reason); the applications then write no CSV (a problem is never written as
+NaN) and exit non-zero.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .geometry import PARAMETERS
+from .robot import LEGS, Robot
+
+#: the CSV columns of the gait and the jump (docs/conventions.md), in this order
+COLUMNS = ("t", "leg", "phase", "foot_x", "foot_y", "foot_z", "z", "psi_x", "psi_y", "zd", "psid_x", "psid_y",
+           "zdd", "psidd_x", "psidd_y", "theta_1", "theta_2", "theta_3", "thetad_1", "thetad_2", "thetad_3",
+           "thetadd_1", "thetadd_2", "thetadd_3", "f_x", "f_y", "f_z", "tau_1", "tau_2", "tau_3", "status")
+UNITS = {"t": "s", "leg": "", "phase": "", "foot_x": "m", "foot_y": "m", "foot_z": "m", "z": "m", "psi_x": "rad",
+         "psi_y": "rad", "zd": "m/s", "psid_x": "rad/s", "psid_y": "rad/s", "zdd": "m/s^2", "psidd_x": "rad/s^2",
+         "psidd_y": "rad/s^2", **{f"theta_{i}": "rad" for i in (1, 2, 3)},
+         **{f"thetad_{i}": "rad/s" for i in (1, 2, 3)}, **{f"thetadd_{i}": "rad/s^2" for i in (1, 2, 3)},
+         "f_x": "N", "f_y": "N", "f_z": "N", **{f"tau_{i}": "N m" for i in (1, 2, 3)}, "status": ""}
+DOCS = {"foot_x": "foot centre in the leg's base frame", "z": "task coordinates x = (z, psi_x, psi_y)",
+        "f_x": "force the ground exerts on the foot, in the leg's base frame",
+        "tau_1": "actuator torque, positive increasing theta_i", "phase": "stance or swing",
+        "status": "pmleg status of the sample (0 = PMLEG_OK)"}
+STATUS_NAMES = {0: "PMLEG_OK", -1: "PMLEG_E_INPUT", -2: "PMLEG_E_UNREACHABLE", -3: "PMLEG_E_SINGULAR",
+                -4: "PMLEG_E_NOCONVERGE"}
+#: a sample is near a singularity where 1/cond(J diag(l1 + l2, 1, 1)) is below this
+NEAR_SINGULAR = 2e-3
+#: the step of the second difference of the foot map along xd: |h xd|_inf = FOOT_STEP
+FOOT_STEP = 1e-4
+
+
+class MotionError(ValueError):
+    """Options or a robot the application cannot plan with (one message, nothing written)."""
+
+
+@dataclass
+class Plan:
+    t: np.ndarray              # (N,) [s]
+    body: np.ndarray           # (N, 6) x, y, z [m], roll, pitch, yaw [rad] (orientation constant)
+    body_v: np.ndarray         # (N, 3) [m/s]
+    body_a: np.ndarray         # (N, 3) [m/s^2]
+    feet: np.ndarray           # (N, 4, 3) world [m]
+    feet_v: np.ndarray         # (N, 4, 3)
+    feet_a: np.ndarray         # (N, 4, 3)
+    stance: np.ndarray         # (N, 4) bool
+    force: np.ndarray          # (N, 4, 3) the ground on each foot, world [N]
+
+
+@dataclass
+class Motion:
+    """Every leg's state along a plan: arrays (N, 4, 3) unless said, legs in LEGS order."""
+    plan: Plan
+    foot: np.ndarray           # foot centre in the leg's base frame
+    x: np.ndarray
+    xd: np.ndarray
+    xdd: np.ndarray
+    theta: np.ndarray
+    thetad: np.ndarray
+    thetadd: np.ndarray
+    f: np.ndarray              # ground force on the foot, leg's base frame
+    tau: np.ndarray
+    status: np.ndarray         # (N, 4) int
+    reason: np.ndarray         # (N, 4) str: why the sample is a problem ("" if it is not)
+    inv_cond: np.ndarray = field(default=None)      # (N, 4) 1/cond(J D^-1)
+
+
+# --- the library and the robot -------------------------------------------------------------------
+def library(generated: Path, robot: Robot):
+    """The generated C library of ``generated`` (compiled once, cached), checked to be
+    of the robot's leg layout (its lengths and masses are runtime values)."""
+    from tests.pmleg_c import PmlegC
+    generated = Path(generated)
+    man = generated / "manifest.json"
+    if not man.is_file():
+        raise MotionError(f"{generated} holds no generated library (manifest.json): run make generate first")
+    g = json.loads(man.read_text())["geometry"]
+    leg = robot.leg
+    have = (tuple(g["limb_angles_deg"]), tuple(g["platform_angles_deg"]))
+    want = (tuple(leg.limb_angles_deg), tuple(leg.platform_angles_deg))
+    if not all(math.isclose(a, b, abs_tol=1e-12) for h, w in zip(have, want) for a, b in zip(h, w)):
+        raise MotionError(f"the library in {generated} is for limb angles {have[0]} and platform angles {have[1]}, "
+                          f"the robot's legs ({leg.source}) have {want[0]} and {want[1]}: generate for them first "
+                          f"(make generate GEOMETRY={leg.source} OUT=DIR, then --generated DIR)")
+    return PmlegC(generated)
+
+
+def leg_struct(lib, geometry):
+    """The C geometry struct of a leg geometry (derive.geometry.Geometry)."""
+    return lib.geometry(**{prm.key: (list(getattr(geometry, prm.key)) if prm.size > 1 else getattr(geometry, prm.key))
+                           for prm in PARAMETERS})
+
+
+def robot_struct(lib, robot: Robot):
+    leg = leg_struct(lib, robot.leg)
+    return lib.robot(legs=[leg] * 4, mount=[m.position for m in robot.mounts],
+                     yaw=[math.radians(m.yaw_deg) for m in robot.mounts])
+
+
+def rotation(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """R = Rz(yaw) Ry(pitch) Rx(roll) (docs/conventions.md, the robot)."""
+    cr, sr, cp, sp_, cy, sy = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch), math.cos(yaw), \
+        math.sin(yaw)
+    rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+    ry = np.array([[cp, 0.0, sp_], [0.0, 1.0, 0.0], [-sp_, 0.0, cp]])
+    rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
+    return rz @ ry @ rx
+
+
+def leg_rotations(robot: Robot, body_rpy) -> list[np.ndarray]:
+    """Per leg, the matrix taking world vectors to the leg's base frame: Rz(yaw_k)^T R^T."""
+    R = rotation(*body_rpy)
+    return [rotation(0.0, 0.0, math.radians(m.yaw_deg)).T @ R.T for m in robot.mounts]
+
+
+# --- evaluation --------------------------------------------------------------------------------
+def evaluate(lib, robot: Robot, plan: Plan) -> Motion:
+    """Every leg's state along the plan, through the generated C (module docstring)."""
+    from tests.pmleg_c import OK
+    n = len(plan.t)
+    rpy = plan.body[0, 3:]
+    if not np.all(plan.body[:, 3:] == rpy):
+        raise MotionError("the body's orientation must be constant along a plan")
+    rs = robot_struct(lib, robot)
+    g = rs.leg[0]
+    st_ik, (x12, th12, st4) = lib.run("pmleg_body_ik", rs, [plan.body, plan.feet.reshape(n, 12)], [12, 12, 4],
+                                      fill=0.0)
+    status = st4.astype(int)
+    shape = (n, 4, 3)
+    out = {k: np.zeros(shape) for k in ("foot", "xd", "xdd", "thetad", "thetadd", "f", "tau")}
+    x, theta = x12.reshape(shape), th12.reshape(shape)
+    reason = np.full((n, 4), "", dtype=object)
+    inv_cond = np.zeros((n, 4))
+    span = g.l1 + g.l2
+    for k, M in enumerate(leg_rotations(robot, rpy)):
+        good = status[:, k] == OK
+        reason[~good, k] = "pmleg_body_ik"
+        xs = np.where(good[:, None], x[:, k], lib_home(lib, g))
+        dF = (plan.feet_v[:, k] - plan.body_v) @ M.T
+        d2F = (plan.feet_a[:, k] - plan.body_a) @ M.T
+        s1, (F,) = lib.run("pmleg_foot", g, [xs], [3])
+        s2, (Jf,) = lib.run("pmleg_foot_jacobian", g, [xs], [9])
+        Jf = Jf.reshape(n, 3, 3)
+        ok = (s1 == OK) & (s2 == OK) & np.all(np.isfinite(Jf), axis=(1, 2))
+        Jf_safe = np.where(ok[:, None, None], Jf, np.eye(3))
+        xd = np.linalg.solve(Jf_safe, dF[:, :, None])[:, :, 0]
+        h = FOOT_STEP / np.maximum(np.abs(xd).max(axis=1), 1e-12)
+        sp_, (Fp,) = lib.run("pmleg_foot", g, [xs + h[:, None] * xd], [3])
+        sm, (Fm,) = lib.run("pmleg_foot", g, [xs - h[:, None] * xd], [3])
+        curv = (Fp - 2.0 * F + Fm) / (h * h)[:, None]
+        xdd = np.linalg.solve(Jf_safe, (d2F - curv)[:, :, None])[:, :, 0]
+        s3, (thd, thdd) = lib.run("pmleg_joint_rates", g, [xs, xd, xdd], [3, 3])
+        fl = plan.force[:, k] @ M.T
+        s4, (tau,) = lib.run("pmleg_inverse_dynamics", g, [xs, xd, xdd, fl], [3])
+        s5, (J,) = lib.run("pmleg_jacobian", g, [xs], [9])
+        J = J.reshape(n, 3, 3).copy()
+        J[:, :, 0] /= span
+        with np.errstate(invalid="ignore", divide="ignore"):
+            sv = np.linalg.svd(np.where(np.isfinite(J), J, 0.0), compute_uv=False)
+            inv_cond[:, k] = np.where(s5 == OK, sv[:, -1] / sv[:, 0], 0.0)
+        for s, what in ((np.where(ok & (sp_ == OK) & (sm == OK), OK, -3), "pmleg_foot_jacobian"),
+                        (s3, "pmleg_joint_rates"), (s4, "pmleg_inverse_dynamics")):
+            bad = good & (s != OK)
+            status[bad, k], reason[bad, k] = s[bad], what
+            good &= ~bad
+        near = good & (inv_cond[:, k] < NEAR_SINGULAR)
+        status[near, k] = -3
+        reason[near, k] = f"near a singularity (1/cond(J) < {NEAR_SINGULAR:g})"
+        for name, v in (("foot", F), ("xd", xd), ("xdd", xdd), ("thetad", thd), ("thetadd", thdd), ("f", fl),
+                        ("tau", tau)):
+            out[name][:, k] = np.where(status[:, k, None] == OK, v, 0.0)
+    return Motion(plan, out["foot"], np.where(status[:, :, None] == OK, x, 0.0), out["xd"], out["xdd"],
+                  np.where(status[:, :, None] == OK, theta, 0.0), out["thetad"], out["thetadd"], out["f"],
+                  out["tau"], status, reason, inv_cond)
+
+
+def lib_home(lib, g) -> np.ndarray:
+    """A harmless stand-in task point for samples whose body_ik failed (never written)."""
+    r = g.b - g.p
+    z = -(math.sqrt((g.l1 + g.l2) ** 2 - r * r) + math.sqrt(max(0.0, (g.l2 - g.l1) ** 2 - r * r))) / 2
+    return np.array([z, 0.0, 0.0])
+
+
+def problems(motion: Motion) -> list[dict]:
+    """The samples that are not PMLEG_OK, as segments: leg, first and last time, status, reason."""
+    t = motion.plan.t
+    out = []
+    for k, leg in enumerate(LEGS):
+        bad = motion.status[:, k] != 0
+        i = 0
+        while i < len(t):
+            if not bad[i]:
+                i += 1
+                continue
+            j = i
+            while j + 1 < len(t) and bad[j + 1] and motion.reason[j + 1, k] == motion.reason[i, k]:
+                j += 1
+            out.append({"leg": leg, "t_start_s": float(t[i]), "t_end_s": float(t[j]),
+                        "status": STATUS_NAMES.get(int(motion.status[i, k]), str(int(motion.status[i, k]))),
+                        "reason": str(motion.reason[i, k])})
+            i = j + 1
+    return sorted(out, key=lambda p: (p["t_start_s"], LEGS.index(p["leg"])))
+
+
+def describe(p: dict) -> str:
+    return (f"leg {p['leg']}, t = {p['t_start_s']:.4f} .. {p['t_end_s']:.4f} s: {p['status']} "
+            f"({p['reason']})")
+
+
+# --- output ------------------------------------------------------------------------------------
+def rows(motion: Motion):
+    """The CSV rows, time-major (one per time step per leg, legs in LEGS order)."""
+    m, p = motion, motion.plan
+    for i, t in enumerate(p.t):
+        for k, leg in enumerate(LEGS):
+            vals = [t, leg, "stance" if p.stance[i, k] else "swing", *m.foot[i, k], *m.x[i, k], *m.xd[i, k],
+                    *m.xdd[i, k], *m.theta[i, k], *m.thetad[i, k], *m.thetadd[i, k], *m.f[i, k], *m.tau[i, k],
+                    int(m.status[i, k])]
+            yield [repr(float(v)) if isinstance(v, (float, np.floating)) else v for v in vals]
+
+
+def csv_text(motion: Motion) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(COLUMNS)
+    w.writerows(rows(motion))
+    return buf.getvalue()
+
+
+def read_csv(path) -> dict:
+    """A written CSV as columns: floats, except leg and phase (str) and status (int)."""
+    with open(path, newline="") as fh:
+        r = csv.reader(fh)
+        head = next(r)
+        data = list(r)
+    cols = {}
+    for j, name in enumerate(head):
+        v = [row[j] for row in data]
+        cols[name] = np.array(v) if name in ("leg", "phase") else \
+            np.array(v, dtype=int) if name == "status" else np.array(v, dtype=float)
+    return cols
+
+
+def envelope(robot: Robot, tau: np.ndarray, speed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(inside, margin) of torque-speed samples against the robot's linear motor envelope
+    |tau| / stall + |omega| / no_load <= 1 (margin = 1 minus that sum: > 0 inside)."""
+    use = np.abs(tau) / robot.stall_torque + np.abs(speed) / robot.no_load_speed
+    return use <= 1.0, 1.0 - use
+
+
+def actuators(robot: Robot, motion: Motion) -> dict:
+    """Per actuator index 1..3, over the four legs: peak and RMS torque, peak speed,
+    peak power, and the envelope (every sample inside, the smallest margin)."""
+    out = {}
+    for i in range(3):
+        tau, w = motion.tau[:, :, i], motion.thetad[:, :, i]
+        inside, margin = envelope(robot, tau, w)
+        out[str(i + 1)] = {"peak_torque_Nm": float(np.abs(tau).max()), "rms_torque_Nm": float(np.sqrt(np.mean(tau ** 2))),
+                           "peak_speed_rpm": float(np.abs(w).max() * 60.0 / (2.0 * math.pi)),
+                           "peak_power_W": float(np.abs(tau * w).max()),
+                           "inside_envelope": bool(inside.all()), "margin": float(margin.min())}
+    return out
+
+
+def columns_doc() -> dict:
+    return {c: {"unit": UNITS[c], **({"meaning": DOCS[c]} if c in DOCS else {})} for c in COLUMNS}
+
+
+def write(out_dir, files: dict, stale=()) -> None:
+    """Write ``files`` (name -> str or bytes, or a callable writing the file given its
+    path) into ``out_dir``, all or nothing: into a fresh folder beside it first, then
+    moved in name by name; the names in ``stale`` (an earlier run's outputs that this
+    one does not write) are removed; other files in ``out_dir`` are left alone."""
+    out_dir = Path(out_dir)
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.new-", dir=out_dir.parent))
+    try:
+        for name, content in files.items():
+            path = tmp / name
+            if callable(content):
+                content(path)
+            elif isinstance(content, bytes):
+                path.write_bytes(content)
+            else:
+                path.write_text(content)
+        out_dir.mkdir(exist_ok=True)
+        for name in stale:
+            if name not in files and (out_dir / name).is_file():
+                (out_dir / name).unlink()
+        for name in files:
+            os.replace(tmp / name, out_dir / name)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
