@@ -59,6 +59,30 @@ def main(argv=None) -> int:
     gait.add_argument("--rate", type=float, default=d.rate, help=f"samples per second [Hz] (default {d.rate:g})")
     gait.add_argument("--ramp-cycles", type=float, default=d.ramp_cycles,
                       help=f"strides over which the speed rises from 0 (default {d.ramp_cycles:g})")
+    jump = sub.add_parser("jump", help="plan a vertical push-off of the robot from a squat to take-off and carry it "
+                                       "to every joint through the generated C (DIR/jump.csv, jump.json, jump.png; "
+                                       "docs/motor-sizing.md)")
+    _motion_arguments(jump)
+    from .jump import PROFILES
+    from .jump import Options as JumpOptions
+    j = JumpOptions()
+    jump.add_argument("--mass", type=float, default=j.mass,
+                      help=f"the whole robot's mass [kg] (default {j.mass:g}, the report's; the robot file's may differ)")
+    jump.add_argument("--squat", type=float, default=j.squat,
+                      help=f"squat depth: the body's rise from the squat to take-off [m] (default {j.squat:g})")
+    jump.add_argument("--height", type=float, default=j.height,
+                      help=f"jump height: the body's rise above take-off [m] (default {j.height:g})")
+    jump.add_argument("--takeoff-height", type=float, default=None,
+                      help="body frame origin above the ground at take-off [m] (default: the push centred in the "
+                           "legs' untilted stroke)")
+    jump.add_argument("--profile", choices=PROFILES, default=j.profile,
+                      help=f"ground force over the push: smooth (rises from the weight, falls to 0 at take-off) or "
+                           f"constant (the report's m g (h + s) / s) (default {j.profile})")
+    jump.add_argument("--ramp", type=float, default=j.ramp,
+                      help=f"smooth profile: the fraction of the push each ramp takes, in (0, 0.5] (default {j.ramp:g})")
+    jump.add_argument("--rate", type=float, default=j.rate, help=f"samples per second [Hz] (default {j.rate:g})")
+    jump.add_argument("--massless", action="store_true",
+                      help="legs of zero masses and inertias (the check against the report's estimate)")
     args = parser.parse_args(argv)
 
     from .emit import VerificationError, generate
@@ -70,6 +94,8 @@ def main(argv=None) -> int:
         return docs(args.check)
     if args.command == "gait":
         return gait_command(args)
+    if args.command == "jump":
+        return jump_command(args)
 
     start = time.perf_counter()
     verify = None
@@ -159,6 +185,13 @@ def gait_command(args) -> int:
     o = Options(speed=args.speed, period=args.period, duty=args.duty, step_height=args.step_height,
                 body_height=args.body_height, cycles=args.cycles, rate=args.rate, ramp_cycles=args.ramp_cycles)
     return _motion_run(args, run, o, "gait")
+
+
+def jump_command(args) -> int:
+    from .jump import Options, run
+    o = Options(mass=args.mass, squat=args.squat, height=args.height, takeoff_height=args.takeoff_height,
+                profile=args.profile, ramp=args.ramp, rate=args.rate, massless=args.massless)
+    return _motion_run(args, run, o, "jump")
 
 
 def _robot_for(geometry, path, quiet: bool):

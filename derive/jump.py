@@ -1,0 +1,298 @@
+"""``python -m derive jump``: a vertical push-off of the robot from a squat to
+take-off, planned in the world and carried to every joint through the generated C
+(derive/motion.py); the motor sizing of docs/motor-sizing.md.
+
+The plan:
+
+- the body level, straight above its start; all four feet on the ground below
+  their hips at the take-off height (derive/gait.py ``neutral_feet``), where they
+  stay: the legs are untilted all along and only their z changes;
+- the body starts at rest in the squat, ``squat`` below the take-off height, and
+  rises to the take-off height, reaching it with the take-off speed
+  v = sqrt(2 g h) (h = ``height``, the rise of the body above take-off in a
+  ballistic flight);
+- the ground forces are m (a + g) (m = ``mass``), vertical, a quarter on each foot;
+  with u = t / T the fraction of the push (T its duration) the total is
+  m g f(u), f the profile:
+
+  * ``constant`` (the report's assumption): f = 1 + h / s, so the total is the
+    report's m g (h + s) / s from the first sample to take-off, and T = 2 s / v;
+  * ``smooth``: f rises from 1 (the squat at rest) to a plateau 1 + k over the
+    first ``ramp`` of the push and falls from it to 0 over the last ``ramp``, each
+    ramp the quintic 10 x^3 - 15 x^4 + 6 x^5: the body's acceleration and the
+    foot loads are continuous, start at rest and end unloaded at take-off, so a
+    position servo can follow the push. k and T are those that end the push at
+    the take-off height with the take-off speed (a quadratic in k).
+
+The take-off height (``takeoff_height``, the body frame's origin above the ground)
+defaults to the one that centres the push in the legs' untilted stroke (the body
+heights between the two type-1 singularities, :func:`stroke`): the robot file's
+stand height is too low for the report's 0.2 m squat (docs/motor-sizing.md).
+``massless`` gives the legs zero masses and inertias (the test against the
+report's estimate). As in the gait, the legs' bases are taken as inertial
+(derive/motion.py).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, replace
+
+import numpy as np
+from numpy.polynomial import Polynomial
+
+from . import gait
+from . import motion as mo
+from .robot import Robot
+
+PROFILES = ("smooth", "constant")
+#: the quintic smoothstep S(x), 0 -> 1 with zero slope and curvature at both ends
+SMOOTHSTEP = Polynomial([0.0, 0.0, 0.0, 10.0, -15.0, 6.0])
+
+
+@dataclass(frozen=True)
+class Options:
+    mass: float = 10.0                  # kg, the whole robot (the report's; the robot file says 9.9)
+    squat: float = 0.2                  # m, body's rise from the squat to take-off
+    height: float = 0.5                 # m, body's rise above take-off (ballistic)
+    takeoff_height: float | None = None  # m, body frame origin above the ground at take-off (default: centred)
+    profile: str = "smooth"             # "smooth" or "constant" (module docstring)
+    ramp: float = 0.25                  # fraction of the push of each ramp of the smooth profile
+    rate: float = 2000.0                # Hz, samples per second
+    massless: bool = False              # legs of zero masses and inertias
+
+    def checked(self, robot: Robot) -> "Options":
+        """The options with the defaults filled in; MotionError naming the option."""
+        def need(ok, name, rule, value):
+            if not ok:
+                raise mo.MotionError(f"--{name.replace('_', '-')} {value!r}: {rule}")
+        vals = asdict(self)
+        for k, v in vals.items():
+            if k in ("profile", "massless"):
+                continue
+            if v is not None and not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)):
+                raise mo.MotionError(f"--{k.replace('_', '-')} {v!r}: must be a finite number")
+        need(self.profile in PROFILES, "profile", "must be one of " + ", ".join(PROFILES), self.profile)
+        need(isinstance(self.massless, bool), "massless", "must be true or false", self.massless)
+        need(self.mass > 0, "mass", "must be > 0", self.mass)
+        need(self.squat > 0, "squat", "must be > 0", self.squat)
+        need(self.height > 0, "height", "must be > 0", self.height)
+        need(self.takeoff_height is None or self.takeoff_height > robot.foot_radius, "takeoff_height",
+             f"must be above the foot radius {robot.foot_radius} m", self.takeoff_height)
+        need(0.0 < self.ramp <= 0.5, "ramp", "must be in (0, 0.5] (each ramp a fraction of the push)", self.ramp)
+        need(self.rate > 0, "rate", "must be > 0", self.rate)
+        o = replace(self, takeoff_height=default_takeoff(robot, self.squat) if self.takeoff_height is None
+                    else self.takeoff_height)
+        g = robot.leg.g
+        need(g > 0, "height", f"needs gravity: the leg geometry's g is {g!r}", self.height)
+        T = push(o, g)[1]
+        need(self.rate * T >= 8, "rate", f"must give at least 8 samples over the push of {T:.4g} s", self.rate)
+        return o
+
+
+# --- the legs' stroke ------------------------------------------------------------------------------
+def stroke(robot: Robot) -> tuple[float, float]:
+    """The body heights (origin above the ground) between which every untilted leg
+    reaches the ground: untilted, each spherical joint is at radial r = b - p from
+    its actuator and height z, and the limb closes for l2 - l1 <= sqrt(r^2 + z^2)
+    <= l1 + l2 (docs/geometry.md); the foot is ``leg`` below the platform, its
+    centre ``foot_radius`` above the ground. At both ends a type-1 singularity."""
+    g = robot.leg
+    r = g.b - g.p
+    near = math.sqrt(max(0.0, (g.l2 - g.l1) ** 2 - r * r))
+    far = math.sqrt((g.l1 + g.l2) ** 2 - r * r)
+    lo = max(robot.foot_radius + g.leg - m.position[2] + near for m in robot.mounts)
+    hi = min(robot.foot_radius + g.leg - m.position[2] + far for m in robot.mounts)
+    return lo, hi
+
+
+def default_takeoff(robot: Robot, squat: float) -> float:
+    """The take-off height that centres a push of ``squat`` in the stroke."""
+    lo, hi = stroke(robot)
+    return (lo + hi) / 2 + squat / 2
+
+
+# --- the push ----------------------------------------------------------------------------------
+def _pieces(o: Options, k: float) -> list:
+    """The profile f(u) = F / (m g) as pieces (u0, u1, polynomial in u)."""
+    if o.profile == "constant":
+        return [(0.0, 1.0, Polynomial([1.0 + k]))]
+    r = o.ramp
+    up = 1.0 + k * SMOOTHSTEP(Polynomial([0.0, 1.0 / r]))
+    down = (1.0 + k) * SMOOTHSTEP(Polynomial([1.0 / r, -1.0 / r]))
+    pieces = [(0.0, r, up)]
+    if r < 0.5:
+        pieces.append((r, 1.0 - r, Polynomial([1.0 + k])))
+    return pieces + [(1.0 - r, 1.0, down)]
+
+
+def _integral(pieces, at0: float = 0.0) -> list:
+    """The pieces of the integral from 0 of piecewise polynomials (continuous)."""
+    out, c = [], at0
+    for u0, u1, p in pieces:
+        q = p.integ(lbnd=u0, k=c)
+        out.append((u0, u1, q))
+        c = float(q(u1))
+    return out
+
+
+def _value(pieces, u) -> np.ndarray:
+    u = np.asarray(u, dtype=float)
+    out = np.zeros_like(u)
+    for j, (u0, u1, p) in enumerate(pieces):
+        sel = (u >= u0) & ((u < u1) if j < len(pieces) - 1 else (u <= u1))
+        out[sel] = p(u[sel])
+    return out
+
+
+def _moments(o: Options, k: float) -> tuple[float, float]:
+    """I1 = int_0^1 (f - 1) du and I2 = int_0^1 (1 - u) (f - 1) du: v = g T I1, s = g T^2 I2."""
+    excess = [(u0, u1, p - 1.0) for u0, u1, p in _pieces(o, k)]
+    once = _integral(excess)
+    twice = _integral(once)
+    return float(once[-1][2](1.0)), float(twice[-1][2](1.0))
+
+
+def push(o: Options, g: float) -> tuple[float, float, float]:
+    """(k, T, v): the profile's level k (f's plateau 1 + k), the push's duration T [s]
+    and the take-off speed v [m/s] that rise the body by ``squat`` from rest and
+    then by ``height`` in flight."""
+    s, h = o.squat, o.height
+    v = math.sqrt(2.0 * g * h)
+    (b1, b2), (c1, c2) = _moments(o, 0.0), _moments(o, 1.0)
+    a1, a2 = c1 - b1, c2 - b2                       # I1 = a1 k + b1, I2 = a2 k + b2 (linear in k)
+    # s / v^2 = I2 / (g I1^2)  <=>  s I1^2 = 2 h I2
+    roots = np.roots([s * a1 * a1, 2 * s * a1 * b1 - 2 * h * a2, s * b1 * b1 - 2 * h * b2])
+    good = [float(r.real) for r in roots if abs(r.imag) < 1e-12 and a1 * r.real + b1 > 0 and a2 * r.real + b2 > 0]
+    if not good:
+        raise mo.MotionError(f"--height {h!r} with --squat {s!r}: no push of the {o.profile} profile reaches them")
+    k = max(good)
+    return k, v / (g * (a1 * k + b1)), v
+
+
+def body_motion(o: Options, g: float, t) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Body height [m], vertical speed, acceleration and the profile f at times t of the push."""
+    k, T, _ = push(o, g)
+    f = _pieces(o, k)
+    excess = [(u0, u1, p - 1.0) for u0, u1, p in f]
+    once = _integral(excess)
+    twice = _integral(once)
+    u = np.clip(np.asarray(t, dtype=float) / T, 0.0, 1.0)
+    z0 = o.takeoff_height - o.squat
+    return z0 + g * T * T * _value(twice, u), g * T * _value(once, u), g * _value(excess, u), _value(f, u)
+
+
+def leg_robot(robot: Robot, o: Options) -> Robot:
+    """The robot whose legs the plan is evaluated with (massless: zero masses and inertias)."""
+    if not o.massless:
+        return robot
+    return replace(robot, leg=replace(robot.leg, m1=0.0, m2=0.0, mp=0.0, i1=0.0, i2=0.0, ip=(0.0, 0.0, 0.0)))
+
+
+def plan(lib, robot: Robot, o: Options) -> mo.Plan:
+    g = robot.leg.g
+    _, T, _ = push(o, g)
+    n = max(8, int(math.ceil(o.rate * T - 1e-9)))
+    t = np.linspace(0.0, T, n + 1)
+    z, zd, zdd, f = body_motion(o, g, t)
+    N = len(t)
+    body = np.zeros((N, 6))
+    body[:, 2] = z
+    body_v, body_a = np.zeros((N, 3)), np.zeros((N, 3))
+    body_v[:, 2], body_a[:, 2] = zd, zdd
+    feet = gait.neutral_feet(lib, robot, gait.Options(body_height=o.takeoff_height))   # body frame = world (x, y)
+    feet[:, 2] = robot.foot_radius
+    force = np.zeros((N, 4, 3))
+    force[:, :, 2] = (o.mass * g * f / 4.0)[:, None]
+    return mo.Plan(t, body, body_v, body_a, np.broadcast_to(feet, (N, 4, 3)).copy(), np.zeros((N, 4, 3)),
+                   np.zeros((N, 4, 3)), np.ones((N, 4), dtype=bool), force)
+
+
+# --- output ------------------------------------------------------------------------------------
+def summary(robot: Robot, o: Options, motion: mo.Motion, found: list) -> dict:
+    g = robot.leg.g
+    k, T, v = push(o, g)
+    lo, hi = stroke(robot)
+    total = motion.plan.force[:, :, 2].sum(axis=1)
+    dt = float(motion.plan.t[1] - motion.plan.t[0])
+    return {"robot": robot.source, "parameters": asdict(o),
+            "mass_kg": o.mass, "g_m_s2": g, "squat_m": o.squat, "height_m": o.height,
+            "takeoff_speed_m_s": v, "peak_ground_force_N": float(total.max()),
+            "massless_estimate_N": o.mass * g * (o.height + o.squat) / o.squat,
+            "profile_plateau_over_weight": 1.0 + k,
+            "takeoff_height_m": o.takeoff_height, "squat_height_m": o.takeoff_height - o.squat,
+            "stand_height_m": robot.stand_height, "stroke_body_heights_m": [lo, hi],
+            "squat_fits_at_stand_height": robot.stand_height - o.squat >= lo and robot.stand_height <= hi,
+            "deepest_squat_at_stand_height_m": robot.stand_height - lo,
+            "push_duration_s": T, "duration_s": float(motion.plan.t[-1]), "samples_per_leg": len(motion.plan.t),
+            "time_step_s": dt, "legs_massless": o.massless,
+            "motor": {"stall_torque_Nm": robot.stall_torque, "no_load_speed_rad_s": robot.no_load_speed,
+                      "no_load_speed_rpm": robot.no_load_speed * 60 / (2 * math.pi),
+                      "peak_power_W": robot.stall_torque * robot.no_load_speed / 4},
+            "columns": mo.columns_doc(), "actuators": mo.actuators(robot, motion),
+            "min_inverse_condition_of_J": float(motion.inv_cond.min()), "complete": not found, "problems": found}
+
+
+def figure(robot: Robot, motion: mo.Motion, o: Options):
+    """jump.png: every sample of each actuator index (all four legs) on the
+    torque-speed plane with the motor envelope, and the torques over the push."""
+    def draw(path):
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        rpm = 60.0 / (2.0 * math.pi)
+        fig, ax = plt.subplots(1, 2, figsize=(11, 4.4))
+        w0, t0 = robot.no_load_speed * rpm, robot.stall_torque
+        ax[0].plot([0, w0], [t0, 0], "k-", lw=1.5, label=f"envelope: {t0:g} N m stall, {w0:.0f} rpm no-load")
+        ax[0].fill_between([0, w0], [t0, 0], color="0.9")
+        for i, colour in enumerate(("C0", "C1", "C2")):
+            ax[0].plot(np.abs(motion.thetad[:, :, i]).ravel() * rpm, np.abs(motion.tau[:, :, i]).ravel(), ".",
+                       ms=2.5, color=colour, label=f"actuator {i + 1} (four legs)")
+        ax[0].set(xlabel="|joint speed| [rpm]", ylabel="|torque| [N m]", xlim=(0, None), ylim=(0, None),
+                  title=f"push-off samples, {o.profile} profile ({o.mass:g} kg, {o.squat:g} m squat, "
+                        f"{o.height:g} m jump)")
+        ax[0].legend(fontsize=8)
+        t = motion.plan.t
+        for i, colour in enumerate(("C0", "C1", "C2")):
+            ax[1].plot(t, motion.tau[:, 0, i], color=colour, label=f"tau_{i + 1} (fl)")
+        ax[1].axhline(t0, color="k", lw=0.8, ls="--")
+        ax[1].axhline(-t0, color="k", lw=0.8, ls="--", label="stall torque")
+        ax[1].set(xlabel="time from the squat [s]", ylabel="torque [N m]", title="torques of leg fl over the push")
+        ax[1].legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+    return draw
+
+
+def _explain(found: list, motion: mo.Motion, robot: Robot) -> list:
+    """The problems, the unreachable ones with the body heights the legs reach."""
+    lo, hi = stroke(robot)
+    z = motion.plan.body[:, 2]
+    t = motion.plan.t
+    for p in found:
+        if p["reason"] == "pmleg_body_ik":
+            sel = (t >= p["t_start_s"]) & (t <= p["t_end_s"])
+            p["reason"] = (f"pmleg_body_ik: body height {z[sel].min():.4f} .. {z[sel].max():.4f} m, the untilted "
+                           f"legs reach the ground at {lo:.4f} .. {hi:.4f} m; change --squat or --takeoff-height")
+    return found
+
+
+def run(robot: Robot, o: Options, out_dir, generated) -> tuple[int, dict]:
+    """Plan, evaluate and write DIR/jump.csv, jump.json, jump.png; (exit code, summary).
+    With problems: jump.json only (its problems), exit code 1."""
+    o = o.checked(robot)
+    lib = mo.library(generated, robot)
+    legs = leg_robot(robot, o)
+    motion = mo.evaluate(lib, legs, plan(lib, legs, o))
+    found = _explain(mo.problems(motion), motion, robot)
+    info = summary(legs, o, motion, found)
+    text = json.dumps(info, indent=2) + "\n"
+    names = ("jump.csv", "jump.json", "jump.png")
+    if found:
+        mo.write(out_dir, {"jump.json": text}, stale=names)
+        return 1, info
+    mo.write(out_dir, {"jump.csv": mo.csv_text(motion), "jump.json": text, "jump.png": figure(legs, motion, o)})
+    return 0, info
+
