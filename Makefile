@@ -11,7 +11,7 @@ OUT ?= generated
 export PYTHONHASHSEED := 0
 export PYTHONDONTWRITEBYTECODE := 1
 
-.PHONY: all generate figures report test check bench accuracy firmware arm-vectors static fuzz simulate gait clean venv
+.PHONY: all generate figures report test check bench accuracy firmware arm-vectors static fuzz simulate gait jump clean venv
 
 all: generate
 
@@ -81,6 +81,13 @@ simulate: $(VENV)/.stamp
 gait: $(VENV)/.stamp
 	$(PY) -m derive gait --robot $(ROBOT) --out build/gait
 	MUJOCO_GL=egl $(PY) -m tests.gait_sim build/gait
+
+# The report's jump (10 kg, 0.2 m squat, 0.5 m) through the generated C into
+# build/jump/, then played on the MuJoCo robot: writes docs/motor-sizing.md and
+# docs/motor-sizing/jump.png.
+jump: $(VENV)/.stamp
+	$(PY) -m derive jump --robot $(ROBOT) --out build/jump
+	$(PY) -m tests.jump_sim --jump build/jump
 
 # Cross-build the float library for a Cortex-M4F (installs the Debian toolchains
 # when missing), check size, stack and symbols, run the test vectors under

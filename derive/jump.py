@@ -246,16 +246,17 @@ def figure(robot: Robot, motion: mo.Motion, o: Options):
         w0, t0 = robot.no_load_speed * rpm, robot.stall_torque
         ax[0].plot([0, w0], [t0, 0], "k-", lw=1.5, label=f"envelope: {t0:g} N m stall, {w0:.0f} rpm no-load")
         ax[0].fill_between([0, w0], [t0, 0], color="0.9")
-        for i, colour in enumerate(("C0", "C1", "C2")):
-            ax[0].plot(np.abs(motion.thetad[:, :, i]).ravel() * rpm, np.abs(motion.tau[:, :, i]).ravel(), ".",
-                       ms=2.5, color=colour, label=f"actuator {i + 1} (four legs)")
+        for i, (colour, marker, size) in enumerate((("C0", "o", 6), ("C1", "s", 3.5), ("C2", ".", 2))):
+            ax[0].plot(np.abs(motion.thetad[:, :, i]).ravel() * rpm, np.abs(motion.tau[:, :, i]).ravel(), marker,
+                       ms=size, mfc="none" if i < 2 else colour, color=colour, ls="none",
+                       label=f"actuator {i + 1} (four legs)")
         ax[0].set(xlabel="|joint speed| [rpm]", ylabel="|torque| [N m]", xlim=(0, None), ylim=(0, None),
                   title=f"push-off samples, {o.profile} profile ({o.mass:g} kg, {o.squat:g} m squat, "
                         f"{o.height:g} m jump)")
         ax[0].legend(fontsize=8)
         t = motion.plan.t
-        for i, colour in enumerate(("C0", "C1", "C2")):
-            ax[1].plot(t, motion.tau[:, 0, i], color=colour, label=f"tau_{i + 1} (fl)")
+        for i, (colour, style, width) in enumerate((("C0", "-", 3.0), ("C1", "--", 2.0), ("C2", ":", 1.5))):
+            ax[1].plot(t, motion.tau[:, 0, i], style, lw=width, color=colour, label=f"tau_{i + 1} (fl)")
         ax[1].axhline(t0, color="k", lw=0.8, ls="--")
         ax[1].axhline(-t0, color="k", lw=0.8, ls="--", label="stall torque")
         ax[1].set(xlabel="time from the squat [s]", ylabel="torque [N m]", title="torques of leg fl over the push")

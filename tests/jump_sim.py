@@ -207,25 +207,57 @@ def envelope_height(robot, o, folder: Path = GENERATED, lo: float = 0.0, hi: flo
     return lo, inside(lo)[1]
 
 
+def figures(robot, o) -> dict:
+    """The docs' other figures, for the options ``o`` of jump.json: the constant
+    profile with and without the legs' masses (and the effective lever of an
+    actuator, tau over a third of the foot's force, with massless legs), the take-off
+    height's effect, and the message of a squat the legs cannot reach."""
+    from derive import jump, motion as mo
+    lib = mo.library(GENERATED, robot)
+    out = {}
+
+    def one(p):
+        p = p.checked(robot)
+        legs = jump.leg_robot(robot, p)
+        mot = mo.evaluate(lib, legs, jump.plan(lib, legs, p))
+        found = jump._explain(mo.problems(mot), mot, robot)
+        return mot, jump.summary(legs, p, mot, found)
+    for name, p in (("constant", replace(o, profile="constant")),
+                    ("massless", replace(o, profile="constant", massless=True))):
+        mot, d = one(p)
+        d["theta_span_deg"] = float(np.degrees(np.abs(mot.theta[-1, 0, 0] - mot.theta[0, 0, 0])))
+        if name == "massless":
+            lever = mot.tau[:, 0, 0] / (mot.f[:, 0, 2] / 3.0)
+            d["lever_m"] = (float(lever.min()), float(lever.max()))
+        out[name] = d
+    lo, hi = jump.stroke(robot)
+    rows = []
+    for H in sorted({round(lo + o.squat + 0.01, 3), 0.54, jump.default_takeoff(robot, o.squat), round(hi - 0.01, 3)}):
+        _, d = one(replace(o, takeoff_height=H))
+        a = d["actuators"]["1"]
+        rows.append((H, a["peak_torque_Nm"], a["peak_speed_rpm"], a["peak_power_W"], a["margin"]))
+    out["takeoff"] = rows
+    _, d = one(replace(o, squat=0.35))
+    out["unreachable"] = mo.describe(d["problems"][0])
+    return out
+
+
 # --- docs/motor-sizing.md --------------------------------------------------------------------------
 def _fmt(x, nd=2):
     return f"{x:.{nd}f}"
 
 
-def write_docs(info: dict, png: Path, sims: list[Result], env: tuple, sim_o, constant: dict, massless: dict,
-               out: Path = DOCS) -> Path:
+def write_docs(robot, info: dict, png: Path, sims: list[Result], sim_o, extra: dict, out: Path = DOCS) -> Path:
     """docs/motor-sizing.md from the jump's summary (jump.json), the simulations and
-    the envelope's height; jump.png copied to docs/motor-sizing/jump.png."""
+    the other figures; jump.png copied to docs/motor-sizing/jump.png."""
     (out / "motor-sizing").mkdir(exist_ok=True)
     shutil.copyfile(png, out / "motor-sizing" / "jump.png")
-    from textwrap import dedent
-    text = _document(info, sims, env, sim_o, constant, massless)
     path = out / "motor-sizing.md"
-    path.write_text(dedent(text).lstrip())
+    path.write_text(_document(robot, info, sims, sim_o, extra))
     return path
 
 
-def _document(info, sims, env, sim_o, constant, massless) -> str:
+def _document(robot, info, sims, sim_o, extra) -> str:
     from derive.jump import push
     a = info["actuators"]
     worst = min(a.values(), key=lambda v: v["margin"])
@@ -233,148 +265,195 @@ def _document(info, sims, env, sim_o, constant, massless) -> str:
     s, h, m = info["squat_m"], info["height_m"], info["mass_kg"]
     v = info["takeoff_speed_m_s"]
     lo, hi = info["stroke_body_heights_m"]
-    F_report = 10 * 10 * (0.5 + 0.2) / 0.2
+    constant, massless = extra["constant"], extra["massless"]
+    ca, ma = constant["actuators"], massless["actuators"]
+    cw = min(ca.values(), key=lambda x: x["margin"])
+    mw = massless["actuators"]["1"]
     T_const = constant["push_duration_s"]
-    ca = constant["actuators"]
-    ma = massless["actuators"]
-    rpm = 60 / (2 * math.pi)
-    mean_rpm = (constant["theta_span_deg"] / 360) / T_const * 60
-    per_act = info["peak_ground_force_N"] / 12
-    hs, ha = env
+    span = constant["theta_span_deg"]
+    mean_rpm = span / 360 / T_const * 60
+    hs, ha = extra["envelope"]
+    lever = massless["lever_m"]
+    F_report = 10 * 10 * (0.5 + 0.2) / 0.2
+    w0_rpm = robot.no_load_speed * 60 / (2 * math.pi)
+    report_use = 4.5 / robot.stall_torque + 133 / w0_rpm
+    by = {r.variant: r for r in sims}
     rows = "\n".join(
         f"| {r.variant} | {'yes' if r.left_ground else 'no'} | "
-        + (f"{r.takeoff_time_s * 1e3:.1f} ms | {r.takeoff_body_speed_m_s:.2f} | {r.takeoff_com_speed_m_s:.2f} | "
-           if r.left_ground else "- | - | - | ")
+        + (f"{r.takeoff_time_s * 1e3:.1f} ms | {r.takeoff_body_height_m:.3f} | {r.takeoff_body_speed_m_s:.2f} | "
+           f"{r.takeoff_com_speed_m_s:.2f} | " if r.left_ground else "- | - | - | - | ")
         + f"{r.apex_gain_m:.3f} | {r.apex_gain_m / r.requested_m * 100:.0f}% | {r.peak_motor_torque_Nm:.2f} | "
           f"{r.saturated_fraction * 100:.0f}% |" for r in sims)
+    takeoff = "\n".join(f"| {H:.4f}{' (default)' if abs(H - info['takeoff_height_m']) < 1e-9 else ''} | {H - s:.4f} | "
+                        f"{t:.2f} | {w:.0f} | {p:.0f} | {mg:.2f} |" for H, t, w, p, mg in extra["takeoff"])
+    T_sim = push(sim_o, g)[1]
+    com_rise = by["plan"].takeoff_com_speed_m_s ** 2 / (2 * g)
     return f"""\
 # Motor sizing from the jump's dynamics
 
-*Written by `make jump` (`python -m derive jump`, then `tests/jump_sim.py`); the
-figures are this run's. The command and its options: `python -m derive jump --help`.*
+*Written by `make jump` (`python -m derive jump --robot geometry/robot.toml --out
+build/jump`, then `python -m tests.jump_sim`); every figure below is that run's.
+The options: `python -m derive jump --help`.*
 
 The report sizes its motors for a vertical jump (its section "Motor Sizing"): a
-10 kg robot that squats 0.2 m and jumps 0.5 m. `python -m derive jump` plans that
+10 kg robot squats 0.2 m and jumps 0.5 m. `python -m derive jump` plans that
 push-off (derive/jump.py) and carries it to every joint through the generated C, as
-the gait does (derive/motion.py): `pmleg_body_ik` for the legs' x and theta,
-`pmleg_foot_jacobian` and `pmleg_joint_rates` for their rates, and
-`pmleg_inverse_dynamics` for the torques that hold the ground forces
-m (a + g), shared by the four feet, while the legs' own masses move. It writes
-`jump.csv` (the gait's columns), `jump.json` and `jump.png`:
+the gait does (derive/motion.py): `pmleg_body_ik` gives each leg's x and theta,
+`pmleg_foot_jacobian` and `pmleg_joint_rates` their rates, and
+`pmleg_inverse_dynamics` the torques that put the ground forces m (a + g), a quarter
+on each foot, through the legs while the legs' own masses move. It writes
+`jump.csv` (the gait's columns), `jump.json` and `jump.png`, here the samples of
+all twelve actuators on the torque-speed plane with the robot file's motor
+envelope (|tau| / {robot.stall_torque:g} N m + |omega| / {w0_rpm:.0f} rpm <= 1):
 
 ![the push-off on the torque-speed plane](motor-sizing/jump.png)
 
 ## The report's figures and this run's
 
 Defaults: m = {m:g} kg, squat s = {s:g} m, jump height h = {h:g} m (the body's rise
-above take-off), g = {g:g} m/s^2 (the report rounds it to 10), the `smooth` profile
-(below); per actuator the worst of the twelve (all three indices are alike: the
-push is vertical and the legs untilted, so every limb carries the same load).
+above take-off), g = {g:g} m/s^2 (the report rounds it to 10). The `smooth`
+profile is the default; `constant` is the report's assumption (next sections).
+Per actuator the worst of the twelve; the three indices come out alike, as the
+push is vertical and the legs untilted, so that every limb carries the same load.
 
 | quantity | report | pmleg, smooth push | pmleg, constant force | why they differ |
 |---|---|---|---|---|
-| total ground force | 350 N | peak {info['peak_ground_force_N']:.0f} N | {constant['peak_ground_force_N']:.1f} N | the report's m g (h + s) / s = 10 * 10 * 0.7 / 0.2 = {F_report:.0f} N; with g = 9.81 it is {info['massless_estimate_N']:.1f} N, the constant force exactly (the test holds it to 1%). The smooth push starts from the weight and ends unloaded at take-off, so its plateau must be higher: {info['profile_plateau_over_weight']:.2f} m g |
-| force per actuator | 30 N (350 / 12) | {per_act:.0f} N | {constant['peak_ground_force_N'] / 12:.1f} N | the same division; a limb's force is not a torque over the arm, see the next row |
-| torque per actuator | 4.5 N m (30 N * 0.15 m) | peak {worst['peak_torque_Nm']:.2f}, RMS {worst['rms_torque_Nm']:.2f} N m | peak {max(x['peak_torque_Nm'] for x in ca.values()):.2f}, RMS {max(x['rms_torque_Nm'] for x in ca.values()):.2f} N m (massless legs: {max(x['peak_torque_Nm'] for x in ma.values()):.2f}) | the report multiplies the force by the whole arm l1, as if the limb pulled at right angles to it. pmleg_inverse_dynamics takes the real lever (J^-T: the limb's angle to the arm changes along the push) and adds the legs' own inertia and weight ({4 * 1.01:.2f} kg of the robot's moving parts; 1.01 kg a leg) |
-| take-off speed | 1.87 m/s | {v:.3f} m/s | {v:.3f} m/s | v = sqrt(2 g h). The report writes "v^2 = 0.5 g h" and gets 1.87 m/s, which is sqrt(0.5 * 10 * 0.7): both the factor (0.5 for 2) and the height (h + s = 0.7 for h = 0.5) are off. With the report's own force the push gives v^2 = 2 (F / m - g) s = 2 * 25 * 0.2 = 10, v = 3.16 m/s (g = 10), the same as sqrt(2 g h) |
-| push duration | 0.0748 s | {info['push_duration_s']:.4f} s | {T_const:.4f} s | the report's 1.87 / (35 - 10) with its wrong speed; 3.16 / 25 = 0.126 s with its own force. The constant push takes T = 2 s / v |
-| joint travel | 40 deg | {constant['theta_span_deg']:.1f} deg | {constant['theta_span_deg']:.1f} deg | theta_i from the squat at {info['squat_height_m']:.3f} m to take-off at {info['takeoff_height_m']:.3f} m (body heights); the report's squat is not placed in the stroke (next section) |
-| joint speed | 133 rpm | peak {worst['peak_speed_rpm']:.0f} rpm | peak {max(x['peak_speed_rpm'] for x in ca.values()):.0f} rpm (mean {mean_rpm:.0f}) | the report's 40 deg in 0.0748 s is 89 rpm, not 133, and a mean: from rest, the speed at take-off is twice the mean (constant force), and the lever dtheta/dz grows towards the stroke's ends |
-| peak power per actuator | - | {worst['peak_power_W']:.0f} W | {max(x['peak_power_W'] for x in ca.values()):.0f} W | the motor's linear envelope gives at most stall * no-load / 4 = {info['motor']['peak_power_W']:.1f} W |
-| inside the motor envelope | (4.5 N m and 133 rpm, i.e. the robot file's 6.75 N m stall and 200 rpm no-load with the safety factor 1.5) | {'yes' if all(x['inside_envelope'] for x in a.values()) else 'no'}: margin {worst['margin']:.2f} | {'yes' if all(x['inside_envelope'] for x in ca.values()) else 'no'}: margin {min(x['margin'] for x in ca.values()):.2f} | the report's pair (4.5 N m at 133 rpm) is itself outside the envelope it chose: 4.5 / 6.75 + 133 / 200 = {4.5 / 6.75 + 133 / 199.58:.2f} > 1. A motor delivers its stall torque at rest and none at its no-load speed, and the jump needs both at once |
+| total ground force | 350 N | peak {info['peak_ground_force_N']:.0f} N | {constant['peak_ground_force_N']:.1f} N | the report's m g (h + s) / s = 10 * 10 * 0.7 / 0.2 = {F_report:.0f} N, with g = 10; with 9.81 it is {info['massless_estimate_N']:.1f} N, which the constant push holds from the squat to take-off. The smooth push starts from the weight and ends with no load at take-off, so its plateau is higher: {info['profile_plateau_over_weight']:.2f} m g against {constant['peak_ground_force_N'] / (m * g):.2f} m g |
+| force per actuator | 30 N (350 / 12) | {info['peak_ground_force_N'] / 12:.1f} N | {constant['peak_ground_force_N'] / 12:.1f} N | the same division; pmleg needs no such figure: each foot carries a quarter, and the torques follow from it |
+| torque per actuator | 4.5 N m (30 N * 0.15 m) | peak {worst['peak_torque_Nm']:.2f} N m, RMS {worst['rms_torque_Nm']:.2f} | peak {cw['peak_torque_Nm']:.2f} N m, RMS {cw['rms_torque_Nm']:.2f}; massless legs {mw['peak_torque_Nm']:.2f}, RMS {mw['rms_torque_Nm']:.2f} | the report lifts a twelfth of the force straight up at the end of a horizontal 0.15 m arm. In the leg the upper link pulls at an angle, and pmleg_inverse_dynamics (tau = J^-T f with the legs massless) gives an effective lever, an actuator's torque over a third of its foot's force, of {lever[0] * 1e3:.0f} to {lever[1] * 1e3:.0f} mm over the push (the report's 150 mm): more than the arm where the inclined upper link must pull harder than its vertical share. The legs' own masses (1.01 kg of moving parts a leg, {4 * robot.leg_mass:.2f} kg of the robot's {m:g}) add their weight and inertia; the smooth push its higher peak |
+| take-off speed | 1.87 m/s | {v:.3f} m/s | {v:.3f} m/s | v = sqrt(2 g h). The report writes v^2 = 0.5 g h, and its 1.87 m/s is sqrt(0.5 * 10 * 0.7): the factor (0.5 for 2) and the height (h + s = 0.7 for h = 0.5) are both off. Its own force gives v^2 = 2 (F / m - g) s = 2 * 25 * 0.2 = 10, v = 3.16 m/s with g = 10: sqrt(2 g h) again |
+| push duration | 0.0748 s | {info['push_duration_s']:.4f} s | {T_const:.4f} s | the report's 1.87 / (35 - 10) carries its speed's error; with 3.16 m/s it is 3.16 / 25 = 0.126 s. A constant push takes T = 2 s / v |
+| joint travel | 40 deg | {span:.1f} deg | {span:.1f} deg | theta_i from the squat (body at {info['squat_height_m']:.3f} m) to take-off ({info['takeoff_height_m']:.3f} m); the report does not say where in the stroke its squat lies, and at the stand height the squat does not fit (next section) |
+| joint speed | 133 rpm | peak {worst['peak_speed_rpm']:.0f} rpm | peak {cw['peak_speed_rpm']:.0f} rpm, mean {mean_rpm:.0f} | the report's 40 deg in 0.0748 s is 89 rpm, not 133, and it is a mean: from rest under a constant force the body leaves at twice its mean speed, and dtheta/dz grows towards the ends of the stroke |
+| peak power per actuator | - | {worst['peak_power_W']:.0f} W | {cw['peak_power_W']:.0f} W | a motor of the robot file's linear envelope gives at most stall torque * no-load speed / 4 = {info['motor']['peak_power_W']:.1f} W, at half the no-load speed |
+| inside the motor envelope | (the report's motor: 4.5 N m and 133 rpm, times its safety factor 1.5: the robot file's 6.75 N m and 200 rpm) | {'yes' if all(x['inside_envelope'] for x in a.values()) else 'no'}, margin {worst['margin']:.2f} | {'yes' if all(x['inside_envelope'] for x in ca.values()) else 'no'}, margin {cw['margin']:.2f} | the report's own operating point is outside the envelope it chose: 4.5 / 6.75 + 133 / 200 = {report_use:.2f} > 1. A motor gives its stall torque at rest and none at its no-load speed; the jump needs much of both at once |
 
-**The result: the robot file's motors cannot make the report's jump.** The peak
-torque ({worst['peak_torque_Nm']:.2f} N m smooth, {max(x['peak_torque_Nm'] for x in ca.values()):.2f}
-N m constant) is near or above the stall torque of 6.75 N m, and the joints reach
-{worst['peak_speed_rpm']:.0f} rpm, beyond the 200 rpm no-load speed; power is the
-binding limit: {worst['peak_power_W']:.0f} W per actuator against the {info['motor']['peak_power_W']:.1f} W
-the envelope allows. Within the envelope, with the same squat and take-off height,
-the smooth push reaches a jump height of **{hs:.3f} m** (bisection on `--height`,
-every sample inside; there actuator 1 peaks at {ha['1']['peak_torque_Nm']:.2f} N m and
-{ha['1']['peak_speed_rpm']:.0f} rpm, margin {ha['1']['margin']:.3f}).
+**The robot file's motors cannot make the report's jump.** The joints reach
+{worst['peak_speed_rpm']:.0f} rpm, above the no-load speed of {w0_rpm:.0f} rpm, the planned peak torque
+({worst['peak_torque_Nm']:.2f} N m smooth, {cw['peak_torque_Nm']:.2f} N m constant) is near or above the
+stall torque of {robot.stall_torque:g} N m, and power is the binding limit: {worst['peak_power_W']:.0f} W per
+actuator (constant force: {cw['peak_power_W']:.0f} W) against the {info['motor']['peak_power_W']:.1f} W the envelope
+allows. With the same squat and take-off height, the smooth push stays inside the
+envelope up to a jump height of **{hs:.3f} m** (bisection on `--height`; there
+actuator 1 peaks at {ha['1']['peak_torque_Nm']:.2f} N m and {ha['1']['peak_speed_rpm']:.0f} rpm, margin {ha['1']['margin']:.3f}).
+The report's jump needs motors of about {worst['peak_power_W'] / info['motor']['peak_power_W']:.1f} times the peak power, or a
+longer squat (a smaller force for the same take-off speed), which this leg's
+stroke does not leave room for.
 
 ## Does a 0.2 m squat fit the leg's stroke?
 
 **Not at the standing height.** Untilted, a leg reaches the ground for body
-heights from {lo:.4f} m to {hi:.4f} m (the platform between z = -0.0980 and
--0.3995 m in the leg frame: the two type-1 singularities, docs/geometry.md's
-0.3015 m stroke; `stroke` in derive/jump.py). At the robot file's stand height of
-{info['stand_height_m']:g} m the body can sink {info['deepest_squat_at_stand_height_m']:.3f} m at most, and only into the
-singularity, where dtheta/dz grows without bound; a 0.2 m squat from there
-would put the platform 68 mm above the top of the stroke, which no leg reaches.
+heights from {lo:.4f} m (the leg folded) to {hi:.4f} m (stretched): its platform
+between the two type-1 singularities at z = -0.0980 and -0.3995 m in the leg
+frame, docs/geometry.md's 0.3015 m stroke (`stroke` in derive/jump.py). From the
+robot file's stand height of {info['stand_height_m']:g} m the body can sink
+{info['deepest_squat_at_stand_height_m']:.3f} m at most, and only into the singularity, where dtheta/dz grows
+without bound: a 0.2 m squat from there (body at {info['stand_height_m'] - s:.2f} m) would need
+the platform {(lo - (info['stand_height_m'] - s)) * 1e3:.0f} mm above the top of the stroke.
 
-The stroke is longer than 0.2 m, so the squat fits higher up: the take-off height
-(`--takeoff-height`) defaults to the one that centres the push in the stroke,
-{info['takeoff_height_m']:.4f} m (the squat at {info['squat_height_m']:.4f} m),
-{info['takeoff_height_m'] - hi:.4f} m from the lower end and
-{info['squat_height_m'] - lo:.4f} m from the upper one. The robot therefore rises
-from its stand ({info['stand_height_m']:g} m) to squat at {info['squat_height_m']:.3f} m before
-the jump. A take-off nearer the middle of the stroke would lower the peak speed
-(dtheta/dz is smallest at a body height near 0.48 m) but puts the squat into the
-singularity; a take-off height for which the push leaves the stroke is reported
-as a problem (below).
+The stroke is longer than 0.2 m, so the squat fits higher up. The take-off height
+(`--takeoff-height`) defaults to the one that centres the push in the stroke:
+take-off at {info['takeoff_height_m']:.4f} m, {hi - info['takeoff_height_m']:.4f} m below the stretched end, the squat
+at {info['squat_height_m']:.4f} m, {info['squat_height_m'] - lo:.4f} m above the folded one. From its stand the
+robot sinks {info['stand_height_m'] - info['squat_height_m']:.3f} m into the squat and takes off {info['takeoff_height_m'] - info['stand_height_m']:.3f} m above
+the stand height. Where the push sits changes the figures (actuator 1, smooth
+profile; the four legs alike):
+
+| take-off height [m] | squat height [m] | peak torque [N m] | peak speed [rpm] | peak power [W] | envelope margin |
+|---|---|---|---|---|---|
+{takeoff}
+
+A lower push is a little better on every count: the take-off, where the joints
+are fastest, comes nearer the body height of about 0.48 m where dtheta/dz is
+smallest, and the squat's torque is small near the folded singularity; a higher
+one is much worse, the take-off nearing the stretched singularity. The default
+keeps the same distance from both singular ends rather than squatting within
+millimetres of one; no placement brings the push inside the envelope. A squat or take-off height for which the
+push leaves the stroke is a problem (below).
 
 ## The push-off profiles
 
 - `constant` (`--profile constant`): the report's assumption, the total force
-  m g (h + s) / s from the first instant to take-off. It jumps from the weight to
-  {constant['peak_ground_force_N'] / (m * g):.1f} times the weight at the start and
-  from there to nothing at take-off: a servo cannot follow that.
+  m g (h + s) / s from the squat to take-off. It steps from the weight to
+  {constant['peak_ground_force_N'] / (m * g):.2f} times the weight at the start and from there to nothing at
+  take-off: no servo follows that.
 - `smooth` (the default): the force rises from the weight (the squat at rest) to a
-  plateau over the first quarter of the push (`--ramp`) and falls to zero over the
-  last, each ramp the quintic 10 x^3 - 15 x^4 + 6 x^5: the acceleration and the
-  foot loads are continuous, and the feet leave the ground unloaded. For the same
-  squat and take-off speed its plateau is higher ({info['profile_plateau_over_weight']:.2f} m g
-  against {constant['peak_ground_force_N'] / (m * g):.2f} m g), and so are the torques.
+  plateau over the first quarter of the push (`--ramp 0.25`) and falls to zero over
+  the last quarter, each ramp the quintic 10 x^3 - 15 x^4 + 6 x^5: the body's
+  acceleration and the foot loads are continuous, and the feet leave the ground
+  with no load. For the same squat and take-off speed its plateau is higher
+  ({info['profile_plateau_over_weight']:.2f} m g against {constant['peak_ground_force_N'] / (m * g):.2f} m g), and so is its peak torque.
 
-Both plans treat the legs' bases as inertial (derive/motion.py): the body's own
-acceleration of up to {info['profile_plateau_over_weight'] - 1:.1f} g does not enter the legs' inertial torques, and
-the ground force m (a + g) lets every kilogram move with the body, while the
-feet and, with an untilted leg on a foot that stands, the platform body (mp,
-0.35 kg a leg) stay where they are. With massless legs (`--massless`) both
-approximations are exact; MuJoCo (next section) measures what they leave out.
+Both treat the legs' bases as inertial (derive/motion.py): the body's own
+acceleration, up to {info['profile_plateau_over_weight'] - 1:.2f} g, does not enter the legs' inertial torques; and
+the ground force m (a + g) lets every kilogram move with the body, while in fact
+the feet stand still, and with them the platform bodies (mp, {robot.leg.mp:g} kg a leg: an
+untilted leg's platform is rigidly above its foot), and the links move at a
+fraction of the body's speed. With massless legs
+(`--massless`) both are exact. MuJoCo measures what they leave out.
 
 ## Proof in MuJoCo
 
 `tests/jump_sim.py` plays the smooth push-off, planned for the model's mass
-({sim_o.mass:g} kg, the robot file's), on `generated/mujoco/robot.xml`: the robot
-starts in the plan's squat at rest, holds it {SETTLE:g} s, and each joint's motor
-gets the plan's torque plus a PD on the plan's angle and speed (the robot file's
-servo gains, {sim_o and 'kp = 100 N m/rad, kv = 2 N m s/rad'}); after the push it holds the last angles. Three
-torque limits: none (`plan`, the check of the plan itself), the stall torque
-(`stall`, the model's ctrlrange) and the robot file's linear envelope
-(`envelope`). Requested: the body {sim_o.height:g} m above the planned take-off
-height {sim_o.takeoff_height:.4f} m.
+({sim_o.mass:g} kg, the robot file's, not the report's 10 kg), on
+`generated/mujoco/robot.xml`. The robot starts in the plan's squat at rest (the body
+level at {sim_o.takeoff_height - sim_o.squat:.4f} m, every leg's joints, elbows and ball joint from
+pmleg's IK at the plan's x) and holds it {SETTLE:g} s; then each joint's motor gets
+the plan's torque plus a PD on the plan's angle and speed, with the robot file's
+servo gains (kp = {robot.servo_kp:g} N m/rad, kv = {robot.servo_kv:g} N m s/rad); after the push it
+holds the last angles. The model's position servos are off: their damping acts
+on the joint's speed rather than on its error (at the push's 20 rad/s it would
+brake with {robot.servo_kv * 20:g} N m), and a servo and a motor, each clipped at the stall torque,
+could give a joint twice that. Three torque limits: none (`plan`, the check of
+the plan itself), the stall torque (`stall`, the model's ctrlrange), and the
+robot file's linear envelope (`envelope`: stall (1 - |omega| / no-load) while
+the motor drives, which MuJoCo does not model). Requested: the body {sim_o.height:g} m above
+the planned take-off height of {sim_o.takeoff_height:.4f} m; the plan reaches that
+height at {T_sim * 1e3:.1f} ms with {math.sqrt(2 * g * sim_o.height):.3f} m/s.
 
-| limit | leaves the ground | take-off after the push's start | body speed there [m/s] | whole robot's speed (centre of mass) [m/s] | apex of the body above take-off [m] | of the request | peak motor command [N m] | push commands cut by the limit |
-|---|---|---|---|---|---|---|---|---|
+| limit | leaves the ground | last foot lifts at | body height there [m] | body speed there [m/s] | the whole robot's speed (centre of mass) [m/s] | apex of the body above the planned take-off [m] | of the request | peak motor command [N m] | push commands the limit cut |
+|---|---|---|---|---|---|---|---|---|---|
 {rows}
 
-The planned take-off speed is {math.sqrt(2 * g * sim_o.height):.3f} m/s, at {push(sim_o, g)[1] * 1e3:.1f} ms.
-Without limits the robot leaves the ground, but its apex falls short of the
-request: the plan gives the *body* the take-off speed, and the legs, 4.04 of the
-{sim_o.mass:g} kg, do not move with it (their feet and platforms stand still until
-the feet lift), so the whole robot's centre of mass leaves slower; the body
-then pulls the legs up and the robot flies with the centre of mass's momentum. A
-jump of h with these legs needs the centre of mass, not the body, at sqrt(2 g h)
-when the feet lift. With the motors' limits the push falls much further short:
-the motors are too small for this jump (above).
+**The planned push-off makes the robot leave the ground, and its apex falls
+short of the request: {by['plan'].apex_gain_m:.3f} m of {sim_o.height:g} m.** The plan gives the *body* the
+take-off speed, and it has it ({by['plan'].takeoff_body_speed_m_s:.2f} m/s); but the legs,
+{4 * robot.leg_mass:.2f} of the {sim_o.mass:g} kg, do not move with the body: their feet and platforms
+stand on the ground until the feet lift. The whole robot's centre of mass leaves
+at {by['plan'].takeoff_com_speed_m_s:.2f} m/s, enough for {com_rise:.3f} m; in flight the body pulls the legs
+up after it, and the body rises with the centre of mass. The same reason makes
+the plan ask for more than the robot needs: the ground force m (a + g) counts the
+legs' masses as moving with the body, so the robot runs ahead of the plan, the
+PD takes back part of the feed-forward (the command peaks at {by['plan'].peak_motor_torque_Nm:.2f} N m, the
+plan's torque at {extra['sim_plan_peak_Nm']:.2f} N m) and the feet lift
+{(T_sim - by['plan'].takeoff_time_s) * 1e3:.0f} ms before the planned take-off, {sim_o.takeoff_height - by['plan'].takeoff_body_height_m:.3f} m lower. A jump of h with these legs
+needs the centre of mass, not the body, at sqrt(2 g h) when the feet lift.
 
-The test `tests/test_jump.py` holds the plan to the report's estimate (massless
-legs, constant force: within 1%), the CSV's torques to `pmleg_inverse_dynamics` of
-its written states, the bad inputs to one message and nothing partial, and a short
-MuJoCo run to leaving the ground.
+With the stall torque as the only limit nothing changes (the commands stay under
+it); with the envelope the motors give {by['envelope'].saturated_fraction * 100:.0f}% of the push's commands less
+than asked, and the apex drops to {by['envelope'].apex_gain_m:.3f} m: the motors' speed, not their torque,
+is what they lack.
+
+`tests/test_jump.py` holds the plan to the report's estimate (massless legs,
+constant force: within 1%, exactly in fact), the CSV's torques to
+`pmleg_inverse_dynamics` of its written states (1e-9), the bad inputs to one
+message and nothing partial, and a short MuJoCo run to leaving the ground at
+80% of the planned speed.
 
 ## Bad input
 
-Unknown options (argparse, exit 2), a robot file that fails validation and an
-option out of its range (`error: ...`, exit 2, nothing written), and a squat or
-take-off height the legs cannot reach: exit 1, and only `jump.json` is written,
-with the problems, e.g. `leg fl, t = 0.0000 .. 0.0334 s: PMLEG_E_UNREACHABLE
-(pmleg_body_ik: body height 0.2500 .. 0.3179 m, the untilted legs reach the ground
-at 0.3180 .. 0.6195 m; change --squat or --takeoff-height)`; an earlier run's
-`jump.csv` and `jump.png` are removed, never left beside a `jump.json` they do not
-belong to.
+An unknown option (argparse's message, exit 2); a robot file that fails
+validation or an option out of its range (`error: ...` naming the key or the
+option and the rule, exit 2, nothing written); a squat or take-off height the
+legs cannot reach: exit 1, and only `jump.json` is written, listing the problems,
+e.g. for `--squat 0.35`:
+
+```
+jump: {extra['unreachable']}
+```
+
+An earlier run's `jump.csv` and `jump.png` are then removed, never left beside a
+`jump.json` they do not belong to.
 """
 
 
@@ -399,21 +478,14 @@ def main(argv=None) -> int:
               f"{r.takeoff_body_speed_m_s:.2f} m/s, centre of mass {r.takeoff_com_speed_m_s:.2f} m/s, "
               f"peak command {r.peak_motor_torque_Nm:.2f} N m, {r.saturated_fraction * 100:.0f}% cut, "
               f"loops {r.max_loop_violation_m * 1e3:.2f} mm")
-    o10 = jump.Options(**{k: v for k, v in info["parameters"].items()})
+    o10 = jump.Options(**info["parameters"])
     env = envelope_height(robot, o10.checked(robot))
     print(f"jump_sim: inside the envelope up to a jump height of {env[0]:.3f} m")
-    lib = mo.library(GENERATED, robot)
-    extra = {}
-    for name, o in (("constant", replace(o10, profile="constant")),
-                    ("massless", replace(o10, profile="constant", massless=True))):
-        o = o.checked(robot)
-        legs = jump.leg_robot(robot, o)
-        mot = mo.evaluate(lib, legs, jump.plan(lib, legs, o))
-        d = jump.summary(legs, o, mot, mo.problems(mot))
-        d["theta_span_deg"] = float(np.degrees(np.abs(mot.theta[-1, 0, 0] - mot.theta[0, 0, 0])))
-        extra[name] = d
+    extra = figures(robot, o10)
+    extra["envelope"] = env
+    extra["sim_plan_peak_Nm"] = float(np.abs(motion.tau).max())
     if not args.no_docs:
-        path = write_docs(info, folder / "jump.png", sims, env, sim_o, extra["constant"], extra["massless"])
+        path = write_docs(robot, info, folder / "jump.png", sims, sim_o, extra)
         print(f"jump_sim: wrote {path.relative_to(ROOT)} and docs/motor-sizing/jump.png")
     return 0
 
