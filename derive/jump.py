@@ -8,15 +8,18 @@ The plan:
   their hips at the take-off height (derive/gait.py ``neutral_feet``), where they
   stay: the legs are untilted all along and only their z changes;
 - the body starts at rest in the squat, ``squat`` below the take-off height, and
-  rises to the take-off height, reaching it with the take-off speed
-  v = sqrt(2 g h) (h = ``height``, the rise of the body above take-off in a
-  ballistic flight);
-- the ground forces are m (a + g) (m = ``mass``), vertical, a quarter on each foot;
-  with u = t / T the fraction of the push (T its duration) the total is
-  m g f(u), f the profile:
+  rises to the take-off height; the ground force, vertical, a quarter on each foot,
+  moves the robot's centre of mass, which is not the body's: the feet and the
+  platforms stay on the ground and the links move at a fraction of the body's
+  speed (:class:`Centre`, the legs' centres of mass from the generated C). The
+  centre of mass rises from its squat height to its take-off height and leaves
+  with v = sqrt(2 g h) (h = ``height``, its rise in a ballistic flight); the body
+  goes where it puts the centre of mass. With u = t / T the fraction of the push
+  (T its duration) the total force is m g f(u) (m = ``mass``), f the profile:
 
   * ``constant`` (the report's assumption): f = 1 + h / s, so the total is the
-    report's m g (h + s) / s from the first sample to take-off, and T = 2 s / v;
+    report's m g (h + s) / s from the first sample to take-off (s the centre of
+    mass's rise: the body's for massless legs), and T = 2 s / v;
   * ``smooth``: f rises from 1 (the squat at rest) to a plateau 1 + k over the
     first ``ramp`` of the push and falls from it to 0 over the last ``ramp``, each
     ramp the quintic 10 x^3 - 15 x^4 + 6 x^5: the body's acceleration and the
@@ -29,8 +32,8 @@ defaults to the one that centres the push in the legs' untilted stroke (the body
 heights between the two type-1 singularities, :func:`stroke`): the robot file's
 stand height is too low for the report's 0.2 m squat (docs/motor-sizing.md).
 ``massless`` gives the legs zero masses and inertias (the test against the
-report's estimate). As in the gait, the legs' bases are taken as inertial
-(derive/motion.py).
+report's estimate). The body's vertical acceleration enters each leg's inverse
+dynamics as gravity (derive/motion.py).
 """
 
 from __future__ import annotations
@@ -190,12 +193,81 @@ def leg_robot(robot: Robot, o: Options) -> Robot:
     return replace(robot, leg=replace(robot.leg, m1=0.0, m2=0.0, mp=0.0, i1=0.0, i2=0.0, ip=(0.0, 0.0, 0.0)))
 
 
+class Centre:
+    """The robot's centre of mass height as a function of the body height z_b during
+    the push (feet fixed on the ground, legs untilted): Z(z_b) = z_b + sum over the
+    legs of m_leg / m (mount z + the leg's COM z in its base frame, derive/motion.py
+    leg_com), the body's own COM at its frame's origin. Z is smooth and increasing
+    in z_b; its derivatives by central differences (step STEP)."""
+
+    STEP = 1e-4
+
+    def __init__(self, lib, robot: Robot, mass: float):
+        self.lib, self.robot, self.mass = lib, robot, mass
+        self.g = mo.leg_struct(lib, robot.leg)
+        self.m_leg = robot.leg_mass
+
+    def __call__(self, zb) -> np.ndarray:
+        zb = np.atleast_1d(np.asarray(zb, dtype=float))
+        out = zb.copy()
+        if self.m_leg == 0.0:
+            return out
+        for m in self.robot.mounts:
+            x = np.zeros((len(zb), 3))
+            x[:, 0] = -(zb + m.position[2] - self.robot.foot_radius) + self.g.leg   # untilted: F = O7 - leg z
+            c = mo.leg_com(self.lib, self.robot.leg, self.g, x)
+            out += self.m_leg / self.mass * (m.position[2] + c[:, 2])
+        return out
+
+    def slopes(self, zb):
+        h = self.STEP
+        p, c, q = self(zb + h), self(zb), self(zb - h)
+        return (p - q) / (2 * h), (p - 2 * c + q) / (h * h)
+
+    def body(self, Z, guess) -> np.ndarray:
+        """The body heights whose centre of mass is at Z (Newton from guess)."""
+        zb = np.array(guess, dtype=float)
+        for _ in range(30):
+            step = (self(zb) - Z) / self.slopes(zb)[0]
+            zb -= step
+            if np.abs(step).max() < 1e-13:
+                break
+        return zb
+
+
+def com_push(lib, robot: Robot, o: Options) -> tuple[Options, "Centre"]:
+    """The options of the centre of mass's push: it rises from its height in the squat
+    to its height at take-off (the body by ``squat``) and leaves with sqrt(2 g h)."""
+    if o.mass <= 4 * robot.leg_mass:
+        raise mo.MotionError(f"--mass {o.mass!r}: must be more than the four legs' moving parts "
+                             f"({4 * robot.leg_mass:.4g} kg)")
+    centre = Centre(lib, robot, o.mass)
+    z1 = o.takeoff_height
+    Z0, Z1 = centre([z1 - o.squat, z1])
+    if not np.isfinite(Z0) or not np.isfinite(Z1):
+        return o, None          # a leg cannot reach an end of the push: planned as the body's, a problem (evaluate)
+    return replace(o, squat=float(Z1 - Z0)), centre
+
+
 def plan(lib, robot: Robot, o: Options) -> mo.Plan:
+    """The push: the ground force m g f(u) of the profile moves the robot's centre of
+    mass (not the body: the feet and the platforms stay on the ground, the links move
+    at a fraction of the body's speed) from rest to sqrt(2 g h) over its rise; the
+    body follows where it puts the centre of mass (Centre.body)."""
     g = robot.leg.g
-    _, T, _ = push(o, g)
+    oc, centre = com_push(lib, robot, o)
+    _, T, _ = push(oc, g)
     n = max(8, int(math.ceil(o.rate * T - 1e-9)))
     t = np.linspace(0.0, T, n + 1)
-    z, zd, zdd, f = body_motion(o, g, t)
+    Z, Zd, Zdd, f = body_motion(oc, g, t)              # the centre of mass, from its own start
+    if centre is None:
+        z, zd, zdd = Z, Zd, Zdd
+    else:
+        Z = Z - (o.takeoff_height - oc.squat) + centre([o.takeoff_height - o.squat])[0]
+        z = centre.body(Z, np.linspace(o.takeoff_height - o.squat, o.takeoff_height, len(t)))
+        d1, d2 = centre.slopes(z)
+        zd = Zd / d1
+        zdd = (Zdd - d2 * zd * zd) / d1
     N = len(t)
     body = np.zeros((N, 6))
     body[:, 2] = z
@@ -210,15 +282,19 @@ def plan(lib, robot: Robot, o: Options) -> mo.Plan:
 
 
 # --- output ------------------------------------------------------------------------------------
-def summary(robot: Robot, o: Options, motion: mo.Motion, found: list) -> dict:
+def summary(robot: Robot, o: Options, motion: mo.Motion, found: list, oc: Options | None = None) -> dict:
+    """jump.json; ``oc`` the centre of mass's push (com_push; default: the body's)."""
     g = robot.leg.g
-    k, T, v = push(o, g)
+    oc = oc or o
+    k, T, v = push(oc, g)
     lo, hi = stroke(robot)
     total = motion.plan.force[:, :, 2].sum(axis=1)
     dt = float(motion.plan.t[1] - motion.plan.t[0])
     return {"robot": robot.source, "parameters": asdict(o),
             "mass_kg": o.mass, "g_m_s2": g, "squat_m": o.squat, "height_m": o.height,
-            "takeoff_speed_m_s": v, "peak_ground_force_N": float(total.max()),
+            "takeoff_speed_m_s": v, "body_takeoff_speed_m_s": float(motion.plan.body_v[-1, 2]),
+            "centre_of_mass_rise_m": oc.squat, "peak_body_acceleration_m_s2": float(motion.plan.body_a[:, 2].max()),
+            "peak_ground_force_N": float(total.max()),
             "massless_estimate_N": o.mass * g * (o.height + o.squat) / o.squat,
             "profile_plateau_over_weight": 1.0 + k,
             "takeoff_height_m": o.takeoff_height, "squat_height_m": o.takeoff_height - o.squat,
@@ -286,9 +362,10 @@ def run(robot: Robot, o: Options, out_dir, generated) -> tuple[int, dict]:
     o = o.checked(robot)
     lib = mo.library(generated, robot)
     legs = leg_robot(robot, o)
+    oc, _ = com_push(lib, legs, o)
     motion = mo.evaluate(lib, legs, plan(lib, legs, o))
     found = _explain(mo.problems(motion), motion, robot)
-    info = summary(legs, o, motion, found)
+    info = summary(legs, o, motion, found, oc)
     text = json.dumps(info, indent=2) + "\n"
     names = ("jump.csv", "jump.json", "jump.png")
     if found:

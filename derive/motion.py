@@ -14,9 +14,10 @@ the generated library (generated/c, compiled and called through tests/pmleg_c.py
 - thetad, thetadd from ``pmleg_joint_rates``;
 - tau from ``pmleg_inverse_dynamics`` with the foot force in the leg's base frame.
 
-The legs' bases are taken as inertial: the body's own acceleration (a ramp of the
-gait's speed, the jump's push-off) does not enter the legs' inertial torques, only
-the ground forces it needs (docs/gait.md). A sample whose status is not PMLEG_OK,
+The body is level and does not turn, so a leg's base only translates: its vertical
+acceleration enters the inverse dynamics as gravity (g + a_z, exact); its
+horizontal acceleration (the gait's speed ramp, at most 0.375 m/s^2 with the
+defaults) is left out of the legs' own inertial torques (docs/gait.md). A sample whose status is not PMLEG_OK,
 or where the Jacobian is nearly singular (1/cond(J) < NEAR_SINGULAR, z scaled by
 l1 + l2), is a problem: :func:`problems` gathers them into segments (leg, time,
 status, reason); the applications then write no CSV (a problem is never written as
@@ -128,6 +129,35 @@ def robot_struct(lib, robot: Robot):
                      yaw=[math.radians(m.yaw_deg) for m in robot.mounts])
 
 
+def leg_com(lib, geometry, g, x) -> np.ndarray:
+    """(N, 3): the centre of mass of a leg's moving parts (three lower and three upper
+    links, the platform body) in its base frame at task points x (N, 3), from the
+    generated pmleg_ik (theta, phi) and pmleg_platform (O7, R); positions as
+    docs/conventions.md: the lower link's COM d1 along it from O_0i = b e_i, the
+    upper link's d2 along it from the elbow O_ij, the platform body's dp along w
+    from O7. NaN where a call fails."""
+    s1, (theta, phi) = lib.run("pmleg_ik", g, [x], [3, 3])
+    s2, (pose,) = lib.run("pmleg_platform", g, [x], [6])
+    a = np.radians(np.asarray(geometry.limb_angles_deg, dtype=float))
+    e = np.stack([np.cos(a), np.sin(a), np.zeros(3)], axis=1)                    # (3 limbs, 3)
+    zhat = np.array([0.0, 0.0, 1.0])
+
+    def along(angle):                       # cos(angle) e_i - sin(angle) z, (N, 3 limbs, 3)
+        return np.cos(angle)[:, :, None] * e[None] - np.sin(angle)[:, :, None] * zhat
+    base = g.b * e[None]
+    lower = base + g.d1 * along(theta)
+    upper = base + g.l1 * along(theta) + g.d2 * along(phi)
+    psi_x, psi_y = pose[:, 3], pose[:, 4]
+    w = np.stack([np.sin(psi_y), -np.sin(psi_x) * np.cos(psi_y), np.cos(psi_x) * np.cos(psi_y)],
+                 axis=1)                    # R e_z for R = Rx(psi_x) Ry(psi_y) Rz(psi_z)
+    plat = pose[:, :3] + g.dp * w
+    mass = 3 * g.m1 + 3 * g.m2 + g.mp
+    if mass == 0.0:                         # massless legs: no momentum of their own
+        return np.where(((s1 == 0) & (s2 == 0))[:, None], 0.0, np.nan) * np.ones((len(x), 3))
+    com = (g.m1 * lower.sum(axis=1) + g.m2 * upper.sum(axis=1) + g.mp * plat) / mass
+    return np.where(((s1 == 0) & (s2 == 0))[:, None], com, np.nan)
+
+
 def rotation(roll: float, pitch: float, yaw: float) -> np.ndarray:
     """R = Rz(yaw) Ry(pitch) Rx(roll) (docs/conventions.md, the robot)."""
     cr, sr, cp, sp_, cy, sy = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch), math.cos(yaw), \
@@ -182,7 +212,7 @@ def evaluate(lib, robot: Robot, plan: Plan) -> Motion:
         xdd = np.linalg.solve(Jf_safe, (d2F - curv)[:, :, None])[:, :, 0]
         s3, (thd, thdd) = lib.run("pmleg_joint_rates", g, [xs, xd, xdd], [3, 3])
         fl = plan.force[:, k] @ M.T
-        s4, (tau,) = lib.run("pmleg_inverse_dynamics", g, [xs, xd, xdd, fl], [3])
+        s4, tau = _inverse_dynamics(lib, g, xs, xd, xdd, fl, (plan.body_a @ M.T)[:, 2])
         s5, (J,) = lib.run("pmleg_jacobian", g, [xs], [9])
         J = J.reshape(n, 3, 3).copy()
         J[:, :, 0] /= span
@@ -203,6 +233,25 @@ def evaluate(lib, robot: Robot, plan: Plan) -> Motion:
     return Motion(plan, out["foot"], np.where(status[:, :, None] == OK, x, 0.0), out["xd"], out["xdd"],
                   np.where(status[:, :, None] == OK, theta, 0.0), out["thetad"], out["thetadd"], out["f"],
                   out["tau"], status, reason, inv_cond)
+
+
+def _inverse_dynamics(lib, g, x, xd, xdd, f, base_az):
+    """pmleg_inverse_dynamics with the base's vertical acceleration a_z (in the leg's
+    frame) as gravity: in a base translating with acceleration a every part feels
+    -m a besides its weight, exactly what gravity g + a_z does when a is vertical
+    (the horizontal part, the gait's speed ramp, is left out: module docstring)."""
+    from tests.pmleg_c import OK
+    status = np.full(len(x), OK)
+    tau = np.zeros((len(x), 3))
+    for a in np.unique(base_az):
+        sel = base_az == a
+        ga = g
+        if a != 0.0:
+            ga = type(g).from_buffer_copy(g)
+            ga.g = g.g + a
+        s, (t,) = lib.run("pmleg_inverse_dynamics", ga, [x[sel], xd[sel], xdd[sel], f[sel]], [3])
+        status[sel], tau[sel] = s, t
+    return status, tau
 
 
 def lib_home(lib, g) -> np.ndarray:

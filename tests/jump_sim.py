@@ -258,7 +258,6 @@ def write_docs(robot, info: dict, png: Path, sims: list[Result], sim_o, extra: d
 
 
 def _document(robot, info, sims, sim_o, extra) -> str:
-    from derive.jump import push
     a = info["actuators"]
     worst = min(a.values(), key=lambda v: v["margin"])
     g = info["g_m_s2"]
@@ -266,7 +265,7 @@ def _document(robot, info, sims, sim_o, extra) -> str:
     v = info["takeoff_speed_m_s"]
     lo, hi = info["stroke_body_heights_m"]
     constant, massless = extra["constant"], extra["massless"]
-    ca, ma = constant["actuators"], massless["actuators"]
+    ca = constant["actuators"]
     cw = min(ca.values(), key=lambda x: x["margin"])
     mw = massless["actuators"]["1"]
     T_const = constant["push_duration_s"]
@@ -286,8 +285,10 @@ def _document(robot, info, sims, sim_o, extra) -> str:
           f"{r.saturated_fraction * 100:.0f}% |" for r in sims)
     takeoff = "\n".join(f"| {H:.4f}{' (default)' if abs(H - info['takeoff_height_m']) < 1e-9 else ''} | {H - s:.4f} | "
                         f"{t:.2f} | {w:.0f} | {p:.0f} | {mg:.2f} |" for H, t, w, p, mg in extra["takeoff"])
-    T_sim = push(sim_o, g)[1]
+    T_sim = extra["sim_T"]
     com_rise = by["plan"].takeoff_com_speed_m_s ** 2 / (2 * g)
+    s_com, v_body = info["centre_of_mass_rise_m"], info["body_takeoff_speed_m_s"]
+    a_body = info["peak_body_acceleration_m_s2"]
     return f"""\
 # Motor sizing from the jump's dynamics
 
@@ -300,8 +301,9 @@ The report sizes its motors for a vertical jump (its section "Motor Sizing"): a
 push-off (derive/jump.py) and carries it to every joint through the generated C, as
 the gait does (derive/motion.py): `pmleg_body_ik` gives each leg's x and theta,
 `pmleg_foot_jacobian` and `pmleg_joint_rates` their rates, and
-`pmleg_inverse_dynamics` the torques that put the ground forces m (a + g), a quarter
-on each foot, through the legs while the legs' own masses move. It writes
+`pmleg_inverse_dynamics` the torques that put the ground force through the legs
+while the legs' own masses move: the force m (a + g) that moves the robot's centre
+of mass (not its body), a quarter on each foot. It writes
 `jump.csv` (the gait's columns), `jump.json` and `jump.png`, here the samples of
 all twelve actuators on the torque-speed plane with the robot file's motor
 envelope (|tau| / {robot.stall_torque:g} N m + |omega| / {w0_rpm:.0f} rpm <= 1):
@@ -310,19 +312,19 @@ envelope (|tau| / {robot.stall_torque:g} N m + |omega| / {w0_rpm:.0f} rpm <= 1):
 
 ## The report's figures and this run's
 
-Defaults: m = {m:g} kg, squat s = {s:g} m, jump height h = {h:g} m (the body's rise
-above take-off), g = {g:g} m/s^2 (the report rounds it to 10). The `smooth`
+Defaults: m = {m:g} kg, squat s = {s:g} m (the body's rise from the squat to
+take-off), jump height h = {h:g} m (the rise of the centre of mass in flight), g = {g:g} m/s^2 (the report rounds it to 10). The `smooth`
 profile is the default; `constant` is the report's assumption (next sections).
 Per actuator the worst of the twelve; the three indices come out alike, as the
 push is vertical and the legs untilted, so that every limb carries the same load.
 
 | quantity | report | pmleg, smooth push | pmleg, constant force | why they differ |
 |---|---|---|---|---|
-| total ground force | 350 N | peak {info['peak_ground_force_N']:.0f} N | {constant['peak_ground_force_N']:.1f} N | the report's m g (h + s) / s = 10 * 10 * 0.7 / 0.2 = {F_report:.0f} N, with g = 10; with 9.81 it is {info['massless_estimate_N']:.1f} N, which the constant push holds from the squat to take-off. The smooth push starts from the weight and ends with no load at take-off, so its plateau is higher: {info['profile_plateau_over_weight']:.2f} m g against {constant['peak_ground_force_N'] / (m * g):.2f} m g |
+| total ground force | 350 N | peak {info['peak_ground_force_N']:.0f} N | {constant['peak_ground_force_N']:.1f} N | the report's m g (h + s) / s = 10 * 10 * 0.7 / 0.2 = {F_report:.0f} N, with g = 10; with 9.81 it is {info['massless_estimate_N']:.1f} N, which the constant push holds from the squat to take-off when the legs are massless (tests/test_jump.py). With the legs' masses the centre of mass rises only {s_com:.3f} m while the body rises {s:g} m (the feet and the platforms stay on the ground, the links move at a fraction of the body's speed), so the same take-off speed needs the larger force. The smooth push starts from the weight and ends with no load at take-off, so its plateau is higher: {info['profile_plateau_over_weight']:.2f} m g against {constant['peak_ground_force_N'] / (m * g):.2f} m g |
 | force per actuator | 30 N (350 / 12) | {info['peak_ground_force_N'] / 12:.1f} N | {constant['peak_ground_force_N'] / 12:.1f} N | the same division; pmleg needs no such figure: each foot carries a quarter, and the torques follow from it |
 | torque per actuator | 4.5 N m (30 N * 0.15 m) | peak {worst['peak_torque_Nm']:.2f} N m, RMS {worst['rms_torque_Nm']:.2f} | peak {cw['peak_torque_Nm']:.2f} N m, RMS {cw['rms_torque_Nm']:.2f}; massless legs {mw['peak_torque_Nm']:.2f}, RMS {mw['rms_torque_Nm']:.2f} | the report lifts a twelfth of the force straight up at the end of a horizontal 0.15 m arm. In the leg the upper link pulls at an angle, and pmleg_inverse_dynamics (tau = J^-T f with the legs massless) gives an effective lever, an actuator's torque over a third of its foot's force, of {lever[0] * 1e3:.0f} to {lever[1] * 1e3:.0f} mm over the push (the report's 150 mm): more than the arm where the inclined upper link must pull harder than its vertical share. The legs' own masses (1.01 kg of moving parts a leg, {4 * robot.leg_mass:.2f} kg of the robot's {m:g}) add their weight and inertia; the smooth push its higher peak |
-| take-off speed | 1.87 m/s | {v:.3f} m/s | {v:.3f} m/s | v = sqrt(2 g h). The report writes v^2 = 0.5 g h, and its 1.87 m/s is sqrt(0.5 * 10 * 0.7): the factor (0.5 for 2) and the height (h + s = 0.7 for h = 0.5) are both off. Its own force gives v^2 = 2 (F / m - g) s = 2 * 25 * 0.2 = 10, v = 3.16 m/s with g = 10: sqrt(2 g h) again |
-| push duration | 0.0748 s | {info['push_duration_s']:.4f} s | {T_const:.4f} s | the report's 1.87 / (35 - 10) carries its speed's error; with 3.16 m/s it is 3.16 / 25 = 0.126 s. A constant push takes T = 2 s / v |
+| take-off speed | 1.87 m/s | {v:.3f} m/s (the centre of mass; the body {v_body:.2f} m/s) | {v:.3f} m/s | v = sqrt(2 g h), of the centre of mass. The report writes v^2 = 0.5 g h, and its 1.87 m/s is sqrt(0.5 * 10 * 0.7): the factor (0.5 for 2) and the height (h + s = 0.7 for h = 0.5) are both off. Its own force gives v^2 = 2 (F / m - g) s = 2 * 25 * 0.2 = 10, v = 3.16 m/s with g = 10: sqrt(2 g h) again |
+| push duration | 0.0748 s | {info['push_duration_s']:.4f} s | {T_const:.4f} s | the report's 1.87 / (35 - 10) carries its speed's error; with 3.16 m/s it is 3.16 / 25 = 0.126 s. A constant push takes T = 2 s / v, s the centre of mass's rise |
 | joint travel | 40 deg | {span:.1f} deg | {span:.1f} deg | theta_i from the squat (body at {info['squat_height_m']:.3f} m) to take-off ({info['takeoff_height_m']:.3f} m); the report does not say where in the stroke its squat lies, and at the stand height the squat does not fit (next section) |
 | joint speed | 133 rpm | peak {worst['peak_speed_rpm']:.0f} rpm | peak {cw['peak_speed_rpm']:.0f} rpm, mean {mean_rpm:.0f} | the report's 40 deg in 0.0748 s is 89 rpm, not 133, and it is a mean: from rest under a constant force the body leaves at twice its mean speed, and dtheta/dz grows towards the ends of the stroke |
 | peak power per actuator | - | {worst['peak_power_W']:.0f} W | {cw['peak_power_W']:.0f} W | a motor of the robot file's linear envelope gives at most stall torque * no-load speed / 4 = {info['motor']['peak_power_W']:.1f} W, at half the no-load speed |
@@ -374,7 +376,7 @@ push leaves the stroke is a problem (below).
 ## The push-off profiles
 
 - `constant` (`--profile constant`): the report's assumption, the total force
-  m g (h + s) / s from the squat to take-off. It steps from the weight to
+  m g (h + s) / s from the squat to take-off, s the centre of mass's rise. It steps from the weight to
   {constant['peak_ground_force_N'] / (m * g):.2f} times the weight at the start and from there to nothing at
   take-off: no servo follows that.
 - `smooth` (the default): the force rises from the weight (the squat at rest) to a
@@ -384,13 +386,18 @@ push leaves the stroke is a problem (below).
   with no load. For the same squat and take-off speed its plateau is higher
   ({info['profile_plateau_over_weight']:.2f} m g against {constant['peak_ground_force_N'] / (m * g):.2f} m g), and so is its peak torque.
 
-Both treat the legs' bases as inertial (derive/motion.py): the body's own
-acceleration, up to {info['profile_plateau_over_weight'] - 1:.2f} g, does not enter the legs' inertial torques; and
-the ground force m (a + g) lets every kilogram move with the body, while in fact
-the feet stand still, and with them the platform bodies (mp, {robot.leg.mp:g} kg a leg: an
-untilted leg's platform is rigidly above its foot), and the links move at a
-fraction of the body's speed. With massless legs
-(`--massless`) both are exact. MuJoCo measures what they leave out.
+Both profiles are those of the ground force, m g f(u): it moves the robot's centre
+of mass, which is not the body's. The feet stand still during the push, and with
+them the platform bodies (mp, {robot.leg.mp:g} kg a leg: an untilted leg's platform is rigidly
+above its foot), while the links move at a fraction of the body's speed. The
+centre of mass is at Z(z_b) = z_b + sum of m_leg / m times each leg's centre of
+mass height (derive/jump.py `Centre`, the legs' link and platform positions from
+the generated `pmleg_ik` and `pmleg_platform`); the push gives Z its rise
+({s_com:.3f} m for the body's {s:g} m) and its take-off speed sqrt(2 g h), and the body
+goes where it puts Z, leaving at {v_body:.2f} m/s. The body's vertical acceleration,
+up to {a_body / g:.2f} g, enters each leg's inverse dynamics as gravity (g + a: exact for
+a base that translates, derive/motion.py). With massless legs (`--massless`) the
+centre of mass is the body's.
 
 ## Proof in MuJoCo
 
@@ -402,43 +409,41 @@ pmleg's IK at the plan's x) and holds it {SETTLE:g} s; then each joint's motor g
 the plan's torque plus a PD on the plan's angle and speed, with the robot file's
 servo gains (kp = {robot.servo_kp:g} N m/rad, kv = {robot.servo_kv:g} N m s/rad); after the push it
 holds the last angles. The model's position servos are off: their damping acts
-on the joint's speed rather than on its error (at the push's 20 rad/s it would
-brake with {robot.servo_kv * 20:g} N m), and a servo and a motor, each clipped at the stall torque,
+on the joint's speed rather than on its error (at the push's {extra['sim_peak_speed']:.0f} rad/s it would
+brake with {robot.servo_kv * extra['sim_peak_speed']:.0f} N m), and a servo and a motor, each clipped at the stall torque,
 could give a joint twice that. Three torque limits: none (`plan`, the check of
 the plan itself), the stall torque (`stall`, the model's ctrlrange), and the
 robot file's linear envelope (`envelope`: stall (1 - |omega| / no-load) while
-the motor drives, which MuJoCo does not model). Requested: the body {sim_o.height:g} m above
+the motor drives, which MuJoCo does not model). Requested: a rise of {sim_o.height:g} m above
 the planned take-off height of {sim_o.takeoff_height:.4f} m; the plan reaches that
-height at {T_sim * 1e3:.1f} ms with {math.sqrt(2 * g * sim_o.height):.3f} m/s.
+height at {T_sim * 1e3:.1f} ms, the body at {extra['sim_body_v']:.2f} m/s and the centre of mass at
+{math.sqrt(2 * g * sim_o.height):.3f} m/s.
 
 | limit | leaves the ground | last foot lifts at | body height there [m] | body speed there [m/s] | the whole robot's speed (centre of mass) [m/s] | apex of the body above the planned take-off [m] | of the request | peak motor command [N m] | push commands the limit cut |
 |---|---|---|---|---|---|---|---|---|---|
 {rows}
 
-**The planned push-off makes the robot leave the ground, and its apex falls
-short of the request: {by['plan'].apex_gain_m:.3f} m of {sim_o.height:g} m.** The plan gives the *body* the
-take-off speed, and it has it ({by['plan'].takeoff_body_speed_m_s:.2f} m/s); but the legs,
-{4 * robot.leg_mass:.2f} of the {sim_o.mass:g} kg, do not move with the body: their feet and platforms
-stand on the ground until the feet lift. The whole robot's centre of mass leaves
-at {by['plan'].takeoff_com_speed_m_s:.2f} m/s, enough for {com_rise:.3f} m; in flight the body pulls the legs
-up after it, and the body rises with the centre of mass. The same reason makes
-the plan ask for more than the robot needs: the ground force m (a + g) counts the
-legs' masses as moving with the body, so the robot runs ahead of the plan, the
-PD takes back part of the feed-forward (the command peaks at {by['plan'].peak_motor_torque_Nm:.2f} N m, the
-plan's torque at {extra['sim_plan_peak_Nm']:.2f} N m) and the feet lift
-{(T_sim - by['plan'].takeoff_time_s) * 1e3:.0f} ms before the planned take-off, {sim_o.takeoff_height - by['plan'].takeoff_body_height_m:.3f} m lower. A jump of h with these legs
-needs the centre of mass, not the body, at sqrt(2 g h) when the feet lift.
+**The planned push-off makes the robot leave the ground and lifts its body
+{by['plan'].apex_gain_m:.3f} m above the planned take-off height, {by['plan'].apex_gain_m / sim_o.height * 100:.0f}% of the {sim_o.height:g} m requested.** The last
+foot lifts at {by['plan'].takeoff_time_s * 1e3:.1f} ms (planned: {T_sim * 1e3:.1f} ms), the body at {by['plan'].takeoff_body_speed_m_s:.2f} m/s, the whole
+robot's centre of mass at {by['plan'].takeoff_com_speed_m_s:.2f} m/s against the planned {math.sqrt(2 * g * sim_o.height):.3f} m/s (enough for
+{com_rise:.3f} m); in flight the body rises with the centre of mass, the legs hanging
+below it. The motors' commands (the plan's torque and the PD) peak at
+{by['plan'].peak_motor_torque_Nm:.2f} N m, the plan's torque alone at {extra['sim_plan_peak_Nm']:.2f} N m.
 
-With the stall torque as the only limit nothing changes (the commands stay under
-it); with the envelope the motors give {by['envelope'].saturated_fraction * 100:.0f}% of the push's commands less
-than asked, and the apex drops to {by['envelope'].apex_gain_m:.3f} m: the motors' speed, not their torque,
-is what they lack.
+With the stall torque as the limit, {by['stall'].saturated_fraction * 100:.0f}% of the push's commands are cut at
+{robot.stall_torque:g} N m, yet the apex is {by['stall'].apex_gain_m:.3f} m: a torque limit alone lets the
+joints run at any speed. With the envelope the motors give
+{by['envelope'].saturated_fraction * 100:.0f}% of the commands less than asked and the apex drops to {by['envelope'].apex_gain_m:.3f} m: the motors'
+speed, not their torque, is what they lack.
 
 `tests/test_jump.py` holds the plan to the report's estimate (massless legs,
 constant force: within 1%, exactly in fact), the CSV's torques to
-`pmleg_inverse_dynamics` of its written states (1e-9), the bad inputs to one
-message and nothing partial, and a short MuJoCo run to leaving the ground at
-80% of the planned speed.
+`pmleg_inverse_dynamics` of its written states (the body's acceleration as
+gravity; 1e-9), the legs' centres of mass to MuJoCo's (1e-12 m), the bad inputs to
+one message and nothing partial, and a MuJoCo run to leaving the ground with the
+centre of mass at the planned take-off speed and the body at the requested
+height (each within 10%).
 
 ## Bad input
 
@@ -462,7 +467,7 @@ def main(argv=None) -> int:
     ap.add_argument("--jump", default=str(ROOT / "build" / "jump"), help="the folder python -m derive jump wrote")
     ap.add_argument("--no-docs", action="store_true", help="only print the figures")
     args = ap.parse_args(argv)
-    from derive import jump, motion as mo
+    from derive import jump
     folder = Path(args.jump)
     info = json.loads((folder / "jump.json").read_text())
     if info["problems"]:
@@ -484,6 +489,9 @@ def main(argv=None) -> int:
     extra = figures(robot, o10)
     extra["envelope"] = env
     extra["sim_plan_peak_Nm"] = float(np.abs(motion.tau).max())
+    extra["sim_T"] = float(motion.plan.t[-1])
+    extra["sim_body_v"] = float(motion.plan.body_v[-1, 2])
+    extra["sim_peak_speed"] = float(np.abs(motion.thetad).max())
     if not args.no_docs:
         path = write_docs(robot, info, folder / "jump.png", sims, sim_o, extra)
         print(f"jump_sim: wrote {path.relative_to(ROOT)} and docs/motor-sizing/jump.png")

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from derive import jump as jp
 from derive import motion as mo
 from derive.robot import LEGS
 from derive.robot import load as load_robot
@@ -68,7 +69,6 @@ def test_massless_constant_force_is_the_reports_estimate(massless_run):
 def test_smooth_push_reaches_takeoff_at_its_speed():
     """The smooth profile: from rest in the squat to the take-off height at the
     take-off speed, the ground force from the weight to zero."""
-    from derive import jump as jp
     robot = load_robot(ROBOT)
     o = jp.Options().checked(robot)
     g = robot.leg.g
@@ -96,8 +96,20 @@ def test_torques_are_inverse_dynamics_of_the_written_states(default_run):
     xdd = np.column_stack([cols["zdd"], cols["psidd_x"], cols["psidd_y"]])
     f = np.column_stack([cols["f_x"], cols["f_y"], cols["f_z"]])
     tau = np.column_stack([cols[f"tau_{i}"] for i in (1, 2, 3)])
-    st, (want,) = lib.run("pmleg_inverse_dynamics", g, [x, xd, xdd, f], [3])
-    assert np.all(st == 0)
+    # the legs' bases rise with the body: its vertical acceleration (the plan's, at the
+    # CSV's times) acts in each leg's frame as gravity g + a
+    info = json.loads((default_run / "jump.json").read_text())
+    o = jp.Options(**info["parameters"]).checked(robot)
+    plan = jp.plan(lib, jp.leg_robot(robot, o), o)
+    assert np.array_equal(np.repeat(plan.t, 4), cols["t"])
+    a = np.repeat(plan.body_a[:, 2], 4)
+    assert a.max() > 10.0
+    want = np.zeros_like(tau)
+    for i in range(len(a)):
+        ga = type(g).from_buffer_copy(g)
+        ga.g = g.g + a[i]
+        st, (want[i],) = lib.run("pmleg_inverse_dynamics", ga, [x[i:i + 1], xd[i:i + 1], xdd[i:i + 1], f[i:i + 1]], [3])
+        assert st[0] == 0
     scale = np.abs(want).max()
     assert np.abs(tau - want).max() <= 1e-9 * scale
     st, (theta, _) = lib.run("pmleg_ik", g, [x], [3, 3])
@@ -160,12 +172,46 @@ def test_unreachable_squat_or_takeoff(tmp_path, default_run, options):
 
 
 def test_mujoco_robot_leaves_the_ground():
+    """The planned push (for the model's 9.9 kg, motors without a limit) lifts the
+    MuJoCo robot off the ground with its centre of mass at the planned take-off speed
+    (within 10 %: the PD and the soft contacts), and the body near the requested height
+    (within 10 %). The body's take-off speed alone, the plan before the centre of mass,
+    left it 29 % short."""
     pytest.importorskip("mujoco")
     from tests import jump_sim
     robot, o, motion = jump_sim.jump_motion()
     assert o.mass == robot.mass
-    r = jump_sim.simulate(robot, o, motion, "plan", flight=0.4)
+    r = jump_sim.simulate(robot, o, motion, "plan", flight=0.45)
+    v = np.sqrt(2 * robot.leg.g * o.height)
+    print(f"centre of mass {r.takeoff_com_speed_m_s:.3f} m/s of {v:.3f}, apex {r.apex_gain_m:.3f} m of {o.height}")
     assert r.left_ground
-    assert r.takeoff_body_speed_m_s > 0.8 * np.sqrt(2 * robot.leg.g * o.height)
-    assert r.apex_gain_m > 0.1
+    assert abs(r.takeoff_com_speed_m_s - v) <= 0.1 * v
+    assert abs(r.apex_gain_m - o.height) <= 0.1 * o.height
     assert r.max_loop_violation_m < 1e-3
+
+
+def test_leg_centre_of_mass_is_mujocos():
+    """derive/motion.py leg_com (from the generated pmleg_ik and pmleg_platform and the
+    conventions' link positions) against the MuJoCo leg's own centre of mass of its
+    moving bodies (generated/mujoco/leg.xml, posed by the same IK), at random poses."""
+    mujoco = pytest.importorskip("mujoco")
+    from tests import simulate as S
+    from tests.pmleg_c import PmlegC
+    robot = load_robot(ROBOT)
+    lib = PmlegC(ROOT / "generated")
+    m, d = S.load("leg")
+    x = S.random_poses(50, seed=31, tilt=0.4)
+    com = mo.leg_com(lib, robot.leg, lib.default, x)
+    assert np.all(np.isfinite(com))
+    qs = S.leg_qpos(lib, x, robot.leg.limb_angles_deg)
+    base = m.body("base").id
+    moving = [b for b in range(m.nbody) if b not in (0, base)]
+    assert sum(m.body_mass[moving]) == pytest.approx(robot.leg_mass, rel=1e-12)
+    worst = 0.0
+    for q, c in zip(qs, com):
+        S.set_leg(m, d, q)
+        mujoco.mj_kinematics(m, d)
+        mj = sum(m.body_mass[b] * d.xipos[b] for b in moving) / sum(m.body_mass[b] for b in moving)
+        R = d.xmat[base].reshape(3, 3)
+        worst = max(worst, float(np.abs(R.T @ (mj - d.xpos[base]) - c).max()))
+    assert worst <= 1e-12
