@@ -24,9 +24,7 @@ def measure(gen_dir, n: int = 10_000, seed: int = 81) -> dict:
     G = workspace.reference_geometry(gen_dir)
     x = workspace.reachable(G, n, seed=seed)
     rng = np.random.default_rng(seed + 1)
-    xd = rng.uniform(-1, 1, x.shape) * np.array([1.0, 4.0, 4.0])
-    xdd = rng.uniform(-1, 1, x.shape) * np.array([30.0, 100.0, 100.0])
-    f = rng.uniform(-1, 1, x.shape) * np.array([50.0, 50.0, 300.0])
+    xd, xdd, f = workspace.running(x, rng)
     # inputs as the float build sees them, so only its arithmetic is measured
     x, xd, xdd, f = (a.astype(np.float32).astype(np.float64) for a in (x, xd, xdd, f))
     out = {}

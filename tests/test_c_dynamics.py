@@ -19,11 +19,7 @@ def states(checker):
     accelerations of a running leg, foot forces up to a few body weights."""
     rng = np.random.default_rng(61)
     x = workspace.reachable(checker.G, 10_000, seed=62, margin=4e-4)
-    n = len(x)
-    xd = rng.uniform(-1, 1, (n, 3)) * np.array([1.0, 4.0, 4.0])
-    xdd = rng.uniform(-1, 1, (n, 3)) * np.array([30.0, 100.0, 100.0])
-    f = rng.uniform(-1, 1, (n, 3)) * np.array([50.0, 50.0, 300.0])
-    return x, xd, xdd, f
+    return (x, *workspace.running(x, rng))
 
 
 @pytest.fixture(scope="module")

@@ -221,9 +221,7 @@ class Context:
         rng = np.random.default_rng(seed + 4)
         m = n_dyn
         xs = workspace.reachable(self.G, m, seed + 5, margin=4e-4)
-        self.state = (xs, rng.uniform(-1, 1, (m, 3)) * np.array([1.0, 4.0, 4.0]),
-                      rng.uniform(-1, 1, (m, 3)) * np.array([30.0, 100.0, 100.0]),
-                      rng.uniform(-1, 1, (m, 3)) * np.array([50.0, 50.0, 300.0]))
+        self.state = (xs, *workspace.running(xs, rng))
         builds = builds or {}
         self.backends = backends if backends is not None else {
             "double": CBackend(self.gen_dir, "double", build=builds.get("double")),
@@ -376,6 +374,16 @@ def check_fk(ctx, be):
     cell.info = (f"from home, {other} of {len(x)} points reached another assembly mode and "
                  f"{int(np.sum(~conv))} did not converge (both allowed)")
     return cell
+
+
+def _judged(ctx, be, x, e, limit: float, gates) -> "Cell":
+    """The cell of the errors e at the points x: their largest against limit; for the
+    float build only the points where J is well conditioned count (and enough must be)."""
+    if be.kind == "float":
+        well = ctx.cond(x) < WELL_CONDITIONED
+        gates = gates + [("enough well-conditioned points", well.mean() > 0.1, f"{well.mean():.0%}")]
+        e = e[well]
+    return Cell(e.max() if len(e) else np.inf, limit, gates)
 
 
 def against_double(ctx, be, name, inputs, kind, gates, outputs=None):
@@ -585,11 +593,7 @@ def check_foot_force(ctx, be):
     ok, why = _statuses(st)
     e = rel(fr, f)
     gates = [("statuses", ok, why)]
-    if be.kind == "float":
-        well = ctx.cond(x) < WELL_CONDITIONED
-        gates.append(("enough well-conditioned points", well.mean() > 0.1, f"{well.mean():.0%}"))
-        e = e[well]
-    return Cell(e.max() if len(e) else np.inf, bound("round trip", be), gates)
+    return _judged(ctx, be, x, e, bound("round trip", be), gates)
 
 
 def check_leg_update(ctx, be):
@@ -632,11 +636,7 @@ def check_mass_matrix(ctx, be):
     with np.errstate(invalid="ignore"):
         spd = int(np.sum(~(np.linalg.eigvalsh(np.where(np.isfinite(M), M, 0.0)).min(axis=1) > 0)))
     gates = [("statuses", ok, why), ("symmetric", sym, ""), ("positive definite", spd == 0, f"{spd} points not")]
-    if be.kind == "float":
-        well = ctx.cond(x) < WELL_CONDITIONED
-        gates.append(("enough well-conditioned points", well.mean() > 0.1, f"{well.mean():.0%}"))
-        e = e[well]
-    return Cell(e.max() if len(e) else np.inf, bound("energy", be), gates)
+    return _judged(ctx, be, x, e, bound("energy", be), gates)
 
 
 def _random_torques(ctx, n):
@@ -661,11 +661,7 @@ def check_forward_dynamics(ctx, be):
     near2 = workspace.type2_measure(ctx.G, x) < 1e-3
     gates.append(("the inverse dynamics refuses only near type 2", bool(np.all(near2[s2 != OK])), f"{refused} refused"))
     e = rel(tau2[good], tau[good])
-    if be.kind == "float":
-        well = ctx.cond(x[good]) < WELL_CONDITIONED
-        gates.append(("enough well-conditioned points", well.mean() > 0.1, f"{well.mean():.0%}"))
-        e = e[well]
-    return Cell(e.max() if len(e) else np.inf, bound("round trip", be) if be.kind == "float" else 1e-10, gates)
+    return _judged(ctx, be, x[good], e, bound("round trip", be) if be.kind == "float" else 1e-10, gates)
 
 
 def rk4(acc, x, v, h):

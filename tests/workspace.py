@@ -64,6 +64,16 @@ def unreachable(G: ref.Geometry, n: int, seed: int, tilt: float = 0.9, margin: f
     return np.concatenate(out)[:n]
 
 
+#: the scales of a running leg's motion and load (docs/dynamics.md): each entry of xd,
+#: xdd and f_foot uniform within +- these
+RUNNING = (np.array([1.0, 4.0, 4.0]), np.array([30.0, 100.0, 100.0]), np.array([50.0, 50.0, 300.0]))
+
+
+def running(x, rng) -> tuple:
+    """(xd, xdd, f_foot) of a running leg at the points x, drawn from rng in that order."""
+    return tuple(rng.uniform(-1, 1, np.shape(x)) * s for s in RUNNING)
+
+
 def type2_measure(G: ref.Geometry, x, h: float = 1e-6):
     """|det(df/dx)| / prod_i |row_i| at theta = ik(x), in [0, 1]: 0 at a type-2
     (forward-kinematic) singularity. Central differences of the reference."""
