@@ -71,7 +71,7 @@ def main(argv=None) -> int:
     jump.add_argument("--squat", type=float, default=j.squat,
                       help=f"squat depth: the body's rise from the squat to take-off [m] (default {j.squat:g})")
     jump.add_argument("--height", type=float, default=j.height,
-                      help=f"jump height: the body's rise above take-off [m] (default {j.height:g})")
+                      help=f"jump height: the centre of mass's rise in flight above take-off [m] (default {j.height:g})")
     jump.add_argument("--takeoff-height", type=float, default=None,
                       help="body frame origin above the ground at take-off [m] (default: the push centred in the "
                            "legs' untilted stroke)")

@@ -25,7 +25,6 @@ The plan (all of it smooth: position, velocity and acceleration continuous):
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -48,15 +47,15 @@ class Options:
     rate: float = 500.0             # Hz, samples per second
     ramp_cycles: float = 2.0        # strides of the speed ramp
 
+    @classmethod
+    def from_parameters(cls, parameters: dict) -> "Options":
+        """The options of gait.json's "parameters" (which add the stride length)."""
+        return cls(**{k: v for k, v in parameters.items() if k in cls.__dataclass_fields__})
+
     def checked(self, robot: Robot) -> "Options":
         """The options with the defaults filled in; MotionError naming the option."""
-        def need(ok, name, rule, value):
-            if not ok:
-                raise mo.MotionError(f"--{name.replace('_', '-')} {value!r}: {rule}")
-        vals = asdict(self)
-        for k, v in vals.items():
-            if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v)):
-                raise mo.MotionError(f"--{k.replace('_', '-')} {v!r}: must be a finite number")
+        need = mo.need
+        mo.need_finite(self)
         need(self.speed >= 0, "speed", "must be >= 0", self.speed)
         need(self.period > 0, "period", "must be > 0", self.period)
         need(0.5 < self.duty < 1.0, "duty", "must be between 0.5 and 1 (a trot with two or four feet down)",
@@ -70,9 +69,9 @@ class Options:
              self.rate)
         need(0 <= self.ramp_cycles <= self.cycles, "ramp_cycles", "must be between 0 and --cycles",
              self.ramp_cycles)
-        return Options(**(vals | {"cycles": int(self.cycles),
-                                  "body_height": robot.stand_height if self.body_height is None
-                                  else self.body_height}))
+        return Options(**(asdict(self) | {"cycles": int(self.cycles),
+                                          "body_height": robot.stand_height if self.body_height is None
+                                          else self.body_height}))
 
 
 def body_motion(o: Options, t):
@@ -99,18 +98,13 @@ def neutral_feet(lib, robot: Robot, o: Options) -> np.ndarray:
     """(4, 3): each foot in the body frame when its leg is untilted with the foot
     sphere on the ground under the level body at body_height."""
     g = mo.leg_struct(lib, robot.leg)
-    drop = o.body_height - robot.foot_radius
-    x = np.array([[-drop + g.leg, 0.0, 0.0]])            # untilted: F = O7 + (0, 0, -leg)
-    st, (F,) = lib.run("pmleg_foot", g, [x], [3])
-    if st[0] != 0:
+    st, (F,) = lib.run("pmleg_foot", g, [mo.untilted(robot, o.body_height)[0]], [3])
+    if np.any(st != 0):
+        s = int(st[st != 0][0])
         raise mo.MotionError(f"--body-height {o.body_height}: the untilted leg cannot put its foot on the ground "
-                             f"(pmleg_foot: {mo.STATUS_NAMES.get(int(st[0]), st[0])})")
-    out = []
-    for m in robot.mounts:
-        c, s = math.cos(math.radians(m.yaw_deg)), math.sin(math.radians(m.yaw_deg))
-        f = F[0]
-        out.append(np.array(m.position) + np.array([c * f[0] - s * f[1], s * f[0] + c * f[1], f[2]]))
-    return np.array(out)
+                             f"(pmleg_foot: {mo.STATUS_NAMES.get(s, s)})")
+    return np.array([np.array(m.position) + M.T @ f
+                     for m, M, f in zip(robot.mounts, mo.leg_rotations(robot, (0.0, 0.0, 0.0)), F)])
 
 
 def _quintic(u):
@@ -139,38 +133,32 @@ def plan(lib, robot: Robot, o: Options) -> mo.Plan:
     stance, weight = np.zeros((n, 4), dtype=bool), np.zeros((n, 4))
     ground = robot.foot_radius
 
-    def foothold(k, m):
-        """Where leg k's stance m (phase m .. m + duty) stands, world."""
-        t_mid = (m + beta / 2 - off[LEGS[k]]) * T
-        if (m - off[LEGS[k]]) * T <= 0.0:                 # under way at t = 0: where the foot is
-            t_mid = 0.0
-        p = home[k].copy()
-        p[0] += float(body_motion(o, t_mid)[0])
-        p[2] = ground
-        return p
+    Tsw = (1 - beta) * T
     for k, leg in enumerate(LEGS):
         phase = t / T + off[leg]
-        m = np.floor(phase)
+        m = np.floor(phase).astype(int)
         s = phase - m                                    # fraction of the stride since touch-down
         on = s < beta
         stance[:, k] = on
         weight[:, k] = np.where(on, np.sin(np.pi * s / beta), 0.0)
-        for i in range(n):
-            mi = int(m[i])
-            if on[i]:
-                feet[i, k] = foothold(k, mi)
-                continue
-            a, b = foothold(k, mi), foothold(k, mi + 1)
-            Tsw = (1 - beta) * T
-            u = (s[i] - beta) / (1 - beta)
-            q, qd, qdd = _quintic(u)
-            h, hd, hdd = _bump(u)
-            feet[i, k] = a + (b - a) * q
-            feet_v[i, k] = (b - a) * qd / Tsw
-            feet_a[i, k] = (b - a) * qdd / Tsw ** 2
-            feet[i, k, 2] = ground + o.step_height * h
-            feet_v[i, k, 2] = o.step_height * hd / Tsw
-            feet_a[i, k, 2] = o.step_height * hdd / Tsw ** 2
+        # each stance's foothold, world: below the hip at the stance's middle (the stance
+        # under way at t = 0: where the foot stands)
+        ms = np.arange(m.min(), m.max() + 2)
+        t_mid = np.where((ms - off[leg]) * T <= 0.0, 0.0, (ms + beta / 2 - off[leg]) * T)
+        holds = np.tile(home[k], (len(ms), 1))
+        holds[:, 0] += body_motion(o, t_mid)[0]
+        holds[:, 2] = ground
+        a, b = holds[m - ms[0]], holds[m + 1 - ms[0]]
+        u = np.where(on, 0.0, (s - beta) / (1 - beta))[:, None]
+        q, qd, qdd = _quintic(u)
+        h, hd, hdd = _bump(u[:, 0])
+        swing = ~on[:, None]
+        feet[:, k] = np.where(swing, a + (b - a) * q, a)
+        feet_v[:, k] = np.where(swing, (b - a) * qd / Tsw, 0.0)
+        feet_a[:, k] = np.where(swing, (b - a) * qdd / Tsw ** 2, 0.0)
+        feet[~on, k, 2] = ground + o.step_height * h[~on]
+        feet_v[~on, k, 2] = o.step_height * hd[~on] / Tsw
+        feet_a[~on, k, 2] = o.step_height * hdd[~on] / Tsw ** 2
     g = robot.leg.g
     total = robot.mass * (body_a + np.array([0.0, 0.0, g]))           # (n, 3)
     share = weight / weight.sum(axis=1, keepdims=True)

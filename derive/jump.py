@@ -58,7 +58,7 @@ SMOOTHSTEP = Polynomial([0.0, 0.0, 0.0, 10.0, -15.0, 6.0])
 class Options:
     mass: float = 10.0                  # kg, the whole robot (the report's; the robot file says 9.9)
     squat: float = 0.2                  # m, body's rise from the squat to take-off
-    height: float = 0.5                 # m, body's rise above take-off (ballistic)
+    height: float = 0.5                 # m, the centre of mass's rise in flight above take-off
     takeoff_height: float | None = None  # m, body frame origin above the ground at take-off (default: centred)
     profile: str = "smooth"             # "smooth" or "constant" (module docstring)
     ramp: float = 0.25                  # fraction of the push of each ramp of the smooth profile
@@ -67,15 +67,8 @@ class Options:
 
     def checked(self, robot: Robot) -> "Options":
         """The options with the defaults filled in; MotionError naming the option."""
-        def need(ok, name, rule, value):
-            if not ok:
-                raise mo.MotionError(f"--{name.replace('_', '-')} {value!r}: {rule}")
-        vals = asdict(self)
-        for k, v in vals.items():
-            if k in ("profile", "massless"):
-                continue
-            if v is not None and not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)):
-                raise mo.MotionError(f"--{k.replace('_', '-')} {v!r}: must be a finite number")
+        need = mo.need
+        mo.need_finite(self, skip=("profile", "massless"))
         need(self.profile in PROFILES, "profile", "must be one of " + ", ".join(PROFILES), self.profile)
         need(isinstance(self.massless, bool), "massless", "must be true or false", self.massless)
         need(self.mass > 0, "mass", "must be > 0", self.mass)
@@ -212,10 +205,9 @@ class Centre:
         out = zb.copy()
         if self.m_leg == 0.0:
             return out
-        for m in self.robot.mounts:
-            x = np.zeros((len(zb), 3))
-            x[:, 0] = -(zb + m.position[2] - self.robot.foot_radius) + self.g.leg   # untilted: F = O7 - leg z
-            c = mo.leg_com(self.lib, self.robot.leg, self.g, x)
+        x = mo.untilted(self.robot, zb)
+        for k, m in enumerate(self.robot.mounts):
+            c = mo.leg_com(self.lib, self.robot.leg, self.g, x[:, k])
             out += self.m_leg / self.mass * (m.position[2] + c[:, 2])
         return out
 

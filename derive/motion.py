@@ -66,6 +66,21 @@ class MotionError(ValueError):
     """Options or a robot the application cannot plan with (one message, nothing written)."""
 
 
+def need(ok: bool, name: str, rule: str, value) -> None:
+    """MotionError naming the command-line option ``name`` (``--name-with-dashes``) unless ok."""
+    if not ok:
+        raise MotionError(f"--{name.replace('_', '-')} {value!r}: {rule}")
+
+
+def need_finite(options, skip=()) -> None:
+    """Every numeric option of a dataclass of options (None: its default) finite."""
+    from dataclasses import asdict
+    for k, v in asdict(options).items():
+        if k not in skip and v is not None:
+            need(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v), k,
+                 "must be a finite number", v)
+
+
 @dataclass
 class Plan:
     t: np.ndarray              # (N,) [s]
@@ -156,6 +171,17 @@ def leg_com(lib, geometry, g, x) -> np.ndarray:
         return np.where(((s1 == 0) & (s2 == 0))[:, None], 0.0, np.nan) * np.ones((len(x), 3))
     com = (g.m1 * lower.sum(axis=1) + g.m2 * upper.sum(axis=1) + g.mp * plat) / mass
     return np.where(((s1 == 0) & (s2 == 0))[:, None], com, np.nan)
+
+
+def untilted(robot: Robot, body_height) -> np.ndarray:
+    """(N, 4, 3): each leg's task point x = (z, 0, 0) that puts its foot sphere on the
+    ground under the level body at the body heights (N,): the untilted foot is
+    ``leg`` below O7 (F = O7 - leg z), its centre ``foot_radius`` above the ground."""
+    h = np.atleast_1d(np.asarray(body_height, dtype=float))
+    x = np.zeros((len(h), 4, 3))
+    for k, m in enumerate(robot.mounts):
+        x[:, k, 0] = robot.leg.leg - (h + m.position[2] - robot.foot_radius)
+    return x
 
 
 def rotation(roll: float, pitch: float, yaw: float) -> np.ndarray:
