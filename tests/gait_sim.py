@@ -58,21 +58,26 @@ class Trot:
         return float(e.max()), float(np.sqrt(np.mean(e ** 2)))
 
 
-def _world_feet(cols, info, robot) -> tuple[np.ndarray, np.ndarray]:
+def turned(robot, v) -> np.ndarray:
+    """Vectors (T, 4, 3) given in the legs' base frames, in the axes of a level body:
+    Rz(yaw_k) v (docs/conventions.md, the robot)."""
+    out = np.empty_like(v)
+    for k, m in enumerate(robot.mounts):
+        c, s = math.cos(math.radians(m.yaw_deg)), math.sin(math.radians(m.yaw_deg))
+        out[:, k] = np.column_stack([c * v[:, k, 0] - s * v[:, k, 1], s * v[:, k, 0] + c * v[:, k, 1], v[:, k, 2]])
+    return out
+
+
+def world_feet(cols, info, robot) -> tuple[np.ndarray, np.ndarray]:
     """Times and planned world feet (T, 4, 3) from the CSV's leg-frame feet and the body's
     planned position (level body: world = body + mount + Rz(yaw) F_leg)."""
     from derive import gait
     t = cols["t"][::4]
-    o = gait.Options(**{k: v for k, v in info["parameters"].items() if k in gait.Options.__dataclass_fields__})
-    bx = gait.body_motion(o, t)[0]
+    o = gait.Options.from_parameters(info["parameters"])
     F = np.stack([cols[f"foot_{a}"] for a in "xyz"], axis=1).reshape(len(t), 4, 3)
-    out = np.zeros_like(F)
-    for k, m in enumerate(robot.mounts):
-        c, s = math.cos(math.radians(m.yaw_deg)), math.sin(math.radians(m.yaw_deg))
-        out[:, k, 0] = bx + m.position[0] + c * F[:, k, 0] - s * F[:, k, 1]
-        out[:, k, 1] = m.position[1] + s * F[:, k, 0] + c * F[:, k, 1]
-        out[:, k, 2] = o.body_height + m.position[2] + F[:, k, 2]
-    return t, out
+    body = np.zeros((len(t), 1, 3))
+    body[:, 0, 0], body[:, 0, 2] = gait.body_motion(o, t)[0], o.body_height
+    return t, body + np.array([m.position for m in robot.mounts]) + turned(robot, F)
 
 
 def trot(folder: Path, frames_per_second: float = 0.0, size=(320, 240)) -> tuple[Trot, dict]:
@@ -87,7 +92,7 @@ def trot(folder: Path, frames_per_second: float = 0.0, size=(320, 240)) -> tuple
     t_plan = cols["t"][::4]
     theta, thetad, tau = (np.stack([cols[f"{q}_{i}"] for i in (1, 2, 3)], axis=1).reshape(n, 4, 3)
                           for q in ("theta", "thetad", "tau"))
-    _, planned = _world_feet(cols, info, robot)
+    _, planned = world_feet(cols, info, robot)
     m, d = S.load("robot")
     # MuJoCo's position servo is kp (target - q) - kv qdot: its damping acts on the joint's
     # speed, not on the error. Led by kv/kp thetad the target gives kp (theta - q) +
@@ -169,7 +174,7 @@ def _plot(r: Trot, info: dict, path: Path) -> None:
     ax[0].legend(fontsize=8)
     ax[1].plot(r.t, r.body[:, 0], label="MuJoCo body x")
     from derive import gait
-    o = gait.Options(**{k: v for k, v in info["parameters"].items() if k in gait.Options.__dataclass_fields__})
+    o = gait.Options.from_parameters(info["parameters"])
     ax[1].plot(r.t, gait.body_motion(o, r.t)[0], "--", label="planned")
     ax[1].set(xlabel="t [s]", ylabel="body x [m]", title="body travel")
     ax[1].legend(fontsize=8)

@@ -4,7 +4,6 @@ carrying the robot), every quantity equal to the generated C of the written stat
 bad input, and the trot on the simulated robot."""
 
 import json
-import math
 import subprocess
 import sys
 
@@ -14,6 +13,7 @@ import pytest
 from derive import gait
 from derive import robot as robot_file
 from derive.motion import COLUMNS, read_csv
+from tests import gait_sim
 from tests import simulate as S
 from tests.pmleg_c import PmlegC
 
@@ -45,7 +45,7 @@ def per_leg(cols, names):
 
 
 def options(info):
-    return gait.Options(**{k: v for k, v in info["parameters"].items() if k in gait.Options.__dataclass_fields__})
+    return gait.Options.from_parameters(info["parameters"])
 
 
 def test_columns_rows_and_units(trot):
@@ -64,27 +64,12 @@ def test_columns_rows_and_units(trot):
     assert (out / "gait.png").stat().st_size > 10_000
 
 
-def world_feet(cols, info, spec):
-    """The CSV's feet (leg frames) in the world, under the plan's level body."""
-    o = options(info)
-    t = cols["t"][::4]
-    bx = gait.body_motion(o, t)[0]
-    F = per_leg(cols, ["foot_x", "foot_y", "foot_z"])
-    W = np.zeros_like(F)
-    for k, m in enumerate(spec.mounts):
-        c, s = math.cos(math.radians(m.yaw_deg)), math.sin(math.radians(m.yaw_deg))
-        W[:, k] = np.column_stack([bx + m.position[0] + c * F[:, k, 0] - s * F[:, k, 1],
-                                   m.position[1] + s * F[:, k, 0] + c * F[:, k, 1],
-                                   o.body_height + m.position[2] + F[:, k, 2]])
-    return t, W
-
-
 def test_stance_feet_stay_and_the_robot_advances(trot, spec):
     """A standing foot does not move in the world (its foot from pmleg_foot of the x of
     pmleg_body_ik); it touches the ground (the foot radius above it); the feet advance
     one stride length per stride."""
     out, cols, info = trot
-    t, W = world_feet(cols, info, spec)
+    t, W = gait_sim.world_feet(cols, info, spec)
     stance = cols["phase"].reshape(-1, 4) == "stance"
     for k in range(4):
         edges = np.flatnonzero(np.diff(stance[:, k].astype(int))) + 1
@@ -150,10 +135,7 @@ def test_ground_forces_carry_the_robot(trot, spec):
     t = cols["t"][::4]
     a = gait.body_motion(o, t)[2]
     f = per_leg(cols, ["f_x", "f_y", "f_z"])
-    total = np.zeros((len(t), 3))
-    for k, m in enumerate(spec.mounts):
-        c, s = math.cos(math.radians(m.yaw_deg)), math.sin(math.radians(m.yaw_deg))
-        total += np.column_stack([c * f[:, k, 0] - s * f[:, k, 1], s * f[:, k, 0] + c * f[:, k, 1], f[:, k, 2]])
+    total = gait_sim.turned(spec, f).sum(axis=1)
     want = spec.mass * np.column_stack([a, np.zeros_like(a), np.full_like(a, spec.leg.g)])
     assert np.abs(total - want).max() <= 1e-9 * spec.mass * spec.leg.g
     swing = cols["phase"].reshape(-1, 4) == "swing"
@@ -220,7 +202,6 @@ def test_the_robot_trots_on_mujoco(trot):
     """Servo targets theta(t) (led by kv/kp thetad) and feed-forward tau(t) trot the MuJoCo
     robot: it does not fall and keeps within 20 % of the commanded speed."""
     pytest.importorskip("mujoco")
-    from tests import gait_sim
     out, cols, info = trot
     r, _ = gait_sim.trot(out)
     p = info["parameters"]
