@@ -74,9 +74,8 @@ class Function:
         return self.inputs + self.outputs
 
 
-#: The robot struct (pmleg_robot): four legs on a body, in the order LEGS; (field, C type
+#: The robot struct (pmleg_robot): four legs on a body, in the order robot.LEGS; (field, C type
 #: of an entry, its dimensions, documentation). "geometry" is the leg's struct.
-LEGS = ("fl", "fr", "rl", "rr")
 ROBOT_FIELDS = (("leg", "geometry", (4,), "each leg's geometry (calibrated legs may differ)"),
                 ("mount", "real", (4, 3), "each leg's base frame origin in the body frame [m]"),
                 ("yaw", "real", (4,), "each leg's base frame yaw about the body's z axis [rad]"))

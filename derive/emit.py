@@ -34,6 +34,7 @@ from . import elementary
 from . import velocity as vel
 from .geometry import PARAM_NAMES, PARAMETERS, UNITS, Geometry
 from .program import THRESHOLDS, Block, Program
+from .robot import LEGS
 
 ROOT = Path(__file__).resolve().parent.parent
 TEMPLATES = ROOT / "templates"
@@ -930,15 +931,20 @@ def c_functions(model: Model) -> list[CFunction]:
     return out
 
 
-def default_initializer(g: Geometry, printer: "CPrinter") -> list[str]:
-    """The lines of the default geometry's initializer: one designated initializer per
-    parameter, with its unit (geometry.PARAMETERS)."""
-    lines = []
+def designated(g: Geometry, printer: "CPrinter") -> list[str]:
+    """``.key = value`` of every parameter of ``g`` (geometry.PARAMETERS), in struct order."""
+    out = []
     for prm in PARAMETERS:
         value = getattr(g, prm.key)
         text = "{" + ", ".join(printer.literal(v) for v in value) + "}" if prm.size > 1 else printer.literal(value)
-        lines.append(f"{'.' + prm.key + ' = ' + text + ',':<30} /* [{prm.unit}] */")
-    return lines
+        out.append(f".{prm.key} = {text}")
+    return out
+
+
+def default_initializer(g: Geometry, printer: "CPrinter") -> list[str]:
+    """The lines of the default geometry's initializer: one designated initializer per
+    parameter, with its unit."""
+    return [f"{d + ',':<30} /* [{prm.unit}] */" for d, prm in zip(designated(g, printer), PARAMETERS)]
 
 
 def _fmt_angles(a) -> str:
@@ -1215,11 +1221,10 @@ def robot_initializer(model: Model, robot, printer: "CPrinter") -> list[str] | N
     if robot is None:
         return None
     legs = [m.name for m in robot.mounts]
-    if tuple(legs) != api.LEGS:
-        raise ValueError(f"the robot's legs {legs} are not {api.LEGS}")
+    if tuple(legs) != LEGS:
+        raise ValueError(f"the robot's legs {legs} are not {LEGS}")
     lit = printer.literal
-    fields = [f".{prm.key} = " + ("{" + ", ".join(lit(v) for v in getattr(model.geometry, prm.key)) + "}"
-                                  if prm.size > 1 else lit(getattr(model.geometry, prm.key))) for prm in PARAMETERS]
+    fields = designated(model.geometry, printer)
     lines = [".leg = {"]
     for name in legs:
         lines.append(f"    {{   /* {name}: {model.geometry.source} */")
@@ -1348,7 +1353,7 @@ def casadi_functions(model: Model) -> dict:
 
 
 def _casadi_body_ik(out: dict):
-    """body_ik: robot (per leg in the order api.LEGS: its geometry vector, mount, yaw;
+    """body_ik: robot (per leg in the order robot.LEGS: its geometry vector, mount, yaw;
     21 numbers each), body, feet -> x, theta; a failing leg's entries NaN (the C's
     statuses), each leg through leg_frame, foot_ik and ik as in the C."""
     import casadi as ca

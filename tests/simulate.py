@@ -24,11 +24,12 @@ from pathlib import Path
 
 import numpy as np
 
+from derive.robot import LEGS      # the legs' order, as the models name them (re-exported)
+
 ROOT = Path(__file__).resolve().parent.parent
 GENERATED = ROOT / "generated"
 DOCS = ROOT / "docs"
 FIGURES = DOCS / "simulation"
-LEGS = ("fl", "fr", "rl", "rr")
 
 #: The dynamic scenario: 2 s; the agreement is checked over the first 0.5 s.
 DYNAMIC_SECONDS, AGREE_SECONDS = 2.0, 0.5

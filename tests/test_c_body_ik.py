@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from tests import simulate as S
+from tests import verification as V
 from tests.pmleg_c import E_INPUT, E_UNREACHABLE, OK, PmlegC
 from tests.reference import robot as rrobot
 
@@ -21,6 +22,16 @@ SENTINEL = -12345.0
 @pytest.fixture(scope="module")
 def lib(generated):
     return PmlegC(generated)
+
+
+def robot_of(lib):
+    """The folder's robot (PMLEG_DEFAULT_ROBOT), else the verification's test layout."""
+    return lib.default_robot or lib.robot(mount=V.TEST_MOUNTS, yaw=V.TEST_YAWS)
+
+
+@pytest.fixture(scope="module")
+def robot(lib):
+    return robot_of(lib)
 
 
 def body_ik(lib, robot, body, feet):
@@ -46,11 +57,10 @@ def dance(n=400):
                             0.12 * np.sin(w * t), 0.10 * np.sin(2 * w * t + 0.5), 0.15 * np.sin(w * t + 1.0)])
 
 
-def test_dancing_body_keeps_the_feet(lib):
+def test_dancing_body_keeps_the_feet(lib, robot):
     """The feet fixed in the world, the body dancing: every leg solved, the feet of the
     returned x (pmleg_foot, then the reference's frames) on the fixed points to 1e-12 m,
     theta continuous along the motion (no jump to another branch)."""
-    robot = lib.default_robot or lib.robot(mount=S_MOUNTS, yaw=S_YAWS)
     home = S.home_x(lib)
     _, (F0,) = lib.run("pmleg_foot", lib.default, [home[None, :]], [3])
     height = -F0[0, 2] + 0.02
@@ -64,10 +74,6 @@ def test_dancing_body_keeps_the_feet(lib):
         assert np.abs(world - feet[3 * k: 3 * k + 3]).max() <= 1e-12
     assert np.abs(np.diff(th, axis=0)).max() < 0.05          # 400 samples over 4 s: small steps only
     assert np.abs(th - th[0]).max() > 0.05                   # and the legs do move
-
-
-S_MOUNTS = ((0.25, 0.215, 0.0), (0.25, -0.215, 0.0), (-0.25, 0.215, 0.0), (-0.25, -0.215, 0.0))
-S_YAWS = (0.0, 0.0, math.pi, math.pi)
 
 
 def test_the_stand_keyframe_of_the_mujoco_robot(lib):
@@ -90,9 +96,8 @@ def test_the_stand_keyframe_of_the_mujoco_robot(lib):
         assert np.abs(x[0, 3 * k: 3 * k + 3] - S.task(d, f"{leg}_")).max() <= 1e-9
 
 
-def test_each_leg_its_own_geometry(lib):
+def test_each_leg_its_own_geometry(lib, robot):
     """A calibrated robot: lengthening one leg's l1 changes that leg's theta only."""
-    robot = lib.default_robot or lib.robot(mount=S_MOUNTS, yaw=S_YAWS)
     height = 0.42
     feet = stand_feet(lib, robot, height)[None, :]
     body = np.array([[0.01, -0.02, height, 0.05, -0.04, 0.1]])
@@ -106,11 +111,10 @@ def test_each_leg_its_own_geometry(lib):
     assert moved[2] > 1e-4 and np.all(moved[[0, 1, 3]] == 0.0)
 
 
-def test_statuses_and_untouched_outputs(lib):
+def test_statuses_and_untouched_outputs(lib, robot):
     """A foot out of reach fails its leg only (E_UNREACHABLE, its x and theta
     untouched, the others written); the return value is the first failing leg's;
     a NaN foot is E_INPUT for its leg, a NaN body for all four."""
-    robot = lib.default_robot or lib.robot(mount=S_MOUNTS, yaw=S_YAWS)
     height = 0.42
     feet = np.tile(stand_feet(lib, robot, height), (4, 1))
     body = np.tile([0.0, 0.0, height, 0.0, 0.0, 0.0], (4, 1))
@@ -130,9 +134,8 @@ def test_statuses_and_untouched_outputs(lib):
     assert np.all(x[3] == SENTINEL) and np.all(th[3] == SENTINEL)
 
 
-def test_null_arguments(lib):
+def test_null_arguments(lib, robot):
     """Every NULL pointer is E_INPUT with nothing written, status included."""
-    robot = lib.default_robot or lib.robot(mount=S_MOUNTS, yaw=S_YAWS)
     f = lib.fn("pmleg_body_ik")
     D = ctypes.c_double
     body, feet = (D * 6)(0.0, 0.0, 0.42, 0.0, 0.0, 0.0), (D * 12)(*stand_feet(lib, robot, 0.42))
@@ -148,10 +151,9 @@ def test_null_arguments(lib):
         assert list(fresh[2]) == [7] * 4
 
 
-def test_float_build_agrees(generated, lib):
+def test_float_build_agrees(generated, lib, robot):
     f32 = PmlegC(generated, "float")
-    robot = lib.default_robot or lib.robot(mount=S_MOUNTS, yaw=S_YAWS)
-    robot_f = f32.default_robot or f32.robot(mount=S_MOUNTS, yaw=S_YAWS)
+    robot_f = robot_of(f32)
     height = 0.42
     body = dance(100) + np.array([0.0, 0.0, height, 0.0, 0.0, 0.0])
     feet = np.tile(stand_feet(lib, robot, height), (len(body), 1))
