@@ -113,34 +113,78 @@ def _null_vector(g):
 # platform
 
 def rotation(psi_x, psi_y, psi_z):
-    """R = Rx(psi_x) Ry(psi_y) Rz(psi_z), shape (N, 3, 3), multiplied out:
-
-        Rx Ry    = [[cy, 0, sy], [sx sy, cx, -sx cy], [-cx sy, sx, cx cy]]
-        Rx Ry Rz = (Rx Ry) [[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]]
-
-    (filled entry by entry: the verification calls it thousands of times on
-    small batches, where stacking nine arrays costs more than the arithmetic)."""
+    """R = Rx(psi_x) Ry(psi_y) Rz(psi_z), shape (N, 3, 3): _tilt(psi_x, psi_y) times
+    Rz(psi_z) (_turned)."""
     psi_x, psi_y, psi_z = np.broadcast_arrays(
         *(np.atleast_1d(np.asarray(a)).astype(np.result_type(np.asarray(a), np.float64))
           for a in (psi_x, psi_y, psi_z)))
+    return _turned(_tilt(psi_x, psi_y), np.cos(psi_z), np.sin(psi_z))
+
+
+def _tilt(psi_x, psi_y):
+    """Rx(psi_x) Ry(psi_y) = [[cy, 0, sy], [sx sy, cx, -sx cy], [-cx sy, sx, cx cy]],
+    shape (N, 3, 3), filled entry by entry (the verification calls it thousands of
+    times on small batches, where stacking nine arrays costs more than the arithmetic)."""
     cx, sx = np.cos(psi_x), np.sin(psi_x)
     cy, sy = np.cos(psi_y), np.sin(psi_y)
-    cz, sz = np.cos(psi_z), np.sin(psi_z)
-    R = np.empty(psi_x.shape + (3, 3), dtype=cx.dtype)
-    R[:, 0, 0], R[:, 0, 1], R[:, 0, 2] = cy * cz, -cy * sz, sy
-    a, b = sx * sy, cx * sy                                  # (Rx Ry)[1, 0], -(Rx Ry)[2, 0]
-    R[:, 1, 0], R[:, 1, 1], R[:, 1, 2] = a * cz + cx * sz, cx * cz - a * sz, -sx * cy
-    R[:, 2, 0], R[:, 2, 1], R[:, 2, 2] = sx * sz - b * cz, sx * cz + b * sz, cx * cy
+    T = np.empty(cx.shape + (3, 3), dtype=cx.dtype)
+    T[:, 0, 0], T[:, 0, 1], T[:, 0, 2] = cy, 0.0, sy
+    T[:, 1, 0], T[:, 1, 1], T[:, 1, 2] = sx * sy, cx, -sx * cy
+    T[:, 2, 0], T[:, 2, 1], T[:, 2, 2] = -cx * sy, sx, cx * cy
+    return T
+
+
+def _turned(T, cz, sz):
+    """T Rz(psi_z) for Rz = [[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]]: column 0 is
+    cz t_0 + sz t_1, column 1 is cz t_1 - sz t_0, column 2 is t_2."""
+    R = np.empty_like(T)
+    t0, t1 = T[:, :, 0], T[:, :, 1]
+    R[:, :, 0] = cz[:, None] * t0 + sz[:, None] * t1
+    R[:, :, 1] = cz[:, None] * t1 - sz[:, None] * t0
+    R[:, :, 2] = T[:, :, 2]
     return R
+
+
+def _platform_rows(g, dtype):
+    """The layout's constant maps from the entries of a rotation R (row-major, 9) to
+    the platform equations, in ``dtype``:
+      n_i . (R p c_i) = (R.ravel() @ K)_i,    K[(a, b), i] = p n_i[a] c_i[b];
+      g(psi_z) = sum_i w_i n_i . (R p c_i) = R.ravel() @ (K @ w) (w: _null_vector)."""
+    n, c = g.n.astype(dtype), g.c.astype(dtype)
+    K = (dtype(g.p) * n[:, :, None] * c[:, None, :]).reshape(3, 9).T
+    return K, K @ _null_vector(g).astype(dtype)
 
 
 def _g_psi_z(g, psi_x, psi_y, psi_z):
     """g(psi_z) = sum_i w_i n_i . (R(psi_x, psi_y, psi_z) p c_i), shape (N,).
 
     The O7 part of n_i . S_i drops out because sum_i w_i n_i = 0."""
-    R = rotation(psi_x, psi_y, psi_z)                       # (N, 3, 3)
-    Rc = g.p * np.einsum("nab,ib->nia", R, g.c)             # (N, 3 limbs, 3)
-    return np.einsum("i,ia,nia->n", _null_vector(g), g.n, Rc)
+    R = rotation(psi_x, psi_y, psi_z)
+    return R.reshape(len(R), 9) @ _platform_rows(g, R.dtype.type)[1]
+
+
+def _platform(g, x):
+    """(pose (N, 6), R (N, 3, 3)) of task points x (platform)."""
+    x = _rows(x)
+    z, psi_x, psi_y = x[:, 0], x[:, 1], x[:, 2]
+    K, wK = _platform_rows(g, x.dtype.type)
+    T = _tilt(psi_x, psi_y)
+    # g is linear in (cos psi_z, sin psi_z): P = g(0) from T, Q = g(pi/2) from T Rz(pi/2)
+    ones, zeros = np.ones_like(z), np.zeros_like(z)
+    P = T.reshape(-1, 9) @ wK
+    Q = _turned(T, zeros, ones).reshape(-1, 9) @ wK
+    Q0 = _g_psi_z(g, 0.0, 0.0, np.pi / 2.0)[0]
+    sigma = np.sign(Q0)
+    if sigma == 0.0:
+        raise ValueError("degenerate layout: Q(psi_x = psi_y = 0) = 0")
+    psi_z = np.arctan2(-sigma * P, sigma * Q)
+
+    R = _turned(T, np.cos(psi_z), np.sin(psi_z))
+    rhs = -(R.reshape(-1, 9) @ K)                            # (N, 3): -n_i . (R p c_i)
+    M = g.n[:, :2]                                          # (3, 2): rows n_i (x, y)
+    # Normal equations; M^T M is constant (2x2) for the layout.
+    o_xy = (np.linalg.inv(M.T @ M) @ (M.T @ rhs.T)).T        # (N, 2); matmul keeps longdouble
+    return np.stack([o_xy[:, 0], o_xy[:, 1], z, psi_x, psi_y, psi_z], axis=1), R
 
 
 def platform(g, x):
@@ -153,24 +197,7 @@ def platform(g, x):
     O7x, O7y: least squares on the three equations
         -sin alpha_i O7x + cos alpha_i O7y = -n_i . (R p c_i).
     """
-    x = _rows(x)
-    z, psi_x, psi_y = x[:, 0], x[:, 1], x[:, 2]
-    zeros = np.zeros_like(z)
-    P = _g_psi_z(g, psi_x, psi_y, zeros)
-    Q = _g_psi_z(g, psi_x, psi_y, zeros + np.pi / 2.0)
-    Q0 = _g_psi_z(g, 0.0, 0.0, np.pi / 2.0)[0]
-    sigma = np.sign(Q0)
-    if sigma == 0.0:
-        raise ValueError("degenerate layout: Q(psi_x = psi_y = 0) = 0")
-    psi_z = np.arctan2(-sigma * P, sigma * Q)
-
-    R = rotation(psi_x, psi_y, psi_z)
-    Rc = g.p * np.einsum("nab,ib->nia", R, g.c)             # (N, 3, 3)
-    rhs = -np.einsum("ia,nia->ni", g.n, Rc)                 # (N, 3)
-    M = g.n[:, :2]                                          # (3, 2): rows n_i (x, y)
-    # Normal equations; M^T M is constant (2x2) for the layout.
-    o_xy = (np.linalg.inv(M.T @ M) @ (M.T @ rhs.T)).T        # (N, 2); matmul keeps longdouble
-    return np.stack([o_xy[:, 0], o_xy[:, 1], z, psi_x, psi_y, psi_z], axis=1)
+    return _platform(g, x)[0]
 
 
 def _pose_parts(pose):
@@ -183,16 +210,20 @@ def _pose_parts(pose):
     return O7, R
 
 
+def _joints(g, O7, R):
+    """S_i = O7 + R p c_i, (N, 3, 3) [point, limb i, xyz]."""
+    return O7[:, None, :] + g.p * (R @ g.c.T.astype(R.dtype)).transpose(0, 2, 1)
+
+
 def spherical_joints(g, pose):
     """S (N, 3, 3) [point, limb i, xyz]: S_i = O7 + R p c_i."""
-    O7, R = _pose_parts(pose)
-    return O7[:, None, :] + g.p * np.einsum("nab,ib->nia", R, g.c)
+    return _joints(g, *_pose_parts(pose))
 
 
 def foot(g, x):
     """Foot centre F = O7 + R (0, 0, -leg), shape (N, 3)."""
-    O7, R = _pose_parts(platform(g, x))
-    return O7 - g.leg * R[:, :, 2]
+    pose, R = _platform(g, x)
+    return pose[:, 0:3] - g.leg * R[:, :, 2]
 
 
 # --------------------------------------------------------------------------
@@ -201,8 +232,9 @@ def foot(g, x):
 def _limb_coords(g, x):
     """(r_i, z_i), each (N, 3): S_i in limb-plane coordinates relative to O_0i,
     r_i = e_i . S_i - b (radial), z_i = S_i . z (vertical)."""
-    S = spherical_joints(g, platform(g, x))
-    r = np.einsum("nia,ia->ni", S, g.e) - g.b               # rho_i - b
+    pose, R = _platform(g, x)
+    S = _joints(g, pose[:, 0:3], R)
+    r = (S[:, :, 0] * g.e[:, 0] + S[:, :, 1] * g.e[:, 1]) - g.b       # e_i . S_i - b (e_i has no z)
     return r, S[:, :, 2]
 
 
@@ -300,7 +332,8 @@ def chain_joints(g, theta, phi):
 
 def loop_residual(g, x, theta, phi):
     """max over limbs of |S_i(platform) - S_i(chain)| in metres, shape (N,)."""
-    Sp = spherical_joints(g, platform(g, x))
+    pose, R = _platform(g, x)
+    Sp = _joints(g, pose[:, 0:3], R)
     Sc = chain_joints(g, theta, phi)
     return np.max(np.linalg.norm(Sp - Sc, axis=2), axis=1)
 
