@@ -122,10 +122,10 @@ def main(argv=None) -> int:
         total, sec = time.perf_counter() - start, result["seconds"]
         main_path = ", ".join(f"{k} {sec[k]:.1f} s" for k in ("derivation", "mujoco", "emission", "verification")
                               if k in sec)
-        side = ", ".join(f"{k} {sec[k]:.1f} s" for k in ("report", "figures") if k in sec)
+        side = ", ".join(f"{k} {sec[k]:.1f} s" for k in ("figures", "report") if k in sec)
         waited = sec.get("waited for report and figures")
         print(f"generated {args.out} from {geometry.source} in {total:.1f} s: {main_path}"
-              + (f"; meanwhile in a second process: {side}; then waited {waited:.1f} s" if waited is not None
+              + (f"; meanwhile in other processes: {side}; then waited {waited:.1f} s" if waited is not None
                  else f", {side}"))
         for f in result["functions"]:
             print(f"  {f.name:<22} {f.cost}")

@@ -469,6 +469,17 @@ def generalised_inertia(e: Energies) -> sp.Matrix:
     return _MEMO[key]
 
 
+def _shortest(e, steps):
+    """The shortest of: ``e`` expanded, factored (m2 l1 d2 (cp ct + sp st)), Horner in the
+    program's trig steps it holds (memoised: the mass matrix and the forward dynamics
+    print the same entries)."""
+    trig = tuple(sorted((q for q in e.free_symbols if q in steps), key=lambda q: q.name))
+    key = ("shortest", e, trig)
+    if key not in _MEMO:
+        _MEMO[key] = min((e, sp.factor(e)) + ((sp.horner(e, *trig),) if trig else ()), key=sp.count_ops)
+    return _MEMO[key]
+
+
 def add_mass_matrix(k: Kinematics, prog: Program, pos: vel.Position, q_steps, mapped):
     """The task-space inertia M = Jq^T M_q Jq as steps (after the position kinematics
     and a type-1 guard): Jq = dq/dx (12 x 3, forward mode: theta_i and phi_i from
@@ -484,10 +495,8 @@ def add_mass_matrix(k: Kinematics, prog: Program, pos: vel.Position, q_steps, ma
     for n in range(12):
         for m in range(n, 12):
             e = mapped(Mq[n, m])
-            if e != 0:      # the shortest of: expanded, factored (m2 l1 d2 (cp ct + sp st)), Horner in the trig steps
-                trig = sorted((q for q in e.free_symbols if q in steps), key=lambda q: q.name)
-                e = min((e, sp.factor(e)) + ((sp.horner(e, *trig),) if trig else ()), key=sp.count_ops)
-                entries[n, m] = entries[m, n] = prog.named(f"Mq_{n + 1}_{m + 1}", e)
+            if e != 0:
+                entries[n, m] = entries[m, n] = prog.named(f"Mq_{n + 1}_{m + 1}", _shortest(e, steps))
     prog.block(f"{INERTIA}: task-space inertia M = Jq^T (M_q Jq)")
     Lq = [[prog.named(f"Lq_{n + 1}_{j + 1}", sum(entries.get((n, m), 0) * Jq[m, j] for m in range(12)))
            for j in range(3)] for n in range(12)]

@@ -13,6 +13,7 @@
 from __future__ import annotations
 
 import functools
+import gc
 import json
 import math
 import os
@@ -696,8 +697,25 @@ def core_program(k: kin.Kinematics) -> Program:
     return prog
 
 
-def build_model(geometry: Geometry) -> Model:
-    """Derive every program for ``geometry`` (pure: no files)."""
+@dataclass
+class KinematicModel:
+    """The first stage of build_model: a geometry's Kinematics (its workspace checked)
+    and its position and velocity programs, all the figures need (derive/plots.py reads
+    ``geometry`` and ``programs``), so that they can be drawn while the rest is derived."""
+
+    geometry: Geometry
+    kinematics: kin.Kinematics
+    programs: dict            # name -> (Program, outputs), as Model.programs
+
+
+#: Model.programs in the order the kernels are built (and the C is printed)
+PROGRAM_ORDER = ("platform", "ik", "foot", "foot_newton", "fk_newton", "foot_jacobian", "jacobian", "joint_rates",
+                 "passive_rates", "dynamics", "energy", "mass_matrix", "forward_dynamics", "foot_stiffness",
+                 "foot_ik_approx", "home", "leg_frame")
+
+
+def kinematic_model(geometry: Geometry) -> KinematicModel:
+    """build_model's first stage (pure): raises GeometryError where the workspace check fails."""
     k = kin.Kinematics(kin.Layout.of(geometry))
     kin.check_workspace(geometry, k)
     programs = {}
@@ -716,6 +734,17 @@ def build_model(geometry: Geometry) -> Model:
     programs["foot_jacobian"] = (programs["foot_newton"][0], {"J": [e for row in JF for e in row]})
     prog, out = vel.jacobian_program(k)
     programs["jacobian"] = (prog, out)
+    prog, out = kin.home_program()
+    programs["home"] = (prog, {"z_home": out})
+    return KinematicModel(geometry, k, programs)
+
+
+def build_model(geometry: Geometry, first: KinematicModel | None = None) -> Model:
+    """Derive every program for ``geometry`` (pure: no files); ``first``: its
+    kinematic_model, if already derived."""
+    first = first or kinematic_model(geometry)
+    k = first.kinematics
+    programs = dict(first.programs)
     prog, out = vel.joint_rates_program(k)
     programs["joint_rates"] = (prog, out)
     programs["passive_rates"] = vel.passive_rates_program(k)
@@ -726,10 +755,9 @@ def build_model(geometry: Geometry) -> Model:
     programs["foot_stiffness"] = dyn.foot_stiffness_program(k)
     prog, out = kin.foot_ik_approx_program()
     programs["foot_ik_approx"] = (prog, {"x": out})
-    prog, out = kin.home_program()
-    programs["home"] = (prog, {"z_home": out})
     prog, out = kin.leg_frame_program()
     programs["leg_frame"] = (prog, {"F_leg": out})
+    programs = {name: programs[name] for name in PROGRAM_ORDER}
     core_prog = core_program(k)
     step_level = _level_of_steps(core_prog)
     deps = {n: set() for n in LEVEL_NAMES}          # level -> the levels its steps read
@@ -1450,20 +1478,21 @@ def _write(folder: Path, files: dict) -> None:
         path.write_text(text)
 
 
-def _report_and_figures(model: Model, folder: Path, figures: bool) -> dict:
-    """DERIVATION.md, and the figures of merit and the figures (derive/plots.py), into
-    ``folder``; returns the figures of merit and the seconds each took."""
+def _report(model: Model, folder: Path, figures: bool) -> dict:
+    """DERIVATION.md into ``folder`` (``figures``: it shows them); returns its seconds."""
     t = time.perf_counter()
     _write(folder, {"DERIVATION.md": render_report(model, figures)})
-    seconds = {"report": time.perf_counter() - t}
-    merit = None
-    if figures:
-        from . import plots
-        t = time.perf_counter()
-        merit = plots.figures(model, folder / "figures")
-        _write(folder, {"figures/summary.json": json.dumps(merit, indent=2) + "\n"})
-        seconds["figures"] = time.perf_counter() - t
-    return {"merit": merit, "seconds": seconds}
+    return {"seconds": {"report": time.perf_counter() - t}}
+
+
+def _figures(model: Model | KinematicModel, folder: Path) -> dict:
+    """The figures of merit and the figures (derive/plots.py) into ``folder``; returns
+    the figures of merit and their seconds."""
+    from . import plots
+    t = time.perf_counter()
+    merit = plots.figures(model, folder / "figures")
+    _write(folder, {"figures/summary.json": json.dumps(merit, indent=2) + "\n"})
+    return {"merit": merit, "seconds": {"figures": time.perf_counter() - t}}
 
 
 class _SecondProcess:
@@ -1472,6 +1501,7 @@ class _SecondProcess:
 
     def __init__(self, work, *args):
         import multiprocessing
+        self.what = work.__name__.strip("_")
         ctx = multiprocessing.get_context("fork")
         self.receive, send = ctx.Pipe(duplex=False)
 
@@ -1484,6 +1514,7 @@ class _SecondProcess:
             finally:
                 send.close()
         self.proc = ctx.Process(target=child, daemon=True)
+        gc.freeze()          # the garbage collector leaves what both share alone: fewer pages copied on write
         self.proc.start()
         send.close()
 
@@ -1494,7 +1525,7 @@ class _SecondProcess:
             kind, value = "error", f"the second process died (exit code {self.proc.exitcode})"
         self.proc.join()
         if kind != "ok":
-            raise RuntimeError(f"report and figures: {value}")
+            raise RuntimeError(f"{self.what}: {value}")
         return value
 
     def stop(self) -> None:
@@ -1512,29 +1543,34 @@ def generate(geometry: Geometry, out_dir: str | Path, figures: bool = True, veri
     check passed); only when everything succeeded is the folder moved into place,
     so a failed generation or verification leaves ``out_dir`` exactly as it was.
     An existing ``out_dir`` must be empty or a previous output (it holds
-    manifest.json): nothing else is ever replaced. With ``parallel``, the report and
-    the figures are made in a second process while the C and CasADi are written and
-    verified. The MuJoCo models (derive/mjcf.py): mujoco/leg.xml, and mujoco/robot.xml
-    for ``robot`` (a derive.robot.Robot whose legs are ``geometry``); a geometry or
-    robot they reject raises before anything is written. Returns the model, the
-    functions, the figures of merit and the seconds of each part (``seconds``).
+    manifest.json): nothing else is ever replaced. With ``parallel``, the figures
+    are drawn in a second process from the kinematics (kinematic_model) while the
+    rest is derived, and the report is written in another while the C and CasADi
+    are written and verified. The MuJoCo models (derive/mjcf.py): mujoco/leg.xml,
+    and mujoco/robot.xml for ``robot`` (a derive.robot.Robot whose legs are
+    ``geometry``); a geometry or robot they reject raises, and nothing is written.
+    Returns the model, the functions, the figures of merit and the seconds of each
+    part (``seconds``).
     """
     out_dir = Path(out_dir)
     if out_dir.exists() and any(out_dir.iterdir()) and not (out_dir / MARKER).is_file():
         raise FileExistsError(f"{out_dir} is not empty and holds no {MARKER}: refusing to replace it")
-    t = time.perf_counter()
-    model = build_model(geometry)
-    seconds = {"derivation": time.perf_counter() - t}
-    from . import mjcf
-    t = time.perf_counter()
-    mujoco_files = mjcf.render(model, robot)
-    seconds["mujoco"] = time.perf_counter() - t
+    t0 = time.perf_counter()
+    first = kinematic_model(geometry)
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.new-", dir=out_dir.parent))
-    second = None
+    drawing = writing = None
     try:
+        if parallel and figures:
+            drawing = _SecondProcess(_figures, first, tmp)
+        model = build_model(geometry, first)
+        seconds = {"derivation": time.perf_counter() - t0}
+        from . import mjcf
+        t = time.perf_counter()
+        mujoco_files = mjcf.render(model, robot)
+        seconds["mujoco"] = time.perf_counter() - t
         if parallel:
-            second = _SecondProcess(_report_and_figures, model, tmp, figures)
+            writing = _SecondProcess(_report, model, tmp, figures)
         t = time.perf_counter()
         files = render_c(model, robot)
         from . import package
@@ -1556,11 +1592,15 @@ def generate(geometry: Geometry, out_dir: str | Path, figures: bool = True, veri
             if not ok:
                 raise VerificationError("the generated code failed its verification (the FAILED lines above)")
         t = time.perf_counter()
-        done = second.wait() if second else _report_and_figures(model, tmp, figures)
-        second = None
-        seconds |= {k: v for k, v in done["seconds"].items()}
+        done = writing.wait() if writing else _report(model, tmp, figures)
+        writing = None
+        drawn = {"merit": None, "seconds": {}}
+        if figures:
+            drawn = drawing.wait() if drawing else _figures(model, tmp)
+        drawing = None
+        seconds |= done["seconds"] | drawn["seconds"]
         seconds["waited for report and figures" if parallel else "report and figures"] = time.perf_counter() - t
-        merit = done["merit"]
+        merit = drawn["merit"]
         for name in PRESERVED:
             if (out_dir / name).is_file():
                 shutil.copy2(out_dir / name, tmp / name)
@@ -1572,8 +1612,9 @@ def generate(geometry: Geometry, out_dir: str | Path, figures: bool = True, veri
         if old is not None:
             shutil.rmtree(old)
     except BaseException:
-        if second is not None:             # it writes into tmp: end it first
-            second.stop()
+        for second in (drawing, writing):         # they write into tmp: end them first
+            if second is not None:
+                second.stop()
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return {"model": model, "functions": c_functions(model), "merit": merit, "seconds": seconds}

@@ -24,6 +24,7 @@ The derivation, in order:
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from fractions import Fraction
@@ -50,6 +51,7 @@ foot_sym = sp.symbols("F_x F_y F_z", real=True)          # a foot position
 FOOT_TARGET = sp.symbols("F_tx F_ty F_tz", real=True)    # the foot point the foot inverse looks for
 
 
+@functools.lru_cache(maxsize=None)       # pure; each Kinematics (the report builds several) asks for the same few
 def _const(value) -> sp.Expr:
     """A structural constant, exact where that stays small (cos 120 deg = -1/2,
     sin 120 deg = sqrt(3)/2), else a 30-digit Float (cos 100 deg): exact forms of

@@ -78,3 +78,21 @@ def test_failed_generation_leaves_folder_as_it_was(tmp_path, monkeypatch):
     after = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
     assert after == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]      # no temporary left behind
+
+
+def test_failed_figures_leave_folder_as_it_was(tmp_path, monkeypatch):
+    """The figures are drawn in a second process while the rest is derived: its
+    failure is raised here, with its message, and changes nothing."""
+    from derive import emit, geometry, plots
+    out = tmp_path / "out"
+    assert generate(ROOT / "geometry" / "default.toml", out).returncode == 0
+    before = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
+
+    def broken(model, folder):
+        raise RuntimeError("plot exploded")
+    monkeypatch.setattr(plots, "figures", broken)
+    with pytest.raises(RuntimeError, match="figures: RuntimeError: plot exploded"):
+        emit.generate(geometry.load(ROOT / "geometry" / "default.toml"), out)
+    after = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    assert after == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]      # no temporary left behind

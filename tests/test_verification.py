@@ -218,6 +218,36 @@ def test_failed_verification_writes_nothing(tmp_path, monkeypatch, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
 
 
+def test_split_verification_is_the_same(generated):
+    """make generate runs the dynamics' checks in a second process (verification.checked
+    with split): the same rows, in the same order, as in one process."""
+    one = V.table(V.checked(V.Context(generated, n=500, n_dyn=60)))
+    two = V.table(V.checked(V.Context(generated, n=500, n_dyn=60), split=True))
+    assert two == one
+    assert any("pmleg_inverse_dynamics" in line for line in two) and any("pmleg_ik" in line for line in two)
+
+
+def test_split_verification_fails_on_either_side(generated, tmp_path):
+    """A wrong expression checked in the second process (the inverse dynamics) and one
+    checked in the first (the Jacobian) each fail the split verification."""
+    for function in ("inverse_dynamics", "jacobian"):
+        ctx = V.Context(generated, n=500, n_dyn=60)
+        folder = tmp_path / function
+        folder.mkdir()
+        ctx.backends["double"] = wrong_c(generated, folder, function, "double")
+        rows = V.checked(ctx, split=True)
+        assert f"pmleg_{function}" in [r.function for r in rows if not r.ok]
+
+
+def test_split_verification_reports_a_crash(generated, monkeypatch):
+    """An error in the second process is raised in the first, with its message."""
+    def crash(ctx, be):
+        raise ZeroDivisionError("on purpose")
+    monkeypatch.setitem(V.CHECKS, "mass_matrix", [("crashes", crash)])
+    with pytest.raises(RuntimeError, match="ZeroDivisionError: on purpose"):
+        V.checked(V.Context(generated, n=500, n_dyn=60), split=True)
+
+
 def test_every_declared_function_has_checks_and_a_wrong_expression():
     """A new function needs its checks (tests/verification.py CHECKS) and, for C, a
     deliberately wrong expression above (MUTATIONS): the checks must be able to fail."""

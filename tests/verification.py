@@ -918,9 +918,19 @@ CHECKS = {
 ONLY_ON = {check_power: {"double", "casadi"}, check_statics: {"double", "casadi"}, check_free_motion: {"double"}}
 
 
-def run(ctx: Context) -> list[Row]:
+#: the functions whose checks a second process runs (verify with ``split``): the
+#: dynamics, whose references (tests/reference/dynamics.py) the others do not share
+DYNAMICS = frozenset({"inverse_dynamics", "inverse_dynamics_multipliers", "leg_update", "foot_force", "energy",
+                      "mass_matrix", "forward_dynamics"})
+
+
+def run(ctx: Context, only=None) -> list[Row]:
+    """The rows of every declared function's checks, in the manifest's order (``only``:
+    of the functions for which it is true, by name)."""
     rows = []
     for f in ctx.manifest["functions"]:
+        if only is not None and not only(f["name"]):
+            continue
         for what, check in CHECKS[f["name"]]:
             cells, info = {}, []
             for kind, be in ctx.backends.items():
@@ -957,10 +967,21 @@ def table(rows: list[Row]) -> list[str]:
     return out
 
 
+def checked(ctx: Context, split: bool = False) -> list[Row]:
+    """run(ctx); with ``split``, the checks of DYNAMICS in a forked process meanwhile
+    (the same points, references and libraries), the rows in the same order."""
+    if not split:
+        return run(ctx)
+    dynamics = _forked(lambda: run(ctx, DYNAMICS.__contains__))
+    rows = run(ctx, lambda name: name not in DYNAMICS) + dynamics()
+    order = {(f["c"] or f["name"]): k for k, f in enumerate(ctx.manifest["functions"])}
+    return sorted(rows, key=lambda r: order[r.function])      # stable: each function's checks keep their order
+
+
 class Verifier:
     """The verification as make generate runs it: ``prepare(folder)`` once the C and
     the manifest are written (the two libraries compile meanwhile), then
-    ``verifier(folder)`` runs every check (verify)."""
+    ``verifier(folder)`` runs every check (verify, the dynamics' in a second process)."""
 
     def __init__(self, quiet: bool = False, label: str | None = None):
         self.quiet, self.label, self.builds = quiet, label, None
@@ -970,16 +991,49 @@ class Verifier:
         self.builds = {scalar: start_library(gen_dir, scalar) for scalar in ("double", "float")}
 
     def __call__(self, gen_dir) -> bool:
-        return verify(gen_dir, self.quiet, self.label, self.builds)
+        return verify(gen_dir, self.quiet, self.label, self.builds, split=True)
 
 
-def verify(gen_dir, quiet: bool = False, label: str | None = None, builds: dict | None = None) -> bool:
+def _forked(work):
+    """work() in a forked process: a function that waits for it and returns its result
+    (or raises its error)."""
+    import multiprocessing
+    import traceback
+    mp = multiprocessing.get_context("fork")
+    receive, send = mp.Pipe(duplex=False)
+
+    def child():
+        try:
+            send.send(("ok", work()))
+        except BaseException as exc:               # noqa: BLE001 (reported to the parent)
+            send.send(("error", f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}"))
+        finally:
+            send.close()
+    proc = mp.Process(target=child, daemon=True)
+    proc.start()
+    send.close()
+
+    def wait():
+        try:
+            kind, value = receive.recv()
+        except EOFError:
+            kind, value = "error", f"the verification's second process died (exit code {proc.exitcode})"
+        proc.join()
+        if kind != "ok":
+            raise RuntimeError(value)
+        return value
+    return wait
+
+
+def verify(gen_dir, quiet: bool = False, label: str | None = None, builds: dict | None = None,
+           split: bool = False) -> bool:
     """Run every check on ``gen_dir`` and print the table (with ``quiet``, only when a
     check fails); True if all pass. A failure names the function, the check, the
-    backend and the figure against its bound."""
+    backend and the figure against its bound. With ``split``, the checks of DYNAMICS
+    run in a forked process meanwhile (the same points, references and libraries)."""
     t = time.perf_counter()
     ctx = Context(gen_dir, builds=builds)
-    rows = run(ctx)
+    rows = checked(ctx, split)
     good = all(r.ok for r in rows)
     if not quiet or not good:
         src = ctx.manifest["geometry"]["source"]
