@@ -757,6 +757,9 @@ def build_model(geometry: Geometry, first: KinematicModel | None = None) -> Mode
     programs["foot_ik_approx"] = (prog, {"x": out})
     prog, out = kin.leg_frame_program()
     programs["leg_frame"] = (prog, {"F_leg": out})
+    if set(programs) != set(PROGRAM_ORDER):
+        raise ValueError(f"programs not in PROGRAM_ORDER (or listed there but not built): "
+                         f"{sorted(set(programs) ^ set(PROGRAM_ORDER))}")
     programs = {name: programs[name] for name in PROGRAM_ORDER}
     core_prog = core_program(k)
     step_level = _level_of_steps(core_prog)
@@ -1496,7 +1499,7 @@ def _figures(model: Model | KinematicModel, folder: Path) -> dict:
 
 
 class _SecondProcess:
-    """``work(*args)`` in a forked process (the machine's second core): ``wait()``
+    """``work(*args)`` in a forked process (beside the main one, on the other core): ``wait()``
     returns its result or re-raises its error here; ``stop()`` ends it."""
 
     def __init__(self, work, *args):
@@ -1514,8 +1517,9 @@ class _SecondProcess:
             finally:
                 send.close()
         self.proc = ctx.Process(target=child, daemon=True)
-        gc.freeze()          # the garbage collector leaves what both share alone: fewer pages copied on write
+        gc.freeze()          # the child's garbage collector leaves what both share alone: fewer pages copied
         self.proc.start()
+        gc.unfreeze()
         send.close()
 
     def wait(self):

@@ -248,6 +248,19 @@ def test_split_verification_reports_a_crash(generated, monkeypatch):
         V.checked(V.Context(generated, n=500, n_dyn=60), split=True)
 
 
+def test_split_verification_ends_its_second_process_on_a_crash(generated, monkeypatch):
+    """A crash in the first process ends the second before the error leaves checked()
+    (the caller may remove the folder it reads)."""
+    import multiprocessing
+
+    def crash(ctx, be):
+        raise ZeroDivisionError("on purpose")
+    monkeypatch.setitem(V.CHECKS, "platform", [("crashes", crash)])
+    with pytest.raises(ZeroDivisionError):
+        V.checked(V.Context(generated, n=500, n_dyn=60), split=True)
+    assert not multiprocessing.active_children()
+
+
 def test_every_declared_function_has_checks_and_a_wrong_expression():
     """A new function needs its checks (tests/verification.py CHECKS) and, for C, a
     deliberately wrong expression above (MUTATIONS): the checks must be able to fail."""

@@ -972,8 +972,12 @@ def checked(ctx: Context, split: bool = False) -> list[Row]:
     (the same points, references and libraries), the rows in the same order."""
     if not split:
         return run(ctx)
-    dynamics = _forked(lambda: run(ctx, DYNAMICS.__contains__))
-    rows = run(ctx, lambda name: name not in DYNAMICS) + dynamics()
+    dynamics, stop = _forked(lambda: run(ctx, DYNAMICS.__contains__))
+    try:
+        rows = run(ctx, lambda name: name not in DYNAMICS) + dynamics()
+    except BaseException:
+        stop()                      # it reads the folder the caller may remove next
+        raise
     order = {(f["c"] or f["name"]): k for k, f in enumerate(ctx.manifest["functions"])}
     return sorted(rows, key=lambda r: order[r.function])      # stable: each function's checks keep their order
 
@@ -995,8 +999,8 @@ class Verifier:
 
 
 def _forked(work):
-    """work() in a forked process: a function that waits for it and returns its result
-    (or raises its error)."""
+    """work() in a forked process: (wait, stop), wait() returning its result (or raising
+    its error), stop() ending it."""
     import multiprocessing
     import traceback
     mp = multiprocessing.get_context("fork")
@@ -1022,7 +1026,12 @@ def _forked(work):
         if kind != "ok":
             raise RuntimeError(value)
         return value
-    return wait
+
+    def stop():
+        if proc.is_alive():
+            proc.terminate()
+        proc.join()
+    return wait, stop
 
 
 def verify(gen_dir, quiet: bool = False, label: str | None = None, builds: dict | None = None,

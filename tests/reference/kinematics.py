@@ -115,9 +115,9 @@ def _null_vector(g):
 def rotation(psi_x, psi_y, psi_z):
     """R = Rx(psi_x) Ry(psi_y) Rz(psi_z), shape (N, 3, 3): _tilt(psi_x, psi_y) times
     Rz(psi_z) (_turned)."""
-    psi_x, psi_y, psi_z = np.broadcast_arrays(
-        *(np.atleast_1d(np.asarray(a)).astype(np.result_type(np.asarray(a), np.float64))
-          for a in (psi_x, psi_y, psi_z)))
+    dtype = np.result_type(*(np.asarray(a) for a in (psi_x, psi_y, psi_z)), np.float64)
+    psi_x, psi_y, psi_z = np.broadcast_arrays(*(np.atleast_1d(np.asarray(a)).astype(dtype)
+                                                for a in (psi_x, psi_y, psi_z)))
     return _turned(_tilt(psi_x, psi_y), np.cos(psi_z), np.sin(psi_z))
 
 
