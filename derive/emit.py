@@ -1498,13 +1498,15 @@ def _figures(model: Model | KinematicModel, folder: Path) -> dict:
     return {"merit": merit, "seconds": {"figures": time.perf_counter() - t}}
 
 
-class _SecondProcess:
-    """``work(*args)`` in a forked process (beside the main one, on the other core): ``wait()``
-    returns its result or re-raises its error here; ``stop()`` ends it."""
+class Forked:
+    """``work(*args)`` in a forked process (beside the main one, on the other core):
+    ``wait()`` returns its result or raises its error here (a RuntimeError naming
+    ``what``, by default the work's name); ``stop()`` ends it. make generate draws
+    the figures and writes the report so; tests/verification.py checks the dynamics."""
 
-    def __init__(self, work, *args):
+    def __init__(self, work, *args, what: str | None = None):
         import multiprocessing
-        self.what = work.__name__.strip("_")
+        self.what = what or work.__name__.strip("_")
         ctx = multiprocessing.get_context("fork")
         self.receive, send = ctx.Pipe(duplex=False)
 
@@ -1526,7 +1528,7 @@ class _SecondProcess:
         try:
             kind, value = self.receive.recv()
         except EOFError:
-            kind, value = "error", f"the second process died (exit code {self.proc.exitcode})"
+            kind, value = "error", f"its process died (exit code {self.proc.exitcode})"
         self.proc.join()
         if kind != "ok":
             raise RuntimeError(f"{self.what}: {value}")
@@ -1566,7 +1568,7 @@ def generate(geometry: Geometry, out_dir: str | Path, figures: bool = True, veri
     drawing = writing = None
     try:
         if parallel and figures:
-            drawing = _SecondProcess(_figures, first, tmp)
+            drawing = Forked(_figures, first, tmp)
         model = build_model(geometry, first)
         seconds = {"derivation": time.perf_counter() - t0}
         from . import mjcf
@@ -1574,7 +1576,7 @@ def generate(geometry: Geometry, out_dir: str | Path, figures: bool = True, veri
         mujoco_files = mjcf.render(model, robot)
         seconds["mujoco"] = time.perf_counter() - t
         if parallel:
-            writing = _SecondProcess(_report, model, tmp, figures)
+            writing = Forked(_report, model, tmp, figures)
         t = time.perf_counter()
         files = render_c(model, robot)
         from . import package

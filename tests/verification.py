@@ -972,11 +972,12 @@ def checked(ctx: Context, split: bool = False) -> list[Row]:
     (the same points, references and libraries), the rows in the same order."""
     if not split:
         return run(ctx)
-    dynamics, stop = _forked(lambda: run(ctx, DYNAMICS.__contains__))
+    from derive.emit import Forked
+    dynamics = Forked(run, ctx, DYNAMICS.__contains__, what="the dynamics' checks")
     try:
-        rows = run(ctx, lambda name: name not in DYNAMICS) + dynamics()
+        rows = run(ctx, lambda name: name not in DYNAMICS) + dynamics.wait()
     except BaseException:
-        stop()                      # it reads the folder the caller may remove next
+        dynamics.stop()             # it reads the folder the caller may remove next
         raise
     order = {(f["c"] or f["name"]): k for k, f in enumerate(ctx.manifest["functions"])}
     return sorted(rows, key=lambda r: order[r.function])      # stable: each function's checks keep their order
@@ -996,42 +997,6 @@ class Verifier:
 
     def __call__(self, gen_dir) -> bool:
         return verify(gen_dir, self.quiet, self.label, self.builds, split=True)
-
-
-def _forked(work):
-    """work() in a forked process: (wait, stop), wait() returning its result (or raising
-    its error), stop() ending it."""
-    import multiprocessing
-    import traceback
-    mp = multiprocessing.get_context("fork")
-    receive, send = mp.Pipe(duplex=False)
-
-    def child():
-        try:
-            send.send(("ok", work()))
-        except BaseException as exc:               # noqa: BLE001 (reported to the parent)
-            send.send(("error", f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}"))
-        finally:
-            send.close()
-    proc = mp.Process(target=child, daemon=True)
-    proc.start()
-    send.close()
-
-    def wait():
-        try:
-            kind, value = receive.recv()
-        except EOFError:
-            kind, value = "error", f"the verification's second process died (exit code {proc.exitcode})"
-        proc.join()
-        if kind != "ok":
-            raise RuntimeError(value)
-        return value
-
-    def stop():
-        if proc.is_alive():
-            proc.terminate()
-        proc.join()
-    return wait, stop
 
 
 def verify(gen_dir, quiet: bool = False, label: str | None = None, builds: dict | None = None,
