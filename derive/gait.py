@@ -24,7 +24,6 @@ The plan (all of it smooth: position, velocity and acceleration continuous):
 
 from __future__ import annotations
 
-import json
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -94,14 +93,14 @@ def offsets(o: Options) -> dict:
     return {leg: a + 0.5 * PAIR[leg] for leg in LEGS}
 
 
-def neutral_feet(lib, robot: Robot, o: Options) -> np.ndarray:
+def neutral_feet(lib, robot: Robot, body_height: float) -> np.ndarray:
     """(4, 3): each foot in the body frame when its leg is untilted with the foot
-    sphere on the ground under the level body at body_height."""
+    sphere on the ground under the level body at ``body_height``."""
     g = mo.leg_struct(lib, robot.leg)
-    st, (F,) = lib.run("pmleg_foot", g, [mo.untilted(robot, o.body_height)[0]], [3])
+    st, (F,) = lib.run("pmleg_foot", g, [mo.untilted(robot, body_height)[0]], [3])
     if np.any(st != 0):
         s = int(st[st != 0][0])
-        raise mo.MotionError(f"--body-height {o.body_height}: the untilted leg cannot put its foot on the ground "
+        raise mo.MotionError(f"--body-height {body_height}: the untilted leg cannot put its foot on the ground "
                              f"(pmleg_foot: {mo.STATUS_NAMES.get(s, s)})")
     return np.array([np.array(m.position) + M.T @ f
                      for m, M, f in zip(robot.mounts, mo.leg_rotations(robot, (0.0, 0.0, 0.0)), F)])
@@ -127,7 +126,7 @@ def plan(lib, robot: Robot, o: Options) -> mo.Plan:
     body[:, 0], body[:, 2] = bx, o.body_height
     body_v, body_a = np.zeros((n, 3)), np.zeros((n, 3))
     body_v[:, 0], body_a[:, 0] = bv, ba
-    home = neutral_feet(lib, robot, o)                    # body frame
+    home = neutral_feet(lib, robot, o.body_height)        # body frame
     off = offsets(o)
     feet, feet_v, feet_a = np.zeros((n, 4, 3)), np.zeros((n, 4, 3)), np.zeros((n, 4, 3))
     stance, weight = np.zeros((n, 4), dtype=bool), np.zeros((n, 4))
@@ -218,12 +217,5 @@ def run(robot: Robot, o: Options, out_dir, generated) -> tuple[int, dict]:
     o = o.checked(robot)
     lib = mo.library(generated, robot)
     motion = mo.evaluate(lib, robot, plan(lib, robot, o))
-    found = mo.problems(motion)
-    info = summary(robot, o, motion, found)
-    text = json.dumps(info, indent=2) + "\n"
-    names = ("gait.csv", "gait.json", "gait.png")
-    if found:
-        mo.write(out_dir, {"gait.json": text}, stale=names)
-        return 1, info
-    mo.write(out_dir, {"gait.csv": mo.csv_text(motion), "gait.json": text, "gait.png": figure(motion, o)})
-    return 0, info
+    info = summary(robot, o, motion, mo.problems(motion))
+    return mo.finish(out_dir, "gait", motion, info, figure(motion, o)), info

@@ -38,7 +38,6 @@ dynamics as gravity (derive/motion.py).
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import asdict, dataclass, replace
 
@@ -142,11 +141,18 @@ def _value(pieces, u) -> np.ndarray:
     return out
 
 
+def _integrals(o: Options, k: float) -> tuple[list, list, list, list]:
+    """The profile f of level k, its excess f - 1 over the weight and that excess
+    integrated once and twice from u = 0 (pieces, as _pieces)."""
+    f = _pieces(o, k)
+    excess = [(u0, u1, p - 1.0) for u0, u1, p in f]
+    once = _integral(excess)
+    return f, excess, once, _integral(once)
+
+
 def _moments(o: Options, k: float) -> tuple[float, float]:
     """I1 = int_0^1 (f - 1) du and I2 = int_0^1 (1 - u) (f - 1) du: v = g T I1, s = g T^2 I2."""
-    excess = [(u0, u1, p - 1.0) for u0, u1, p in _pieces(o, k)]
-    once = _integral(excess)
-    twice = _integral(once)
+    _, _, once, twice = _integrals(o, k)
     return float(once[-1][2](1.0)), float(twice[-1][2](1.0))
 
 
@@ -170,10 +176,7 @@ def push(o: Options, g: float) -> tuple[float, float, float]:
 def body_motion(o: Options, g: float, t) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Body height [m], vertical speed, acceleration and the profile f at times t of the push."""
     k, T, _ = push(o, g)
-    f = _pieces(o, k)
-    excess = [(u0, u1, p - 1.0) for u0, u1, p in f]
-    once = _integral(excess)
-    twice = _integral(once)
+    f, excess, once, twice = _integrals(o, k)
     u = np.clip(np.asarray(t, dtype=float) / T, 0.0, 1.0)
     z0 = o.takeoff_height - o.squat
     return z0 + g * T * T * _value(twice, u), g * T * _value(once, u), g * _value(excess, u), _value(f, u)
@@ -218,9 +221,9 @@ class Centre:
 
     def body(self, Z, guess) -> np.ndarray:
         """The body heights whose centre of mass is at Z (Newton from guess)."""
-        zb = np.array(guess, dtype=float)
+        zb, h = np.array(guess, dtype=float), self.STEP
         for _ in range(30):
-            step = (self(zb) - Z) / self.slopes(zb)[0]
+            step = (self(zb) - Z) / ((self(zb + h) - self(zb - h)) / (2 * h))      # slopes' first, without its c
             zb -= step
             if np.abs(step).max() < 1e-13:
                 break
@@ -241,13 +244,14 @@ def com_push(lib, robot: Robot, o: Options) -> tuple[Options, "Centre"]:
     return replace(o, squat=float(Z1 - Z0)), centre
 
 
-def plan(lib, robot: Robot, o: Options) -> mo.Plan:
+def plan(lib, robot: Robot, o: Options, pushed: tuple | None = None) -> mo.Plan:
     """The push: the ground force m g f(u) of the profile moves the robot's centre of
     mass (not the body: the feet and the platforms stay on the ground, the links move
     at a fraction of the body's speed) from rest to sqrt(2 g h) over its rise; the
-    body follows where it puts the centre of mass (Centre.body)."""
+    body follows where it puts the centre of mass (Centre.body). ``pushed``: the
+    com_push of these arguments, if at hand."""
     g = robot.leg.g
-    oc, centre = com_push(lib, robot, o)
+    oc, centre = pushed or com_push(lib, robot, o)
     _, T, _ = push(oc, g)
     n = max(8, int(math.ceil(o.rate * T - 1e-9)))
     t = np.linspace(0.0, T, n + 1)
@@ -265,7 +269,7 @@ def plan(lib, robot: Robot, o: Options) -> mo.Plan:
     body[:, 2] = z
     body_v, body_a = np.zeros((N, 3)), np.zeros((N, 3))
     body_v[:, 2], body_a[:, 2] = zd, zdd
-    feet = gait.neutral_feet(lib, robot, gait.Options(body_height=o.takeoff_height))   # body frame = world (x, y)
+    feet = gait.neutral_feet(lib, robot, o.takeoff_height)       # body frame = world (x, y)
     feet[:, 2] = robot.foot_radius
     force = np.zeros((N, 4, 3))
     force[:, :, 2] = (o.mass * g * f / 4.0)[:, None]
@@ -348,21 +352,21 @@ def _explain(found: list, motion: mo.Motion, robot: Robot) -> list:
     return found
 
 
+def evaluated(lib, robot: Robot, o: Options) -> tuple[Robot, Options, mo.Motion, list]:
+    """The jump of ``o`` (checked) through the library: (the legs it is evaluated with
+    (leg_robot), the centre of mass's push (com_push), the motion, its problems
+    explained)."""
+    legs = leg_robot(robot, o)
+    pushed = com_push(lib, legs, o)
+    motion = mo.evaluate(lib, legs, plan(lib, legs, o, pushed))
+    return legs, pushed[0], motion, _explain(mo.problems(motion), motion, robot)
+
+
 def run(robot: Robot, o: Options, out_dir, generated) -> tuple[int, dict]:
     """Plan, evaluate and write DIR/jump.csv, jump.json, jump.png; (exit code, summary).
     With problems: jump.json only (its problems), exit code 1."""
     o = o.checked(robot)
-    lib = mo.library(generated, robot)
-    legs = leg_robot(robot, o)
-    oc, _ = com_push(lib, legs, o)
-    motion = mo.evaluate(lib, legs, plan(lib, legs, o))
-    found = _explain(mo.problems(motion), motion, robot)
+    legs, oc, motion, found = evaluated(mo.library(generated, robot), robot, o)
     info = summary(legs, o, motion, found, oc)
-    text = json.dumps(info, indent=2) + "\n"
-    names = ("jump.csv", "jump.json", "jump.png")
-    if found:
-        mo.write(out_dir, {"jump.json": text}, stale=names)
-        return 1, info
-    mo.write(out_dir, {"jump.csv": mo.csv_text(motion), "jump.json": text, "jump.png": figure(legs, motion, o)})
-    return 0, info
+    return mo.finish(out_dir, "jump", motion, info, figure(legs, motion, o)), info
 

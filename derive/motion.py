@@ -372,6 +372,19 @@ def columns_doc() -> dict:
     return {c: {"unit": UNITS[c], **({"meaning": DOCS[c]} if c in DOCS else {})} for c in COLUMNS}
 
 
+def finish(out_dir, what: str, motion: "Motion", info: dict, figure) -> int:
+    """An application's output: DIR/<what>.csv, <what>.json (``info``) and <what>.png
+    (``figure``, a callable writing it), exit code 0; with problems (info["problems"])
+    the JSON alone, exit code 1."""
+    names = tuple(f"{what}.{ext}" for ext in ("csv", "json", "png"))
+    text = json.dumps(info, indent=2) + "\n"
+    if info["problems"]:
+        write(out_dir, {names[1]: text}, stale=names)
+        return 1
+    write(out_dir, {names[0]: csv_text(motion), names[1]: text, names[2]: figure})
+    return 0
+
+
 def write(out_dir, files: dict, stale=()) -> None:
     """Write ``files`` (name -> str or bytes, or a callable writing the file given its
     path) into ``out_dir``, all or nothing: into a fresh folder beside it first, then

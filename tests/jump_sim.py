@@ -58,10 +58,7 @@ def jump_motion(options=None, folder: Path = GENERATED):
     from derive.robot import load as load_robot
     robot = load_robot(ROOT / "geometry" / "robot.toml")
     o = (options or jump.Options(mass=robot.mass)).checked(robot)
-    lib = mo.library(folder, robot)
-    legs = jump.leg_robot(robot, o)
-    m = mo.evaluate(lib, legs, jump.plan(lib, legs, o))
-    found = mo.problems(m)
+    _, _, m, found = jump.evaluated(mo.library(folder, robot), robot, o)
     if found:
         raise RuntimeError("the jump's plan has problems: " + "; ".join(mo.describe(p) for p in found))
     return robot, o, m
@@ -188,13 +185,15 @@ def envelope_height(robot, o, folder: Path = GENERATED, lo: float = 0.0, hi: flo
     sample inside the motor envelope (bisection), and its actuators' figures."""
     from derive import jump, motion as mo
     lib = mo.library(folder, robot)
-    legs = jump.leg_robot(robot, o)
+    seen = {}
 
     def inside(h):
-        p = replace(o, height=h).checked(robot)
-        mot = mo.evaluate(lib, legs, jump.plan(lib, legs, p))
-        a = mo.actuators(robot, mot)
-        return not mo.problems(mot) and all(v["inside_envelope"] for v in a.values()), a
+        """(inside, the actuators' figures) of the jump of height h, each evaluated once."""
+        if h not in seen:
+            _, _, mot, found = jump.evaluated(lib, robot, replace(o, height=h).checked(robot))
+            a = mo.actuators(robot, mot)
+            seen[h] = (not found and all(v["inside_envelope"] for v in a.values()), a)
+        return seen[h]
     hi = hi or o.height
     if inside(hi)[0]:
         return hi, inside(hi)[1]
@@ -218,9 +217,7 @@ def figures(robot, o) -> dict:
 
     def one(p):
         p = p.checked(robot)
-        legs = jump.leg_robot(robot, p)
-        mot = mo.evaluate(lib, legs, jump.plan(lib, legs, p))
-        found = jump._explain(mo.problems(mot), mot, robot)
+        legs, _, mot, found = jump.evaluated(lib, robot, p)
         return mot, jump.summary(legs, p, mot, found)
     for name, p in (("constant", replace(o, profile="constant")),
                     ("massless", replace(o, profile="constant", massless=True))):
