@@ -278,10 +278,9 @@ def plan(lib, robot: Robot, o: Options, pushed: tuple | None = None) -> mo.Plan:
 
 
 # --- output ------------------------------------------------------------------------------------
-def summary(robot: Robot, o: Options, motion: mo.Motion, found: list, oc: Options | None = None) -> dict:
-    """jump.json; ``oc`` the centre of mass's push (com_push; default: the body's)."""
+def summary(robot: Robot, o: Options, motion: mo.Motion, found: list, oc: Options) -> dict:
+    """jump.json; ``oc`` the centre of mass's push (com_push)."""
     g = robot.leg.g
-    oc = oc or o
     k, T, v = push(oc, g)
     lo, hi = stroke(robot)
     total = motion.plan.force[:, :, 2].sum(axis=1)

@@ -217,8 +217,8 @@ def figures(robot, o) -> dict:
 
     def one(p):
         p = p.checked(robot)
-        legs, _, mot, found = jump.evaluated(lib, robot, p)
-        return mot, jump.summary(legs, p, mot, found)
+        legs, oc, mot, found = jump.evaluated(lib, robot, p)
+        return mot, jump.summary(legs, p, mot, found, oc)
     for name, p in (("constant", replace(o, profile="constant")),
                     ("massless", replace(o, profile="constant", massless=True))):
         mot, d = one(p)
