@@ -84,6 +84,10 @@ def main(argv=None) -> int:
     jump.add_argument("--massless", action="store_true",
                       help="legs of zero masses and inertias (the check against the report's estimate)")
     args = parser.parse_args(argv)
+    if args.command == "gait":             # the applications run the generated C: no SymPy
+        return gait_command(args)
+    if args.command == "jump":
+        return jump_command(args)
 
     from .emit import VerificationError, generate
     from .geometry import GeometryError, load
@@ -92,10 +96,6 @@ def main(argv=None) -> int:
         return inspect(args)
     if args.command == "docs":
         return docs(args.check)
-    if args.command == "gait":
-        return gait_command(args)
-    if args.command == "jump":
-        return jump_command(args)
 
     start = time.perf_counter()
     verify = None

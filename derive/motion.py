@@ -38,6 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import api
 from .geometry import PARAMETERS
 from .robot import LEGS, Robot
 
@@ -54,8 +55,7 @@ DOCS = {"foot_x": "foot centre in the leg's base frame", "z": "task coordinates 
         "f_x": "force the ground exerts on the foot, in the leg's base frame",
         "tau_1": "actuator torque, positive increasing theta_i", "phase": "stance or swing",
         "status": "pmleg status of the sample (0 = PMLEG_OK)"}
-STATUS_NAMES = {0: "PMLEG_OK", -1: "PMLEG_E_INPUT", -2: "PMLEG_E_UNREACHABLE", -3: "PMLEG_E_SINGULAR",
-                -4: "PMLEG_E_NOCONVERGE"}
+STATUS_NAMES = {value: f"PMLEG_{name}" for name, value, _ in api.STATUSES}
 #: a sample is near a singularity where 1/cond(J diag(l1 + l2, 1, 1)) is below this
 NEAR_SINGULAR = 2e-3
 #: the step of the second difference of the foot map along xd: |h xd|_inf = FOOT_STEP
@@ -167,8 +167,6 @@ def leg_com(lib, geometry, g, x) -> np.ndarray:
                  axis=1)                    # R e_z for R = Rx(psi_x) Ry(psi_y) Rz(psi_z)
     plat = pose[:, :3] + g.dp * w
     mass = 3 * g.m1 + 3 * g.m2 + g.mp
-    if mass == 0.0:                         # massless legs: no momentum of their own
-        return np.where(((s1 == 0) & (s2 == 0))[:, None], 0.0, np.nan) * np.ones((len(x), 3))
     com = (g.m1 * lower.sum(axis=1) + g.m2 * upper.sum(axis=1) + g.mp * plat) / mass
     return np.where(((s1 == 0) & (s2 == 0))[:, None], com, np.nan)
 
@@ -222,7 +220,7 @@ def evaluate(lib, robot: Robot, plan: Plan) -> Motion:
     for k, M in enumerate(leg_rotations(robot, rpy)):
         good = status[:, k] == OK
         reason[~good, k] = "pmleg_body_ik"
-        xs = np.where(good[:, None], x[:, k], lib_home(lib, g))
+        xs = np.where(good[:, None], x[:, k], home_point(g))
         dF = (plan.feet_v[:, k] - plan.body_v) @ M.T
         d2F = (plan.feet_a[:, k] - plan.body_a) @ M.T
         s1, (F,) = lib.run("pmleg_foot", g, [xs], [3])
@@ -280,7 +278,7 @@ def _inverse_dynamics(lib, g, x, xd, xdd, f, base_az):
     return status, tau
 
 
-def lib_home(lib, g) -> np.ndarray:
+def home_point(g) -> np.ndarray:
     """A harmless stand-in task point for samples whose body_ik failed (never written)."""
     r = g.b - g.p
     z = -(math.sqrt((g.l1 + g.l2) ** 2 - r * r) + math.sqrt(max(0.0, (g.l2 - g.l1) ** 2 - r * r))) / 2

@@ -85,8 +85,7 @@ def trot(folder: Path, frames_per_second: float = 0.0, size=(320, 240)) -> tuple
     from derive import robot as robot_file
     mj = S.mujoco()
     info = json.loads((folder / "gait.json").read_text())
-    robot = robot_file.load(ROOT / info["robot"]) if not Path(info["robot"]).is_absolute() \
-        else robot_file.load(info["robot"])
+    robot = robot_file.load(ROOT / info["robot"])          # an absolute path stays itself
     cols = read_csv(folder / "gait.csv")
     n = len(cols["t"]) // 4
     t_plan = cols["t"][::4]

@@ -40,7 +40,8 @@ from pathlib import Path
 
 import numpy as np
 
-from tests.simulate import DOCS, GENERATED, LEGS, ROOT, adr, leg_qpos, library, load, mujoco, set_leg
+from tests.simulate import (DOCS, GENERATED, LEGS, ROOT, adr, leg_qpos, library, load, loop_violation, motors_only,
+                            mujoco, set_leg)
 
 #: seconds the squat is held before the push
 SETTLE = 0.1
@@ -82,9 +83,8 @@ class Result:
 
 def simulate(robot, o, motion, variant: str = "plan", folder: Path = GENERATED, flight: float = FLIGHT) -> Result:
     mj = mujoco()
-    from derive.mjcf import SERVO_GROUP
     m, d = load("robot", folder)
-    m.opt.disableactuator = 1 << SERVO_GROUP
+    motors_only(m)
     motors = [m.actuator(f"{leg}_motor_{i}").id for leg in LEGS for i in (1, 2, 3)]
     if variant == "plan":
         for k in motors:
@@ -144,8 +144,7 @@ def simulate(robot, o, motion, variant: str = "plan", folder: Path = GENERATED, 
             g1, g2 = int(c_.geom1), int(c_.geom2)
             if ground in (g1, g2):
                 touching |= {g1, g2} & feet
-        for k_ in range(m.neq):
-            viol = max(viol, float(np.linalg.norm(d.site_xpos[m.eq_obj1id[k_]] - d.site_xpos[m.eq_obj2id[k_]])))
+        viol = max(viol, loop_violation(m, d))
         hist.append((d.time - SETTLE, float(body.xpos[2]), float(d.qvel[root_v + 2]),
                      float(d.subtree_linvel[bid][2]), len(touching), float(np.abs(u).max())))
         if tp > T + 0.05 and touching and hist[-2][4] == 0:

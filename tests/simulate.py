@@ -152,12 +152,10 @@ def random_poses(n: int, seed: int = 12, tilt: float = 0.3) -> np.ndarray:
 
 
 def home_x(lib) -> np.ndarray:
-    """pmleg's home pose x = (z_home, 0, 0), z_home by its formula (docs/conventions.md)
-    for the library's default geometry."""
-    g = lib.default
-    r = g.b - g.p
-    return np.array([-(math.sqrt((g.l1 + g.l2) ** 2 - r * r) + math.sqrt(max(0.0, (g.l2 - g.l1) ** 2 - r * r))) / 2,
-                     0.0, 0.0])
+    """pmleg's home pose x = (z_home, 0, 0) of the library's default geometry, by the
+    reference's formula (tests/reference/kinematics.py home, docs/conventions.md)."""
+    from tests.reference import kinematics as ref
+    return ref.home(lib.default)
 
 
 # --- statics -----------------------------------------------------------------------------------
