@@ -72,7 +72,7 @@ def energies(layout: kin.Layout, k: kin.Kinematics | None = None) -> dyn.Energie
     """derive.dynamics.energies of a layout (``k``: its Kinematics, if at hand), derived
     once per process: the report's quantities and the audit of the report's printed
     equations (derive.report_equations) both read them. Shared: do not modify."""
-    return _derived("energies", layout, lambda: dyn.energies(k or kin.Kinematics(layout)))
+    return dyn._energies(k or kin.Kinematics(layout))
 
 
 def lagrange_terms(layout: kin.Layout, k: kin.Kinematics | None = None) -> tuple:

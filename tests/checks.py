@@ -65,6 +65,13 @@ def trajectory_derivatives(fun, x, xd, xdd, jerk=None):
     return v.astype(float), a.astype(float)
 
 
+def masses_of(g):
+    """The reference's masses (tests/reference/dynamics.py) of a library's geometry struct."""
+    from tests.reference import dynamics as rdyn
+    return rdyn.Masses.from_values(m1=g.m1, m2=g.m2, mp=g.mp, d1=g.d1, d2=g.d2, dp=g.dp, i1=g.i1, i2=g.i2,
+                                   ip=list(g.ip), g=g.g)
+
+
 def type2_point(G, z: float = -0.219, lo: float = 0.5, hi: float = 1.15) -> np.ndarray:
     """A task point on the type-2 locus (det J_x = 0 at fixed theta), found by
     bisection in psi_y at psi_x = 0 with the reference; the defaults bracket the

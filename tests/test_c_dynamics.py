@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from tests import workspace
-from tests.checks import trajectory_derivatives, type2_point
+from tests.checks import masses_of, trajectory_derivatives, type2_point
 from tests.pmleg_c import E_INPUT, E_SINGULAR, E_UNREACHABLE, OK
 from tests.reference import kinematics as ref
 
@@ -183,12 +183,6 @@ def test_singular_at_type1_and_type2(checker):
     assert workspace.type2_measure(G, x_off)[0] > 1e-3
     st, _ = checker.c.run("pmleg_inverse_dynamics", checker.g, [x_off, zero, zero, zero], [3])
     assert st[0] == OK
-
-
-def masses_of(g):
-    from tests.reference import dynamics as rdyn
-    return rdyn.Masses.from_values(m1=g.m1, m2=g.m2, mp=g.mp, d1=g.d1, d2=g.d2, dp=g.dp, i1=g.i1, i2=g.i2,
-                                   ip=list(g.ip), g=g.g)
 
 
 def test_against_hand_written_c(checker, states):

@@ -11,7 +11,7 @@ import pytest
 
 from tests import verification as V
 from tests import workspace
-from tests.checks import type2_point
+from tests.checks import masses_of, type2_point
 from tests.pmleg_c import D3, E_INPUT, E_SINGULAR, E_UNREACHABLE, OK, PmlegC
 from tests.reference import dynamics as rdyn
 from tests.reference import kinematics as ref
@@ -69,15 +69,9 @@ def test_mass_matrix_is_the_kinetic_energy_and_spd(checker, states):
     M = M[st == OK].reshape(-1, 3, 3)
     assert np.array_equal(M, np.swapaxes(M, 1, 2))
     assert np.linalg.eigvalsh(M).min(axis=1).min() > 0
-    T, _ = rdyn.energy(checker.G, _masses(checker), x[st == OK][:2000], xd[st == OK][:2000])
+    T, _ = rdyn.energy(checker.G, masses_of(checker.g), x[st == OK][:2000], xd[st == OK][:2000])
     got = 0.5 * np.einsum("ni,nij,nj->n", xd[st == OK][:2000], M[:2000], xd[st == OK][:2000])
     assert (np.abs(got - T) / T).max() <= 1e-9
-
-
-def _masses(checker):
-    g = checker.g
-    return rdyn.Masses.from_values(m1=g.m1, m2=g.m2, mp=g.mp, d1=g.d1, d2=g.d2, dp=g.dp, i1=g.i1, i2=g.i2,
-                                   ip=list(g.ip), g=g.g)
 
 
 def test_mass_matrix_against_the_inverse_dynamics(checker, states):

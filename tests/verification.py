@@ -834,7 +834,7 @@ def _body_ik_case(ctx, n: int = 300, seed: int = 41):
 
 def check_leg_frame(ctx, be):
     legs, values, mounts, yaws = test_robot(ctx)
-    body, feet, _ = ctx.cached(("body_ik", be.kind), lambda: _body_ik_case(ctx))
+    body, feet, _ = ctx.cached("body_ik", lambda: _body_ik_case(ctx))
     e = 0.0
     for k in range(4):
         st, (F,) = be.call("leg_frame", body, feet[:, 3 * k: 3 * k + 3], np.tile(mounts[k], (len(body), 1)),
@@ -849,7 +849,7 @@ def check_body_ik(ctx, be):
     leg's outputs untouched and the return value the first failing leg's status
     (CasADi marks a failing leg by NaN)."""
     legs, values, mounts, yaws = test_robot(ctx)
-    body, feet, (x_r, th_r, st_r) = ctx.cached(("body_ik", be.kind), lambda: _body_ik_case(ctx))
+    body, feet, (x_r, th_r, st_r) = ctx.cached("body_ik", lambda: _body_ik_case(ctx))
     body, feet = be.seen(body), be.seen(feet)
     gates = []
     if be.kind == "casadi":

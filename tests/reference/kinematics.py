@@ -155,14 +155,6 @@ def _platform_rows(g, dtype):
     return K, K @ _null_vector(g).astype(dtype)
 
 
-def _g_psi_z(g, psi_x, psi_y, psi_z):
-    """g(psi_z) = sum_i w_i n_i . (R(psi_x, psi_y, psi_z) p c_i), shape (N,).
-
-    The O7 part of n_i . S_i drops out because sum_i w_i n_i = 0."""
-    R = rotation(psi_x, psi_y, psi_z)
-    return R.reshape(len(R), 9) @ _platform_rows(g, R.dtype.type)[1]
-
-
 def _platform(g, x):
     """(pose (N, 6), R (N, 3, 3)) of task points x (platform)."""
     x = _rows(x)
@@ -173,7 +165,8 @@ def _platform(g, x):
     ones, zeros = np.ones_like(z), np.zeros_like(z)
     P = T.reshape(-1, 9) @ wK
     Q = _turned(T, zeros, ones).reshape(-1, 9) @ wK
-    Q0 = _g_psi_z(g, 0.0, 0.0, np.pi / 2.0)[0]
+    eye = np.eye(3, dtype=K.dtype)[None]                    # Q at zero tilt (T = I)
+    Q0 = _turned(eye, np.zeros(1, K.dtype), np.ones(1, K.dtype)).reshape(9) @ wK
     sigma = np.sign(Q0)
     if sigma == 0.0:
         raise ValueError("degenerate layout: Q(psi_x = psi_y = 0) = 0")
