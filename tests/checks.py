@@ -65,6 +65,22 @@ def trajectory_derivatives(fun, x, xd, xdd, jerk=None):
     return v.astype(float), a.astype(float)
 
 
+def edited(text: str, **values) -> str:
+    """A TOML file's text with the first line assigning each key set to its value
+    (None: that line removed); every key must be there."""
+    out, left = [], dict(values)
+    for line in text.splitlines():
+        key = line.split("=")[0].strip()
+        if key in left:
+            value = left.pop(key)
+            if value is None:
+                continue
+            line = f"{key} = {value}"
+        out.append(line)
+    assert not left, f"not in the file: {sorted(left)}"
+    return "\n".join(out) + "\n"
+
+
 def masses_of(g):
     """The reference's masses (tests/reference/dynamics.py) of a library's geometry struct."""
     from tests.reference import dynamics as rdyn

@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from derive import geometry as geo
+from tests import checks
 from derive.kinematics import check_workspace
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -16,14 +17,7 @@ DEFAULT = (ROOT / "geometry" / "default.toml").read_text()
 
 def edited(key, value):
     """The default file with one line's value replaced (or the line removed)."""
-    lines = []
-    for line in DEFAULT.splitlines():
-        if line.split("=")[0].strip() == key:
-            if value is None:
-                continue
-            line = f"{key} = {value}"
-        lines.append(line)
-    return "\n".join(lines) + "\n"
+    return checks.edited(DEFAULT, **{key: value})
 
 
 def test_default_loads():

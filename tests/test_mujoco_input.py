@@ -11,6 +11,7 @@ import pytest
 
 from derive import robot as rob
 from derive.geometry import GeometryError
+from tests import checks
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT = (ROOT / "geometry" / "default.toml").read_text()
@@ -19,16 +20,7 @@ ROBOT = (ROOT / "geometry" / "robot.toml").read_text()
 
 def edited(text, key, value):
     """``text`` with the first line assigning ``key`` set to ``value`` (None: removed)."""
-    out, done = [], False
-    for line in text.splitlines():
-        if not done and line.split("=")[0].strip() == key:
-            done = True
-            if value is None:
-                continue
-            line = f"{key} = {value}"
-        out.append(line)
-    assert done, key
-    return "\n".join(out) + "\n"
+    return checks.edited(text, **{key: value})
 
 
 def run(tmp_path, geometry_text=DEFAULT, robot_text=None):
@@ -55,8 +47,7 @@ def assert_rejected(r, tmp_path, *words):
 
 def test_home_pose_that_does_not_assemble(tmp_path):
     """A valid geometry (its workspace is not empty) whose home pose leaves limb 2 open."""
-    text = edited(edited(edited(edited(DEFAULT, "limb_angles_deg", "[0.0, 100.0, 200.0]"), "p", "0.14"), "l1", "0.01"),
-                  "d1", "0.005")
+    text = checks.edited(DEFAULT, limb_angles_deg="[0.0, 100.0, 200.0]", p="0.14", l1="0.01", d1="0.005")
     r = run(tmp_path, text)
     assert_rejected(r, tmp_path, "leg.toml: l1, l2, b, p:", "home pose", "does not assemble", "limb 2 cannot close")
 

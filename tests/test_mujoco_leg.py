@@ -139,9 +139,9 @@ def test_other_layout(tmp_path):
     agree with its own pmleg_inverse_dynamics."""
     import subprocess
     import sys
-    text = (S.ROOT / "geometry" / "default.toml").read_text()
-    text = text.replace("limb_angles_deg     = [0.0, 120.0, 240.0]", "limb_angles_deg     = [30.0, 140.0, 260.0]")
-    text = text.replace("platform_angles_deg = [0.0, 120.0, 240.0]", "platform_angles_deg = [20.0, 135.0, 250.0]")
+    from tests.checks import edited
+    text = edited((S.ROOT / "geometry" / "default.toml").read_text(), limb_angles_deg="[30.0, 140.0, 260.0]",
+                  platform_angles_deg="[20.0, 135.0, 250.0]")
     (tmp_path / "layout.toml").write_text(text)
     out = tmp_path / "out"
     r = subprocess.run([sys.executable, "-m", "derive", "generate", "--geometry", str(tmp_path / "layout.toml"),

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from derive import api
+from tests import checks
 from tests import verification as V
 from tests import workspace
 
@@ -22,11 +23,7 @@ DEFAULT = (ROOT / "geometry" / "default.toml").read_text()
 
 def geometry_text(**values) -> str:
     """The default geometry file with some values replaced."""
-    lines = []
-    for line in DEFAULT.splitlines():
-        key = line.split("=")[0].strip()
-        lines.append(f"{key} = {values[key]}" if key in values else line)
-    return "\n".join(lines) + "\n"
+    return checks.edited(DEFAULT, **values)
 
 
 #: Legs the default tests do not cover: other limb layouts (one with asymmetric
