@@ -26,6 +26,7 @@ The model of one leg (docs/simulation.md):
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -101,6 +102,13 @@ def yaw_quat(deg: float) -> np.ndarray:
     return np.array([math.cos(a / 2), 0.0, 0.0, math.sin(a / 2)])
 
 
+@functools.lru_cache(maxsize=16)
+def _numeric(prog, outputs: tuple):
+    """kin.numeric of a program's outputs, built once per program and outputs (leg.xml
+    and robot.xml evaluate the same ones)."""
+    return kin.numeric(prog, list(outputs))
+
+
 class LegState:
     """A leg's configuration at task points x (N, 3), from the derivation's programs:
     theta, phi, pose, Delta / (A^2 + B^2) per limb, and MuJoCo's qpos of the leg."""
@@ -111,11 +119,11 @@ class LegState:
         prog, out = model.programs["ik"]
         keys = list(out["theta"]) + list(out["phi"]) + list(out["Delta"]) + list(out["R2"])
         with np.errstate(all="ignore"):
-            vals = np.array(kin.numeric(prog, keys)(g.params(), x[:, 0], x[:, 1], x[:, 2]))
+            vals = np.array(_numeric(prog, tuple(keys))(g.params(), x[:, 0], x[:, 1], x[:, 2]))
         self.theta, self.phi = vals[0:3].T, vals[3:6].T
         self.margin = (vals[6:9] / vals[9:12]).T               # sin^2(delta_i), 0 at type 1
         pprog, pout = model.programs["platform"]
-        self.pose = np.array(kin.numeric(pprog, pout["pose"])(g.params(), x[:, 0], x[:, 1], x[:, 2])).T
+        self.pose = np.array(_numeric(pprog, tuple(pout["pose"]))(g.params(), x[:, 0], x[:, 1], x[:, 2])).T
         self.x = x
         self.alpha = np.radians(g.limb_angles_deg)
 
@@ -157,7 +165,7 @@ def static_torques(model, x, f_foot) -> np.ndarray:
     prog, out = model.programs["dynamics"]
     x, f = np.atleast_2d(x).astype(float), np.atleast_2d(f_foot).astype(float)
     z = np.zeros(len(x))
-    vals = kin.numeric(prog, list(out["tau"]))(model.geometry.params(), *x.T, z, z, z, z, z, z, *f.T, z, z, z)
+    vals = _numeric(prog, tuple(out["tau"]))(model.geometry.params(), *x.T, z, z, z, z, z, z, *f.T, z, z, z)
     return np.array(vals).T
 
 
@@ -166,19 +174,19 @@ def home(model) -> np.ndarray:
     return np.array([float(kin.numeric(prog, out["z_home"])(model.geometry.params())[0]), 0.0, 0.0])
 
 
-def _assembles(model, x, what: str, source: str, key: str, error=GeometryError) -> LegState:
+def _assembles(model, x, what: str, source: str, key: str) -> LegState:
     st = LegState(model, x)
-    worst = float(np.nanmin(np.where(np.isfinite(st.margin), st.margin, -np.inf)))
-    if not worst >= ASSEMBLY_MARGIN:
-        i = int(np.argmin(np.where(np.isfinite(st.margin), st.margin, -np.inf)[0]))
+    margin = np.where(np.isfinite(st.margin), st.margin, -np.inf)
+    if not float(margin.min()) >= ASSEMBLY_MARGIN:
+        i = int(np.argmin(margin[0]))
         why = (f"limb {i + 1} cannot close (Delta_{i + 1} < 0)" if not st.margin[0, i] >= 0 else
                f"limb {i + 1} is at a type-1 singularity (sin^2 of its link angle {st.margin[0, i]:.3g} < "
                f"{ASSEMBLY_MARGIN:g})")
-        raise error(key, f"{what} does not assemble: {why}; no MuJoCo model is written", source)
+        raise GeometryError(key, f"{what} does not assemble: {why}; no MuJoCo model is written", source)
     return st
 
 
-def _leg_bodies(g: Geometry, prefix: str, foot_radius: float, friction: float | None) -> dict:
+def _leg_bodies(g: Geometry, prefix: str, foot_radius: float, friction: str | None) -> dict:
     """What the macros of templates/mjcf.jinja print for one leg (all numbers as text)."""
     al, be = np.radians(g.limb_angles_deg), np.radians(g.platform_angles_deg)
     s = LINK_AXIAL_INERTIA
@@ -196,7 +204,7 @@ def _leg_bodies(g: Geometry, prefix: str, foot_radius: float, friction: float | 
                          "ball": limbs[0]["platform_joint"], "com": vec(0, 0, g.dp), "mass": num(g.mp),
                          "inertia": vec(*g.ip), "radius": num(g.p), "leg_end": vec(0, 0, -g.leg),
                          "foot_radius": num(foot_radius),
-                         "friction": None if friction is None else vec(friction, 0.005, 0.0001)},
+                         "friction": friction},
             "link_radius": num(0.006), "base_radius": num(g.b)}
 
 
@@ -218,17 +226,17 @@ def leg_xml(model, banner: dict) -> str:
     tau = static_torques(model, x, np.zeros(3))[0]
     key = {"qpos": vec(*st.qpos(0)), "ctrl": vec(*tau, *st.theta[0]), "z": num(x[0])}
     return _render("leg.xml.jinja", banner=banner, leg=_leg_bodies(g, "", LEG_FOOT_RADIUS, None),
-                   servo={k: num(v) for k, v in LEG_SERVO.items()}, motor_range=None, servo_range=None,
+                   servo={k: num(v) for k, v in LEG_SERVO.items()}, torque_range=None,
                    key=key, **_common(g))
 
 
-def stand(model, r: Robot) -> dict:
+def stand(model, r: Robot) -> list[dict]:
     """The keyframe stand: every leg untilted with its foot on the ground, the body
     level at the stand height; the foot forces that hold the robot (vertical, the
     smallest that balance its weight about its centre of mass) and the torques that
-    hold each leg with its foot force (the derivation's dynamics, evaluated)."""
+    hold each leg with its foot force (the derivation's dynamics, evaluated). Per leg:
+    its qpos, those torques (the motors' ctrl) and theta (the servos' targets)."""
     g = r.leg
-    per_leg = []
     zf = r.foot_radius - r.stand_height - np.array([m.position[2] for m in r.mounts])    # foot centre, leg frame
     x = np.stack([zf + g.leg, np.zeros(4), np.zeros(4)], axis=1)
     st = LegState(model, x)
@@ -261,9 +269,7 @@ def stand(model, r: Robot) -> dict:
         k, i = np.unravel_index(int(np.argmax(np.abs(tau))), tau.shape)
         raise RobotError("stall_torque", f"holding the stand needs {worst:.4g} N m at {LEGS[k]} theta_{i + 1}, "
                          f"more than the stall torque {r.stall_torque!r} N m", r.source)
-    for k, m in enumerate(r.mounts):
-        per_leg.append({"qpos": st.qpos(k), "tau": tau[k], "theta": st.theta[k], "x": x[k], "f_z": fz[k]})
-    return {"legs": per_leg, "feet": feet, "com": com, "total": total, "x": x}
+    return [{"qpos": st.qpos(k), "tau": tau[k], "theta": st.theta[k]} for k in range(len(r.mounts))]
 
 
 def robot_xml(model, r: Robot, banner: dict) -> str:
@@ -271,10 +277,11 @@ def robot_xml(model, r: Robot, banner: dict) -> str:
     keyframe ``stand``."""
     from .emit import _render
     g = r.leg
-    s = stand(model, r)
+    held = stand(model, r)
+    friction = vec(r.friction, 0.005, 0.0001)
     legs = []
     for m in r.mounts:
-        leg = _leg_bodies(g, f"{m.name}_", r.foot_radius, r.friction)
+        leg = _leg_bodies(g, f"{m.name}_", r.foot_radius, friction)
         leg |= {"name": m.name, "mount": vec(*m.position), "yaw": vec(*yaw_quat(m.yaw_deg))}
         legs.append(leg)
     L, W, H = r.body_size
@@ -282,12 +289,12 @@ def robot_xml(model, r: Robot, banner: dict) -> str:
     body = {"half": vec(L / 2, W / 2, H / 2), "mass": num(M),
             "inertia": vec(M * (W * W + H * H) / 12, M * (L * L + H * H) / 12, M * (L * L + W * W) / 12),
             "height": num(r.stand_height)}
-    qpos = [0.0, 0.0, r.stand_height, 1.0, 0.0, 0.0, 0.0] + [v for leg in s["legs"] for v in leg["qpos"]]
-    ctrl = [v for leg in s["legs"] for v in list(leg["tau"]) + list(leg["theta"])]
+    qpos = [0.0, 0.0, r.stand_height, 1.0, 0.0, 0.0, 0.0] + [v for leg in held for v in leg["qpos"]]
+    ctrl = [v for leg in held for v in list(leg["tau"]) + list(leg["theta"])]
     lim = num(r.stall_torque)
     return _render("robot.xml.jinja", banner=banner, legs=legs, body=body,
-                   servo={"kp": num(r.servo_kp), "kv": num(r.servo_kv)}, motor_range=f"-{lim} {lim}",
-                   servo_range=f"-{lim} {lim}", friction=vec(r.friction, 0.005, 0.0001),
+                   servo={"kp": num(r.servo_kp), "kv": num(r.servo_kv)}, torque_range=f"-{lim} {lim}",
+                   friction=friction,
                    key={"qpos": vec(*qpos), "ctrl": vec(*ctrl)}, **_common(g))
 
 
