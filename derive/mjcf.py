@@ -102,6 +102,18 @@ def yaw_quat(deg: float) -> np.ndarray:
     return np.array([math.cos(a / 2), 0.0, 0.0, math.sin(a / 2)])
 
 
+def joint_qpos(theta, phi, pose, alpha_1: float) -> list:
+    """MuJoCo's qpos of a leg at one configuration (theta, phi, pose = O7, psi), in the
+    order of the joints in the model: theta_1, phi_1 - theta_1, ball_1 (w, x, y, z),
+    theta_2, phi_2 - theta_2, theta_3, phi_3 - theta_3. The ball joint's quaternion is
+    the platform's R relative to limb 1's upper link, whose frame is Rz(alpha_1)
+    Ry(phi_1) in the base frame."""
+    R = rot_x(pose[3]) @ rot_y(pose[4]) @ rot_z(pose[5])
+    ball = quat((rot_z(alpha_1) @ rot_y(phi[0])).T @ R)
+    rel = [math.remainder(phi[i] - theta[i], 2 * math.pi) for i in range(3)]
+    return [theta[0], rel[0], *ball, theta[1], rel[1], theta[2], rel[2]]
+
+
 @functools.lru_cache(maxsize=16)
 def _numeric(prog, outputs: tuple):
     """kin.numeric of a program's outputs, built once per program and outputs (leg.xml
@@ -131,18 +143,9 @@ class LegState:
         px, py, pz = self.pose[k, 3:6]
         return rot_x(px) @ rot_y(py) @ rot_z(pz)
 
-    def ball(self, k: int) -> np.ndarray:
-        """The ball joint's quaternion: the platform's R relative to limb 1's upper link,
-        whose frame is Rz(alpha_1) Ry(phi_1) in the base frame."""
-        parent = rot_z(self.alpha[0]) @ rot_y(self.phi[k, 0])
-        return quat(parent.T @ self.rotation(k))
-
     def qpos(self, k: int) -> list:
-        """MuJoCo's qpos of the leg, in the order of the joints in the model:
-        theta_1, phi_1 - theta_1, ball_1 (w, x, y, z), theta_2, phi_2 - theta_2, theta_3, phi_3 - theta_3."""
-        th, ph = self.theta[k], self.phi[k]
-        rel = [math.remainder(ph[i] - th[i], 2 * math.pi) for i in range(3)]
-        return [th[0], rel[0], *self.ball(k), th[1], rel[1], th[2], rel[2]]
+        """MuJoCo's qpos of the leg at point k (joint_qpos)."""
+        return joint_qpos(self.theta[k], self.phi[k], self.pose[k], self.alpha[0])
 
     def coms(self, k: int, g: Geometry) -> list:
         """(mass, COM in the base frame) of the leg's seven moving bodies."""

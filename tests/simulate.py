@@ -117,21 +117,16 @@ def library(folder: Path = GENERATED):
 
 def leg_qpos(lib, x, limb_angles_deg) -> np.ndarray:
     """MuJoCo qpos of the leg (N, 10), in the model's joint order, from pmleg's IK and
-    platform pose (the C library): theta_1, phi_1 - theta_1, ball_1, theta_2, ..."""
-    from derive.mjcf import quat, rot_x, rot_y, rot_z
+    platform pose (the C library): theta_1, phi_1 - theta_1, ball_1, theta_2, ...
+    (derive/mjcf.py joint_qpos, as the keyframes)."""
+    from derive.mjcf import joint_qpos
     x = np.atleast_2d(x)
     st, (theta, phi) = lib.run("pmleg_ik", lib.default, [x], [3, 3])
     sp, (pose,) = lib.run("pmleg_platform", lib.default, [x], [6])
     if np.any(st != 0) or np.any(sp != 0):
         raise ValueError("pmleg_ik or pmleg_platform failed at a task point")
     a1 = math.radians(limb_angles_deg[0])
-    out = []
-    for k in range(len(x)):
-        R = rot_x(pose[k, 3]) @ rot_y(pose[k, 4]) @ rot_z(pose[k, 5])
-        q = quat((rot_z(a1) @ rot_y(phi[k, 0])).T @ R)
-        rel = [math.remainder(phi[k, i] - theta[k, i], 2 * math.pi) for i in range(3)]
-        out.append([theta[k, 0], rel[0], *q, theta[k, 1], rel[1], theta[k, 2], rel[2]])
-    return np.array(out)
+    return np.array([joint_qpos(theta[k], phi[k], pose[k], a1) for k in range(len(x))])
 
 
 def set_leg(m, d, qpos, prefix: str = "") -> None:
@@ -143,6 +138,23 @@ def set_leg(m, d, qpos, prefix: str = "") -> None:
         a, _ = adr(m, prefix + name)
         d.qpos[a:a + n] = qpos[k:k + n]
         k += n
+
+
+def pose_checks(m, d, lib, xs, fs) -> tuple[float, set, float]:
+    """The leg model set to pmleg's IK at the task points xs, each holding the foot force
+    of its row of fs: (the largest loop violation [m], the degrees of freedom seen, the
+    largest relative difference of MuJoCo's static torques from pmleg_inverse_dynamics)."""
+    mj = mujoco()
+    z = np.zeros_like(xs)
+    _, (tau,) = lib.run("pmleg_inverse_dynamics", lib.default, [xs, z, z, fs], [3])
+    viol, dofs, stat = 0.0, set(), 0.0
+    for q, f, t in zip(leg_qpos(lib, xs, lib.manifest["geometry"]["limb_angles_deg"]), fs, tau):
+        set_leg(m, d, q)
+        mj.mj_forward(m, d)
+        viol = max(viol, loop_violation(m, d))
+        dofs.add(degrees_of_freedom(m, d))
+        stat = max(stat, float(np.abs(static_torques(m, d, f) - t).max() / np.abs(t).max()))
+    return viol, dofs, stat
 
 
 def random_poses(n: int, seed: int = 12, tilt: float = 0.3) -> np.ndarray:
@@ -303,13 +315,12 @@ def mujoco_leg(T: float, torque, folder: Path = GENERATED, settings: dict | None
             "t_violation": np.array(tv), "seconds": time.perf_counter() - start}
 
 
-def leg_dynamic(T: float = DYNAMIC_SECONDS, pmleg_seconds: float | None = None, folder: Path = GENERATED,
-                fd=None) -> Dynamic:
+def leg_dynamic(T: float = DYNAMIC_SECONDS, pmleg_seconds: float | None = None, folder: Path = GENERATED) -> Dynamic:
     """The torque history tau(t) = pmleg's gravity torques at home + excitation(t),
     applied for T seconds to the MuJoCo leg (motors only, from the keyframe home at
     rest) and for ``pmleg_seconds`` (default T) to pmleg's forward dynamics (RK4)."""
     lib = library(folder)
-    fd = fd or PmlegForwardDynamics(lib)
+    fd = PmlegForwardDynamics(lib)
     x0, torque = leg_torque(lib)
     mj = mujoco_leg(T, torque, folder)
     start = time.perf_counter()
@@ -550,16 +561,8 @@ def main() -> int:
     xs = random_poses(200, seed=21)
     rng = np.random.default_rng(22)
     fs = rng.normal(0.0, 30.0, xs.shape)
-    qs = leg_qpos(lib, xs, lib.manifest["geometry"]["limb_angles_deg"])
-    z = np.zeros_like(xs)
-    _, (tau,) = lib.run("pmleg_inverse_dynamics", lib.default, [xs, z, z, fs], [3])
-    viol, stat = 0.0, 0.0
-    for q, f, t in zip(qs, fs, tau):
-        set_leg(m, d, q)
-        mj.mj_forward(m, d)
-        viol = max(viol, loop_violation(m, d))
-        dofs.add(degrees_of_freedom(m, d))
-        stat = max(stat, float(np.abs(static_torques(m, d, f) - t).max() / np.abs(t).max()))
+    viol, seen, stat = pose_checks(m, d, lib, xs, fs)
+    dofs |= seen
     r |= {"poses": len(xs), "pose_violation": viol, "statics": stat, "dof": ", ".join(map(str, sorted(dofs)))}
     print(f"statics: {len(xs)} poses, worst relative error {stat:.2e}; loop violation {viol:.1e} m; dof {r['dof']}")
 
@@ -574,8 +577,9 @@ def main() -> int:
 
     _, torque = leg_torque(lib)
     r["settings"] = []
-    for label, settings in SETTINGS:
-        run = mujoco_leg(DYNAMIC_SECONDS, torque, settings=settings)
+    for label, settings in SETTINGS:         # the models' own settings: the run above
+        run = mujoco_leg(DYNAMIC_SECONDS, torque, settings=settings) if settings else \
+            {"x": dyn.x_mujoco, "violation": dyn.violation, "seconds": dyn.seconds["mujoco"]}
         z05, psi05 = _agreement(run, dyn, AGREE_SECONDS)
         z2, psi2 = _agreement(run, dyn, DYNAMIC_SECONDS)
         r["settings"].append((label, {"violation": float(run["violation"].max()), "z05": z05, "psi05": psi05,
@@ -621,7 +625,6 @@ def check_models(folder: Path) -> list[tuple[str, str, float, float]]:
     """The checks make generate runs on the MuJoCo models it is about to write, for its
     geometry: (model, check, figure, bound) each, the figure to be at most the bound.
     Against the folder's own C library (compiled for its verification)."""
-    mj = mujoco()
     folder = Path(folder)
     lib = library(folder)
     rows = []
@@ -644,14 +647,8 @@ def check_models(folder: Path) -> list[tuple[str, str, float, float]]:
     st2, _ = lib.run("pmleg_jacobian", lib.default, [xs], [9])
     xs = xs[(st == 0) & (st2 == 0)][:20]
     fs = rng.normal(0.0, 30.0, xs.shape)
-    z = np.zeros_like(xs)
-    _, (tau,) = lib.run("pmleg_inverse_dynamics", lib.default, [xs, z, z, fs], [3])
-    viol, dof, stat = 0.0, 0, 0.0
-    for q, f, t in zip(leg_qpos(lib, xs, lib.manifest["geometry"]["limb_angles_deg"]), fs, tau):
-        set_leg(m, d, q)
-        mj.mj_forward(m, d)
-        viol, dof = max(viol, loop_violation(m, d)), max(dof, abs(degrees_of_freedom(m, d) - 3))
-        stat = max(stat, float(np.abs(static_torques(m, d, f) - t).max() / np.abs(t).max()))
+    viol, dofs, stat = pose_checks(m, d, lib, xs, fs)
+    dof = max((abs(n - 3) for n in dofs), default=0)
     rows += [("mujoco/leg.xml", f"{len(xs)} IK poses: loop violation [m]", viol, 1e-9),
              ("mujoco/leg.xml", f"{len(xs)} IK poses: |dof - 3|", dof, 0),
              ("mujoco/leg.xml", f"{len(xs)} IK poses: statics vs pmleg_inverse_dynamics (rel.)", stat, 1e-6)]

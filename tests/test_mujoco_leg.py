@@ -123,7 +123,7 @@ def test_statics_check_fails_on_a_wrong_model(lib, tmp_path):
 def test_dynamics_agree_with_pmleg(lib):
     """One torque history, MuJoCo's leg (2 s) and pmleg's forward dynamics (RK4, the first
     0.5 s): within 1 mm and 0.01 rad; the loops closed within 0.1 mm throughout."""
-    dyn = S.leg_dynamic(S.DYNAMIC_SECONDS, pmleg_seconds=S.AGREE_SECONDS, fd=S.PmlegForwardDynamics(lib))
+    dyn = S.leg_dynamic(S.DYNAMIC_SECONDS, pmleg_seconds=S.AGREE_SECONDS)
     err = dyn.error(S.AGREE_SECONDS)
     assert err["z"] <= 1e-3 and err["foot"] <= 1e-3, err
     assert err["psi"] <= 0.01 and err["theta"] <= 0.01, err
