@@ -229,15 +229,41 @@ def _check_layout(limb: tuple[float, ...], plat: tuple[float, ...], source: str)
             "three limb planes leave the platform free to rotate about z", source)
 
 
-def from_mapping(data: dict, source: str = "<memory>", sha256: str = ""):
-    """Validate a parsed geometry mapping; raise GeometryError naming key and rule."""
-    keys = ANGLE_KEYS + STRUCT_KEYS
+def known_keys(data: dict, keys, source: str, where: str = "", error=GeometryError) -> None:
+    """Every key of ``data`` one of ``keys`` and every one of them there (``where``:
+    the keys' prefix in messages; ``error``: GeometryError or a subclass)."""
     for key in data:
         if key not in keys:
-            raise GeometryError(key, "unknown key (known keys: " + ", ".join(keys) + ")", source)
+            raise error(f"{where}{key}", "unknown key (known keys: " + ", ".join(keys) + ")", source)
     for key in keys:
         if key not in data:
-            raise GeometryError(key, "missing key", source)
+            raise error(f"{where}{key}", "missing key", source)
+
+
+def toml_of(text: str, source: str, error=GeometryError) -> dict:
+    """The mapping of a file's TOML text."""
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise error("(file)", f"not valid TOML: {exc}", source) from None
+
+
+def read_text(path: Path, error=GeometryError) -> tuple[str, str]:
+    """(the UTF-8 text of a file, its display_name)."""
+    name = display_name(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise error("(file)", f"cannot read: {exc.strerror}", name) from None
+    try:
+        return raw.decode("utf-8"), name
+    except UnicodeDecodeError:
+        raise error("(file)", "not UTF-8 text", name) from None
+
+
+def from_mapping(data: dict, source: str = "<memory>", sha256: str = ""):
+    """Validate a parsed geometry mapping; raise GeometryError naming key and rule."""
+    known_keys(data, ANGLE_KEYS + STRUCT_KEYS, source)
 
     values: dict = {}
     for key in ANGLE_KEYS:
@@ -254,11 +280,7 @@ def from_mapping(data: dict, source: str = "<memory>", sha256: str = ""):
 
 def parse(text: str, source: str = "<memory>") -> Geometry:
     """Parse and validate the text of a geometry file."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise GeometryError("(file)", f"not valid TOML: {exc}", source) from None
-    return from_mapping(data, source=source, sha256=hashlib.sha256(text.encode()).hexdigest())
+    return from_mapping(toml_of(text, source), source=source, sha256=hashlib.sha256(text.encode()).hexdigest())
 
 
 def display_name(path: Path) -> str:
@@ -272,14 +294,5 @@ def display_name(path: Path) -> str:
 
 def load(path: str | Path) -> Geometry:
     """Read, parse and validate a geometry file."""
-    path = Path(path)
-    name = display_name(path)
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise GeometryError("(file)", f"cannot read: {exc.strerror}", name) from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError:
-        raise GeometryError("(file)", "not UTF-8 text", name) from None
+    text, name = read_text(Path(path))
     return parse(text, source=name)

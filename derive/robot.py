@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import hashlib
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -127,30 +126,21 @@ def _value(k: Key, name: str, value, source: str):
     return v
 
 
-def _known(data: dict, keys, where: str, source: str) -> None:
-    for key in data:
-        if key not in keys:
-            raise RobotError(f"{where}{key}", "unknown key (known keys: " + ", ".join(keys) + ")", source)
-    for key in keys:
-        if key not in data:
-            raise RobotError(f"{where}{key}", "missing key", source)
-
-
 def from_mapping(data: dict, folder: Path, source: str = "<memory>", sha256: str = "", leg=None) -> Robot:
     """Validate a parsed robot file; ``folder``: where leg_geometry is looked up
     (``leg``: the leg's Geometry already loaded, for tests)."""
-    _known(data, [k.key for k in KEYS] + ["mounts"], "", source)
+    geo.known_keys(data, [k.key for k in KEYS] + ["mounts"], source, "", RobotError)
     values = {k.key: _value(k, k.key, data[k.key], source) for k in KEYS}
     mounts = data["mounts"]
     if not isinstance(mounts, dict):
         raise RobotError("mounts", f"must be a table of the legs {', '.join(LEGS)}, got {mounts!r}", source)
-    _known(mounts, LEGS, "mounts.", source)
+    geo.known_keys(mounts, LEGS, source, "mounts.", RobotError)
     out = []
     for name in LEGS:
         m = mounts[name]
         if not isinstance(m, dict):
             raise RobotError(f"mounts.{name}", f"must be a table (position, yaw_deg), got {m!r}", source)
-        _known(m, [k.key for k in MOUNT_KEYS], f"mounts.{name}.", source)
+        geo.known_keys(m, [k.key for k in MOUNT_KEYS], source, f"mounts.{name}.", RobotError)
         v = {k.key: _value(k, f"mounts.{name}.{k.key}", m[k.key], source) for k in MOUNT_KEYS}
         out.append(Mount(name, v["position"], v["yaw_deg"]))
     if leg is None:
@@ -184,21 +174,12 @@ def _check(r: Robot) -> None:
 
 
 def parse(text: str, folder: Path, source: str = "<memory>", leg=None) -> Robot:
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise RobotError("(file)", f"not valid TOML: {exc}", source) from None
-    return from_mapping(data, folder, source, hashlib.sha256(text.encode()).hexdigest(), leg)
+    return from_mapping(geo.toml_of(text, source, RobotError), folder, source, hashlib.sha256(text.encode()).hexdigest(),
+                        leg)
 
 
 def load(path: str | Path) -> Robot:
     """Read, parse and validate a robot file (and the leg geometry it names)."""
     path = Path(path)
-    name = geo.display_name(path)
-    try:
-        text = path.read_bytes().decode("utf-8")
-    except OSError as exc:
-        raise RobotError("(file)", f"cannot read: {exc.strerror}", name) from None
-    except UnicodeDecodeError:
-        raise RobotError("(file)", "not UTF-8 text", name) from None
+    text, name = geo.read_text(path, RobotError)
     return parse(text, path.parent, name)
