@@ -816,7 +816,7 @@ def build_model(geometry: Geometry, first: KinematicModel | None = None) -> Mode
     for sh in shared.values():
         sh.kernel = sh.kernel.via([f for n in level[sh.users[0]] for f in core.fields[n]], "core->")
     return Model(geometry, programs, kernels, params, core, level, provides, provide_at, tail_params, shared,
-                 _level_runs(core, level, provides))
+                 _level_runs(core, level, provides, params))
 
 
 def _run_users(model: Model) -> dict:
@@ -829,7 +829,20 @@ def _run_users(model: Model) -> dict:
     return out
 
 
-def _level_runs(core: Core, level: dict, provides: dict) -> dict:
+def _entered_by(name: str, level: dict, params: dict) -> str | None:
+    """The owner of the ENTRIES helper through which the declared function ``name``
+    enters (its checks, geometry and core levels at once): one whose levels and
+    parameters are its own and whose arguments it has (as inputs, or sets itself:
+    its declaration's ``fixed``); None if there is none."""
+    decl = next((d for d in api.FUNCTIONS if d.name == name), None)
+    if decl is None:
+        return None
+    have = {a.name for a in decl.inputs} | {n for n, _ in decl.fixed}
+    return next((owner for owner, (_, args) in ENTRIES.items() if owner != name and level[name] == level[owner]
+                 and params[name] == params[owner] and set(args) <= have), None)
+
+
+def _level_runs(core: Core, level: dict, provides: dict, params: dict) -> dict:
     """name -> the LEVEL_RUNS entry a function calls instead of those levels, for the
     runs with two users or more (not the functions that enter through ENTRIES). A
     run's levels must read only each other (the function's other levels run after it)."""
@@ -840,8 +853,7 @@ def _level_runs(core: Core, level: dict, provides: dict) -> dict:
             reads = {m for m in names if m != n and any(core.levels[n].uses(f) for f in core.fields[m])}
             if not reads <= set(lvls):
                 raise ValueError(f"level run {run}: level {n} reads {sorted(reads - set(lvls))}, outside the run")
-        entered = {fn for fn in level for owner in ENTRIES if fn != owner and level[fn] == level[owner]}
-        users = [fn for fn, have in level.items() if fn not in INLINE_CHECKS and fn not in entered
+        users = [fn for fn, have in level.items() if fn not in INLINE_CHECKS and not _entered_by(fn, level, params)
                  and fn not in out and set(lvls) <= set(have) and not provides.get(fn)]
         if len(users) > 1:
             out |= {fn: run for fn in users}
@@ -1198,13 +1210,11 @@ def kernel_body(model: Model, decl: api.Function, printer: CPrinter, sc: dict) -
             fixed.append({"name": name, "size": len(syms), "value": printer.literal(float(value))})
     rates = [ref.get(a, a) for a in ("xd", "xdd")]
     entry = None
-    for owner, (helper, args) in ENTRIES.items():
-        given = {a.name for a in decl.inputs} | set(ref.values())
-        call = [ref.get(a, a) for a in args]
-        if owner != decl.name and model.level[decl.name] == model.level[owner] and \
-                model.params[decl.name] == model.params[owner] and set(call) <= given:
-            entry = f"{sc['pfx']}_{helper}(g, {', '.join(call)}, &core)"
-            checked = set(args) & {a.name for a in decl.inputs}      # the outputs are the function's to check
+    owner = _entered_by(decl.name, model.level, model.params)
+    if owner:
+        helper, args = ENTRIES[owner]
+        entry = f"{sc['pfx']}_{helper}(g, {', '.join(ref.get(a, a) for a in args)}, &core)"
+        checked = set(args) & {a.name for a in decl.inputs}      # the outputs are the function's to check
     checks = [f"{a.name} == NULL" for a in decl.args if not a.optional and not (entry and a.name in checked)]
     checks += [f"!{sc['pfx']}_task_ok({a.name})" if a.domain == "task" else f"!{sc['pfx']}_finite3({a.name})"
                for a in decl.inputs if not (entry and a.name in checked)]
