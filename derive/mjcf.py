@@ -32,6 +32,7 @@ import math
 import numpy as np
 
 from . import kinematics as kin
+from .motion import rot_x, rot_y, rot_z
 from .geometry import Geometry, GeometryError
 from .robot import LEGS, Robot, RobotError
 
@@ -60,21 +61,6 @@ def num(v) -> str:
 
 def vec(*vals) -> str:
     return " ".join(num(v) for v in vals)
-
-
-def rot_z(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def rot_y(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-
-
-def rot_x(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
 
 
 def quat(R: np.ndarray) -> np.ndarray:
