@@ -256,11 +256,18 @@ class Dynamic:
     forward_dynamics: str
     seconds: dict = field(default_factory=dict)
 
+    def task_error(self, x_mujoco, until: float) -> tuple[float, float]:
+        """Largest differences up to ``until`` [s] of MuJoCo task coordinates (sampled as
+        x_mujoco) from pmleg's: z [m], tilts [rad]."""
+        k = self.t <= until + 1e-12
+        return (float(np.abs(x_mujoco[k, 0] - self.x_pmleg[k, 0]).max()),
+                float(np.abs(x_mujoco[k, 1:] - self.x_pmleg[k, 1:]).max()))
+
     def error(self, until: float) -> dict:
         """Largest differences up to ``until`` [s]: z [m], tilts [rad], theta [rad], foot [m]."""
         k = self.t <= until + 1e-12
-        return {"z": float(np.abs(self.x_mujoco[k, 0] - self.x_pmleg[k, 0]).max()),
-                "psi": float(np.abs(self.x_mujoco[k, 1:] - self.x_pmleg[k, 1:]).max()),
+        z, psi = self.task_error(self.x_mujoco, until)
+        return {"z": z, "psi": psi,
                 "theta": float(np.abs(self.theta_mujoco[k] - self.theta_pmleg[k]).max()),
                 "foot": float(np.linalg.norm(self.foot_mujoco[k] - self.foot_pmleg[k], axis=1).max())}
 
@@ -443,12 +450,6 @@ STANDS = (("the models': kp 100 N m/rad, kv 2 N m s/rad, 0.5 ms", None, None),
           ("timestep 1 ms", None, {"timestep": 0.001}))
 
 
-def _agreement(mj: dict, dyn: Dynamic, until: float) -> tuple[float, float]:
-    k = dyn.t <= until + 1e-12
-    return (float(np.abs(mj["x"][k, 0] - dyn.x_pmleg[k, 0]).max()),
-            float(np.abs(mj["x"][k, 1:] - dyn.x_pmleg[k, 1:]).max()))
-
-
 def _plots(dyn: Dynamic, stand: Stand) -> list[str]:
     import matplotlib
     matplotlib.use("Agg")
@@ -580,8 +581,8 @@ def main() -> int:
     for label, settings in SETTINGS:         # the models' own settings: the run above
         run = mujoco_leg(DYNAMIC_SECONDS, torque, settings=settings) if settings else \
             {"x": dyn.x_mujoco, "violation": dyn.violation, "seconds": dyn.seconds["mujoco"]}
-        z05, psi05 = _agreement(run, dyn, AGREE_SECONDS)
-        z2, psi2 = _agreement(run, dyn, DYNAMIC_SECONDS)
+        z05, psi05 = dyn.task_error(run["x"], AGREE_SECONDS)
+        z2, psi2 = dyn.task_error(run["x"], DYNAMIC_SECONDS)
         r["settings"].append((label, {"violation": float(run["violation"].max()), "z05": z05, "psi05": psi05,
                                       "z2": z2, "psi2": psi2, "rtf": DYNAMIC_SECONDS / run["seconds"]}))
         print(f"settings {label}: violation {run['violation'].max():.2e} m, z {z05:.2e} m, psi {psi05:.2e} rad")
