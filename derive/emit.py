@@ -1354,40 +1354,52 @@ def casadi_functions(model: Model) -> dict:
     approx = out["foot_ik_approx"]
     loop = out["loop_equations"]
     # CasADi's functions mark a failure by NaN outputs (they have no statuses)
-    # (steps and residuals to the rounding of the pose, so that the result is as tight as the C's)
+    # (steps and residuals to the rounding of the pose, so that the result is as tight as the C's;
+    # both in the leg's units: z over l1 + l2, the loop equations over (l1 + l2)^2, the foot over
+    # l1 + l2, so that legs of every size converge alike)
     opts = {"abstol": 1e-15, "abstolStep": 1e-15, "max_iter": NEWTON["maxit"]}
     xs = ca.SX.sym("x", 3)
+    npar = len(kin.PARAMS)
+
+    def scaled(p):
+        """(the task's units (l1 + l2, 1, 1), l1 + l2) of the geometry at the head of p."""
+        span = p[2] + p[3]
+        return ca.vertcat(span, 1, 1), span
     # fk: solve loop_equations(geometry, x, cos theta, sin theta) = 0 for x.
     th, x0 = ca.SX.sym("theta", 3), ca.SX.sym("x0", 3)
-    pth = ca.SX.sym("p", len(kin.PARAMS) + 3)
-    resid = ca.Function("fk_residual", [xs, pth], [loop(pth[:len(kin.PARAMS)], xs, ca.cos(pth[len(kin.PARAMS):]),
-                                                         ca.sin(pth[len(kin.PARAMS):]))])
+    pth = ca.SX.sym("p", npar + 3)
+    unit, span = scaled(pth)
+    resid = ca.Function("fk_residual", [xs, pth], [loop(pth[:npar], xs * unit, ca.cos(pth[npar:]),
+                                                         ca.sin(pth[npar:])) / span ** 2])
     solver = ca.rootfinder("fk_newton", "newton", resid, opts | {"error_on_fail": False})
     pt = ca.vertcat(geo, th)
-    xf = solver(x0, pt)
-    # converged: the loop equations [m^2] far below any real gap (1e-10 of (l1 + l2)^2), in the domain
-    ok = ca.logic_and(ca.norm_inf(resid(xf, pt)) <= 1e-10 * (geo[2] + geo[3]) ** 2,
+    unit, _ = scaled(geo)
+    xf = solver(x0 / unit, pt)
+    # converged: the loop equations far below any real gap (1e-10 of (l1 + l2)^2), in the domain
+    ok = ca.logic_and(ca.norm_inf(resid(xf, pt)) <= 1e-10,
                       ca.logic_and(ca.fabs(xf[1]) < np.pi / 2, ca.fabs(xf[2]) < np.pi / 2))
-    out["fk"] = ca.Function("fk", [geo, th, x0], [ca.if_else(ok, xf, ca.DM.nan(3))], ["geometry", "theta", "x0"],
+    out["fk"] = ca.Function("fk", [geo, th, x0], [ca.if_else(ok, xf * unit, ca.DM.nan(3))], ["geometry", "theta", "x0"],
                             ["x"])
     footf = out["foot"]
     target = ca.SX.sym("foot", 3)
-    pf = ca.SX.sym("p", len(kin.PARAMS) + 3)
-    fresid = ca.Function("foot_residual", [xs, pf], [footf(pf[:len(kin.PARAMS)], xs) - pf[len(kin.PARAMS):]])
+    pf = ca.SX.sym("p", npar + 3)
+    unit_f, span_f = scaled(pf)
+    fresid = ca.Function("foot_residual", [xs, pf], [(footf(pf[:npar], xs * unit_f) - pf[npar:]) / span_f])
     # as the C: Newton from the report's mapping, and where that fails, from the home pose
     fsolver = ca.rootfinder("foot_newton", "newton", fresid, opts | {"error_on_fail": False})
     pv = ca.vertcat(geo, target)
-    first = fsolver(approx(geo, target), pv)
+    first = fsolver(approx(geo, target) / unit, pv)
     home = model.programs["home"]
     zh = casadi_eval(home[0], dict(penv))[home[1]["z_home"][0]]
-    second = fsolver(ca.vertcat(zh, 0, 0), pv)
+    second = fsolver(ca.vertcat(zh, 0, 0) / unit, pv)
 
     def converged(v):
-        return ca.logic_and(ca.norm_inf(fresid(v, pv)) <= 1e-10 * (geo[2] + geo[3]),
+        return ca.logic_and(ca.norm_inf(fresid(v, pv)) <= 1e-10,
                             ca.logic_and(ca.fabs(v[1]) < np.pi / 2, ca.fabs(v[2]) < np.pi / 2))
     nan = ca.DM.nan(3)
     out["foot_ik"] = ca.Function("foot_ik", [geo, target],
-                                 [ca.if_else(converged(first), first, ca.if_else(converged(second), second, nan))],
+                                 [ca.if_else(converged(first), first * unit,
+                                             ca.if_else(converged(second), second * unit, nan))],
                                  ["geometry", "foot"], ["x"])
     out["body_ik"] = _casadi_body_ik(out)
     return out

@@ -1194,7 +1194,7 @@ static int pmleg_newton(const pmleg_geometry *g, const double a[3], const double
         xk[2] -= step[2];
         if (!pmleg_task_ok(xk))
             return -1;
-        if (fabs(step[0]) <= PMLEG_NEWTON_TOL && fabs(step[1]) <= PMLEG_NEWTON_TOL &&
+        if (fabs(step[0]) <= PMLEG_NEWTON_TOL * span && fabs(step[1]) <= PMLEG_NEWTON_TOL &&
             fabs(step[2]) <= PMLEG_NEWTON_TOL)
             return 0;
     }

@@ -44,7 +44,7 @@ extern "C" {
 
 /* Newton iterations of pmleg_fk and pmleg_foot_ik: at most PMLEG_NEWTON_MAXIT
  * steps; converged when the largest step component is at most PMLEG_NEWTON_TOL
- * (metres for z, radians for the tilts). */
+ * (in units of l1 + l2 for z, radians for the tilts: the same for legs of any size). */
 #define PMLEG_NEWTON_MAXIT 40
 #define PMLEG_NEWTON_TOL 1e-12
 /* Largest Newton step: this many radians of tilt, or this fraction of l1 + l2 in z. */

@@ -1186,7 +1186,7 @@ static int pmlegf_newton(const pmlegf_geometry *g, const float a[3], const float
         xk[2] -= step[2];
         if (!pmlegf_task_ok(xk))
             return -1;
-        if (fabsf(step[0]) <= PMLEGF_NEWTON_TOL && fabsf(step[1]) <= PMLEGF_NEWTON_TOL &&
+        if (fabsf(step[0]) <= PMLEGF_NEWTON_TOL * span && fabsf(step[1]) <= PMLEGF_NEWTON_TOL &&
             fabsf(step[2]) <= PMLEGF_NEWTON_TOL)
             return 0;
     }

@@ -44,7 +44,7 @@ extern "C" {
 
 /* Newton iterations of pmlegf_fk and pmlegf_foot_ik: at most PMLEGF_NEWTON_MAXIT
  * steps; converged when the largest step component is at most PMLEGF_NEWTON_TOL
- * (metres for z, radians for the tilts). */
+ * (in units of l1 + l2 for z, radians for the tilts: the same for legs of any size). */
 #define PMLEGF_NEWTON_MAXIT 40
 #define PMLEGF_NEWTON_TOL 1.0e-05f
 /* Largest Newton step: this many radians of tilt, or this fraction of l1 + l2 in z. */
