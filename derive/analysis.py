@@ -22,7 +22,8 @@ Measures used here (docs/velocity.md):
   D = diag(l1 + l2, 1, 1) so that the z column has the units of the tilt columns;
   it lies in [0, 1] and is 0 where J_x is singular;
 * conditioning of J: the inverse condition number sigma_min / sigma_max of
-  J D^-1 (thetadot per radian-equivalent of task motion), in [0, 1].
+  J D (thetadot per unit of task motion: z in units of l1 + l2, as the tilts in
+  radians), in [0, 1].
 """
 
 from __future__ import annotations
@@ -152,7 +153,7 @@ def _det3(M):
 
 def inverse_condition(ev: Evaluators, x) -> np.ndarray:
     J = _run(ev.jac, ev, x).reshape(3, 3, -1).transpose(2, 0, 1).copy()
-    J[:, :, 0] /= ev.span
+    J[:, :, 0] *= ev.span
     s = np.linalg.svd(J, compute_uv=False)
     return s[:, -1] / s[:, 0]
 

@@ -109,7 +109,7 @@ class Motion:
     tau: np.ndarray
     status: np.ndarray         # (N, 4) int
     reason: np.ndarray         # (N, 4) str: why the sample is a problem ("" if it is not)
-    inv_cond: np.ndarray = field(default=None)      # (N, 4) 1/cond(J D^-1)
+    inv_cond: np.ndarray = field(default=None)      # (N, 4) 1/cond(J D), D = diag(l1 + l2, 1, 1)
 
 
 # --- the library and the robot -------------------------------------------------------------------
@@ -249,7 +249,7 @@ def evaluate(lib, robot: Robot, plan: Plan) -> Motion:
         s4, tau = _inverse_dynamics(lib, g, xs, xd, xdd, fl, (plan.body_a @ M.T)[:, 2])
         s5, (J,) = lib.run("pmleg_jacobian", g, [xs], [9])
         J = J.reshape(n, 3, 3).copy()
-        J[:, :, 0] /= span
+        J[:, :, 0] *= span
         with np.errstate(invalid="ignore", divide="ignore"):
             sv = np.linalg.svd(np.where(np.isfinite(J), J, 0.0), compute_uv=False)
             inv_cond[:, k] = np.where(s5 == OK, sv[:, -1] / sv[:, 0], 0.0)

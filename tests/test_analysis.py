@@ -76,7 +76,7 @@ def test_min_inverse_condition(checker, merit):
     x = np.stack(np.meshgrid(zs, ts, ts, indexing="ij"), axis=-1).reshape(-1, 3)
     from tests.checks import fd_jacobian
     J = fd_jacobian(lambda v: ref.ik(G, v)[0], x)
-    J[:, :, 0] /= G.l1 + G.l2
+    J[:, :, 0] *= G.l1 + G.l2
     s = np.linalg.svd(J, compute_uv=False)
     assert box["min_inverse_condition_of_J"] == pytest.approx((s[:, -1] / s[:, 0]).min(), rel=1e-6)
 
