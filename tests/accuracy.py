@@ -1,7 +1,12 @@
-"""Single vs double precision across the workspace (`make accuracy` writes
-docs/accuracy.md). Errors of the float build (pmleg_f32.c) against the double
-build, binned by the condition number of J (scaled as in docs/velocity.md:
-cond(J diag(1/(l1 + l2), 1, 1))): the distance to a type-1 singularity."""
+"""Single vs double precision across the workspace, and how the verification bounds
+each check (`make accuracy` writes docs/accuracy.md).
+
+The float build's errors against the double build at the same float-rounded inputs,
+binned by the conditioning of each quantity itself: kappa = sigma / EPS_F, sigma the
+double build's sensitivity to float-sized rounding of the inputs and of the geometry
+(tests/verification.py Context.sensitivity). The bounds' section is written from
+tests/verification.py's constants, so that the documentation states what the code
+does."""
 
 from __future__ import annotations
 
@@ -10,82 +15,154 @@ from pathlib import Path
 
 import numpy as np
 
+from tests import verification as V
 from tests import workspace
-from tests.pmleg_c import OK, PmlegC
+from tests.pmleg_c import OK
 from tests.reference import kinematics as ref
 
 ROOT = Path(__file__).resolve().parent.parent
-BINS = [(1.0, 1e2), (1e2, 1e3), (1e3, 1e4), (1e4, np.inf)]
-GOALS = {"theta": 2e-5, "tau": 1e-3}            # where cond(J) < 1e3 (issue 5)
+BINS = [(1.0, 1e1), (1e1, 1e2), (1e2, 1e3), (1e3, 1e4), (1e4, np.inf)]
+#: the documented goals where the quantity is well conditioned (issue 5)
+GOALS = {"theta": V.BOUND["angle"][1], "tau": V.BOUND["dynamics"][1]}
 
 
 def measure(gen_dir, n: int = 10_000, seed: int = 81) -> dict:
-    c64, c32 = PmlegC(gen_dir), PmlegC(gen_dir, "float")
-    G = workspace.reference_geometry(gen_dir)
+    """Per point: the float build's error and the quantity's sensitivity sigma, for the
+    inverse kinematics (theta, phi [rad]), J (columns in task units, relative) and the
+    inverse dynamics (tau, relative), on a running leg's states in the leg's units."""
+    ctx = V.Context(gen_dir, n=200, n_dyn=60)
+    c64, c32 = ctx.backends["double"], ctx.backends["float"]
+    G = ctx.G
     x = workspace.reachable(G, n, seed=seed)
     rng = np.random.default_rng(seed + 1)
-    xd, xdd, f = workspace.running(x, rng)
+    xd, xdd, f = workspace.running(x, rng, ctx.units)
     # inputs as the float build sees them, so only its arithmetic is measured
-    x, xd, xdd, f = (a.astype(np.float32).astype(np.float64) for a in (x, xd, xdd, f))
-    out = {}
-    s64, (th64, ph64) = c64.run("pmleg_ik", c64.default, [x], [3, 3])
-    s32, (th32, ph32) = c32.run("pmleg_ik", c32.default, [x], [3, 3])
-    sj64, (J64,) = c64.run("pmleg_jacobian", c64.default, [x], [9])
-    sj32, (J32,) = c32.run("pmleg_jacobian", c32.default, [x], [9])
-    sd64, (t64,) = c64.run("pmleg_inverse_dynamics", c64.default, [x, xd, xdd, f], [3])
-    sd32, (t32,) = c32.run("pmleg_inverse_dynamics", c32.default, [x, xd, xdd, f], [3])
-    Js = J64.reshape(-1, 3, 3).copy()
-    Js[:, :, 0] /= G.l1 + G.l2
-    sv = np.linalg.svd(np.where(np.isfinite(Js), Js, 0.0), compute_uv=False)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        cond = np.where(sj64 == OK, sv[:, 0] / sv[:, -1], np.inf)
-    out["cond"] = cond
-    out["theta"] = np.abs(th32 - th64).max(axis=1)
-    out["residual"] = ref.loop_residual(G, x, th32, ph32)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        out["J"] = np.abs(J32 - J64).max(axis=1) / np.abs(J64).max(axis=1)
-        out["tau"] = np.abs(t32 - t64).max(axis=1) / np.abs(t64).max(axis=1)
-    out["ok"] = {"ik": (s64 == OK) & (s32 == OK), "J": (sj64 == OK) & (sj32 == OK), "tau": (sd64 == OK) & (sd32 == OK)}
-    out["status_pairs"] = {"ik": (s64, s32), "jacobian": (sj64, sj32), "inverse_dynamics": (sd64, sd32)}
-    out["n"] = len(x)
+    x, xd, xdd, f = (c32.seen(a) for a in (x, xd, xdd, f))
+    out = {"n": len(x)}
+    for key, name, inputs, metric in (("theta", "ik", [x], V.angular), ("J", "jacobian", [x], V.task_matrix),
+                                      ("tau", "inverse_dynamics", [x, xd, xdd, f], V.relative)):
+        s64, o64 = c64.call(name, *inputs)
+        s32, o32 = c32.call(name, *inputs)
+        ok = (s64 == OK) & (s32 == OK)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out[key] = np.where(ok, metric(ctx, o32, o64), np.nan)
+        out[f"sigma_{key}"] = ctx.sensitivity(name, inputs, metric)
+        out[f"ok_{key}"] = ok
+        if key == "theta":
+            out["residual"] = np.where(ok, ref.loop_residual(G, x, o32[0], o32[1]) / ctx.span, np.nan)
     return out
 
 
-def table(m: dict) -> str:
-    rows = ["| cond(J) | points | theta max [rad] | theta p99 | residual max [m] | J max (rel.) | J p99 "
-            "| tau max (rel.) | tau p99 |", "|---|---|---|---|---|---|---|---|---|"]
-    for lo, hi in BINS:
-        sel = (m["cond"] >= lo) & (m["cond"] < hi)
-        ik, jj, tt = sel & m["ok"]["ik"], sel & m["ok"]["J"], sel & m["ok"]["tau"]
+def within(m: dict, key: str) -> tuple[np.ndarray, np.ndarray]:
+    """(the points where the verification judges the float build's key, its bound there):
+    max(goal, FLOAT_MARGIN sigma), judged where that bound is at most max(goal, FLOAT_ILL)."""
+    goal = {"theta": V.BOUND["angle"][1], "J": V.BOUND["derivative"][1], "tau": V.BOUND["dynamics"][1]}[key]
+    b = np.fmax(goal, V.FLOAT_MARGIN * m[f"sigma_{key}"])
+    return m[f"ok_{key}"] & (b <= max(goal, V.FLOAT_ILL)), b
 
-        def stat(v, mask, q):
-            return f"{np.percentile(v[mask], q):.1e}" if mask.any() else "-"
-        rows.append(f"| {lo:.0e} - {hi:.0e} | {sel.sum()} | {stat(m['theta'], ik, 100)} | {stat(m['theta'], ik, 99)} "
-                    f"| {stat(m['residual'], ik, 100)} | {stat(m['J'], jj, 100)} | {stat(m['J'], jj, 99)} "
-                    f"| {stat(m['tau'], tt, 100)} | {stat(m['tau'], tt, 99)} |")
+
+def table(m: dict) -> str:
+    rows = ["| kappa | theta: points | max [rad] | p99 | max / sigma | J: points | max (rel.) | p99 | max / sigma "
+            "| tau: points | max (rel.) | p99 | max / sigma |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+
+    def cells(key, lo, hi):
+        kappa = m[f"sigma_{key}"] / V.EPS_F
+        sel = m[f"ok_{key}"] & (kappa >= lo) & (kappa < hi)
+        if not sel.any():
+            return ["0", "-", "-", "-"]
+        e = m[key][sel]
+        return [str(int(sel.sum())), f"{e.max():.1e}", f"{np.percentile(e, 99):.1e}",
+                f"{(e / np.fmax(m[f'sigma_{key}'][sel], V.EPS_F)).max():.1f}"]
+    for lo, hi in BINS:
+        rows.append(f"| {lo:.0e} - {hi:.0e} | " + " | ".join(sum((cells(k, lo, hi) for k in ("theta", "J", "tau")), []))
+                    + " |")
     return "\n".join(rows)
+
+
+def bounds_section() -> str:
+    """How the verification bounds each kind of check (from tests/verification.py)."""
+    kinds = {"pose": "platform pose, foot point, report's mapping (in units of l1 + l2 and rad)",
+             "angle": "joint angles of ik and body_ik [rad]", "foot": "foot point, foot_ik's residual [l1 + l2]",
+             "residual": "loop closure of ik's angles [l1 + l2]", "near pose": "fk from a near guess (task units)",
+             "derivative": "J, Jf, singularity measures, foot stiffness (relative, columns in task units)",
+             "rates": "joint and passive rates (relative)", "dynamics": "torques, multipliers (relative)",
+             "statics": "gravity torques, massless foot map (relative)",
+             "round trip": "foot force from the torques (relative)",
+             "inverse": "inverse_dynamics(forward_dynamics(tau)) = tau (relative)",
+             "energy": "kinetic energy of the mass matrix (relative)"}
+    rows = ["| kind | what | double, CasADi: bound where well conditioned | slope per kappa | float: goal |",
+            "|---|---|---|---|---|"]
+    for kind, what in kinds.items():
+        b, bf = V.BOUND[kind]
+        slope = V.REFERENCE_SLOPE.get(kind)
+        rows.append(f"| {kind} | {what} | {b:.0e} | {f'{slope:.0e}' if slope else '-'} | {bf:.0e} |")
+    return f"""## How the verification bounds each check
+
+Every state the verification samples, every difference step and every error is in the
+leg's own units (tests/workspace.py `Units`): a length l1 + l2, a mass (the moving
+mass 3 (m1 + m2) + mp) and a time sqrt((l1 + l2) / g) (standard gravity where g = 0; a
+leg without masses takes the mass its largest inertia has at the leg's length, one
+without any 1 kg). Velocities are drawn in units of length / time, forces in units of
+mass g, torques of mass g length; task coordinates z count in units of l1 + l2, and a
+Jacobian's conditioning is that of J D, D = diag(l1 + l2, 1, 1). Similar legs (every
+length times s, masses times s^3, inertias times s^5) therefore get the same points and
+the same figures to within rounding.
+
+Each point's bound follows the conditioning of what is checked there. The
+conditioning is measured, not assumed: sigma is how far the double build's result moves
+when every input and every geometry value is changed by a random relative EPS_F =
+{V.EPS_F:.2e} (the rounding the float build starts from; the largest of three such
+changes), kappa = sigma / EPS_F.
+
+- **Double and CasADi** are compared with the hand-written references (long-double
+  finite differences, Kane's method, or closed forms). The bound is the reference's
+  precision where the quantity is well conditioned, and where it is not, the
+  references' differences lose accuracy in proportion to kappa: the bound at a point is
+  max(bound, slope kappa). The slopes are at least ten times the worst error per kappa
+  seen on the legs of the test suite (similar legs 0.05x to 20x, zero masses, g = 0,
+  long links, heavy platforms, random layouts at random scales).
+- **Float** is compared with the double build at the same float-rounded inputs (or with
+  the reference, for the kinematics): the bound at a point is max(goal,
+  {V.FLOAT_MARGIN:g} sigma). The float build also rounds inside the computation, which
+  sigma does not see; over those legs the error never exceeded about 30 sigma. Where
+  the bound exceeds {V.FLOAT_ILL:.0e} (relative, or in the leg's units) the quantity
+  is ill-conditioned for float at that point: those points are counted and reported
+  with their reason ("ill-conditioned for float"), never failed. A wrong float build
+  (an error of 1e-2 in an output) fails wherever the quantity is not ill-conditioned.
+- Residual checks (the loops closed by fk, foot_ik's foot point) do not amplify
+  rounding and keep fixed bounds.
+- A relative figure whose reference can vanish (gravity torques at g = 0, the energy
+  of a leg without mass) is taken relative to {V.TINY:.0e} of the quantity's unit
+  instead of zero.
+
+{chr(10).join(rows)}
+"""
 
 
 def main() -> int:
     gen = ROOT / "generated"
     m = measure(gen)
+    good = {k: within(m, k)[0] for k in ("theta", "J", "tau")}
     text = f"""# Single-precision accuracy
 
 `generated/c/pmleg_f32.c` (float, for the Cortex-M4F's single-precision FPU)
 against `generated/c/pmleg.c` (double) on {m['n']} seeded reachable task points of
 the default geometry (|psi| <= 0.9 rad), with running-leg velocities,
-accelerations and foot forces for the torques. Rows bin the points by the
-condition number of J (z scaled by l1 + l2), which grows near type-1
-singularities. Produced by `make accuracy`; the goals are asserted by
-`tests/test_f32.py`: theta within {GOALS['theta']:g} rad and tau within
-{GOALS['tau']:g} relative wherever cond(J) < 1e3, and statuses identical to the
-double build away from the thresholds.
+accelerations and foot forces (in the leg's units) for the torques. Rows bin the
+points by the conditioning kappa of each quantity (below), which grows near
+singularities and where large terms cancel. Produced by `make accuracy`; asserted by
+`tests/test_f32.py`: the float errors within the verification's bounds at every point,
+and the goals (theta within {GOALS['theta']:g} rad, tau within {GOALS['tau']:g}
+relative) where the quantity is well conditioned: for the default leg that is
+{good['theta'].mean():.0%} of the points for theta and {good['tau'].mean():.0%} for tau.
 
 {table(m)}
 
-The residual is the loop-closure gap of the float angles, evaluated in double by
-the reference. Relative errors are the largest entry error over the largest entry.
-"""
+"max / sigma" is the largest error over the quantity's sensitivity sigma: the factor by
+which the float build's own rounding exceeds that of its inputs. Relative errors are
+the largest entry error over the largest entry.
+
+{bounds_section()}"""
     (ROOT / "docs" / "accuracy.md").write_text(text)
     print(text)
     return 0

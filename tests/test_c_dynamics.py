@@ -19,7 +19,7 @@ def states(checker):
     accelerations of a running leg, foot forces up to a few body weights."""
     rng = np.random.default_rng(61)
     x = workspace.reachable(checker.G, 10_000, seed=62, margin=4e-4)
-    return (x, *workspace.running(x, rng))
+    return (x, *workspace.running(x, rng, workspace.units(checker.gen_dir)))
 
 
 @pytest.fixture(scope="module")

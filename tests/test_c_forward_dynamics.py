@@ -25,7 +25,7 @@ def states(checker):
     forces up to a few body weights and torques of the leg's own scale."""
     rng = np.random.default_rng(81)
     x = workspace.reachable(checker.G, 10_000, seed=82, margin=4e-4)
-    return (x, *workspace.running(x, rng))
+    return (x, *workspace.running(x, rng, workspace.units(checker.gen_dir)))
 
 
 def test_inverse_of_the_inverse_dynamics_both_ways(checker, states):

@@ -38,7 +38,6 @@ from tests.reference import robot as rrobot
 BACKENDS = ("double", "float", "casadi")
 HEAD = {"double": "C double", "float": "C float", "casadi": "CasADi"}
 EPS_F = float(np.finfo(np.float32).eps)
-WELL_CONDITIONED = 1e3         # float bounds hold where cond(J) is below this (docs/accuracy.md)
 SENTINEL = -12345.0
 
 
@@ -64,44 +63,55 @@ def adaptive(estimate, h0, levels: int = 8) -> np.ndarray:
     return R[best + 1, np.arange(R.shape[1])].astype(float)
 
 
-def jacobian_ld(fun, x, h0: float = 1e-5, levels: int = 7) -> np.ndarray:
+def jacobian_ld(fun, x, unit, h0: float = 1e-5, levels: int = 7) -> np.ndarray:
     """d fun / dx, (N, m, 3): central differences of fun in long double (eps 1e-19),
-    the step chosen per point (adaptive)."""
+    the step chosen per point (adaptive) from h0 in the units of x (``unit``, the
+    unit of each coordinate: Units.task)."""
     X = np.asarray(x, dtype=np.longdouble)
     cols = []
     for k in range(3):
         d = np.zeros(3, dtype=np.longdouble)
-        d[k] = 1
+        d[k] = unit[k]
 
         def central(s, d=d):
             s = s[:, None]
             return (np.asarray(fun(X + s * d), dtype=np.longdouble) - np.asarray(fun(X - s * d), dtype=np.longdouble)) \
                 / (2 * s)
-        cols.append(adaptive(central, np.full(len(X), h0), levels))
+        cols.append(adaptive(central, np.full(len(X), h0), levels) / unit[k])
     return np.stack(cols, axis=2)
 
 
-def trajectory_ld(fun, x, xd, xdd, h0: float = 1e-3, levels: int = 8) -> tuple[np.ndarray, np.ndarray]:
+def motion_time(xd, xdd, u: workspace.Units) -> np.ndarray:
+    """Per state, a time over which the motion x + xd t + xdd t^2/2 moves the leg by
+    about one unit (of length, or a radian): the leg's time unit, shorter for fast
+    motions."""
+    speed = np.abs(xd / u.rate).max(axis=1) + np.sqrt(np.abs(xdd / u.acceleration).max(axis=1))
+    return u.time / np.maximum(1.0, speed)
+
+
+def trajectory_ld(fun, x, xd, xdd, u: workspace.Units, h0: float = 1e-3, levels: int = 8) \
+        -> tuple[np.ndarray, np.ndarray]:
     """First and second time derivatives at t = 0 of fun(x + xd t + xdd t^2/2): central
     differences in long double, the step chosen per point (adaptive), starting from
-    h0 over the speed of the motion."""
+    h0 times the motion's time (motion_time)."""
     X0, V, A = (np.asarray(a, dtype=np.longdouble) for a in (x, xd, xdd))
 
     def f(t):
         t = np.asarray(t, dtype=np.longdouble)[:, None]
         return np.asarray(fun(X0 + V * t + A * t * t / 2), dtype=np.longdouble)
     f0 = f(np.zeros(len(X0)))
-    speed = np.maximum(1.0, np.abs(xd).max(axis=1) + np.sqrt(np.abs(xdd).max(axis=1)))
-    h = h0 / speed
+    h = h0 * motion_time(xd, xdd, u)
     v = adaptive(lambda s: (f(s) - f(-s)) / (2 * s[:, None]), h, levels)
     a = adaptive(lambda s: (f(s) - 2 * f0 + f(-s)) / (s * s)[:, None], h, levels)
     return v, a
 
 
-def rel(a, b) -> np.ndarray:
-    """Per point: the largest entry error over the largest reference entry."""
+def rel(a, b, floor: float = 1e-300) -> np.ndarray:
+    """Per point: the largest entry error over the largest reference entry (or over
+    ``floor``, the quantity's unit times a small number, where the reference can vanish:
+    no relative figure divides by zero)."""
     a, b = (np.asarray(v, dtype=float).reshape(len(v), -1) for v in (a, b))
-    return np.abs(a - b).max(axis=1) / np.maximum(np.abs(b).max(axis=1), 1e-300)
+    return np.abs(a - b).max(axis=1) / np.maximum(np.abs(b).max(axis=1), floor)
 
 
 def wrapped(a, b) -> np.ndarray:
@@ -110,14 +120,28 @@ def wrapped(a, b) -> np.ndarray:
 
 
 # --- backends ----------------------------------------------------------------------------------
+def struct_values(man: dict, params: dict) -> dict:
+    """The geometry struct's fields (``ip`` a list) from runtime values by their
+    names in the runtime vector (manifest.json geometry.params)."""
+    return {f["field"]: params[f["entries"][0]] if f["size"] == 1 else [params[e] for e in f["entries"]]
+            for f in man["struct"]}
+
+
 class CBackend:
     """The C library of one build, called over arrays (tests.pmleg_c); ``build``: its
-    compilation started earlier (tests.pmleg_c.start_library)."""
+    compilation started earlier (tests.pmleg_c.start_library); ``params``: runtime
+    values of another leg of the same layout (default: the folder's own)."""
 
-    def __init__(self, gen_dir: Path, scalar: str, source: Path | None = None, build=None):
+    def __init__(self, gen_dir: Path, scalar: str, source: Path | None = None, build=None, params=None):
         self.kind = scalar
         self.lib = PmlegC(gen_dir, scalar, source, build)
-        self.g = self.lib.default
+        self.g = self.lib.default if params is None else self.lib.geometry(**struct_values(self.lib.manifest, params))
+
+    def geometry(self, **changes):
+        """A copy of this backend's geometry struct with some fields changed."""
+        values = {f: (list(v) if hasattr(v, "__len__") else v)
+                  for f in (fd["field"] for fd in self.lib.manifest["struct"]) for v in [getattr(self.g, f)]}
+        return self.lib.geometry(**(values | changes))
 
     def seen(self, a):
         """An input as this build sees it (rounded to float for the float build)."""
@@ -140,10 +164,10 @@ class CasadiBackend:
 
     kind = "casadi"
 
-    def __init__(self, gen_dir: Path, man: dict):
+    def __init__(self, gen_dir: Path, man: dict, params=None):
         import casadi as ca
         self.ca = ca
-        self.params = np.array(list(man["geometry"]["params"].values()))
+        self.params = np.array(list((params or man["geometry"]["params"]).values()))
         self.functions = {f["name"]: f for f in man["functions"] if f["casadi"]}
         self.gen_dir = Path(gen_dir)
         self.loaded, self.mapped = {}, {}
@@ -176,10 +200,14 @@ class CasadiBackend:
 # --- results -----------------------------------------------------------------------------------
 @dataclass
 class Cell:
+    """One check's figure on one backend: the error ``value`` against its ``bound`` (of
+    the point where the error is largest against its own bound, for the checks whose
+    bound follows the conditioning of each point), and gates that must also hold."""
+
     value: float
     bound: float
     gates: list = field(default_factory=list)      # (what, ok, detail)
-    unit: str = ""
+    info: str = ""
 
     @property
     def ok(self) -> bool:
@@ -202,17 +230,32 @@ class Row:
 
 
 class Context:
-    """The points, references and backends of one generated folder."""
+    """The points, references and backends of one generated folder; ``values``: runtime
+    values (manifest.json geometry.params names) of another leg of the folder's layout,
+    checked with the same libraries (the limb and platform angles are the only
+    structural values: the folder's code serves every leg of its layout)."""
 
     def __init__(self, gen_dir, n: int = 10_000, n_dyn: int = 600, seed: int = 20261213,
-                 backends: dict | None = None, builds: dict | None = None):
+                 backends: dict | None = None, builds: dict | None = None, values: dict | None = None):
         self.gen_dir = Path(gen_dir)
         self.manifest = manifest(gen_dir)
-        self.G = workspace.reference_geometry(gen_dir)
-        prm = self.manifest["geometry"]["params"]
+        prm = dict(self.manifest["geometry"]["params"]) | dict(values or {})
+        if values:
+            unknown = set(values) - set(self.manifest["geometry"]["params"])
+            if unknown:
+                raise KeyError(f"not runtime values of this folder: {sorted(unknown)}")
+        self.params = prm
+        #: the folder's robot file (mounts), which belongs to its own leg only
+        self.robot = self.manifest.get("robot") if values is None else None
+        geo = self.manifest["geometry"]
+        self.G = ref.Geometry.from_values(prm["b"], prm["p"], prm["l1"], prm["l2"], prm["leg"],
+                                          geo["limb_angles_deg"], geo["platform_angles_deg"])
         self.M = rdyn.Masses.from_values(prm["m1"], prm["m2"], prm["mp"], prm["d1"], prm["d2"], prm["dp"],
                                          prm["i1"], prm["i2"], [prm["ip_xx"], prm["ip_yy"], prm["ip_zz"]], prm["g"])
         self.span = self.G.l1 + self.G.l2
+        self.units = workspace.Units.of(prm)
+        #: no mass and no inertia anywhere: the forward dynamics is undefined (it refuses)
+        self.without_mass = not any(prm[k] for k in ("m1", "m2", "mp", "i1", "i2", "ip_xx", "ip_yy", "ip_zz"))
         self.x = workspace.reachable(self.G, n, seed)
         self.x_far = workspace.unreachable(self.G, max(n // 10, 100), seed + 1)
         self.x_fk = workspace.reachable(self.G, n // 5, seed + 2, tilt=0.5)
@@ -221,12 +264,13 @@ class Context:
         rng = np.random.default_rng(seed + 4)
         m = n_dyn
         xs = workspace.reachable(self.G, m, seed + 5, margin=4e-4)
-        self.state = (xs, *workspace.running(xs, rng))
+        self.state = (xs, *workspace.running(xs, rng, self.units))
         builds = builds or {}
+        own = None if values is None else prm
         self.backends = backends if backends is not None else {
-            "double": CBackend(self.gen_dir, "double", build=builds.get("double")),
-            "float": CBackend(self.gen_dir, "float", build=builds.get("float")),
-            "casadi": CasadiBackend(self.gen_dir, self.manifest)}
+            "double": CBackend(self.gen_dir, "double", build=builds.get("double"), params=own),
+            "float": CBackend(self.gen_dir, "float", build=builds.get("float"), params=own),
+            "casadi": CasadiBackend(self.gen_dir, self.manifest, params=own)}
         self.cache: dict = {}
 
     def cached(self, key, make):
@@ -235,24 +279,64 @@ class Context:
         return self.cache[key]
 
     def cond(self, x) -> np.ndarray:
-        """cond(J D^-1), D = diag(l1 + l2, 1, 1), of the double build's J (verified
-        against the reference in the same run); inf where it refuses."""
+        """cond(J D), D = diag(l1 + l2, 1, 1) (joint rates per unit of task motion: z
+        in units of l1 + l2), of the double build's J (verified against the reference
+        in the same run); inf where it refuses."""
         st, (J,) = self.backends["double"].call("jacobian", x)
-        J = np.where(np.isfinite(J), J, 0.0).reshape(-1, 3, 3)
-        J[:, :, 0] /= self.span
+        J = np.where(np.isfinite(J), J, 0.0).reshape(-1, 3, 3) * self.units.task
         s = np.linalg.svd(J, compute_uv=False)
         with np.errstate(divide="ignore", invalid="ignore"):
             return np.where(st == OK, s[:, 0] / s[:, -1], np.inf)
 
+    def perturbed_geometry(self, rng, values=None):
+        """The double build's geometry (with ``values`` changed) with every value changed
+        by a random relative EPS_F (the rounding the float build's struct carries)."""
+        dbl = self.backends["double"]
+        lib = dbl.lib
+        base = dbl.geometry(**(values or {}))
+        out = {}
+        for f in self.manifest["struct"]:
+            v = np.array(getattr(base, f["field"]) if f["size"] == 1 else list(getattr(base, f["field"])))
+            v = v * (1 + EPS_F * rng.choice([-1.0, 1.0], v.shape))
+            out[f["field"]] = float(v) if f["size"] == 1 else list(v)
+        return lib.geometry(**out)
+
+    def sensitivity(self, name, inputs, metric, values=None, g=None, trials: int = 3, seed: int = 77) -> np.ndarray:
+        """Per point, how far float-sized rounding moves pmleg_<name>'s outputs: the largest
+        ``metric(outputs, unperturbed outputs)`` of the double build over ``trials`` random
+        relative perturbations of EPS_F of every input and every geometry value (inf
+        where a perturbed call refuses). The error a right float build makes at a point
+        is of this size times a modest factor (its own rounding inside the computation
+        adds to its inputs' and parameters'), whatever the leg. ``values``: geometry
+        values changed from the folder's (massless: the statics); ``g``: a fixed struct
+        instead of the perturbed geometry (the robot of pmleg_body_ik)."""
+        dbl = self.backends["double"]
+        key = ("sensitivity", name, metric, trials, repr(values), g is None) + tuple(a.tobytes() for a in inputs)
+        if key in self.cache:
+            return self.cache[key]
+        st0, base = dbl.call(name, *inputs, g=g if g is not None else dbl.geometry(**(values or {})))
+        rng = np.random.default_rng(seed)
+        out = np.zeros(len(inputs[0]))
+        for _ in range(trials):
+            ins = [a * (1 + EPS_F * rng.choice([-1.0, 1.0], a.shape)) for a in inputs]
+            st, res = dbl.call(name, *ins, g=g if g is not None else self.perturbed_geometry(rng, values))
+            with np.errstate(invalid="ignore"):
+                # a robot's call fails with any of its legs: the measure judges the legs
+                good = (st == OK) & (st0 == OK) if g is None else np.ones(len(st), dtype=bool)
+                out = np.fmax(out, np.where(good, metric(self, res, base), np.inf))
+        self.cache[key] = out
+        return out
+
     def jac_ref(self, x):
         """dtheta/dx of the reference at the points x (cached by their values)."""
         key = ("J", x.tobytes())
-        return self.cached(key, lambda: jacobian_ld(lambda v: ref.ik(self.G, v)[0], x))
+        return self.cached(key, lambda: jacobian_ld(lambda v: ref.ik(self.G, v)[0], x, self.units.task))
 
     def foot_jac_ref(self, x):
         """dF/dx of the reference at the points x (cached by their values; the foot is
         smooth in x: three step levels suffice)."""
-        return self.cached(("Jf", x.tobytes()), lambda: jacobian_ld(lambda v: ref.foot(self.G, v), x, 1e-4, 3))
+        return self.cached(("Jf", x.tobytes()),
+                           lambda: jacobian_ld(lambda v: ref.foot(self.G, v), x, self.units.task, 1e-4, 3))
 
 
 # --- the checks, one per declared function ------------------------------------------------------
@@ -263,9 +347,31 @@ def _statuses(st, expect=OK, allowed=None) -> tuple:
 
 
 _NAMES = {OK: "PMLEG_OK", E_INPUT: "PMLEG_E_INPUT", E_UNREACHABLE: "PMLEG_E_UNREACHABLE", E_SINGULAR: "PMLEG_E_SINGULAR"}
+#: Each kind of check's bound where what it checks is well conditioned, in the leg's units
+#: or relative: (double and CasADi: the precision of the reference they are compared with;
+#: float: the bound of the checks of residuals, which do not amplify rounding).
 BOUND = {"pose": (1e-12, 1e-5), "angle": (1e-12, 2e-5), "foot": (1e-12, 1e-5), "residual": (1e-12, 1e-6),
-         "derivative": (1e-9, 1e-3), "rates": (1e-8, 1e-3), "dynamics": (1e-7, 1e-3), "round trip": (1e-9, 1e-3),
-         "energy": (1e-9, 1e-4)}
+         "derivative": (1e-9, 1e-3), "rates": (1e-8, 1e-3), "dynamics": (1e-7, 1e-3), "statics": (1e-9, 1e-3),
+         "round trip": (1e-9, 1e-3), "inverse": (1e-10, 1e-3), "energy": (1e-9, 1e-4), "near pose": (1e-10, 1e-4)}
+#: Double and CasADi, where the result is badly conditioned: the finite differences of the
+#: references lose accuracy in proportion to the conditioning kappa of what they compute
+#: (sensitivity / EPS_F: the relative change of the result per relative change of its inputs
+#: and of the geometry), so the bound at a point is max(BOUND, REFERENCE_SLOPE kappa). The
+#: slopes are the references' error per unit of kappa, ten times or more the worst seen on
+#: the legs of the test suite (docs/accuracy.md).
+REFERENCE_SLOPE = {"derivative": 1e-12, "rates": 1e-9, "dynamics": 1e-10, "statics": 2e-11, "energy": 1e-11,
+                   "round trip": 1e-12, "inverse": 1e-13}
+#: a reference value below TINY times its quantity's unit counts as zero in relative figures
+TINY = 1e-9
+#: Float, where the result is badly conditioned: the bound at a point is max(BOUND, FLOAT_MARGIN
+#: sigma), sigma the double build's sensitivity to float-sized rounding there (Context.sensitivity):
+#: the float build rounds inside the computation too, which the sensitivity to its inputs and
+#: geometry does not see (the worst ratio of error to sensitivity seen on the legs of the test
+#: suite is about 30: docs/accuracy.md).
+FLOAT_MARGIN = 100.0
+#: A float result whose bound exceeds this (relative, or in the leg's units) is ill-conditioned
+#: for float at that point: counted and reported with its reason, not judged.
+FLOAT_ILL = 1e-3
 
 
 def bound(kind: str, backend) -> float:
@@ -273,12 +379,110 @@ def bound(kind: str, backend) -> float:
     return bf if backend.kind == "float" else b
 
 
+def judged(ctx, be, kind: str, e, sigma=None, gates=()) -> Cell:
+    """The cell of the per-point errors e of one check (relative, or in the leg's units),
+    each point's bound from ``sigma``, the double build's sensitivity of the checked
+    quantity to float-sized rounding there (Context.sensitivity; None: the quantity is
+    well conditioned by construction, BOUND applies everywhere). Double and CasADi:
+    max(BOUND, slope kappa); float: max(BOUND, FLOAT_MARGIN sigma), the points whose bound
+    exceeds FLOAT_ILL reported as ill-conditioned for float and not judged.
+
+    The figure is the largest error where the quantity is well conditioned (its bound
+    there BOUND), the same for similar legs; the badly conditioned points, each within
+    its own bound, are a gate, and the info line says how many there were."""
+    e = np.asarray(e, dtype=float)
+    gates = list(gates)
+    base = bound(kind, be)
+    info = ""
+    if sigma is None:
+        b = np.full(len(e), base)
+        use = np.ones(len(e), dtype=bool)
+    elif be.kind == "float":
+        b = np.fmax(base, FLOAT_MARGIN * sigma)
+        use = b <= max(FLOAT_ILL, base)
+        if not use.all():
+            info = (f"{int(np.sum(~use))} of {len(e)} points ill-conditioned for float (their bound {FLOAT_MARGIN:g} "
+                    f"x the sensitivity is up to {np.nanmax(np.where(use, 0.0, b)):.0e} > {FLOAT_ILL:.0e}): not judged")
+    else:
+        kappa = np.fmax(sigma / EPS_F, 1.0)
+        b = np.fmax(base, REFERENCE_SLOPE[kind] * kappa)
+        use = np.isfinite(b)
+    if not use.any():
+        return Cell(0.0, base, gates, info or "no point to judge")
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratio = np.where(np.isfinite(e), e / b, np.inf)
+    well = use & (b <= base)
+    raised = use & (b > base)
+    if raised.any():
+        k = int(np.argmax(np.where(raised, ratio, -1.0)))
+        slope = f"{REFERENCE_SLOPE[kind]:.0e} kappa" if be.kind != "float" else f"{FLOAT_MARGIN:g} sigma"
+        gates.append((f"badly conditioned points within {slope}", bool(ratio[k] <= 1.0),
+                      f"{e[k]:.1e} > {b[k]:.0e}"))
+        info = "; ".join(filter(None, [info, f"{int(raised.sum())} of {len(e)} points badly conditioned (bound "
+                                              f"{slope}, up to {b[raised].max():.0e}): worst {e[k]:.1e} <= {b[k]:.0e}"]))
+    if not well.any():
+        return Cell(0.0, base, gates, info)
+    return Cell(float(np.where(np.isfinite(e), e, np.inf)[well].max()), base, gates, info)
+
+
+# The measures of the difference between two evaluations of a function's outputs, per point
+# (the checks' errors, and Context.sensitivity's), in the leg's units.
+def relative(ctx, res, base) -> np.ndarray:
+    """The largest relative error (rel) over the outputs."""
+    return np.max([rel(r, b) for r, b in zip(res, base)], axis=0)
+
+
+def angular(ctx, res, base) -> np.ndarray:
+    """The largest angle difference [rad] over the outputs."""
+    return np.max([wrapped(r, b).reshape(len(r), -1).max(axis=1) for r, b in zip(res, base)], axis=0)
+
+
+def in_units(unit):
+    """The measure of outputs in units: the largest difference over ``unit(ctx)`` (an
+    array over the output's entries, or a number)."""
+    def measure(ctx, res, base):
+        return np.max([(np.abs(r - b) / unit(ctx)).max(axis=1) for r, b in zip(res, base)], axis=0)
+    return measure
+
+
+#: a pose (O7 [l1 + l2], angles [rad]), a point [l1 + l2], a task point (z [l1 + l2], tilts [rad])
+pose_units = in_units(lambda ctx: np.array([ctx.span] * 3 + [1.0] * 3))
+length_units = in_units(lambda ctx: ctx.span)
+task_units = in_units(lambda ctx: ctx.units.task)
+
+
+def task_matrix(ctx, res, base) -> np.ndarray:
+    """rel of 3 x 3 matrices (row-major) acting on task motions, their columns in the
+    task's units (J D, D = diag(l1 + l2, 1, 1))."""
+    u = ctx.units.task
+    return np.max([rel(r.reshape(-1, 3, 3) * u, b.reshape(-1, 3, 3) * u) for r, b in zip(res, base)], axis=0)
+
+
+def task_inertia(ctx, res, base) -> np.ndarray:
+    """rel of the task-space inertia in the task's units, D M D."""
+    u = ctx.units.task
+    D = u[:, None] * u[None, :]
+    return np.max([rel(r.reshape(-1, 3, 3) * D, b.reshape(-1, 3, 3) * D) for r, b in zip(res, base)], axis=0)
+
+
+def task_rates(ctx, res, base) -> np.ndarray:
+    """rel of task accelerations in the task's units."""
+    u = ctx.units.task
+    return np.max([rel(r / u, b / u) for r, b in zip(res, base)], axis=0)
+
+
+def _sigma(ctx, be, name, inputs, measure):
+    """The sensitivity of pmleg_<name> at the inputs, for the float build's bounds (None
+    for the other backends, whose bounds these checks do not raise)."""
+    return ctx.sensitivity(name, inputs, measure) if be.kind == "float" else None
+
+
 def check_platform(ctx, be):
     x = be.seen(ctx.x)
     st, (pose,) = be.call("platform", x)
     ok, why = _statuses(st)
-    err = np.abs(pose - ref.platform(ctx.G, x)).max()
-    return Cell(err, bound("pose", be), [("statuses", ok, why)])
+    e = pose_units(ctx, [pose], [ref.platform(ctx.G, x)])
+    return judged(ctx, be, "pose", e, _sigma(ctx, be, "platform", [x], pose_units), [("statuses", ok, why)])
 
 
 def check_ik(ctx, be):
@@ -286,25 +490,27 @@ def check_ik(ctx, be):
     st, (th, ph) = be.call("ik", x)
     th_r, ph_r, ok_r = ref.ik(ctx.G, x)
     ok, why = _statuses(st)
-    err = max(wrapped(th, th_r).max(), wrapped(ph, ph_r).max())
-    res = ref.loop_residual(ctx.G, x, th, ph).max()
+    e = angular(ctx, [th, ph], [th_r, ph_r])
+    res = ref.loop_residual(ctx.G, x, th, ph).max() / ctx.span
     far = be.seen(ctx.x_far)
     stf, (thf, phf) = be.call("ik", far, fill=SENTINEL)
     _, _, okf = ref.ik(ctx.G, far)
     expect = E_UNREACHABLE if be.kind != "casadi" else E_SINGULAR
     untouched = bool(np.all(thf[~okf] == SENTINEL) and np.all(phf[~okf] == SENTINEL))
     okfar = bool(np.all(stf[~okf] == expect)) and untouched
-    return Cell(err, bound("angle", be), [("statuses", ok and bool(np.all(ok_r)), why),
-                                          (f"loop residual {res:.1e} m", res <= bound("residual", be), ""),
-                                          ("unreachable points refused, outputs untouched", okfar,
-                                           f"{int(np.sum(stf[~okf] != expect))} of {int(np.sum(~okf))} not refused")])
+    return judged(ctx, be, "angle", e, _sigma(ctx, be, "ik", [x], angular),
+                  [("statuses", ok and bool(np.all(ok_r)), why),
+                   (f"loop residual {res:.1e} (l1 + l2)", res <= bound("residual", be), ""),
+                   ("unreachable points refused, outputs untouched", okfar,
+                    f"{int(np.sum(stf[~okf] != expect))} of {int(np.sum(~okf))} not refused")])
 
 
 def check_foot(ctx, be):
     x = be.seen(ctx.x)
     st, (F,) = be.call("foot", x)
     ok, why = _statuses(st)
-    return Cell(np.abs(F - ref.foot(ctx.G, x)).max(), bound("foot", be), [("statuses", ok, why)])
+    e = length_units(ctx, [F], [ref.foot(ctx.G, x)])
+    return judged(ctx, be, "foot", e, _sigma(ctx, be, "foot", [x], length_units), [("statuses", ok, why)])
 
 
 #: CasADi's Newton solves (unrolled, every iteration for every point) on this many points
@@ -317,11 +523,10 @@ def check_foot_ik(ctx, be):
     st, (xi,) = be.call("foot_ik", F)
     ok, why = _statuses(st)
     good = st == OK
-    res = np.abs(ref.foot(ctx.G, xi[good]) - F[good]).max() if good.any() else np.inf
-    other = int(np.sum(np.abs(xi[good] - x[good]).max(axis=1) > 1e-6))
-    cell = Cell(res, bound("foot", be), [("statuses", ok, why)])
-    cell.info = f"{other} of {len(x)} returned another preimage of the foot point" if other else ""
-    return cell
+    res = length_units(ctx, [ref.foot(ctx.G, xi[good])], [F[good]]).max() if good.any() else np.inf
+    other = int(np.sum(task_units(ctx, [xi[good]], [x[good]]) > 1e-6))
+    return Cell(res, bound("foot", be), [("statuses", ok, why)],
+                f"{other} of {len(x)} returned another preimage of the foot point" if other else "")
 
 
 def check_foot_ik_approx(ctx, be):
@@ -336,7 +541,7 @@ def check_foot_ik_approx(ctx, be):
         bad = int(np.sum(st != expect_st))
         gates.append(("PMLEG_OK where h > 0, else PMLEG_E_UNREACHABLE", bad == 0, f"{bad} of {len(st)} points"))
     expect = ref.foot_ik_report(ctx.G, F[below])
-    cell = Cell(np.abs(xa[below] - expect).max(), bound("angle", be), gates)
+    cell = Cell(task_units(ctx, [xa[below]], [expect]).max(), bound("angle", be), gates)
     if be.kind == "double":
         err = np.linalg.norm(ref.foot(ctx.G, xa[below]) - F[below], axis=1)
         cell.info = f"the report's mapping misses the foot by up to {1e3 * err.max():.1f} mm (as documented)"
@@ -344,87 +549,94 @@ def check_foot_ik_approx(ctx, be):
 
 
 def _loop_gap(ctx, th, x) -> np.ndarray:
-    """Loop-closure gap [m] of each limb at the given theta: f_i = |S_i - O_ij|^2 - l2^2,
-    so the distance error is about |f_i| / (2 l2)."""
-    return np.abs(ref.loop_equations(ctx.G, th, x)).max(axis=1) / (2 * ctx.G.l2)
+    """Loop-closure gap [l1 + l2] of each limb at the given theta: f_i = |S_i - O_ij|^2 -
+    l2^2, so the distance error is about |f_i| / (2 l2)."""
+    return np.abs(ref.loop_equations(ctx.G, th, x)).max(axis=1) / (2 * ctx.G.l2 * ctx.span)
 
 
 def check_fk(ctx, be):
+    """From a guess near the true pose (a previous control tick), fk returns that pose,
+    or another one that closes the loops at theta within four times the guess's distance
+    from the true pose (assembly modes meet at type-2 singularities: two roots can lie so
+    close that the guess is not near one of them rather than the other); the float build
+    may give up where its Newton steps cannot shrink below
+    its tolerance (the double build's sensitivity to float-sized rounding above a tenth
+    of it). From home any pose that closes the loops is right (another assembly mode
+    is counted, not failed)."""
     x = ctx.x_fk
     th = be.seen(ref.ik(ctx.G, x)[0])
     keep = workspace.type2_measure(ctx.G, x) > 1e-3           # a near guess is unambiguous
     rng = np.random.default_rng(5)
-    x0 = be.seen(x + rng.uniform(-1, 1, x.shape) * np.array([1e-3, 5e-3, 5e-3]))
+    x0 = be.seen(x + rng.uniform(-1, 1, x.shape) * np.array([2.5e-3, 5e-3, 5e-3]) * ctx.units.task)
     st, (xn,) = be.call("fk", th, x0)
-    ok_near, why = _statuses(st[keep])
-    same = np.abs(xn[keep] - x[keep]).max() if keep.any() else 0.0
-    near_bound = 1e-4 if be.kind == "float" else 1e-10
+    sigma = ctx.sensitivity("fk", [th, x0], task_units) if be.kind == "float" else None
+    refuse = None if sigma is None else 10 * sigma > ctx.manifest["newton"]["tol_float"]
+    ok_near, why = _statuses(st[keep], allowed=None if refuse is None else refuse[keep])
+    conv_n = keep & (st == OK)
+    d_true = task_units(ctx, [xn], [x])
+    other_root = conv_n & (_loop_gap(ctx, th, xn) <= bound("residual", be) * 1e2) \
+        & (d_true <= 4 * task_units(ctx, [x], [x0]))
+    near = judged(ctx, be, "near pose", np.where(conv_n, d_true, 0.0), sigma)
+    near_ok = bool(np.all(other_root | ~conv_n | (d_true <= np.fmax(near.bound, bound("near pose", be)))))
+    if be.kind == "float":
+        near_ok = bool(np.all(other_root | ~conv_n | (d_true <= np.fmax(bound("near pose", be), FLOAT_MARGIN * sigma))))
+    n_other = int(np.sum(other_root & (d_true > bound("near pose", be))))
     home = None if be.kind != "casadi" else np.tile(ref.home(ctx.G), (len(x), 1))
     sh, (xh,) = be.call("fk", th, home, fill=SENTINEL)
     conv = sh == OK
     gap = max(_loop_gap(ctx, th[conv], xh[conv]).max() if conv.any() else 0.0,
               _loop_gap(ctx, th[st == OK], xn[st == OK]).max())
     untouched = bool(np.all(xh[~conv] == SENTINEL))
-    other = int(np.sum(np.abs(xh[conv] - x[conv]).max(axis=1) > 1e-6))
-    cell = Cell(gap, bound("residual", be) * (1e2 if be.kind == "float" else 1.0),
+    other = int(np.sum(task_units(ctx, [xh[conv]], [x[conv]]) > 1e-6))
+    return Cell(gap, bound("residual", be) * (1e2 if be.kind == "float" else 1.0),
                 [("near guess: statuses", ok_near, why),
-                 (f"near guess: the same pose to {same:.1e}", same <= near_bound, ""),
+                 (f"near guess: the same pose to {near.value:.1e} (or a nearer root)", near_ok, ""),
                  ("home: most points converge", conv.mean() > 0.5, f"{int(np.sum(~conv))} of {len(x)} did not"),
-                 ("home: outputs untouched on error", untouched, "")])
-    cell.info = (f"from home, {other} of {len(x)} points reached another assembly mode and "
-                 f"{int(np.sum(~conv))} did not converge (both allowed)")
-    return cell
+                 ("home: outputs untouched on error", untouched, "")],
+                f"from home, {other} of {len(x)} points reached another assembly mode and "
+                f"{int(np.sum(~conv))} did not converge (both allowed)"
+                + (f"; from a near guess, {n_other} reached another root as near as the guess" if n_other else ""))
 
 
-def _judged(ctx, be, x, e, limit: float, gates) -> "Cell":
-    """The cell of the errors e at the points x: their largest against limit; for the
-    float build only the points where J is well conditioned count (and enough must be)."""
-    if be.kind == "float":
-        well = ctx.cond(x) < WELL_CONDITIONED
-        gates = gates + [("enough well-conditioned points", well.mean() > 0.1, f"{well.mean():.0%}")]
-        e = e[well]
-    return Cell(e.max() if len(e) else np.inf, limit, gates)
-
-
-def against_double(ctx, be, name, inputs, kind, gates, outputs=None):
-    """The float build against the double build at the same (float-rounded) inputs,
-    where J is well conditioned: the float build's own rounding, nothing else (the
-    double build is checked against the reference in the same run)."""
+def against_double(ctx, be, name, inputs, kind, gates, measure=relative):
+    """The float build against the double build at the same (float-rounded) inputs: the
+    float build's own rounding, nothing else (the double build is checked against the
+    reference in the same run), each point against the bound its conditioning allows."""
     st, outs = be.call(name, *inputs)
     sd, outs_d = ctx.backends["double"].call(name, *inputs)
-    pick = outputs if outputs is not None else range(len(outs))
-    e = np.max([rel(outs[k], outs_d[k]) for k in pick], axis=0)
     # float refuses by its own thresholds (PMLEGF_DYN_TOL is 1e-5): allowed within 100 times of them
     ok, why = _statuses(st, allowed=workspace.type2_measure(ctx.G, inputs[0]) < 1e-3)
     ok &= bool(np.all(sd == OK))
-    well = (ctx.cond(inputs[0]) < WELL_CONDITIONED) & (st == OK)
-    gates = gates + [("statuses", ok, why), ("enough well-conditioned points", well.mean() > 0.1, f"{well.mean():.0%}")]
-    return Cell(e[well].max() if well.any() else np.inf, bound(kind, be), gates)
+    e = np.where(st == OK, measure(ctx, outs, outs_d), 0.0)
+    return judged(ctx, be, kind, e, ctx.sensitivity(name, inputs, measure), gates + [("statuses", ok, why)])
 
 
 def check_jacobian(ctx, be):
     x = be.seen(ctx.x_d)
     if be.kind == "float":
-        return against_double(ctx, be, "jacobian", [x], "derivative", [])
+        return against_double(ctx, be, "jacobian", [x], "derivative", [], task_matrix)
     st, (J,) = be.call("jacobian", x)
     ok, why = _statuses(st)
-    return Cell(rel(J.reshape(-1, 3, 3), ctx.jac_ref(x)).max(), bound("derivative", be), [("statuses", ok, why)])
+    e = task_matrix(ctx, [J], [ctx.jac_ref(x)])
+    return judged(ctx, be, "derivative", e, ctx.sensitivity("jacobian", [x], task_matrix), [("statuses", ok, why)])
 
 
 def check_foot_jacobian(ctx, be):
     x = be.seen(ctx.x_d)
     if be.kind == "float":
-        return against_double(ctx, be, "foot_jacobian", [x], "derivative", [])
+        return against_double(ctx, be, "foot_jacobian", [x], "derivative", [], task_matrix)
     st, (Jf,) = be.call("foot_jacobian", x)
     ok, why = _statuses(st)
-    Jr = ctx.foot_jac_ref(x)
-    return Cell(rel(Jf.reshape(-1, 3, 3), Jr).max(), bound("derivative", be), [("statuses", ok, why)])
+    e = task_matrix(ctx, [Jf], [ctx.foot_jac_ref(x)])
+    return judged(ctx, be, "derivative", e, ctx.sensitivity("foot_jacobian", [x], task_matrix),
+                  [("statuses", ok, why)])
 
 
 def _motion(ctx, x, seed):
+    """Task velocities and accelerations of a moderate motion, in the leg's units."""
     rng = np.random.default_rng(seed)
-    return (rng.uniform(-1, 1, x.shape) * np.array([0.2, 0.5, 0.5]),
-            rng.uniform(-1, 1, x.shape) * np.array([2.0, 5.0, 5.0]))
+    return (rng.uniform(-1, 1, x.shape) * 0.1 * ctx.units.rate,
+            rng.uniform(-1, 1, x.shape) * 0.2 * ctx.units.acceleration)
 
 
 def check_joint_rates(ctx, be):
@@ -435,13 +647,15 @@ def check_joint_rates(ctx, be):
     st, (v, a) = be.call("joint_rates", x, xd, xdd)
     ok, why = _statuses(st)
     vr, ar = _angle_rates(ctx, x, xd, xdd)
-    return Cell(np.maximum(rel(v, vr[:, :3]), rel(a, ar[:, :3])).max(), bound("rates", be), [("statuses", ok, why)])
+    return judged(ctx, be, "rates", relative(ctx, [v, a], [vr[:, :3], ar[:, :3]]),
+                  ctx.sensitivity("joint_rates", [x, xd, xdd], relative), [("statuses", ok, why)])
 
 
 def _angle_rates(ctx, x, xd, xdd):
     """d/dt and d2/dt2 of the reference's (theta, phi) along the motion (cached)."""
     return ctx.cached(("rates", x.tobytes(), xd.tobytes()),
-                      lambda: trajectory_ld(lambda q: np.concatenate(ref.ik(ctx.G, q)[:2], axis=1), x, xd, xdd))
+                      lambda: trajectory_ld(lambda q: np.concatenate(ref.ik(ctx.G, q)[:2], axis=1), x, xd, xdd,
+                                            ctx.units))
 
 
 def check_passive_rates(ctx, be):
@@ -450,25 +664,32 @@ def check_passive_rates(ctx, be):
     st, (v, a) = be.call("passive_rates", x, xd, xdd)
     ok, why = _statuses(st)
     vr, ar = _angle_rates(ctx, x, xd, xdd)
-    return Cell(np.maximum(rel(v, vr[:, 3:]), rel(a, ar[:, 3:])).max(), bound("rates", be), [("statuses", ok, why)])
+    # phi follows theta through the limb closure: the conditioning of the joint rates
+    return judged(ctx, be, "rates", relative(ctx, [v, a], [vr[:, 3:], ar[:, 3:]]),
+                  ctx.sensitivity("joint_rates", [x, xd, xdd], relative), [("statuses", ok, why)])
 
 
 def check_singularity(ctx, be):
     x = be.seen(ctx.x_d)
     if be.kind == "float":
-        return against_double(ctx, be, "singularity", [x], "derivative", [])
+        return against_double(ctx, be, "singularity", [x], "derivative", [], _singularity_measure)
     st, (s,) = be.call("singularity", x)
     ok, why = _statuses(st)
     A, B, C, D = ref.limb_terms(ctx.G, x)
-    e_delta = (np.abs(s[:, :3] - D) / (A * A + B * B)).max()
+    e_delta = (np.abs(s[:, :3] - D) / (A * A + B * B)).max(axis=1)
 
     def det_ref():
         th = ref.ik(ctx.G, x)[0]
-        Jx = jacobian_ld(lambda v: ref.loop_equations(ctx.G, th, v), x, 1e-4, 3)
+        Jx = jacobian_ld(lambda v: ref.loop_equations(ctx.G, th, v), x, ctx.units.task, 1e-4, 3) * ctx.units.task
         return np.linalg.det(Jx), np.prod(np.linalg.norm(Jx, axis=2), axis=1)
-    det, scale = ctx.cached(("det", x.tobytes()), det_ref)
-    e_det = np.abs(s[:, 3] - det) / scale
-    return Cell(max(e_det.max(), e_delta), bound("derivative", be), [("statuses", ok, why)])
+    det, scale = ctx.cached(("det", x.tobytes()), det_ref)       # of df/dx D: det(df/dx) (l1 + l2)
+    e_det = np.abs(s[:, 3] * ctx.span - det) / scale
+    return judged(ctx, be, "derivative", np.fmax(e_det, e_delta), None, [("statuses", ok, why)])
+
+
+def _singularity_measure(ctx, res, base):
+    """pmleg_singularity's outputs: the Delta_i relative to the largest, det(df/dx) relative."""
+    return np.fmax(rel(res[0][:, :3], base[0][:, :3]), rel(res[0][:, 3:], base[0][:, 3:]))
 
 
 def check_loop_equations(ctx, be):
@@ -496,8 +717,9 @@ def check_inverse_dynamics(ctx, be):
     ok, why = _statuses(st)
     tau_r = _tau_ref(ctx, *ctx.state)
     fin = np.all(np.isfinite(tau_r), axis=1)
-    return Cell(rel(tau[fin], tau_r[fin]).max(), bound("dynamics", be),
-                [("statuses", ok, why), ("reference finite", fin.mean() > 0.95, f"{fin.mean():.1%}")])
+    e = np.where(fin, rel(tau, np.where(fin[:, None], tau_r, 0.0), TINY * ctx.units.torque), 0.0)
+    return judged(ctx, be, "dynamics", e, ctx.sensitivity("inverse_dynamics", [x, xd, xdd, f], relative),
+                  [("statuses", ok, why), ("reference finite", fin.mean() > 0.95, f"{fin.mean():.1%}")])
 
 
 def check_power(ctx, be):
@@ -511,8 +733,8 @@ def check_power(ctx, be):
             t = np.asarray(t, dtype=float)[:, None]
             T, V = rdyn.energy(ctx.G, ctx.M, x + xd * t + xdd * t * t / 2, xd + xdd * t)
             return (T + V)[:, None]
-        speed = np.maximum(1.0, np.abs(xd).max(axis=1) + np.sqrt(np.abs(xdd).max(axis=1)))
-        dE = adaptive(lambda h: (energy(h) - energy(-h)) / (2 * h[:, None]), 1e-3 / speed, 6)[:, 0]
+        dE = adaptive(lambda h: (energy(h) - energy(-h)) / (2 * h[:, None]), 1e-3 * motion_time(xd, xdd, ctx.units),
+                      6)[:, 0]
         return rdyn.velocities(ctx.G, x, xd), dE
     (thd, Fd), dE = ctx.cached("power", reference)
     p = np.sum(tau * thd, axis=1) + np.sum(f * Fd, axis=1)
@@ -527,19 +749,21 @@ def check_statics(ctx, be):
     z = np.zeros_like(x)
     st, (tau,) = be.call("inverse_dynamics", x, z, z, z)
     tr, T = ctx.cached("statics", lambda: (rdyn.gravity_torques(ctx.G, ctx.M, x), rdyn.static_foot_map(ctx.G, x)))
-    f = np.tile([3.0, -7.0, 120.0], (len(x), 1))
+    f = np.tile(np.array([0.3, -0.7, 12.0]) * ctx.units.force, (len(x), 1))
     massless = dict(m1=0.0, m2=0.0, mp=0.0, i1=0.0, i2=0.0, ip=[0.0, 0.0, 0.0])
     if be.kind == "casadi":
-        prm = dict(ctx.manifest["geometry"]["params"]) | {k: 0.0 for k in ("m1", "m2", "mp", "i1", "i2", "ip_xx",
-                                                                          "ip_yy", "ip_zz")}
+        prm = dict(ctx.params) | {k: 0.0 for k in ("m1", "m2", "mp", "i1", "i2", "ip_xx", "ip_yy", "ip_zz")}
         st0, (tau0,) = be.call("inverse_dynamics", x, z, z, f, params=list(prm.values()))
     else:
-        st0, (tau0,) = be.call("inverse_dynamics", x, z, z, f, g=be.lib.geometry(**massless))
+        st0, (tau0,) = be.call("inverse_dynamics", x, z, z, f, g=be.geometry(**massless))
     expect = np.einsum("nij,nj->ni", T, f)
     fin = np.all(np.isfinite(tr), axis=1) & np.all(np.isfinite(expect), axis=1)
-    e = max(rel(tau[fin], tr[fin]).max(), rel(tau0[fin], expect[fin]).max())
+    floor = TINY * ctx.units.torque               # g = 0: no gravity torques to compare relative to
+    e = np.where(fin, np.fmax(rel(tau, tr, floor), rel(tau0, expect, floor)), 0.0)
+    sigma = np.fmax(ctx.sensitivity("inverse_dynamics", [x, z, z, z], relative),
+                    ctx.sensitivity("inverse_dynamics", [x, z, z, f], relative, values=massless))
     ok, why = _statuses(np.concatenate([st, st0]))
-    return Cell(e, 1e-9, [("statuses", ok, why)])
+    return judged(ctx, be, "statics", e, sigma, [("statuses", ok, why)])
 
 
 def check_multipliers(ctx, be):
@@ -559,23 +783,27 @@ def check_multipliers(ctx, be):
         R = ref.rotation(pose[:, 3], pose[:, 4], pose[:, 5])
         return np.concatenate([(pose[:, :3] + M.dp * R[:, :, 2]), R.reshape(-1, 9)], axis=1)
     q = body(x)
-    v, a = trajectory_ld(body, x, xd, xdd)
+    v, a = trajectory_ld(body, x, xd, xdd, ctx.units)
     Gc, R = q[:, :3], q[:, 3:].reshape(-1, 3, 3)
     Rd, Rdd = v[:, 3:].reshape(-1, 3, 3), a[:, 3:].reshape(-1, 3, 3)
     w = _vee(np.einsum("nba,nbc->nac", R, Rd))
     alpha = _vee(np.einsum("nba,nbc->nac", R, Rdd))
     L = lam.reshape(-1, 3, 3)
-    force = f - L.sum(axis=1) - M.mp * np.array([0.0, 0.0, M.g])
+    weight = M.mp * np.array([0.0, 0.0, M.g])
+    force = f - L.sum(axis=1) - weight
     S = ref.spherical_joints(G, ref.platform(G, x))
     F = ref.foot(G, x)
     moment = np.cross(F - Gc, f) - np.cross(S - Gc[:, None, :], L).sum(axis=1)
     Ip = M.ip
     euler = np.einsum("nab,nb->na", R, Ip * alpha + np.cross(w, Ip * w))
-    e_f = np.abs(force - M.mp * a[:, :3]).max(axis=1) / np.abs(force).max(axis=1).clip(1e-300)
-    e_m = np.abs(moment - euler).max(axis=1) / (np.abs(L).max(axis=(1, 2)) * ctx.span)
-    return Cell(max(e_f.max(), e_m.max()), bound("dynamics", be), [("statuses", ok, why), (f"tau as inverse_dynamics ({same:.0e})",
-                                                                       same == 0.0 or be.kind == "casadi"
-                                                                       and same <= 1e-12, "")])
+    # each residual against the size of the terms that cancel in it (a massless platform: all of it)
+    size = np.abs(f).max(axis=1) + np.abs(L).max(axis=2).sum(axis=1) + M.mp * (M.g + np.abs(a[:, :3]).max(axis=1))
+    e_f = np.abs(force - M.mp * a[:, :3]).max(axis=1) / np.fmax(size, TINY * ctx.units.force)
+    e_m = np.abs(moment - euler).max(axis=1) / np.fmax(size * ctx.span, TINY * ctx.units.torque)
+    return judged(ctx, be, "dynamics", np.fmax(e_f, e_m),
+                  ctx.sensitivity("inverse_dynamics_multipliers", [x, xd, xdd, f], relative),
+                  [("statuses", ok, why), (f"tau as inverse_dynamics ({same:.0e})",
+                                           same == 0.0 or be.kind == "casadi" and same <= 1e-12, "")])
 
 
 def _vee(S):
@@ -584,16 +812,20 @@ def _vee(S):
 
 
 def check_foot_force(ctx, be):
-    """foot_force(x, xd, xdd, inverse_dynamics(f)) = f, away from type 2 (measure > 1e-4)."""
+    """foot_force(x, xd, xdd, inverse_dynamics(f)) = f, away from type 2 (measure > 1e-4);
+    float: against the double build at the double build's torques."""
     x, xd, xdd, f = _dyn_state(ctx, be)
     keep = workspace.type2_measure(ctx.G, x) > 1e-4
     x, xd, xdd, f = x[keep], xd[keep], xdd[keep], f[keep]
-    _, (tau,) = be.call("inverse_dynamics", x, xd, xdd, f)
+    _, (tau,) = ctx.backends["double"].call("inverse_dynamics", x, xd, xdd, f)
+    if be.kind == "float":
+        return against_double(ctx, be, "foot_force", [x, xd, xdd, be.seen(tau)], "round trip", [])
+    if be.kind == "casadi":
+        _, (tau,) = be.call("inverse_dynamics", x, xd, xdd, f)
     st, (fr,) = be.call("foot_force", x, xd, xdd, tau)
     ok, why = _statuses(st)
-    e = rel(fr, f)
-    gates = [("statuses", ok, why)]
-    return _judged(ctx, be, x, e, bound("round trip", be), gates)
+    return judged(ctx, be, "round trip", rel(fr, f, TINY * ctx.units.force),
+                  ctx.sensitivity("foot_force", [x, xd, xdd, tau], relative), [("statuses", ok, why)])
 
 
 def check_leg_update(ctx, be):
@@ -619,29 +851,36 @@ def check_energy(ctx, be):
     st, (T, V) = be.call("energy", x, xd)
     Tr, Vr = rdyn.energy(ctx.G, ctx.M, x, xd)
     ok, why = _statuses(st)
-    e = max((np.abs(T[:, 0] - Tr) / np.abs(Tr)).max(), (np.abs(V[:, 0] - Vr) / np.abs(Vr).max()).max())
-    return Cell(e, 1e-9, [("statuses", ok, why)])
+    floor = TINY * ctx.units.energy               # a leg without mass or gravity: no energy to compare to
+    e = np.fmax(np.abs(T[:, 0] - Tr) / np.fmax(np.abs(Tr), floor), np.abs(V[:, 0] - Vr) / max(np.abs(Vr).max(), floor))
+    return judged(ctx, be, "energy", e, None, [("statuses", ok, why)])
 
 
 def check_mass_matrix(ctx, be):
     """1/2 xd^T M xd = the reference's kinetic energy; M symmetric (exactly) and
     positive definite at every point."""
     x, xd = (be.seen(a[:300]) for a in ctx.state[:2])
-    st, (M,) = be.call("mass_matrix", x)
+    st, (Mf,) = be.call("mass_matrix", x)
     ok, why = _statuses(st)
-    M = M.reshape(-1, 3, 3)
-    Tr = ctx.cached(("T", x.tobytes(), xd.tobytes()), lambda: rdyn.energy(ctx.G, ctx.M, x, xd)[0])
-    e = np.abs(0.5 * np.einsum("ni,nij,nj->n", xd, M, xd) - Tr) / np.abs(Tr)
+    M = Mf.reshape(-1, 3, 3)
     sym = bool(np.all(M == np.swapaxes(M, 1, 2)))
-    with np.errstate(invalid="ignore"):
-        spd = int(np.sum(~(np.linalg.eigvalsh(np.where(np.isfinite(M), M, 0.0)).min(axis=1) > 0)))
-    gates = [("statuses", ok, why), ("symmetric", sym, ""), ("positive definite", spd == 0, f"{spd} points not")]
-    return _judged(ctx, be, x, e, bound("energy", be), gates)
+    if ctx.without_mass:             # a leg without mass or inertia has none to move
+        gates = [("statuses", ok, why), ("symmetric", sym, ""), ("M = 0 (no mass)", bool(np.all(M == 0)), "")]
+    else:
+        with np.errstate(invalid="ignore"):
+            spd = int(np.sum(~(np.linalg.eigvalsh(np.where(np.isfinite(M), M, 0.0)).min(axis=1) > 0)))
+        gates = [("statuses", ok, why), ("symmetric", sym, ""), ("positive definite", spd == 0, f"{spd} points not")]
+    if be.kind == "float":
+        return against_double(ctx, be, "mass_matrix", [x], "energy", gates[1:], task_inertia)
+    Tr = ctx.cached(("T", x.tobytes(), xd.tobytes()), lambda: rdyn.energy(ctx.G, ctx.M, x, xd)[0])
+    e = np.abs(0.5 * np.einsum("ni,nij,nj->n", xd, M, xd) - Tr) / np.fmax(np.abs(Tr), TINY * ctx.units.energy)
+    return judged(ctx, be, "energy", e, ctx.sensitivity("mass_matrix", [x], task_inertia), gates)
 
 
 def _random_torques(ctx, n):
-    """Torques of the leg's scale [N m]: those of a 1 kg load on a lever of l1."""
-    return np.random.default_rng(17).uniform(-1, 1, (n, 3)) * 9.81 * ctx.G.l1
+    """Torques of the leg's scale: within +- 0.4 of its unit (the moving mass's weight
+    on a lever of l1 + l2)."""
+    return np.random.default_rng(17).uniform(-1, 1, (n, 3)) * 0.4 * ctx.units.torque
 
 
 def check_forward_dynamics(ctx, be):
@@ -652,16 +891,25 @@ def check_forward_dynamics(ctx, be):
     fin = np.all(np.isfinite(_tau_ref(ctx, *ctx.state)), axis=1)
     x, xd, f = x[fin], xd[fin], f[fin]
     tau = be.seen(_tau_ref(ctx, *ctx.state)[fin] + _random_torques(ctx, len(x)))
+    if ctx.without_mass:             # undefined: no inertia to accelerate
+        st, _ = be.call("forward_dynamics", x, xd, tau, f)
+        return Cell(0.0, 0.0, [("PMLEG_E_SINGULAR at every point", bool(np.all(st == E_SINGULAR)), "")],
+                    "a leg without mass or inertia: the forward dynamics is undefined and refuses, as documented")
     st, (xdd,) = be.call("forward_dynamics", x, xd, tau, f)
     ok, why = _statuses(st)
-    s2, (tau2,) = be.call("inverse_dynamics", x, xd, xdd, f)
+    # the float build's accelerations are judged by the double build's inverse dynamics: their
+    # error is the size of the terms that cancel in them, which is what the inverse's
+    # sensitivity measures (the accelerations themselves are often ill-conditioned)
+    s2, (tau2,) = (ctx.backends["double"] if be.kind == "float" else be).call("inverse_dynamics", x, xd, xdd, f)
     gates = [("statuses", ok, why)]
     good = (st == OK) & (s2 == OK)
     refused = int(np.sum(s2 != OK))
     near2 = workspace.type2_measure(ctx.G, x) < 1e-3
     gates.append(("the inverse dynamics refuses only near type 2", bool(np.all(near2[s2 != OK])), f"{refused} refused"))
-    e = rel(tau2[good], tau[good])
-    return _judged(ctx, be, x[good], e, bound("round trip", be) if be.kind == "float" else 1e-10, gates)
+    e = np.where(good, rel(tau2, tau, TINY * ctx.units.torque), 0.0)
+    xdd = np.where(good[:, None], xdd, 0.0)
+    return judged(ctx, be, "round trip" if be.kind == "float" else "inverse", e,
+                  ctx.sensitivity("inverse_dynamics", [x, xd, xdd, f], relative), gates)
 
 
 def rk4(acc, x, v, h):
@@ -678,8 +926,10 @@ def foot_spring(ctx, omega: float):
     """(f0, F0, K) of a conservative foot spring f = f0 - K (F(x) - F0) that holds the
     unactuated leg at home against gravity (f0: the static force, from the reference's
     gravity torques and static foot map), stiff enough that every mode at home has
-    the angular frequency ``omega``: K = Jf^-T omega^2 M Jf^-1 (M from the
-    reference's kinetic energy, Jf its foot Jacobian)."""
+    the angular frequency ``omega``: K = Jf^-T (omega^2 M - H) Jf^-1 (M from the
+    reference's kinetic energy, Jf its foot Jacobian, H the Hessian at home of the
+    potential V - f0 . F without the spring: gravity and the constant force f0 on a long
+    leg link stiffen or soften the leg, and the spring makes up for them)."""
     G, Ms = ctx.G, ctx.M
     x0 = ref.home(G)[None, :]
     F0 = ref.foot(G, x0)[0]
@@ -690,25 +940,40 @@ def foot_spring(ctx, omega: float):
     Mx = np.diag(d[:3])
     for (j, c), t in zip(((0, 1), (0, 2), (1, 2)), d[3:]):
         Mx[j, c] = Mx[c, j] = (t - d[j] - d[c]) / 2
-    Ji = np.linalg.inv(jacobian_ld(lambda v: ref.foot(G, v), x0)[0])
-    return x0[0], f0, F0, Ji.T @ (omega ** 2 * Mx) @ Ji
+    Ji = np.linalg.inv(jacobian_ld(lambda v: ref.foot(G, v), x0, ctx.units.task)[0])
+    h = 1e-4 * ctx.units.task
+
+    def potential(v):
+        return rdyn.energy(G, Ms, v, np.zeros_like(v))[1] - ref.foot(G, v) @ f0
+    H = np.empty((3, 3))
+    for j in range(3):
+        for c in range(3):
+            dj, dc = E[j] * h[j], E[c] * h[c]
+            vp = potential(x0[0] + np.array([dj + dc, dj - dc, -dj + dc, -dj - dc]))
+            H[j, c] = (vp[0] - vp[1] - vp[2] + vp[3]) / (4 * h[j] * h[c])
+    return x0[0], f0, F0, Ji.T @ (omega ** 2 * Mx - (H + H.T) / 2) @ Ji
 
 
-#: The free motion's initial velocities at home (m/s, rad/s, rad/s): about 10 mm and 0.1 rad of swing at 20 rad/s.
-FREE_VELOCITIES = np.array([[0.2, 0.0, 0.0], [0.0, 2.0, 0.0], [0.1, 1.5, -1.5]])
+#: The free motion's initial velocities at home, in the leg's units (Units.rate): about
+#: 0.025 (l1 + l2) and 0.1 rad of swing at its angular frequency 4 / Units.time.
+FREE_VELOCITIES = np.array([[0.1, 0.0, 0.0], [0.0, 0.4, 0.0], [0.05, 0.3, -0.3]])
 
 
-def free_motion(ctx, be, omega: float = 20.0, h: float = 1e-3, t_end: float = 2.0, every: int = 10):
+def free_motion(ctx, be, omega: float = 4.0, h: float = 5e-3, t_end: float = 10.0, every: int = 10):
     """The unactuated (tau = 0), frictionless leg on the foot spring of foot_spring,
     integrated by RK4 through the backend's forward_dynamics (and foot, for the
-    spring's force) from home with FREE_VELOCITIES. Returns (t, x, xd, statuses,
+    spring's force) from home with FREE_VELOCITIES. ``omega``, the step ``h`` and the
+    duration ``t_end`` are in the leg's time unit. Returns (t [s], x, xd, statuses,
     total energy T + V + V_spring, T), every ``every`` steps, the energies from
     the reference (V_spring = -f0 . dF + 1/2 dF^T K dF, dF = F(x) - F0 of the
     reference's foot map)."""
-    x0, f0, F0, K = foot_spring(ctx, omega)
+    u = ctx.units
+    x0, f0, F0, K = foot_spring(ctx, omega / u.time)
     n, m = int(round(t_end / h)), len(FREE_VELOCITIES)
+    h *= u.time
+    v0 = FREE_VELOCITIES * u.rate
     if be.kind == "casadi":
-        X, XD, status = _free_casadi(be, x0, f0, F0, K, h, n, every)
+        X, XD, status = _free_casadi(be, x0, v0, f0, F0, K, h, n, every)
     else:
         (xi, vi, ti, fi), (ai,), st, run = be.lib.bound("pmleg_forward_dynamics", be.g, m)
         (xf,), (Ff,), sf, run_foot = be.lib.bound("pmleg_foot", be.g, m)
@@ -721,7 +986,7 @@ def free_motion(ctx, be, omega: float = 20.0, h: float = 1e-3, t_end: float = 2.
             run()
             status[(st != OK) | (sf != OK)] = np.where(st != OK, st, sf)[(st != OK) | (sf != OK)]
             return ai.astype(float)
-        x, v = np.tile(x0, (m, 1)), FREE_VELOCITIES.copy()
+        x, v = np.tile(x0, (m, 1)), v0.copy()
         xs, vs = [x], [v]
         for k in range(n):
             x, v = rk4(acc, x, v, h)
@@ -736,7 +1001,7 @@ def free_motion(ctx, be, omega: float = 20.0, h: float = 1e-3, t_end: float = 2.
     return np.arange(0, n + 1, every) * h, X, XD, status, total.reshape(len(X), m), T.reshape(len(X), m)
 
 
-def _free_casadi(be, x0, f0, F0, K, h, n, every):
+def _free_casadi(be, x0, v0, f0, F0, K, h, n, every):
     """free_motion's integration as one CasADi function: the RK4 step built of the
     forward_dynamics and foot functions, accumulated over the steps (mapaccum)."""
     ca = be.ca
@@ -754,7 +1019,7 @@ def _free_casadi(be, x0, f0, F0, K, h, n, every):
         x, v = rk4(acc, x, v, h)
     block = ca.Function("free_block", [state], [ca.vertcat(x, v)])
     traj = block.mapaccum("free", n // every)
-    s0 = ca.vertcat(ca.repmat(ca.DM(x0), 1, m), ca.DM(FREE_VELOCITIES.T))
+    s0 = ca.vertcat(ca.repmat(ca.DM(x0), 1, m), ca.DM(v0.T))
     out = np.array(traj(s0)).reshape(6, n // every, m)          # (6, samples, trajectories)
     S = np.concatenate([np.array(s0)[:, None, :], out], axis=1).transpose(1, 2, 0)
     status = np.where(np.all(np.isfinite(S), axis=(0, 2)), OK, E_SINGULAR)
@@ -763,21 +1028,24 @@ def _free_casadi(be, x0, f0, F0, K, h, n, every):
 
 def check_free_motion(ctx, be):
     """Energy conservation: max |E(t) - E(0)| over max T along each trajectory of
-    free_motion (2 s, RK4, 1 ms): the forward dynamics' inertia, velocity terms,
-    gravity and foot force against the reference's energies."""
+    free_motion (10 time units, RK4, 2000 steps): the forward dynamics' inertia,
+    velocity terms, gravity and foot force against the reference's energies."""
+    if ctx.without_mass:
+        return Cell(0.0, 0.0, [], "a leg without mass or inertia has no free motion (its forward dynamics refuses)")
     t, X, XD, status, total, T = ctx.cached(("free", id(be)), lambda: free_motion(ctx, be))
     ok, why = _statuses(status)
     e = (np.abs(total - total[0]).max(axis=0) / T.max(axis=0)).max()
-    moved = float(np.abs(X - X[0]).max())
+    moved = float((np.abs(X - X[0]) / ctx.units.task).max())
     return Cell(e, 1e-6, [("statuses", ok, why), ("the leg moves", moved > 1e-3, f"{moved:.1e}")])
 
 
 def check_foot_stiffness(ctx, be):
     """K = Jf^-T J^T diag(k) J Jf^-1 with J and Jf differentiated from the reference
     (long double, adaptive steps: those of the Jacobian checks), random positive
-    joint stiffnesses; K symmetric. Float: against the double build."""
+    joint stiffnesses (0.25 to 12.5 torque units per radian); K symmetric. Float: against
+    the double build."""
     x = be.seen(ctx.x_d)
-    k = be.seen(np.random.default_rng(23).uniform(1.0, 50.0, (len(x), 3)))
+    k = be.seen(np.random.default_rng(23).uniform(0.25, 12.5, (len(x), 3)) * ctx.units.torque)
     st, (K,) = be.call("foot_stiffness", x, k)
     Km = K.reshape(-1, 3, 3)[st == OK]
     gates = [("symmetric", bool(np.all(Km == np.swapaxes(Km, 1, 2))), "")]
@@ -787,12 +1055,13 @@ def check_foot_stiffness(ctx, be):
     Kr = np.einsum("nai,ni,nbi->nab", B, k, B).reshape(-1, 9)
     ok, why = _statuses(st, allowed=workspace.type2_measure(ctx.G, x) < 1e-3)
     good = st == OK
-    return Cell(rel(K[good], Kr[good]).max() if good.any() else np.inf, bound("derivative", be),
-                gates + [("statuses", ok, why)])
+    return judged(ctx, be, "derivative", np.where(good, rel(K, Kr), 0.0), ctx.sensitivity("foot_stiffness", [x, k], relative),
+                  gates + [("statuses", ok, why)])
 
 
-#: The robot of the body_ik check when the folder has none (the layout of geometry/robot.toml).
-TEST_MOUNTS = ((0.25, 0.215, 0.0), (0.25, -0.215, 0.0), (-0.25, 0.215, 0.0), (-0.25, -0.215, 0.0))
+#: The robot of the body_ik check when the folder has none: the layout of
+#: geometry/robot.toml in units of the leg's length l1 + l2.
+TEST_MOUNTS = ((0.625, 0.5375, 0.0), (0.625, -0.5375, 0.0), (-0.625, 0.5375, 0.0), (-0.625, -0.5375, 0.0))
 TEST_YAWS = (0.0, 0.0, np.pi, np.pi)
 #: Four calibrated legs: the folder's lengths scaled per leg (runtime struct values).
 TEST_SCALES = (1.0, 1.002, 0.998, 1.001)
@@ -802,8 +1071,8 @@ def test_robot(ctx):
     """(reference legs, C length values per leg, mounts, yaws) of the body_ik check: the
     folder's robot file mounts if it has one, else TEST_MOUNTS; the legs' lengths scaled
     by TEST_SCALES (a calibrated robot, whose legs differ)."""
-    rob = ctx.manifest.get("robot")
-    mounts = np.array(rob["mount"] if rob else TEST_MOUNTS, dtype=float)
+    rob = ctx.robot
+    mounts = np.array(rob["mount"], dtype=float) if rob else np.array(TEST_MOUNTS) * ctx.span
     yaws = np.array(rob["yaw"] if rob else TEST_YAWS, dtype=float)
     G = ctx.G
     legs, values = [], []
@@ -819,7 +1088,8 @@ def _body_ik_case(ctx, n: int = 300, seed: int = 41):
     task point of that leg, a tenth of the feet far out of reach."""
     legs, values, mounts, yaws = test_robot(ctx)
     rng = np.random.default_rng(seed)
-    body = np.column_stack([rng.uniform(-0.05, 0.05, (n, 2)), rng.uniform(0.35, 0.5, n),
+    L = ctx.span
+    body = np.column_stack([rng.uniform(-0.125, 0.125, (n, 2)) * L, rng.uniform(0.875, 1.25, n) * L,
                             rng.uniform(-0.2, 0.2, (n, 2)), rng.uniform(-np.pi, np.pi, n)])
     feet = []
     for k in range(4):
@@ -853,10 +1123,10 @@ def check_body_ik(ctx, be):
     body, feet = be.seen(body), be.seen(feet)
     gates = []
     if be.kind == "casadi":
-        names = list(ctx.manifest["geometry"]["params"])
+        names = list(ctx.params)
         rv = []
         for k in range(4):
-            prm = dict(ctx.manifest["geometry"]["params"]) | values[k]
+            prm = dict(ctx.params) | values[k]
             rv += [prm[n] for n in names] + list(mounts[k]) + [yaws[k]]
         n = len(body)          # not be.call: a failing leg is NaN, the row's other legs are not
         x, th = (np.array(r).T for r in be.function("body_ik").map(n)(np.tile(np.array(rv)[:, None], (1, n)),
@@ -866,7 +1136,7 @@ def check_body_ik(ctx, be):
                       bool(np.array_equal(np.isfinite(x.reshape(-1, 4, 3)).all(axis=2), legs_ok)), ""))
     else:
         lib = be.lib
-        robot = lib.robot(legs=[lib.geometry(**v) for v in values], mount=mounts, yaw=yaws)
+        robot = lib.robot(legs=[be.geometry(**v) for v in values], mount=mounts, yaw=yaws)
         ret, (x, th, status) = be.call("body_ik", body, feet, g=robot, fill=SENTINEL)
         legs_ok = status == OK
         first = np.array([next((v for v in row if v != OK), OK) for row in status])
@@ -875,12 +1145,27 @@ def check_body_ik(ctx, be):
                                                            and np.all(th.reshape(-1, 4, 3)[~legs_ok] == SENTINEL)), "")]
     same = legs_ok == (st_r == OK)
     both = legs_ok & (st_r == OK)
-    e_x = np.abs((x - x_r).reshape(-1, 4, 3))[both].max()
-    e_th = wrapped(th, th_r).reshape(-1, 4, 3)[both].max()
+    e = _legs_measure(ctx, [np.where(np.repeat(both, 3, axis=1), x, np.nan), th], [x_r, th_r])
     limit = 0.01 if be.kind == "float" else 0.0          # float: legs right at a threshold may fall either side
     gates += [("the same legs fail as in the reference", (~same).mean() <= limit, f"{int((~same).sum())} legs differ"),
               ("some legs fail, most succeed", 0.02 < 1 - legs_ok.mean() < 0.3, f"{1 - legs_ok.mean():.0%} fail")]
-    return Cell(max(e_x / max(ctx.span, 1.0), e_th), bound("angle", be), gates)
+    sigma = None
+    if be.kind == "float":
+        dbl = ctx.backends["double"]
+        robot = dbl.lib.robot(legs=[dbl.geometry(**v) for v in values], mount=mounts, yaw=yaws)
+        sigma = ctx.sensitivity("body_ik", [body, feet], _legs_measure, g=robot)
+    return judged(ctx, be, "angle", e, sigma, gates)
+
+
+def _legs_measure(ctx, res, base):
+    """pmleg_body_ik's x (task units) and theta [rad], per row the largest over the legs
+    that succeed in both (NaN marks a failing leg)."""
+    x, th = (np.asarray(a, dtype=float).reshape(len(a), 4, 3) for a in res[:2])
+    xr, thr = (np.asarray(a, dtype=float).reshape(len(a), 4, 3) for a in base[:2])
+    with np.errstate(invalid="ignore"):
+        per_leg = np.fmax((np.abs(x - xr) / ctx.units.task).max(axis=2), wrapped(th, thr).max(axis=2))
+        per_leg = np.where(np.isfinite(x).all(axis=2) & np.isfinite(xr).all(axis=2), per_leg, 0.0)
+    return per_leg.max(axis=1)
 
 
 #: function -> [(what the check compares, check)]; every declared function has at least one.
@@ -906,7 +1191,7 @@ CHECKS = {
     "energy": [("T, V vs reference (rel.)", check_energy)],
     "mass_matrix": [("1/2 xd^T M xd vs reference T (rel.); M SPD", check_mass_matrix)],
     "forward_dynamics": [("inverse_dynamics(forward_dynamics(tau)) vs tau (rel.)", check_forward_dynamics),
-                         ("free leg on a foot spring, RK4 2 s: energy drift / max T", check_free_motion)],
+                         ("free leg on a foot spring, RK4: energy drift / max T", check_free_motion)],
     "foot_stiffness": [("K vs Jf^-T J^T diag(k) J Jf^-1 of the reference (rel.)", check_foot_stiffness)],
     "body_ik": [("x, theta of each leg vs reference frames, foot inverse, IK [m, rad]", check_body_ik)],
     "leg_frame": [("a foot in a leg's frame vs the reference [m]", check_leg_frame)],

@@ -1,12 +1,17 @@
-"""Sampling of task points and the reference geometry for a generated folder.
+"""Sampling of task points, the leg's own units and the reference geometry for a
+generated folder.
 
 Only the hand-written reference (tests/reference) is used here: which points are
-reachable is decided by it, not by the code under test.
+reachable is decided by it, not by the code under test. Every state drawn here is
+written in the units of the leg (Units): a leg scaled by s in every length (masses
+by s^3, inertias by s^5) gets the same points and states in those units.
 """
 
 from __future__ import annotations
 
 import json
+import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +28,69 @@ def reference_geometry(gen_dir) -> ref.Geometry:
     prm = m["params"]
     return ref.Geometry.from_values(prm["b"], prm["p"], prm["l1"], prm["l2"], prm["leg"],
                                     m["limb_angles_deg"], m["platform_angles_deg"])
+
+
+#: Standard gravity [m/s^2]: the time unit of a leg without gravity (g = 0, a leg on a
+#: horizontal test stand) is that of the same leg under it.
+STANDARD_GRAVITY = 9.80665
+
+
+@dataclass(frozen=True)
+class Units:
+    """The leg's own units: a length (l1 + l2), a mass (the moving mass 3 (m1 + m2) + mp)
+    and a time (sqrt(length / g)); every state, step and bound of the verification is
+    written in them, so that similar legs (lengths times s, masses times s^3, inertias
+    times s^5) get the same points and the same figures.
+
+    A leg without gravity takes the time of the same leg under standard gravity; a leg
+    without link and platform masses takes the mass whose inertia at the leg's length
+    is the leg's largest inertia, and a leg without any mass or inertia 1 kg (its
+    torques are then linear in the foot force, so any unit gives the same relative
+    figures)."""
+
+    length: float       # [m]
+    mass: float         # [kg]
+    time: float         # [s]
+
+    @classmethod
+    def of(cls, prm: dict) -> "Units":
+        """The units of a leg from its runtime values (manifest.json geometry.params)."""
+        length = prm["l1"] + prm["l2"]
+        mass = 3 * (prm["m1"] + prm["m2"]) + prm["mp"]
+        if not mass > 0:
+            inertia = max(prm["i1"], prm["i2"], prm["ip_xx"], prm["ip_yy"], prm["ip_zz"])
+            mass = inertia / length ** 2 if inertia > 0 else 1.0
+        g = prm["g"] if prm["g"] > 0 else STANDARD_GRAVITY
+        return cls(length, mass, math.sqrt(length / g))
+
+    @property
+    def task(self) -> np.ndarray:
+        """The unit of each task coordinate x = (z, psi_x, psi_y): (length, 1, 1)."""
+        return np.array([self.length, 1.0, 1.0])
+
+    @property
+    def rate(self) -> np.ndarray:
+        return self.task / self.time
+
+    @property
+    def acceleration(self) -> np.ndarray:
+        return self.task / self.time ** 2
+
+    @property
+    def force(self) -> float:
+        return self.mass * self.length / self.time ** 2
+
+    @property
+    def torque(self) -> float:
+        return self.force * self.length
+
+    @property
+    def energy(self) -> float:
+        return self.torque
+
+
+def units(gen_dir) -> Units:
+    return Units.of(manifest(gen_dir)["geometry"]["params"])
 
 
 def box(G: ref.Geometry, n: int, rng, tilt: float):
@@ -64,26 +132,29 @@ def unreachable(G: ref.Geometry, n: int, seed: int, tilt: float = 0.9, margin: f
     return np.concatenate(out)[:n]
 
 
-#: the scales of a running leg's motion and load (docs/dynamics.md): each entry of xd,
-#: xdd and f_foot uniform within +- these
-RUNNING = (np.array([1.0, 4.0, 4.0]), np.array([30.0, 100.0, 100.0]), np.array([50.0, 50.0, 300.0]))
+#: the scales of a running leg's motion and load in the leg's units (docs/dynamics.md):
+#: each entry of xd [Units.rate], xdd [Units.acceleration] and f_foot [Units.force: the
+#: moving mass times g] uniform within +- these
+RUNNING = (np.array([0.5, 1.0, 1.0]), np.array([3.0, 4.0, 4.0]), np.array([5.0, 5.0, 30.0]))
 
 
-def running(x, rng) -> tuple:
+def running(x, rng, u: Units) -> tuple:
     """(xd, xdd, f_foot) of a running leg at the points x, drawn from rng in that order."""
-    return tuple(rng.uniform(-1, 1, np.shape(x)) * s for s in RUNNING)
+    scales = (RUNNING[0] * u.rate, RUNNING[1] * u.acceleration, RUNNING[2] * u.force)
+    return tuple(rng.uniform(-1, 1, np.shape(x)) * s for s in scales)
 
 
 def type2_measure(G: ref.Geometry, x, h: float = 1e-6):
-    """|det(df/dx)| / prod_i |row_i| at theta = ik(x), in [0, 1]: 0 at a type-2
-    (forward-kinematic) singularity. Central differences of the reference."""
+    """|det(df/dx D)| / prod_i |row_i|, D = diag(l1 + l2, 1, 1), at theta = ik(x), in
+    [0, 1]: 0 at a type-2 (forward-kinematic) singularity. Central differences of the
+    reference, the step h in the leg's units (h (l1 + l2) in z)."""
     th, _, _ = ref.ik(G, x)
     J = np.empty((len(x), 3, 3))
+    span = G.l1 + G.l2
     for k in range(3):
         d = np.zeros(3)
-        d[k] = h
+        d[k] = h * (span if k == 0 else 1.0)
         J[:, :, k] = (ref.loop_equations(G, th, x + d) - ref.loop_equations(G, th, x - d)) / (2 * h)
-    J[:, :, 0] *= G.l1 + G.l2          # z in units of the link span, like the tilts
     return np.abs(np.linalg.det(J)) / np.prod(np.linalg.norm(J, axis=2), axis=1)
 
 

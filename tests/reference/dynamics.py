@@ -35,11 +35,15 @@ positions, theta, phi, R, F) is differentiated by central finite differences
 with Richardson extrapolation (steps h, h/2, ..., h/2^L, even-power error
 series):
 
-    dq/dx        spatial Jacobian, step H_X (default 1e-5, L = 2; 1e-4 is too
-                 coarse near the ends of the stroke, where errors reach 1e-5)
-    d2q/dt2      along x(t) = x + xd t + xdd t^2/2, step H_T (default 3e-4 s,
-                 divided by the speed of the motion, see _temporal;
-                 L = 3); gives a_G, thetaddot, phiddot and Rddot.
+    dq/dx        spatial Jacobian, step H_X in the leg's units (1e-5 rad in the
+                 tilts, 1e-5 (l1 + l2) in z; L = 2; 1e-4 is too coarse near the
+                 ends of the stroke, where errors reach 1e-5)
+    d2q/dt2      along x(t) = x + xd t + xdd t^2/2, step H_T in the leg's time
+                 unit sqrt((l1 + l2) / g) (1.5e-3 of it, divided by the speed of
+                 the motion in the leg's units, see _temporal; L = 3); gives a_G,
+                 thetaddot, phiddot and Rddot.
+    The steps are in the leg's own units, so that a leg scaled by s (masses by
+    s^3, inertias by s^5) is differentiated exactly as the unscaled one.
     Both steps shrink per point near the type-1 boundary (_scale): there the IK
     goes like the square root of the distance d, its k-th derivative like
     d^(1/2 - k), and a fixed step loses accuracy (1e-6 relative on the torques at
@@ -73,9 +77,10 @@ from tests.reference import kinematics as kin
 
 LD = np.longdouble
 
-# Finite-difference settings (see the module docstring).
-H_X, LEVELS_X = 1e-5, 2          # spatial partials dq/dx (1e-4 loses ~1e-5 near the stroke ends)
-H_T, LEVELS_T = 3e-4, 3          # second time derivative along x(t) [s], scaled down for fast motion
+# Finite-difference settings (see the module docstring), in the leg's units.
+H_X, LEVELS_X = 1e-5, 2          # spatial partials dq/dx [rad, l1 + l2] (1e-4 loses ~1e-5 near the stroke ends)
+H_T, LEVELS_T = 1.5e-3, 3        # second time derivative along x(t) [sqrt((l1 + l2) / g)], scaled for fast motion
+STANDARD_GRAVITY = 9.80665       # the time unit of a leg without gravity is that of the leg under it
 SCALE_AT, SCALE_MIN = 0.01, 1e-3  # steps shrink near the type-1 boundary (_scale)
 
 # Layout of the configuration vector q (39 entries).
@@ -191,10 +196,19 @@ def _scale(G, x):
     return np.clip(s2 / SCALE_AT, SCALE_MIN, 1.0)
 
 
+def _units(G, M):
+    """The leg's units: of the task coordinates (l1 + l2 for z, 1 for the tilts) and
+    of time, sqrt((l1 + l2) / g) (standard gravity for a leg without gravity)."""
+    span = G.l1 + G.l2
+    g = M.g if M.g > 0 else STANDARD_GRAVITY
+    return np.array([span, 1.0, 1.0]), np.sqrt(span / g)
+
+
 def _spatial(G, M, x, h=H_X, levels=LEVELS_X):
     """(q (N, 39), dq/dx (N, 39, 3)) by central differences + Richardson, the base
-    step h scaled per point (_scale)."""
+    step h in the units of each coordinate, scaled per point (_scale)."""
     N = x.shape[0]
+    unit = _units(G, M)[0].astype(LD)
     base = LD(h) * _scale(G, x).astype(LD)                         # (N,)
     steps = [base / LD(2.0) ** j for j in range(levels + 1)]
     offs = [np.zeros((N, 3), dtype=LD)]
@@ -202,7 +216,7 @@ def _spatial(G, M, x, h=H_X, levels=LEVELS_X):
         for k in range(3):
             for sgn in (1, -1):
                 d = np.zeros((N, 3), dtype=LD)
-                d[:, k] = sgn * s
+                d[:, k] = sgn * s * unit[k]
                 offs.append(d)
     Xs = x[:, None, :] + np.stack(offs, axis=1)
     q = _eval_stencil(G, M, Xs)
@@ -223,12 +237,15 @@ def _spatial(G, M, x, h=H_X, levels=LEVELS_X):
 def _temporal(G, M, x, xd, xdd, h=H_T, levels=LEVELS_T):
     """(q, dq/dt, d2q/dt2), each (N, 39), along x(t) = x + xd t + xdd t^2/2.
 
-    The time step is per point: h divided by max(1, 4 max|xd|, sqrt(max|xdd|)),
-    so that one step moves the configuration by at most about h/4 (in metres and
-    radians) however fast the motion; a fixed step would sample fast motions
-    far from t = 0, where the kinematics near the stroke ends curve strongly."""
-    speed = np.maximum(1.0, np.maximum(4.0 * np.abs(xd).max(axis=1), np.sqrt(np.abs(xdd).max(axis=1))))
-    hs = LD(h) * (_scale(G, x) / speed).astype(LD)                # (N,)
+    The time step is per point: h time units divided by max(1, 4 max|xd|,
+    sqrt(max|xdd|)), xd and xdd in the leg's units, so that one step moves the
+    configuration by at most about h/4 (in units of l1 + l2 and radians) however
+    fast the motion; a fixed step would sample fast motions far from t = 0, where
+    the kinematics near the stroke ends curve strongly."""
+    unit, T = _units(G, M)
+    speed = np.maximum(1.0, np.maximum(4.0 * np.abs(xd * (T / unit)).max(axis=1).astype(float),
+                                       np.sqrt(np.abs(xdd * (T * T / unit)).max(axis=1).astype(float))))
+    hs = LD(h * T) * (_scale(G, x) / speed).astype(LD)            # (N,)
     steps = [hs / LD(2.0) ** j for j in range(levels + 1)]
     ts = [np.zeros_like(hs)]
     for st in steps:

@@ -343,22 +343,24 @@ def home(g):
     return np.array([-(z_far + z_near) / 2.0, 0.0, 0.0])
 
 
-def _fd_jacobian(fun, x):
-    """Central finite-difference Jacobian of fun: (M, 3) -> (M, 3), (M, 3, 3)."""
+def _fd_jacobian(fun, x, unit):
+    """Central finite-difference Jacobian of fun: (M, 3) -> (M, 3), (M, 3, 3); the
+    step _FD_STEP in the units of each coordinate (``unit``)."""
     J = np.empty((x.shape[0], 3, 3))
     for k in range(3):
         dx = np.zeros(3)
-        dx[k] = _FD_STEP
-        J[:, :, k] = (fun(x + dx) - fun(x - dx)) / (2.0 * _FD_STEP)
+        dx[k] = _FD_STEP * unit[k]
+        J[:, :, k] = (fun(x + dx) - fun(x - dx)) / (2.0 * dx[k])
     return J
 
 
-def _newton(fun, x0, valid):
+def _newton(fun, x0, valid, unit):
     """Vectorised Newton on fun(rows, x[rows]) = 0, rows independent.
 
     fun(rows, xr) evaluates the residual (M, 3) of the rows with indices
     `rows` at xr (M, 3).  Up to _NEWTON_MAX_ITER iterations of
-    {f, J at x; dx = J^-1 f; x -= dx}; a row stops when max |dx| <= _NEWTON_TOL.
+    {f, J at x; dx = J^-1 f; x -= dx}; a row stops when max |dx| <= _NEWTON_TOL in
+    the units of each coordinate (``unit``: l1 + l2 for z, 1 for the tilts).
     A row whose f, J or dx is non-finite or whose J is singular fails.
     Returns (x, converged)."""
     x = x0.copy()
@@ -375,7 +377,7 @@ def _newton(fun, x0, valid):
 
         with np.errstate(all="ignore"):
             f = fi(xi)
-            J = _fd_jacobian(fi, xi)
+            J = _fd_jacobian(fi, xi, unit)
             det = np.linalg.det(J)
         good = (np.isfinite(det) & (det != 0.0)
                 & np.all(np.isfinite(f), axis=1)
@@ -387,7 +389,7 @@ def _newton(fun, x0, valid):
         alive[idx[~good]] = False
         gi = idx[good]
         x[gi] = xi[good] - dx[good]
-        conv[gi] = np.max(np.abs(dx[good]), axis=1) <= _NEWTON_TOL
+        conv[gi] = np.max(np.abs(dx[good]) / unit, axis=1) <= _NEWTON_TOL
     return x, conv & alive
 
 
@@ -471,5 +473,5 @@ def fk(g, theta, x0=None):
     valid = np.all(np.isfinite(theta), axis=1) & np.all(np.isfinite(x0), axis=1)
     x0[~valid] = 0.0
     x, conv = _newton(lambda rows, xr: loop_equations(g, theta[rows], xr),
-                      x0, valid)
+                      x0, valid, np.array([g.l1 + g.l2, 1.0, 1.0]))
     return _status_after_newton(g, x, conv, valid)
