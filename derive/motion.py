@@ -5,7 +5,7 @@ A :class:`Plan` gives the body (pose, linear velocity and acceleration; its
 orientation is constant) and the four feet (world positions, velocities and
 accelerations, whether each stands, and the force the ground exerts on it) on a
 time grid. :func:`evaluate` turns it into every leg's state, each quantity from
-the generated library (generated/c, compiled and called through tests/pmleg_c.py):
+the generated library (generated/c, compiled and called through derive/binding.py):
 
 - x from ``pmleg_body_ik`` (its theta too);
 - xd = Jf^-1 dF/dt with Jf from ``pmleg_foot_jacobian``, and
@@ -39,7 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from . import api
-from .geometry import PARAMETERS
+from .binding import OK, PmlegC, layout_problem, manifest, runtime_values
 from .robot import LEGS, Robot
 
 #: the CSV columns of the gait and the jump (docs/conventions.md), in this order
@@ -113,29 +113,21 @@ class Motion:
 
 
 # --- the library and the robot -------------------------------------------------------------------
-def library(generated: Path, robot: Robot):
+def library(generated: Path, robot: Robot) -> PmlegC:
     """The generated C library of ``generated`` (compiled once, cached), checked to be
     of the robot's leg layout (its lengths and masses are runtime values)."""
-    from tests.pmleg_c import PmlegC
     generated = Path(generated)
-    man = generated / "manifest.json"
-    if not man.is_file():
+    if not (generated / "manifest.json").is_file():
         raise MotionError(f"{generated} holds no generated library (manifest.json): run make generate first")
-    g = json.loads(man.read_text())["geometry"]
-    leg = robot.leg
-    have = (tuple(g["limb_angles_deg"]), tuple(g["platform_angles_deg"]))
-    want = (tuple(leg.limb_angles_deg), tuple(leg.platform_angles_deg))
-    if not all(math.isclose(a, b, abs_tol=1e-12) for h, w in zip(have, want) for a, b in zip(h, w)):
-        raise MotionError(f"the library in {generated} is for limb angles {have[0]} and platform angles {have[1]}, "
-                          f"the robot's legs ({leg.source}) have {want[0]} and {want[1]}: generate for them first "
-                          f"(make generate GEOMETRY={leg.source} OUT=DIR, then --generated DIR)")
+    why = layout_problem(manifest(generated), robot.leg)
+    if why:
+        raise MotionError(f"{generated}: {why} (then --generated DIR)")
     return PmlegC(generated)
 
 
 def leg_struct(lib, geometry):
     """The C geometry struct of a leg geometry (derive.geometry.Geometry)."""
-    return lib.geometry(**{prm.key: (list(getattr(geometry, prm.key)) if prm.size > 1 else getattr(geometry, prm.key))
-                           for prm in PARAMETERS})
+    return lib.geometry(**runtime_values(geometry))
 
 
 def robot_struct(lib, robot: Robot):
@@ -211,7 +203,6 @@ def leg_rotations(robot: Robot, body_rpy) -> list[np.ndarray]:
 # --- evaluation --------------------------------------------------------------------------------
 def evaluate(lib, robot: Robot, plan: Plan) -> Motion:
     """Every leg's state along the plan, through the generated C (module docstring)."""
-    from tests.pmleg_c import OK
     n = len(plan.t)
     rpy = plan.body[0, 3:]
     if not np.all(plan.body[:, 3:] == rpy):
@@ -274,7 +265,6 @@ def _inverse_dynamics(lib, g, x, xd, xdd, f, base_az):
     frame) as gravity: in a base translating with acceleration a every part feels
     -m a besides its weight, exactly what gravity g + a_z does when a is vertical
     (the horizontal part, the gait's speed ramp, is left out: module docstring)."""
-    from tests.pmleg_c import OK
     status = np.full(len(x), OK)
     tau = np.zeros((len(x), 3))
     for a in np.unique(base_az):
