@@ -1,4 +1,4 @@
-"""The generated C library from Python: numpy arrays in and out.
+"""The generated C library from Python: numpy arrays in and out (docs/python.md).
 
 The bindings come from the output folder's manifest.json (the declarations of
 derive/api.py and geometry.PARAMETERS): the struct's fields, every function's
@@ -9,9 +9,16 @@ not a Python loop. The shared libraries are cached by content (the sources, the
 shim, the flags) in a build folder: the repository's ``build/`` unless the
 caller gives one (``cache``); nothing is ever written into the generated folder.
 
-:class:`PmlegC` is the low-level binding the applications (derive/motion.py)
-and the tests use: ``run`` / ``call`` / ``bound`` by C function name over (N, k)
-arrays.
+Two layers:
+
+- :class:`Library`, for users: ``lib = Library("generated")``, then
+  ``status, (theta, phi) = lib.ik(x)`` with x of shape (3,) or (N, 3) (or any
+  leading shape), one status per point, the statuses by name (``lib.Status``),
+  ``lib.geometry(l1=0.16)`` for other runtime values, ``scalar="float"`` for the
+  single-precision build;
+- :class:`PmlegC`, the low-level binding the applications (derive/motion.py) and
+  the tests use: ``run`` / ``call`` / ``bound`` by C function name over (N, k)
+  arrays.
 
 Needs gcc (and numpy); no SymPy.
 """
@@ -19,7 +26,10 @@ Needs gcc (and numpy); no SymPy.
 from __future__ import annotations
 
 import ctypes
+import difflib
+import enum
 import hashlib
+import inspect
 import json
 import math
 import os
@@ -319,3 +329,241 @@ class PmlegC:
         status = self.call(name, g, *inputs, *outs)
         return status, [o.astype(np.float64) for o in outs]
 
+
+# --- the users' API ----------------------------------------------------------------------------
+def point_shape(decl: dict, arg: dict) -> tuple:
+    """The shape of one point's argument: a 3x3 matrix (row-major) for 9 numbers, one
+    row per leg (fl, fr, rl, rr) for a robot function's 12, else its size."""
+    if arg["size"] == 9:
+        return (3, 3)
+    if decl.get("on") == "robot" and arg["size"] == 12:
+        return (4, 3)
+    return (arg["size"],)
+
+
+def _shape_text(shape: tuple) -> str:
+    return "(" + ", ".join(map(str, shape)) + ("," if len(shape) == 1 else "") + ")"
+
+
+class Function:
+    """One function of a :class:`Library`: ``status, outputs = f(*inputs, geometry=g)``
+    (``robot=r`` for the robot's functions). Each input is one point (its shape,
+    e.g. (3,)) or a batch (a leading shape, e.g. (N, 3)); inputs of one point and
+    batches broadcast against each other. Returns the status of every point (an int
+    for one point, else an int array of the batch's shape) and the outputs (one
+    array, or a tuple of them in the declared order) in the build's precision; where
+    a point's status is not OK its outputs are NaN (the C leaves them as they were;
+    pmleg_body_ik writes the legs that succeed)."""
+
+    def __init__(self, library: "Library", decl: dict):
+        self.library, self.decl = library, decl
+        self.name, self.c_name = decl["name"], decl["c"]
+        self.on = decl.get("on") or "geometry"
+        self.inputs, self.outputs = decl["inputs"], decl["outputs"]
+        P = inspect.Parameter
+        params = [P(a["name"], P.POSITIONAL_OR_KEYWORD, default=None if a.get("optional") else P.empty)
+                  for a in self.inputs]
+        params.append(P(self.on, P.KEYWORD_ONLY, default=None))
+        self.__signature__ = inspect.Signature(params)
+        outs = ", ".join(a["name"] for a in self.outputs)
+        lines = [f"{self.name}{self.__signature__} -> status, {outs if len(self.outputs) == 1 else f'({outs})'}",
+                 "", f"{self.c_name} of {library.folder} ({library.scalar}) over a point or a batch of points.", ""]
+        for a in self.inputs:
+            lines.append(f"  {a['name']} {_shape_text(point_shape(decl, a))}{', optional (None: NULL)' if a.get('optional') else ''}: "
+                         f"{a['doc']}")
+        lines.append(f"  {self.on}: the {'robot (Library.robot)' if self.on == 'robot' else 'leg geometry (Library.geometry)'}; "
+                     f"None: the library's default")
+        for a in self.outputs:
+            lines.append(f"  -> {a['name']} {_shape_text(point_shape(decl, a))}: {a['doc']}")
+        self.__doc__ = "\n".join(lines)
+
+    def __repr__(self) -> str:
+        return f"<{self.library.scalar} {self.c_name}{self.__signature__}>"
+
+    def __call__(self, *args, **kwargs):
+        try:
+            bound = self.__signature__.bind(*args, **kwargs)
+        except TypeError as exc:
+            raise TypeError(f"{self.name}{self.__signature__}: {exc}") from None
+        lib = self.library
+        struct = bound.arguments.get(self.on)
+        want = lib.c.Robot if self.on == "robot" else lib.c.Struct
+        if struct is None:
+            struct = lib.default_robot if self.on == "robot" else lib.default
+            if struct is None:
+                raise ValueError(f"{self.name}: {lib.folder} was generated without a robot: pass robot=lib.robot(...)")
+        elif not isinstance(struct, want):
+            raise TypeError(f"{self.name}: {self.on} must be a {self.on} of this library (lib.{self.on}(...), "
+                            f"{lib.scalar} build), got {type(struct).__name__}")
+        arrays, leads = [], []
+        for a in self.inputs:
+            v = bound.arguments.get(a["name"])
+            if v is None:
+                if not a.get("optional"):
+                    raise TypeError(f"{self.name}: {a['name']} must be an array, got None")
+                arrays.append(None)
+                continue
+            try:
+                arr = np.asarray(v, dtype=np.float64)
+            except (TypeError, ValueError):
+                raise TypeError(f"{self.name}: {a['name']} must be an array of numbers, got {v!r}") from None
+            shape, size = point_shape(self.decl, a), a["size"]
+            k = len(shape)
+            if arr.shape[arr.ndim - k:] == shape and arr.ndim >= k:
+                lead = arr.shape[:arr.ndim - k]
+            elif arr.ndim >= 1 and arr.shape[-1] == size:
+                lead = arr.shape[:-1]
+            else:
+                alt = f" or {_shape_text((size,))}" if shape != (size,) else ""
+                raise ValueError(f"{self.name}: {a['name']} must have the shape {_shape_text(shape)}{alt} (one point) "
+                                 f"or a batch of them, e.g. {_shape_text(('N',) + shape)}; got {_shape_text(arr.shape)}")
+            arrays.append(arr.reshape(lead + (size,)))
+            leads.append((a["name"], lead))
+        try:
+            batch = np.broadcast_shapes(*(lead for _, lead in leads))
+        except ValueError:
+            raise ValueError(f"{self.name}: the inputs' batches do not broadcast: "
+                             + ", ".join(f"{n} {_shape_text(lead)}" for n, lead in leads)) from None
+        n = math.prod(batch)
+        ins = [None if arr is None else
+               np.ascontiguousarray(np.broadcast_to(arr, batch + arr.shape[-1:]).reshape(n, arr.shape[-1]), lib.dtype)
+               for arr in arrays]
+        outs = [np.full((n, a["size"]), E_INPUT if a.get("type") == "int" else np.nan, dtype=lib.dtype)
+                for a in self.outputs]        # int outputs (pmleg_body_ik's per-leg statuses) are always written
+        status = lib.c.call(self.c_name, struct, *ins, *outs)
+        result = []
+        for a, o in zip(self.outputs, outs):
+            o = o.astype(int) if a.get("type") == "int" else o
+            result.append(o.reshape(batch + point_shape(self.decl, a)))
+        status = status.reshape(batch)
+        return (int(status) if batch == () else status), (result[0] if len(result) == 1 else tuple(result))
+
+
+class Library:
+    """The generated library of an output folder for Python (docs/python.md).
+
+    ``Library(folder="generated", scalar="double", cache=None)``: compiles (once,
+    cached by content in ``cache``, default the repository's build/) and loads the
+    folder's C; ``scalar="float"`` the single-precision build. Every C function of
+    the manifest is a method without its prefix (``lib.ik``, ``lib.inverse_dynamics``,
+    ``lib.body_ik``; see :class:`Function`), ``lib.functions`` lists them;
+    ``lib.geometry(...)`` and ``lib.robot(...)`` make the runtime values they take;
+    ``lib.Status`` names the statuses (an IntEnum: ``lib.Status.OK == 0``), and
+    ``lib.status_name(status)`` names a status or an array of them. ``lib.c`` is the
+    low-level binding (:class:`PmlegC`)."""
+
+    def __init__(self, folder="generated", scalar: str = "double", cache=None):
+        self.folder = Path(folder)
+        self.scalar = scalar
+        self.c = PmlegC(self.folder, scalar, cache=cache)
+        self.manifest = self.c.manifest
+        self.dtype = self.c.dtype
+        self.Status = enum.IntEnum("Status", self.manifest["statuses"])
+        self.default = self.c.default
+        self.default_robot = self.c.default_robot
+        self.functions = {}
+        for decl in self.manifest["functions"]:
+            if decl["c"]:
+                if hasattr(type(self), decl["name"]):
+                    raise RuntimeError(f"function {decl['name']} of the manifest hides Library.{decl['name']}")
+                self.functions[decl["name"]] = f = Function(self, decl)
+                setattr(self, decl["name"], f)
+        self._fields = {f["field"]: f for f in self.manifest["struct"]}
+
+    def __repr__(self) -> str:
+        return f"Library({str(self.folder)!r}, scalar={self.scalar!r}): {', '.join(self.functions)}"
+
+    def __getattr__(self, name):
+        if name.startswith("_") or "functions" not in self.__dict__:
+            raise AttributeError(name)
+        close = difflib.get_close_matches(name.removeprefix("pmleg_"), list(self.functions), n=3)
+        raise AttributeError(f"the library of {self.folder} has no function {name!r}; "
+                             + (f"did you mean {', '.join(close)}?" if close else
+                                f"its functions: {', '.join(self.functions)}"))
+
+    def call(self, name: str, *args, **kwargs):
+        """The function ``name`` (``ik`` or ``pmleg_ik``) called with these arguments."""
+        short = name.removeprefix("pmlegf_").removeprefix("pmleg_")
+        if short not in self.functions:
+            getattr(self, short)                  # AttributeError with the closest names
+        return self.functions[short](*args, **kwargs)
+
+    def status_name(self, status):
+        """The name of a status (``"E_UNREACHABLE"``), or an array of names for an array."""
+        if np.ndim(status) == 0:
+            return self.Status(int(status)).name
+        return np.vectorize(lambda s: self.Status(int(s)).name, otypes=[object])(status)
+
+    # --- runtime values ---------------------------------------------------------------------
+    def geometry(self, source=None, /, **values):
+        """A leg geometry (the C struct): the library's default (the geometry it was
+        generated from), or ``source`` (a geometry file's path, a
+        derive.geometry.Geometry, or another geometry struct of this library), with
+        the fields given as keywords changed: ``lib.geometry(l1=0.16, ip=[...])``.
+        The fields are the geometry file's runtime keys (``lib.values(g)`` lists them);
+        the structural angles are the library's: a geometry of other angles is an
+        error. The C checks the values at every call (PMLEG_E_INPUT where a rule is
+        broken)."""
+        g = self.c.Struct()
+        ctypes.pointer(g)[0] = self.default
+        if isinstance(source, self.c.Struct):
+            ctypes.pointer(g)[0] = source
+        elif source is not None:
+            from . import geometry as geo
+            if isinstance(source, (str, os.PathLike)):
+                source = geo.load(source)
+            if not isinstance(source, geo.Geometry):
+                raise TypeError(f"geometry: source must be a geometry file, a derive.geometry.Geometry or a geometry "
+                                f"of this library, got {type(source).__name__}")
+            why = layout_problem(self.manifest, source)
+            if why:
+                raise ValueError(f"geometry: {why}")
+            values = runtime_values(source) | values
+        for key, v in values.items():
+            f = self._fields.get(key)
+            if f is None:
+                close = difflib.get_close_matches(key, list(self._fields), n=2)
+                raise TypeError(f"geometry: unknown field {key!r}" + (f" (did you mean {', '.join(close)}?)" if close
+                                                                       else "") + f"; the fields: {', '.join(self._fields)}")
+            arr = np.asarray(v)
+            if arr.dtype.kind not in "iuf" or arr.shape != ((f["size"],) if f["size"] > 1 else ()):
+                raise ValueError(f"geometry: {key} must be " + (f"{f['size']} numbers" if f["size"] > 1 else "a number")
+                                 + f" [{f['unit']}], got {v!r}")
+            if f["size"] > 1:
+                getattr(g, key)[:] = [float(x) for x in arr]
+            else:
+                setattr(g, key, float(arr))
+        return g
+
+    def values(self, struct=None) -> dict:
+        """The fields of a geometry struct (default: the library's default) as a dict."""
+        g = self.default if struct is None else struct
+        return {k: (list(getattr(g, k)) if f["size"] > 1 else getattr(g, k)) for k, f in self._fields.items()}
+
+    def robot(self, source=None, /, legs=None, mount=None, yaw=None):
+        """A robot (the C struct pmleg_robot): from ``source`` (a robot file's path or a
+        derive.robot.Robot: its legs' geometry, mounts and yaws), else the library's
+        default robot; ``legs`` one geometry struct or four, ``mount`` (4, 3) [m],
+        ``yaw`` (4,) [rad] replace those."""
+        if source is not None:
+            from . import robot as rob
+            if isinstance(source, (str, os.PathLike)):
+                source = rob.load(source)
+            if not isinstance(source, rob.Robot):
+                raise TypeError(f"robot: source must be a robot file or a derive.robot.Robot, got "
+                                f"{type(source).__name__}")
+            legs = self.geometry(source.leg) if legs is None else legs
+            mount = [m.position for m in source.mounts] if mount is None else mount
+            yaw = [math.radians(m.yaw_deg) for m in source.mounts] if yaw is None else yaw
+        if isinstance(legs, self.c.Struct):
+            legs = [legs] * 4
+        if legs is not None and (len(legs) != 4 or not all(isinstance(g, self.c.Struct) for g in legs)):
+            raise TypeError("robot: legs must be a geometry of this library (lib.geometry(...)) or four of them")
+        for name, v, shape in (("mount", mount, (4, 3)), ("yaw", yaw, (4,))):
+            if v is not None and np.shape(v) != shape:
+                raise ValueError(f"robot: {name} must have the shape {_shape_text(shape)} (legs fl, fr, rl, rr), "
+                                 f"got {_shape_text(np.shape(v))}")
+        if self.default_robot is None and source is None and (mount is None or yaw is None):
+            raise ValueError(f"robot: {self.folder} was generated without a robot file: give mount and yaw (or a "
+                             "robot file)")
+        return self.c.robot(legs, mount, yaw)
