@@ -89,13 +89,19 @@ def main(argv=None) -> int:
     if args.command == "jump":
         return jump_command(args)
 
-    from .emit import VerificationError, generate
-    from .geometry import GeometryError, load
-
     if args.command in ("list", "show"):
         return inspect(args)
     if args.command == "docs":
         return docs(args.check)
+    return generate_command(args)
+
+
+def generate_command(args) -> int:
+    """python -m derive generate: derive, write and verify (the one place derive/
+    imports tests/: the verification of what is written, tests/verification.py and
+    tests/simulate.py; --no-verify runs without them)."""
+    from .emit import VerificationError, generate
+    from .geometry import GeometryError, load
 
     start = time.perf_counter()
     verify = None
