@@ -56,7 +56,7 @@ DOCS = {"foot_x": "foot centre in the leg's base frame", "z": "task coordinates 
         "tau_1": "actuator torque, positive increasing theta_i", "phase": "stance or swing",
         "status": "pmleg status of the sample (0 = PMLEG_OK)"}
 STATUS_NAMES = {value: f"PMLEG_{name}" for name, value, _ in api.STATUSES}
-#: a sample is near a singularity where 1/cond(J diag(l1 + l2, 1, 1)) is below this
+#: a sample is near a singularity where 1/cond(J diag(l1 + l2, 1, 1)) is below this (inverse_condition)
 NEAR_SINGULAR = 2e-3
 #: the step of the second difference of the foot map along xd: |h xd|_inf = FOOT_STEP
 FOOT_STEP = 1e-4
@@ -109,7 +109,7 @@ class Motion:
     tau: np.ndarray
     status: np.ndarray         # (N, 4) int
     reason: np.ndarray         # (N, 4) str: why the sample is a problem ("" if it is not)
-    inv_cond: np.ndarray = field(default=None)      # (N, 4) 1/cond(J D^-1)
+    inv_cond: np.ndarray = field(default=None)      # (N, 4) 1/cond(J D), inverse_condition
 
 
 # --- the library and the robot -------------------------------------------------------------------
@@ -217,7 +217,6 @@ def evaluate(lib, robot: Robot, plan: Plan) -> Motion:
     x, theta = x12.reshape(shape), th12.reshape(shape)
     reason = np.full((n, 4), "", dtype=object)
     inv_cond = np.zeros((n, 4))
-    span = g.l1 + g.l2
     for k, M in enumerate(leg_rotations(robot, rpy)):
         good = status[:, k] == OK
         reason[~good, k] = "pmleg_body_ik"
@@ -238,12 +237,7 @@ def evaluate(lib, robot: Robot, plan: Plan) -> Motion:
         s3, (thd, thdd) = lib.run("pmleg_joint_rates", g, [xs, xd, xdd], [3, 3])
         fl = plan.force[:, k] @ M.T
         s4, tau = _inverse_dynamics(lib, g, xs, xd, xdd, fl, (plan.body_a @ M.T)[:, 2])
-        s5, (J,) = lib.run("pmleg_jacobian", g, [xs], [9])
-        J = J.reshape(n, 3, 3).copy()
-        J[:, :, 0] /= span
-        with np.errstate(invalid="ignore", divide="ignore"):
-            sv = np.linalg.svd(np.where(np.isfinite(J), J, 0.0), compute_uv=False)
-            inv_cond[:, k] = np.where(s5 == OK, sv[:, -1] / sv[:, 0], 0.0)
+        inv_cond[:, k] = inverse_condition(lib, g, xs)
         for s, what in ((np.where(ok & (sp_ == OK) & (sm == OK), OK, -3), "pmleg_foot_jacobian"),
                         (s3, "pmleg_joint_rates"), (s4, "pmleg_inverse_dynamics")):
             bad = good & (s != OK)
@@ -258,6 +252,18 @@ def evaluate(lib, robot: Robot, plan: Plan) -> Motion:
     return Motion(plan, out["foot"], np.where(status[:, :, None] == OK, x, 0.0), out["xd"], out["xdd"],
                   np.where(status[:, :, None] == OK, theta, 0.0), out["thetad"], out["thetadd"], out["f"],
                   out["tau"], status, reason, inv_cond)
+
+
+def inverse_condition(lib, g, x) -> np.ndarray:
+    """(N,): 1/cond(J D) of pmleg_jacobian at task points x (N, 3), D = diag(l1 + l2,
+    1, 1): z in units of the links' span, so that J D is free of units and alike for
+    legs of every size (0 where pmleg_jacobian fails)."""
+    s, (J,) = lib.run("pmleg_jacobian", g, [x], [9])
+    J = J.reshape(len(x), 3, 3)
+    J[:, :, 0] *= g.l1 + g.l2
+    with np.errstate(invalid="ignore", divide="ignore"):
+        sv = np.linalg.svd(np.where(np.isfinite(J), J, 0.0), compute_uv=False)
+        return np.where(s == OK, sv[:, -1] / sv[:, 0], 0.0)
 
 
 def _inverse_dynamics(lib, g, x, xd, xdd, f, base_az):

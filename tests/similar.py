@@ -1,0 +1,59 @@
+"""Robots similar to the default one (geometry/robot.toml and its legs,
+geometry/default.toml) at a scale s: every length of the leg times s, its masses
+times s^3 and inertias times s^5 (g as it is); the robot file's body size, mounts,
+stand height and foot radius times s, its mass times s^3, the motors' stall torque
+times s^4 (a torque goes as m g L), their no-load speed times s^-1/2 (a time as
+sqrt(L / g)), the servos' gains kp times s^4 and kv times s^3.5 (the same torque
+per angle and per angular speed)."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+LENGTHS, MASSES, INERTIAS = ("b", "p", "l1", "l2", "leg", "d1", "d2", "dp"), ("m1", "m2", "mp"), ("i1", "i2", "ip")
+ROBOT_SCALES = {"body_size": 1, "stand_height": 1, "foot_radius": 1, "mass": 3, "stall_torque": 4,
+                "no_load_speed": -0.5, "servo_kp": 4, "servo_kv": 3.5, "friction": 0}
+
+
+def _times(v, k):
+    return [x * k for x in v] if isinstance(v, list) else v * k
+
+
+def _toml(value) -> str:
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml(v) for v in value) + "]"
+    return f'"{value}"' if isinstance(value, str) else repr(float(value))
+
+
+def leg(s: float) -> dict:
+    d = tomllib.loads((ROOT / "geometry" / "default.toml").read_text())
+    for keys, power in ((LENGTHS, 1), (MASSES, 3), (INERTIAS, 5)):
+        for k in keys:
+            d[k] = _times(d[k], s ** power)
+    return d
+
+
+def robot(s: float) -> dict:
+    d = tomllib.loads((ROOT / "geometry" / "robot.toml").read_text())
+    d["leg_geometry"] = "leg.toml"
+    for k, power in ROBOT_SCALES.items():
+        d[k] = _times(d[k], s ** power)
+    for m in d["mounts"].values():
+        m["position"] = _times(m["position"], s)
+    return d
+
+
+def write(folder: Path, s: float) -> Path:
+    """folder/leg.toml and folder/robot.toml of the robot similar at scale s; the robot file's path."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "leg.toml").write_text("".join(f"{k} = {_toml(v)}\n" for k, v in leg(s).items()))
+    r = robot(s)
+    mounts = r.pop("mounts")
+    text = "".join(f"{k} = {_toml(v)}\n" for k, v in r.items())
+    for name, m in mounts.items():
+        text += f"\n[mounts.{name}]\n" + "".join(f"{k} = {_toml(v)}\n" for k, v in m.items())
+    (folder / "robot.toml").write_text(text)
+    return folder / "robot.toml"
