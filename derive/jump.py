@@ -89,17 +89,9 @@ class Options:
 # --- the legs' stroke ------------------------------------------------------------------------------
 def stroke(robot: Robot) -> tuple[float, float]:
     """The body heights (origin above the ground) between which every untilted leg
-    reaches the ground: untilted, each spherical joint is at radial r = b - p from
-    its actuator and height z, and the limb closes for l2 - l1 <= sqrt(r^2 + z^2)
-    <= l1 + l2 (docs/geometry.md); the foot is ``leg`` below the platform, its
-    centre ``foot_radius`` above the ground. At both ends a type-1 singularity."""
-    g = robot.leg
-    r = g.b - g.p
-    near = math.sqrt(max(0.0, (g.l2 - g.l1) ** 2 - r * r))
-    far = math.sqrt((g.l1 + g.l2) ** 2 - r * r)
-    lo = max(robot.foot_radius + g.leg - m.position[2] + near for m in robot.mounts)
-    hi = min(robot.foot_radius + g.leg - m.position[2] + far for m in robot.mounts)
-    return lo, hi
+    reaches the ground from inside its stroke (derive/robot.py stroke: its platform
+    below the base between the two type-1 singularities)."""
+    return robot.stroke_heights()
 
 
 def default_takeoff(robot: Robot, squat: float) -> float:

@@ -34,7 +34,7 @@ import numpy as np
 from . import kinematics as kin
 from .motion import rot_x, rot_y, rot_z
 from .geometry import Geometry, GeometryError
-from .robot import LEGS, Robot, RobotError
+from .robot import ASSEMBLY_MARGIN, LEGS, Robot, RobotError
 
 #: The links' moment of inertia about their own axis [kg m^2] (it never enters the
 #: motion: the links turn about the limb-plane normal only).
@@ -49,9 +49,6 @@ OPTIONS = {"timestep": 0.0005, "integrator": "implicitfast", "solver": "Newton",
 CONNECT = {"solref": (0.002, 1.0), "solimp": (0.9999, 0.9999, 0.001, 0.5, 2.0)}
 #: Actuator groups: motors and servos can be disabled apart (MjModel.opt.disableactuator).
 MOTOR_GROUP, SERVO_GROUP = 1, 2
-#: The home pose must assemble with every limb this far from a type-1 singularity:
-#: sin^2 of the angle at the actuator between the lower link and the line to S_i.
-ASSEMBLY_MARGIN = 1e-3
 
 
 def num(v) -> str:
@@ -221,21 +218,14 @@ def leg_xml(model, banner: dict) -> str:
 
 def stand(model, r: Robot) -> list[dict]:
     """The keyframe stand: every leg untilted with its foot on the ground, the body
-    level at the stand height; the foot forces that hold the robot (vertical, the
+    level at the stand height (inside the legs' stroke, robot.load's rule); the foot forces that hold the robot (vertical, the
     smallest that balance its weight about its centre of mass) and the torques that
     hold each leg with its foot force (the derivation's dynamics, evaluated). Per leg:
     its qpos, those torques (the motors' ctrl) and theta (the servos' targets)."""
     g = r.leg
     zf = r.foot_radius - r.stand_height - np.array([m.position[2] for m in r.mounts])    # foot centre, leg frame
     x = np.stack([zf + g.leg, np.zeros(4), np.zeros(4)], axis=1)
-    st = LegState(model, x)
-    for k, m in enumerate(r.mounts):
-        worst = float(np.min(st.margin[k])) if np.all(np.isfinite(st.margin[k])) else -1.0
-        if not worst >= ASSEMBLY_MARGIN:
-            raise RobotError("stand_height", f"leg {m.name}'s foot cannot reach the ground at the stand height "
-                             f"{r.stand_height!r} m: its platform would be at z = {x[k, 0]:.4g} m in its base frame, "
-                             "where " + ("a limb cannot close" if worst < 0 else "a limb is at a type-1 singularity")
-                             + f" (untilted stroke of {g.source})", r.source)
+    st = LegState(model, x)                # inside the stroke: derive/robot.py checked the stand
     # the whole robot's centre of mass (body frame, x and y) and the feet (body frame)
     feet, mass_x = [], []
     for k, m in enumerate(r.mounts):

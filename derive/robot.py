@@ -8,9 +8,12 @@ One validated, immutable :class:`Robot` comes out; a rejected file raises
 and the rule, and nothing is written). The leg geometry a robot file names is
 loaded and validated as any geometry file (its errors name that file).
 
-The checks that need the leg's kinematics (the feet reach the ground at the stand
-height, the stand torques within the motors' stall torque) run where the MuJoCo
-model is made (derive/mjcf.py), before anything is written.
+The stand must lie inside the legs' stroke: every untilted leg's platform below
+its base between the two type-1 singularities (:func:`stroke`, in closed form and
+without SymPy: untilted, the platform's parasitic motion is the same at every
+height). The checks that need the leg's dynamics (the stand's centre of mass over
+the feet, its torques within the motors' stall torque) run where the MuJoCo model
+is made (derive/mjcf.py), before anything is written.
 """
 
 from __future__ import annotations
@@ -25,6 +28,9 @@ from .geometry import GeometryError
 
 #: The legs, in the order of the model's bodies, joints and actuators.
 LEGS = ("fl", "fr", "rl", "rr")
+#: A limb this near a type-1 singularity counts as at it: sin^2 of the angle at its actuator
+#: between the lower link and the line to S_i, Delta_i / (A_i^2 + B_i^2) (0 at type 1).
+ASSEMBLY_MARGIN = 1e-3
 
 
 class RobotError(GeometryError):
@@ -49,7 +55,8 @@ KEYS = (
     Key("mass", "the whole robot: body and four legs (the body's mass is what the legs leave)", "kg",
         "finite, > the legs' moving mass", "positive"),
     Key("stand_height", "height of the body frame's origin above the ground at the keyframe stand", "m",
-        "finite, > 0; every foot reaches the ground", "positive"),
+        "finite, > 0; every foot reaches the ground with its leg untilted inside its stroke (the platform below "
+        "the base, between the type-1 singularities)", "positive"),
     Key("foot_radius", "radius of the foot sphere (its centre is pmleg's foot centre)", "m", "finite, > 0",
         "positive"),
     Key("friction", "sliding friction of feet and ground", "", "finite, > 0", "positive"),
@@ -98,6 +105,79 @@ class Robot:
     @property
     def body_mass(self) -> float:
         return self.mass - 4 * self.leg_mass
+
+    def platform_z(self, body_height: float) -> list[float]:
+        """Each leg's platform height z in its base frame (x = (z, 0, 0)) when its
+        untilted foot sphere stands on the ground under the level body at
+        ``body_height``: the foot centre is ``leg`` below O7, ``foot_radius`` above
+        the ground."""
+        return [self.foot_radius + self.leg.leg - body_height - m.position[2] for m in self.mounts]
+
+    def stroke_heights(self) -> tuple[float, float]:
+        """The body heights at which every untilted leg's platform is inside its stroke
+        (:func:`stroke`): from the legs folded to the legs stretched."""
+        deep, high = stroke(self.leg)
+        base = [self.foot_radius + self.leg.leg - m.position[2] for m in self.mounts]
+        return max(b - high for b in base), min(b - deep for b in base)
+
+
+# --- the untilted leg, in closed form ---------------------------------------------------------
+def untilted_radial(leg) -> tuple[float, float, float]:
+    """r_i = rho_i - b of each limb with the platform untilted (x = (z, 0, 0)): the
+    radial coordinate of S_i in its limb plane, less the actuator's. Untilted,
+    R = Rz(psi_z) and the plane constraints n_i . S_i = 0 read
+    n_i . O7 + p sin(beta_i + psi_z - alpha_i) = 0 whatever z: psi_z (the root of
+    P cos + Q sin = 0 that puts the joints on their own limbs' half-planes, as
+    derive/kinematics.py chooses) and O7's x, y (least squares of the three,
+    exact) are the same at every height, and so is r_i."""
+    al = [math.radians(a) for a in leg.limb_angles_deg]
+    be = [math.radians(a) for a in leg.platform_angles_deg]
+    w = [math.sin(al[(i + 2) % 3] - al[(i + 1) % 3]) for i in range(3)]
+    P = sum(w[i] * math.sin(be[i] - al[i]) for i in range(3))
+    Q = sum(w[i] * math.cos(be[i] - al[i]) for i in range(3))
+    norm = math.hypot(P, Q)
+    cz, sz = Q / norm, -P / norm
+    if sum(math.cos(be[i] - al[i]) * cz - math.sin(be[i] - al[i]) * sz for i in range(3)) <= 1e-12:
+        cz, sz = -cz, -sz
+    psi = math.atan2(sz, cz)
+    n = [(-math.sin(a), math.cos(a)) for a in al]
+    h = [-leg.p * math.sin(be[i] + psi - al[i]) for i in range(3)]
+    sxx = sum(v[0] * v[0] for v in n)
+    sxy = sum(v[0] * v[1] for v in n)
+    syy = sum(v[1] * v[1] for v in n)
+    bx, by = sum(v[0] * c for v, c in zip(n, h)), sum(v[1] * c for v, c in zip(n, h))
+    det = sxx * syy - sxy * sxy
+    ox, oy = (syy * bx - sxy * by) / det, (sxx * by - sxy * bx) / det
+    return tuple(math.cos(al[i]) * ox + math.sin(al[i]) * oy + leg.p * math.cos(be[i] + psi - al[i]) - leg.b
+                 for i in range(3))
+
+
+def untilted_margin(leg, z: float) -> tuple[float, float, float]:
+    """Delta_i / (A_i^2 + B_i^2) of each limb at x = (z, 0, 0): sin^2 of the angle at
+    the actuator between the lower link and the line to S_i; 0 at a type-1
+    singularity, negative where the limb cannot close (docs/conventions.md's
+    A_i, B_i, C_i with z_i = z)."""
+    out = []
+    for r in untilted_radial(leg):
+        A, B, C = -2 * leg.l1 * r, 2 * leg.l1 * z, r * r + z * z + leg.l1 ** 2 - leg.l2 ** 2
+        out.append((A * A + B * B - C * C) / (A * A + B * B))
+    return tuple(out)
+
+
+def stroke(leg) -> tuple[float, float]:
+    """The untilted leg's vertical stroke: the platform heights z (its base frame) from
+    ``deep`` (a limb stretched, |S_i - O_0i| = l1 + l2) to ``high`` (a limb folded,
+    |S_i - O_0i| = l2 - l1, or the base plane z = 0 if no limb folds), the two
+    type-1 singularities, with the platform below the base. Above the base the
+    closed form continues (a mirror image), which is no stance of the leg.
+    (None, None) if an untilted limb cannot close at any height."""
+    r = untilted_radial(leg)
+    reach = leg.l1 + leg.l2
+    if max(abs(v) for v in r) >= reach:
+        return None, None
+    deep = -min(math.sqrt(reach * reach - v * v) for v in r)
+    high = -max(math.sqrt(max(0.0, (leg.l2 - leg.l1) ** 2 - v * v)) for v in r)
+    return (deep, high) if deep < high else (None, None)
 
 
 def key_table() -> str:
@@ -155,7 +235,8 @@ def from_mapping(data: dict, folder: Path, source: str = "<memory>", sha256: str
 
 
 def _check(r: Robot) -> None:
-    """The rules that need more than one value: the body's mass, the legs' footprints."""
+    """The rules that need more than one value: the body's mass, the legs' footprints,
+    the stand inside the legs' stroke."""
     if r.body_mass <= 0:
         raise RobotError("mass", f"the whole robot ({r.mass!r} kg) must weigh more than its four legs' moving "
                          f"parts ({4 * r.leg_mass!r} kg, 3 m1 + 3 m2 + mp each, from {r.leg.source})", r.source)
@@ -171,6 +252,31 @@ def _check(r: Robot) -> None:
                                  f"legs {r.mounts[a].name} and {r.mounts[c].name} overlap: their mounts are "
                                  f"{gap:.4g} m apart, less than twice a leg's reach b + l1 = {reach:.4g} m",
                                  r.source)
+    _check_stand(r)
+
+
+def _check_stand(r: Robot) -> None:
+    """Every untilted leg's platform at the stand inside its stroke, each limb at least
+    ASSEMBLY_MARGIN from a type-1 singularity."""
+    deep, high = stroke(r.leg)
+    if deep is None:
+        raise RobotError("leg_geometry", f"the untilted legs of {r.leg.source} have no stroke: a limb cannot close "
+                         "at any height", r.source)
+    lo, hi = r.stroke_heights()
+    for m, z in zip(r.mounts, r.platform_z(r.stand_height)):
+        margin = untilted_margin(r.leg, z)
+        where = ("above its base" if z >= 0 else "above the stroke's top" if z >= high else
+                 "below the stroke's bottom" if z <= deep else None)
+        if where is None and min(margin) >= ASSEMBLY_MARGIN:
+            continue
+        i = min(range(3), key=lambda k: margin[k])
+        why = (f"{where} (where the closed form's mirror image closes the limbs: no stance of the leg)"
+               if where == "above its base" and min(margin) >= 0 else where if where else f"limb {i + 1} at a type-1 singularity (sin^2 of its link angle {margin[i]:.3g} < "
+                             f"{ASSEMBLY_MARGIN:g})")
+        raise RobotError("stand_height", f"{r.stand_height!r} m: leg {m.name}'s foot cannot reach the ground from inside "
+                         f"its stroke: its platform would be at z = {z:.4g} m in its base frame, {why}; the untilted "
+                         f"stroke of {r.leg.source} is z in ({deep:.4g}, {high:.4g}) m, below the base between the "
+                         f"type-1 singularities, which is stand_height in ({lo:.4g}, {hi:.4g}) m", r.source)
 
 
 def parse(text: str, folder: Path, source: str = "<memory>", leg=None) -> Robot:

@@ -63,6 +63,10 @@ def test_feet_that_cannot_reach_the_ground(tmp_path):
     assert_rejected(r, tmp_path, "robot.toml: stand_height:", "foot cannot reach the ground")
     r = run(tmp_path, robot_text=edited(ROBOT, "stand_height", "0.2"))          # above the stroke's top
     assert_rejected(r, tmp_path, "robot.toml: stand_height:", "foot cannot reach the ground")
+    # the platforms 0.12 m above their bases, where the closed form's mirror image closes the limbs
+    r = run(tmp_path, robot_text=edited(ROBOT, "stand_height", "0.1"))
+    assert_rejected(r, tmp_path, "robot.toml: stand_height: 0.1 m:", "foot cannot reach the ground",
+                    "z = 0.12 m", "above its base", "stand_height in (0.318, 0.6195) m")
 
 
 def test_stand_beyond_the_stall_torque(tmp_path):
