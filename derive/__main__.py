@@ -45,14 +45,20 @@ def main(argv=None) -> int:
     gait = sub.add_parser("gait", help="plan a trot of the robot and carry it to every joint through the generated C "
                                        "(DIR/gait.csv, gait.json, gait.png; docs/gait.md)")
     _motion_arguments(gait)
-    from .gait import Options as GaitOptions
-    d = GaitOptions()
-    gait.add_argument("--speed", type=float, default=d.speed, help=f"forward speed [m/s] (default {d.speed})")
-    gait.add_argument("--period", type=float, default=d.period, help=f"stride period [s] (default {d.period})")
+    from . import gait as gt
+    from .motion import reference_units
+    d, ref = gt.Options(), reference_units()
+    gait.add_argument("--speed", type=float, default=None,
+                      help=f"forward speed [m/s] (default {gt.SPEED / ref.speed:.4f} sqrt(g L), L the hips' height at "
+                           f"the stand, g the legs' (9.81 where it is 0): {gt.SPEED:g} for the report's robot)")
+    gait.add_argument("--period", type=float, default=None,
+                      help=f"stride period [s] (default {gt.PERIOD / ref.time:.4f} sqrt(L / g): {gt.PERIOD:g} for the "
+                           "report's robot)")
     gait.add_argument("--duty", type=float, default=d.duty,
                       help=f"duty factor, the fraction of a stride a foot stands, in (0.5, 1) (default {d.duty})")
-    gait.add_argument("--step-height", type=float, default=d.step_height,
-                      help=f"swing foot's rise [m] (default {d.step_height})")
+    gait.add_argument("--step-height", type=float, default=None,
+                      help=f"swing foot's rise [m] (default {gt.STEP_HEIGHT / ref.stroke:.4f} S, S the legs' untilted "
+                           f"stroke, at most half the room above the stand: {gt.STEP_HEIGHT:g} for the report's robot)")
     gait.add_argument("--body-height", type=float, default=None,
                       help="body frame origin above the ground [m] (default: the robot file's stand_height)")
     gait.add_argument("--cycles", type=int, default=d.cycles, help=f"strides, the ramp included (default {d.cycles})")
@@ -63,19 +69,20 @@ def main(argv=None) -> int:
                                        "to every joint through the generated C (DIR/jump.csv, jump.json, jump.png; "
                                        "docs/motor-sizing.md)")
     _motion_arguments(jump)
-    from .jump import PROFILES
-    from .jump import Options as JumpOptions
-    j = JumpOptions()
-    jump.add_argument("--mass", type=float, default=j.mass,
-                      help=f"the whole robot's mass [kg] (default {j.mass:g}, the report's; the robot file's may differ)")
-    jump.add_argument("--squat", type=float, default=j.squat,
-                      help=f"squat depth: the body's rise from the squat to take-off [m] (default {j.squat:g})")
-    jump.add_argument("--height", type=float, default=j.height,
-                      help=f"jump height: the centre of mass's rise in flight above take-off [m] (default {j.height:g})")
+    from . import jump as jp
+    j = jp.Options()
+    jump.add_argument("--mass", type=float, default=None, help="the whole robot's mass [kg] (default: the robot file's)")
+    jump.add_argument("--squat", type=float, default=None,
+                      help=f"squat depth: the body's rise from the squat to take-off [m] (default "
+                           f"{jp.SQUAT / ref.stroke:.4f} S, S the legs' untilted stroke: {jp.SQUAT:g} for the report's "
+                           "robot)")
+    jump.add_argument("--height", type=float, default=None,
+                      help=f"jump height: the centre of mass's rise in flight above take-off [m] (default "
+                           f"{jp.HEIGHT / ref.stroke:.4f} S: {jp.HEIGHT:g} for the report's robot)")
     jump.add_argument("--takeoff-height", type=float, default=None,
                       help="body frame origin above the ground at take-off [m] (default: the push centred in the "
                            "legs' untilted stroke)")
-    jump.add_argument("--profile", choices=PROFILES, default=j.profile,
+    jump.add_argument("--profile", choices=jp.PROFILES, default=j.profile,
                       help=f"ground force over the push: smooth (rises from the weight, falls to 0 at take-off) or "
                            f"constant (the report's m g (h + s) / s) (default {j.profile})")
     jump.add_argument("--ramp", type=float, default=j.ramp,

@@ -29,18 +29,23 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from . import motion as mo
-from .robot import LEGS, Robot
+from .robot import LEGS, Robot, stand_problem, stroke
 
 #: the diagonal pairs: each leg's phase offset is that of its pair
 PAIR = {"fl": 0, "rr": 0, "fr": 1, "rl": 1}
 
 
+#: the defaults of the report's robot (docs/gait.md: chosen on its simulation), in its units:
+#: speed [m/s], stride period [s], step height [m]; for a robot they are in_units of these
+SPEED, PERIOD, STEP_HEIGHT = 0.2, 0.4, 0.03
+
+
 @dataclass(frozen=True)
 class Options:
-    speed: float = 0.2              # m/s, forward (the body's x axis)
-    period: float = 0.4             # s, one stride
+    speed: float | None = None      # m/s, forward (the body's x axis); default: defaults()
+    period: float | None = None     # s, one stride; default: defaults()
     duty: float = 0.65              # fraction of a stride each foot stands
-    step_height: float = 0.03       # m, swing foot's rise
+    step_height: float | None = None  # m, swing foot's rise; default: defaults()
     body_height: float | None = None  # m, default: the robot file's stand_height
     cycles: int = 8                 # strides in all, the ramp included
     rate: float = 500.0             # Hz, samples per second
@@ -52,25 +57,45 @@ class Options:
         return cls(**{k: v for k, v in parameters.items() if k in cls.__dataclass_fields__})
 
     def checked(self, robot: Robot) -> "Options":
-        """The options with the defaults filled in; MotionError naming the option."""
+        """The options with the defaults filled in (defaults()); MotionError naming the
+        option, among them a body height or a step whose untilted legs leave their
+        stroke."""
         need = mo.need
         mo.need_finite(self)
-        need(self.speed >= 0, "speed", "must be >= 0", self.speed)
-        need(self.period > 0, "period", "must be > 0", self.period)
+        need(self.speed is None or self.speed >= 0, "speed", "must be >= 0", self.speed)
+        need(self.period is None or self.period > 0, "period", "must be > 0", self.period)
         need(0.5 < self.duty < 1.0, "duty", "must be between 0.5 and 1 (a trot with two or four feet down)",
              self.duty)
-        need(self.step_height >= 0, "step_height", "must be >= 0", self.step_height)
+        need(self.step_height is None or self.step_height >= 0, "step_height", "must be >= 0", self.step_height)
         need(self.body_height is None or self.body_height > robot.foot_radius, "body_height",
              f"must be above the foot radius {robot.foot_radius} m", self.body_height)
         need(float(self.cycles).is_integer() and self.cycles >= 1, "cycles", "must be a whole number >= 1",
              self.cycles)
-        need(self.rate > 0 and self.rate * self.period >= 8, "rate", "must give at least 8 samples per stride",
-             self.rate)
         need(0 <= self.ramp_cycles <= self.cycles, "ramp_cycles", "must be between 0 and --cycles",
              self.ramp_cycles)
-        return Options(**(asdict(self) | {"cycles": int(self.cycles),
-                                          "body_height": robot.stand_height if self.body_height is None
-                                          else self.body_height}))
+        height = robot.stand_height if self.body_height is None else self.body_height
+        why = stand_problem(robot, height)
+        need(why is None, "body_height", f"{why}: body heights in ({robot.stroke_heights()[0]:.4g}, "
+             f"{robot.stroke_heights()[1]:.4g}) m", self.body_height)
+        o = Options(**(asdict(self) | {"cycles": int(self.cycles), "body_height": height}
+                       | {k: v for k, v in defaults(robot, height).items() if getattr(self, k) is None}))
+        why = stand_problem(robot, height - o.step_height, f"swing foot, {o.step_height:.4g} m above the ground below "
+                            f"its hip (the body at {height:.4g} m), is out of reach")
+        need(why is None, "step_height", str(why), o.step_height)
+        need(o.rate > 0 and o.rate * o.period >= 8, "rate", "must give at least 8 samples per stride", o.rate)
+        return o
+
+
+def defaults(robot: Robot, body_height: float) -> dict:
+    """The speed, stride period and step height of a robot that gives none: those of
+    the report's robot (SPEED, PERIOD, STEP_HEIGHT) in its own units (motion.in_units):
+    the speed as sqrt(g L), the period as sqrt(L / g) (the same Froude number, the
+    same stride in leg lengths), the step height as the legs' stroke S (0.0995 S),
+    and at most half the room between the highest platform at ``body_height`` and
+    the stroke's top (the apex inside the stroke)."""
+    room = stroke(robot.leg)[1] - max(robot.platform_z(body_height))
+    return {"speed": mo.in_units(robot, SPEED, "speed"), "period": mo.in_units(robot, PERIOD, "time"),
+            "step_height": min(mo.in_units(robot, STEP_HEIGHT, "stroke"), room / 2)}
 
 
 def body_motion(o: Options, t):

@@ -53,11 +53,16 @@ PROFILES = ("smooth", "constant")
 SMOOTHSTEP = Polynomial([0.0, 0.0, 0.0, 10.0, -15.0, 6.0])
 
 
+#: the report's jump (its section "Motor Sizing"): squat [m] and jump height [m] of its robot,
+#: whose legs' stroke is 0.3015 m; for a robot they are in_units of its stroke (defaults())
+SQUAT, HEIGHT = 0.2, 0.5
+
+
 @dataclass(frozen=True)
 class Options:
-    mass: float = 10.0                  # kg, the whole robot (the report's; the robot file says 9.9)
-    squat: float = 0.2                  # m, body's rise from the squat to take-off
-    height: float = 0.5                 # m, the centre of mass's rise in flight above take-off
+    mass: float | None = None           # kg, the whole robot; default: the robot file's mass
+    squat: float | None = None          # m, body's rise from the squat to take-off; default: defaults()
+    height: float | None = None         # m, the centre of mass's rise in flight above take-off; default: defaults()
     takeoff_height: float | None = None  # m, body frame origin above the ground at take-off (default: centred)
     profile: str = "smooth"             # "smooth" or "constant" (module docstring)
     ramp: float = 0.25                  # fraction of the push of each ramp of the smooth profile
@@ -65,25 +70,35 @@ class Options:
     massless: bool = False              # legs of zero masses and inertias
 
     def checked(self, robot: Robot) -> "Options":
-        """The options with the defaults filled in; MotionError naming the option."""
+        """The options with the defaults filled in (defaults()); MotionError naming the option."""
         need = mo.need
         mo.need_finite(self, skip=("profile", "massless"))
         need(self.profile in PROFILES, "profile", "must be one of " + ", ".join(PROFILES), self.profile)
         need(isinstance(self.massless, bool), "massless", "must be true or false", self.massless)
-        need(self.mass > 0, "mass", "must be > 0", self.mass)
-        need(self.squat > 0, "squat", "must be > 0", self.squat)
-        need(self.height > 0, "height", "must be > 0", self.height)
+        need(self.mass is None or self.mass > 0, "mass", "must be > 0", self.mass)
+        need(self.squat is None or self.squat > 0, "squat", "must be > 0", self.squat)
+        need(self.height is None or self.height > 0, "height", "must be > 0", self.height)
         need(self.takeoff_height is None or self.takeoff_height > robot.foot_radius, "takeoff_height",
              f"must be above the foot radius {robot.foot_radius} m", self.takeoff_height)
         need(0.0 < self.ramp <= 0.5, "ramp", "must be in (0, 0.5] (each ramp a fraction of the push)", self.ramp)
         need(self.rate > 0, "rate", "must be > 0", self.rate)
-        o = replace(self, takeoff_height=default_takeoff(robot, self.squat) if self.takeoff_height is None
-                    else self.takeoff_height)
+        o = replace(self, **{k: v for k, v in defaults(robot).items() if getattr(self, k) is None})
+        o = replace(o, takeoff_height=default_takeoff(robot, o.squat) if o.takeoff_height is None
+                    else o.takeoff_height)
         g = robot.leg.g
-        need(g > 0, "height", f"needs gravity: the leg geometry's g is {g!r}", self.height)
+        need(g > 0, "height", f"needs gravity: the leg geometry's g is {g!r}", o.height)
         T = push(o, g)[1]
         need(self.rate * T >= 8, "rate", f"must give at least 8 samples over the push of {T:.4g} s", self.rate)
         return o
+
+
+def defaults(robot: Robot) -> dict:
+    """The mass, squat and jump height of a robot that gives none: the robot file's
+    mass; the report's squat and jump height (SQUAT, HEIGHT) in the robot's own
+    units (motion.in_units: as its legs' stroke S, 0.663 S and 1.658 S; exactly the
+    report's 0.2 m and 0.5 m for its robot)."""
+    return {"mass": robot.mass, "squat": mo.in_units(robot, SQUAT, "stroke"),
+            "height": mo.in_units(robot, HEIGHT, "stroke")}
 
 
 # --- the legs' stroke ------------------------------------------------------------------------------
@@ -336,10 +351,11 @@ def _explain(found: list, motion: mo.Motion, robot: Robot) -> list:
     z = motion.plan.body[:, 2]
     t = motion.plan.t
     for p in found:
-        if p["reason"] == "pmleg_body_ik":
+        if p["reason"] in ("pmleg_body_ik", mo.outside_stroke(robot)):
             sel = (t >= p["t_start_s"]) & (t <= p["t_end_s"])
-            p["reason"] = (f"pmleg_body_ik: body height {z[sel].min():.4f} .. {z[sel].max():.4f} m, the untilted "
-                           f"legs reach the ground at {lo:.4f} .. {hi:.4f} m; change --squat or --takeoff-height")
+            p["reason"] = (f"{p['reason'].split(':')[0]}: body height {z[sel].min():.4f} .. {z[sel].max():.4f} m, "
+                           f"the untilted legs reach the ground at {lo:.4f} .. {hi:.4f} m; "
+                           "change --squat or --takeoff-height")
     return found
 
 

@@ -18,8 +18,11 @@ The body is level and does not turn, so a leg's base only translates: its vertic
 acceleration enters the inverse dynamics as gravity (g + a_z, exact); its
 horizontal acceleration (the gait's speed ramp, at most 0.375 m/s^2 with the
 defaults) is left out of the legs' own inertial torques (docs/gait.md). A sample whose status is not PMLEG_OK,
-or where the Jacobian is nearly singular (1/cond(J) < NEAR_SINGULAR, z scaled by
-l1 + l2), is a problem: :func:`problems` gathers them into segments (leg, time,
+whose platform leaves the heights of the leg's untilted stroke (derive/robot.py
+stroke: above the base the closed form's mirror image would close the limbs; a
+tilted leg reaches a little beyond the stroke's ends, next to its singularities,
+which the plans do not need), or where the Jacobian is nearly singular
+(1/cond(J) < NEAR_SINGULAR, z scaled by l1 + l2), is a problem: :func:`problems` gathers them into segments (leg, time,
 status, reason); the applications then write no CSV (a problem is never written as
 NaN) and exit non-zero.
 """
@@ -39,8 +42,8 @@ from pathlib import Path
 import numpy as np
 
 from . import api
-from .binding import OK, PmlegC, layout_problem, manifest, runtime_values
-from .robot import LEGS, Robot
+from .binding import E_UNREACHABLE, OK, PmlegC, layout_problem, manifest, runtime_values
+from .robot import LEGS, Robot, stroke
 
 #: the CSV columns of the gait and the jump (docs/conventions.md), in this order
 COLUMNS = ("t", "leg", "phase", "foot_x", "foot_y", "foot_z", "z", "psi_x", "psi_y", "zd", "psid_x", "psid_y",
@@ -60,6 +63,58 @@ STATUS_NAMES = {value: f"PMLEG_{name}" for name, value, _ in api.STATUSES}
 NEAR_SINGULAR = 2e-3
 #: the step of the second difference of the foot map along xd: |h xd|_inf = FOOT_STEP
 FOOT_STEP = 1e-4
+
+
+#: the report's robot (geometry/robot.toml, its legs geometry/default.toml), whose figures the
+#: applications' defaults were chosen on: its hips' height at the stand [m] and its g [m/s^2]
+#: (its legs' stroke is that of geometry.PARAMETERS' defaults, reference_units)
+REFERENCE_LENGTH, REFERENCE_G = 0.45, 9.81
+
+
+@dataclass(frozen=True)
+class Units:
+    """A robot's own units, in which the applications' defaults are given
+    (docs/gait.md): the untilted legs' vertical ``stroke`` S [m] (robot.stroke), the
+    leg length L [m] (the hips' height at the stand: stand_height plus the mounts'
+    height, their mean), and the g of its time scale [m/s^2] (the legs' g, or
+    REFERENCE_G where that is 0: without gravity the time scale is the report's
+    robot's under its g)."""
+    stroke: float
+    length: float
+    g: float
+
+    @property
+    def time(self) -> float:
+        """sqrt(L / g) [s]: a stride period goes as it (Froude)."""
+        return math.sqrt(self.length / self.g)
+
+    @property
+    def speed(self) -> float:
+        """sqrt(g L) [m/s]: a walking speed goes as it (Froude)."""
+        return math.sqrt(self.g * self.length)
+
+
+def units(robot: Robot) -> Units:
+    deep, high = stroke(robot.leg)
+    length = robot.stand_height + sum(m.position[2] for m in robot.mounts) / len(robot.mounts)
+    return Units(high - deep, length, robot.leg.g if robot.leg.g > 0 else REFERENCE_G)
+
+
+def reference_units() -> Units:
+    """The report's robot's units: its legs' stroke (0.3015 m), its hips' height
+    REFERENCE_LENGTH, REFERENCE_G."""
+    from .geometry import PARAMETERS, STRUCTURAL, from_mapping
+    leg = from_mapping({k: list(v) for k, _, v in STRUCTURAL} | {p.key: list(p.default) if p.size > 1 else p.default
+                                                                  for p in PARAMETERS})
+    deep, high = stroke(leg)
+    return Units(high - deep, REFERENCE_LENGTH, REFERENCE_G)
+
+
+def in_units(robot: Robot, reference: float, unit: str) -> float:
+    """A default of the report's robot (``reference``, in its units) in the robot's own:
+    times the ratio of the two robots' ``unit`` ("stroke", "length", "time" or
+    "speed"); exactly ``reference`` for the report's robot."""
+    return reference * (getattr(units(robot), unit) / getattr(reference_units(), unit))
 
 
 class MotionError(ValueError):
@@ -213,13 +268,17 @@ def evaluate(lib, robot: Robot, plan: Plan) -> Motion:
                                       fill=0.0)
     status = st4.astype(int)
     shape = (n, 4, 3)
-    out = {k: np.zeros(shape) for k in ("foot", "xd", "xdd", "thetad", "thetadd", "f", "tau")}
+    res = {k: np.zeros(shape) for k in ("foot", "xd", "xdd", "thetad", "thetadd", "f", "tau")}
     x, theta = x12.reshape(shape), th12.reshape(shape)
     reason = np.full((n, 4), "", dtype=object)
     inv_cond = np.zeros((n, 4))
+    deep, high = stroke(robot.leg)
     for k, M in enumerate(leg_rotations(robot, rpy)):
         good = status[:, k] == OK
         reason[~good, k] = "pmleg_body_ik"
+        out = good & ((x[:, k, 0] <= deep) | (x[:, k, 0] >= high))
+        status[out, k], reason[out, k] = E_UNREACHABLE, outside_stroke(robot)
+        good &= ~out
         xs = np.where(good[:, None], x[:, k], home_point(g))
         dF = (plan.feet_v[:, k] - plan.body_v) @ M.T
         d2F = (plan.feet_a[:, k] - plan.body_a) @ M.T
@@ -248,10 +307,17 @@ def evaluate(lib, robot: Robot, plan: Plan) -> Motion:
         reason[near, k] = f"near a singularity (1/cond(J) < {NEAR_SINGULAR:g})"
         for name, v in (("foot", F), ("xd", xd), ("xdd", xdd), ("thetad", thd), ("thetadd", thdd), ("f", fl),
                         ("tau", tau)):
-            out[name][:, k] = np.where(status[:, k, None] == OK, v, 0.0)
-    return Motion(plan, out["foot"], np.where(status[:, :, None] == OK, x, 0.0), out["xd"], out["xdd"],
-                  np.where(status[:, :, None] == OK, theta, 0.0), out["thetad"], out["thetadd"], out["f"],
-                  out["tau"], status, reason, inv_cond)
+            res[name][:, k] = np.where(status[:, k, None] == OK, v, 0.0)
+    return Motion(plan, res["foot"], np.where(status[:, :, None] == OK, x, 0.0), res["xd"], res["xdd"],
+                  np.where(status[:, :, None] == OK, theta, 0.0), res["thetad"], res["thetadd"], res["f"],
+                  res["tau"], status, reason, inv_cond)
+
+
+def outside_stroke(robot: Robot) -> str:
+    """The reason of a sample whose platform leaves the untilted stroke's heights."""
+    deep, high = stroke(robot.leg)
+    return (f"outside the leg's stroke: its platform above z = {high:.4g} m or below {deep:.4g} m in its base frame, "
+            "the untilted stroke's ends")
 
 
 def inverse_condition(lib, g, x) -> np.ndarray:

@@ -256,27 +256,38 @@ def _check(r: Robot) -> None:
 
 
 def _check_stand(r: Robot) -> None:
-    """Every untilted leg's platform at the stand inside its stroke, each limb at least
-    ASSEMBLY_MARGIN from a type-1 singularity."""
-    deep, high = stroke(r.leg)
-    if deep is None:
+    """Every untilted leg's platform at the stand inside its stroke (stand_problem)."""
+    if stroke(r.leg)[0] is None:
         raise RobotError("leg_geometry", f"the untilted legs of {r.leg.source} have no stroke: a limb cannot close "
                          "at any height", r.source)
-    lo, hi = r.stroke_heights()
-    for m, z in zip(r.mounts, r.platform_z(r.stand_height)):
+    why = stand_problem(r, r.stand_height)
+    if why:
+        raise RobotError("stand_height", f"{r.stand_height!r} m: {why}, which is stand_height in "
+                         f"({r.stroke_heights()[0]:.4g}, {r.stroke_heights()[1]:.4g}) m", r.source)
+
+
+def stand_problem(r: Robot, body_height: float, what: str = "foot cannot reach the ground") -> str | None:
+    """Why the untilted legs cannot stand with their feet on the ground under the level
+    body at ``body_height`` from inside their stroke (:func:`stroke`, each limb at
+    least ASSEMBLY_MARGIN from a type-1 singularity), or None if they can; ``what``
+    says what fails ("leg fl's <what> from inside its stroke")."""
+    deep, high = stroke(r.leg)
+    for m, z in zip(r.mounts, r.platform_z(body_height)):
         margin = untilted_margin(r.leg, z)
         where = ("above its base" if z >= 0 else "above the stroke's top" if z >= high else
                  "below the stroke's bottom" if z <= deep else None)
         if where is None and min(margin) >= ASSEMBLY_MARGIN:
             continue
         i = min(range(3), key=lambda k: margin[k])
-        why = (f"{where} (where the closed form's mirror image closes the limbs: no stance of the leg)"
-               if where == "above its base" and min(margin) >= 0 else where if where else f"limb {i + 1} at a type-1 singularity (sin^2 of its link angle {margin[i]:.3g} < "
-                             f"{ASSEMBLY_MARGIN:g})")
-        raise RobotError("stand_height", f"{r.stand_height!r} m: leg {m.name}'s foot cannot reach the ground from inside "
-                         f"its stroke: its platform would be at z = {z:.4g} m in its base frame, {why}; the untilted "
-                         f"stroke of {r.leg.source} is z in ({deep:.4g}, {high:.4g}) m, below the base between the "
-                         f"type-1 singularities, which is stand_height in ({lo:.4g}, {hi:.4g}) m", r.source)
+        if where == "above its base" and min(margin) >= 0:
+            where += " (where the closed form's mirror image closes the limbs: no stance of the leg)"
+        elif where is None:
+            where = (f"limb {i + 1} at a type-1 singularity (sin^2 of its link angle {margin[i]:.3g} < "
+                     f"{ASSEMBLY_MARGIN:g})")
+        return (f"leg {m.name}'s {what} from inside its stroke: its platform would be at "
+                f"z = {z:.4g} m in its base frame, {where}; the untilted stroke of {r.leg.source} is z in "
+                f"({deep:.4g}, {high:.4g}) m, below the base between the type-1 singularities")
+    return None
 
 
 def parse(text: str, folder: Path, source: str = "<memory>", leg=None) -> Robot:

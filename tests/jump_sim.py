@@ -53,12 +53,12 @@ MIN_FLIGHT = 0.02
 
 
 def jump_motion(options=None, folder: Path = GENERATED):
-    """(robot, options, motion) of the jump planned for the MuJoCo robot's mass
-    (default options otherwise), through the generated C of ``folder``."""
+    """(robot, options, motion) of the jump planned for the MuJoCo robot (the default
+    options, whose mass is the robot file's), through the generated C of ``folder``."""
     from derive import jump, motion as mo
     from derive.robot import load as load_robot
     robot = load_robot(ROOT / "geometry" / "robot.toml")
-    o = (options or jump.Options(mass=robot.mass)).checked(robot)
+    o = (options or jump.Options()).checked(robot)
     _, _, m, found = jump.evaluated(mo.library(folder, robot), robot, o)
     if found:
         raise RuntimeError("the jump's plan has problems: " + "; ".join(mo.describe(p) for p in found))

@@ -123,3 +123,157 @@ def test_the_applications_refuse_a_stand_outside_the_stroke(tmp_path, what):
     assert r.returncode == 2, r.stderr
     assert "stand_height: 0.1 m: leg fl's foot cannot reach the ground" in r.stderr and "above its base" in r.stderr
     assert "nothing was written" in r.stderr and not out.exists()
+
+
+# --- the defaults in the robot's units ---------------------------------------------------------
+def test_the_report_robots_defaults_are_todays(robots):
+    """For the report's robot the defaults in its units are exactly the figures chosen
+    on it (0.2 m/s, 0.4 s, 30 mm; the jump's 0.2 m squat and 0.5 m), and the jump's
+    mass is the robot file's 9.9 kg (it was the report's 10 kg whatever the file said)."""
+    from derive import gait, jump
+    r = load_robot(similar.ROOT / "geometry" / "robot.toml")
+    o = gait.Options().checked(r)
+    assert (o.speed, o.period, o.step_height, o.body_height) == (0.2, 0.4, 0.03, 0.45)
+    j = jump.Options().checked(r)
+    assert (j.mass, j.squat, j.height) == (9.9, 0.2, 0.5)
+    u = mo.units(r)
+    assert u == mo.reference_units() and u.stroke == pytest.approx(0.3015201, abs=1e-7)
+    # the fractions the docs give
+    assert (gait.SPEED / u.speed, gait.PERIOD / u.time, gait.STEP_HEIGHT / u.stroke) == \
+        (pytest.approx(0.09519, abs=1e-5), pytest.approx(1.8676, abs=1e-4), pytest.approx(0.09950, abs=1e-5))
+    assert (jump.SQUAT / u.stroke, jump.HEIGHT / u.stroke) == (pytest.approx(0.6633, abs=1e-4),
+                                                               pytest.approx(1.6583, abs=1e-4))
+    # what is given stays given
+    o = gait.Options(speed=0.25, step_height=0.02).checked(r)
+    assert (o.speed, o.period, o.step_height) == (0.25, 0.4, 0.02)
+    assert jump.Options(mass=10.0, squat=0.15).checked(r).mass == 10.0
+
+
+def test_the_defaults_scale_with_the_robot(robots):
+    """Similar robots: the speed as sqrt(s), the period as sqrt(s), the step, squat and
+    jump heights as s, the jump's mass as s^3."""
+    from derive import gait, jump
+    o1, j1 = gait.Options().checked(robots[1.0]), jump.Options().checked(robots[1.0])
+    for s, r in robots.items():
+        o, j = gait.Options().checked(r), jump.Options().checked(r)
+        assert (o.speed, o.period, o.step_height, o.body_height) == pytest.approx(
+            (o1.speed * s ** 0.5, o1.period * s ** 0.5, o1.step_height * s, o1.body_height * s), rel=1e-12)
+        assert (j.mass, j.squat, j.height, j.takeoff_height) == pytest.approx(
+            (j1.mass * s ** 3, j1.squat * s, j1.height * s, j1.takeoff_height * s), rel=1e-12)
+
+
+def test_without_gravity_the_time_scale_is_the_reports(robots):
+    """g = 0: the time scale sqrt(L / g) falls back on REFERENCE_G (docs/gait.md); the
+    jump needs gravity and says so."""
+    from dataclasses import replace
+    from derive import gait, jump
+    r = robots[0.5]
+    r0 = replace(r, leg=r.leg.replace(g=0.0))
+    assert mo.units(r0).g == mo.REFERENCE_G == r.leg.g
+    assert gait.Options().checked(r0) == gait.Options().checked(r)
+    with pytest.raises(mo.MotionError, match="needs gravity: the leg geometry's g is 0.0"):
+        jump.Options().checked(r0)
+
+
+def run(what: str, robot, out, *options):
+    import subprocess
+    import sys
+    return subprocess.run([sys.executable, "-m", "derive", what, "--robot", str(robot), "--out", str(out), *options],
+                          cwd=similar.ROOT, capture_output=True, text=True)
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory, robots):
+    """python -m derive gait and jump with the robot file alone, for the report's robot
+    and the similar ones (0.3, the half-size 0.5, 3)."""
+    import json
+    out = {}
+    for s in SCALES:
+        folder = tmp_path_factory.mktemp(f"run{s:g}")
+        robot = similar.ROOT / "geometry" / "robot.toml" if s == 1.0 else \
+            similar.write(tmp_path_factory.mktemp(f"robot{s:g}"), s)
+        for what in ("gait", "jump"):
+            r = run(what, robot, folder / what)
+            assert r.returncode == 0, (s, what, r.stderr)
+            out[s, what] = json.loads((folder / what / f"{what}.json").read_text())
+    return out
+
+
+@pytest.mark.parametrize("s", [0.3, 0.5, 3.0])
+def test_similar_robots_trot_and_jump_with_the_defaults(runs, s):
+    """Each similar robot's gait and jump with the robot file alone: complete (exit 0),
+    the same envelope margins and inverse condition as the report's robot (the plans
+    are similar; the sample rates are not scaled, so the peaks differ by their
+    sampling), its torques as s^4 and speeds as s^-1/2."""
+    for what, tol in (("gait", 0.02), ("jump", 0.01)):
+        a, b = runs[1.0, what], runs[s, what]
+        assert b["complete"] and not b["problems"]
+        assert b["min_inverse_condition_of_J"] == pytest.approx(a["min_inverse_condition_of_J"], rel=0.02)
+        for i in ("1", "2", "3"):
+            x, y = a["actuators"][i], b["actuators"][i]
+            assert y["margin"] == pytest.approx(x["margin"], abs=tol), (what, i)
+            assert y["peak_torque_Nm"] == pytest.approx(x["peak_torque_Nm"] * s ** 4, rel=0.03), (what, i)
+            assert y["peak_speed_rpm"] == pytest.approx(x["peak_speed_rpm"] * s ** -0.5, rel=0.03), (what, i)
+    assert runs[s, "jump"]["mass_kg"] == pytest.approx(9.9 * s ** 3, rel=1e-12)
+
+
+# --- plans outside the stroke ------------------------------------------------------------------
+ROBOT = similar.ROOT / "geometry" / "robot.toml"
+
+
+@pytest.mark.parametrize("options, says", [
+    (("--body-height", "0.1"), "--body-height 0.1: leg fl's foot cannot reach the ground from inside its stroke: its "
+                               "platform would be at z = 0.12 m in its base frame, above its base"),
+    (("--body-height", "0.62"), "--body-height 0.62: leg fl's foot cannot reach the ground from inside its stroke: its "
+                                "platform would be at z = -0.4 m in its base frame, below the stroke's bottom"),
+    (("--step-height", "0.15"), "--step-height 0.15: leg fl's swing foot, 0.15 m above the ground below its hip (the "
+                                "body at 0.45 m), is out of reach from inside its stroke: its platform would be at "
+                                "z = -0.08 m in its base frame, above the stroke's top"),
+])
+def test_a_gait_outside_the_stroke_is_refused(tmp_path, options, says):
+    """A body height or a swing apex outside the stroke: exit 2, the rule, nothing written
+    (--body-height 0.1 trotted the legs' mirror image with exit 0)."""
+    r = run("gait", ROBOT, tmp_path / "out", *options)
+    assert r.returncode == 2 and says in r.stderr, r.stderr
+    assert "nothing was written" in r.stderr and not (tmp_path / "out").exists()
+
+
+def test_a_jump_outside_the_stroke_is_a_problem(tmp_path):
+    """A push whose platforms rise above their bases (body 0.03 .. 0.12 m): body_ik
+    closes the legs' mirror image there (the jump was planned with exit 0); now each
+    leg's samples there are a problem (exit 1, jump.json alone)."""
+    import json
+    out = tmp_path / "out"
+    r = run("jump", ROBOT, out, "--takeoff-height", "0.12", "--squat", "0.09")
+    assert r.returncode == 1, r.stderr
+    assert "PMLEG_E_UNREACHABLE (outside the leg's stroke: body height 0.0300 .. 0.1200 m, the untilted legs reach " \
+           "the ground at 0.3180 .. 0.6195 m; change --squat or --takeoff-height)" in r.stderr
+    info = json.loads((out / "jump.json").read_text())
+    assert sorted(p["leg"] for p in info["problems"]) == ["fl", "fr", "rl", "rr"]
+    assert sorted(p.name for p in out.iterdir()) == ["jump.json"]
+
+
+def test_samples_outside_the_stroke_are_problems(lib):
+    """motion.evaluate: a stance whose platform body_ik puts above the base (the mirror
+    image, PMLEG_OK in the C) or inside the stroke: the first a problem per leg, the
+    second none."""
+    from derive import gait
+    r = load_robot(ROBOT)
+    for height, bad in ((0.1, True), (0.45, False)):
+        n = 3
+        body = np.zeros((n, 6))
+        body[:, 2] = height
+        feet = np.broadcast_to(gait.neutral_feet(lib, r, 0.45), (n, 4, 3)).copy()
+        feet[:, :, 2] = r.foot_radius
+        z = np.zeros((n, 4, 3))
+        plan = mo.Plan(np.arange(n) * 0.01, body, np.zeros((n, 3)), np.zeros((n, 3)), feet, z, z,
+                       np.ones((n, 4), bool), np.zeros((n, 4, 3)))
+        m = mo.evaluate(lib, r, plan)
+        found = mo.problems(m)
+        if bad:
+            st, (x, _, _) = lib.run("pmleg_body_ik", mo.robot_struct(lib, r), [body, feet.reshape(n, 12)], [12, 12, 4])
+            assert np.all(st == 0) and np.allclose(x[:, 0::3], 0.12)         # the C closes the mirror image
+            assert [p["leg"] for p in found] == ["fl", "fr", "rl", "rr"]
+            assert {p["reason"] for p in found} == {mo.outside_stroke(r)} and np.all(m.status == -2)
+        else:
+            assert not found and np.all(m.status == 0)

@@ -38,7 +38,7 @@ def default_run(tmp_path_factory):
 @pytest.fixture(scope="module")
 def massless_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("jump") / "massless"
-    r = jump(out, "--profile", "constant", "--massless")
+    r = jump(out, "--profile", "constant", "--massless", "--mass", "10")      # the report's 10 kg
     assert r.returncode == 0, r.stderr
     return out
 
@@ -52,7 +52,7 @@ def per_time(cols: dict, name: str) -> np.ndarray:
 
 def test_massless_constant_force_is_the_reports_estimate(massless_run):
     info = json.loads((massless_run / "jump.json").read_text())
-    m, g, s, h = 10.0, 9.81, 0.2, 0.5                      # the defaults, the robot's g
+    m, g, s, h = 10.0, 9.81, 0.2, 0.5                      # the report's mass, the robot's g, the default squat and height
     estimate = m * g * (h + s) / s
     assert (info["mass_kg"], info["g_m_s2"], info["squat_m"], info["height_m"]) == (m, g, s, h)
     assert info["massless_estimate_N"] == pytest.approx(estimate, rel=1e-12)
@@ -121,6 +121,7 @@ def test_torques_are_inverse_dynamics_of_the_written_states(default_run):
         assert set(a[str(i)]) >= {"peak_torque_Nm", "rms_torque_Nm", "peak_speed_rpm", "peak_power_W",
                                   "inside_envelope", "margin"}
     assert (default_run / "jump.png").stat().st_size > 10_000
+    assert info["mass_kg"] == robot.mass == 9.9             # the robot file's, by default
     # the default squat does not fit at the stand height, so the take-off is raised into the stroke
     lo, hi = info["stroke_body_heights_m"]
     assert info["squat_fits_at_stand_height"] is False and info["stand_height_m"] - 0.2 < lo
