@@ -277,3 +277,21 @@ def test_samples_outside_the_stroke_are_problems(lib):
             assert {p["reason"] for p in found} == {mo.outside_stroke(r)} and np.all(m.status == -2)
         else:
             assert not found and np.all(m.status == 0)
+
+
+def test_the_default_step_stays_inside_the_stroke():
+    """A robot standing near the top of its legs' stroke: the default step is half the
+    room between its platforms and the stroke's top (0.0995 S would lift the swing
+    foot's platform out of it), and its trot plans complete."""
+    from derive import gait
+    from derive import robot as rb
+    from tests import checks
+    text = checks.edited(ROBOT.read_text(), stand_height="0.34")
+    r = rb.parse(text, ROBOT.parent, "robot.toml")
+    o = gait.Options().checked(r)
+    room = rb.stroke(r.leg)[1] - r.platform_z(0.34)[0]
+    assert o.step_height == pytest.approx(room / 2, rel=1e-12) and o.step_height < 0.5 * 0.03
+    assert rb.stand_problem(r, 0.34 - 0.03, "swing foot") is not None        # the report's 30 mm would not fit
+    lib = mo.library(similar.ROOT / "generated", r)
+    m = mo.evaluate(lib, r, gait.plan(lib, r, o))
+    assert not mo.problems(m)
