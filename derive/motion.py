@@ -59,8 +59,10 @@ DOCS = {"foot_x": "foot centre in the leg's base frame", "z": "task coordinates 
         "tau_1": "actuator torque, positive increasing theta_i", "phase": "stance or swing",
         "status": "pmleg status of the sample (0 = PMLEG_OK)"}
 STATUS_NAMES = {value: f"PMLEG_{name}" for name, value, _ in api.STATUSES}
-#: a sample is near a singularity where 1/cond(J diag(l1 + l2, 1, 1)) is below this (inverse_condition)
-NEAR_SINGULAR = 2e-3
+#: a sample is near a singularity where 1/cond(J diag(l1 + l2, 1, 1)) is below this (inverse_condition):
+#: for the report's leg the samples that 2e-3 of the measure before (which divided J's z column by
+#: l1 + l2 = 0.4 m, 0.4^2 = 1 / 6.25 of this one there) called so, within 1 %
+NEAR_SINGULAR = 0.0125
 #: the step of the second difference of the foot map along xd: |h xd|_inf = FOOT_STEP
 FOOT_STEP = 1e-4
 

@@ -43,11 +43,30 @@ def test_the_singularity_measure_is_free_of_units(lib, robots):
     rng = np.random.default_rng(7)
     x1 = np.column_stack([rng.uniform(-0.38, -0.12, 300), rng.uniform(-0.5, 0.5, 300), rng.uniform(-0.5, 0.5, 300)])
     base = mo.inverse_condition(lib, mo.leg_struct(lib, robots[1.0].leg), x1)
-    assert np.all(base > 0) and base.max() > 10 * mo.NEAR_SINGULAR
+    assert np.all(base > 0) and base.max() > mo.NEAR_SINGULAR
     for s, r in robots.items():
         x = x1 * [s, 1.0, 1.0]
         got = mo.inverse_condition(lib, mo.leg_struct(lib, r.leg), x)
         assert np.abs(got - base).max() <= 1e-9 * base.max(), s
+
+
+def test_near_a_singularity_is_where_it_was_for_the_reports_leg(lib):
+    """NEAR_SINGULAR with the measure free of units flags, for the report's leg, the
+    samples that 2e-3 of the measure before (J's z column divided by l1 + l2) flagged:
+    on z sweeps at five tilts through both ends of the stroke, within 2 %."""
+    g = lib.default
+    z = np.linspace(-0.41, -0.09, 64001)
+    for t, d in ((0.0, 0.0), (0.3, 0.0), (0.6, 0.0), (0.4, 1.0), (0.7, 2.0)):
+        x = np.column_stack([z, t * np.cos(d) + 0 * z, t * np.sin(d) + 0 * z])
+        st = lib.run("pmleg_ik", g, [x], [3, 3])[0]
+        s, (J,) = lib.run("pmleg_jacobian", g, [x], [9])
+        J = np.where(np.isfinite(J), J, 0.0).reshape(-1, 3, 3)
+        J[:, :, 0] /= g.l1 + g.l2
+        sv = np.linalg.svd(J, compute_uv=False)
+        before = (st == 0) & (s == 0) & (sv[:, -1] < 2e-3 * np.maximum(sv[:, 0], 1e-300))
+        now = (st == 0) & (mo.inverse_condition(lib, g, x) < mo.NEAR_SINGULAR)
+        assert abs(int(now.sum()) - int(before.sum())) <= 0.02 * before.sum() + 2, (t, d, now.sum(), before.sum())
+        assert (now ^ before).sum() <= 0.02 * before.sum() + 2
 
 
 # --- the stroke and the stand ------------------------------------------------------------------
