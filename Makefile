@@ -82,7 +82,7 @@ gait: $(VENV)/.stamp
 	$(PY) -m derive gait --robot $(ROBOT) --out build/gait
 	MUJOCO_GL=egl $(PY) -m tests.gait_sim build/gait
 
-# The report's jump (10 kg, 0.2 m squat, 0.5 m) through the generated C into
+# The report's jump (0.2 m squat, 0.5 m; the robot file's 9.9 kg) through the generated C into
 # build/jump/, then played on the MuJoCo robot: writes docs/motor-sizing.md and
 # docs/motor-sizing/jump.png.
 jump: $(VENV)/.stamp

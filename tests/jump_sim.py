@@ -260,6 +260,7 @@ def _document(robot, info, sims, sim_o, extra) -> str:
     s, h, m = info["squat_m"], info["height_m"], info["mass_kg"]
     v = info["takeoff_speed_m_s"]
     lo, hi = info["stroke_body_heights_m"]
+    S = hi - lo
     constant, massless = extra["constant"], extra["massless"]
     ca = constant["actuators"]
     cw = min(ca.values(), key=lambda x: x["margin"])
@@ -294,8 +295,10 @@ The options: `python -m derive jump --help`.*
 
 The report sizes its motors for a vertical jump (its section "Motor Sizing"): a
 10 kg robot squats 0.2 m and jumps 0.5 m. `python -m derive jump` plans that
-push-off (derive/jump.py) and carries it to every joint through the generated C, as
-the gait does (derive/motion.py): `pmleg_body_ik` gives each leg's x and theta,
+push-off for the robot file's robot ({m:g} kg in all: the jump's mass is the robot
+file's unless `--mass` says otherwise; derive/jump.py) and carries it to every
+joint through the generated C, as the gait does (derive/motion.py):
+`pmleg_body_ik` gives each leg's x and theta,
 `pmleg_foot_jacobian` and `pmleg_joint_rates` their rates, and
 `pmleg_inverse_dynamics` the torques that put the ground force through the legs
 while the legs' own masses move: the force m (a + g) that moves the robot's centre
@@ -308,15 +311,22 @@ envelope (|tau| / {robot.stall_torque:g} N m + |omega| / {w0_rpm:.0f} rpm <= 1):
 
 ## The report's figures and this run's
 
-Defaults: m = {m:g} kg, squat s = {s:g} m (the body's rise from the squat to
-take-off), jump height h = {h:g} m (the rise of the centre of mass in flight), g = {g:g} m/s^2 (the report rounds it to 10). The `smooth`
+Defaults: m = {m:g} kg, the robot file's mass; the report's squat s = {s:g} m (the
+body's rise from the squat to take-off) and jump height h = {h:g} m (the rise of the
+centre of mass in flight), which are {s / S:.4f} S and {h / S:.4f} S of the legs' untilted
+stroke S = {S * 1e3:.1f} mm: for another robot the defaults are those fractions of its
+legs' stroke (docs/gait.md, the defaults in the robot's units); g = {g:g} m/s^2 (the report rounds it to 10). The `smooth`
 profile is the default; `constant` is the report's assumption (next sections).
+Until the defaults came from the robot file, the jump's mass was the report's 10 kg
+whatever the file said, and this page's plan was that of 10 kg (the smooth push's
+peak 8.54 N m, 293 rpm, 185 W; the MuJoCo run below was planned apart, for the
+model's 9.9 kg); `--mass 10` plans it still.
 Per actuator the worst of the twelve; the three indices come out alike, as the
 push is vertical and the legs untilted, so that every limb carries the same load.
 
 | quantity | report | pmleg, smooth push | pmleg, constant force | why they differ |
 |---|---|---|---|---|
-| total ground force | 350 N | peak {info['peak_ground_force_N']:.0f} N | {constant['peak_ground_force_N']:.1f} N | the report's m g (h + s) / s = 10 * 10 * 0.7 / 0.2 = {F_report:.0f} N, with g = 10; with 9.81 it is {info['massless_estimate_N']:.1f} N, which the constant push holds from the squat to take-off when the legs are massless (tests/test_jump.py). With the legs' masses the centre of mass rises only {s_com:.3f} m while the body rises {s:g} m (the feet and the platforms stay on the ground, the links move at a fraction of the body's speed), so the same take-off speed needs the larger force. The smooth push starts from the weight and ends with no load at take-off, so its plateau is higher: {info['profile_plateau_over_weight']:.2f} m g against {constant['peak_ground_force_N'] / (m * g):.2f} m g |
+| total ground force | 350 N | peak {info['peak_ground_force_N']:.0f} N | {constant['peak_ground_force_N']:.1f} N | the report's m g (h + s) / s = 10 * 10 * 0.7 / 0.2 = {F_report:.0f} N, with g = 10; with the robot's {m:g} kg and g = 9.81 it is {info['massless_estimate_N']:.1f} N, which the constant push holds from the squat to take-off when the legs are massless (tests/test_jump.py). With the legs' masses the centre of mass rises only {s_com:.3f} m while the body rises {s:g} m (the feet and the platforms stay on the ground, the links move at a fraction of the body's speed), so the same take-off speed needs the larger force. The smooth push starts from the weight and ends with no load at take-off, so its plateau is higher: {info['profile_plateau_over_weight']:.2f} m g against {constant['peak_ground_force_N'] / (m * g):.2f} m g |
 | force per actuator | 30 N (350 / 12) | {info['peak_ground_force_N'] / 12:.1f} N | {constant['peak_ground_force_N'] / 12:.1f} N | the same division; pmleg needs no such figure: each foot carries a quarter, and the torques follow from it |
 | torque per actuator | 4.5 N m (30 N * 0.15 m) | peak {worst['peak_torque_Nm']:.2f} N m, RMS {worst['rms_torque_Nm']:.2f} | peak {cw['peak_torque_Nm']:.2f} N m, RMS {cw['rms_torque_Nm']:.2f}; massless legs {mw['peak_torque_Nm']:.2f}, RMS {mw['rms_torque_Nm']:.2f} | the report lifts a twelfth of the force straight up at the end of a horizontal 0.15 m arm. In the leg the upper link pulls at an angle, and pmleg_inverse_dynamics (tau = J^-T f with the legs massless) gives an effective lever, an actuator's torque over a third of its foot's force, of {lever[0] * 1e3:.0f} to {lever[1] * 1e3:.0f} mm over the push (the report's 150 mm): more than the arm where the inclined upper link must pull harder than its vertical share. The legs' own masses (1.01 kg of moving parts a leg, {4 * robot.leg_mass:.2f} kg of the robot's {m:g}) add their weight and inertia; the smooth push its higher peak |
 | take-off speed | 1.87 m/s | {v:.3f} m/s (the centre of mass; the body {v_body:.2f} m/s) | {v:.3f} m/s | v = sqrt(2 g h), of the centre of mass. The report writes v^2 = 0.5 g h, and its 1.87 m/s is sqrt(0.5 * 10 * 0.7): the factor (0.5 for 2) and the height (h + s = 0.7 for h = 0.5) are both off. Its own force gives v^2 = 2 (F / m - g) s = 2 * 25 * 0.2 = 10, v = 3.16 m/s with g = 10: sqrt(2 g h) again |
@@ -343,7 +353,7 @@ stroke does not leave room for.
 **Not at the standing height.** Untilted, a leg reaches the ground for body
 heights from {lo:.4f} m (the leg folded) to {hi:.4f} m (stretched): its platform
 between the two type-1 singularities at z = -0.0980 and -0.3995 m in the leg
-frame, docs/geometry.md's 0.3015 m stroke (`stroke` in derive/jump.py). From the
+frame, docs/geometry.md's 0.3015 m stroke (derive/robot.py `stroke`). From the
 robot file's stand height of {info['stand_height_m']:g} m the body can sink
 {info['deepest_squat_at_stand_height_m']:.3f} m at most, and only into the singularity, where dtheta/dz grows
 without bound: a 0.2 m squat from there (body at {info['stand_height_m'] - s:.2f} m) would need
@@ -397,8 +407,8 @@ centre of mass is the body's.
 
 ## Proof in MuJoCo
 
-`tests/jump_sim.py` plays the smooth push-off, planned for the model's mass
-({sim_o.mass:g} kg, the robot file's, not the report's 10 kg), on
+`tests/jump_sim.py` plays the default smooth push-off, planned for the model's
+own mass ({sim_o.mass:g} kg, the robot file's), on
 `generated/mujoco/robot.xml`. The robot starts in the plan's squat at rest (the body
 level at {sim_o.takeoff_height - sim_o.squat:.4f} m, every leg's joints, elbows and ball joint from
 pmleg's IK at the plan's x) and holds it {SETTLE:g} s; then each joint's motor gets
@@ -445,9 +455,12 @@ height (each within 10%).
 
 An unknown option (argparse's message, exit 2); a robot file that fails
 validation or an option out of its range (`error: ...` naming the key or the
-option and the rule, exit 2, nothing written); a squat or take-off height the
-legs cannot reach: exit 1, and only `jump.json` is written, listing the problems,
-e.g. for `--squat 0.35`:
+option and the rule, exit 2, nothing written); a squat or take-off height for
+which the push leaves the legs' stroke (where `pmleg_body_ik` finds no solution,
+or where the platforms would rise out of the stroke's heights: above their bases
+the C closes the legs' mirror image, PMLEG_OK, which no leg can take; `--takeoff-height
+0.12 --squat 0.09` was planned so, with exit 0): exit 1, and only `jump.json` is
+written, listing the problems, e.g. for `--squat 0.35`:
 
 ```
 jump: {extra['unreachable']}
@@ -479,10 +492,10 @@ def main(argv=None) -> int:
               f"{r.takeoff_body_speed_m_s:.2f} m/s, centre of mass {r.takeoff_com_speed_m_s:.2f} m/s, "
               f"peak command {r.peak_motor_torque_Nm:.2f} N m, {r.saturated_fraction * 100:.0f}% cut, "
               f"loops {r.max_loop_violation_m * 1e3:.2f} mm")
-    o10 = jump.Options(**info["parameters"])
-    env = envelope_height(robot, o10.checked(robot))
+    o = jump.Options(**info["parameters"])
+    env = envelope_height(robot, o.checked(robot))
     print(f"jump_sim: inside the envelope up to a jump height of {env[0]:.3f} m")
-    extra = figures(robot, o10)
+    extra = figures(robot, o)
     extra["envelope"] = env
     extra["sim_plan_peak_Nm"] = float(np.abs(motion.tau).max())
     extra["sim_T"] = float(motion.plan.t[-1])
