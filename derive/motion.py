@@ -5,7 +5,7 @@ A :class:`Plan` gives the body (pose, linear velocity and acceleration; its
 orientation is constant) and the four feet (world positions, velocities and
 accelerations, whether each stands, and the force the ground exerts on it) on a
 time grid. :func:`evaluate` turns it into every leg's state, each quantity from
-the generated library (generated/c, compiled and called through tests/pmleg_c.py):
+the generated library (generated/c, compiled and called through derive/binding.py):
 
 - x from ``pmleg_body_ik`` (its theta too);
 - xd = Jf^-1 dF/dt with Jf from ``pmleg_foot_jacobian``, and
@@ -18,8 +18,11 @@ The body is level and does not turn, so a leg's base only translates: its vertic
 acceleration enters the inverse dynamics as gravity (g + a_z, exact); its
 horizontal acceleration (the gait's speed ramp, at most 0.375 m/s^2 with the
 defaults) is left out of the legs' own inertial torques (docs/gait.md). A sample whose status is not PMLEG_OK,
-or where the Jacobian is nearly singular (1/cond(J) < NEAR_SINGULAR, z scaled by
-l1 + l2), is a problem: :func:`problems` gathers them into segments (leg, time,
+whose platform leaves the heights of the leg's untilted stroke (derive/robot.py
+stroke: above the base the closed form's mirror image would close the limbs; a
+tilted leg reaches a little beyond the stroke's ends, next to its singularities,
+which the plans do not need), or where the Jacobian is nearly singular
+(1/cond(J) < NEAR_SINGULAR, z scaled by l1 + l2), is a problem: :func:`problems` gathers them into segments (leg, time,
 status, reason); the applications then write no CSV (a problem is never written as
 NaN) and exit non-zero.
 """
@@ -39,8 +42,8 @@ from pathlib import Path
 import numpy as np
 
 from . import api
-from .geometry import PARAMETERS
-from .robot import LEGS, Robot
+from .binding import E_UNREACHABLE, OK, PmlegC, layout_problem, manifest, runtime_values
+from .robot import LEGS, Robot, stroke
 
 #: the CSV columns of the gait and the jump (docs/conventions.md), in this order
 COLUMNS = ("t", "leg", "phase", "foot_x", "foot_y", "foot_z", "z", "psi_x", "psi_y", "zd", "psid_x", "psid_y",
@@ -56,10 +59,64 @@ DOCS = {"foot_x": "foot centre in the leg's base frame", "z": "task coordinates 
         "tau_1": "actuator torque, positive increasing theta_i", "phase": "stance or swing",
         "status": "pmleg status of the sample (0 = PMLEG_OK)"}
 STATUS_NAMES = {value: f"PMLEG_{name}" for name, value, _ in api.STATUSES}
-#: a sample is near a singularity where 1/cond(J diag(l1 + l2, 1, 1)) is below this
-NEAR_SINGULAR = 2e-3
+#: a sample is near a singularity where 1/cond(J diag(l1 + l2, 1, 1)) is below this (inverse_condition):
+#: for the report's leg the samples that 2e-3 of the measure before (which divided J's z column by
+#: l1 + l2 = 0.4 m, 0.4^2 = 1 / 6.25 of this one there) called so, within 1 %
+NEAR_SINGULAR = 0.0125
 #: the step of the second difference of the foot map along xd: |h xd|_inf = FOOT_STEP
 FOOT_STEP = 1e-4
+
+
+#: the report's robot (geometry/robot.toml, its legs geometry/default.toml), whose figures the
+#: applications' defaults were chosen on: its hips' height at the stand [m] and its g [m/s^2]
+#: (its legs' stroke is that of geometry.PARAMETERS' defaults, reference_units)
+REFERENCE_LENGTH, REFERENCE_G = 0.45, 9.81
+
+
+@dataclass(frozen=True)
+class Units:
+    """A robot's own units, in which the applications' defaults are given
+    (docs/gait.md): the untilted legs' vertical ``stroke`` S [m] (robot.stroke), the
+    leg length L [m] (the hips' height at the stand: stand_height plus the mounts'
+    height, their mean), and the g of its time scale [m/s^2] (the legs' g, or
+    REFERENCE_G where that is 0: without gravity the time scale is the report's
+    robot's under its g)."""
+    stroke: float
+    length: float
+    g: float
+
+    @property
+    def time(self) -> float:
+        """sqrt(L / g) [s]: a stride period goes as it (Froude)."""
+        return math.sqrt(self.length / self.g)
+
+    @property
+    def speed(self) -> float:
+        """sqrt(g L) [m/s]: a walking speed goes as it (Froude)."""
+        return math.sqrt(self.g * self.length)
+
+
+def units(robot: Robot) -> Units:
+    deep, high = stroke(robot.leg)
+    length = robot.stand_height + sum(m.position[2] for m in robot.mounts) / len(robot.mounts)
+    return Units(high - deep, length, robot.leg.g if robot.leg.g > 0 else REFERENCE_G)
+
+
+def reference_units() -> Units:
+    """The report's robot's units: its legs' stroke (0.3015 m), its hips' height
+    REFERENCE_LENGTH, REFERENCE_G."""
+    from .geometry import PARAMETERS, STRUCTURAL, from_mapping
+    leg = from_mapping({k: list(v) for k, _, v in STRUCTURAL} | {p.key: list(p.default) if p.size > 1 else p.default
+                                                                  for p in PARAMETERS})
+    deep, high = stroke(leg)
+    return Units(high - deep, REFERENCE_LENGTH, REFERENCE_G)
+
+
+def in_units(robot: Robot, reference: float, unit: str) -> float:
+    """A default of the report's robot (``reference``, in its units) in the robot's own:
+    times the ratio of the two robots' ``unit`` ("stroke", "length", "time" or
+    "speed"); exactly ``reference`` for the report's robot."""
+    return reference * (getattr(units(robot), unit) / getattr(reference_units(), unit))
 
 
 class MotionError(ValueError):
@@ -109,33 +166,25 @@ class Motion:
     tau: np.ndarray
     status: np.ndarray         # (N, 4) int
     reason: np.ndarray         # (N, 4) str: why the sample is a problem ("" if it is not)
-    inv_cond: np.ndarray = field(default=None)      # (N, 4) 1/cond(J D), D = diag(l1 + l2, 1, 1)
+    inv_cond: np.ndarray = field(default=None)      # (N, 4) 1/cond(J D), inverse_condition
 
 
 # --- the library and the robot -------------------------------------------------------------------
-def library(generated: Path, robot: Robot):
+def library(generated: Path, robot: Robot) -> PmlegC:
     """The generated C library of ``generated`` (compiled once, cached), checked to be
     of the robot's leg layout (its lengths and masses are runtime values)."""
-    from tests.pmleg_c import PmlegC
     generated = Path(generated)
-    man = generated / "manifest.json"
-    if not man.is_file():
+    if not (generated / "manifest.json").is_file():
         raise MotionError(f"{generated} holds no generated library (manifest.json): run make generate first")
-    g = json.loads(man.read_text())["geometry"]
-    leg = robot.leg
-    have = (tuple(g["limb_angles_deg"]), tuple(g["platform_angles_deg"]))
-    want = (tuple(leg.limb_angles_deg), tuple(leg.platform_angles_deg))
-    if not all(math.isclose(a, b, abs_tol=1e-12) for h, w in zip(have, want) for a, b in zip(h, w)):
-        raise MotionError(f"the library in {generated} is for limb angles {have[0]} and platform angles {have[1]}, "
-                          f"the robot's legs ({leg.source}) have {want[0]} and {want[1]}: generate for them first "
-                          f"(make generate GEOMETRY={leg.source} OUT=DIR, then --generated DIR)")
+    why = layout_problem(manifest(generated), robot.leg)
+    if why:
+        raise MotionError(f"{generated}: {why} (then --generated DIR)")
     return PmlegC(generated)
 
 
 def leg_struct(lib, geometry):
     """The C geometry struct of a leg geometry (derive.geometry.Geometry)."""
-    return lib.geometry(**{prm.key: (list(getattr(geometry, prm.key)) if prm.size > 1 else getattr(geometry, prm.key))
-                           for prm in PARAMETERS})
+    return lib.geometry(**runtime_values(geometry))
 
 
 def robot_struct(lib, robot: Robot):
@@ -211,7 +260,6 @@ def leg_rotations(robot: Robot, body_rpy) -> list[np.ndarray]:
 # --- evaluation --------------------------------------------------------------------------------
 def evaluate(lib, robot: Robot, plan: Plan) -> Motion:
     """Every leg's state along the plan, through the generated C (module docstring)."""
-    from tests.pmleg_c import OK
     n = len(plan.t)
     rpy = plan.body[0, 3:]
     if not np.all(plan.body[:, 3:] == rpy):
@@ -222,14 +270,17 @@ def evaluate(lib, robot: Robot, plan: Plan) -> Motion:
                                       fill=0.0)
     status = st4.astype(int)
     shape = (n, 4, 3)
-    out = {k: np.zeros(shape) for k in ("foot", "xd", "xdd", "thetad", "thetadd", "f", "tau")}
+    res = {k: np.zeros(shape) for k in ("foot", "xd", "xdd", "thetad", "thetadd", "f", "tau")}
     x, theta = x12.reshape(shape), th12.reshape(shape)
     reason = np.full((n, 4), "", dtype=object)
     inv_cond = np.zeros((n, 4))
-    span = g.l1 + g.l2
+    deep, high = stroke(robot.leg)
     for k, M in enumerate(leg_rotations(robot, rpy)):
         good = status[:, k] == OK
         reason[~good, k] = "pmleg_body_ik"
+        out = good & ((x[:, k, 0] <= deep) | (x[:, k, 0] >= high))
+        status[out, k], reason[out, k] = E_UNREACHABLE, outside_stroke(robot)
+        good &= ~out
         xs = np.where(good[:, None], x[:, k], home_point(g))
         dF = (plan.feet_v[:, k] - plan.body_v) @ M.T
         d2F = (plan.feet_a[:, k] - plan.body_a) @ M.T
@@ -247,12 +298,7 @@ def evaluate(lib, robot: Robot, plan: Plan) -> Motion:
         s3, (thd, thdd) = lib.run("pmleg_joint_rates", g, [xs, xd, xdd], [3, 3])
         fl = plan.force[:, k] @ M.T
         s4, tau = _inverse_dynamics(lib, g, xs, xd, xdd, fl, (plan.body_a @ M.T)[:, 2])
-        s5, (J,) = lib.run("pmleg_jacobian", g, [xs], [9])
-        J = J.reshape(n, 3, 3).copy()
-        J[:, :, 0] *= span
-        with np.errstate(invalid="ignore", divide="ignore"):
-            sv = np.linalg.svd(np.where(np.isfinite(J), J, 0.0), compute_uv=False)
-            inv_cond[:, k] = np.where(s5 == OK, sv[:, -1] / sv[:, 0], 0.0)
+        inv_cond[:, k] = inverse_condition(lib, g, xs)
         for s, what in ((np.where(ok & (sp_ == OK) & (sm == OK), OK, -3), "pmleg_foot_jacobian"),
                         (s3, "pmleg_joint_rates"), (s4, "pmleg_inverse_dynamics")):
             bad = good & (s != OK)
@@ -263,10 +309,29 @@ def evaluate(lib, robot: Robot, plan: Plan) -> Motion:
         reason[near, k] = f"near a singularity (1/cond(J) < {NEAR_SINGULAR:g})"
         for name, v in (("foot", F), ("xd", xd), ("xdd", xdd), ("thetad", thd), ("thetadd", thdd), ("f", fl),
                         ("tau", tau)):
-            out[name][:, k] = np.where(status[:, k, None] == OK, v, 0.0)
-    return Motion(plan, out["foot"], np.where(status[:, :, None] == OK, x, 0.0), out["xd"], out["xdd"],
-                  np.where(status[:, :, None] == OK, theta, 0.0), out["thetad"], out["thetadd"], out["f"],
-                  out["tau"], status, reason, inv_cond)
+            res[name][:, k] = np.where(status[:, k, None] == OK, v, 0.0)
+    return Motion(plan, res["foot"], np.where(status[:, :, None] == OK, x, 0.0), res["xd"], res["xdd"],
+                  np.where(status[:, :, None] == OK, theta, 0.0), res["thetad"], res["thetadd"], res["f"],
+                  res["tau"], status, reason, inv_cond)
+
+
+def outside_stroke(robot: Robot) -> str:
+    """The reason of a sample whose platform leaves the untilted stroke's heights."""
+    deep, high = stroke(robot.leg)
+    return (f"outside the leg's stroke: its platform above z = {high:.4g} m or below {deep:.4g} m in its base frame, "
+            "the untilted stroke's ends")
+
+
+def inverse_condition(lib, g, x) -> np.ndarray:
+    """(N,): 1/cond(J D) of pmleg_jacobian at task points x (N, 3), D = diag(l1 + l2,
+    1, 1): z in units of the links' span, so that J D is free of units and alike for
+    legs of every size (0 where pmleg_jacobian fails)."""
+    s, (J,) = lib.run("pmleg_jacobian", g, [x], [9])
+    J = J.reshape(len(x), 3, 3)
+    J[:, :, 0] *= g.l1 + g.l2
+    with np.errstate(invalid="ignore", divide="ignore"):
+        sv = np.linalg.svd(np.where(np.isfinite(J), J, 0.0), compute_uv=False)
+        return np.where(s == OK, sv[:, -1] / sv[:, 0], 0.0)
 
 
 def _inverse_dynamics(lib, g, x, xd, xdd, f, base_az):
@@ -274,7 +339,6 @@ def _inverse_dynamics(lib, g, x, xd, xdd, f, base_az):
     frame) as gravity: in a base translating with acceleration a every part feels
     -m a besides its weight, exactly what gravity g + a_z does when a is vertical
     (the horizontal part, the gait's speed ramp, is left out: module docstring)."""
-    from tests.pmleg_c import OK
     status = np.full(len(x), OK)
     tau = np.zeros((len(x), 3))
     for a in np.unique(base_az):
