@@ -3,22 +3,29 @@ function (manifest.json) in C double, C float and CasADi, against the hand-writt
 references of tests/reference/ and against physics.
 
 `make generate` runs it on the folder it is about to write (and writes nothing if
-it fails); the test suite runs it for several layouts and leg proportions, and
-checks that it fails on wrong code. Each check returns the largest error it saw,
-its bound and the gates that must also hold (statuses, outputs untouched on
-error). A check is built so that it fails only wrong code:
+it fails); the test suite runs it for legs of many sizes, mass distributions and
+layouts, and checks that it fails on wrong code. Each check returns its figure, its
+bound and the gates that must also hold (statuses, outputs untouched on error). A
+check is built so that it fails only wrong code, for any leg:
 
+* everything is in the leg's own units (workspace.Units: l1 + l2, the moving mass,
+  sqrt((l1 + l2) / g)): the sampled states, the difference steps, the errors;
+* each point's bound follows the conditioning of what is checked there, measured as
+  the double build's sensitivity to float-sized rounding (Context.sensitivity):
+  double and CasADi meet their reference's precision, raised in proportion to the
+  conditioning where the reference's differences lose accuracy; float meets its
+  goal, or 100 times the sensitivity, and points where that passes 1e-3 are reported
+  as ill-conditioned, not judged (judged; docs/accuracy.md);
 * derivatives are compared with differences of the reference in long double
   (eps 1e-19), with a step chosen per point from its distance to the type-1
   boundary (the IK behaves like the square root of that distance) and one
   Richardson step, so they stay exact where J is badly conditioned;
 * the forward kinematics is judged within its assembly mode: from a guess near
-  the true pose it must return that pose; from the home pose any result that
-  closes the loops at the given theta is right (home may reach another mode,
-  which is counted and printed, not failed);
-* the float build gets the float-rounded inputs, and the reference is evaluated
-  at those same inputs, so only its own arithmetic is measured; its bounds apply
-  where J is well conditioned (cond < 1e3, the documented accuracy goals).
+  the true pose it must return that pose (or another root as near); from the home
+  pose any result that closes the loops at the given theta is right (home may
+  reach another mode, which is counted and printed, not failed);
+* the float build gets the float-rounded inputs, and the reference (or the double
+  build) is evaluated at those same inputs, so only its own arithmetic is measured.
 """
 
 from __future__ import annotations
@@ -740,7 +747,11 @@ def check_power(ctx, be):
     p = np.sum(tau * thd, axis=1) + np.sum(f * Fd, axis=1)
     scale = np.abs(tau * thd).sum(axis=1) + np.abs(f * Fd).sum(axis=1) + np.abs(dE)
     ok, why = _statuses(st)
-    return Cell((np.abs(p - dE) / scale).max(), 1e-7, [("statuses", ok, why)])
+    e = np.abs(p - dE) / np.fmax(scale, TINY * ctx.units.energy / ctx.units.time)
+    # the energies' time differences lose accuracy where the motion is badly conditioned,
+    # as the torques' reference does
+    return judged(ctx, be, "dynamics", e, ctx.sensitivity("inverse_dynamics", [x, xd, xdd, f], relative),
+                  [("statuses", ok, why)])
 
 
 def check_statics(ctx, be):
@@ -1170,12 +1181,12 @@ def _legs_measure(ctx, res, base):
 
 #: function -> [(what the check compares, check)]; every declared function has at least one.
 CHECKS = {
-    "platform": [("pose vs reference [m, rad]", check_platform)],
+    "platform": [("pose vs reference [l1 + l2, rad]", check_platform)],
     "ik": [("theta, phi vs reference [rad]; unreachable refused", check_ik)],
-    "foot": [("foot centre vs reference [m]", check_foot)],
-    "foot_ik": [("foot(x) of the result vs the foot point [m]", check_foot_ik)],
+    "foot": [("foot centre vs reference [l1 + l2]", check_foot)],
+    "foot_ik": [("foot(x) of the result vs the foot point [l1 + l2]", check_foot_ik)],
     "foot_ik_approx": [("x vs the report's mapping (reference)", check_foot_ik_approx)],
-    "fk": [("loop gap at theta [m]; near guess: same pose", check_fk)],
+    "fk": [("loop gap at theta [l1 + l2]; near guess: same pose", check_fk)],
     "jacobian": [("J vs reference derivative (rel.)", check_jacobian)],
     "foot_jacobian": [("Jf vs reference derivative (rel.)", check_foot_jacobian)],
     "joint_rates": [("thetad, thetadd vs reference (rel.)", check_joint_rates)],
@@ -1193,8 +1204,8 @@ CHECKS = {
     "forward_dynamics": [("inverse_dynamics(forward_dynamics(tau)) vs tau (rel.)", check_forward_dynamics),
                          ("free leg on a foot spring, RK4: energy drift / max T", check_free_motion)],
     "foot_stiffness": [("K vs Jf^-T J^T diag(k) J Jf^-1 of the reference (rel.)", check_foot_stiffness)],
-    "body_ik": [("x, theta of each leg vs reference frames, foot inverse, IK [m, rad]", check_body_ik)],
-    "leg_frame": [("a foot in a leg's frame vs the reference [m]", check_leg_frame)],
+    "body_ik": [("x, theta of each leg vs reference frames, foot inverse, IK [rad]", check_body_ik)],
+    "leg_frame": [("a foot in a leg's frame vs the reference [l1 + l2]", check_leg_frame)],
 }
 #: checks run on some backends only: the physics that needs the reference's precision
 #: (not float), and the free motion, 2000 RK4 steps, in double (the other backends'
