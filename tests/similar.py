@@ -17,6 +17,17 @@ ROBOT_SCALES = {"body_size": 1, "stand_height": 1, "foot_radius": 1, "mass": 3, 
                 "no_load_speed": -0.5, "servo_kp": 4, "servo_kv": 3.5, "friction": 0}
 
 
+def power(key: str) -> int:
+    """How a geometry file's key (or a runtime value, ip_xx ...) scales with the leg's size."""
+    key = "ip" if key.startswith("ip_") else key
+    return 1 if key in LENGTHS else 3 if key in MASSES else 5 if key in INERTIAS else 0
+
+
+def values(params: dict, s: float) -> dict:
+    """Runtime values (manifest.json geometry.params) of the leg s times the size."""
+    return {k: v * s ** power(k) for k, v in params.items()}
+
+
 def _times(v, k):
     return [x * k for x in v] if isinstance(v, list) else v * k
 
@@ -45,11 +56,16 @@ def robot(s: float) -> dict:
     return d
 
 
+def leg_text(s: float) -> str:
+    """The geometry file of the default leg at scale s."""
+    return "".join(f"{k} = {_toml(v)}\n" for k, v in leg(s).items())
+
+
 def write(folder: Path, s: float) -> Path:
     """folder/leg.toml and folder/robot.toml of the robot similar at scale s; the robot file's path."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    (folder / "leg.toml").write_text("".join(f"{k} = {_toml(v)}\n" for k, v in leg(s).items()))
+    (folder / "leg.toml").write_text(leg_text(s))
     r = robot(s)
     mounts = r.pop("mounts")
     text = "".join(f"{k} = {_toml(v)}\n" for k, v in r.items())

@@ -17,23 +17,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests import checks
+from tests import checks, similar
 from tests import verification as V
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT = (ROOT / "geometry" / "default.toml").read_text()
-#: how each runtime value scales with a leg's size s: lengths s, masses s^3, inertias s^5
-POWER = {"b": 1, "p": 1, "l1": 1, "l2": 1, "leg": 1, "d1": 1, "d2": 1, "dp": 1, "m1": 3, "m2": 3, "mp": 3,
-         "i1": 5, "i2": 5, "ip_xx": 5, "ip_yy": 5, "ip_zz": 5, "g": 0}
 
 
 def default_values(generated) -> dict:
     return dict(V.manifest(generated)["geometry"]["params"])
-
-
-def similar(values: dict, s: float) -> dict:
-    """The leg s times the size: every length times s, masses s^3, inertias s^5."""
-    return {k: v * s ** POWER[k] for k, v in values.items()}
 
 
 def changed(values: dict, **changes) -> dict:
@@ -61,7 +53,7 @@ def rows_of(generated):
     def rows(name):
         if name not in cache:
             v = default_values(generated)
-            values = similar(v, float(name[1:])) if name.startswith("x") else OTHERS[name](v)
+            values = similar.values(v, float(name[1:])) if name.startswith("x") else OTHERS[name](v)
             cache[name] = V.checked(V.Context(generated, n=4000, n_dyn=300, values=values))
         return cache[name]
     return rows
@@ -104,7 +96,7 @@ def test_a_leg_without_mass_says_its_forward_dynamics_is_undefined(rows_of):
 def test_similar_legs_get_the_same_points(generated):
     """In the leg's units the sampled task points and states are the same."""
     v = default_values(generated)
-    one, big = V.Context(generated, n=500, n_dyn=50), V.Context(generated, n=500, n_dyn=50, values=similar(v, 7.0))
+    one, big = V.Context(generated, n=500, n_dyn=50), V.Context(generated, n=500, n_dyn=50, values=similar.values(v, 7.0))
     unit = lambda ctx: ctx.units.task                                    # noqa: E731
     assert np.allclose(one.x / unit(one), big.x / unit(big), rtol=1e-12, atol=1e-14)
     for a, b, scale in zip(one.state, big.state, ("task", "rate", "acceleration", "force")):
@@ -138,7 +130,7 @@ ERRORS = {"double": 1e-6, "casadi": 1e-6, "float": 1e-2}
 
 @pytest.fixture(scope="module", params=(0.2, 5.0), ids=("x0.2", "x5"))
 def scaled_ctx(request, generated):
-    return V.Context(generated, n=3000, n_dyn=300, values=similar(default_values(generated), request.param))
+    return V.Context(generated, n=3000, n_dyn=300, values=similar.values(default_values(generated), request.param))
 
 
 @pytest.mark.parametrize("function", ["inverse_dynamics", "jacobian", "foot_force", "joint_rates", "mass_matrix",
@@ -175,21 +167,13 @@ def random_leg(seed: int) -> tuple[str, float]:
     text = checks.edited(
         DEFAULT, limb_angles_deg=str([round(float(a), 3) for a in alpha]),
         platform_angles_deg=str([round(float(b), 3) for b in beta]),
-        **{k: repr(float(v) * s ** POWER[k]) for k, v in values.items()},
+        **{k: repr(float(v) * s ** similar.power(k)) for k, v in values.items()},
         ip=str([float(v) * s ** 5 for v in (ipx, ipx * rng.uniform(0.8, 1.0), ipz)]))
     return text, s
 
 
-def size_text(s: float) -> str:
-    """The default geometry file at s times its size."""
-    import tomllib
-    data = tomllib.loads(DEFAULT)
-    values = {k: repr(float(data[k]) * s ** POWER[k]) for k in POWER if k in data}
-    return checks.edited(DEFAULT, **values, ip=str([float(v) * s ** 5 for v in data["ip"]]))
-
-
 GENERATED = {"random layout 1": lambda: random_leg(3)[0], "random layout 2": lambda: random_leg(8)[0],
-             "0.05x": lambda: size_text(0.05), "20x": lambda: size_text(20.0)}
+             "0.05x": lambda: similar.leg_text(0.05), "20x": lambda: similar.leg_text(20.0)}
 
 
 @pytest.mark.parametrize("name", sorted(GENERATED))
