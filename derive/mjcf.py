@@ -39,6 +39,11 @@ from .robot import LEGS, Robot, RobotError
 #: The links' moment of inertia about their own axis [kg m^2] (it never enters the
 #: motion: the links turn about the limb-plane normal only).
 LINK_AXIAL_INERTIA = 1e-7
+#: MuJoCo refuses a moving body whose mass or principal moment is below mjMINVAL (1e-15):
+#: a massless part of the leg (the geometry file's 0) is given this mass [kg] and these
+#: moments [kg m^2], a thousandth of the geometry file's smallest nonzero mass (1 mg) and
+#: its smallest nonzero moment (docs/simulation.md).
+MUJOCO_MIN_MASS, MUJOCO_MIN_INERTIA = 1e-9, 1e-14
 #: leg.xml's foot radius [m] (robot.xml takes the robot file's) and its servo gains
 #: (the default robot file's): kp [N m/rad], kv [N m s/rad].
 LEG_FOOT_RADIUS = 0.02
@@ -183,15 +188,19 @@ def _leg_bodies(g: Geometry, prefix: str, foot_radius: float, friction: str | No
     for i in range(3):
         limbs.append({"k": i + 1, "pos": vec(g.b * math.cos(al[i]), g.b * math.sin(al[i]), 0.0),
                       "quat": vec(*yaw_quat(math.degrees(al[i]))),
-                      "lower": {"com": vec(g.d1, 0, 0), "mass": num(g.m1), "inertia": vec(s, g.i1, max(g.i1, s)),
+                      "lower": {"com": vec(g.d1, 0, 0), "mass": num(max(g.m1, MUJOCO_MIN_MASS)),
+                                "inertia": vec(s, max(g.i1, MUJOCO_MIN_INERTIA), max(g.i1, s)),
                                 "length": num(g.l1)},
-                      "upper": {"com": vec(g.d2, 0, 0), "mass": num(g.m2), "inertia": vec(s, g.i2, max(g.i2, s)),
+                      "upper": {"com": vec(g.d2, 0, 0), "mass": num(max(g.m2, MUJOCO_MIN_MASS)),
+                                "inertia": vec(s, max(g.i2, MUJOCO_MIN_INERTIA), max(g.i2, s)),
                                 "length": num(g.l2)},
                       "platform_joint": vec(g.p * math.cos(be[i]), g.p * math.sin(be[i]), 0.0)})
     return {"prefix": prefix, "limbs": limbs,
             "platform": {"pos": vec(g.l2 - g.p * math.cos(be[0]), -g.p * math.sin(be[0]), 0.0),
-                         "ball": limbs[0]["platform_joint"], "com": vec(0, 0, g.dp), "mass": num(g.mp),
-                         "inertia": vec(*g.ip), "radius": num(g.p), "leg_end": vec(0, 0, -g.leg),
+                         "ball": limbs[0]["platform_joint"], "com": vec(0, 0, g.dp),
+                         "mass": num(max(g.mp, MUJOCO_MIN_MASS)),
+                         "inertia": vec(*(max(i, MUJOCO_MIN_INERTIA) for i in g.ip)), "radius": num(g.p),
+                         "leg_end": vec(0, 0, -g.leg),
                          "foot_radius": num(foot_radius),
                          "friction": friction},
             "link_radius": num(0.006), "base_radius": num(g.b)}

@@ -3,6 +3,7 @@ robot file whose legs overlap or whose feet cannot reach the ground, and the rob
 file's own rules. Each gives one message naming the file, the key and the reason,
 and nothing is written."""
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -116,3 +117,23 @@ def test_default_robot_file():
     r = rob.load(ROOT / "geometry" / "robot.toml")
     assert r.leg.source == "geometry/default.toml" and [m.name for m in r.mounts] == list(rob.LEGS)
     assert r.body_mass == pytest.approx(9.9 - 4 * 1.01, rel=1e-14)
+
+
+def test_models_of_point_masses_load(tmp_path):
+    """Moments of inertia of 0 (point masses; the geometry file accepts them) give
+    MuJoCo models that load: MuJoCo refuses a moving body whose moment is below
+    mjMINVAL, so those parts get derive.mjcf's MUJOCO_MIN_INERTIA; the rest keep their
+    values."""
+    import mujoco
+    from derive import mjcf
+    text = checks.edited(DEFAULT, i1="0.0", i2="0.0", ip="[0.0, 0.0, 0.0]")
+    r = run(tmp_path, text, ROBOT)
+    assert r.returncode == 0, r.stderr
+    for name in ("leg", "robot"):
+        m = mujoco.MjModel.from_xml_path(str(tmp_path / "out" / "mujoco" / f"{name}.xml"))
+        parts = [b for b in range(m.nbody) if re.search(r"(^|_)(lower_\d|upper_\d|platform)$", m.body(b).name)]
+        assert len(parts) == 7 * (4 if name == "robot" else 1), name
+        for b in parts:
+            kind = re.search(r"(lower|upper|platform)", m.body(b).name).group(1)
+            assert m.body_mass[b] == {"lower": 0.1, "upper": 0.12, "platform": 0.35}[kind], m.body(b).name
+            assert m.body_inertia[b].min() == mjcf.MUJOCO_MIN_INERTIA, (name, m.body(b).name)
