@@ -1,5 +1,6 @@
 """Geometry file: every rule rejects with a message naming the key and the rule."""
 
+import dataclasses
 import math
 import subprocess
 import sys
@@ -33,8 +34,8 @@ def test_default_loads():
     ("leg", "nan", ["leg", "finite"]),
     ("p", "inf", ["p", "finite"]),
     ("l2", "-inf", ["l2", "finite"]),
-    ("m1", "0.0", ["m1", "mass", "positive"]),
-    ("mp", "-1", ["mp", "positive"]),
+    ("m1", "-0.1", ["m1", "mass", "negative"]),
+    ("mp", "-1", ["mp", "negative"]),
     ("l2", '"0.25"', ["l2", "number", "str"]),
     ("g", "true", ["g", "number", "bool"]),
     ("ip", "[1.0, 2.0]", ["ip", "3 numbers"]),
@@ -70,8 +71,11 @@ def test_not_toml():
 
 
 def test_empty_workspace():
-    # links far too short to reach from the actuator circle to the platform circle
-    g = geo.parse(edited("b", "0.9"))
+    # links far too short to reach from the actuator circle to the platform circle: the
+    # file's proportions (b at most l1 + l2) refuse it first, the kinematics' check too
+    with pytest.raises(geo.GeometryError, match="b: must be at most l1 \\+ l2"):
+        geo.parse(edited("b", "0.9"))
+    g = dataclasses.replace(geo.parse(DEFAULT), b=0.9)
     with pytest.raises(geo.GeometryError, match="empty workspace"):
         check_workspace(g)
 
@@ -89,7 +93,7 @@ def test_hold_rule_is_the_free_rotation():
 @pytest.mark.parametrize("text, words", [
     (edited("l1", "-0.15"), ["l1", "positive"]),
     (DEFAULT + "bogus = 1\n", ["bogus", "unknown key"]),
-    (edited("b", "0.9"), ["empty workspace"]),
+    (edited("b", "0.9"), ["b", "0.9", "at most l1 + l2"]),
 ])
 def test_cli_rejects_and_writes_nothing(tmp_path, text, words):
     bad = tmp_path / "bad.toml"

@@ -48,7 +48,7 @@ def assert_rejected(r, tmp_path, *words):
 
 def test_home_pose_that_does_not_assemble(tmp_path):
     """A valid geometry (its workspace is not empty) whose home pose leaves limb 2 open."""
-    text = checks.edited(DEFAULT, limb_angles_deg="[0.0, 100.0, 200.0]", p="0.14", l1="0.01", d1="0.005")
+    text = checks.edited(DEFAULT, limb_angles_deg="[0.0, 100.0, 200.0]", p="0.2", l1="0.04", d1="0.02", i1="1e-5")
     r = run(tmp_path, text)
     assert_rejected(r, tmp_path, "leg.toml: l1, l2, b, p:", "home pose", "does not assemble", "limb 2 cannot close")
 
@@ -119,14 +119,16 @@ def test_default_robot_file():
     assert r.body_mass == pytest.approx(9.9 - 4 * 1.01, rel=1e-14)
 
 
-def test_models_of_point_masses_load(tmp_path):
-    """Moments of inertia of 0 (point masses; the geometry file accepts them) give
-    MuJoCo models that load: MuJoCo refuses a moving body whose moment is below
-    mjMINVAL, so those parts get derive.mjcf's MUJOCO_MIN_INERTIA; the rest keep their
-    values."""
+@pytest.mark.parametrize("masses", [{"m1": 0.1, "m2": 0.12, "mp": 0.35}, {"m1": 0.0, "m2": 0.0, "mp": 0.0}],
+                         ids=["point masses", "no mass at all"])
+def test_models_of_massless_parts_load(tmp_path, masses):
+    """Moments of inertia of 0 (point masses), and masses of 0 too (a leg without mass),
+    give MuJoCo models that load: MuJoCo refuses a moving body whose mass or moment is
+    below mjMINVAL, so those parts get derive.mjcf's MUJOCO_MIN_MASS and
+    MUJOCO_MIN_INERTIA; the rest keep their values."""
     import mujoco
     from derive import mjcf
-    text = checks.edited(DEFAULT, i1="0.0", i2="0.0", ip="[0.0, 0.0, 0.0]")
+    text = checks.edited(DEFAULT, i1="0.0", i2="0.0", ip="[0.0, 0.0, 0.0]", **{k: repr(v) for k, v in masses.items()})
     r = run(tmp_path, text, ROBOT)
     assert r.returncode == 0, r.stderr
     for name in ("leg", "robot"):
@@ -135,5 +137,9 @@ def test_models_of_point_masses_load(tmp_path):
         assert len(parts) == 7 * (4 if name == "robot" else 1), name
         for b in parts:
             kind = re.search(r"(lower|upper|platform)", m.body(b).name).group(1)
-            assert m.body_mass[b] == {"lower": 0.1, "upper": 0.12, "platform": 0.35}[kind], m.body(b).name
+            mass = masses[{"lower": "m1", "upper": "m2", "platform": "mp"}[kind]]
+            assert m.body_mass[b] == (mass or mjcf.MUJOCO_MIN_MASS), m.body(b).name
             assert m.body_inertia[b].min() == mjcf.MUJOCO_MIN_INERTIA, (name, m.body(b).name)
+        if name == "robot":
+            legs = 4 * (3 * masses["m1"] + 3 * masses["m2"] + masses["mp"])
+            assert m.body("body").mass[0] == pytest.approx(9.9 - legs)
