@@ -36,33 +36,60 @@ class Key:
     key: str
     meaning: str
     unit: str
-    rule: str          # as the docs say it
-    kind: str          # number, positive, nonnegative, triple, positive triple, string
+    rule: str          # the rules beyond the range, as the docs say them ("" for none)
+    kind: str          # number, triple, string
+    low: float | None = None     # every number's range [low, high] (0 too, where zero)
+    high: float | None = None
+    zero: bool = False
+    why: str = ""      # why that range, in messages
+
+    @property
+    def text(self) -> str:
+        """The rule as docs/simulation.md says it."""
+        if self.kind == "string":
+            return self.rule
+        span = f"between {self.low:g} and {self.high:g}" + (f" {self.unit}" if self.unit else "")
+        span = ("0 or " if self.zero else "") + span
+        return ("3 numbers, each " if self.kind == "triple" else "") + span + (f"; {self.rule}" if self.rule else "")
 
 
+_LENGTH = "a length of the leg geometry's range (docs/geometry.md)"
 #: The robot file's top-level keys (the mounts are tables [mounts.fl] ... with MOUNT_KEYS).
+#: The ranges: mount positions and yaws are held by the float build too
+#: (PMLEGF_DEFAULT_ROBOT), so they keep the geometry file's ranges of a length and an
+#: angle; the rest only the MuJoCo models and the applications read (in double), with
+#: ranges far beyond any physical robot's.
 KEYS = (
     Key("leg_geometry", "the leg geometry file of all four legs, relative to the robot file", "", "a file name",
         "string"),
-    Key("body_size", "body box: length (x), width (y), thickness (z), centred on the body frame", "m",
-        "3 finite numbers > 0", "positive triple"),
+    Key("body_size", "body box: length (x), width (y), thickness (z), centred on the body frame", "m", "",
+        "triple", geo.LENGTH.low, geo.LENGTH.high, why=_LENGTH),
     Key("mass", "the whole robot: body and four legs (the body's mass is what the legs leave)", "kg",
-        "finite, > the legs' moving mass", "positive"),
+        f"at least {geo.MASS.low:g} kg more than the legs' moving mass", "number", geo.MASS.low, 1e6,
+        why="a robot of 1 mg to 1000 t"),
     Key("stand_height", "height of the body frame's origin above the ground at the keyframe stand", "m",
-        "finite, > 0; every foot reaches the ground", "positive"),
-    Key("foot_radius", "radius of the foot sphere (its centre is pmleg's foot centre)", "m", "finite, > 0",
-        "positive"),
-    Key("friction", "sliding friction of feet and ground", "", "finite, > 0", "positive"),
-    Key("servo_kp", "position servos' stiffness", "N m/rad", "finite, > 0", "positive"),
-    Key("servo_kv", "position servos' damping", "N m s/rad", "finite, >= 0", "nonnegative"),
+        "every foot reaches the ground", "number", geo.LENGTH.low, geo.LENGTH.high, why=_LENGTH),
+    Key("foot_radius", "radius of the foot sphere (its centre is pmleg's foot centre)", "m", "", "number",
+        geo.LENGTH.low, geo.LENGTH.high, why=_LENGTH),
+    Key("friction", "sliding friction of feet and ground", "", "", "number", 1e-5, 100.0,
+        why="from MuJoCo's smallest friction coefficient (mjMINMU) to far above any material pair's "
+            "(rubber on concrete about 1)"),
+    Key("servo_kp", "position servos' stiffness", "N m/rad", "", "number", 1e-6, 1e9,
+        why="from feebler than any servo to stiffer than any actuator"),
+    Key("servo_kv", "position servos' damping", "N m s/rad", "", "number", 1e-9, 1e7, zero=True,
+        why="none, or from feebler than any servo's to more than any actuator's"),
     Key("stall_torque", "motor envelope: stall torque (limits every actuator's force)", "N m",
-        "finite, > 0; above the stand torques", "positive"),
-    Key("no_load_speed", "motor envelope: no-load speed", "rad/s", "finite, > 0", "positive"),
+        "above the stand torques", "number", 1e-6, 1e9,
+        why="from below a micro servo's to beyond any actuator's"),
+    Key("no_load_speed", "motor envelope: no-load speed", "rad/s", "", "number", 1e-3, 1e5,
+        why="from 0.01 rpm to about a million rpm"),
 )
 MOUNT_KEYS = (
     Key("position", "the leg's base frame origin (actuator circle centre) in the body frame", "m",
-        "3 finite numbers; legs do not overlap", "triple"),
-    Key("yaw_deg", "the leg's base frame yaw about the body's z axis", "deg", "finite", "number"),
+        "legs do not overlap", "triple", -geo.LENGTH.high, geo.LENGTH.high,
+        why="the float build holds it (PMLEGF_DEFAULT_ROBOT): at most a length of the leg geometry's range"),
+    Key("yaw_deg", "the leg's base frame yaw about the body's z axis", "deg", "", "number", -geo.ANGLE_LIMIT,
+        geo.ANGLE_LIMIT, why="within one turn, as the leg geometry's structural angles"),
 )
 
 
@@ -103,27 +130,29 @@ class Robot:
 def key_table() -> str:
     """The table of the robot file's keys (docs/simulation.md)."""
     rows = ["| key | meaning | unit | rule |", "|---|---|---|---|"]
-    rows += [f"| `{k.key}` | {k.meaning} | {k.unit} | {k.rule} |" for k in KEYS]
-    rows += [f"| `mounts.<leg>.{k.key}` | {k.meaning} | {k.unit} | {k.rule} |" for k in MOUNT_KEYS]
+    rows += [f"| `{k.key}` | {k.meaning} | {k.unit} | {k.text} |" for k in KEYS]
+    rows += [f"| `mounts.<leg>.{k.key}` | {k.meaning} | {k.unit} | {k.text} |" for k in MOUNT_KEYS]
     return "\n".join(rows)
 
 
 def _value(k: Key, name: str, value, source: str):
     if k.kind == "string":
         if not isinstance(value, str) or not value:
-            raise RobotError(name, f"must be a file name (a string), got {value!r}", source)
+            raise RobotError(name, f"must be a file name (a string), got {geo.shown(value)}", source)
         return value
-    if k.kind.endswith("triple"):
-        v = geo._triple(name, value, source)
-        if k.kind.startswith("positive") and min(v) <= 0:
-            raise RobotError(name, f"must be 3 numbers > 0, got {value!r}", source)
-        return v
-    v = geo._number(name, value, source)
-    if k.kind == "positive" and v <= 0:
-        raise RobotError(name, f"must be > 0, got {value!r}", source)
-    if k.kind == "nonnegative" and v < 0:
-        raise RobotError(name, f"must not be negative, got {value!r}", source)
-    return v
+    if k.kind == "triple":
+        v = geo._triple(name, value, source, RobotError)
+    else:
+        v = (geo._number(name, value, source, RobotError),)
+    for j, x in enumerate(v):
+        if (k.zero and x == 0) or k.low <= x <= k.high:
+            continue
+        sign = "must be " if k.low < 0 or x > 0 else "must not be negative: " if k.zero else "must be > 0: "
+        raise RobotError(f"{name}[{j}]" if len(v) > 1 else name,
+                         f"{sign}{'0 or ' if k.zero else ''}between {k.low:g} and {k.high:g}"
+                         + (f" {k.unit}" if k.unit else "") + f", got {x!r}" + (f" {k.unit}" if k.unit else "")
+                         + f": {k.why}", source)
+    return v if k.kind == "triple" else v[0]
 
 
 def from_mapping(data: dict, folder: Path, source: str = "<memory>", sha256: str = "", leg=None) -> Robot:
@@ -156,9 +185,10 @@ def from_mapping(data: dict, folder: Path, source: str = "<memory>", sha256: str
 
 def _check(r: Robot) -> None:
     """The rules that need more than one value: the body's mass, the legs' footprints."""
-    if r.body_mass <= 0:
+    if not r.body_mass >= geo.MASS.low:
         raise RobotError("mass", f"the whole robot ({r.mass!r} kg) must weigh more than its four legs' moving "
-                         f"parts ({4 * r.leg_mass!r} kg, 3 m1 + 3 m2 + mp each, from {r.leg.source})", r.source)
+                         f"parts ({4 * r.leg_mass!r} kg, 3 m1 + 3 m2 + mp each, from {r.leg.source}), by at least "
+                         f"{geo.MASS.low:g} kg: the body's own mass, a mass of the leg geometry's range", r.source)
     # A leg's lower links sweep at most b + l1 from its axis (theta_i = 0): two legs whose
     # mounts are closer than twice that can collide.
     reach = r.leg.b + r.leg.l1

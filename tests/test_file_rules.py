@@ -1,8 +1,9 @@
-"""Every rule of the geometry file at its edge: the value at the edge is accepted, one
-just beyond it refused with a message naming the key, the value and the rule
-(derive/geometry.py PARAMETERS; docs/geometry.md). And what the ranges are for: the
-float build holds every accepted combination (the committed library at the corners of
-the ranges, against the double build)."""
+"""Every rule of the geometry and robot files at its edge: the value at the edge is
+accepted, one just beyond it refused with a message naming the key, the value and the
+rule (derive/geometry.py PARAMETERS, derive/robot.py KEYS; docs/geometry.md,
+docs/simulation.md). And what the ranges are for: the float build holds every accepted
+combination (the committed library at the corners of the ranges, against the double
+build)."""
 
 from pathlib import Path
 
@@ -10,10 +11,12 @@ import numpy as np
 import pytest
 
 from derive import geometry as geo
+from derive import robot as rob
 from tests import checks
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT = (ROOT / "geometry" / "default.toml").read_text()
+ROBOT = (ROOT / "geometry" / "robot.toml").read_text()
 
 #: The default leg 400 times smaller (its longest length 0.625 mm, its shortest p at the
 #: smallest length 0.1 mm) and 4000 times larger (l2 at the largest, 1 km), its masses
@@ -129,6 +132,74 @@ def test_what_is_not_a_number(value, words):
     with pytest.raises(geo.GeometryError) as exc:
         geo.parse(checks.edited(DEFAULT, l1=value), source="bad.toml")
     assert exc.value.key == "l1" and len(str(exc.value)) < 200, str(exc.value)
+    for w in words:
+        assert w in exc.value.rule, (w, str(exc.value))
+
+
+# --- the robot file -------------------------------------------------------------------
+def robot(**edits):
+    return rob.parse(checks.edited(ROBOT, **edits), ROOT / "geometry", "robot.toml")
+
+
+#: (the key, its value at the edge, just beyond, the key named, words) in the robot file;
+#: the mounts by their first line (mounts.fl), which checks.edited edits.
+ROBOT_EDGES = [
+    ("body_size", "[0.0001, 0.4, 0.05]", "[9.9e-5, 0.4, 0.05]", "body_size[0]", ["between 0.0001 and 1000 m"]),
+    ("body_size", "[0.75, 1000.0, 0.05]", "[0.75, 1000.1, 0.05]", "body_size[1]", ["between 0.0001 and 1000 m"]),
+    ("mass", "1e6", "1.0001e6", "mass", ["between 1e-06 and 1e+06 kg"]),
+    ("mass", repr(4 * 1.01 + 2e-6), repr(4 * 1.01 + 0.5e-6), "mass", ["more than its four legs", "1e-06 kg"]),
+    ("stand_height", "1000.0", "1000.1", "stand_height", ["between 0.0001 and 1000 m"]),
+    ("foot_radius", "0.0001", "9.9e-5", "foot_radius", ["between 0.0001 and 1000 m"]),
+    ("friction", "1e-5", "9.9e-6", "friction", ["between 1e-05 and 100", "mjMINMU"]),
+    ("friction", "100.0", "100.1", "friction", ["between 1e-05 and 100"]),
+    ("servo_kp", "1e-6", "9.9e-7", "servo_kp", ["between 1e-06 and 1e+09 N m/rad"]),
+    ("servo_kp", "1e9", "1.01e9", "servo_kp", ["1e+09 N m/rad"]),
+    ("servo_kv", "0.0", "-1e-300", "servo_kv", ["must not be negative"]),
+    ("servo_kv", "1e-9", "9.9e-10", "servo_kv", ["0 or between 1e-09 and 1e+07 N m s/rad"]),
+    ("servo_kv", "1e7", "1.01e7", "servo_kv", ["1e+07 N m s/rad"]),
+    ("stall_torque", "1e9", "1.01e9", "stall_torque", ["between 1e-06 and 1e+09 N m"]),
+    ("stall_torque", "1e-6", "9.9e-7", "stall_torque", ["between 1e-06 and 1e+09 N m"]),
+    ("no_load_speed", "1e-3", "9.9e-4", "no_load_speed", ["between 0.001 and 100000 rad/s"]),
+    ("no_load_speed", "1e5", "1.01e5", "no_load_speed", ["100000 rad/s"]),
+    ("position", "[1000.0, 0.215, 0.0]", "[1000.1, 0.215, 0.0]", "mounts.fl.position[0]",
+     ["between -1000 and 1000 m", "float build"]),
+    ("position", "[0.25, 0.215, -1000.0]", "[0.25, 0.215, -1000.1]", "mounts.fl.position[2]",
+     ["between -1000 and 1000 m"]),
+    ("yaw_deg", "-360.0", "-360.001", "mounts.fl.yaw_deg", ["between -360 and 360 deg", "one turn"]),
+    ("yaw_deg", "360.0", "1e20", "mounts.fl.yaw_deg", ["between -360 and 360 deg"]),
+]
+
+
+@pytest.mark.parametrize("key, good, bad, named, words", ROBOT_EDGES,
+                         ids=[f"{e[3]}-{k}" for k, e in enumerate(ROBOT_EDGES)])
+def test_robot_edge(key, good, bad, named, words):
+    r = robot(**{key: good})
+    assert r.mass > 0
+    with pytest.raises(rob.RobotError) as exc:
+        robot(**{key: bad})
+    e = exc.value
+    assert e.key == named and str(e).startswith(f"robot.toml: {named}: "), str(e)
+    entry = bad.strip("[]").split(",")[int(named[-2])] if named.endswith("]") else bad
+    assert repr(float(entry)) in e.rule, str(e)
+    for w in words:
+        assert w in e.rule, (w, str(e))
+
+
+def test_every_robot_key_has_its_edge():
+    named = {e[3].split("[")[0].replace("mounts.fl.", "") for e in ROBOT_EDGES}
+    assert named == {k.key for k in rob.KEYS + rob.MOUNT_KEYS if k.kind != "string"}
+
+
+@pytest.mark.parametrize("key, value, words", [
+    ("friction", "nan", ["must be finite"]), ("stall_torque", "inf", ["must be finite"]),
+    ("mass", "9" * 5000, ["more than 4300 digits"]), ("servo_kp", '"stiff"', ["must be a number", "str"]),
+    ("body_size", "[1.0, 1.0]", ["list of 3 numbers"]), ("leg_geometry", "7", ["must be a file name", "7"]),
+    ("leg_geometry", '""', ["must be a file name"]), ("yaw_deg", "true", ["must be a number", "bool"]),
+])
+def test_robot_values_that_are_not_numbers(key, value, words):
+    with pytest.raises(rob.RobotError) as exc:
+        robot(**{key: value})
+    assert exc.value.key.split(".")[-1].split("[")[0] == key, str(exc.value)
     for w in words:
         assert w in exc.value.rule, (w, str(exc.value))
 
