@@ -100,8 +100,8 @@ class CPrinter(C99CodePrinter):
 
     def literal(self, value) -> str:
         v = float(value)
-        if not np.isfinite(v):
-            raise UnsupportedError(f"non-finite constant {value}")
+        if not np.isfinite(v) or (self.scalar == "float" and abs(v) > float(np.finfo(np.float32).max)):
+            raise UnsupportedError(f"constant {value} is not a finite {self.scalar}")
         if self.scalar == "float":
             text = np.format_float_positional(np.float32(v), unique=True, trim="0") if abs(v) >= 1e-4 or v == 0 \
                 else np.format_float_scientific(np.float32(v), unique=True, trim="0")

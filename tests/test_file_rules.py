@@ -3,7 +3,7 @@ accepted, one just beyond it refused with a message naming the key, the value an
 rule (derive/geometry.py PARAMETERS, derive/robot.py KEYS; docs/geometry.md,
 docs/simulation.md). And what the ranges are for: the float build holds every accepted
 combination (the committed library at the corners of the ranges, against the double
-build)."""
+build), and its printer never prints a literal the float cannot hold."""
 
 from pathlib import Path
 
@@ -290,3 +290,13 @@ def test_the_ranges_are_what_the_corners_hold():
     assert (geo.MASS.low, geo.MASS.high) == pytest.approx((0.1 * 1e-5, 0.35 * 1e4 / 0.35))
     assert geo.INERTIA.low == geo.PRINCIPAL.low == 1e-14
     assert (geo.GRAVITY.low, geo.GRAVITY.high) == (1e-6, 1e3)
+
+
+def test_the_float_printer_refuses_what_a_float_cannot_hold():
+    from derive.emit import CPrinter, UnsupportedError
+    f, d = CPrinter("float"), CPrinter("double")
+    assert f.literal(3.4e38) == "340000000000000000000000000000000000000.0f"
+    assert d.literal(1e308) == "1e+308"
+    for printer, value in ((f, 3.5e38), (f, -1e308), (f, float("inf")), (d, float("nan"))):
+        with pytest.raises(UnsupportedError, match="is not a finite"):
+            printer.literal(value)
