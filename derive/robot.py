@@ -174,9 +174,14 @@ def from_mapping(data: dict, folder: Path, source: str = "<memory>", sha256: str
         out.append(Mount(name, v["position"], v["yaw_deg"]))
     if leg is None:
         path = folder / values["leg_geometry"]
-        if not path.is_file():
-            raise RobotError("leg_geometry", f"no such file: {values['leg_geometry']} (relative to the robot "
-                             "file's folder)", source)
+        try:
+            found = path.is_file()
+        except (OSError, ValueError) as exc:       # a name too long, a NUL character
+            raise RobotError("leg_geometry", f"cannot be a file's name: {geo.shown(values['leg_geometry'])} "
+                             f"({getattr(exc, 'strerror', None) or exc})", source) from None
+        if not found:
+            raise RobotError("leg_geometry", f"no such file: {geo.shown(values['leg_geometry'])} (relative to the "
+                             "robot file's folder)", source)
         leg = geo.load(path)          # its own errors name its own file
     robot = Robot(mounts=tuple(out), leg=leg, source=source, sha256=sha256, **values)
     _check(robot)

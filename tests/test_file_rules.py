@@ -195,6 +195,8 @@ def test_every_robot_key_has_its_edge():
     ("mass", "9" * 5000, ["more than 4300 digits"]), ("servo_kp", '"stiff"', ["must be a number", "str"]),
     ("body_size", "[1.0, 1.0]", ["list of 3 numbers"]), ("leg_geometry", "7", ["must be a file name", "7"]),
     ("leg_geometry", '""', ["must be a file name"]), ("yaw_deg", "true", ["must be a number", "bool"]),
+    ("leg_geometry", '"' + "x" * 300 + '.toml"', ["cannot be a file's name", "File name too long", "..."]),
+    ("leg_geometry", '"nowhere.toml"', ["no such file: 'nowhere.toml'"]),
 ])
 def test_robot_values_that_are_not_numbers(key, value, words):
     with pytest.raises(rob.RobotError) as exc:
