@@ -258,7 +258,8 @@ def stand(model, r: Robot) -> list[dict]:
     A = np.vstack([np.ones(4), feet[:, 0] - com[0], feet[:, 1] - com[1]])
     weight = total * g.g
     fz = A.T @ np.linalg.solve(A @ A.T, np.array([weight, 0.0, 0.0]))
-    if np.any(fz <= 0):
+    # each foot's share of the weight (of any weight: with g = 0 the feet carry none)
+    if np.any(A.T @ np.linalg.solve(A @ A.T, np.array([1.0, 0.0, 0.0])) <= 0):
         raise RobotError("mounts", f"the feet at the stand cannot hold the robot: its centre of mass "
                          f"({com[0]:.4g}, {com[1]:.4g}) m lies outside the feet's support", r.source)
     tau = static_torques(model, x, np.stack([np.zeros(4), np.zeros(4), fz], axis=1))

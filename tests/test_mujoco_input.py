@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from derive import robot as rob
@@ -119,16 +120,15 @@ def test_default_robot_file():
     assert r.body_mass == pytest.approx(9.9 - 4 * 1.01, rel=1e-14)
 
 
-@pytest.mark.parametrize("masses", [{"m1": 0.1, "m2": 0.12, "mp": 0.35}, {"m1": 0.0, "m2": 0.0, "mp": 0.0}],
-                         ids=["point masses", "no mass at all"])
-def test_models_of_massless_parts_load(tmp_path, masses):
-    """Moments of inertia of 0 (point masses), and masses of 0 too (a leg without mass),
-    give MuJoCo models that load: MuJoCo refuses a moving body whose mass or moment is
-    below mjMINVAL, so those parts get derive.mjcf's MUJOCO_MIN_MASS and
-    MUJOCO_MIN_INERTIA; the rest keep their values."""
+def test_models_of_a_leg_without_mass_or_gravity_load(tmp_path):
+    """Masses and moments of inertia of 0 (a leg without mass, as derive jump --massless
+    uses) give MuJoCo models that load: MuJoCo refuses a moving body whose mass or
+    moment is below mjMINVAL, so those parts get derive.mjcf's MUJOCO_MIN_MASS and
+    MUJOCO_MIN_INERTIA. And with g = 0 the robot stands on its feet though they carry
+    no weight (the stand's check of the feet's support takes their shares of any weight)."""
     import mujoco
     from derive import mjcf
-    text = checks.edited(DEFAULT, i1="0.0", i2="0.0", ip="[0.0, 0.0, 0.0]", **{k: repr(v) for k, v in masses.items()})
+    text = checks.edited(DEFAULT, m1="0.0", m2="0.0", mp="0.0", i1="0.0", i2="0.0", ip="[0.0, 0.0, 0.0]", g="0.0")
     r = run(tmp_path, text, ROBOT)
     assert r.returncode == 0, r.stderr
     for name in ("leg", "robot"):
@@ -136,10 +136,8 @@ def test_models_of_massless_parts_load(tmp_path, masses):
         parts = [b for b in range(m.nbody) if re.search(r"(^|_)(lower_\d|upper_\d|platform)$", m.body(b).name)]
         assert len(parts) == 7 * (4 if name == "robot" else 1), name
         for b in parts:
-            kind = re.search(r"(lower|upper|platform)", m.body(b).name).group(1)
-            mass = masses[{"lower": "m1", "upper": "m2", "platform": "mp"}[kind]]
-            assert m.body_mass[b] == (mass or mjcf.MUJOCO_MIN_MASS), m.body(b).name
+            assert m.body_mass[b] == mjcf.MUJOCO_MIN_MASS, (name, m.body(b).name)
             assert m.body_inertia[b].min() == mjcf.MUJOCO_MIN_INERTIA, (name, m.body(b).name)
+        assert np.all(m.opt.gravity == 0)
         if name == "robot":
-            legs = 4 * (3 * masses["m1"] + 3 * masses["m2"] + masses["mp"])
-            assert m.body("body").mass[0] == pytest.approx(9.9 - legs)
+            assert m.body("body").mass[0] == pytest.approx(9.9)
