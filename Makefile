@@ -11,7 +11,7 @@ OUT ?= generated
 export PYTHONHASHSEED := 0
 export PYTHONDONTWRITEBYTECODE := 1
 
-.PHONY: all generate figures report test check bench accuracy firmware arm-vectors static fuzz simulate gait jump clean venv
+.PHONY: all generate figures report test check bench accuracy firmware arm-vectors static fuzz fuzz-files simulate gait jump clean venv
 
 all: generate
 
@@ -69,6 +69,14 @@ accuracy: $(VENV)/.stamp
 	$(PY) -m tests.accuracy > /dev/null
 	$(PY) -m tests.foot_accuracy > /dev/null
 	@echo "accuracy: docs/accuracy.md, docs/foot-accuracy.md written"
+
+# The geometry and robot files under random and extreme values, longer than make test's
+# share of it (tests/test_file_fuzz.py): FILE_FUZZ_CASES random edits of each file, then
+# FILE_FUZZ_FULL random geometries drawn inside the rules through python -m derive generate.
+FILE_FUZZ_CASES ?= 5000
+FILE_FUZZ_FULL ?= 10
+fuzz-files: $(VENV)/.stamp
+	$(PY) -m tests.file_fuzz --cases $(FILE_FUZZ_CASES) --full $(FILE_FUZZ_FULL)
 
 # The MuJoCo models against pmleg in full (the leg's statics and dynamics, the robot
 # standing), with plots and a rendered picture: writes docs/simulation.md's figures

@@ -367,8 +367,9 @@ def _check_layout(limb: tuple[float, ...], plat: tuple[float, ...], source: str)
     if math.hypot(re, im) <= _HOLD_TOL * sum(abs(v) for v in w):
         raise GeometryError(
             "platform_angles_deg",
-            "this layout cannot hold the platform: with these limb and platform angles the "
-            "three limb planes leave the platform free to rotate about z", source)
+            f"this layout cannot hold the platform: with limb_angles_deg {list(limb)!r} and these "
+            f"platform angles {list(plat)!r} the three limb planes leave the platform free to rotate "
+            "about z", source)
 
 
 def known_keys(data: dict, keys, source: str, where: str = "", error=GeometryError) -> None:
