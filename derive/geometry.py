@@ -141,8 +141,9 @@ _PLATFORM = Relation("between (l1 + l2) / 100 and l1 + l2", lambda v: (0.01 * _p
                      "the platform's joints tilt it: with a smaller circle cond(J) exceeds 1e3 over a quarter "
                      "of the workspace; a larger one as for b")
 _LEG = Relation("between (l1 + l2) / 10 and 10 (l1 + l2)", lambda v: (0.1 * _pair(v), 10 * _pair(v)),
-                "a leg link that the platform's tilt swings (shorter, the foot's map and its inverse "
-                "pmleg_foot_ik are near singular), not far beyond the mechanism's size")
+                "the leg link turns the platform's tilt into the foot's sideways travel (shorter, that "
+                "travel comes mostly from the platform's small parasitic motion; longer, the tilt's sweep "
+                "dwarfs the mechanism's own stroke)")
 _D1 = Relation("between -l1 and 2 l1", lambda v: (-v["l1"], 2 * v["l1"]),
                "the lower link's centre of mass on or near the link: behind its joint by at most its length "
                "(a counterweight), beyond the elbow by at most its length")
