@@ -9,9 +9,9 @@ One validated, immutable object comes out: :class:`Geometry`. Every value is eit
 accepted or refused: a rejected file raises :class:`GeometryError` whose message names
 the offending key, its value and the rule it breaks. Each number has its range (what
 the float build can hold, :class:`Rule`) and some their proportion to others
-(:class:`Relation`: what keeps the mechanism meaningful). Nothing here touches SymPy: the checks that need the kinematics (an empty
-workspace) live in :mod:`derive.kinematics` and are run by the generator before
-anything is written.
+(:class:`Relation`: what keeps the mechanism meaningful). Nothing here touches SymPy:
+the checks that need the kinematics (an empty workspace) live in
+:mod:`derive.kinematics` and are run by the generator before anything is written.
 """
 
 from __future__ import annotations
@@ -92,14 +92,15 @@ _FLOAT = "the float build could not hold the products it forms of it"
 LENGTH = Rule("length", "a length", "m", "positive", 1e-4, 1e3, span="0.1 mm to 1 km",
               why=_FLOAT + " (up to length^6)")
 MASS = Rule("mass", "a mass", "kg", "nonnegative", 1e-6, 1e4, zero=True, span="1 mg to 10 t",
-            why=_FLOAT + " (up to kg^3 m^5 s^-2); a lighter part is 0")
+            why=_FLOAT + " (a mass times two moments of the task inertia, kg^3 m^4); a lighter part is 0")
 OFFSET = Rule("offset", "an offset", "m", "finite")
 INERTIA = Rule("inertia", "a moment of inertia", "kg m^2", "nonnegative", 1e-14, 1e11, zero=True,
-               why=_FLOAT + " (up to kg^3 m^4); a smaller one is 0")
+               why=_FLOAT + " (two moments times a mass, kg^3 m^4); a smaller one is 0")
 PRINCIPAL = Rule("principal inertia", "a principal moment of inertia", "kg m^2", "nonnegative", 1e-14, 1e11,
                  zero=True, why=INERTIA.why, note="the triangle inequality", also=_triangle)
 GRAVITY = Rule("gravity", "gravity (it acts along -z)", "m/s^2", "finite", 1e-6, 1e3, zero=True,
-               span="microgravity to about 100 g", why=_FLOAT + " (m g L)")
+               span="microgravity to about 100 g",
+               why="the range the float build is tested over (its products m g L stay far inside a float)")
 
 
 @dataclass(frozen=True)
@@ -131,9 +132,10 @@ def _pair(v: dict) -> float:
 
 #: The leg's proportions: what keeps the mechanism, and its verification, meaningful
 #: (docs/geometry.md, "Proportions").
-_LINK = Relation("at least (l1 + l2) / 10", lambda v: (0.1 * _pair(v), math.inf),
-                 "the shorter link at least 1/9 of the longer: the stroke is about twice the shorter link, and "
-                 "the workspace of a shorter one is a thin shell (9 % of the task box at 1/9, 0.01 % at 1/99)")
+_LINK = Relation("at least (l1 + l2) / 5", lambda v: (0.2 * _pair(v), math.inf),
+                 "the shorter link at least a quarter of the longer: the workspace of a shorter one is a thin "
+                 "shell (29 % of the task box at 1/4, 9 % at 1/9), and the float build's IK loses the shorter "
+                 "link to rounding (its largest error 1.8e-5 rad at 1/4, 2.5e-5 at 1/9, 3.8e-6 for the default)")
 _BASE = Relation("at most l1 + l2", lambda v: (0.0, _pair(v)),
                  "the actuator circle in proportion to the links (the float build forms r_i = rho_i - b, "
                  "a small difference of two radii)")

@@ -36,7 +36,10 @@ from .geometry import PARAMETERS, Geometry, GeometryError
 from .program import Program
 
 # --- symbols ------------------------------------------------------------------
-# The SymPy assumptions of each rule of geometry.PARAMETERS (a length is positive).
+# The SymPy assumptions of each rule of geometry.PARAMETERS (a length is positive). A mass
+# is taken positive though the file accepts 0: no step divides by one (the forward
+# dynamics' det M, which vanishes without mass, is guarded by its status), and
+# nonnegative would change the CSE'd output.
 _ASSUME = {"length": {"positive": True}, "mass": {"positive": True}, "offset": {"real": True},
            "inertia": {"nonnegative": True}, "principal inertia": {"nonnegative": True},
            "gravity": {"nonnegative": True}}

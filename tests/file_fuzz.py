@@ -219,7 +219,8 @@ def check_printable(geometries) -> None:
     and the initializers of the float and the double struct compile (-Werror)."""
     from derive.emit import CPrinter, designated
     gen = ROOT / "generated" / "c"
-    for scalar, header, struct in (("float", "pmleg_f32.h", "pmlegf_geometry"), ("double", "pmleg.h", "pmleg_geometry")):
+    builds = (("float", "pmleg_f32.h", "pmlegf_geometry"), ("double", "pmleg.h", "pmleg_geometry"))
+    for scalar, header, struct in builds:
         printer = CPrinter(scalar)
         lines = [f'#include "{header}"']
         for k, g in enumerate(geometries):
@@ -326,7 +327,7 @@ def random_accepted_geometry(rng) -> str:
     """A geometry drawn inside the rules (each value within its range and proportion),
     for the long run's whole generations."""
     s = 10.0 ** rng.uniform(-2.5, 3.0)                      # l1 + l2 from about 1 mm to 400 m
-    frac = rng.uniform(0.1, 0.9)
+    frac = rng.uniform(0.2, 0.8)
     l1, l2 = frac * s, (1 - frac) * s
     b, p = rng.uniform(0.01, 1.0) * s, rng.uniform(0.01, 1.0) * s
     leg = 10.0 ** rng.uniform(-1, 1) * s
@@ -345,8 +346,36 @@ def random_accepted_geometry(rng) -> str:
     return edited(GEOMETRY, {("", k): v for k, v in edits.items()})
 
 
+def _default_edited(**values) -> str:
+    return edited(GEOMETRY, {("", k): v for k, v in values.items()})
+
+
+#: The default leg at each proportion's edge and at the corners of the ranges (the long
+#: run generates each: every one is accepted, so each must be verified).
+EDGE_FILES = {
+    "leg = (l1 + l2) / 10": _default_edited(leg="0.04"),
+    "leg = 10 (l1 + l2)": _default_edited(leg="4.0"),
+    "p = (l1 + l2) / 100": _default_edited(p="0.004"),
+    "p = l1 + l2": _default_edited(p="0.4"),
+    "b = l1 + l2": _default_edited(b="0.4"),
+    "l1 = (l1 + l2) / 5": _default_edited(l1="0.0625", d1="0.03", i1="1e-5"),
+    "l2 = (l1 + l2) / 5": _default_edited(l2="0.0375", d2="0.02", i2="1e-5"),
+    "centres of mass at -l": _default_edited(d1="-0.15", d2="-0.25", dp="-0.24"),
+    "centres of mass at 2 l": _default_edited(d1="0.3", d2="0.5", dp="0.24"),
+    "inertias at m l^2": _default_edited(i1="0.00225", i2="0.0075", ip="[0.02016, 0.02016, 0.02016]"),
+    "angles 5 degrees apart": _default_edited(limb_angles_deg="[0.0, 5.0, 240.0]",
+                                              platform_angles_deg="[0.0, 5.0, 240.0]"),
+    "smallest lengths, lightest": scaled_geometry(0.0025, m1="1e-6", m2="1e-6", mp="1e-6", i1="0.0", i2="0.0",
+                                                  ip="[0.0, 0.0, 0.0]"),
+    "largest lengths, heaviest": scaled_geometry(4000.0, m1="1e4", m2="1e4", mp="1e4", i1="0.0", i2="0.0",
+                                                 ip="[9e9, 9e9, 9e9]"),
+    "g = 1e-6": _default_edited(g="1e-6"),
+    "g = 1000": _default_edited(g="1000.0"),
+}
+
+
 def main(argv=None) -> int:
-    """python -m tests.file_fuzz [--cases N] [--full N] [--seed S]: the long run."""
+    """python -m tests.file_fuzz [--cases N] [--full N] [--seed S] [--no-edges]: the long run."""
     import argparse
     import time
     ap = argparse.ArgumentParser(prog="python -m tests.file_fuzz")
@@ -354,27 +383,30 @@ def main(argv=None) -> int:
     ap.add_argument("--full", type=int, default=10,
                     help="random accepted geometries through python -m derive generate (default 10)")
     ap.add_argument("--seed", type=int, default=int(time.time()))
+    ap.add_argument("--no-edges", action="store_true", help="skip the generations of EDGE_FILES")
     a = ap.parse_args(argv)
     start = time.perf_counter()
     print(f"file fuzz, seed {a.seed}: {run_in_process(a.seed, a.cases, max(20, a.cases // 50))} "
           f"in {time.perf_counter() - start:.1f} s")
     rng, failures = np.random.default_rng(a.seed + 1), 0
+    files = [] if a.no_edges else list(EDGE_FILES.items())
+    files += [(f"random {k}", random_accepted_geometry(rng)) for k in range(a.full)]
     with tempfile.TemporaryDirectory() as tmp:
-        for k in range(a.full):
-            text = random_accepted_geometry(rng)
+        for k, (what, text) in enumerate(files):
             try:
-                accepted = geo.parse(text) is not None
+                geo.parse(text)
             except geo.GeometryError as e:
-                print(f"  {k}: drawn outside the rules ({e}); skipped")
+                print(f"  {what}: drawn outside the rules ({e}); skipped")
                 continue
             folder = Path(tmp) / str(k)
             r = generate(folder, text)
             try:
-                check_generation(r, folder, accepted and r.returncode != 2)
-                print(f"  {k}: exit {r.returncode}" + (f" ({r.stderr.splitlines()[0]})" if r.returncode else ""))
+                check_generation(r, folder, r.returncode != 2)      # 2: refused late (its home pose), by a rule
+                print(f"  {what}: exit {r.returncode}" + (f" ({r.stderr.splitlines()[0]})" if r.returncode else ""))
             except AssertionError as e:
                 failures += 1
-                print(f"  {k}: FAILED\n{text}\n{e}")
+                print(f"  {what}: FAILED\n" + (text if what.startswith("random") else "") + f"{e}")
+    print(f"file fuzz: {failures} of {len(files)} generations failed")
     return 1 if failures else 0
 
 
