@@ -49,7 +49,7 @@ def assert_rejected(r, tmp_path, *words):
 
 def test_home_pose_that_does_not_assemble(tmp_path):
     """A valid geometry (its workspace is not empty) whose home pose leaves limb 2 open."""
-    text = checks.edited(DEFAULT, limb_angles_deg="[0.0, 100.0, 200.0]", p="0.2", l1="0.04", d1="0.02", i1="1e-5")
+    text = checks.edited(DEFAULT, limb_angles_deg="[0.0, 100.0, 200.0]", p="0.3", l1="0.1", d1="0.05")
     r = run(tmp_path, text)
     assert_rejected(r, tmp_path, "leg.toml: l1, l2, b, p:", "home pose", "does not assemble", "limb 2 cannot close")
 
