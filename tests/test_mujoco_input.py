@@ -3,10 +3,12 @@ robot file whose legs overlap or whose feet cannot reach the ground, and the rob
 file's own rules. Each gives one message naming the file, the key and the reason,
 and nothing is written."""
 
+import re
 import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from derive import robot as rob
@@ -47,7 +49,7 @@ def assert_rejected(r, tmp_path, *words):
 
 def test_home_pose_that_does_not_assemble(tmp_path):
     """A valid geometry (its workspace is not empty) whose home pose leaves limb 2 open."""
-    text = checks.edited(DEFAULT, limb_angles_deg="[0.0, 100.0, 200.0]", p="0.14", l1="0.01", d1="0.005")
+    text = checks.edited(DEFAULT, limb_angles_deg="[0.0, 100.0, 200.0]", p="0.3", l1="0.1", d1="0.05")
     r = run(tmp_path, text)
     assert_rejected(r, tmp_path, "leg.toml: l1, l2, b, p:", "home pose", "does not assemble", "limb 2 cannot close")
 
@@ -120,3 +122,26 @@ def test_default_robot_file():
     r = rob.load(ROOT / "geometry" / "robot.toml")
     assert r.leg.source == "geometry/default.toml" and [m.name for m in r.mounts] == list(rob.LEGS)
     assert r.body_mass == pytest.approx(9.9 - 4 * 1.01, rel=1e-14)
+
+
+def test_models_of_a_leg_without_mass_or_gravity_load(tmp_path):
+    """Masses and moments of inertia of 0 (a leg without mass, as derive jump --massless
+    uses) give MuJoCo models that load: MuJoCo refuses a moving body whose mass or
+    moment is below mjMINVAL, so those parts get derive.mjcf's MUJOCO_MIN_MASS and
+    MUJOCO_MIN_INERTIA. And with g = 0 the robot stands on its feet though they carry
+    no weight (the stand's check of the feet's support takes their shares of any weight)."""
+    import mujoco
+    from derive import mjcf
+    text = checks.edited(DEFAULT, m1="0.0", m2="0.0", mp="0.0", i1="0.0", i2="0.0", ip="[0.0, 0.0, 0.0]", g="0.0")
+    r = run(tmp_path, text, ROBOT)
+    assert r.returncode == 0, r.stderr
+    for name in ("leg", "robot"):
+        m = mujoco.MjModel.from_xml_path(str(tmp_path / "out" / "mujoco" / f"{name}.xml"))
+        parts = [b for b in range(m.nbody) if re.search(r"(^|_)(lower_\d|upper_\d|platform)$", m.body(b).name)]
+        assert len(parts) == 7 * (4 if name == "robot" else 1), name
+        for b in parts:
+            assert m.body_mass[b] == mjcf.MUJOCO_MIN_MASS, (name, m.body(b).name)
+            assert m.body_inertia[b].min() == mjcf.MUJOCO_MIN_INERTIA, (name, m.body(b).name)
+        assert np.all(m.opt.gravity == 0)
+        if name == "robot":
+            assert m.body("body").mass[0] == pytest.approx(9.9)
