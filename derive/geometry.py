@@ -25,8 +25,8 @@ from pathlib import Path
 class Rule:
     """What a parameter's value must satisfy: in the geometry file (``check``, which
     raises with the message), and at run time in the generated C (``runtime``:
-    ``positive``, ``nonnegative`` or ``finite``; a massless link is a valid leg at
-    run time, though not in a file). ``text`` is the rule as docs/geometry.md says it."""
+    ``positive``, ``nonnegative`` or ``finite``; a massless link is a valid leg, at
+    run time and in a file). ``text`` is the rule as docs/geometry.md says it."""
 
     name: str
     text: str
@@ -53,7 +53,7 @@ def _triangle(key: str, value, source: str) -> None:
 
 
 LENGTH = Rule("length", "finite, > 0", "positive", 0.0, True, "length must be positive, got {value!r} m")
-MASS = Rule("mass", "finite, > 0", "nonnegative", 0.0, True, "mass must be positive, got {value!r} kg")
+MASS = Rule("mass", "finite, >= 0", "nonnegative", 0.0, False, "mass must not be negative, got {value!r} kg")
 OFFSET = Rule("offset", "finite", "finite")
 INERTIA = Rule("inertia", "finite, >= 0", "nonnegative", 0.0, False,
                "moment of inertia must not be negative, got {value!r}")
