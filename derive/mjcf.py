@@ -22,12 +22,20 @@ The model of one leg (docs/simulation.md):
 * inertias: a link turns about n_i only, so only its moment about that axis
   (i1, i2) enters its motion; the model gives it a slender rod's inertia, the same
   moment about the in-plane normal of the link and LINK_AXIAL_INERTIA along it.
+
+Every number of the models that the geometry and robot files do not give (the
+timestep, the connects' and the contacts' solref and solimp, leg.xml's servo gains
+and foot, ...) was chosen for the default leg and is given to every leg in its own
+units (:class:`Scaled`, derive/units.py): similar legs get similar models, the
+default leg exactly the numbers chosen (docs/simulation.md: each, and why it scales
+as it does).
 """
 
 from __future__ import annotations
 
 import functools
 import math
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -35,18 +43,53 @@ from . import kinematics as kin
 from .motion import rot_x, rot_y, rot_z
 from .geometry import Geometry, GeometryError
 from .robot import ASSEMBLY_MARGIN, LEGS, Robot, RobotError
+from .units import in_units
 
-#: The links' moment of inertia about their own axis [kg m^2] (it never enters the
-#: motion: the links turn about the limb-plane normal only).
-LINK_AXIAL_INERTIA = 1e-7
-#: leg.xml's foot radius [m] (robot.xml takes the robot file's) and its servo gains
-#: (the default robot file's): kp [N m/rad], kv [N m s/rad].
-LEG_FOOT_RADIUS = 0.02
-LEG_SERVO = {"kp": 100.0, "kv": 2.0}
-#: Simulation settings, and the connects' solref/solimp (docs/simulation.md: why).
-OPTIONS = {"timestep": 0.0005, "integrator": "implicitfast", "solver": "Newton", "iterations": 100,
-           "ls_iterations": 50, "tolerance": 1e-12, "jacobian": "dense"}
-CONNECT = {"solref": (0.002, 1.0), "solimp": (0.9999, 0.9999, 0.001, 0.5, 2.0)}
+
+@dataclass(frozen=True)
+class Scaled:
+    """A number chosen for the default leg, ``value``, in units of length^length
+    mass^mass time^time: for a leg, ``of(leg)``, the same number in its units
+    (units.in_units: exactly ``value`` for the default leg)."""
+    value: float
+    length: float = 0
+    mass: float = 0
+    time: float = 0
+
+    def of(self, leg) -> float:
+        return in_units(leg, self.value, self.length, self.mass, self.time)
+
+
+#: The links' moment of inertia about their own axis, 1e-7 kg m^2 for the default leg (it never
+#: enters the motion of the leg on its base: the links turn about the limb-plane normal only).
+LINK_AXIAL_INERTIA = Scaled(1e-7, length=2, mass=1)
+#: MuJoCo refuses a moving body whose mass or a principal moment is below mjMINVAL (1e-15): a
+#: massless part (the geometry file's 0) is given this mass and these moments, 1e-9 kg and
+#: 1e-14 kg m^2 for the default leg.
+MUJOCO_MIN_MASS, MUJOCO_MIN_INERTIA = Scaled(1e-9, mass=1), Scaled(1e-14, length=2, mass=1)
+#: leg.xml's foot radius, 0.02 m for the default leg (robot.xml takes the robot file's), and
+#: its servo gains, the default robot file's for the default leg: kp 100 N m/rad (a torque,
+#: mass length^2 / time^2, per radian), kv 2 N m s/rad (a torque per radian per second).
+LEG_FOOT_RADIUS = Scaled(0.02, length=1)
+LEG_SERVO = {"kp": Scaled(100.0, length=2, mass=1, time=-2), "kv": Scaled(2.0, length=2, mass=1, time=-1)}
+#: Simulation settings (docs/simulation.md: why): the timestep, 0.5 ms for the default leg, and
+#: the solver's tolerance, 1e-12 for the default leg (MuJoCo compares it with the gradient of
+#: its cost over the mean inertia: an acceleration, 1 / time^2).
+OPTIONS = {"timestep": Scaled(0.0005, time=1), "integrator": "implicitfast", "solver": "Newton", "iterations": 100,
+           "ls_iterations": 50, "tolerance": Scaled(1e-12, time=-2), "jacobian": "dense"}
+#: The connects' and the contacts' solref (time constant, damping ratio) and solimp (dmin, dmax,
+#: width, midpoint, power): the time constants are times, the widths lengths (of the violation
+#: over which the impedance goes from dmin to dmax), the rest ratios. The contacts' are MuJoCo's
+#: defaults for the default leg (robot.xml states them for every geom).
+CONNECT = {"solref": (Scaled(0.002, time=1), 1.0), "solimp": (0.9999, 0.9999, Scaled(0.001, length=1), 0.5, 2.0)}
+CONTACT = {"solref": (Scaled(0.02, time=1), 1.0), "solimp": (0.9, 0.95, Scaled(0.001, length=1), 0.5, 2.0)}
+#: robot.xml's torsional and rolling friction (MuJoCo's, after the robot file's sliding friction):
+#: torque per normal force, lengths, 0.005 m and 0.0001 m for the default leg.
+FRICTION = (Scaled(0.005, length=1), Scaled(0.0001, length=1))
+#: What the models draw (lengths, drawing only): the links' radius, the half-thickness of the
+#: base ring and of the platform disc, the foot's and the joints' site radii, the ground's grid.
+DRAWN = {"link_radius": Scaled(0.006, length=1), "disc": Scaled(0.004, length=1), "foot_site": Scaled(0.005, length=1),
+         "site": Scaled(0.004, length=1), "grid": Scaled(0.05, length=1)}
 #: Actuator groups: motors and servos can be disabled apart (MjModel.opt.disableactuator).
 MOTOR_GROUP, SERVO_GROUP = 1, 2
 
@@ -175,31 +218,39 @@ def _assembles(model, x, what: str, source: str, key: str) -> LegState:
 def _leg_bodies(g: Geometry, prefix: str, foot_radius: float, friction: str | None) -> dict:
     """What the macros of templates/mjcf.jinja print for one leg (all numbers as text)."""
     al, be = np.radians(g.limb_angles_deg), np.radians(g.platform_angles_deg)
-    s = LINK_AXIAL_INERTIA
+    s, least_mass, least_moment = LINK_AXIAL_INERTIA.of(g), MUJOCO_MIN_MASS.of(g), MUJOCO_MIN_INERTIA.of(g)
+    drawn = {k: num(v.of(g)) for k, v in DRAWN.items()}
+
+    def link(length, com, mass, moment):
+        return {"com": vec(com, 0, 0), "mass": num(max(mass, least_mass)),
+                "inertia": vec(s, max(moment, least_moment), max(moment, s)), "length": num(length)}
     limbs = []
     for i in range(3):
         limbs.append({"k": i + 1, "pos": vec(g.b * math.cos(al[i]), g.b * math.sin(al[i]), 0.0),
                       "quat": vec(*yaw_quat(math.degrees(al[i]))),
-                      "lower": {"com": vec(g.d1, 0, 0), "mass": num(g.m1), "inertia": vec(s, g.i1, max(g.i1, s)),
-                                "length": num(g.l1)},
-                      "upper": {"com": vec(g.d2, 0, 0), "mass": num(g.m2), "inertia": vec(s, g.i2, max(g.i2, s)),
-                                "length": num(g.l2)},
+                      "lower": link(g.l1, g.d1, g.m1, g.i1), "upper": link(g.l2, g.d2, g.m2, g.i2),
                       "platform_joint": vec(g.p * math.cos(be[i]), g.p * math.sin(be[i]), 0.0)})
     return {"prefix": prefix, "limbs": limbs,
             "platform": {"pos": vec(g.l2 - g.p * math.cos(be[0]), -g.p * math.sin(be[0]), 0.0),
-                         "ball": limbs[0]["platform_joint"], "com": vec(0, 0, g.dp), "mass": num(g.mp),
-                         "inertia": vec(*g.ip), "radius": num(g.p), "leg_end": vec(0, 0, -g.leg),
-                         "foot_radius": num(foot_radius),
+                         "ball": limbs[0]["platform_joint"], "com": vec(0, 0, g.dp),
+                         "mass": num(max(g.mp, least_mass)), "inertia": vec(*(max(i, least_moment) for i in g.ip)),
+                         "radius": num(g.p), "leg_end": vec(0, 0, -g.leg), "foot_radius": num(foot_radius),
                          "friction": friction},
-            "link_radius": num(0.006), "base_radius": num(g.b)}
+            "base_radius": num(g.b)} | drawn
 
 
 def _common(g: Geometry) -> dict:
-    o = OPTIONS
+    """The options, the connects' and the contacts' settings and the actuator groups,
+    in the units of the leg ``g``."""
+    def value(v):
+        return v.of(g) if isinstance(v, Scaled) else v
+    o = {k: value(v) for k, v in OPTIONS.items()}
     return {"option": {"timestep": num(o["timestep"]), "integrator": o["integrator"], "solver": o["solver"],
                        "iterations": o["iterations"], "ls_iterations": o["ls_iterations"],
                        "tolerance": num(o["tolerance"]), "jacobian": o["jacobian"], "gravity": vec(0, 0, -g.g)},
-            "connect": {"solref": vec(*CONNECT["solref"]), "solimp": vec(*CONNECT["solimp"])},
+            "connect": {k: vec(*map(value, v)) for k, v in CONNECT.items()},
+            "contact": {k: vec(*map(value, v)) for k, v in CONTACT.items()},
+            "drawn": {k: num(v.of(g)) for k, v in DRAWN.items()},
             "groups": {"motor": MOTOR_GROUP, "servo": SERVO_GROUP}}
 
 
@@ -211,8 +262,8 @@ def leg_xml(model, banner: dict) -> str:
     st = _assembles(model, x, f"the home pose x = ({x[0]:.6g} m, 0, 0)", g.source, "l1, l2, b, p")
     tau = static_torques(model, x, np.zeros(3))[0]
     key = {"qpos": vec(*st.qpos(0)), "ctrl": vec(*tau, *st.theta[0]), "z": num(x[0])}
-    return _render("leg.xml.jinja", banner=banner, leg=_leg_bodies(g, "", LEG_FOOT_RADIUS, None),
-                   servo={k: num(v) for k, v in LEG_SERVO.items()}, torque_range=None,
+    return _render("leg.xml.jinja", banner=banner, leg=_leg_bodies(g, "", LEG_FOOT_RADIUS.of(g), None),
+                   servo={k: num(v.of(g)) for k, v in LEG_SERVO.items()}, torque_range=None,
                    key=key, **_common(g))
 
 
@@ -239,7 +290,7 @@ def stand(model, r: Robot) -> list[dict]:
     A = np.vstack([np.ones(4), feet[:, 0] - com[0], feet[:, 1] - com[1]])
     weight = total * g.g
     fz = A.T @ np.linalg.solve(A @ A.T, np.array([weight, 0.0, 0.0]))
-    if np.any(fz <= 0):
+    if weight > 0 and np.any(fz <= 0):          # without gravity there is nothing to hold
         raise RobotError("mounts", f"the feet at the stand cannot hold the robot: its centre of mass "
                          f"({com[0]:.4g}, {com[1]:.4g}) m lies outside the feet's support", r.source)
     tau = static_torques(model, x, np.stack([np.zeros(4), np.zeros(4), fz], axis=1))
@@ -257,7 +308,7 @@ def robot_xml(model, r: Robot, banner: dict) -> str:
     from .emit import _render
     g = r.leg
     held = stand(model, r)
-    friction = vec(r.friction, 0.005, 0.0001)
+    friction = vec(r.friction, *(f.of(g) for f in FRICTION))
     legs = []
     for m in r.mounts:
         leg = _leg_bodies(g, f"{m.name}_", r.foot_radius, friction)
@@ -283,9 +334,17 @@ def same_leg(r: Robot, g: Geometry) -> bool:
         (r.leg.limb_angles_deg, r.leg.platform_angles_deg) == (g.limb_angles_deg, g.platform_angles_deg)
 
 
-def render(model, robot: Robot | None = None) -> dict[str, str]:
+def render(model, robot: Robot | None = None, geometry: Geometry | None = None) -> dict[str, str]:
     """mujoco/leg.xml, and mujoco/robot.xml when ``robot``'s legs are this geometry;
-    raises GeometryError / RobotError (file, key, reason) before anything is written."""
+    raises GeometryError / RobotError (file, key, reason) before anything is written.
+    ``geometry``: the models of another leg of the model's layout (the same limb and
+    platform angles: the derivation's programs take the lengths, masses and g as
+    values) instead of the model's own geometry."""
+    if geometry is not None:
+        if (geometry.limb_angles_deg, geometry.platform_angles_deg) != \
+                (model.geometry.limb_angles_deg, model.geometry.platform_angles_deg):
+            raise ValueError("the geometry's limb or platform angles are not the model's: derive its own model")
+        model = replace(model, geometry=geometry)
     g = model.geometry
     files = {"mujoco/leg.xml": leg_xml(model, {"template": "leg.xml.jinja", "geometry": g.source})}
     if robot is not None:

@@ -12,6 +12,10 @@
   <option timestep="0.0005" integrator="implicitfast" solver="Newton"
           iterations="100" ls_iterations="50"
           tolerance="1e-12" jacobian="dense" gravity="0.0 0.0 -9.81"/>
+  <default>
+    <!-- every geom's contacts: the robot file's friction, solref and solimp in the units of the legs (docs/simulation.md) -->
+    <geom friction="0.8 0.005 0.0001" solref="0.02 1.0" solimp="0.9 0.95 0.001 0.5 2.0"/>
+  </default>
   <visual>
     <global offwidth="960" offheight="720"/>
   </visual>
