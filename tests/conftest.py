@@ -18,3 +18,11 @@ def generated():
 def checker(generated):
     from tests.checks import Checker
     return Checker(generated)
+
+
+@pytest.fixture(scope="session")
+def default_model():
+    """The derivation of the default geometry (derive.emit.build_model): its programs
+    serve every leg of the default layout (derive.mjcf.render's ``geometry``)."""
+    from derive import emit, geometry
+    return emit.build_model(geometry.load(ROOT / "geometry" / "default.toml"))

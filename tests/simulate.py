@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from derive.robot import LEGS      # the legs' order, as the models name them (re-exported)
+from tests.workspace import Units, units
 
 ROOT = Path(__file__).resolve().parent.parent
 GENERATED = ROOT / "generated"
@@ -84,8 +85,10 @@ def equality_jacobian(m, d) -> np.ndarray:
 
 
 def degrees_of_freedom(m, d) -> int:
-    """nv less the rank of the equality constraints' Jacobian."""
-    return m.nv - int(np.linalg.matrix_rank(equality_jacobian(m, d), tol=1e-9))
+    """nv less the rank of the equality constraints' Jacobian (its singular values
+    counted down to 1e-9 of its largest: free of the leg's size)."""
+    sv = np.linalg.svd(equality_jacobian(m, d), compute_uv=False)
+    return m.nv - int(np.sum(sv > 1e-9 * sv.max())) if sv.size else m.nv
 
 
 def adr(m, name: str) -> tuple[int, int]:
@@ -115,14 +118,16 @@ def library(folder: Path = GENERATED):
     return PmlegC(folder)
 
 
-def leg_qpos(lib, x, limb_angles_deg) -> np.ndarray:
+def leg_qpos(lib, x, limb_angles_deg, g=None) -> np.ndarray:
     """MuJoCo qpos of the leg (N, 10), in the model's joint order, from pmleg's IK and
-    platform pose (the C library): theta_1, phi_1 - theta_1, ball_1, theta_2, ...
-    (derive/mjcf.py joint_qpos, as the keyframes)."""
+    platform pose (the C library, for the geometry struct ``g``, default the library's
+    own): theta_1, phi_1 - theta_1, ball_1, theta_2, ... (derive/mjcf.py joint_qpos,
+    as the keyframes)."""
     from derive.mjcf import joint_qpos
     x = np.atleast_2d(x)
-    st, (theta, phi) = lib.run("pmleg_ik", lib.default, [x], [3, 3])
-    sp, (pose,) = lib.run("pmleg_platform", lib.default, [x], [6])
+    g = lib.default if g is None else g
+    st, (theta, phi) = lib.run("pmleg_ik", g, [x], [3, 3])
+    sp, (pose,) = lib.run("pmleg_platform", g, [x], [6])
     if np.any(st != 0) or np.any(sp != 0):
         raise ValueError("pmleg_ik or pmleg_platform failed at a task point")
     a1 = math.radians(limb_angles_deg[0])
@@ -140,20 +145,39 @@ def set_leg(m, d, qpos, prefix: str = "") -> None:
         k += n
 
 
-def pose_checks(m, d, lib, xs, fs) -> tuple[float, set, float]:
+#: Torques are compared relative to their largest, but to no less than this fraction of the
+#: leg's torque unit (workspace.Units: its moving weight times l1 + l2), so that a figure never
+#: divides by zero (the torques at home of a leg without gravity are 0).
+TORQUE_FLOOR = 1e-3
+#: The foot loads of the model checks: each entry normal with this deviation, in the leg's force
+#: unit (its moving weight m g; about 30 N for the default leg, 3 m g: a standing robot's foot).
+FOOT_LOAD = 3.0
+
+
+def torque_difference(a, b, u) -> float:
+    """The largest difference of the torques a from b relative to the largest of b, or to
+    TORQUE_FLOOR of the leg's torque unit where b is smaller (``u``: workspace.Units)."""
+    return float(np.abs(np.asarray(a) - b).max() / max(float(np.abs(b).max()), TORQUE_FLOOR * u.torque))
+
+
+def pose_checks(m, d, lib, xs, fs, g=None, u=None) -> tuple[float, set, float]:
     """The leg model set to pmleg's IK at the task points xs, each holding the foot force
-    of its row of fs: (the largest loop violation [m], the degrees of freedom seen, the
-    largest relative difference of MuJoCo's static torques from pmleg_inverse_dynamics)."""
+    of its row of fs: (the largest loop violation [l1 + l2], the degrees of freedom
+    seen, the largest relative difference of MuJoCo's static torques from
+    pmleg_inverse_dynamics: torque_difference). ``g``: the geometry struct of the
+    model's leg (default the library's own), ``u`` its units (workspace.Units)."""
     mj = mujoco()
+    g = lib.default if g is None else g
+    u = units(lib.folder) if u is None else u
     z = np.zeros_like(xs)
-    _, (tau,) = lib.run("pmleg_inverse_dynamics", lib.default, [xs, z, z, fs], [3])
+    _, (tau,) = lib.run("pmleg_inverse_dynamics", g, [xs, z, z, fs], [3])
     viol, dofs, stat = 0.0, set(), 0.0
-    for q, f, t in zip(leg_qpos(lib, xs, lib.manifest["geometry"]["limb_angles_deg"]), fs, tau):
+    for q, f, t in zip(leg_qpos(lib, xs, lib.manifest["geometry"]["limb_angles_deg"], g), fs, tau):
         set_leg(m, d, q)
         mj.mj_forward(m, d)
-        viol = max(viol, loop_violation(m, d))
+        viol = max(viol, loop_violation(m, d) / u.length)
         dofs.add(degrees_of_freedom(m, d))
-        stat = max(stat, float(np.abs(static_torques(m, d, f) - t).max() / np.abs(t).max()))
+        stat = max(stat, torque_difference(static_torques(m, d, f), t, u))
     return viol, dofs, stat
 
 
@@ -163,11 +187,12 @@ def random_poses(n: int, seed: int = 12, tilt: float = 0.3) -> np.ndarray:
     return np.column_stack([rng.uniform(-0.33, -0.17, n), rng.uniform(-tilt, tilt, n), rng.uniform(-tilt, tilt, n)])
 
 
-def home_x(lib) -> np.ndarray:
-    """pmleg's home pose x = (z_home, 0, 0) of the library's default geometry, by the
-    reference's formula (tests/reference/kinematics.py home, docs/conventions.md)."""
+def home_x(lib, g=None) -> np.ndarray:
+    """pmleg's home pose x = (z_home, 0, 0) of the library's default geometry (or of the
+    geometry struct ``g``), by the reference's formula (tests/reference/kinematics.py
+    home, docs/conventions.md)."""
     from tests.reference import kinematics as ref
-    return ref.home(lib.default)
+    return ref.home(lib.default if g is None else g)
 
 
 # --- statics -----------------------------------------------------------------------------------
@@ -561,11 +586,14 @@ def main() -> int:
     dofs = {degrees_of_freedom(m, d)}
     xs = random_poses(200, seed=21)
     rng = np.random.default_rng(22)
-    fs = rng.normal(0.0, 30.0, xs.shape)
-    viol, seen, stat = pose_checks(m, d, lib, xs, fs)
+    u = units(GENERATED)
+    fs = rng.normal(0.0, FOOT_LOAD * u.force, xs.shape)
+    viol, seen, stat = pose_checks(m, d, lib, xs, fs, u=u)
     dofs |= seen
-    r |= {"poses": len(xs), "pose_violation": viol, "statics": stat, "dof": ", ".join(map(str, sorted(dofs)))}
-    print(f"statics: {len(xs)} poses, worst relative error {stat:.2e}; loop violation {viol:.1e} m; dof {r['dof']}")
+    r |= {"poses": len(xs), "pose_violation": viol * u.length, "statics": stat,
+          "dof": ", ".join(map(str, sorted(dofs)))}
+    print(f"statics: {len(xs)} poses, worst relative error {stat:.2e}; loop violation {viol * u.length:.1e} m; "
+          f"dof {r['dof']}")
 
     dyn = leg_dynamic(DYNAMIC_SECONDS)
     r["dynamic"] = dyn
@@ -622,44 +650,55 @@ if __name__ == "__main__":
 
 
 # --- the models' verification in make generate -------------------------------------------------
-def check_models(folder: Path) -> list[tuple[str, str, float, float]]:
+def check_models(folder: Path, models: Path | None = None,
+                 values: dict | None = None) -> list[tuple[str, str, float, float]]:
     """The checks make generate runs on the MuJoCo models it is about to write, for its
     geometry: (model, check, figure, bound) each, the figure to be at most the bound.
-    Against the folder's own C library (compiled for its verification)."""
+    Against the folder's own C library (compiled for its verification). ``models``: the
+    folder of the mujoco/*.xml to check (default ``folder``), ``values``: the runtime
+    values (manifest.json geometry.params names) of their leg, another of the folder's
+    layout (default the folder's own). Every figure is in the leg's units
+    (workspace.Units): lengths in l1 + l2, task coordinates in (l1 + l2, 1, 1), torques
+    relative (torque_difference), the foot loads in its moving weight."""
+    from tests.verification import struct_values
     folder = Path(folder)
+    models = folder if models is None else Path(models)
     lib = library(folder)
+    prm = dict(lib.manifest["geometry"]["params"]) | dict(values or {})
+    g = lib.default if values is None else lib.geometry(**struct_values(lib.manifest, prm))
+    u = Units.of(prm)
     rows = []
-    m, d = load("leg", folder)
+    m, d = load("leg", models)
     reset(m, d, "home")
-    x0 = home_x(lib)
+    x0 = home_x(lib, g)
     z3 = np.zeros(3)
-    _, (tau,) = lib.run("pmleg_inverse_dynamics", lib.default, [x0, z3, z3, z3], [3])
-    rows += [("mujoco/leg.xml", "home: loop violation [m]", loop_violation(m, d), 1e-9),
+    _, (tau,) = lib.run("pmleg_inverse_dynamics", g, [x0, z3, z3, z3], [3])
+    rows += [("mujoco/leg.xml", "home: loop violation [l1 + l2]", loop_violation(m, d) / u.length, 1e-9),
              ("mujoco/leg.xml", "home: |dof - 3|", abs(degrees_of_freedom(m, d) - 3), 0),
-             ("mujoco/leg.xml", "home: task coordinates vs z_home", float(np.abs(task(d) - x0).max()), 1e-12),
+             ("mujoco/leg.xml", "home: task coordinates vs z_home [l1 + l2, rad]",
+              float(np.abs((task(d) - x0) / u.task).max()), 1e-12),
              ("mujoco/leg.xml", "home: motors' ctrl vs pmleg's gravity torques (rel.)",
-              float(np.abs(d.ctrl[:3] - tau[0]).max() / np.abs(tau).max()), 1e-9)]
+              torque_difference(d.ctrl[:3], tau[0], u), 1e-9)]
     # task points around home that pmleg's IK reaches
     rng = np.random.default_rng(31)
-    g = lib.default
-    xs = np.column_stack([x0[0] + rng.uniform(-0.25, 0.25, 60) * (g.l1 + g.l2) / 2, rng.uniform(-0.25, 0.25, 60),
+    xs = np.column_stack([x0[0] + rng.uniform(-0.25, 0.25, 60) * u.length / 2, rng.uniform(-0.25, 0.25, 60),
                           rng.uniform(-0.25, 0.25, 60)])
-    st, _ = lib.run("pmleg_ik", lib.default, [xs], [3, 3])
-    st2, _ = lib.run("pmleg_jacobian", lib.default, [xs], [9])
+    st, _ = lib.run("pmleg_ik", g, [xs], [3, 3])
+    st2, _ = lib.run("pmleg_jacobian", g, [xs], [9])
     xs = xs[(st == 0) & (st2 == 0)][:20]
-    fs = rng.normal(0.0, 30.0, xs.shape)
-    viol, dofs, stat = pose_checks(m, d, lib, xs, fs)
+    fs = rng.normal(0.0, FOOT_LOAD * u.force, xs.shape)
+    viol, dofs, stat = pose_checks(m, d, lib, xs, fs, g, u)
     dof = max((abs(n - 3) for n in dofs), default=0)
-    rows += [("mujoco/leg.xml", f"{len(xs)} IK poses: loop violation [m]", viol, 1e-9),
+    rows += [("mujoco/leg.xml", f"{len(xs)} IK poses: loop violation [l1 + l2]", viol, 1e-9),
              ("mujoco/leg.xml", f"{len(xs)} IK poses: |dof - 3|", dof, 0),
              ("mujoco/leg.xml", f"{len(xs)} IK poses: statics vs pmleg_inverse_dynamics (rel.)", stat, 1e-6)]
-    if (folder / "mujoco" / "robot.xml").is_file():
-        m, d = load("robot", folder)
+    if (models / "mujoco" / "robot.xml").is_file():
+        m, d = load("robot", models)
         reset(m, d, "stand")
         feet = max(abs(d.site(f"{leg}_foot").xpos[2] - m.geom(f"{leg}_foot").size[0]) for leg in LEGS)
-        rows += [("mujoco/robot.xml", "stand: loop violation [m]", loop_violation(m, d), 1e-9),
+        rows += [("mujoco/robot.xml", "stand: loop violation [l1 + l2]", loop_violation(m, d) / u.length, 1e-9),
                  ("mujoco/robot.xml", "stand: |dof - 18|", abs(degrees_of_freedom(m, d) - 18), 0),
-                 ("mujoco/robot.xml", "stand: feet above the ground [m]", float(feet), 1e-9)]
+                 ("mujoco/robot.xml", "stand: feet above the ground [l1 + l2]", float(feet) / u.length, 1e-9)]
     return rows
 
 

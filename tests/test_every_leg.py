@@ -10,6 +10,7 @@ generate` as a user would."""
 
 from __future__ import annotations
 
+import dataclasses
 import subprocess
 import sys
 from pathlib import Path
@@ -60,11 +61,26 @@ def rows_of(generated):
 
     def rows(name):
         if name not in cache:
-            v = default_values(generated)
-            values = similar(v, float(name[1:])) if name.startswith("x") else OTHERS[name](v)
-            cache[name] = V.checked(V.Context(generated, n=4000, n_dyn=300, values=values))
+            cache[name] = V.checked(V.Context(generated, n=4000, n_dyn=300, values=leg_values(generated, name)))
         return cache[name]
     return rows
+
+
+def leg_values(generated, name) -> dict:
+    """The runtime values of a leg of the default layout by its name (``x<s>`` or OTHERS')."""
+    v = default_values(generated)
+    return similar(v, float(name[1:])) if name.startswith("x") else OTHERS[name](v)
+
+
+def geometry_of(values: dict):
+    """The default geometry with another leg's runtime values (derive.geometry.Geometry)."""
+    from derive import geometry as geo
+    base = geo.load(ROOT / "geometry" / "default.toml")
+    return base.replace(**{k: v for k, v in values.items() if not k.startswith("ip_")},
+                        ip=(values["ip_xx"], values["ip_yy"], values["ip_zz"]))
+
+
+LEGS = [f"x{s:g}" for s in SIZES] + sorted(OTHERS)
 
 
 def failures(rows) -> list:
@@ -110,6 +126,36 @@ def test_similar_legs_get_the_same_points(generated):
     for a, b, scale in zip(one.state, big.state, ("task", "rate", "acceleration", "force")):
         ua, ub = getattr(one.units, scale), getattr(big.units, scale)
         assert np.allclose(a / ua, b / ub, rtol=1e-12, atol=1e-14), scale
+
+
+# --- the MuJoCo models of every leg ----------------------------------------------------------------
+@pytest.mark.parametrize("name", LEGS)
+def test_the_mujoco_models_of_every_leg_pass_their_checks(generated, default_model, tmp_path, name):
+    """mujoco/leg.xml of every leg of the default layout, rendered from the default
+    leg's derivation with the leg's values (derive.mjcf.render's ``geometry``), passes
+    make generate's model checks (tests.simulate.check_models, in the leg's units)
+    against the default folder's C run with those values: 0.05x to 20x, without
+    gravity, without link masses or any mass, other proportions."""
+    from derive import mjcf
+    from tests import simulate as S
+    values = leg_values(generated, name)
+    for path, text in mjcf.render(default_model, geometry=geometry_of(values)).items():
+        (tmp_path / path).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / path).write_text(text)
+    rows = S.check_models(generated, tmp_path, values)
+    assert len(rows) == 7 and all(v <= bound for _, _, v, bound in rows), [r for r in rows if not r[2] <= r[3]]
+
+
+@pytest.mark.parametrize("name", LEGS)
+def test_derive_states_the_verifications_units(generated, name):
+    """derive/units.py's units of a leg (the MuJoCo models' scale) are the verification's
+    (tests/workspace.py Units): the same definitions, stated twice since derive/ does
+    not import tests/."""
+    from derive.units import LegUnits
+    from tests.workspace import Units
+    values = leg_values(generated, name)
+    mine = LegUnits.of(geometry_of(values))
+    assert (mine.length, mine.mass, mine.time) == dataclasses.astuple(Units.of(values))
 
 
 # --- wrong code still fails, on small and large legs ---------------------------------------------
@@ -202,4 +248,5 @@ def test_a_users_leg_generates_verified(tmp_path, name):
                         str(tmp_path / "gen"), "--no-figures"], cwd=ROOT, capture_output=True, text=True)
     assert r.returncode == 0, r.stdout[-4000:] + r.stderr[-2000:]
     assert "all checks passed" in r.stdout and "FAIL" not in r.stdout
+    assert "MuJoCo models against the C library" in r.stdout          # tests.simulate.check_models ran
     assert (tmp_path / "gen" / "manifest.json").is_file()

@@ -182,5 +182,5 @@ def test_generate_verifies_the_models(tmp_path):
     path.write_text(wrong)
     failed = {check for model, check, v, bound in S.check_models(copy) if v > bound}
     assert "home: task coordinates vs z_home" not in failed          # limb 1 carries the platform
-    assert any(c.endswith("IK poses: loop violation [m]") for c in failed)
+    assert any(c.endswith("IK poses: loop violation [l1 + l2]") for c in failed)
     assert any(c.endswith("statics vs pmleg_inverse_dynamics (rel.)") for c in failed)
