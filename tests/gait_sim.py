@@ -80,19 +80,23 @@ def world_feet(cols, info, robot) -> tuple[np.ndarray, np.ndarray]:
     return t, body + np.array([m.position for m in robot.mounts]) + turned(robot, F)
 
 
-def trot(folder: Path, frames_per_second: float = 0.0, size=(320, 240)) -> tuple[Trot, dict]:
-    """Play DIR/gait.csv on the robot from `stand`; sample every plan step."""
+def trot(folder: Path, frames_per_second: float = 0.0, size=(320, 240), models: Path = S.GENERATED,
+         robot: Path | None = None) -> tuple[Trot, dict]:
+    """Play DIR/gait.csv on the robot of ``models``/mujoco/robot.xml (default generated/)
+    from `stand`; sample at the first step at or after each plan step, the plan
+    interpolated to the sample's time (the model's timestep need not divide the
+    plan's). ``robot``: the robot file planned (default gait.json's, from the root)."""
     from derive import robot as robot_file
     mj = S.mujoco()
     info = json.loads((folder / "gait.json").read_text())
-    robot = robot_file.load(ROOT / info["robot"])          # an absolute path stays itself
+    robot = robot_file.load(robot if robot is not None else ROOT / info["robot"])   # an absolute path stays itself
     cols = read_csv(folder / "gait.csv")
     n = len(cols["t"]) // 4
     t_plan = cols["t"][::4]
     theta, thetad, tau = (np.stack([cols[f"{q}_{i}"] for i in (1, 2, 3)], axis=1).reshape(n, 4, 3)
                           for q in ("theta", "thetad", "tau"))
     _, planned = world_feet(cols, info, robot)
-    m, d = S.load("robot")
+    m, d = S.load("robot", models)
     # MuJoCo's position servo is kp (target - q) - kv qdot: its damping acts on the joint's
     # speed, not on the error. Led by kv/kp thetad the target gives kp (theta - q) +
     # kv (thetad - qdot), a PD servo along the plan (without the lead, the damping
@@ -119,12 +123,13 @@ def trot(folder: Path, frames_per_second: float = 0.0, size=(320, 240)) -> tuple
                 np.array([d.site(f"{leg}_foot").xpos.copy() for leg in LEGS]), S.loop_violation(m, d),
                 np.array([S.foot(d, f"{leg}_") for leg in LEGS]))
     start = time.perf_counter()
-    j = 0
+    j, due = 0, 0                     # the plan step under way, the next plan step to sample
     for step in range(steps + 1):
         tk = d.time
         while j + 1 < n and t_plan[j + 1] <= tk + 1e-12:
             j += 1
-        if abs(tk - t_plan[j]) <= 1e-9:
+        if due < n and tk >= t_plan[due] - 1e-9:
+            due = j + 1
             samples.append(sample())
             z, tilt = samples[-1][1][2], samples[-1][2]
             fell |= z < FALL_HEIGHT * info["parameters"]["body_height"] or tilt > FALL_TILT
@@ -146,11 +151,14 @@ def trot(folder: Path, frames_per_second: float = 0.0, size=(320, 240)) -> tuple
     if renderer is not None:
         renderer.close()
     ts = np.array([s[0] for s in samples])
-    idx = np.searchsorted(t_plan, ts - 1e-9)
     F = np.stack([cols[f"foot_{a}"] for a in "xyz"], axis=1).reshape(n, 4, 3)
+
+    def at(v):                        # the plan's (n, 4, 3) at the sample times
+        flat = v.reshape(n, -1)
+        return np.stack([np.interp(ts, t_plan, flat[:, c]) for c in range(flat.shape[1])], axis=1).reshape(-1, 4, 3)
     out = Trot(ts, np.array([s[1] for s in samples]), np.array([s[2] for s in samples]),
-               np.array([s[3] for s in samples]), planned[idx], np.array([s[4] for s in samples]),
-               np.array([s[5] for s in samples]), F[idx], fell, seconds, frames)
+               np.array([s[3] for s in samples]), at(planned), np.array([s[4] for s in samples]),
+               np.array([s[5] for s in samples]), at(F), fell, seconds, frames)
     return out, info
 
 

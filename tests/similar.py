@@ -35,22 +35,24 @@ def leg(s: float) -> dict:
     return d
 
 
-def robot(s: float) -> dict:
+def robot(s: float, scales: dict = ROBOT_SCALES) -> dict:
+    """The robot file at scale s, each key of ``scales`` times s to its power."""
     d = tomllib.loads((ROOT / "geometry" / "robot.toml").read_text())
     d["leg_geometry"] = "leg.toml"
-    for k, power in ROBOT_SCALES.items():
+    for k, power in scales.items():
         d[k] = _times(d[k], s ** power)
     for m in d["mounts"].values():
         m["position"] = _times(m["position"], s)
     return d
 
 
-def write(folder: Path, s: float) -> Path:
-    """folder/leg.toml and folder/robot.toml of the robot similar at scale s; the robot file's path."""
+def write(folder: Path, s: float, scales: dict = ROBOT_SCALES) -> Path:
+    """folder/leg.toml and folder/robot.toml of the robot similar at scale s (the robot
+    file's keys scaled by ``scales``); the robot file's path."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "leg.toml").write_text("".join(f"{k} = {_toml(v)}\n" for k, v in leg(s).items()))
-    r = robot(s)
+    r = robot(s, scales)
     mounts = r.pop("mounts")
     text = "".join(f"{k} = {_toml(v)}\n" for k, v in r.items())
     for name, m in mounts.items():

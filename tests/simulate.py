@@ -395,7 +395,8 @@ class Stand:
 
 def robot_stand(T: float = STAND_SECONDS, folder: Path = GENERATED, every: int = 10,
                 servo: dict | None = None, settings: dict | None = None) -> Stand:
-    """From the keyframe stand, ctrl held: body height, tilt, yaw and loop violation.
+    """From the keyframe stand, ctrl held: body height, tilt, yaw and loop violation,
+    every ``every`` steps and after the last (at the model's timestep, for at least T).
     ``servo``: kp, kv of every servo, ``settings``: timestep, solref, solimp of the
     connects, instead of the model's (the comparisons of docs/simulation.md)."""
     mj = mujoco()
@@ -407,7 +408,7 @@ def robot_stand(T: float = STAND_SECONDS, folder: Path = GENERATED, every: int =
                 m.actuator_gainprm[k, 0], m.actuator_biasprm[k, 1] = servo["kp"], -servo["kp"]
                 m.actuator_biasprm[k, 2] = -servo["kv"]
     reset(m, d, "stand")
-    n = int(round(T / m.opt.timestep))
+    n = math.ceil(T / m.opt.timestep - 1e-6)      # at least T
     body = d.body("body")
 
     def sample():
@@ -419,12 +420,62 @@ def robot_stand(T: float = STAND_SECONDS, folder: Path = GENERATED, every: int =
     start = time.perf_counter()
     for k in range(n):
         mj.mj_step(m, d)
-        if (k + 1) % every == 0:
+        if (k + 1) % every == 0 or k + 1 == n:
             mj.mj_kinematics(m, d)
             out.append(sample())
     sec = time.perf_counter() - start
     a = np.array(out)
     return Stand(a[:, 0], a[:, 1], a[:, 2], a[:, 3], a[:, 4], sec, T)
+
+
+# --- similar robots ------------------------------------------------------------------------------
+#: The robots similar to the default compared (tests/similar.py), at these scales, of two kinds:
+#: "file", tests/similar.py's robot files as they are (the servos' kv times s^3.5), and "similar",
+#: every key of the robot file in its units (kv, a torque per angular speed: s^4 s^(1/2) = s^4.5),
+#: the default robot in other units.
+SIMILAR_SCALES = (0.3, 3.0)
+
+
+def similar_kinds() -> dict:
+    from tests import similar
+    return {"file": similar.ROBOT_SCALES, "similar": similar.ROBOT_SCALES | {"servo_kv": 4.5}}
+
+
+def similar_robot(model, folder: Path, s: float, scales: dict):
+    """tests/similar.py's robot at scale s (the robot file's keys times s to the powers
+    ``scales``) written into ``folder`` with its MuJoCo models, rendered from the default
+    leg's derivation ``model`` (derive.emit.build_model) with its leg's values
+    (derive.mjcf.render's ``geometry``): its Robot."""
+    from derive import mjcf
+    from derive import robot as robot_file
+    from tests import similar
+    folder = Path(folder)
+    r = robot_file.load(similar.write(folder, s, scales))
+    for path, text in mjcf.render(model, r, geometry=r.leg).items():
+        (folder / path).parent.mkdir(parents=True, exist_ok=True)
+        (folder / path).write_text(text)
+    return r
+
+
+def plan_trot(robot: Path, plan: Path) -> Path:
+    """The default trot of the robot file ``robot`` (derive.gait.run, python -m derive
+    gait's plan) into the folder ``plan``."""
+    from derive import gait
+    from derive import robot as robot_file
+    code, _ = gait.run(robot_file.load(robot), gait.Options(), plan, GENERATED)
+    if code:
+        raise RuntimeError(f"derive gait failed for {robot}")
+    return Path(plan)
+
+
+def trot_error(plan: Path, models: Path = GENERATED, robot: Path | None = None):
+    """The trot planned in ``plan`` played on the robot model of ``models`` (tests/gait_sim.py;
+    ``robot``: its robot file, for the servos' gains, default the plan's): (the body's
+    speed after the ramp over the commanded - 1, the Trot)."""
+    from tests import gait_sim
+    tr, info = gait_sim.trot(Path(plan), models=models, robot=robot)
+    p = info["parameters"]
+    return tr.speed(p["ramp_cycles"] * p["period"]) / p["speed"] - 1, tr
 
 
 def render_robot(path: Path, folder: Path = GENERATED, width: int = 960, height: int = 720) -> None:
