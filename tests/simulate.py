@@ -623,8 +623,51 @@ def _section(r: dict) -> str:
     for label, s in r["servos"]:
         lines.append(f"| {label} | {1e3 * s.drift:.3f} mm | {s.tilt.max():.1e} rad | {np.abs(s.yaw).max():.1e} rad | "
                      f"{1e3 * s.violation.max():.2e} mm |")
+    lines += ["", f"Similar robots (tests/similar.py: lengths times s, masses s^3, inertias s^5, the robot file's "
+              f"torques s^4), {STAND_SECONDS:g} s standing from stand with ctrl held, and the default trot "
+              "(python -m derive gait's plan, in the robot's units) played on each (tests/gait_sim.py); "
+              "lengths in the robot's l1 + l2:", "",
+              "| robot | timestep | body height drift | largest tilt | loop violation | trot: speed against the "
+              "command |", "|---|---|---|---|---|---|"]
+    for label, v in r["similar"]:
+        lines.append(f"| {label} | {1e3 * v['timestep']:.4g} ms | {v['drift']:.3e} | {v['tilt']:.1e} rad | "
+                     f"{v['violation']:.2e} | {100 * v['trot']:+.2f} % |")
     lines += [""] + [f"![{n}](simulation/{n})" for n in r["figures"]]
     return "\n".join(lines)
+
+
+def similar_figures(stand: Stand) -> list:
+    """The default robot (its ``stand``) and the similar ones (SIMILAR_SCALES, both kinds of
+    similar_kinds), standing and trotting: (label, figures) each, lengths over l1 + l2."""
+    import tempfile
+
+    from derive import emit
+    from derive import geometry as geo
+    from derive import robot as robot_file
+    model = emit.build_model(geo.load(ROOT / "geometry" / "default.toml"))
+    labels = {"file": "tests/similar.py's (kv s^3.5)", "similar": "every key in its units (kv s^4.5)"}
+    out = []
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+
+        def row(label, folder, path, st, plan):
+            robot = robot_file.load(path)
+            L = robot.leg.l1 + robot.leg.l2
+            err, _ = trot_error(plan, folder, path)
+            out.append((label, {"timestep": load("robot", folder)[0].opt.timestep, "drift": st.drift / L,
+                                "tilt": float(st.tilt.max()), "violation": float(st.violation.max()) / L,
+                                "trot": err}))
+        path = ROOT / "geometry" / "robot.toml"
+        row("the default robot, s = 1", GENERATED, path, stand, plan_trot(path, tmp / "gait1"))
+        for s in SIMILAR_SCALES:
+            plan = None
+            for kind, scales in similar_kinds().items():
+                folder = tmp / f"{kind}{s:g}"
+                similar_robot(model, folder, s, scales)
+                plan = plan or plan_trot(folder / "robot.toml", tmp / f"gait{s:g}")    # the plan does not read kv
+                row(f"s = {s:g}, {labels[kind]}", folder, folder / "robot.toml",
+                    robot_stand(STAND_SECONDS, folder=folder), plan)
+    return out
 
 
 def main() -> int:
@@ -679,6 +722,10 @@ def main() -> int:
     r["servo_seconds"] = 12.0
     r["servos"] = [(label, robot_stand(12.0, servo=servo, settings=settings, every=50))
                    for label, servo, settings in STANDS]
+
+    r["similar"] = similar_figures(stand)
+    for label, v in r["similar"]:
+        print(f"{label}: drift {v['drift']:.3e} (l1 + l2), tilt {v['tilt']:.1e} rad, trot {100 * v['trot']:+.2f} %")
 
     r["figures"] = _plots(dyn, stand)
     render_robot(FIGURES / "robot.png")
