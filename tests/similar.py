@@ -3,8 +3,8 @@ geometry/default.toml) at a scale s: every length of the leg times s, its masses
 times s^3 and inertias times s^5 (g as it is); the robot file's body size, mounts,
 stand height and foot radius times s, its mass times s^3, the motors' stall torque
 times s^4 (a torque goes as m g L), their no-load speed times s^-1/2 (a time as
-sqrt(L / g)), the servos' gains kp times s^4 and kv times s^3.5 (the same torque
-per angle and per angular speed)."""
+sqrt(L / g)), the servos' gains kp times s^4 and kv times s^4.5 (the same torque
+per angle and per angular speed: a torque s^4 per an angular speed s^-1/2)."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 LENGTHS, MASSES, INERTIAS = ("b", "p", "l1", "l2", "leg", "d1", "d2", "dp"), ("m1", "m2", "mp"), ("i1", "i2", "ip")
 ROBOT_SCALES = {"body_size": 1, "stand_height": 1, "foot_radius": 1, "mass": 3, "stall_torque": 4,
-                "no_load_speed": -0.5, "servo_kp": 4, "servo_kv": 3.5, "friction": 0}
+                "no_load_speed": -0.5, "servo_kp": 4, "servo_kv": 4.5, "friction": 0}
 
 
 def power(key: str) -> int:
@@ -46,10 +46,11 @@ def leg(s: float) -> dict:
     return d
 
 
-def robot(s: float) -> dict:
+def robot(s: float, scales: dict = ROBOT_SCALES) -> dict:
+    """The robot file at scale s, each key of ``scales`` times s to its power."""
     d = tomllib.loads((ROOT / "geometry" / "robot.toml").read_text())
     d["leg_geometry"] = "leg.toml"
-    for k, power in ROBOT_SCALES.items():
+    for k, power in scales.items():
         d[k] = _times(d[k], s ** power)
     for m in d["mounts"].values():
         m["position"] = _times(m["position"], s)
@@ -61,12 +62,13 @@ def leg_text(s: float) -> str:
     return "".join(f"{k} = {_toml(v)}\n" for k, v in leg(s).items())
 
 
-def write(folder: Path, s: float) -> Path:
-    """folder/leg.toml and folder/robot.toml of the robot similar at scale s; the robot file's path."""
+def write(folder: Path, s: float, scales: dict = ROBOT_SCALES) -> Path:
+    """folder/leg.toml and folder/robot.toml of the robot similar at scale s (the robot
+    file's keys scaled by ``scales``); the robot file's path."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "leg.toml").write_text(leg_text(s))
-    r = robot(s)
+    r = robot(s, scales)
     mounts = r.pop("mounts")
     text = "".join(f"{k} = {_toml(v)}\n" for k, v in r.items())
     for name, m in mounts.items():

@@ -173,8 +173,12 @@ ROBOT_EDGES = [
 @pytest.mark.parametrize("key, good, bad, named, words", ROBOT_EDGES,
                          ids=[f"{e[3]}-{k}" for k, e in enumerate(ROBOT_EDGES)])
 def test_robot_edge(key, good, bad, named, words):
-    r = robot(**{key: good})
-    assert r.mass > 0
+    try:
+        r = robot(**{key: good})
+        assert r.mass > 0
+    except rob.RobotError as e:     # a stricter rule: the default leg stands inside its stroke
+        assert named in ("stand_height", "mounts.fl.position[2]") and e.key == "stand_height" \
+            and "inside its stroke" in e.rule, str(e)
     with pytest.raises(rob.RobotError) as exc:
         robot(**{key: bad})
     e = exc.value

@@ -128,20 +128,23 @@ def test_models_of_a_leg_without_mass_or_gravity_load(tmp_path):
     """Masses and moments of inertia of 0 (a leg without mass, as derive jump --massless
     uses) give MuJoCo models that load: MuJoCo refuses a moving body whose mass or
     moment is below mjMINVAL, so those parts get derive.mjcf's MUJOCO_MIN_MASS and
-    MUJOCO_MIN_INERTIA. And with g = 0 the robot stands on its feet though they carry
+    MUJOCO_MIN_INERTIA (in the leg's units). And with g = 0 the robot stands on its feet though they carry
     no weight (the stand's check of the feet's support takes their shares of any weight)."""
     import mujoco
     from derive import mjcf
     text = checks.edited(DEFAULT, m1="0.0", m2="0.0", mp="0.0", i1="0.0", i2="0.0", ip="[0.0, 0.0, 0.0]", g="0.0")
     r = run(tmp_path, text, ROBOT)
     assert r.returncode == 0, r.stderr
+    from derive import geometry
+    leg = geometry.parse(text)
+    least_mass, least_moment = mjcf.MUJOCO_MIN_MASS.of(leg), mjcf.MUJOCO_MIN_INERTIA.of(leg)
     for name in ("leg", "robot"):
         m = mujoco.MjModel.from_xml_path(str(tmp_path / "out" / "mujoco" / f"{name}.xml"))
         parts = [b for b in range(m.nbody) if re.search(r"(^|_)(lower_\d|upper_\d|platform)$", m.body(b).name)]
         assert len(parts) == 7 * (4 if name == "robot" else 1), name
         for b in parts:
-            assert m.body_mass[b] == mjcf.MUJOCO_MIN_MASS, (name, m.body(b).name)
-            assert m.body_inertia[b].min() == mjcf.MUJOCO_MIN_INERTIA, (name, m.body(b).name)
+            assert m.body_mass[b] == pytest.approx(least_mass, rel=1e-9), (name, m.body(b).name)
+            assert m.body_inertia[b].min() == pytest.approx(least_moment, rel=1e-9), (name, m.body(b).name)
         assert np.all(m.opt.gravity == 0)
         if name == "robot":
             assert m.body("body").mass[0] == pytest.approx(9.9)
