@@ -89,7 +89,7 @@ def main(argv=None) -> int:
     if args.command == "jump":
         return jump_command(args)
 
-    from .emit import VerificationError, generate
+    from .generation import VerificationError, generate
     from .geometry import GeometryError, load
 
     if args.command in ("list", "show"):

@@ -1,4 +1,4 @@
-"""Emission: the one place where derived expressions become files.
+"""Emission: derived expressions as C text and CasADi functions.
 
 * :class:`CPrinter` prints SymPy expressions as C99 for a chosen scalar type
   (no ``pow(x, 2)``, no integer division, one literal per numeric coefficient);
@@ -6,26 +6,18 @@
 * :func:`c_kernel` runs CSE over a :class:`~derive.program.Program` and returns the
   C statements block by block, with the derivation's names kept.
 * :func:`casadi_function` evaluates the same program steps on CasADi SX symbols.
-* :func:`generate` renders the Jinja2 templates, saves the CasADi functions and
-  writes everything to the output folder atomically.
+* :func:`render_c`, :func:`manifest` and :func:`render_report` fill the templates
+  (derive/templating.py); derive/generation.py writes the files.
 """
 
 from __future__ import annotations
 
-import functools
-import gc
 import json
 import math
-import os
-import time
-import shutil
-import tempfile
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 import sympy as sp
-from jinja2 import Environment, FileSystemLoader, StrictUndefined, pass_context
 from sympy.printing.c import C99CodePrinter
 
 from . import api
@@ -36,12 +28,7 @@ from . import velocity as vel
 from .geometry import PARAM_NAMES, PARAMETERS, UNITS, Geometry
 from .program import THRESHOLDS, Block, Program
 from .robot import LEGS
-
-ROOT = Path(__file__).resolve().parent.parent
-TEMPLATES = ROOT / "templates"
-MARKER = "manifest.json"          # present in every folder that generate() wrote
-# Written into the output folder by other tools (make firmware), kept across generations.
-PRESERVED = ("firmware-report.md",)
+from .templating import geometry_context, render, signature
 
 
 # --- C printing -----------------------------------------------------------------
@@ -990,65 +977,6 @@ def default_initializer(g: Geometry, printer: "CPrinter") -> list[str]:
     return [f"{d + ',':<30} /* [{prm.unit}] */" for d, prm in zip(designated(g, printer), PARAMETERS)]
 
 
-def _fmt_angles(a) -> str:
-    return ", ".join(repr(float(v)).removesuffix(".0") if float(v).is_integer() else repr(float(v)) for v in a)
-
-
-def _via_pointer(blocks: list[CBlock]) -> list[CBlock]:
-    """Blocks that read the shared steps of a local struct, reading them through a
-    pointer ``core`` instead."""
-    return [b.via(b.fields, "core->") for b in blocks]
-
-
-def signature(head: str, args: list, width: int = 110) -> str:
-    """``head(arg, arg, ...)`` wrapped after ``width`` columns, continued under the first argument."""
-    lines, line = [], head + "("
-    for k, a in enumerate(args):
-        piece = a + (", " if k + 1 < len(args) else ")")
-        if len(line) + len(piece.rstrip()) > width and not line.endswith("("):
-            lines.append(line.rstrip())
-            line = " " * (len(head) + 1)
-        line += piece
-    return "\n".join(lines + [line])
-
-
-def _checked_by(blocks: list[CBlock], kernel: CKernel) -> list[CBlock]:
-    """Blocks without the guards that ``kernel`` (run before them) checks already."""
-    done = {b.guard for b in kernel.blocks if b.guard is not None}
-    return [b for b in blocks if b.guard is None or b.guard not in done]
-
-
-@pass_context
-def _offsetof(context, fld: str) -> str:
-    return f"offsetof({context['pfx']}_geometry, {fld})"
-
-
-@functools.lru_cache(maxsize=None)
-def _environment() -> Environment:
-    """The templates' environment (strict: an undefined name is an error), one per
-    process so that each template is compiled once for both builds."""
-    env = Environment(loader=FileSystemLoader(str(TEMPLATES)), undefined=StrictUndefined,
-                      trim_blocks=True, lstrip_blocks=True, keep_trailing_newline=True)
-    env.filters["via_pointer"] = _via_pointer
-    env.filters["checked_by"] = _checked_by
-    env.filters["dim"] = lambda d: f"[{d}]"
-    env.filters["offsetof"] = _offsetof
-    env.globals["signature"] = signature
-    return env
-
-
-def _render(template: str, **ctx) -> str:
-    """Render one template; no trailing blanks."""
-    text = _environment().get_template(template).render(**ctx)
-    return "\n".join(line.rstrip() for line in text.split("\n"))
-
-
-def _geometry_context(g: Geometry) -> dict:
-    """What the banners and headers say about the geometry."""
-    return {"source": g.source, "sha256": g.sha256, "limb_angles": _fmt_angles(g.limb_angles_deg),
-            "platform_angles": _fmt_angles(g.platform_angles_deg)}
-
-
 def trig_context(printer: CPrinter) -> dict:
     """The own sin/cos/atan2's constants (derive/elementary.py), printed for one build."""
     k = elementary.kernels(printer.scalar)
@@ -1279,7 +1207,7 @@ def robot_initializer(model: Model, robot, printer: "CPrinter") -> list[str] | N
 
 def render_c(model: Model, robot=None) -> dict[str, str]:
     g = model.geometry
-    gctx = _geometry_context(g)
+    gctx = geometry_context(g)
     JF = [str(s) for s in model.programs["foot_newton"][1]["J"]]
     JX = [str(s) for s in model.programs["fk_newton"][1]["J"]]
     JV = [str(s) for s in model.programs["jacobian"][1]["J"]]
@@ -1314,7 +1242,7 @@ def render_c(model: Model, robot=None) -> dict[str, str]:
                    MULTIPLIERS_ONLY=dyn.MULTIPLIERS_ONLY, FOOT_FORCE_ONLY=dyn.FOOT_FORCE_ONLY, **sc)
         for name in ("pmleg.h", "pmleg.c"):
             target = sc["header"] if name.endswith(".h") else sc["source"]
-            out[f"c/{target}"] = _render(name + ".jinja", **ctx)
+            out[f"c/{target}"] = render(name + ".jinja", **ctx)
     return out
 
 
@@ -1472,165 +1400,9 @@ def render_report(model: Model, figures: bool = True) -> str:
         groups[q.section].append(q)
     audit = [e for which in ("kinematics", "velocity", "mass centres", "dynamics") for e in rq.audit(which=which)]
     G = dyn.constraints(kin.Kinematics(kin.Layout.of(model.geometry))).jacobian(dyn.Q)
-    return _render("DERIVATION.md.jinja", geometry=_geometry_context(model.geometry), audit=audit,
+    return render("DERIVATION.md.jinja", geometry=geometry_context(model.geometry), audit=audit,
                    sections=qmod.SECTIONS, groups=groups, figures=figures,
                    newton=NEWTON | {"tol": SCALARS["double"]["newton_tol"]},
                    g_nonzero=sum(1 for v in G if not v.is_number),
                    mq_nonzero=sum(1 for v in dyn.generalised_inertia(qmod.energies(kin.Layout.of(model.geometry)))
                                   if v != 0))
-
-
-class VerificationError(RuntimeError):
-    """The written files failed their verification; nothing was moved into place."""
-
-
-def _write(folder: Path, files: dict) -> None:
-    for rel, text in files.items():
-        path = folder / rel
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(text)
-
-
-def _report(model: Model, folder: Path, figures: bool) -> dict:
-    """DERIVATION.md into ``folder`` (``figures``: it shows them); returns its seconds."""
-    t = time.perf_counter()
-    _write(folder, {"DERIVATION.md": render_report(model, figures)})
-    return {"seconds": {"report": time.perf_counter() - t}}
-
-
-def _figures(model: Model | KinematicModel, folder: Path) -> dict:
-    """The figures of merit and the figures (derive/plots.py) into ``folder``; returns
-    the figures of merit and their seconds."""
-    from . import plots
-    t = time.perf_counter()
-    merit = plots.figures(model, folder / "figures")
-    _write(folder, {"figures/summary.json": json.dumps(merit, indent=2) + "\n"})
-    return {"merit": merit, "seconds": {"figures": time.perf_counter() - t}}
-
-
-class Forked:
-    """``work(*args)`` in a forked process (beside the main one, on the other core):
-    ``wait()`` returns its result or raises its error here (a RuntimeError naming
-    ``what``, by default the work's name); ``stop()`` ends it. make generate draws
-    the figures and writes the report so; tests/verification.py checks the dynamics."""
-
-    def __init__(self, work, *args, what: str | None = None):
-        import multiprocessing
-        self.what = what or work.__name__.strip("_")
-        ctx = multiprocessing.get_context("fork")
-        self.receive, send = ctx.Pipe(duplex=False)
-
-        def child():
-            import traceback
-            try:
-                send.send(("ok", work(*args)))
-            except BaseException as exc:               # noqa: BLE001 (reported to the parent)
-                send.send(("error", f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}"))
-            finally:
-                send.close()
-        self.proc = ctx.Process(target=child, daemon=True)
-        gc.freeze()          # the child's garbage collector leaves what both share alone: fewer pages copied
-        self.proc.start()
-        gc.unfreeze()
-        send.close()
-
-    def wait(self):
-        try:
-            kind, value = self.receive.recv()
-        except EOFError:
-            kind, value = "error", f"its process died (exit code {self.proc.exitcode})"
-        self.proc.join()
-        if kind != "ok":
-            raise RuntimeError(f"{self.what}: {value}")
-        return value
-
-    def stop(self) -> None:
-        if self.proc.is_alive():
-            self.proc.terminate()
-        self.proc.join()
-
-
-def generate(geometry: Geometry, out_dir: str | Path, figures: bool = True, verify=None, parallel: bool = True,
-             robot=None) -> dict:
-    """Derive, render and write everything for ``geometry`` into ``out_dir``.
-
-    All files are first written to a fresh folder beside ``out_dir`` and, if
-    ``verify`` is given, checked there (``verify(folder)`` returns whether every
-    check passed); only when everything succeeded is the folder moved into place,
-    so a failed generation or verification leaves ``out_dir`` exactly as it was.
-    An existing ``out_dir`` must be empty or a previous output (it holds
-    manifest.json): nothing else is ever replaced. With ``parallel``, the figures
-    are drawn in a second process from the kinematics (kinematic_model) while the
-    rest is derived, and the report is written in another while the C and CasADi
-    are written and verified. The MuJoCo models (derive/mjcf.py): mujoco/leg.xml,
-    and mujoco/robot.xml for ``robot`` (a derive.robot.Robot whose legs are
-    ``geometry``); a geometry or robot they reject raises, and nothing is written.
-    Returns the model, the functions, the figures of merit and the seconds of each
-    part (``seconds``).
-    """
-    out_dir = Path(out_dir)
-    if out_dir.exists() and any(out_dir.iterdir()) and not (out_dir / MARKER).is_file():
-        raise FileExistsError(f"{out_dir} is not empty and holds no {MARKER}: refusing to replace it")
-    t0 = time.perf_counter()
-    first = kinematic_model(geometry)
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.new-", dir=out_dir.parent))
-    drawing = writing = None
-    try:
-        if parallel and figures:
-            drawing = Forked(_figures, first, tmp)
-        model = build_model(geometry, first)
-        seconds = {"derivation": time.perf_counter() - t0}
-        from . import mjcf
-        t = time.perf_counter()
-        mujoco_files = mjcf.render(model, robot)
-        seconds["mujoco"] = time.perf_counter() - t
-        if parallel:
-            writing = Forked(_report, model, tmp, figures)
-        t = time.perf_counter()
-        files = render_c(model, robot)
-        from . import package
-        files |= package.render(geometry)          # c/CMakeLists.txt, c/library.json
-        files[MARKER] = manifest(model, robot)
-        files |= mujoco_files
-        _write(tmp, files)
-        if hasattr(verify, "prepare"):           # e.g. compile what it will check, meanwhile
-            verify.prepare(tmp)
-        cas = casadi_functions(model)
-        (tmp / "casadi").mkdir(exist_ok=True)
-        for name, f in sorted(cas.items()):
-            f.save(str(tmp / "casadi" / f"{name}.casadi"))
-        seconds["emission"] = time.perf_counter() - t
-        if verify is not None:
-            t = time.perf_counter()
-            ok = verify(tmp)
-            seconds["verification"] = time.perf_counter() - t
-            if not ok:
-                raise VerificationError("the generated code failed its verification (the FAILED lines above)")
-        t = time.perf_counter()
-        done = writing.wait() if writing else _report(model, tmp, figures)
-        writing = None
-        drawn = {"merit": None, "seconds": {}}
-        if figures:
-            drawn = drawing.wait() if drawing else _figures(model, tmp)
-        drawing = None
-        seconds |= done["seconds"] | drawn["seconds"]
-        seconds["waited for report and figures" if parallel else "report and figures"] = time.perf_counter() - t
-        merit = drawn["merit"]
-        for name in PRESERVED:
-            if (out_dir / name).is_file():
-                shutil.copy2(out_dir / name, tmp / name)
-        old = None
-        if out_dir.exists():
-            old = out_dir.parent / f".{out_dir.name}.old-{os.getpid()}"
-            out_dir.rename(old)
-        tmp.rename(out_dir)
-        if old is not None:
-            shutil.rmtree(old)
-    except BaseException:
-        for second in (drawing, writing):         # they write into tmp: end them first
-            if second is not None:
-                second.stop()
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return {"model": model, "functions": c_functions(model), "merit": merit, "seconds": seconds}

@@ -32,6 +32,7 @@ import math
 import numpy as np
 
 from . import kinematics as kin
+from . import templating
 from .motion import rot_x, rot_y, rot_z
 from .geometry import Geometry, GeometryError
 from .robot import LEGS, Robot, RobotError
@@ -208,13 +209,12 @@ def _common(g: Geometry) -> dict:
 
 def leg_xml(model, banner: dict) -> str:
     """generated/mujoco/leg.xml: the leg on a fixed base, keyframe ``home``."""
-    from .emit import _render
     g = model.geometry
     x = home(model)
     st = _assembles(model, x, f"the home pose x = ({x[0]:.6g} m, 0, 0)", g.source, "l1, l2, b, p")
     tau = static_torques(model, x, np.zeros(3))[0]
     key = {"qpos": vec(*st.qpos(0)), "ctrl": vec(*tau, *st.theta[0]), "z": num(x[0])}
-    return _render("leg.xml.jinja", banner=banner, leg=_leg_bodies(g, "", LEG_FOOT_RADIUS, None),
+    return templating.render("leg.xml.jinja", banner=banner, leg=_leg_bodies(g, "", LEG_FOOT_RADIUS, None),
                    servo={k: num(v) for k, v in LEG_SERVO.items()}, torque_range=None,
                    key=key, **_common(g))
 
@@ -264,7 +264,6 @@ def stand(model, r: Robot) -> list[dict]:
 def robot_xml(model, r: Robot, banner: dict) -> str:
     """generated/mujoco/robot.xml: the body on a free joint, four legs, the ground,
     keyframe ``stand``."""
-    from .emit import _render
     g = r.leg
     held = stand(model, r)
     friction = vec(r.friction, 0.005, 0.0001)
@@ -281,7 +280,7 @@ def robot_xml(model, r: Robot, banner: dict) -> str:
     qpos = [0.0, 0.0, r.stand_height, 1.0, 0.0, 0.0, 0.0] + [v for leg in held for v in leg["qpos"]]
     ctrl = [v for leg in held for v in list(leg["tau"]) + list(leg["theta"])]
     lim = num(r.stall_torque)
-    return _render("robot.xml.jinja", banner=banner, legs=legs, body=body,
+    return templating.render("robot.xml.jinja", banner=banner, legs=legs, body=body,
                    servo={"kp": num(r.servo_kp), "kv": num(r.servo_kv)}, torque_range=f"-{lim} {lim}",
                    friction=friction,
                    key={"qpos": vec(*qpos), "ctrl": vec(*ctrl)}, **_common(g))

@@ -2,6 +2,7 @@
 derivation says (evaluated line by line in Python), and unsupported input fails."""
 
 import math
+from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
@@ -11,6 +12,7 @@ from derive import emit, geometry
 from derive import kinematics as kin
 from derive.emit import CPrinter, UnsupportedError
 
+ROOT = Path(__file__).resolve().parent.parent
 a, b, c = sp.symbols("a b c", positive=True)
 FUNCS = dict(sqrt=math.sqrt, atan2=math.atan2, pmleg_atan2=math.atan2, cos=math.cos, sin=math.sin, fabs=abs, fmax=max, atan=math.atan,
              pmleg_sq=lambda v: v * v, pmleg_sincos=lambda v: SimpleNamespace(sin=math.sin(v), cos=math.cos(v)))
@@ -67,7 +69,7 @@ def test_every_kernel_line_by_line():
     """Each emitted statement of every C kernel (the shared core levels it calls,
     then its own), evaluated in order, reproduces the derivation's value of every
     named step at a sample point."""
-    g = geometry.load(emit.ROOT / "geometry" / "default.toml")
+    g = geometry.load(ROOT / "geometry" / "default.toml")
     model = emit.build_model(g)
     env0 = {str(s): v for s, v in zip(kin.PARAMS, g.params())}
     sample = {"z": -0.3, "psi_x": 0.2, "psi_y": -0.1, "xd_z": 0.1, "xd_psi_x": 0.3, "xd_psi_y": -0.2,
@@ -135,7 +137,7 @@ def test_core_levels_store_each_field_once(source):
     """Every field of the core struct is written by exactly one level function, once
     (right after its statement in the levels that store early, else at the end)."""
     import re
-    text = (emit.ROOT / "generated" / "c" / source).read_text()
+    text = (ROOT / "generated" / "c" / source).read_text()
     pfx = "pmlegf" if "f32" in source else "pmleg"
     struct = re.search(r"typedef struct %s_core \{(.*?)\} %s_core;" % (pfx, pfx), text, re.S).group(1)
     fields = re.findall(r"\b(\w+)\b(?=[,;])", struct)
@@ -156,7 +158,7 @@ def test_sources_refuse_non_ieee_builds(flag):
     with a message naming the flag, and the plain build passes."""
     import subprocess
     for source in ("pmleg.c", "pmleg_f32.c"):
-        path = emit.ROOT / "generated" / "c" / source
+        path = ROOT / "generated" / "c" / source
         bad = subprocess.run(["gcc", "-std=c99", flag, "-fsyntax-only", str(path)], capture_output=True, text=True)
         assert bad.returncode != 0 and "needs IEEE arithmetic" in bad.stderr
         good = subprocess.run(["gcc", "-std=c99", "-fsyntax-only", str(path)], capture_output=True, text=True)

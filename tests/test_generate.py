@@ -65,16 +65,16 @@ def test_refuses_foreign_folder(tmp_path):
 
 def test_failed_generation_leaves_folder_as_it_was(tmp_path, monkeypatch):
     """A failure after derivation started (here: in rendering) changes nothing."""
-    from derive import emit, geometry
+    from derive import generation, geometry
     out = tmp_path / "out"
     assert generate(ROOT / "geometry" / "default.toml", out).returncode == 0
     before = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
 
     def broken(model):
         raise RuntimeError("template exploded")
-    monkeypatch.setattr(emit, "casadi_functions", broken)
+    monkeypatch.setattr(generation, "casadi_functions", broken)
     with pytest.raises(RuntimeError):
-        emit.generate(geometry.load(ROOT / "geometry" / "default.toml"), out)
+        generation.generate(geometry.load(ROOT / "geometry" / "default.toml"), out)
     after = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
     assert after == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]      # no temporary left behind
@@ -83,7 +83,7 @@ def test_failed_generation_leaves_folder_as_it_was(tmp_path, monkeypatch):
 def test_failed_figures_leave_folder_as_it_was(tmp_path, monkeypatch):
     """The figures are drawn in a second process while the rest is derived: its
     failure is raised here, with its message, and changes nothing."""
-    from derive import emit, geometry, plots
+    from derive import generation, geometry, plots
     out = tmp_path / "out"
     assert generate(ROOT / "geometry" / "default.toml", out).returncode == 0
     before = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
@@ -92,7 +92,7 @@ def test_failed_figures_leave_folder_as_it_was(tmp_path, monkeypatch):
         raise RuntimeError("plot exploded")
     monkeypatch.setattr(plots, "figures", broken)
     with pytest.raises(RuntimeError, match="figures: RuntimeError: plot exploded"):
-        emit.generate(geometry.load(ROOT / "geometry" / "default.toml"), out)
+        generation.generate(geometry.load(ROOT / "geometry" / "default.toml"), out)
     after = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
     assert after == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]      # no temporary left behind

@@ -193,21 +193,21 @@ def test_wrong_casadi_fails_the_check(ctx, generated, function):
 def test_failed_verification_writes_nothing(tmp_path, monkeypatch, capsys):
     """A wrong expression found by the verification: the generator names the function,
     the check and the figure, and the output folder stays as it was."""
-    from derive import emit, geometry
+    from derive import generation, geometry
     out = tmp_path / "out"
     r = subprocess.run([sys.executable, "-m", "derive", "generate", "--geometry", "geometry/default.toml", "--out",
                         str(out), "--no-figures", "--no-verify", "--quiet"], cwd=ROOT, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     before = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
-    render = emit.render_c
+    render = generation.render_c
 
     def wrong(model, robot=None):
         files = render(model, robot)
         files["c/pmleg.c"] = mutate(files["c/pmleg.c"], "J_12", "double", rel=1e-6)
         return files
-    monkeypatch.setattr(emit, "render_c", wrong)
-    with pytest.raises(emit.VerificationError):
-        emit.generate(geometry.load(ROOT / "geometry" / "default.toml"), out, figures=False, verify=V.verify)
+    monkeypatch.setattr(generation, "render_c", wrong)
+    with pytest.raises(generation.VerificationError):
+        generation.generate(geometry.load(ROOT / "geometry" / "default.toml"), out, figures=False, verify=V.verify)
     printed = capsys.readouterr().out
     assert re.search(r"FAILED: pmleg_jacobian, J vs reference derivative \(rel\.\), C double: \S+ <= 1e-09", printed)
     after = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}

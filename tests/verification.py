@@ -972,7 +972,7 @@ def checked(ctx: Context, split: bool = False) -> list[Row]:
     (the same points, references and libraries), the rows in the same order."""
     if not split:
         return run(ctx)
-    from derive.emit import Forked
+    from derive.forked import Forked
     dynamics = Forked(run, ctx, DYNAMICS.__contains__, what="the dynamics' checks")
     try:
         rows = run(ctx, lambda name: name not in DYNAMICS) + dynamics.wait()
