@@ -249,8 +249,9 @@ def inspect(args) -> int:
     import sympy as sp
 
     from . import quantities as qmod
-    from .emit import CPrinter, build_model, c_kernel
+    from .c_printer import CPrinter, c_kernel
     from .geometry import GeometryError, load
+    from .model import build_model
     try:
         model = build_model(load(args.geometry))
     except GeometryError as exc:

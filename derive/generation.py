@@ -8,11 +8,12 @@ import json
 import time
 from pathlib import Path
 
-from . import mjcf, package
-from .emit import KinematicModel, Model, build_model, c_functions, casadi_functions, kinematic_model, manifest, \
-    render_c, render_report
+from . import derivation_report, manifest, mjcf, package
+from .c_source import render_c
+from .casadi_builder import casadi_functions
 from .forked import Forked
 from .geometry import Geometry
+from .model import KinematicModel, Model, build_model, c_functions, kinematic_model
 from .staging import MARKER, Staging, check_replaceable, write
 
 
@@ -23,7 +24,7 @@ class VerificationError(RuntimeError):
 def _report(model: Model, folder: Path, figures: bool) -> dict:
     """DERIVATION.md into ``folder`` (``figures``: it shows them); returns its seconds."""
     t = time.perf_counter()
-    write(folder, {"DERIVATION.md": render_report(model, figures)})
+    write(folder, {"DERIVATION.md": derivation_report.render(model, figures)})
     return {"seconds": {"report": time.perf_counter() - t}}
 
 
@@ -75,7 +76,7 @@ def generate(geometry: Geometry, out_dir: str | Path, figures: bool = True, veri
         t = time.perf_counter()
         files = render_c(model, robot)
         files |= package.render(geometry)          # c/CMakeLists.txt, c/library.json
-        files[MARKER] = manifest(model, robot)
+        files[MARKER] = manifest.render(model, robot)
         files |= mujoco_files
         write(tmp, files)
         if hasattr(verify, "prepare"):           # e.g. compile what it will check, meanwhile

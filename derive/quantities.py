@@ -1,6 +1,6 @@
 """Every named quantity of the derivation, in the order of DERIVATION.md.
 
-Pure: a Model (derive.emit.build_model) in, a list of Quantity out. Each entry
+Pure: a Model (derive.model.build_model) in, a list of Quantity out. Each entry
 holds the SymPy expression the code uses (as one named step: in terms of the
 named intermediates before it), the C function and CasADi file that implement it,
 and, for the quantities defined in generic coordinates (energies, Lagrange

@@ -108,8 +108,9 @@ def test_type3_found_at_large_tilt_only(checker, merit):
 @pytest.fixture(scope="module")
 def model():
     from pathlib import Path
-    from derive import emit, geometry
-    return emit.build_model(geometry.load(Path(__file__).resolve().parent.parent / "geometry" / "default.toml"))
+    from derive import geometry
+    from derive.model import build_model
+    return build_model(geometry.load(Path(__file__).resolve().parent.parent / "geometry" / "default.toml"))
 
 
 @pytest.fixture(scope="module")

@@ -1,5 +1,6 @@
-"""The C printer and per-block CSE: printed statements compute what the
-derivation says (evaluated line by line in Python), and unsupported input fails."""
+"""The C printer and per-block CSE (derive/c_printer.py) and the model's plan of the C
+(derive/model.py): printed statements compute what the derivation says (evaluated
+line by line in Python), and unsupported input fails."""
 
 import math
 from pathlib import Path
@@ -8,9 +9,11 @@ from types import SimpleNamespace
 import pytest
 import sympy as sp
 
-from derive import emit, geometry
+from derive import geometry
 from derive import kinematics as kin
-from derive.emit import CPrinter, UnsupportedError
+from derive import model as mdl
+from derive.c_printer import CPrinter, c_kernel
+from derive.emit import LEVELS, UnsupportedError
 
 ROOT = Path(__file__).resolve().parent.parent
 a, b, c = sp.symbols("a b c", positive=True)
@@ -49,7 +52,7 @@ def test_sin_and_cos_of_one_angle_are_one_call():
     prog.define("ca", sp.cos(a))
     prog.define("sa", sp.sin(a))
     prog.define("sb", sp.sin(b))
-    lines = [line for line, _ in emit.c_kernel(prog).blocks[0].statements(CPrinter())]
+    lines = [line for line, _ in c_kernel(prog).blocks[0].statements(CPrinter())]
     assert sum("pmleg_sincos(a)" in line for line in lines) == 1
     assert sum("pmleg_sincos(b)" in line for line in lines) == 1
     env = {"a": 0.7, "b": -2.5}
@@ -70,7 +73,7 @@ def test_every_kernel_line_by_line():
     then its own), evaluated in order, reproduces the derivation's value of every
     named step at a sample point."""
     g = geometry.load(ROOT / "geometry" / "default.toml")
-    model = emit.build_model(g)
+    model = mdl.build_model(g)
     env0 = {str(s): v for s, v in zip(kin.PARAMS, g.params())}
     sample = {"z": -0.3, "psi_x": 0.2, "psi_y": -0.1, "xd_z": 0.1, "xd_psi_x": 0.3, "xd_psi_y": -0.2,
               "xdd_z": 1.0, "xdd_psi_x": 2.0, "xdd_psi_y": 0.5, "F_x": 0.02, "F_y": -0.03, "F_z": -0.5,
@@ -107,19 +110,19 @@ def test_shared_steps_must_be_the_levels_own():
     core = Program("core", list(kin.X), kin.PARAMS)
     core.block("task-angle trigonometry", level="pose")
     core.define("c_x", sp.cos(kin.psi_x))
-    levels = emit._level_of_steps(core)
+    levels = mdl.level_of_steps(core)
     same = Program("f", list(kin.X), kin.PARAMS)
     same.block("own work")
     c = same.define("c_x", sp.cos(kin.psi_x))
     same.define("w", 2 * c)
-    _, own = emit._split(same, ("pose",), core, levels)
+    _, own = mdl.split_blocks(same, ("pose",), core, levels)
     assert [s.name for blk in own for s, _ in blk.steps] == ["w"]
     other = Program("g", list(kin.X), kin.PARAMS)
     other.block("own work")
     other.define("c_x", sp.sin(kin.psi_x))
     with pytest.raises(ValueError, match="c_x"):
-        emit._split(other, ("pose",), core, levels)
-    _, own = emit._split(other, (), core, levels)          # not calling the level: its own step
+        mdl.split_blocks(other, ("pose",), core, levels)
+    _, own = mdl.split_blocks(other, (), core, levels)          # not calling the level: its own step
     assert [s.name for blk in own for s, _ in blk.steps] == ["c_x"]
 
 
@@ -148,7 +151,7 @@ def test_core_levels_store_each_field_once(source):
                 writes.setdefault(f, []).append(name)
     assert sorted(writes) == sorted(fields)
     assert all(len(w) == 1 for w in writes.values()), {f: w for f, w in writes.items() if len(w) > 1}
-    early = [f for f in fields if any(f"{pfx}_core_{lv.name}" in writes[f] for lv in emit.LEVELS if lv.store_early)]
+    early = [f for f in fields if any(f"{pfx}_core_{lv.name}" in writes[f] for lv in LEVELS if lv.store_early)]
     assert early and len(early) < len(fields)            # both kinds are in use
 
 
