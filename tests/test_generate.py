@@ -1,9 +1,13 @@
-"""Generation: byte-identical, atomic, refuses to clobber (the verification of
-other layouts: tests/test_verification.py)."""
+"""Generation: byte-identical, atomic, refuses to clobber, clears what a killed one
+left behind and nothing of a live one (the verification of other layouts:
+tests/test_verification.py)."""
 
 import filecmp
+import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -96,3 +100,116 @@ def test_failed_figures_leave_folder_as_it_was(tmp_path, monkeypatch):
     after = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
     assert after == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]      # no temporary left behind
+
+
+def tree(folder: Path) -> dict:
+    return {p.relative_to(folder): p.read_bytes() for p in folder.rglob("*") if p.is_file()}
+
+
+def command(out: Path) -> list:
+    return [sys.executable, "-m", "derive", "generate", "--geometry", str(ROOT / "geometry" / "default.toml"),
+            "--out", str(out), "--no-figures", "--no-verify", "--quiet"]
+
+
+def test_a_killed_generation_is_cleared_by_the_next(tmp_path):
+    """kill -9 in the middle of writing (its staging folder holds files): the output
+    folder is as it was and the staging folder stays; the next generation removes it
+    and writes the same output."""
+    out = tmp_path / "out"
+    assert subprocess.run(command(out), cwd=ROOT, capture_output=True).returncode == 0
+    before = tree(out)
+    proc = subprocess.Popen(command(out), cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)         # its own process group: the processes it forks too
+    deadline = time.monotonic() + 300
+    while not list(tmp_path.glob(".out.new-*/manifest.json")):
+        assert proc.poll() is None, "the generation ended before it was seen writing"
+        assert time.monotonic() < deadline
+        time.sleep(0.002)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    left = [p.name for p in tmp_path.iterdir() if p.name != "out"]
+    assert len(left) == 1 and left[0].startswith(".out.new-"), left
+    assert tree(out) == before
+    r = subprocess.run(command(out), cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+    assert tree(out) == before
+
+
+#: A writer that holds a staging folder of argv[1] and prints its path, after
+#: forking a process (as make generate forks the figures' and the report's) that
+#: prints its pid and sleeps.
+WRITER = """
+import os, sys, time
+from pathlib import Path
+from derive.staging import Staging
+stage = Staging(Path(sys.argv[1]))
+pid = os.fork()
+if pid == 0:
+    time.sleep(300)
+    os._exit(0)
+print(pid, stage.path, flush=True)
+time.sleep(300)
+"""
+
+
+def ended(pid: int) -> bool:
+    """Whether the process has exited (gone, or a zombie: its files are closed)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] == "Z"
+    except FileNotFoundError:
+        return True
+
+
+def test_a_live_writers_staging_folder_is_left_alone(tmp_path):
+    """Another writer of the same output folder removes a staging folder only once no
+    process holds it: not while its writer lives, nor while a process it forked does."""
+    from derive.staging import Staging
+    out = tmp_path / "out"
+    writer = subprocess.Popen([sys.executable, "-c", WRITER, str(out)], cwd=ROOT, stdout=subprocess.PIPE, text=True)
+    pid, path = writer.stdout.readline().split()
+    child, live = int(pid), Path(path)
+    try:
+        Staging(out).discard()            # a second writer beside the live one
+        assert live.is_dir()
+        writer.kill()
+        writer.wait()
+        Staging(out).discard()            # the writer is gone, the process it forked is not
+        assert live.is_dir()
+    finally:
+        os.kill(child, signal.SIGKILL)
+    deadline = time.monotonic() + 30
+    while not ended(child):
+        assert time.monotonic() < deadline
+        time.sleep(0.01)
+    Staging(out).discard()
+    assert not live.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_an_old_output_left_by_a_killed_swap_is_moved_back(tmp_path):
+    """A writer killed between its two renames leaves no output folder and the previous
+    output beside it: the next writer moves it back (and removes an old output where
+    the output folder exists)."""
+    from derive.staging import MARKER, Staging
+    out = tmp_path / "out"
+    old = tmp_path / ".out.old-dead"
+    old.mkdir()
+    (old / MARKER).write_text("{}")
+    Staging(out).discard()
+    assert (out / MARKER).read_text() == "{}" and sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+    old.mkdir()
+    Staging(out).discard()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+def test_generations_into_one_folder_at_once(tmp_path):
+    """Two generations of the same output folder at the same time: both succeed, one
+    output is in place, nothing is left beside it."""
+    out = tmp_path / "out"
+    procs = [subprocess.Popen(command(out), cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+             for _ in range(2)]
+    results = [(p.wait(), p.stdout.read()) for p in procs]
+    assert all(code == 0 for code, _ in results), results
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+    for part in ("c", "casadi", "mujoco"):
+        assert same_tree(out / part, ROOT / "generated" / part), part
