@@ -1,6 +1,6 @@
 """The layout of derive/: its modules import each other in one direction (no cycle,
-also not through imports inside functions), and none imports another's private
-names (README.md, "How the code is organised")."""
+also not through imports inside functions), generation.py at the top, and none
+imports another's private names (README.md, "How the code is organised")."""
 
 import ast
 from pathlib import Path
@@ -64,6 +64,16 @@ def test_derive_imports_have_no_cycle():
     edges = graph()
     found = [", ".join(f"{a} -> {b}" for a in comp for b in sorted(edges[a]) if b in comp) for comp in cycles(edges)]
     assert not found, "modules of derive/ that import each other in a circle: " + "; ".join(found)
+
+
+def test_generation_is_the_top():
+    """derive/generation.py runs the emitters that write files of their own (MuJoCo,
+    package, figures) and the writing (staging); only the command line imports it, or
+    them (mjcf.same_leg, to choose the robot file)."""
+    edges = graph()
+    top = {"mjcf", "package", "plots", "staging", "forked"}
+    assert {m for m, deps in edges.items() if deps & top} <= {"generation", "__main__"}
+    assert {m for m, deps in edges.items() if "generation" in deps} == {"__main__"}
 
 
 def test_the_cycle_finder_finds_cycles():
