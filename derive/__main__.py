@@ -107,7 +107,7 @@ def generate_command(args) -> int:
     """python -m derive generate: derive, write and verify (the one place derive/
     imports tests/: the verification of what is written, tests/verification.py and
     tests/simulate.py; --no-verify runs without them)."""
-    from .emit import VerificationError, generate
+    from .generation import VerificationError, generate
     from .geometry import GeometryError, load
 
     start = time.perf_counter()
@@ -262,8 +262,9 @@ def inspect(args) -> int:
     import sympy as sp
 
     from . import quantities as qmod
-    from .emit import CPrinter, build_model, c_kernel
+    from .c_printer import CPrinter, c_kernel
     from .geometry import GeometryError, load
+    from .model import build_model
     try:
         model = build_model(load(args.geometry))
     except GeometryError as exc:

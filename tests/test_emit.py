@@ -1,16 +1,21 @@
-"""The C printer and per-block CSE: printed statements compute what the
-derivation says (evaluated line by line in Python), and unsupported input fails."""
+"""The C printer and per-block CSE (derive/c_printer.py) and the model's plan of the C
+(derive/model.py): printed statements compute what the derivation says (evaluated
+line by line in Python), and unsupported input fails."""
 
 import math
+from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
 import sympy as sp
 
-from derive import emit, geometry
+from derive import geometry
 from derive import kinematics as kin
-from derive.emit import CPrinter, UnsupportedError
+from derive import model as mdl
+from derive.c_printer import CPrinter, c_kernel
+from derive.emit import LEVELS, UnsupportedError
 
+ROOT = Path(__file__).resolve().parent.parent
 a, b, c = sp.symbols("a b c", positive=True)
 FUNCS = dict(sqrt=math.sqrt, atan2=math.atan2, pmleg_atan2=math.atan2, cos=math.cos, sin=math.sin, fabs=abs, fmax=max, atan=math.atan,
              pmleg_sq=lambda v: v * v, pmleg_sincos=lambda v: SimpleNamespace(sin=math.sin(v), cos=math.cos(v)))
@@ -47,7 +52,7 @@ def test_sin_and_cos_of_one_angle_are_one_call():
     prog.define("ca", sp.cos(a))
     prog.define("sa", sp.sin(a))
     prog.define("sb", sp.sin(b))
-    lines = [line for line, _ in emit.c_kernel(prog).blocks[0].statements(CPrinter())]
+    lines = [line for line, _ in c_kernel(prog).blocks[0].statements(CPrinter())]
     assert sum("pmleg_sincos(a)" in line for line in lines) == 1
     assert sum("pmleg_sincos(b)" in line for line in lines) == 1
     env = {"a": 0.7, "b": -2.5}
@@ -67,8 +72,8 @@ def test_every_kernel_line_by_line():
     """Each emitted statement of every C kernel (the shared core levels it calls,
     then its own), evaluated in order, reproduces the derivation's value of every
     named step at a sample point."""
-    g = geometry.load(emit.ROOT / "geometry" / "default.toml")
-    model = emit.build_model(g)
+    g = geometry.load(ROOT / "geometry" / "default.toml")
+    model = mdl.build_model(g)
     env0 = {str(s): v for s, v in zip(kin.PARAMS, g.params())}
     sample = {"z": -0.3, "psi_x": 0.2, "psi_y": -0.1, "xd_z": 0.1, "xd_psi_x": 0.3, "xd_psi_y": -0.2,
               "xdd_z": 1.0, "xdd_psi_x": 2.0, "xdd_psi_y": 0.5, "F_x": 0.02, "F_y": -0.03, "F_z": -0.5,
@@ -105,19 +110,19 @@ def test_shared_steps_must_be_the_levels_own():
     core = Program("core", list(kin.X), kin.PARAMS)
     core.block("task-angle trigonometry", level="pose")
     core.define("c_x", sp.cos(kin.psi_x))
-    levels = emit._level_of_steps(core)
+    levels = mdl.level_of_steps(core)
     same = Program("f", list(kin.X), kin.PARAMS)
     same.block("own work")
     c = same.define("c_x", sp.cos(kin.psi_x))
     same.define("w", 2 * c)
-    _, own = emit._split(same, ("pose",), core, levels)
+    _, own = mdl.split_blocks(same, ("pose",), core, levels)
     assert [s.name for blk in own for s, _ in blk.steps] == ["w"]
     other = Program("g", list(kin.X), kin.PARAMS)
     other.block("own work")
     other.define("c_x", sp.sin(kin.psi_x))
     with pytest.raises(ValueError, match="c_x"):
-        emit._split(other, ("pose",), core, levels)
-    _, own = emit._split(other, (), core, levels)          # not calling the level: its own step
+        mdl.split_blocks(other, ("pose",), core, levels)
+    _, own = mdl.split_blocks(other, (), core, levels)          # not calling the level: its own step
     assert [s.name for blk in own for s, _ in blk.steps] == ["c_x"]
 
 
@@ -135,7 +140,7 @@ def test_core_levels_store_each_field_once(source):
     """Every field of the core struct is written by exactly one level function, once
     (right after its statement in the levels that store early, else at the end)."""
     import re
-    text = (emit.ROOT / "generated" / "c" / source).read_text()
+    text = (ROOT / "generated" / "c" / source).read_text()
     pfx = "pmlegf" if "f32" in source else "pmleg"
     struct = re.search(r"typedef struct %s_core \{(.*?)\} %s_core;" % (pfx, pfx), text, re.S).group(1)
     fields = re.findall(r"\b(\w+)\b(?=[,;])", struct)
@@ -146,7 +151,7 @@ def test_core_levels_store_each_field_once(source):
                 writes.setdefault(f, []).append(name)
     assert sorted(writes) == sorted(fields)
     assert all(len(w) == 1 for w in writes.values()), {f: w for f, w in writes.items() if len(w) > 1}
-    early = [f for f in fields if any(f"{pfx}_core_{lv.name}" in writes[f] for lv in emit.LEVELS if lv.store_early)]
+    early = [f for f in fields if any(f"{pfx}_core_{lv.name}" in writes[f] for lv in LEVELS if lv.store_early)]
     assert early and len(early) < len(fields)            # both kinds are in use
 
 
@@ -156,7 +161,7 @@ def test_sources_refuse_non_ieee_builds(flag):
     with a message naming the flag, and the plain build passes."""
     import subprocess
     for source in ("pmleg.c", "pmleg_f32.c"):
-        path = emit.ROOT / "generated" / "c" / source
+        path = ROOT / "generated" / "c" / source
         bad = subprocess.run(["gcc", "-std=c99", flag, "-fsyntax-only", str(path)], capture_output=True, text=True)
         assert bad.returncode != 0 and "needs IEEE arithmetic" in bad.stderr
         good = subprocess.run(["gcc", "-std=c99", "-fsyntax-only", str(path)], capture_output=True, text=True)
