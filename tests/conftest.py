@@ -22,7 +22,7 @@ def checker(generated):
 
 @pytest.fixture(scope="session")
 def default_model():
-    """The derivation of the default geometry (derive.emit.build_model): its programs
+    """The derivation of the default geometry (derive.model.build_model): its programs
     serve every leg of the default layout (derive.mjcf.render's ``geometry``)."""
-    from derive import emit, geometry
-    return emit.build_model(geometry.load(ROOT / "geometry" / "default.toml"))
+    from derive import geometry, model
+    return model.build_model(geometry.load(ROOT / "geometry" / "default.toml"))

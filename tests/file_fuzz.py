@@ -217,7 +217,8 @@ def cases(keys, default_text: str, rng, random_cases: int):
 def check_printable(geometries) -> None:
     """Every runtime value of each accepted geometry prints as a literal of both builds,
     and the initializers of the float and the double struct compile (-Werror)."""
-    from derive.emit import CPrinter, designated
+    from derive.c_printer import CPrinter
+    from derive.c_source import designated
     gen = ROOT / "generated" / "c"
     builds = (("float", "pmleg_f32.h", "pmlegf_geometry"), ("double", "pmleg.h", "pmleg_geometry"))
     for scalar, header, struct in builds:
@@ -244,7 +245,7 @@ def run_in_process(seed: int, random_cases: int, workspace_sample: int) -> dict:
         judge_robot(edited(ROBOT, edits), names, robot)
     accepted = [g for g, _ in geometry.accepted]
     check_printable(accepted)
-    from derive.emit import CPrinter
+    from derive.c_printer import CPrinter
     f = CPrinter("float")
     for r, _ in robot.accepted:                 # what PMLEGF_DEFAULT_ROBOT prints of the robot file
         for m in r.mounts:

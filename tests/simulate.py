@@ -437,7 +437,7 @@ SIMILAR_SCALES = (0.3, 3.0)
 def similar_robot(model, folder: Path, s: float):
     """tests/similar.py's robot at scale s written into ``folder`` with its MuJoCo models,
     rendered from the default
-    leg's derivation ``model`` (derive.emit.build_model) with its leg's values
+    leg's derivation ``model`` (derive.model.build_model) with its leg's values
     (derive.mjcf.render's ``geometry``): its Robot."""
     from derive import mjcf
     from derive import robot as robot_file
@@ -634,10 +634,10 @@ def similar_figures(stand: Stand) -> list:
     trotting: (label, figures) each, lengths over l1 + l2."""
     import tempfile
 
-    from derive import emit
+    from derive import model as derivation
     from derive import geometry as geo
     from derive import robot as robot_file
-    model = emit.build_model(geo.load(ROOT / "geometry" / "default.toml"))
+    model = derivation.build_model(geo.load(ROOT / "geometry" / "default.toml"))
     out = []
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)

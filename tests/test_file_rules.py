@@ -299,7 +299,8 @@ def test_the_ranges_are_what_the_corners_hold():
 
 
 def test_the_float_printer_refuses_what_a_float_cannot_hold():
-    from derive.emit import CPrinter, UnsupportedError
+    from derive.c_printer import CPrinter
+    from derive.emit import UnsupportedError
     f, d = CPrinter("float"), CPrinter("double")
     assert f.literal(3.4e38) == "340000000000000000000000000000000000000.0f"
     assert d.literal(1e308) == "1e+308"
