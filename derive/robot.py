@@ -320,9 +320,9 @@ def stand_problem(r: Robot, body_height: float, what: str = "foot cannot reach t
             where = (f"limb {i + 1} at a type-1 singularity (sin^2 of its link angle {margin[i]:.3g} < "
                      f"{ASSEMBLY_MARGIN:g})")
         return (f"leg {m.name}'s {what} from inside its stroke: its platform would be at "
-                f"z = {z:.4g} m in its base frame (the body's height less its mount's z position, foot_radius "
-                f"and the leg link), {where}; the untilted stroke of {r.leg.source} is z in "
-                f"({deep:.4g}, {high:.4g}) m, below the base between the type-1 singularities")
+                f"z = {z:.4g} m in its base frame, {where}; the untilted stroke of {r.leg.source} is z in "
+                f"({deep:.4g}, {high:.4g}) m, below the base between the type-1 singularities (z follows from the "
+                f"body's height, its mount's z position, foot_radius and the leg link)")
     return None
 
 
