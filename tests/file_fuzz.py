@@ -28,6 +28,7 @@ import numpy as np
 
 from derive import geometry as geo
 from derive import robot as rob
+from tests import similar
 
 ROOT = Path(__file__).resolve().parent.parent
 GEOMETRY = (ROOT / "geometry" / "default.toml").read_text()
@@ -266,33 +267,6 @@ def run_in_process(seed: int, random_cases: int, workspace_sample: int) -> dict:
 
 
 # --- whole generations ------------------------------------------------------------------
-def scaled_geometry(s: float, **extra) -> str:
-    """The default geometry scaled by s: lengths s, masses s^3, inertias s^5 (a leg of the
-    same material and shape), with ``extra`` values (TOML text)."""
-    edits = {}
-    for prm in geo.PARAMETERS:
-        power = {"m": 1, "kg": 3, "kg m^2": 5, "m/s^2": 0}[prm.unit]
-        d = prm.default
-        text = "[" + ", ".join(repr(x * s ** power) for x in d) + "]" if isinstance(d, tuple) else repr(d * s ** power)
-        edits[("", prm.key)] = text
-    edits.update({("", k): v for k, v in extra.items()})
-    return edited(GEOMETRY, edits)
-
-
-def scaled_robot(s: float, leg_file: str) -> str:
-    """The default robot scaled by s as its legs are (Froude: time s^0.5): lengths s,
-    mass s^3, torques and servo stiffness s^4, damping s^3.5, speed s^-0.5."""
-    d = defaults(ROBOT)
-    edits = {("", "leg_geometry"): f'"{leg_file}"'}
-    power = {"body_size": 1, "stand_height": 1, "foot_radius": 1, "mass": 3, "servo_kp": 4, "servo_kv": 3.5,
-             "stall_torque": 4, "no_load_speed": -0.5, "position": 1}
-    for (table, key), text in d.items():
-        if key in power:
-            vals = [float(t) * s ** power[key] for t in text.strip("[]").split(",")]
-            edits[(table, key)] = "[" + ", ".join(map(repr, vals)) + "]" if text.startswith("[") else repr(vals[0])
-    return edited(ROBOT, edits)
-
-
 def generate(folder: Path, geometry_text: str, robot_text: str | None = None, timeout: float = 300.0):
     """python -m derive generate --no-figures of the texts in ``folder`` (leg.toml,
     robot.toml): the completed process."""
@@ -366,10 +340,9 @@ EDGE_FILES = {
     "inertias at m l^2": _default_edited(i1="0.00225", i2="0.0075", ip="[0.02016, 0.02016, 0.02016]"),
     "angles 5 degrees apart": _default_edited(limb_angles_deg="[0.0, 5.0, 240.0]",
                                               platform_angles_deg="[0.0, 5.0, 240.0]"),
-    "smallest lengths, lightest": scaled_geometry(0.0025, m1="1e-6", m2="1e-6", mp="1e-6", i1="0.0", i2="0.0",
-                                                  ip="[0.0, 0.0, 0.0]"),
-    "largest lengths, heaviest": scaled_geometry(4000.0, m1="1e4", m2="1e4", mp="1e4", i1="0.0", i2="0.0",
-                                                 ip="[9e9, 9e9, 9e9]"),
+    "smallest lengths, lightest": similar.leg_text(0.0025, m1=1e-6, m2=1e-6, mp=1e-6, i1=0.0, i2=0.0,
+                                                   ip=[0.0, 0.0, 0.0]),
+    "largest lengths, heaviest": similar.leg_text(4000.0, m1=1e4, m2=1e4, mp=1e4, i1=0.0, i2=0.0, ip=[9e9, 9e9, 9e9]),
     "g = 1e-6": _default_edited(g="1e-6"),
     "g = 1000": _default_edited(g="1000.0"),
 }

@@ -57,9 +57,19 @@ def robot(s: float, scales: dict = ROBOT_SCALES) -> dict:
     return d
 
 
-def leg_text(s: float) -> str:
-    """The geometry file of the default leg at scale s."""
-    return "".join(f"{k} = {_toml(v)}\n" for k, v in leg(s).items())
+def leg_text(s: float, **values) -> str:
+    """The geometry file of the default leg at scale s (with some ``values`` then set)."""
+    return "".join(f"{k} = {_toml(v)}\n" for k, v in (leg(s) | values).items())
+
+
+def robot_text(s: float, scales: dict = ROBOT_SCALES) -> str:
+    """The robot file at scale s (its keys scaled by ``scales``), its legs leg.toml."""
+    r = robot(s, scales)
+    mounts = r.pop("mounts")
+    text = "".join(f"{k} = {_toml(v)}\n" for k, v in r.items())
+    for name, m in mounts.items():
+        text += f"\n[mounts.{name}]\n" + "".join(f"{k} = {_toml(v)}\n" for k, v in m.items())
+    return text
 
 
 def write(folder: Path, s: float, scales: dict = ROBOT_SCALES) -> Path:
@@ -68,10 +78,5 @@ def write(folder: Path, s: float, scales: dict = ROBOT_SCALES) -> Path:
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "leg.toml").write_text(leg_text(s))
-    r = robot(s, scales)
-    mounts = r.pop("mounts")
-    text = "".join(f"{k} = {_toml(v)}\n" for k, v in r.items())
-    for name, m in mounts.items():
-        text += f"\n[mounts.{name}]\n" + "".join(f"{k} = {_toml(v)}\n" for k, v in m.items())
-    (folder / "robot.toml").write_text(text)
+    (folder / "robot.toml").write_text(robot_text(s, scales))
     return folder / "robot.toml"

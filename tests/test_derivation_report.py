@@ -43,24 +43,33 @@ def run(*args):
     return subprocess.run([sys.executable, "-m", "derive", *args], cwd=ROOT, capture_output=True, text=True)
 
 
-def test_cli_list_and_show():
-    r = run("list")
+def run_here(capsys, *args):
+    """The command line in this process (its derivation's caches warm after the first):
+    (exit status, stdout, stderr)."""
+    from derive.__main__ import main
+    code = main(list(args))
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_cli_list_and_show(capsys):
+    r = run("list")                                 # the command line itself, once
     assert r.returncode == 0 and "theta_1" in r.stdout and "L_12" in r.stdout and "Inverse kinematics:" in r.stdout
-    r = run("show", "Delta_1")
-    assert r.returncode == 0 and "C: pmleg_ik" in r.stdout
-    r = run("show", "Delta_1", "--latex")
-    assert r.returncode == 0 and "C_{1}^{2}" in r.stdout
-    r = run("show", "theta_1", "--c")
-    assert r.returncode == 0 and "const double theta_1 = pmleg_atan2(st_1, ct_1);" in r.stdout
-    r = run("show", "L_7", "--pretty")
-    assert r.returncode == 0 and r.stdout.strip()
-    r = run("show", "T_platform", "--c")
-    assert r.returncode == 0 and "const double" in r.stdout
+    code, out, _ = run_here(capsys, "show", "Delta_1")
+    assert code == 0 and "C: pmleg_ik" in out
+    code, out, _ = run_here(capsys, "show", "Delta_1", "--latex")
+    assert code == 0 and "C_{1}^{2}" in out
+    code, out, _ = run_here(capsys, "show", "theta_1", "--c")
+    assert code == 0 and "const double theta_1 = pmleg_atan2(st_1, ct_1);" in out
+    code, out, _ = run_here(capsys, "show", "L_7", "--pretty")
+    assert code == 0 and out.strip()
+    code, out, _ = run_here(capsys, "show", "T_platform", "--c")
+    assert code == 0 and "const double" in out
 
 
-def test_cli_unknown_name_suggests():
-    r = run("show", "theta1")
-    assert r.returncode == 2 and "did you mean" in r.stderr and "theta_1" in r.stderr
+def test_cli_unknown_name_suggests(capsys):
+    code, _, err = run_here(capsys, "show", "theta1")
+    assert code == 2 and "did you mean" in err and "theta_1" in err
 
 
 def test_cli_other_geometry(tmp_path):

@@ -43,6 +43,9 @@ OTHERS = {
                                               ip_zz=10 * v["ip_zz"]),
     "leg link 2.5x longer": lambda v: changed(v, leg=2.5 * v["leg"], dp=2.5 * v["dp"]),
     "l2 1.6x longer": lambda v: changed(v, l2=1.6 * v["l2"], d2=1.6 * v["d2"], i2=1.6 ** 3 * v["i2"]),
+    "larger, other proportions": lambda v: changed(v, b=0.09, p=0.07, l1=0.22, l2=0.36, leg=0.30, m1=0.30, m2=0.35,
+                                                   mp=1.2, d1=0.10, d2=0.20, dp=-0.12, i1=1.3e-3, i2=3.9e-3,
+                                                   ip_xx=1.2e-2, ip_yy=1.1e-2, ip_zz=2.0e-3),
 }
 
 
@@ -218,8 +221,9 @@ def random_leg(seed: int) -> tuple[str, float]:
     return text, s
 
 
-GENERATED = {"random layout 1": lambda: random_leg(3)[0], "random layout 2": lambda: random_leg(8)[0],
-             "0.05x": lambda: similar.leg_text(0.05), "20x": lambda: similar.leg_text(20.0)}
+#: the legs generated as a user would (the extremes of size, 0.05x and 20x, with robot files of
+#: their own: tests/test_file_fuzz.py)
+GENERATED = {"random layout 1": lambda: random_leg(3)[0], "random layout 2": lambda: random_leg(8)[0]}
 
 
 @pytest.mark.parametrize("name", sorted(GENERATED))

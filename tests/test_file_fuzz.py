@@ -14,6 +14,7 @@ import pytest
 
 from derive import geometry as geo
 from tests import file_fuzz as ff
+from tests import similar
 
 CASES = int(os.environ.get("PMLEG_FILE_FUZZ_CASES", "300"))
 SEED = int(os.environ.get("PMLEG_FILE_FUZZ_SEED", "16"))
@@ -32,15 +33,16 @@ def _edits(**values):
 
 
 _ROBOT = ff.edited(ff.ROBOT, {("", "leg_geometry"): '"leg.toml"'})
-#: Accepted extreme legs, each with a robot file of its own legs: the hobby-servo leg
-#: (0.05x: l1 = 7.5 mm, b = 3 mm) and a leg 20 times the default (l2 = 5 m, masses x8000),
-#: the massless links, a leg without mass, no gravity.
+#: Accepted extreme legs, each with a robot file of its own legs (tests/similar.py): the
+#: hobby-servo leg (0.05x: l1 = 7.5 mm, b = 3 mm), a leg 20 times the default (l2 = 5 m,
+#: masses x8000), and a leg without mass on a horizontal stand (g = 0). The other legs of
+#: the default layout (massless links, a heavy platform, ...) are verified with the
+#: default folder's code by tests/test_every_leg.py.
 ACCEPTED = {
-    "0.05x": (ff.scaled_geometry(0.05), ff.scaled_robot(0.05, "leg.toml")),
-    "20x": (ff.scaled_geometry(20.0), ff.scaled_robot(20.0, "leg.toml")),
-    "massless links": (_edits(m1="0.0", m2="0.0", i1="0.0", i2="0.0"), _ROBOT),
-    "no mass": (_edits(m1="0.0", m2="0.0", mp="0.0", i1="0.0", i2="0.0", ip="[0.0, 0.0, 0.0]"), _ROBOT),
-    "g = 0": (_edits(g="0.0"), _ROBOT),
+    "0.05x": (similar.leg_text(0.05), similar.robot_text(0.05)),
+    "20x": (similar.leg_text(20.0), similar.robot_text(20.0)),
+    "no mass, g = 0": (_edits(m1="0.0", m2="0.0", mp="0.0", i1="0.0", i2="0.0", ip="[0.0, 0.0, 0.0]", g="0.0"),
+                       _ROBOT),
 }
 
 

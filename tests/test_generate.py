@@ -5,6 +5,7 @@ tests/test_verification.py)."""
 import filecmp
 import os
 import signal
+import shutil
 import subprocess
 import sys
 import time
@@ -18,12 +19,15 @@ DEFAULT = (ROOT / "geometry" / "default.toml").read_text()
 
 
 def generate(geometry: Path, out: Path, env_seed=None, figures=True):
+    """python -m derive generate without the verification, which writes nothing (the
+    tests of the verification are tests/test_verification.py's and test_every_leg.py's)."""
     env = None
     if env_seed is not None:
         import os
         env = dict(os.environ, PYTHONHASHSEED=str(env_seed))
     return subprocess.run([sys.executable, "-m", "derive", "generate", "--geometry", str(geometry),
-                           "--out", str(out), "--quiet"] + ([] if figures else ["--no-figures"]), cwd=ROOT, capture_output=True, text=True, env=env)
+                           "--out", str(out), "--quiet", "--no-verify"] + ([] if figures else ["--no-figures"]),
+                          cwd=ROOT, capture_output=True, text=True, env=env)
 
 
 def same_tree(a: Path, b: Path) -> bool:
@@ -71,7 +75,7 @@ def test_failed_generation_leaves_folder_as_it_was(tmp_path, monkeypatch):
     """A failure after derivation started (here: in rendering) changes nothing."""
     from derive import generation, geometry
     out = tmp_path / "out"
-    assert generate(ROOT / "geometry" / "default.toml", out).returncode == 0
+    shutil.copytree(ROOT / "generated", out)                    # a previous output
     before = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
 
     def broken(model):
@@ -89,7 +93,7 @@ def test_failed_figures_leave_folder_as_it_was(tmp_path, monkeypatch):
     failure is raised here, with its message, and changes nothing."""
     from derive import generation, geometry, plots
     out = tmp_path / "out"
-    assert generate(ROOT / "geometry" / "default.toml", out).returncode == 0
+    shutil.copytree(ROOT / "generated", out)                    # a previous output
     before = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
 
     def broken(model, folder):

@@ -26,26 +26,36 @@ def geometry_text(**values) -> str:
     return checks.edited(DEFAULT, **values)
 
 
-#: Legs the default tests do not cover: other limb layouts (one with asymmetric
-#: platform angles, one where the report's cos(alpha_i) form fails) and other proportions.
+#: Layouts the default tests do not cover (one with asymmetric platform angles, one where
+#: the report's cos(alpha_i) form fails); the legs of the default layout, of every size and
+#: proportion, are tests/test_every_leg.py's.
 LEGS = {
     "limbs 0/90/200, l2 0.22": dict(limb_angles_deg="[0.0, 90.0, 200.0]", l2="0.22"),
     "right-angle": dict(limb_angles_deg="[0.0, 90.0, 180.0]", platform_angles_deg="[0.0, 90.0, 180.0]"),
     "asymmetric platform": dict(limb_angles_deg="[0.0, 100.0, 230.0]", platform_angles_deg="[10.0, 125.0, 250.0]"),
-    "larger leg": dict(b="0.09", p="0.07", l1="0.22", l2="0.36", leg="0.30", m1="0.30", m2="0.35", mp="1.2",
-                       d1="0.10", d2="0.20", dp="-0.12", i1="1.3e-3", i2="3.9e-3", ip="[1.2e-2, 1.1e-2, 2.0e-3]"),
 }
+
+
+_GENERATED: dict = {}
+
+
+def generated_leg(name, tmp_path_factory):
+    """(folder, completed process) of LEGS[name] generated (and verified by the
+    generator), once per test process."""
+    if name not in _GENERATED:
+        tmp = tmp_path_factory.mktemp("leg")
+        geo = tmp / "leg.toml"
+        geo.write_text(geometry_text(**LEGS[name]))
+        r = subprocess.run([sys.executable, "-m", "derive", "generate", "--geometry", str(geo), "--out",
+                            str(tmp / "gen"), "--no-figures"], cwd=ROOT, capture_output=True, text=True)
+        _GENERATED[name] = tmp / "gen", r
+    return _GENERATED[name]
 
 
 @pytest.fixture(scope="module", params=sorted(LEGS))
 def leg(request, tmp_path_factory):
     """A folder generated (and verified by the generator) for one of LEGS."""
-    tmp = tmp_path_factory.mktemp("leg")
-    geo = tmp / "leg.toml"
-    geo.write_text(geometry_text(**LEGS[request.param]))
-    r = subprocess.run([sys.executable, "-m", "derive", "generate", "--geometry", str(geo), "--out", str(tmp / "gen"),
-                        "--no-figures"], cwd=ROOT, capture_output=True, text=True)
-    return request.param, tmp / "gen", r
+    return (request.param, *generated_leg(request.param, tmp_path_factory))
 
 
 def test_other_legs_generate_verified(leg):
@@ -80,16 +90,13 @@ def test_every_declared_function_is_checked_in_every_backend(generated):
     assert all(r.ok for r in rows)
 
 
-def test_badly_conditioned_points_pass(tmp_path):
+def test_badly_conditioned_points_pass(tmp_path_factory):
     """The derivative and dynamics checks on the worst-conditioned points of their
     domain (sin(delta_i) > 0.02; cond(J) above 1e3) of the layout where the old
     finite-difference check failed correct code: they pass."""
-    geo = tmp_path / "leg.toml"
-    geo.write_text(geometry_text(**LEGS["limbs 0/90/200, l2 0.22"]))
-    r = subprocess.run([sys.executable, "-m", "derive", "generate", "--geometry", str(geo), "--out", str(tmp_path / "g"),
-                        "--no-figures", "--no-verify", "--quiet"], cwd=ROOT, capture_output=True, text=True)
+    folder, r = generated_leg("limbs 0/90/200, l2 0.22", tmp_path_factory)
     assert r.returncode == 0, r.stderr
-    ctx = V.Context(tmp_path / "g", n=2000, n_dyn=100)
+    ctx = V.Context(folder, n=2000, n_dyn=100)
     x = workspace.reachable(ctx.G, 20_000, seed=3, margin=4e-4)
     cond = ctx.cond(x)
     worst = x[np.argsort(cond)[-300:]]
@@ -190,14 +197,12 @@ def test_wrong_casadi_fails_the_check(ctx, generated, function):
         assert not bad.ok, (function, what, bad.text())
 
 
-def test_failed_verification_writes_nothing(tmp_path, monkeypatch, capsys):
+def test_failed_verification_writes_nothing(generated, tmp_path, monkeypatch, capsys):
     """A wrong expression found by the verification: the generator names the function,
     the check and the figure, and the output folder stays as it was."""
     from derive import generation, geometry
     out = tmp_path / "out"
-    r = subprocess.run([sys.executable, "-m", "derive", "generate", "--geometry", "geometry/default.toml", "--out",
-                        str(out), "--no-figures", "--no-verify", "--quiet"], cwd=ROOT, capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
+    shutil.copytree(generated, out)                 # a previous output
     before = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
     render = generation.render_c
 
