@@ -134,18 +134,22 @@ def _pair(v: dict) -> float:
 #: (docs/geometry.md, "Proportions").
 _LINK = Relation("at least (l1 + l2) / 5", lambda v: (0.2 * _pair(v), math.inf),
                  "the shorter link at least a quarter of the longer: the workspace of a shorter one is a thin "
-                 "shell (29 % of the task box at 1/4, 9 % at 1/9), and the float build's IK loses the shorter "
-                 "link to rounding (its largest error 1.8e-5 rad at 1/4, 2.5e-5 at 1/9, 3.8e-6 for the default)")
+                 "shell (29 % of the task box at 1/4, 9 % at 1/9), whose assembly modes crowd together (with "
+                 "l2 = (l1 + l2) / 10 a pose 0.005 rad from the forward kinematics' guess has another within "
+                 "0.02 rad)")
 _BASE = Relation("at most l1 + l2", lambda v: (0.0, _pair(v)),
                  "the actuator circle in proportion to the links (the float build forms r_i = rho_i - b, "
                  "a small difference of two radii)")
-_PLATFORM = Relation("between (l1 + l2) / 100 and l1 + l2", lambda v: (0.01 * _pair(v), _pair(v)),
+_PLATFORM = Relation("between (l1 + l2) / 100 and (l1 + l2) / 3", lambda v: (0.01 * _pair(v), _pair(v) / 3),
                      "the platform's joints tilt it: with a smaller circle cond(J) exceeds 1e3 over a quarter "
-                     "of the workspace; a larger one as for b")
-_LEG = Relation("between (l1 + l2) / 10 and 10 (l1 + l2)", lambda v: (0.1 * _pair(v), 10 * _pair(v)),
+                     "of the workspace; with a larger one the parasitic motion folds the foot map, so that a foot "
+                     "point has task points the leg cannot reach beside the one it can, which the exact foot "
+                     "inverse may find first (at (l1 + l2) / 2 it did for 4 of 10,000 reachable points)")
+_LEG = Relation("between (l1 + l2) / 10 and 5 (l1 + l2)", lambda v: (0.1 * _pair(v), 5 * _pair(v)),
                 "the leg link turns the platform's tilt into the foot's sideways travel (shorter, that "
                 "travel comes mostly from the platform's small parasitic motion; longer, the tilt's sweep "
-                "dwarfs the mechanism's own stroke)")
+                "dwarfs the mechanism's own stroke, and the exact foot inverse's guesses miss the feet of large "
+                "tilts: at 10 (l1 + l2), 109 of 10,000)")
 _D1 = Relation("between -l1 and 2 l1", lambda v: (-v["l1"], 2 * v["l1"]),
                "the lower link's centre of mass on or near the link: behind its joint by at most its length "
                "(a counterweight), beyond the elbow by at most its length")

@@ -66,8 +66,11 @@ class Scaled:
 LINK_AXIAL_INERTIA = Scaled(1e-7, length=2, mass=1)
 #: MuJoCo refuses a moving body whose mass or a principal moment is below mjMINVAL (1e-15): a
 #: massless part (the geometry file's 0) is given this mass and these moments, 1e-9 kg and
-#: 1e-14 kg m^2 for the default leg.
+#: 1e-14 kg m^2 for the default leg; and no mass or moment a model gives a body (these, or the
+#: links' axial moment) is below MUJOCO_FLOOR, ten times mjMINVAL, whatever the leg's units
+#: (a leg of 0.4 mm whose parts weigh 1 mg: its moments in its units are below mjMINVAL).
 MUJOCO_MIN_MASS, MUJOCO_MIN_INERTIA = Scaled(1e-9, mass=1), Scaled(1e-14, length=2, mass=1)
+MUJOCO_FLOOR = 1e-14
 #: leg.xml's foot radius, 0.02 m for the default leg (robot.xml takes the robot file's), and
 #: its servo gains, the default robot file's for the default leg: kp 100 N m/rad (a torque,
 #: mass length^2 / time^2, per radian), kv 2 N m s/rad (a torque per radian per second).
@@ -216,10 +219,16 @@ def _assembles(model, x, what: str, source: str, key: str) -> LegState:
     return st
 
 
+def least(g: Geometry) -> tuple[float, float, float]:
+    """The links' axial moment, and the least mass and moment of a body, in the models of
+    the leg g (each at least MUJOCO_FLOOR)."""
+    return tuple(max(v.of(g), MUJOCO_FLOOR) for v in (LINK_AXIAL_INERTIA, MUJOCO_MIN_MASS, MUJOCO_MIN_INERTIA))
+
+
 def _leg_bodies(g: Geometry, prefix: str, foot_radius: float, friction: str | None) -> dict:
     """What the macros of templates/mjcf.jinja print for one leg (all numbers as text)."""
     al, be = np.radians(g.limb_angles_deg), np.radians(g.platform_angles_deg)
-    s, least_mass, least_moment = LINK_AXIAL_INERTIA.of(g), MUJOCO_MIN_MASS.of(g), MUJOCO_MIN_INERTIA.of(g)
+    s, least_mass, least_moment = least(g)
     drawn = {k: num(v.of(g)) for k, v in DRAWN.items()}
 
     def link(length, com, mass, moment):

@@ -304,8 +304,8 @@ def random_accepted_geometry(rng) -> str:
     s = 10.0 ** rng.uniform(-2.5, 3.0)                      # l1 + l2 from about 1 mm to 400 m
     frac = rng.uniform(0.2, 0.8)
     l1, l2 = frac * s, (1 - frac) * s
-    b, p = rng.uniform(0.01, 1.0) * s, rng.uniform(0.01, 1.0) * s
-    leg = 10.0 ** rng.uniform(-1, 1) * s
+    b, p = rng.uniform(0.01, 1.0) * s, rng.uniform(0.01, 1 / 3) * s         # derive/geometry.py's proportions
+    leg = 10.0 ** rng.uniform(-1, np.log10(5.0)) * s
     mass = 10.0 ** rng.uniform(-6, 4, 3) * (rng.random(3) > 0.15)
     d1, d2 = rng.uniform(-1, 2) * l1, rng.uniform(-1, 2) * l2
     dp = rng.uniform(-1, 1) * (leg + p)
@@ -329,9 +329,9 @@ def _default_edited(**values) -> str:
 #: run generates each: every one is accepted, so each must be verified).
 EDGE_FILES = {
     "leg = (l1 + l2) / 10": _default_edited(leg="0.04"),
-    "leg = 10 (l1 + l2)": _default_edited(leg="4.0"),
+    "leg = 5 (l1 + l2)": _default_edited(leg="2.0"),
     "p = (l1 + l2) / 100": _default_edited(p="0.004"),
-    "p = l1 + l2": _default_edited(p="0.4"),
+    "p = (l1 + l2) / 3": _default_edited(p="0.13333333333333333"),
     "b = l1 + l2": _default_edited(b="0.4"),
     "l1 = (l1 + l2) / 5": _default_edited(l1="0.0625", d1="0.03", i1="1e-5"),
     "l2 = (l1 + l2) / 5": _default_edited(l2="0.0375", d2="0.02", i2="1e-5"),

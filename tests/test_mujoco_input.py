@@ -48,10 +48,22 @@ def assert_rejected(r, tmp_path, *words):
 
 
 def test_home_pose_that_does_not_assemble(tmp_path):
-    """A valid geometry (its workspace is not empty) whose home pose leaves limb 2 open."""
+    """A geometry whose workspace is not empty but whose home pose leaves limb 2 open is
+    refused by the generator (its MuJoCo model), nothing written. Inside the file's
+    proportions (p at most (l1 + l2) / 3) none was found: the file refuses this one first,
+    so it is made past the file's rules."""
+    import dataclasses
+
+    from derive import generation, geometry
     text = checks.edited(DEFAULT, limb_angles_deg="[0.0, 100.0, 200.0]", p="0.3", l1="0.1", d1="0.05")
-    r = run(tmp_path, text)
-    assert_rejected(r, tmp_path, "leg.toml: l1, l2, b, p:", "home pose", "does not assemble", "limb 2 cannot close")
+    with pytest.raises(GeometryError, match="p: must be between"):
+        geometry.parse(text, source="leg.toml")
+    g = dataclasses.replace(geometry.parse(checks.edited(text, p="0.04"), source="leg.toml"), p=0.3)
+    with pytest.raises(GeometryError) as exc:
+        generation.generate(g, tmp_path / "out", figures=False)
+    for w in ("leg.toml: l1, l2, b, p:", "home pose", "does not assemble", "limb 2 cannot close"):
+        assert w in str(exc.value), (w, str(exc.value))
+    assert not (tmp_path / "out").exists() and not list(tmp_path.iterdir())
 
 
 def test_overlapping_legs(tmp_path):
@@ -137,7 +149,7 @@ def test_models_of_a_leg_without_mass_or_gravity_load(tmp_path):
     assert r.returncode == 0, r.stderr
     from derive import geometry
     leg = geometry.parse(text)
-    least_mass, least_moment = mjcf.MUJOCO_MIN_MASS.of(leg), mjcf.MUJOCO_MIN_INERTIA.of(leg)
+    _, least_mass, least_moment = mjcf.least(leg)
     for name in ("leg", "robot"):
         m = mujoco.MjModel.from_xml_path(str(tmp_path / "out" / "mujoco" / f"{name}.xml"))
         parts = [b for b in range(m.nbody) if re.search(r"(^|_)(lower_\d|upper_\d|platform)$", m.body(b).name)]

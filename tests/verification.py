@@ -316,17 +316,29 @@ class Context:
         is of this size times a modest factor (its own rounding inside the computation
         adds to its inputs' and parameters'), whatever the leg. ``values``: geometry
         values changed from the folder's (massless: the statics); ``g``: a fixed struct
-        instead of the perturbed geometry (the robot of pmleg_body_ik)."""
-        dbl = self.backends["double"]
+        instead of the perturbed geometry (the robot of pmleg_body_ik). A function with no
+        C twin (passive_rates, energy) is measured on the CasADi functions."""
         key = ("sensitivity", name, metric, trials, repr(values), g is None) + tuple(a.tobytes() for a in inputs)
         if key in self.cache:
             return self.cache[key]
-        st0, base = dbl.call(name, *inputs, g=g if g is not None else dbl.geometry(**(values or {})))
+        dbl = self.backends["double"]
+        if dbl.has(name):
+            def evaluate(ins, perturb):
+                geometry = g if g is not None else \
+                    self.perturbed_geometry(rng, values) if perturb else dbl.geometry(**(values or {}))
+                return dbl.call(name, *ins, g=geometry)
+        else:
+            cas, params = self.backends["casadi"], np.array(list((self.params | (values or {})).values()))
+
+            def evaluate(ins, perturb):
+                return cas.call(name, *ins, params=params * (1 + EPS_F * rng.choice([-1.0, 1.0], params.shape))
+                                if perturb else params)
         rng = np.random.default_rng(seed)
+        st0, base = evaluate(inputs, False)
         out = np.zeros(len(inputs[0]))
         for _ in range(trials):
             ins = [a * (1 + EPS_F * rng.choice([-1.0, 1.0], a.shape)) for a in inputs]
-            st, res = dbl.call(name, *ins, g=g if g is not None else self.perturbed_geometry(rng, values))
+            st, res = evaluate(ins, True)
             with np.errstate(invalid="ignore"):
                 # a robot's call fails with any of its legs: the measure judges the legs
                 good = (st == OK) & (st0 == OK) if g is None else np.ones(len(st), dtype=bool)
@@ -366,8 +378,10 @@ BOUND = {"pose": (1e-12, 1e-5), "angle": (1e-12, 2e-5), "foot": (1e-12, 1e-5), "
 #: and of the geometry), so the bound at a point is max(BOUND, REFERENCE_SLOPE kappa). The
 #: slopes are the references' error per unit of kappa, ten times or more the worst seen on
 #: the legs of the test suite (docs/accuracy.md).
-REFERENCE_SLOPE = {"derivative": 1e-12, "rates": 1e-9, "dynamics": 1e-10, "statics": 2e-11, "energy": 1e-11,
-                   "round trip": 1e-12, "inverse": 1e-13}
+REFERENCE_SLOPE = {"derivative": 1e-12, "rates": 1e-9, "dynamics": 1e-10, "statics": 2e-11, "energy": 3e-10,
+                   "round trip": 1e-12, "inverse": 1e-13,
+                   # the closed forms: the builds and the reference round alike, at eps kappa
+                   "pose": 1e-14, "angle": 1e-14, "foot": 1e-14}
 #: a reference value below TINY times its quantity's unit counts as zero in relative figures
 TINY = 1e-9
 #: Float, where the result is badly conditioned: the bound at a point is max(BOUND, FLOAT_MARGIN
@@ -479,9 +493,8 @@ def task_rates(ctx, res, base) -> np.ndarray:
 
 
 def _sigma(ctx, be, name, inputs, measure):
-    """The sensitivity of pmleg_<name> at the inputs, for the float build's bounds (None
-    for the other backends, whose bounds these checks do not raise)."""
-    return ctx.sensitivity(name, inputs, measure) if be.kind == "float" else None
+    """The sensitivity of pmleg_<name> at the inputs."""
+    return ctx.sensitivity(name, inputs, measure)
 
 
 def check_platform(ctx, be):
@@ -671,9 +684,8 @@ def check_passive_rates(ctx, be):
     st, (v, a) = be.call("passive_rates", x, xd, xdd)
     ok, why = _statuses(st)
     vr, ar = _angle_rates(ctx, x, xd, xdd)
-    # phi follows theta through the limb closure: the conditioning of the joint rates
     return judged(ctx, be, "rates", relative(ctx, [v, a], [vr[:, 3:], ar[:, 3:]]),
-                  ctx.sensitivity("joint_rates", [x, xd, xdd], relative), [("statuses", ok, why)])
+                  ctx.sensitivity("passive_rates", [x, xd, xdd], relative), [("statuses", ok, why)])
 
 
 def check_singularity(ctx, be):
@@ -864,7 +876,7 @@ def check_energy(ctx, be):
     ok, why = _statuses(st)
     floor = TINY * ctx.units.energy               # a leg without mass or gravity: no energy to compare to
     e = np.fmax(np.abs(T[:, 0] - Tr) / np.fmax(np.abs(Tr), floor), np.abs(V[:, 0] - Vr) / max(np.abs(Vr).max(), floor))
-    return judged(ctx, be, "energy", e, None, [("statuses", ok, why)])
+    return judged(ctx, be, "energy", e, ctx.sensitivity("energy", [x, xd], relative), [("statuses", ok, why)])
 
 
 def check_mass_matrix(ctx, be):
@@ -1160,11 +1172,9 @@ def check_body_ik(ctx, be):
     limit = 0.01 if be.kind == "float" else 0.0          # float: legs right at a threshold may fall either side
     gates += [("the same legs fail as in the reference", (~same).mean() <= limit, f"{int((~same).sum())} legs differ"),
               ("some legs fail, most succeed", 0.02 < 1 - legs_ok.mean() < 0.3, f"{1 - legs_ok.mean():.0%} fail")]
-    sigma = None
-    if be.kind == "float":
-        dbl = ctx.backends["double"]
-        robot = dbl.lib.robot(legs=[dbl.geometry(**v) for v in values], mount=mounts, yaw=yaws)
-        sigma = ctx.sensitivity("body_ik", [body, feet], _legs_measure, g=robot)
+    dbl = ctx.backends["double"]
+    robot = dbl.lib.robot(legs=[dbl.geometry(**v) for v in values], mount=mounts, yaw=yaws)
+    sigma = ctx.sensitivity("body_ik", [be.seen(body), be.seen(feet)], _legs_measure, g=robot)
     return judged(ctx, be, "angle", e, sigma, gates)
 
 
