@@ -10,7 +10,6 @@ generate` as a user would."""
 
 from __future__ import annotations
 
-import dataclasses
 import subprocess
 import sys
 from pathlib import Path
@@ -139,18 +138,6 @@ def test_the_mujoco_models_of_every_leg_pass_their_checks(generated, default_mod
         (tmp_path / path).write_text(text)
     rows = S.check_models(generated, tmp_path, values)
     assert len(rows) == 7 and all(v <= bound for _, _, v, bound in rows), [r for r in rows if not r[2] <= r[3]]
-
-
-@pytest.mark.parametrize("name", LEGS)
-def test_derive_states_the_verifications_units(generated, name):
-    """derive/units.py's units of a leg (the MuJoCo models' scale) are the verification's
-    (tests/workspace.py Units): the same definitions, stated twice since derive/ does
-    not import tests/."""
-    from derive.units import LegUnits
-    from tests.workspace import Units
-    values = leg_values(generated, name)
-    mine = LegUnits.of(geometry_of(values))
-    assert (mine.length, mine.mass, mine.time) == dataclasses.astuple(Units.of(values))
 
 
 # --- wrong code still fails, on small and large legs ---------------------------------------------

@@ -10,12 +10,13 @@ by s^3, inertias by s^5) gets the same points and states in those units.
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
+from derive.units import LegUnits
 from tests.reference import kinematics as ref
 
 
@@ -30,38 +31,20 @@ def reference_geometry(gen_dir) -> ref.Geometry:
                                     m["limb_angles_deg"], m["platform_angles_deg"])
 
 
-#: Standard gravity [m/s^2]: the time unit of a leg without gravity (g = 0, a leg on a
-#: horizontal test stand) is that of the same leg under it.
-STANDARD_GRAVITY = 9.80665
-
-
 @dataclass(frozen=True)
-class Units:
-    """The leg's own units: a length (l1 + l2), a mass (the moving mass 3 (m1 + m2) + mp)
-    and a time (sqrt(length / g)); every state, step and bound of the verification is
-    written in them, so that similar legs (lengths times s, masses times s^3, inertias
-    times s^5) get the same points and the same figures.
-
-    A leg without gravity takes the time of the same leg under standard gravity; a leg
-    without link and platform masses takes the mass whose inertia at the leg's length
-    is the leg's largest inertia, and a leg without any mass or inertia 1 kg (its
-    torques are then linear in the foot force, so any unit gives the same relative
-    figures)."""
-
-    length: float       # [m]
-    mass: float         # [kg]
-    time: float         # [s]
+class Units(LegUnits):
+    """The leg's own units (derive/units.py LegUnits: a length l1 + l2, a mass, the moving
+    mass 3 (m1 + m2) + mp, and a time sqrt(length / g), with their fallbacks for legs
+    without gravity or mass), in which every state, step and bound of the verification
+    is written, so that similar legs (lengths times s, masses times s^3, inertias times
+    s^5) get the same points and the same figures; and the units of the quantities the
+    verification draws in them."""
 
     @classmethod
     def of(cls, prm: dict) -> "Units":
         """The units of a leg from its runtime values (manifest.json geometry.params)."""
-        length = prm["l1"] + prm["l2"]
-        mass = 3 * (prm["m1"] + prm["m2"]) + prm["mp"]
-        if not mass > 0:
-            inertia = max(prm["i1"], prm["i2"], prm["ip_xx"], prm["ip_yy"], prm["ip_zz"])
-            mass = inertia / length ** 2 if inertia > 0 else 1.0
-        g = prm["g"] if prm["g"] > 0 else STANDARD_GRAVITY
-        return cls(length, mass, math.sqrt(length / g))
+        u = LegUnits.of(SimpleNamespace(**prm, ip=(prm["ip_xx"], prm["ip_yy"], prm["ip_zz"])))
+        return cls(u.length, u.mass, u.time)
 
     @property
     def task(self) -> np.ndarray:
