@@ -267,13 +267,14 @@ def run_in_process(seed: int, random_cases: int, workspace_sample: int) -> dict:
 
 
 # --- whole generations ------------------------------------------------------------------
-def generate(folder: Path, geometry_text: str, robot_text: str | None = None, timeout: float = 300.0):
+def generate(folder: Path, geometry_text: str, robot_text: str | None = None, timeout: float = 300.0,
+             verify: bool = True):
     """python -m derive generate --no-figures of the texts in ``folder`` (leg.toml,
-    robot.toml): the completed process."""
+    robot.toml) into folder/out (``verify``: with the verification): the completed process."""
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "leg.toml").write_text(geometry_text)
     args = [sys.executable, "-m", "derive", "generate", "--geometry", str(folder / "leg.toml"),
-            "--out", str(folder / "out"), "--no-figures", "--quiet"]
+            "--out", str(folder / "out"), "--no-figures", "--quiet"] + ([] if verify else ["--no-verify"])
     if robot_text is None:
         args.append("--no-robot")
     else:

@@ -26,15 +26,11 @@ def edited(text, key, value):
 
 
 def run(tmp_path, geometry_text=DEFAULT, robot_text=None):
-    (tmp_path / "leg.toml").write_text(geometry_text)
-    args = [sys.executable, "-m", "derive", "generate", "--geometry", str(tmp_path / "leg.toml"),
-            "--out", str(tmp_path / "out"), "--no-verify", "--no-figures"]
-    if robot_text is None:
-        args.append("--no-robot")
-    else:
-        (tmp_path / "robot.toml").write_text(robot_text.replace('"default.toml"', '"leg.toml"'))
-        args += ["--robot", str(tmp_path / "robot.toml")]
-    return subprocess.run(args, cwd=ROOT, capture_output=True, text=True)
+    """The generation, without the verification, of a geometry file and a robot file of
+    its legs (or none) in tmp_path (tests/file_fuzz.py generate)."""
+    from tests.file_fuzz import generate
+    robot = None if robot_text is None else robot_text.replace('"default.toml"', '"leg.toml"')
+    return generate(tmp_path, geometry_text, robot, verify=False)
 
 
 def assert_rejected(r, tmp_path, *words):
