@@ -34,8 +34,6 @@ import io
 import json
 import math
 import os
-import shutil
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -459,12 +457,15 @@ def finish(out_dir, what: str, motion: "Motion", info: dict, figure) -> int:
 
 def write(out_dir, files: dict, stale=()) -> None:
     """Write ``files`` (name -> str or bytes, or a callable writing the file given its
-    path) into ``out_dir``, all or nothing: into a fresh folder beside it first, then
-    moved in name by name; the names in ``stale`` (an earlier run's outputs that this
-    one does not write) are removed; other files in ``out_dir`` are left alone."""
+    path) into ``out_dir``, all or nothing: into a fresh staging folder beside it first
+    (derive/staging.py: locked while this process lives, and a killed run's cleared by
+    the next), then moved in name by name; the names in ``stale`` (an earlier run's
+    outputs that this one does not write) are removed; other files in ``out_dir`` are
+    left alone."""
+    from .staging import Staging
     out_dir = Path(out_dir)
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.new-", dir=out_dir.parent))
+    staging = Staging(out_dir)
+    tmp = staging.path
     try:
         for name, content in files.items():
             path = tmp / name
@@ -481,4 +482,4 @@ def write(out_dir, files: dict, stale=()) -> None:
         for name in files:
             os.replace(tmp / name, out_dir / name)
     finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+        staging.discard()
