@@ -1178,13 +1178,14 @@ static int pmleg_newton(const pmleg_geometry *g, const double a[3], const double
     for (it = 0; it < PMLEG_NEWTON_MAXIT; ++it) {
         double step[3];
         const int s = fk ? pmleg_fk_newton_step(g, xk, a, c, step) : pmleg_foot_newton_step(g, xk, a, step);
-        double scale;
+        double size;
         if (s != 0)
             return -1;
-        /* Damping: limit each step to PMLEG_NEWTON_MAXSTEP (z scaled by the link
-         * length l1 + l2) so the iteration stays in the basin it started in. */
-        scale = fmax(fabs(step[0]) / (PMLEG_NEWTON_MAXSTEP * span), fmax(fabs(step[1]), fabs(step[2])) / PMLEG_NEWTON_MAXSTEP);
-        if (scale > 1.0) {
+        /* The step's largest component, z in units of the link length l1 + l2. Damping:
+         * limit it to PMLEG_NEWTON_MAXSTEP so the iteration stays in the basin it started in. */
+        size = fmax(fabs(step[0]) / span, fmax(fabs(step[1]), fabs(step[2])));
+        if (size > PMLEG_NEWTON_MAXSTEP) {
+            const double scale = size / PMLEG_NEWTON_MAXSTEP;
             step[0] /= scale;
             step[1] /= scale;
             step[2] /= scale;
@@ -1194,8 +1195,7 @@ static int pmleg_newton(const pmleg_geometry *g, const double a[3], const double
         xk[2] -= step[2];
         if (!pmleg_task_ok(xk))
             return -1;
-        if (fabs(step[0]) <= PMLEG_NEWTON_TOL * span && fabs(step[1]) <= PMLEG_NEWTON_TOL &&
-            fabs(step[2]) <= PMLEG_NEWTON_TOL)
+        if (size <= PMLEG_NEWTON_TOL)      /* an undamped step: PMLEG_NEWTON_TOL < PMLEG_NEWTON_MAXSTEP */
             return 0;
     }
     return -1;

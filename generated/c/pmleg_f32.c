@@ -1170,13 +1170,14 @@ static int pmlegf_newton(const pmlegf_geometry *g, const float a[3], const float
     for (it = 0; it < PMLEGF_NEWTON_MAXIT; ++it) {
         float step[3];
         const int s = fk ? pmlegf_fk_newton_step(g, xk, a, c, step) : pmlegf_foot_newton_step(g, xk, a, step);
-        float scale;
+        float size;
         if (s != 0)
             return -1;
-        /* Damping: limit each step to PMLEGF_NEWTON_MAXSTEP (z scaled by the link
-         * length l1 + l2) so the iteration stays in the basin it started in. */
-        scale = fmaxf(fabsf(step[0]) / (PMLEGF_NEWTON_MAXSTEP * span), fmaxf(fabsf(step[1]), fabsf(step[2])) / PMLEGF_NEWTON_MAXSTEP);
-        if (scale > 1.0f) {
+        /* The step's largest component, z in units of the link length l1 + l2. Damping:
+         * limit it to PMLEGF_NEWTON_MAXSTEP so the iteration stays in the basin it started in. */
+        size = fmaxf(fabsf(step[0]) / span, fmaxf(fabsf(step[1]), fabsf(step[2])));
+        if (size > PMLEGF_NEWTON_MAXSTEP) {
+            const float scale = size / PMLEGF_NEWTON_MAXSTEP;
             step[0] /= scale;
             step[1] /= scale;
             step[2] /= scale;
@@ -1186,8 +1187,7 @@ static int pmlegf_newton(const pmlegf_geometry *g, const float a[3], const float
         xk[2] -= step[2];
         if (!pmlegf_task_ok(xk))
             return -1;
-        if (fabsf(step[0]) <= PMLEGF_NEWTON_TOL * span && fabsf(step[1]) <= PMLEGF_NEWTON_TOL &&
-            fabsf(step[2]) <= PMLEGF_NEWTON_TOL)
+        if (size <= PMLEGF_NEWTON_TOL)      /* an undamped step: PMLEGF_NEWTON_TOL < PMLEGF_NEWTON_MAXSTEP */
             return 0;
     }
     return -1;
