@@ -133,8 +133,9 @@ def generate_command(args) -> int:
         return 1
     if not args.quiet:
         total, sec = time.perf_counter() - start, result["seconds"]
-        main_path = ", ".join(f"{k} {sec[k]:.1f} s" for k in ("derivation", "mujoco", "emission", "verification")
-                              if k in sec)
+        main_path = ", ".join(f"{k} {sec[k]:.1f} s" + (" (the layout's, cached)" if k == "derivation" and
+                                                         result.get("cached") else "")
+                              for k in ("derivation", "mujoco", "emission", "verification") if k in sec)
         side = ", ".join(f"{k} {sec[k]:.1f} s" for k in ("figures", "report") if k in sec)
         waited = sec.get("waited for report and figures")
         print(f"generated {args.out} from {geometry.source} in {total:.1f} s: {main_path}"

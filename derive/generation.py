@@ -6,9 +6,11 @@ from __future__ import annotations
 
 import json
 import time
+from dataclasses import replace
 from pathlib import Path
 
-from . import derivation_report, manifest, mjcf, package
+from . import cache, derivation_report, manifest, mjcf, package
+from . import kinematics as kin
 from .c_source import render_c
 from .casadi_builder import casadi_functions
 from .forked import Forked
@@ -21,11 +23,44 @@ class VerificationError(RuntimeError):
     """The written files failed their verification; nothing was moved into place."""
 
 
+def write_casadi(model: Model, folder: Path) -> None:
+    """The CasADi functions (derive/casadi_builder.py) into ``folder`` as <name>.casadi:
+    built and serialised, or their files as built before for the layout (derive/cache.py)."""
+    layout = kin.Layout.of(model.geometry)
+    folder.mkdir(exist_ok=True)
+    files = cache.load("casadi", layout)
+    if files is None:
+        for name, f in sorted(casadi_functions(model).items()):
+            f.save(str(folder / f"{name}.casadi"))
+        cache.store("casadi", layout, {p.name: p.read_bytes() for p in sorted(folder.glob("*.casadi"))})
+        return
+    for name, data in files.items():
+        (folder / name).write_bytes(data)
+
+
 def _report(model: Model, folder: Path, figures: bool) -> dict:
-    """DERIVATION.md into ``folder`` (``figures``: it shows them); returns its seconds."""
+    """DERIVATION.md into ``folder`` (``figures``: it shows them), its layout's text
+    rendered or as rendered before (derive/cache.py); returns its seconds."""
     t = time.perf_counter()
-    write(folder, {"DERIVATION.md": derivation_report.render(model, figures)})
+    layout = kin.Layout.of(model.geometry)
+    text = cache.load("report", layout, figures)
+    if text is None:
+        text = derivation_report.layout_text(model, figures)
+        cache.store("report", layout, text, figures)
+    write(folder, {"DERIVATION.md": derivation_report.with_banner(text, model.geometry)})
     return {"seconds": {"report": time.perf_counter() - t}}
+
+
+def _derived(geometry: Geometry) -> tuple[KinematicModel, Model] | None:
+    """(kinematic_model, build_model) of ``geometry`` from the derivation cache (the
+    programs and plan of its layout, derived before), its workspace checked; None if
+    its layout is not there."""
+    hit = cache.load("model", kin.Layout.of(geometry))
+    if hit is None:
+        return None
+    first, model = hit
+    kin.check_workspace(geometry, first.kinematics)
+    return replace(first, geometry=geometry), replace(model, geometry=geometry)
 
 
 def _figures(model: Model | KinematicModel, folder: Path) -> dict:
@@ -54,19 +89,23 @@ def generate(geometry: Geometry, out_dir: str | Path, figures: bool = True, veri
     and mujoco/robot.xml for ``robot`` (a derive.robot.Robot whose legs are
     ``geometry``); a geometry or robot they reject raises, and nothing is written.
     Returns the model, the functions, the figures of merit and the seconds of each
-    part (``seconds``).
+    part (``seconds``), and whether the layout's derivation came from the cache
+    (``cached``: derive/cache.py).
     """
     out_dir = Path(out_dir)
     check_replaceable(out_dir)
     t0 = time.perf_counter()
-    first = kinematic_model(geometry)
+    hit = _derived(geometry)         # derived before for this layout (derive/cache.py)
+    first = hit[0] if hit else kinematic_model(geometry)
     stage = Staging(out_dir)
     tmp = stage.path
     drawing = writing = None
     try:
         if parallel and figures:
             drawing = Forked(_figures, first, tmp)
-        model = build_model(geometry, first)
+        model = hit[1] if hit else build_model(geometry, first)
+        if not hit:
+            cache.store("model", kin.Layout.of(geometry), (first, model))
         seconds = {"derivation": time.perf_counter() - t0}
         t = time.perf_counter()
         mujoco_files = mjcf.render(model, robot)
@@ -81,10 +120,7 @@ def generate(geometry: Geometry, out_dir: str | Path, figures: bool = True, veri
         write(tmp, files)
         if hasattr(verify, "prepare"):           # e.g. compile what it will check, meanwhile
             verify.prepare(tmp)
-        cas = casadi_functions(model)
-        (tmp / "casadi").mkdir(exist_ok=True)
-        for name, f in sorted(cas.items()):
-            f.save(str(tmp / "casadi" / f"{name}.casadi"))
+        write_casadi(model, tmp / "casadi")
         seconds["emission"] = time.perf_counter() - t
         if verify is not None:
             t = time.perf_counter()
@@ -109,4 +145,5 @@ def generate(geometry: Geometry, out_dir: str | Path, figures: bool = True, veri
                 second.stop()
         stage.discard()
         raise
-    return {"model": model, "functions": c_functions(model), "merit": merit, "seconds": seconds}
+    return {"model": model, "functions": c_functions(model), "merit": merit, "seconds": seconds,
+            "cached": hit is not None}

@@ -137,6 +137,19 @@ class Program:
         #: the inputs by argument name (x, xd, ...), for functions that take some of them
         self.groups: dict[str, tuple] = {}
 
+    def __getstate__(self) -> dict:
+        """A pickled program (derive/cache.py) keeps its steps, not its rules (closures
+        of the derivation): it can be printed and evaluated, not differentiated further."""
+        state = dict(self.__dict__)
+        state["rules"], state["frame_rules"], state["accel_rules"] = {}, {}, {}
+        state["frozen"] = True
+        return state
+
+    def _differentiable(self) -> None:
+        if getattr(self, "frozen", False):
+            raise RuntimeError(f"program {self.name} was read from the derivation cache without its rules: "
+                               "derive it again to differentiate it")
+
     # -- building ---------------------------------------------------------------
     @property
     def guards(self) -> list:
@@ -328,6 +341,7 @@ class Program:
         that do not are shared with later calls, so a second derivative reuses
         the first.
         """
+        self._differentiable()
         outputs = [sp.sympify(o) for o in outputs]
         hold = set(hold)
         keep = self.needed(outputs)
@@ -383,6 +397,7 @@ class Program:
         ``known`` maps steps to tangents already built (by an earlier call along
         the same rates of their inputs), so a second derivative reuses the first.
         With ``with_map`` also returns the step -> tangent map."""
+        self._differentiable()
         outputs = [sp.sympify(o) for o in outputs]
         keep = self.needed(outputs)
         order = [(s, e) for blk in self.blocks for s, e in blk.steps if s in keep]

@@ -61,6 +61,7 @@ ID_GOAL = 5.0         # pmleg_inverse_dynamics: at least 5x fewer than CasADi's 
 LEG_GOAL = 3000       # one leg update under 3,000 instructions, double and float
 GEN_GOAL = 10.0       # make generate (derivation, emission, verification, figures) within 10 s wall, best of GEN_RUNS
 GEN_RUNS = 5          # the machine is shared: the best of five runs measures the code, not its neighbours
+GEN_COLD_RUNS = 2     # and of two with nothing cached (each derives everything)
 FD_GOAL = 1.3         # pmleg_forward_dynamics: at most 1.3x the instructions of pmleg_inverse_dynamics
 HELD = {"hand", "ik", "inverse_dynamics", "leg", "forward_dynamics"}
 # Ceilings: the generated C's instructions per call as committed; more fails the bench.
@@ -282,18 +283,20 @@ def measures(rows, leg: dict) -> dict:
             "forward_dynamics": (fd, fd <= FD_GOAL)}
 
 
-def generation_seconds(runs: int = GEN_RUNS) -> tuple[float, str]:
+def generation_seconds(runs: int = GEN_RUNS, cached: bool = True) -> tuple[float, str]:
     """Wall seconds of a whole generation of the default geometry as make generate runs
-    it (derivation, emission, the full verification with fresh compilations, the
-    report and the figures), best of ``runs`` (the machine is shared); and the
-    breakdown the generator printed for the best run."""
+    it (derivation, emission, the full verification, the report and the figures), best
+    of ``runs`` (the machine is shared); and the breakdown the generator printed for the
+    best run. ``cached``: as after a change of the geometry's values (the layout's
+    derivation from derive/cache.py, stored by the first run if it was not there),
+    else as in a fresh clone (PMLEG_NO_CACHE=1: everything derived)."""
     best, breakdown = float("inf"), ""
+    env = dict(os.environ, PYTHONHASHSEED="0") | ({} if cached else {"PMLEG_NO_CACHE": "1"})
     for k in range(runs):
         out = WORK / f"generation-{k}"
         t = time.perf_counter()
         r = subprocess.run([sys.executable, "-m", "derive", "generate", "--geometry", "geometry/default.toml", "--out",
-                            str(out)], cwd=ROOT, capture_output=True, text=True,
-                           env=dict(os.environ, PYTHONHASHSEED="0"))
+                            str(out)], cwd=ROOT, capture_output=True, text=True, env=env)
         sec = time.perf_counter() - t
         if r.returncode != 0:
             raise RuntimeError(f"generation failed:\n{r.stdout[-2000:]}{r.stderr[-2000:]}")
@@ -305,7 +308,7 @@ def generation_seconds(runs: int = GEN_RUNS) -> tuple[float, str]:
     return best, breakdown
 
 
-def goal_lines(rows, leg: dict, gen_s: float | None = None) -> list[str]:
+def goal_lines(rows, leg: dict, gen_s: tuple[float, float] | None = None) -> list[str]:
     """The benchmark goals, measured, each marked met or NOT MET."""
     m = measures(rows, leg)
     res = dict(rows)
@@ -332,7 +335,9 @@ def goal_lines(rows, leg: dict, gen_s: float | None = None) -> list[str]:
         + ", ".join(f"{k.replace('_', ' ')} {v:,}" if k != "ik" else f"{v:,}" for k, v in CEILINGS.items())
         + f"): {mark(not ceiling_failures(rows, leg))}",
     ] + ([f"- `make generate` (verification and figures included) within {GEN_GOAL:g} s wall on this machine: "
-          f"{gen_s:.1f} s (best of {GEN_RUNS}), {mark(gen_s <= GEN_GOAL)}"] if gen_s is not None else [])
+          f"{gen_s[0]:.1f} s after a change of the geometry's values (best of {GEN_RUNS}; the layout's derivation "
+          f"from derive/cache.py), {gen_s[1]:.1f} s with nothing cached, as in a fresh clone (best of "
+          f"{GEN_COLD_RUNS}), {mark(max(gen_s) <= GEN_GOAL)}"] if gen_s is not None else [])
 
 
 def ceiling_failures(rows, leg: dict) -> list[str]:
@@ -504,15 +509,19 @@ def main() -> int:
     print(f"one leg's tick (pmleg_ik without phi, pmleg_jacobian, pmleg_inverse_dynamics): "
           f"{leg['gen']:.0f} instructions (double), {leg['f32']:.0f} (float); as one pmleg_leg_update: "
           f"{leg['gen_fused']:.0f} (double), {leg['f32_fused']:.0f} (float)")
+    cold_s, cold_breakdown = generation_seconds(GEN_COLD_RUNS, cached=False)
+    print(f"make generate with nothing cached, best of {GEN_COLD_RUNS}: {cold_s:.1f} s ({cold_breakdown})")
     gen_s, breakdown = generation_seconds()
-    print(f"make generate, best of {GEN_RUNS}: {gen_s:.1f} s ({breakdown})")
+    print(f"make generate after a change of the geometry's values, best of {GEN_RUNS}: {gen_s:.1f} s ({breakdown})")
+    gen_s = (gen_s, cold_s)
     goals = goal_lines(rows, leg, gen_s)
     for line in goals:
         print("goal: " + line[2:])
     write_readme(rows, ref_ns, gen, leg, goals, worst)
     fails = failures(rows, leg)
-    if gen_s > GEN_GOAL:
-        fails.append(f"make generate took {gen_s:.1f} s (goal <= {GEN_GOAL:g} s)")
+    if max(gen_s) > GEN_GOAL:
+        fails.append(f"make generate took {gen_s[0]:.1f} s, {gen_s[1]:.1f} s with nothing cached "
+                     f"(goal <= {GEN_GOAL:g} s)")
     for line in fails:
         print(f"bench: FAIL: {line}")
     print(f"bench: {time.perf_counter() - t_start:.0f} s")

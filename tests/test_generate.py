@@ -81,6 +81,7 @@ def test_failed_generation_leaves_folder_as_it_was(tmp_path, monkeypatch):
     def broken(model):
         raise RuntimeError("template exploded")
     monkeypatch.setattr(generation, "casadi_functions", broken)
+    monkeypatch.setenv("PMLEG_NO_CACHE", "1")          # the CasADi functions are built, not read from the cache
     with pytest.raises(RuntimeError):
         generation.generate(geometry.load(ROOT / "geometry" / "default.toml"), out)
     after = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}

@@ -68,11 +68,12 @@ def test_derive_imports_have_no_cycle():
 
 def test_generation_is_the_top():
     """derive/generation.py runs the emitters that write files of their own (MuJoCo,
-    package, figures) and the writing (staging); only the command line imports it, or
+    package, figures), the writing (staging) and the derivation cache (cache: the
+    derivation itself reads and writes no file); only the command line imports it, or
     them (mjcf.same_leg, to choose the robot file); the applications' writer
     (motion.write) stages its files too."""
     edges = graph()
-    top = {"mjcf", "package", "plots", "staging", "forked"}
+    top = {"mjcf", "package", "plots", "staging", "forked", "cache"}
     assert {m for m, deps in edges.items() if deps & top} <= {"generation", "__main__", "motion"}
     assert {m for m, deps in edges.items() if deps & (top - {"staging"})} <= {"generation", "__main__"}
     assert {m for m, deps in edges.items() if "generation" in deps} == {"__main__"}
