@@ -62,6 +62,16 @@ def manifest(gen_dir) -> dict:
 
 
 # --- compilation -------------------------------------------------------------------------------
+def _read(source, load, kind: type, what: str, expected: str):
+    """``source`` read by ``load`` if it is a file's path; a TypeError unless it is a ``kind``
+    then (``what`` names the argument in the message, ``expected`` what it takes)."""
+    if isinstance(source, (str, os.PathLike)):
+        source = load(source)
+    if not isinstance(source, kind):
+        raise TypeError(f"{what}: source must be {expected}, got {type(source).__name__}")
+    return source
+
+
 def compile_shared(sources, name: str, extra=(), texts=None, cache=None) -> Path:
     """Compile C sources (and generated ``texts``: file name -> text, written beside
     the library) into a shared library, cached by content and flags in ``cache``
@@ -510,11 +520,8 @@ class Library:
             ctypes.pointer(g)[0] = source
         elif source is not None:
             from . import geometry as geo
-            if isinstance(source, (str, os.PathLike)):
-                source = geo.load(source)
-            if not isinstance(source, geo.Geometry):
-                raise TypeError(f"geometry: source must be a geometry file, a derive.geometry.Geometry or a geometry "
-                                f"of this library, got {type(source).__name__}")
+            source = _read(source, geo.load, geo.Geometry, "geometry", "a geometry file, a "
+                           "derive.geometry.Geometry or a geometry of this library")
             why = layout_problem(self.manifest, source)
             if why:
                 raise ValueError(f"geometry: {why}")
@@ -547,11 +554,7 @@ class Library:
         ``yaw`` (4,) [rad] replace those."""
         if source is not None:
             from . import robot as rob
-            if isinstance(source, (str, os.PathLike)):
-                source = rob.load(source)
-            if not isinstance(source, rob.Robot):
-                raise TypeError(f"robot: source must be a robot file or a derive.robot.Robot, got "
-                                f"{type(source).__name__}")
+            source = _read(source, rob.load, rob.Robot, "robot", "a robot file or a derive.robot.Robot")
             legs = self.geometry(source.leg) if legs is None else legs
             mount = [m.position for m in source.mounts] if mount is None else mount
             yaw = [math.radians(m.yaw_deg) for m in source.mounts] if yaw is None else yaw
