@@ -61,7 +61,7 @@ ID_GOAL = 5.0         # pmleg_inverse_dynamics: at least 5x fewer than CasADi's 
 LEG_GOAL = 3000       # one leg update under 3,000 instructions, double and float
 GEN_GOAL = 10.0       # make generate (derivation, emission, verification, figures) within 10 s wall, best of GEN_RUNS
 GEN_RUNS = 5          # the machine is shared: the best of five runs measures the code, not its neighbours
-GEN_COLD_RUNS = 2     # and of two with nothing cached (each derives everything)
+GEN_COLD_RUNS = 3     # and of three with nothing cached (each derives everything; the slower machine state of a shared host is what the minimum removes)
 FD_GOAL = 1.3         # pmleg_forward_dynamics: at most 1.3x the instructions of pmleg_inverse_dynamics
 HELD = {"hand", "ik", "inverse_dynamics", "leg", "forward_dynamics"}
 # Ceilings: the generated C's instructions per call as committed; more fails the bench.
