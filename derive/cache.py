@@ -6,8 +6,8 @@ of its geometry file: every metric value is a runtime value. Regenerating after 
 change of lengths, masses or inertias, as users do, then derives nothing again.
 
 An entry is found by a digest of everything that could change it: the layout, the
-text of every derive/*.py and templates/* file, and the versions of Python, SymPy
-and CasADi. A change of any of them misses the cache, and the entry is derived and
+text of every derive/*.py and templates/* file, and the versions of Python, SymPy,
+CasADi, mpmath, numpy and Jinja2. A change of any of them misses the cache, and the entry is derived and
 stored anew; entries are written atomically (a fresh file renamed into place), so a
 killed run leaves no half-written entry. Nothing here is needed for correctness:
 ``PMLEG_NO_CACHE=1`` in the environment turns it off, a folder that cannot be
@@ -45,8 +45,12 @@ def enabled() -> bool:
 def _sources() -> str:
     """The digest of the sources and versions every entry depends on."""
     import casadi
+    import jinja2
+    import mpmath
+    import numpy
     import sympy
-    h = hashlib.sha256(f"{FORMAT} {platform.python_version()} {sympy.__version__} {casadi.__version__}".encode())
+    versions = " ".join(m.__version__ for m in (sympy, casadi, mpmath, numpy, jinja2))    # all that an entry's bytes follow
+    h = hashlib.sha256(f"{FORMAT} {platform.python_version()} {versions}".encode())
     for folder, pattern in ((ROOT / "derive", "*.py"), (ROOT / "templates", "*")):
         for path in sorted(folder.glob(pattern)):
             h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")

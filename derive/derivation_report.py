@@ -20,11 +20,6 @@ from .model import Model
 _SOURCE, _SHA = "\x00geometry-source\x00", "\x00geometry-sha\x00" + "0" * 48
 
 
-def render(model: Model, figures: bool = True) -> str:
-    """The text of DERIVATION.md for ``model`` (``figures``: it shows generated/figures)."""
-    return with_banner(layout_text(model, figures), model.geometry)
-
-
 def layout_text(model: Model, figures: bool = True) -> str:
     """DERIVATION.md but for its banner's geometry file name and digest: the rest
     follows from the model's layout alone (derive/cache.py keeps it)."""
